@@ -1,0 +1,4 @@
+"""bem: boundary-element solver for rigid spherical asperities sliding over a viscoelastic half-space.
+
+Frame, units and sign conventions are stated once, in :mod:`bem.conventions`.
+"""
