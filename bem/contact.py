@@ -1,0 +1,394 @@
+"""Load-controlled frictionless contact of rigid spherical asperities sliding over a viscoelastic
+half-space (steady state in the asperities' frame; conventions in :mod:`bem.conventions`).
+
+Unknowns: the cell pressures ``p >= 0`` of all candidate regions and the common approach ``D``; given:
+the total load ``P``. Conditions: gap ``g = A p + f - D >= 0``, ``p g = 0``, ``h^2 sum p = P``.
+
+Two solvers share one active-set iteration (cells with negative pressure leave the contact set, cells
+that penetrate join it; on each set the linear system ``A_SS p_S - D = -f_S``, ``h^2 sum p_S = P`` is
+solved exactly):
+
+* ``method="dense"``: the paper's method, the assembled matrix and an LU factorisation per active set
+  (reference; small problems).
+* ``method="fast"``: the same iteration matrix-free: FFT products on the active cells' bounding box,
+  GMRES preconditioned by the circulant inverse of the operator (suits the non-symmetric viscoelastic
+  operator as well as the symmetric elastic one), warm-started across active sets.
+
+Both end by checking complementarity on the full candidate set; a solve that does not converge raises
+:class:`ContactError` with the residual and the iteration count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from bem.grid import PressurePatch
+from bem.material import Material
+from bem.operators import ActiveSetOperator, ContactOperator
+from bem.regions import Plan, Region, plan_regions
+
+#: Most active-set iterations per solve.
+MAX_ACTIVE_SET_ITERATIONS = 200
+#: Most region enlargements before giving up.
+MAX_GROWTH = 8
+#: GMRES restart length and iteration cap per linear solve.
+GMRES_RESTART = 60
+GMRES_MAXITER = 40
+#: Relative tolerance of the linear solves while the active set is still changing (inexact Newton).
+LOOSE_RTOL = 1e-4
+
+
+class ContactError(RuntimeError):
+    """The contact solve did not converge; carries ``residual`` and ``iterations``."""
+
+    def __init__(self, message: str, residual: float, iterations: int) -> None:
+        super().__init__(f"{message} (residual {residual:.3e} after {iterations} iterations)")
+        self.residual = residual
+        self.iterations = iterations
+
+
+@dataclass
+class AsperityResult:
+    """Per-asperity figures: centre ``(x, y)``, ``load`` (force), ``contact_area`` (length²),
+    ``max_pressure``, contact extent ``x_min``..``x_max`` on the line through the centre parallel to x,
+    and ``friction_force`` ``T_i = sum p (x - x_i) h^2 / r`` (force)."""
+
+    x: float
+    y: float
+    load: float
+    contact_area: float
+    max_pressure: float
+    x_min: float
+    x_max: float
+    friction_force: float
+
+    def to_summary(self) -> dict[str, float]:
+        return {
+            "x": self.x,
+            "y": self.y,
+            "load": self.load,
+            "contact_area": self.contact_area,
+            "max_pressure": self.max_pressure,
+            "x_min": self.x_min,
+            "x_max": self.x_max,
+        }
+
+
+@dataclass
+class ContactSolution:
+    """Converged contact state. ``patches`` hold the pressure of each region on the common lattice."""
+
+    h: float
+    radius: float
+    patches: list[PressurePatch]
+    asperities: list[AsperityResult]
+    approach: float
+    load: float
+    iterations: int
+    residual: float
+    converged: bool
+    method: str
+    linear_iterations: int
+    far_pairs: int
+    plan: Plan = field(repr=False)
+
+    @property
+    def friction_coefficient(self) -> float:
+        """Hysteretic friction ``mu = T/P`` (> 0 when the pressure leans toward +x)."""
+        return sum(a.friction_force for a in self.asperities) / self.load
+
+    @property
+    def max_pressure(self) -> float:
+        return max(a.max_pressure for a in self.asperities)
+
+    @property
+    def contact_area(self) -> float:
+        return sum(a.contact_area for a in self.asperities)
+
+    def to_summary(self) -> dict[str, object]:
+        """The ``contact`` keys of summary.json (scene-format.md)."""
+        return {
+            "approach": self.approach,
+            "max_pressure": self.max_pressure,
+            "contact_area": self.contact_area,
+            "friction_coefficient": self.friction_coefficient,
+            "asperities": [a.to_summary() for a in self.asperities],
+            "iterations": self.iterations,
+            "linear_iterations": self.linear_iterations,
+            "residual": self.residual,
+            "converged": self.converged,
+            "method": self.method,
+            "cell_size": self.h,
+            "far_pairs": self.far_pairs,
+        }
+
+
+# -- the linear solve on one active set ------------------------------------------------------------
+class _DenseSystem:
+    """The paper's method: assembled ``A`` and an LU factorisation per active set."""
+
+    def __init__(self, op: ContactOperator) -> None:
+        self.A = op.dense()
+        sizes = [r.size for r in op.plan.regions]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self.h2 = op.h**2
+
+    def solve(self, masks, f_act, p0, d0, rtol, load):
+        idx = np.concatenate([self.offsets[m] + np.flatnonzero(mask.ravel()) for m, mask in enumerate(masks)])
+        lu = sla.lu_factor(self.A[np.ix_(idx, idx)])
+        x = sla.lu_solve(lu, np.ones(len(idx)))
+        y = sla.lu_solve(lu, -f_act)
+        d = (load / self.h2 - y.sum()) / x.sum()
+        return y + d * x, float(d), 0
+
+
+class _FastSystem:
+    """Matrix-free: GMRES on the bordered system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``,
+    preconditioned by the circulant inverse of ``A_SS`` (a rank-two change for the border)."""
+
+    def __init__(self, op: ContactOperator) -> None:
+        self.op = op
+        self.h2 = op.h**2
+
+    def solve(self, masks, f_act, p0, d0, rtol, load):
+        aso = ActiveSetOperator(self.op, masks)
+        n = aso.n
+        # Scale the border so that its row and column are commensurate with A_SS.
+        alpha = float(np.mean(aso.matvec(np.ones(n))))
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        def matvec(z):
+            p, d = z[:n], z[n]
+            return np.concatenate([aso.matvec(p) - alpha * d, [p.sum() / n]])
+
+        def precond(r):
+            return np.concatenate([aso.precondition(r[:n]), [r[n]]])
+
+        A = spla.LinearOperator((n + 1, n + 1), matvec=matvec, dtype=float)
+        M = spla.LinearOperator((n + 1, n + 1), matvec=precond, dtype=float)
+        rhs = np.concatenate([-f_act, [load / (self.h2 * n)]])
+        z0 = np.concatenate([p0, [d0 / alpha]])
+        z, info = spla.gmres(
+            A, rhs, x0=z0, rtol=rtol, atol=0.0, restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
+            M=M, callback=cb, callback_type="pr_norm",
+        )
+        if info != 0:
+            res = np.linalg.norm(matvec(z) - rhs) / np.linalg.norm(rhs)
+            raise ContactError("GMRES did not converge on the active set", float(res), count[0])
+        return z[:n], float(alpha * z[n]), count[0]
+
+
+def _gather(arrs: list[np.ndarray], masks: list[np.ndarray]) -> np.ndarray:
+    return np.concatenate([a[m] for a, m in zip(arrs, masks, strict=True)])
+
+
+def _scatter(v: np.ndarray, masks: list[np.ndarray]) -> list[np.ndarray]:
+    out, k = [], 0
+    for m in masks:
+        a = np.zeros(m.shape)
+        c = int(m.sum())
+        a[m] = v[k : k + c]
+        k += c
+        out.append(a)
+    return out
+
+
+def _active_set_solve(
+    op: ContactOperator,
+    system,
+    f: list[np.ndarray],
+    load: float,
+    p_init: list[np.ndarray] | None,
+    d_ref: float,
+    tol: float,
+    progress: Callable[[int, float, int], None] | None,
+):
+    """Active-set iteration on a fixed plan; returns pressures, approach, iterations, linear iterations,
+    residual."""
+    h2 = op.h**2
+    if p_init is None:
+        # Hertz: the contact is where the height is below half the approach.
+        masks = [fi < 0.5 * d_ref for fi in f]
+    else:
+        masks = [pi > 0 for pi in p_init]
+    if not any(m.any() for m in masks):
+        masks = [fi <= min(g.min() for g in f) for fi in f]
+    p_full = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
+    D = d_ref
+    seen: set[bytes] = set()
+    lin_total = 0
+    gap_tol = 10.0 * tol * d_ref
+    rtol = LOOSE_RTOL
+    for it in range(1, MAX_ACTIVE_SET_ITERATIONS + 1):
+        f_act = _gather(f, masks)
+        p_act, D, lin = system.solve(masks, f_act, _gather(p_full, masks), D, rtol, load)
+        lin_total += lin
+        p = p_full = _scatter(p_act, masks)
+        w = op.apply(p)
+        g = [wi + fi - D for wi, fi in zip(w, f, strict=True)]
+        neg = [(pi < 0) & m for pi, m in zip(p, masks, strict=True)]
+        pen = [(gi < -gap_tol) & ~m for gi, m in zip(g, masks, strict=True)]
+        n_neg = sum(int(a.sum()) for a in neg)
+        n_pen = sum(int(a.sum()) for a in pen)
+        resid = _residual(p, g, masks, D, load, h2)
+        if progress is not None:
+            progress(it, resid, sum(int(m.sum()) for m in masks))
+        if n_neg == 0 and n_pen == 0:
+            if rtol <= tol:
+                return p, float(D), it, lin_total, resid
+            rtol = tol
+            continue
+        n_act = sum(int(m.sum()) for m in masks)
+        rtol = max(tol, min(LOOSE_RTOL, (n_neg + n_pen) / max(n_act, 1)))
+        key = b"".join(np.packbits(m).tobytes() for m in masks)
+        cycling = key in seen
+        seen.add(key)
+        if n_neg > 0 and (cycling or n_pen == 0):
+            # The paper's rule: drop cells in tension first; join penetrating cells once none are left.
+            masks = [m & ~a for m, a in zip(masks, neg, strict=True)]
+        elif n_neg > 0:
+            masks = [(m & ~a) | b for m, a, b in zip(masks, neg, pen, strict=True)]
+        else:
+            masks = [m | b for m, b in zip(masks, pen, strict=True)]
+        if not any(m.any() for m in masks):
+            raise ContactError("the active set became empty", resid, it)
+    raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
+
+
+def _residual(p, g, masks, D, load, h2) -> float:
+    """Complementarity residual, dimensionless: active-set gap / D, penetration / D, tension / p_mean,
+    force imbalance / P."""
+    pmean = load / (h2 * max(1, sum(int(m.sum()) for m in masks)))
+    gap_act = max(float(np.abs(gi[m]).max(initial=0.0)) for gi, m in zip(g, masks, strict=True))
+    pen = max(float(np.clip(-gi[~m], 0.0, None).max(initial=0.0)) for gi, m in zip(g, masks, strict=True))
+    ten = max(float(np.clip(-pi, 0.0, None).max(initial=0.0)) for pi in p)
+    force = abs(h2 * sum(float(pi.sum()) for pi in p) - load) / load
+    scale = abs(D) if D != 0 else 1.0
+    return max(gap_act / scale, pen / scale, ten / pmean, force)
+
+
+def _edges_touched(r: Region, p: np.ndarray) -> tuple[bool, bool, bool, bool]:
+    c = p > 0
+    return bool(c[0].any()), bool(c[-1].any()), bool(c[:, 0].any()), bool(c[:, -1].any())
+
+
+def _remap(p_old: np.ndarray, r_old: Region, r_new: Region) -> np.ndarray:
+    out = np.zeros((r_new.nx, r_new.ny))
+    di, dj = r_old.i0 - r_new.i0, r_old.j0 - r_new.j0
+    out[di : di + r_old.nx, dj : dj + r_old.ny] = p_old
+    return out
+
+
+def _asperity_result(r: Region, p: np.ndarray, h: float, radius: float) -> AsperityResult:
+    x = r.x(h)
+    cx, cy = r.centre
+    row = int(np.clip(np.rint(cy / h) - r.j0, 0, r.ny - 1))
+    line = p[:, row]
+    on = np.flatnonzero(line > 0)
+    if len(on):
+        x_min, x_max = _edge(x, line, on[0], -1), _edge(x, line, on[-1], +1)
+    else:
+        x_min = x_max = cx
+    return AsperityResult(
+        x=cx,
+        y=cy,
+        load=float(p.sum() * h * h),
+        contact_area=float((p > 0).sum() * h * h),
+        max_pressure=float(p.max()),
+        x_min=float(x_min),
+        x_max=float(x_max),
+        friction_force=float((p * (x[:, None] - cx)).sum() * h * h / radius),
+    )
+
+
+def _edge(x: np.ndarray, line: np.ndarray, k: int, step: int) -> float:
+    """Contact edge beyond the last loaded cell ``k``: ``p^2`` is linear in the distance to a smooth
+    contact edge, so extrapolate ``p^2`` through the last two loaded cells to zero (within one cell)."""
+    h = abs(x[1] - x[0])
+    j = k - step
+    if 0 <= j < len(line) and line[j] > line[k]:
+        s = line[k] ** 2 / (line[j] ** 2 - line[k] ** 2)
+        return float(x[k] + step * h * min(max(s, 0.0), 1.0))
+    return float(x[k] + step * 0.5 * h)
+
+
+def solve_contact(
+    material: Material,
+    radius: float,
+    centres: np.ndarray,
+    load: float,
+    velocity: float,
+    cells: float = 48,
+    method: str = "fast",
+    tol: float = 1e-8,
+    half_width: float | None = None,
+    long_range: bool = True,
+    progress: Callable[[int, float, int], None] | None = None,
+) -> ContactSolution:
+    """Solve the steady sliding contact of spheres of radius ``radius`` at ``centres`` ((n, 2), length)
+    under total ``load`` (force) at ``velocity`` (length/time; 0 = fully relaxed).
+
+    ``cells``: cells across the long-term Hertz contact diameter of one asperity (sets ``h``);
+    ``half_width``: initial half-width of each square candidate region (length; default from Hertz),
+    grown automatically when the contact reaches a side; ``tol``: relative tolerance of the linear solves
+    and of the final complementarity check; ``long_range``: use the far-pair approximation
+    (:mod:`bem.operators`). ``progress(iteration, residual, active_cells)`` is called per iteration.
+    """
+    if method not in ("fast", "dense"):
+        raise ValueError(f"method = {method!r}: allowed 'fast' or 'dense'")
+    if not (velocity >= 0 and not np.isnan(velocity)):
+        raise ValueError(f"velocity = {velocity!r}: must be >= 0")
+    if not (0 < tol < 1e-2):
+        raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
+    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width)
+    d_ref = plan.hertz_long.approach
+    if velocity > 0 and not material.is_elastic:
+        d_ref = float(np.sqrt(d_ref * plan.hertz_instantaneous.approach))
+    p_init = None
+    its = lin = 0
+    for _growth in range(MAX_GROWTH + 1):
+        op = ContactOperator(material, velocity, plan, long_range=long_range)
+        system = _DenseSystem(op) if method == "dense" else _FastSystem(op)
+        f = [r.height(plan.h, radius) for r in plan.regions]
+        p, D, it, li, resid = _active_set_solve(op, system, f, load, p_init, d_ref, tol, progress)
+        its += it
+        lin += li
+        new_regions, grew = [], False
+        for r, pr in zip(plan.regions, p, strict=True):
+            sides = _edges_touched(r, pr)
+            if any(sides):
+                blocked = [s and r.at_limit(k) for k, s in enumerate(sides)]
+                if any(blocked):
+                    raise ContactError(
+                        f"the contact of asperity {r.index} reaches the midline to a neighbour: the contacts "
+                        "merge, which one region per asperity cannot represent",
+                        resid,
+                        its,
+                    )
+                r = r.grown(sides)
+                grew = True
+            new_regions.append(r)
+        if not grew:
+            break
+        p_init = [_remap(pr, ro, rn) for pr, ro, rn in zip(p, plan.regions, new_regions, strict=True)]
+        plan = Plan(plan.h, tuple(new_regions), plan.hertz_long, plan.hertz_instantaneous)
+    else:
+        raise ContactError("the candidate regions kept growing", resid, its)
+    if not (resid <= max(100.0 * tol, 1e-9) and np.isfinite(D)):
+        raise ContactError("complementarity check failed", resid, its)
+    h = plan.h
+    patches = [PressurePatch(r.i0 * h, r.j0 * h, h, pr) for r, pr in zip(plan.regions, p, strict=True)]
+    asperities = [_asperity_result(r, pr, h, radius) for r, pr in zip(plan.regions, p, strict=True)]
+    return ContactSolution(
+        h=h, radius=float(radius), patches=patches, asperities=asperities, approach=D, load=float(load),
+        iterations=its, residual=resid, converged=True, method=method, linear_iterations=lin,
+        far_pairs=len(op.far_pairs), plan=plan,
+    )

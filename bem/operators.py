@@ -1,0 +1,315 @@
+"""Compliance operators ``w = A p`` on the candidate regions: exact FFT convolution within clusters of
+near asperities, low-rank Chebyshev coupling between far clusters, and a dense matrix for small reference
+problems.
+
+Units: ``p`` in force/length², ``w`` in length (positive into the body); frame in :mod:`bem.conventions`.
+
+Short / long range (the paper's idea, made precise). Two regions are *near* when their centre distance
+is below :data:`FAR_RATIO` times the sum of their half-diagonals, or when the target lies in the source's
+viscoelastic wake (behind it, overlapping its y-range, closer than :data:`WAKE_REACH` wake lengths
+``V lambda_max``: there the delayed kernel varies on the cell scale across the wake line and is not
+smooth). Near regions are grouped into clusters (connected components); each cluster is embedded in its
+lattice bounding box and its operator is a zero-padded FFT convolution, exact for the discretisation.
+Far pairs use tensor-product Chebyshev interpolation of the kernel with :data:`CHEB_NODES` nodes per
+direction on both the source and the target box; for ``FAR_RATIO = 2`` the relative error of the far
+contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.fft as sfft
+
+from bem.conventions import EXP_TAIL
+from bem.influence import influence_at, influence_table
+from bem.material import Material
+from bem.regions import Plan, Region
+
+#: Far pairs: centre distance >= FAR_RATIO * (half-diagonal_a + half-diagonal_b).
+FAR_RATIO = 2.0
+#: A target closer than WAKE_REACH * V * lambda_max behind a source is in its wake (coupled exactly).
+WAKE_REACH = EXP_TAIL
+#: Chebyshev nodes per direction for far-pair coupling.
+CHEB_NODES = 10
+#: FFT worker threads.
+WORKERS = -1
+
+
+def _fft_shape(bx: int, by: int) -> tuple[int, int]:
+    return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
+
+
+@dataclass
+class Cluster:
+    """Regions coupled exactly, embedded in their lattice bounding box ``[I0, I0+Bx) x [J0, J0+By)``."""
+
+    members: list[int]
+    I0: int
+    J0: int
+    Bx: int
+    By: int
+    table: np.ndarray
+    _khat: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, repr=False)
+
+    def kernel_hat(self, bx: int, by: int) -> np.ndarray:
+        """FFT of the circulant embedding of the kernel for a (bx, by) box acting on itself (cached)."""
+        key = (bx, by)
+        if key not in self._khat:
+            cx, cy = self.Bx - 1, self.By - 1
+            sub = self.table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
+            mx, my = _fft_shape(bx, by)
+            emb = np.zeros((mx, my))
+            emb[: 2 * bx - 1, : 2 * by - 1] = sub
+            emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
+            self._khat[key] = sfft.rfft2(emb, workers=WORKERS)
+        return self._khat[key]
+
+    def convolve(self, p: np.ndarray) -> np.ndarray:
+        """``w = A p`` for a box array ``p`` of any shape (bx, by) <= (Bx, By) acting on itself."""
+        bx, by = p.shape
+        khat = self.kernel_hat(bx, by)
+        mx, my = _fft_shape(bx, by)
+        w = sfft.irfft2(sfft.rfft2(p, s=(mx, my), workers=WORKERS) * khat, s=(mx, my), workers=WORKERS)
+        return w[:bx, :by]
+
+    def deconvolve(self, r: np.ndarray) -> np.ndarray:
+        """Circulant inverse of :meth:`convolve` on the same box: the FFT preconditioner."""
+        bx, by = r.shape
+        khat = self.kernel_hat(bx, by)
+        mx, my = _fft_shape(bx, by)
+        z = sfft.irfft2(sfft.rfft2(r, s=(mx, my), workers=WORKERS) / khat, s=(mx, my), workers=WORKERS)
+        return z[:bx, :by]
+
+
+def _cheb_nodes(lo: float, hi: float, n: int) -> np.ndarray:
+    k = np.arange(n)
+    return 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.cos((2 * k + 1) * np.pi / (2 * n))
+
+
+def _lagrange(nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Lagrange basis of ``nodes`` evaluated at ``x``: shape (len(x), len(nodes)) (barycentric form)."""
+    n = len(nodes)
+    w = np.array([1.0 / np.prod(nodes[j] - np.delete(nodes, j)) for j in range(n)])
+    d = x[:, None] - nodes[None, :]
+    exact = np.isclose(d, 0.0, rtol=0.0, atol=1e-14 * max(1.0, np.abs(nodes).max()))
+    d[exact] = 1.0
+    t = w[None, :] / d
+    out = t / t.sum(axis=1, keepdims=True)
+    rows = exact.any(axis=1)
+    out[rows] = exact[rows].astype(float)
+    return out
+
+
+@dataclass
+class FarField:
+    """Chebyshev interpolation data of one region: nodes and the cell-to-node interpolation matrices."""
+
+    xn: np.ndarray
+    yn: np.ndarray
+    Lx: np.ndarray
+    Ly: np.ndarray
+
+
+class ContactOperator:
+    """``w = A p`` over all candidate regions of a :class:`~bem.regions.Plan`.
+
+    ``long_range=False`` puts every region into one exact cluster (the reference for the long-range error).
+    """
+
+    def __init__(self, material: Material, velocity: float, plan: Plan, long_range: bool = True) -> None:
+        self.material = material
+        self.velocity = float(velocity)
+        self.plan = plan
+        self.h = plan.h
+        regions = plan.regions
+        n = len(regions)
+        near = np.ones((n, n), dtype=bool)
+        if long_range and n > 1:
+            near = np.array(
+                [[a == b or self._near(regions[a], regions[b]) for b in range(n)] for a in range(n)]
+            )
+            near = near | near.T
+        self.clusters = self._build_clusters(regions, near)
+        self.cluster_of = np.empty(n, dtype=int)
+        for c, cl in enumerate(self.clusters):
+            self.cluster_of[cl.members] = c
+        self.far_pairs = [
+            (a, b) for a in range(n) for b in range(n) if self.cluster_of[a] != self.cluster_of[b]
+        ]
+        self._far: dict[int, FarField] = {}
+        self._far_kernel: dict[tuple[int, int], np.ndarray] = {}
+        if self.far_pairs:
+            self._build_far_field()
+
+    # -- classification ------------------------------------------------------------------------
+    def _box(self, r: Region) -> tuple[float, float, float, float]:
+        h = self.h
+        return (r.i0 - 0.5) * h, (r.i0 + r.nx - 0.5) * h, (r.j0 - 0.5) * h, (r.j0 + r.ny - 0.5) * h
+
+    def _near(self, ra: Region, rb: Region) -> bool:
+        """Whether target ``ra`` and source ``rb`` must be coupled exactly (see the module docstring)."""
+        xa0, xa1, ya0, ya1 = self._box(ra)
+        xb0, xb1, yb0, yb1 = self._box(rb)
+        ca = np.array([(xa0 + xa1) / 2, (ya0 + ya1) / 2])
+        cb = np.array([(xb0 + xb1) / 2, (yb0 + yb1) / 2])
+        half = 0.5 * np.hypot(xa1 - xa0, ya1 - ya0) + 0.5 * np.hypot(xb1 - xb0, yb1 - yb0)
+        if np.linalg.norm(ca - cb) < FAR_RATIO * half:
+            return True
+        if self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity):
+            return False
+        reach = WAKE_REACH * self.velocity * float(self.material.lam.max())
+
+        def wake(t: tuple[float, ...], s: tuple[float, ...]) -> bool:
+            behind = t[0] < s[1] and s[0] - t[1] < reach
+            return behind and t[2] < s[3] and s[2] < t[3]
+
+        a, b = (xa0, xa1, ya0, ya1), (xb0, xb1, yb0, yb1)
+        return wake(a, b) or wake(b, a)
+
+    def _build_clusters(self, regions: tuple[Region, ...], near: np.ndarray) -> list[Cluster]:
+        n = len(regions)
+        label = -np.ones(n, dtype=int)
+        clusters = []
+        for s in range(n):
+            if label[s] >= 0:
+                continue
+            stack, members = [s], []
+            label[s] = len(clusters)
+            while stack:
+                a = stack.pop()
+                members.append(a)
+                for b in np.flatnonzero(near[a] & (label < 0)):
+                    label[b] = label[s]
+                    stack.append(int(b))
+            members.sort()
+            I0 = min(regions[m].i0 for m in members)
+            J0 = min(regions[m].j0 for m in members)
+            Bx = max(regions[m].i0 + regions[m].nx for m in members) - I0
+            By = max(regions[m].j0 + regions[m].ny for m in members) - J0
+            table = influence_table(self.material, self.velocity, self.h, Bx - 1, By - 1)
+            clusters.append(Cluster(members, I0, J0, Bx, By, table))
+        return clusters
+
+    def _build_far_field(self) -> None:
+        h = self.h
+        for a in {p for pair in self.far_pairs for p in pair}:
+            r = self.plan.regions[a]
+            x, y = r.x(h), r.y(h)
+            nx_, ny_ = min(CHEB_NODES, r.nx), min(CHEB_NODES, r.ny)
+            xn = _cheb_nodes(x[0], x[-1], nx_) if nx_ < r.nx else x.copy()
+            yn = _cheb_nodes(y[0], y[-1], ny_) if ny_ < r.ny else y.copy()
+            self._far[a] = FarField(xn, yn, _lagrange(xn, x), _lagrange(yn, y))
+        for a, b in self.far_pairs:
+            fa, fb = self._far[a], self._far[b]
+            X = fa.xn[:, None, None, None] - fb.xn[None, None, :, None]
+            Y = fa.yn[None, :, None, None] - fb.yn[None, None, None, :]
+            X, Y = np.broadcast_arrays(X, Y)
+            self._far_kernel[(a, b)] = influence_at(self.material, self.velocity, h, X, Y)
+
+    # -- application ---------------------------------------------------------------------------
+    def _far_apply(self, p: list[np.ndarray], w: list[np.ndarray]) -> None:
+        moments = {b: self._far[b].Lx.T @ p[b] @ self._far[b].Ly for b in {b for _, b in self.far_pairs}}
+        acc: dict[int, np.ndarray] = {}
+        for a, b in self.far_pairs:
+            wa = np.einsum("klmn,mn->kl", self._far_kernel[(a, b)], moments[b])
+            acc[a] = acc.get(a, 0.0) + wa
+        for a, wn in acc.items():
+            fa = self._far[a]
+            w[a] += fa.Lx @ wn @ fa.Ly.T
+
+    def apply(self, p: list[np.ndarray]) -> list[np.ndarray]:
+        """Displacements ``w`` (length) of all regions from their pressures ``p`` (list of (nx, ny))."""
+        regions = self.plan.regions
+        w = [np.empty_like(q) for q in p]
+        for cl in self.clusters:
+            box = np.zeros((cl.Bx, cl.By))
+            for m in cl.members:
+                r = regions[m]
+                box[r.i0 - cl.I0 : r.i0 - cl.I0 + r.nx, r.j0 - cl.J0 : r.j0 - cl.J0 + r.ny] = p[m]
+            wb = cl.convolve(box)
+            for m in cl.members:
+                r = regions[m]
+                w[m] = wb[r.i0 - cl.I0 : r.i0 - cl.I0 + r.nx, r.j0 - cl.J0 : r.j0 - cl.J0 + r.ny].copy()
+        if self.far_pairs:
+            self._far_apply(p, w)
+        return w
+
+    def dense(self) -> np.ndarray:
+        """The assembled matrix over all candidate cells (regions in order, each raveled C-order).
+
+        Exact coupling for every pair (one cluster); for small reference problems only.
+        """
+        regions = self.plan.regions
+        I0 = min(r.i0 for r in regions)
+        J0 = min(r.j0 for r in regions)
+        Bx = max(r.i0 + r.nx for r in regions) - I0
+        By = max(r.j0 + r.ny for r in regions) - J0
+        table = influence_table(self.material, self.velocity, self.h, Bx - 1, By - 1)
+        ii = np.concatenate([np.repeat(r.i0 + np.arange(r.nx), r.ny) for r in regions])
+        jj = np.concatenate([np.tile(r.j0 + np.arange(r.ny), r.nx) for r in regions])
+        return table[ii[:, None] - ii[None, :] + Bx - 1, jj[:, None] - jj[None, :] + By - 1]
+
+
+class ActiveSetOperator:
+    """``A_SS`` restricted to the active cells ``S`` (one boolean mask per region), matrix-free.
+
+    Vectors are the active cells of the regions in order, each region in C order. Within a cluster the
+    product is an FFT convolution on the bounding box of the cluster's active cells only, so a contact
+    much smaller than its candidate region costs accordingly. :meth:`precondition` applies the circulant
+    inverse of the same convolution (far-field coupling is left out of the preconditioner).
+    """
+
+    def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
+        self.op = op
+        self.masks = masks
+        regions = op.plan.regions
+        counts = [int(m.sum()) for m in masks]
+        self.offsets = np.concatenate([[0], np.cumsum(counts)])
+        self.n = int(self.offsets[-1])
+        self._parts = []
+        for cl in op.clusters:
+            gi, ii, jj = [], [], []
+            for m in cl.members:
+                r = regions[m]
+                ai, aj = np.nonzero(masks[m])
+                gi.append(self.offsets[m] + np.arange(len(ai)))
+                ii.append(ai + r.i0 - cl.I0)
+                jj.append(aj + r.j0 - cl.J0)
+            gi_, ii_, jj_ = np.concatenate(gi), np.concatenate(ii), np.concatenate(jj)
+            if len(gi_) == 0:
+                continue
+            i_lo, j_lo = ii_.min(), jj_.min()
+            shape = (int(ii_.max() - i_lo + 1), int(jj_.max() - j_lo + 1))
+            self._parts.append((cl, gi_, ii_ - i_lo, jj_ - j_lo, shape))
+
+    def _scatter_regions(self, x: np.ndarray) -> list[np.ndarray]:
+        out = []
+        for m, mask in enumerate(self.masks):
+            a = np.zeros(mask.shape)
+            a[mask] = x[self.offsets[m] : self.offsets[m + 1]]
+            out.append(a)
+        return out
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        """``A_SS x`` (length per unit pressure times x)."""
+        y = np.empty(self.n)
+        for cl, gi, si, sj, shape in self._parts:
+            sub = np.zeros(shape)
+            sub[si, sj] = x[gi]
+            y[gi] = cl.convolve(sub)[si, sj]
+        if self.op.far_pairs:
+            w = [np.zeros(m.shape) for m in self.masks]
+            self.op._far_apply(self._scatter_regions(x), w)
+            y += np.concatenate([w[m][mask] for m, mask in enumerate(self.masks)])
+        return y
+
+    def precondition(self, r: np.ndarray) -> np.ndarray:
+        """Approximate ``A_SS^{-1} r`` by the circulant inverse on each cluster's active box."""
+        z = np.empty(self.n)
+        for cl, gi, si, sj, shape in self._parts:
+            sub = np.zeros(shape)
+            sub[si, sj] = r[gi]
+            z[gi] = cl.deconvolve(sub)[si, sj]
+        return z
