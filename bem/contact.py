@@ -4,17 +4,19 @@ half-space (steady state in the asperities' frame; conventions in :mod:`bem.conv
 Unknowns: the cell pressures ``p >= 0`` of all candidate regions and the common approach ``D``; given:
 the total load ``P``. Conditions: gap ``g = A p + f - D >= 0``, ``p g = 0``, ``h^2 sum p = P``.
 
-Two solvers share one active-set iteration (cells with negative pressure leave the contact set, cells
-that penetrate join it; on each set the linear system ``A_SS p_S - D = -f_S``, ``h^2 sum p_S = P`` is
-solved exactly):
+The dense and fast solvers share one active-set iteration (cells with negative pressure leave the
+contact set, cells that penetrate join it; on each set the linear system ``A_SS p_S - D = -f_S``,
+``h^2 sum p_S = P`` is solved to the tolerance):
 
 * ``method="dense"``: the paper's method, the assembled matrix and an LU factorisation per active set
   (reference; small problems).
-* ``method="fast"``: the same iteration matrix-free: FFT products on the active cells' bounding box,
+* ``method="pk"``: Polonsky & Keer's projected conjugate gradients (symmetric operators only), the
+  standard elastic baseline for benchmarks.
+* ``method="fast"``: the active-set iteration matrix-free: FFT products on the active cells' bounding box,
   GMRES preconditioned by the circulant inverse of the operator (suits the non-symmetric viscoelastic
   operator as well as the symmetric elastic one), warm-started across active sets.
 
-Both end by checking complementarity on the full candidate set; a solve that does not converge raises
+All end by checking complementarity on the full candidate set; a solve that does not converge raises
 :class:`ContactError` with the residual and the iteration count.
 """
 
@@ -39,8 +41,10 @@ MAX_GROWTH = 8
 #: GMRES restart length and iteration cap per linear solve.
 GMRES_RESTART = 60
 GMRES_MAXITER = 40
+#: Iteration cap of the Polonsky-Keer baseline.
+MAX_PK_ITERATIONS = 2000
 #: Relative tolerance of the linear solves while the active set is still changing (inexact Newton).
-LOOSE_RTOL = 1e-4
+LOOSE_RTOL = 1e-2
 
 
 class ContactError(RuntimeError):
@@ -263,6 +267,60 @@ def _active_set_solve(
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
 
 
+def _polonsky_keer(
+    op: ContactOperator,
+    f: list[np.ndarray],
+    load: float,
+    p_init: list[np.ndarray] | None,
+    d_ref: float,
+    tol: float,
+    progress: Callable[[int, float, int], None] | None,
+):
+    """Polonsky & Keer (1999) projected conjugate gradients with load control, for symmetric (elastic)
+    operators: the standard baseline the fast solver is benchmarked against."""
+    h2 = op.h**2
+    if p_init is None:
+        p = [np.where(fi < 0.5 * d_ref, 1.0, 0.0) for fi in f]
+    else:
+        p = [pi.copy() for pi in p_init]
+    scale = load / (h2 * sum(float(pi.sum()) for pi in p))
+    p = [pi * scale for pi in p]
+    t = [np.zeros_like(pi) for pi in p]
+    g_old, delta = 1.0, 0.0
+    for it in range(1, MAX_PK_ITERATIONS + 1):
+        u = op.apply(p)
+        g = [ui + fi for ui, fi in zip(u, f, strict=True)]
+        act = [pi > 0 for pi in p]
+        n_act = sum(int(a.sum()) for a in act)
+        gbar = sum(float(gi[a].sum()) for gi, a in zip(g, act, strict=True)) / n_act
+        g = [gi - gbar for gi in g]
+        G = sum(float((gi[a] ** 2).sum()) for gi, a in zip(g, act, strict=True))
+        t = [np.where(a, gi + delta * (G / g_old) * ti, 0.0) for gi, ti, a in zip(g, t, act, strict=True)]
+        g_old = G
+        r = op.apply(t)
+        rbar = sum(float(ri[a].sum()) for ri, a in zip(r, act, strict=True)) / n_act
+        num = sum(float((gi[a] * ti[a]).sum()) for gi, ti, a in zip(g, t, act, strict=True))
+        den = sum(float(((ri[a] - rbar) * ti[a]).sum()) for ri, ti, a in zip(r, t, act, strict=True))
+        tau = num / den if den != 0 else 0.0
+        p_old = p
+        p = [np.clip(pi - tau * ti, 0.0, None) for pi, ti in zip(p, t, strict=True)]
+        overlap = [(pi == 0) & (gi < 0) for pi, gi in zip(p, g, strict=True)]
+        delta = 0.0 if any(o.any() for o in overlap) else 1.0
+        p = [np.where(o, pi - tau * gi, pi) for pi, gi, o in zip(p, g, overlap, strict=True)]
+        scale = load / (h2 * sum(float(pi.sum()) for pi in p))
+        p = [pi * scale for pi in p]
+        change = h2 * sum(float(np.abs(pi - qi).sum()) for pi, qi in zip(p, p_old, strict=True)) / load
+        if progress is not None:
+            progress(it, change, n_act)
+        if change < tol:
+            D = float(gbar)
+            w = op.apply(p)
+            gap = [wi + fi - D for wi, fi in zip(w, f, strict=True)]
+            masks = [pi > 0 for pi in p]
+            return p, D, it, 2 * it, _residual(p, gap, masks, D, load, h2)
+    raise ContactError("Polonsky-Keer iteration did not converge", change, MAX_PK_ITERATIONS)
+
+
 def _residual(p, g, masks, D, load, h2) -> float:
     """Complementarity residual, dimensionless: active-set gap / D, penetration / D, tension / p_mean,
     force imbalance / P."""
@@ -342,8 +400,10 @@ def solve_contact(
     and of the final complementarity check; ``long_range``: use the far-pair approximation
     (:mod:`bem.operators`). ``progress(iteration, residual, active_cells)`` is called per iteration.
     """
-    if method not in ("fast", "dense"):
-        raise ValueError(f"method = {method!r}: allowed 'fast' or 'dense'")
+    if method not in ("fast", "dense", "pk"):
+        raise ValueError(f"method = {method!r}: allowed 'fast', 'dense' or 'pk' (elastic only)")
+    if method == "pk" and not (material.is_elastic or velocity == 0.0):
+        raise ValueError("method = 'pk' (Polonsky-Keer CG) needs a symmetric operator: elastic or velocity 0")
     if not (velocity >= 0 and not np.isnan(velocity)):
         raise ValueError(f"velocity = {velocity!r}: must be >= 0")
     if not (0 < tol < 1e-2):
@@ -356,9 +416,12 @@ def solve_contact(
     its = lin = 0
     for _growth in range(MAX_GROWTH + 1):
         op = ContactOperator(material, velocity, plan, long_range=long_range)
-        system = _DenseSystem(op) if method == "dense" else _FastSystem(op)
         f = [r.height(plan.h, radius) for r in plan.regions]
-        p, D, it, li, resid = _active_set_solve(op, system, f, load, p_init, d_ref, tol, progress)
+        if method == "pk":
+            p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, d_ref, tol, progress)
+        else:
+            system = _DenseSystem(op) if method == "dense" else _FastSystem(op)
+            p, D, it, li, resid = _active_set_solve(op, system, f, load, p_init, d_ref, tol, progress)
         its += it
         lin += li
         new_regions, grew = [], False

@@ -139,7 +139,8 @@ class ContactOperator:
             (a, b) for a in range(n) for b in range(n) if self.cluster_of[a] != self.cluster_of[b]
         ]
         self._far: dict[int, FarField] = {}
-        self._far_kernel: dict[tuple[int, int], np.ndarray] = {}
+        self._far_slot: dict[int, tuple[int, int]] = {}
+        self._far_matrix = np.zeros((0, 0))
         if self.far_pairs:
             self._build_far_field()
 
@@ -193,31 +194,61 @@ class ContactOperator:
         return clusters
 
     def _build_far_field(self) -> None:
+        """Chebyshev data per region and one block matrix of node-to-node kernels for all far pairs.
+
+        A block depends only on the two region shapes and their lattice shift, so repeated geometries
+        (a regular row) share blocks; all distinct blocks are evaluated in one vectorised call.
+        """
         h = self.h
-        for a in {p for pair in self.far_pairs for p in pair}:
-            r = self.plan.regions[a]
+        regions = self.plan.regions
+        far_regions = sorted({p for pair in self.far_pairs for p in pair})
+        for a in far_regions:
+            r = regions[a]
             x, y = r.x(h), r.y(h)
             nx_, ny_ = min(CHEB_NODES, r.nx), min(CHEB_NODES, r.ny)
             xn = _cheb_nodes(x[0], x[-1], nx_) if nx_ < r.nx else x.copy()
             yn = _cheb_nodes(y[0], y[-1], ny_) if ny_ < r.ny else y.copy()
             self._far[a] = FarField(xn, yn, _lagrange(xn, x), _lagrange(yn, y))
+        sizes = [len(self._far[a].xn) * len(self._far[a].yn) for a in far_regions]
+        start = dict(zip(far_regions, np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int), strict=True))
+        self._far_slot = {a: (start[a], start[a] + n) for a, n in zip(far_regions, sizes, strict=True)}
+        keys: dict[tuple[int, ...], tuple[int, int]] = {}
         for a, b in self.far_pairs:
+            ra, rb = regions[a], regions[b]
+            keys.setdefault((ra.nx, ra.ny, rb.nx, rb.ny, ra.i0 - rb.i0, ra.j0 - rb.j0), (a, b))
+        xs, ys, shapes = [], [], []
+        for a, b in keys.values():
             fa, fb = self._far[a], self._far[b]
             X = fa.xn[:, None, None, None] - fb.xn[None, None, :, None]
             Y = fa.yn[None, :, None, None] - fb.yn[None, None, None, :]
             X, Y = np.broadcast_arrays(X, Y)
-            self._far_kernel[(a, b)] = influence_at(self.material, self.velocity, h, X, Y)
-
-    # -- application ---------------------------------------------------------------------------
-    def _far_apply(self, p: list[np.ndarray], w: list[np.ndarray]) -> None:
-        moments = {b: self._far[b].Lx.T @ p[b] @ self._far[b].Ly for b in {b for _, b in self.far_pairs}}
-        acc: dict[int, np.ndarray] = {}
+            shapes.append(X.shape)
+            xs.append(X.ravel())
+            ys.append(Y.ravel())
+        values = influence_at(self.material, self.velocity, h, np.concatenate(xs), np.concatenate(ys))
+        blocks, k = {}, 0
+        for key, shape in zip(keys, shapes, strict=True):
+            n = int(np.prod(shape))
+            blocks[key] = values[k : k + n].reshape(shape[0] * shape[1], shape[2] * shape[3])
+            k += n
+        total = int(sum(sizes))
+        self._far_matrix = np.zeros((total, total))
         for a, b in self.far_pairs:
-            wa = np.einsum("klmn,mn->kl", self._far_kernel[(a, b)], moments[b])
-            acc[a] = acc.get(a, 0.0) + wa
-        for a, wn in acc.items():
+            ra, rb = regions[a], regions[b]
+            blk = blocks[(ra.nx, ra.ny, rb.nx, rb.ny, ra.i0 - rb.i0, ra.j0 - rb.j0)]
+            (a0, a1), (b0, b1) = self._far_slot[a], self._far_slot[b]
+            self._far_matrix[a0:a1, b0:b1] = blk
+
+    def _far_apply(self, p: list[np.ndarray], w: list[np.ndarray]) -> None:
+        """Add the far-pair displacements to ``w`` (interpolate, couple node to node, interpolate back)."""
+        moments = np.empty(self._far_matrix.shape[0])
+        for a, (a0, a1) in self._far_slot.items():
             fa = self._far[a]
-            w[a] += fa.Lx @ wn @ fa.Ly.T
+            moments[a0:a1] = (fa.Lx.T @ p[a] @ fa.Ly).ravel()
+        nodal = self._far_matrix @ moments
+        for a, (a0, a1) in self._far_slot.items():
+            fa = self._far[a]
+            w[a] += fa.Lx @ nodal[a0:a1].reshape(len(fa.xn), len(fa.yn)) @ fa.Ly.T
 
     def apply(self, p: list[np.ndarray]) -> list[np.ndarray]:
         """Displacements ``w`` (length) of all regions from their pressures ``p`` (list of (nx, ny))."""

@@ -1,0 +1,158 @@
+"""Contact-solver benchmark: run time against error (issue 2's performance table).
+
+Usage: ``python benchmarks/bench_contact.py [--quick] [--out FILE.md]``. Prints Markdown tables:
+
+1. Elastic Hertz, one sphere, square region of side 6a with N x N cells: the fast solver and the
+   Polonsky-Keer CG baseline (``method="pk"``) on the same grid in the same run, pressure L2 error vs Hertz.
+2. Viscoelastic (c = 5, one term, De = 1) on the same grids: cold (kernel build + solve) and warm (cached
+   kernel) against the elastic fast time of the same run.
+3. The paper's Fig. 2 scene (three asperities): cold and warm, memory.
+4. Cost against the number of asperities n (fixed resolution, spacing 8 a: the long-range regime).
+
+Timings are wall-clock medians of repeated runs on this (shared, noisy) machine; compare ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+from bem import influence
+from bem.contact import solve_contact
+from bem.hertz import Hertz
+from bem.material import Material
+
+NU = 0.47
+LOAD = 0.04
+ONE = np.array([[0.0, 0.0]])
+
+
+def _time(fn, repeat: int) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times)), out
+
+
+def _l2(sol, hz: Hertz) -> float:
+    p = sol.patches[0]
+    X, Y = np.meshgrid(p.x, p.y, indexing="ij")
+    exact = hz.pressure(np.hypot(X - sol.asperities[0].x, Y))
+    return float(np.sqrt(((p.p - exact) ** 2).sum() / (exact**2).sum()))
+
+
+def hertz_table(grids: list[int], repeat: int) -> list[str]:
+    mat = Material(E=2.0 * (1.0 + NU), nu=NU)
+    hz = Hertz(LOAD, 1.0, mat.E_star)
+    rows = [
+        "| N | cells | solver | time (s) | iterations | pressure L2 error | time / fast |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for n in grids:
+        kw = dict(cells=n / 3.0, half_width=3.0 * hz.a * (1 + 1e-9))
+        solve_contact(mat, 1.0, ONE, LOAD, 0.0, **kw)  # kernel build + JIT outside the timing
+        t_fast, s_fast = _time(lambda kw=kw: solve_contact(mat, 1.0, ONE, LOAD, 0.0, **kw), repeat)
+        t_pk, s_pk = _time(lambda kw=kw: solve_contact(mat, 1.0, ONE, LOAD, 0.0, method="pk", **kw), repeat)
+        nx = s_fast.plan.regions[0].nx
+        for name, t, s in (("fast", t_fast, s_fast), ("pk (Polonsky-Keer)", t_pk, s_pk)):
+            rows.append(
+                f"| {n} | {nx}x{nx} | {name} | {t:.3f} | {s.iterations} ({s.linear_iterations}) | "
+                f"{_l2(s, hz):.3e} | {t / t_fast:.2f} |"
+            )
+    return rows
+
+
+def viscoelastic_table(grids: list[int], repeat: int) -> list[str]:
+    el = Material(E=2.0 * (1.0 + NU), nu=NU)
+    ve = Material.from_c(E=5.0 * 2.0 * (1.0 + NU), nu=NU, c=5.0, lambdas=[1.0])
+    hz = Hertz(LOAD, 1.0, ve.E_star_long)
+    velocity = 1.0 * hz.a / ve.lam[0]  # De = 1
+    rows = [
+        "| N | elastic fast (s) | visco cold (s) | visco warm (s) | cold / elastic | warm / elastic | mu |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for n in grids:
+        kw = dict(cells=n / 3.0, half_width=3.0 * hz.a * (1 + 1e-9))
+        solve_contact(el, 1.0, ONE, LOAD, 0.0, **kw)
+        t_el, _ = _time(lambda kw=kw: solve_contact(el, 1.0, ONE, LOAD, 0.0, **kw), repeat)
+        influence.clear_cache()
+        t = time.perf_counter()
+        solve_contact(ve, 1.0, ONE, LOAD, velocity, **kw)
+        t_cold = time.perf_counter() - t
+        t_warm, s = _time(lambda kw=kw: solve_contact(ve, 1.0, ONE, LOAD, velocity, **kw), repeat)
+        rows.append(
+            f"| {n} | {t_el:.3f} | {t_cold:.3f} | {t_warm:.3f} | {t_cold / t_el:.2f} | {t_warm / t_el:.2f} | "
+            f"{s.friction_coefficient:.4f} |"
+        )
+    return rows
+
+
+def fig2_table(repeat: int) -> list[str]:
+    nu = 0.47
+    terms = Material.from_c(1.0, nu, 5.0, [0.001, 0.005, 0.0002]).terms
+    mat = Material.from_long_term(2.0 * (1.0 + nu), nu, terms)
+    centres = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    influence.clear_cache()
+    tracemalloc.start()
+    t = time.perf_counter()
+    sol = solve_contact(mat, 1.0, centres, 0.12, 1.25, cells=48)
+    t_cold = time.perf_counter() - t
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    t_warm, sol = _time(lambda: solve_contact(mat, 1.0, centres, 0.12, 1.25, cells=48), repeat)
+    loads = ", ".join(f"{a.load:.5f}" for a in sol.asperities)
+    return [
+        "| scene | cells | cold (s) | warm (s) | peak traced memory (MB) | loads | mu |",
+        "|---|---|---|---|---|---|---|",
+        f"| fig2 (3 asperities, c = 5, V' = 1.25) | {sol.plan.cells} | {t_cold:.3f} | {t_warm:.3f} | "
+        f"{peak / 2**20:.1f} | {loads} | {sol.friction_coefficient:.5f} |",
+    ]
+
+
+def asperity_table(counts: list[int], repeat: int) -> list[str]:
+    mat = Material.from_c(E=5.0 * 2.0 * (1.0 + NU), nu=NU, c=5.0, lambdas=[1e-3])
+    a = Hertz(LOAD, 1.0, mat.E_star_long).a
+    rows = ["| n | cells | far pairs | time (s) | time / n (s) |", "|---|---|---|---|---|"]
+    for n in counts:
+        centres = np.column_stack([8.0 * a * (np.arange(n) - (n - 1) / 2), np.zeros(n)])
+        solve_contact(mat, 1.0, centres, n * LOAD, 1.0, cells=24)
+        t, s = _time(lambda c=centres, n=n: solve_contact(mat, 1.0, c, n * LOAD, 1.0, cells=24), repeat)
+        rows.append(f"| {n} | {s.plan.cells} | {s.far_pairs} | {t:.3f} | {t / n:.4f} |")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small grids only")
+    ap.add_argument("--out", help="also write the tables to this Markdown file")
+    args = ap.parse_args(argv)
+    grids = [64, 128] if args.quick else [128, 256, 512]
+    repeat = 1 if args.quick else 3
+    sections = [
+        ("Elastic Hertz, side 6a, N x N cells", hertz_table(grids, repeat)),
+        ("Viscoelastic c = 5, De = 1, same grids", viscoelastic_table(grids, repeat)),
+        ("Paper's Fig. 2 scene, contact stage", fig2_table(repeat)),
+        ("Cost against n asperities (spacing 8a, 24 cells)", asperity_table([1, 3, 10, 30], repeat)),
+    ]
+    text = []
+    for title, rows in sections:
+        text += [f"### {title}", "", *rows, ""]
+    usage = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    text.append(f"Peak resident memory of the benchmark process: {usage:.0f} MB")
+    out = "\n".join(text)
+    print(out)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(out + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
