@@ -17,7 +17,8 @@ contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections import OrderedDict
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
@@ -35,6 +36,9 @@ WAKE_REACH = EXP_TAIL
 CHEB_NODES = 10
 #: FFT worker threads.
 WORKERS = -1
+#: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
+KERNEL_HAT_CACHE = 64
+_KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
 
 
 def _fft_shape(bx: int, by: int) -> tuple[int, int]:
@@ -51,20 +55,28 @@ class Cluster:
     Bx: int
     By: int
     table: np.ndarray
-    _khat: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, repr=False)
 
     def kernel_hat(self, bx: int, by: int) -> np.ndarray:
-        """FFT of the circulant embedding of the kernel for a (bx, by) box acting on itself (cached)."""
-        key = (bx, by)
-        if key not in self._khat:
-            cx, cy = self.Bx - 1, self.By - 1
-            sub = self.table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
-            mx, my = _fft_shape(bx, by)
-            emb = np.zeros((mx, my))
-            emb[: 2 * bx - 1, : 2 * by - 1] = sub
-            emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
-            self._khat[key] = sfft.rfft2(emb, workers=WORKERS)
-        return self._khat[key]
+        """FFT of the circulant embedding of the kernel for a (bx, by) box acting on itself.
+
+        Cached per kernel table (tables are themselves cached by :mod:`bem.influence`), so a warm rerun
+        of the same problem transforms no kernel again."""
+        key = (id(self.table), bx, by)
+        hit = _KERNEL_HAT.get(key)
+        if hit is not None and hit[0] is self.table:
+            _KERNEL_HAT.move_to_end(key)
+            return hit[1]
+        cx, cy = self.Bx - 1, self.By - 1
+        sub = self.table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
+        mx, my = _fft_shape(bx, by)
+        emb = np.zeros((mx, my))
+        emb[: 2 * bx - 1, : 2 * by - 1] = sub
+        emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
+        khat = sfft.rfft2(emb, workers=WORKERS)
+        _KERNEL_HAT[key] = (self.table, khat)
+        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
+            _KERNEL_HAT.popitem(last=False)
+        return khat
 
     def convolve(self, p: np.ndarray) -> np.ndarray:
         """``w = A p`` for a box array ``p`` of any shape (bx, by) <= (Bx, By) acting on itself."""
