@@ -1,0 +1,110 @@
+"""FE indentation against the closed-form Hertz solution (nu = 0.47 and 0.3) on three refined meshes.
+
+The mesh is sized for 0.93 a_Hertz so the contact edge falls between surface vertices (the default sizing
+puts a vertex exactly at a). Tolerances come from the meshes: norms must fall at order >= 1 per halving of
+h0, point values are bounded by the converging norms, locations by the cell size h0.
+"""
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+from fem_check import HertzReference, solve_indentation
+
+E, R, P = 1.0, 1.0, 0.05
+MESHES = (8, 16, 32)
+
+
+@cache
+def run(nu: float, n: int):
+    hz = HertzReference(E, nu, R, P)
+    return hz, solve_indentation(E, nu, R, P, cells_per_radius=n, mesh_radius=0.93 * hz.a)
+
+
+def pressure_error(hz, res, r_max):
+    inside = res.r_nodes <= r_max
+    return float(np.max(np.abs(res.pressure[inside] - hz.pressure(res.r_nodes[inside]))) / hz.p0)
+
+
+def axis_error(hz, res, key):
+    ref = hz.axis_stresses(res.axis_depth)
+    fe = res.axis_stress if key == "von_mises" else res.axis_components[key]
+    return float(np.max(np.abs(fe - ref[key])) / hz.p0)
+
+
+def assert_order(errors, order=1.0):
+    """Each halving of h0 divides the error by at least 2**order."""
+    e = np.asarray(errors)
+    assert np.all(e[1:] <= e[:-1] / 2.0**order), e
+
+
+@pytest.mark.parametrize("nu", [0.47, 0.3])
+def test_norms_converge(nu):
+    runs = [run(nu, n) for n in MESHES]
+    assert_order([abs(res.approach / hz.approach - 1.0) for hz, res in runs])
+    for key in ("rr", "zz", "von_mises"):
+        assert_order([axis_error(hz, res, key) for hz, res in runs])
+    # away from the edge (whose error depends on where a falls between vertices) the pressure converges
+    assert_order([pressure_error(hz, res, 0.8 * hz.a) for hz, res in runs])
+
+
+@pytest.mark.parametrize("nu", [0.47, 0.3])
+def test_point_values_within_converging_norms(nu):
+    for n in MESHES:
+        hz, res = run(nu, n)
+        vm, z_vm = hz.max_von_mises()
+        h0 = res.params["h0"]
+        # |max f - max g| <= sup |f - g| on the sampled axis
+        assert abs(res.max_reduced_stress - vm) / hz.p0 <= axis_error(hz, res, "von_mises")
+        assert abs(res.depth_of_max - z_vm) <= h0
+        # the pressure peak is a nodal value of the multiplier: within the nodal error of the profile
+        assert (
+            abs(res.max_pressure / hz.p0 - 1.0)
+            <= np.max(np.abs(res.pressure - hz.pressure(res.r_nodes))) / hz.p0 + 1e-12
+        )
+        lo, hi = res.contact_radius_bracket
+        assert lo < hz.a < hi and hi - lo <= 1.01 * h0
+        assert abs(res.contact_radius - hz.a) <= 0.25 * h0
+        assert res.force == pytest.approx(P, rel=1e-12)
+        assert res.residual <= 1e-12
+
+
+def test_target_accuracy_on_finest_ci_mesh():
+    """physics.md §5: 0.5452 p0 at 0.5377 a (nu = 0.47), 0.6200 p0 at 0.4809 a (nu = 0.3); <= 1e-3 p0."""
+    for nu, vm_ref, z_ref in ((0.47, 0.5452, 0.5377), (0.3, 0.6200, 0.4809)):
+        hz, res = run(nu, MESHES[-1])
+        assert res.max_reduced_stress / hz.p0 == pytest.approx(vm_ref, abs=1e-3)
+        assert res.depth_of_max / hz.a == pytest.approx(z_ref, abs=res.params["h0"] / hz.a)
+        assert abs(res.max_pressure / hz.p0 - 1.0) <= 1e-3
+
+
+def test_candidate_zone_grows():
+    hz = HertzReference(E, 0.47, R, P)
+    res = solve_indentation(E, 0.47, R, P, cells_per_radius=16, mesh_radius=0.5 * hz.a)
+    assert res.params["candidate_growths"] >= 1
+    lo, hi = res.contact_radius_bracket
+    assert lo <= hz.a <= hi
+    assert res.force == pytest.approx(P, rel=1e-12)
+    ref = run(0.47, 8)[1]  # 0.5 a / 16 is finer than 0.93 a / 8
+    assert abs(res.max_pressure / hz.p0 - 1) <= abs(ref.max_pressure / hz.p0 - 1)
+
+
+def test_exact_sphere_is_deeper_than_paraboloid():
+    hz = HertzReference(E, 0.47, R, P)
+    par, sph = (
+        run(0.47, 16)[1],
+        solve_indentation(E, 0.47, R, P, 16, mesh_radius=0.93 * hz.a, exact_sphere=True),
+    )
+    # f_sphere - f_parab = r^4 / (8 R^3) + ...: the sphere carries the load on a smaller, higher-pressure area
+    assert sph.max_pressure > par.max_pressure and sph.contact_radius < par.contact_radius
+    assert sph.max_pressure / par.max_pressure - 1 < (hz.a / R) ** 2
+
+
+def test_bad_input_is_rejected():
+    with pytest.raises(ValueError, match="nu"):
+        solve_indentation(E, 0.6, R, P)
+    with pytest.raises(ValueError, match="load"):
+        solve_indentation(E, 0.3, R, -1.0)
+    with pytest.raises(ValueError, match="exact_sphere"):
+        solve_indentation(E, 0.3, R, 10.0, cells_per_radius=4, exact_sphere=True)

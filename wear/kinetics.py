@@ -1,0 +1,349 @@
+"""Event-driven fatigue-wear kinetics on a material depth grid (physics.md §6).
+
+Input: the reduced-stress profile ``sigma_tilde(zeta)`` below the *current* surface (:mod:`wear.profile`)
+and :class:`WearParameters`. Time is the friction path ``S' = g N dt L'``; per unit of path a material
+point at depth ``zeta = z - h`` below the current surface ``h`` gains ``dQ/dS' = sigma_tilde(zeta)^m / L'``
+(:func:`wear.damage.damage_per_path`) while it is inside the damage window ``0 <= zeta <= W``, and nothing
+deeper. ``z`` is the material coordinate (depth below the original surface, length).
+
+Scheme
+------
+Material nodes ``z_n = n dz`` (uniform: the surface sweeps through the material, so every depth it passes
+needs the same resolution). ``dz = l / resolution`` with ``l`` the half-decay depth of the profile (the
+depth below its maximum where ``sigma_tilde`` has fallen to half), shrunk so that the depth of the maximum
+is a node. Nodes are created on demand, so the material below the active zone costs nothing.
+
+* *Incubation* (intact original surface, ``h = 0``): the rates are constant, so the first failure is the
+  node with the smallest ``(1 - Q)/rate``, reached exactly. With the node at the maximum this gives
+  ``S'* = L' (1 - Q0) / max sigma_tilde^m``, the first layer as thick as the depth of the maximum, and the
+  damage left below it ``Q*(z) = Q0 + S'* sigma_tilde(z)^m / L'`` with no discretisation error.
+* *After the first failure* the surface node has failed and a *front* is eating the cell below it,
+  ``[z_j, z_{j+1}]``. While it does, the surface is taken at the cell midpoint ``h = z_j + dz/2`` and a
+  node's window weight is the fraction of that cell's travel during which the node is inside ``W``;
+  the rates are again constant, and the next failure is again found exactly. If the failing node is
+  ``j + 1``, the front has crossed one cell: a *surface-wear* step (``h`` recedes by ``dz``). If a
+  deeper node fails first, everything above it comes off: a *delamination*. Several nodes reaching
+  ``Q = 1`` together count as one failure at the deepest of them.
+* The only error is the cell-by-cell representation of the moving surface: for steady surface wear the
+  scheme is the midpoint rule of ``int_0^W sigma_tilde^m dzeta``, so the late-time rate converges to the
+  window integral at second order in ``dz``; event paths and depths carry ``O(dz)`` errors.
+* Which nodes can fail next: beyond the depth ``zeta_mono`` where the profile stops rising (and beyond
+  ``W``) both the damage and the rate are non-increasing with depth, so a deeper node never fails first.
+  Only ``zeta <= min(zeta_mono, W + dz)`` plus one node are examined; a node entering that zone gets its
+  damage from the exact history sum ``Q0 + sum_k dS'_k rate(z - h_k)`` (so ``W = inf`` is exact too, at a
+  cost that grows with the square of the number of nodes crossed).
+
+Outputs (:class:`WearResult`): the wear curve ``h(S')`` through the failure points (a delamination appears
+as two points at the same path; between surface-wear steps ``h`` is linear; the curve ends at
+``params.path`` with the last surface depth); the events; the late-time rate ``dh/dS'``, the secant of
+the wear curve over the last quarter of the path; and the window estimate of :func:`wear.damage.window_rate`.
+Events are dictionaries with keys ``kind``, ``path``, ``depth``, ``path_end``, ``depth_end``, ``thickness``:
+
+* ``"delamination"``: at path ``path`` the point at material depth ``depth`` failed and the layer of
+  ``thickness`` above it (from the previous surface) came off; ``path_end = path``, ``depth_end = depth``.
+* ``"surface"``: one maximal run of consecutive surface-wear steps: the front left depth ``depth`` at path
+  ``path`` (the preceding delamination, or the first failure when the maximum is at the surface) and
+  completed its last cell at ``(path_end, depth_end)``; ``thickness = depth_end - depth``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from numbers import Integral
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from wear.damage import check_parameter, damage_per_path, window_rate
+from wear.profile import DepthProfile
+
+#: Fraction of the path, at its end, over which the late-time rate ``dh/dS'`` is measured.
+LATE_FRACTION = 0.25
+#: Largest material grid (nodes) the kinetics will allocate before giving up.
+MAX_NODES = 1 << 22
+#: Nodes within this damage of 1 when a failure occurs fail with it (simultaneous failure).
+FAILURE_TOLERANCE = 1e-12
+
+_SURFACE, _DELAMINATION = 0, 1
+
+
+@dataclass(frozen=True)
+class WearParameters:
+    """Parameters of the damage law and the kinetics run.
+
+    g: damage-rate constant (1/time), > 0. m: damage-rate exponent, > 0. cycle_time: ``dt`` (time), > 0.
+    window: damage window ``W`` below the current surface (length of the profile's depths), > 0, ``inf``
+    for an unbounded window. initial_damage: ``Q0`` of the fresh material, in [0, 1). path: end of the
+    run in ``S' = g N dt L'``, > 0. spacing_ratio: ``L'`` = asperity spacing / radius, > 0.
+    resolution: material-grid cells per half-decay depth of the profile (see module docstring), >= 2.
+    """
+
+    g: float = 1.0
+    m: float = 0.3
+    cycle_time: float = 1.0
+    window: float = 2.0
+    initial_damage: float = 0.0
+    path: float = 10.0
+    spacing_ratio: float = 1.0
+    resolution: int = 40
+
+    def __post_init__(self) -> None:
+        for name in ("g", "m", "cycle_time", "path", "spacing_ratio"):
+            value = getattr(self, name)
+            ok = isinstance(value, int | float) and math.isfinite(value) and value > 0.0
+            check_parameter(name, value, ok, "a finite number > 0")
+        w = self.window
+        check_parameter("window", w, isinstance(w, int | float) and w > 0.0, "> 0 (inf for unbounded)")
+        q0 = self.initial_damage
+        check_parameter("initial_damage", q0, isinstance(q0, int | float) and 0.0 <= q0 < 1.0, "in [0, 1)")
+        res = self.resolution
+        ok = isinstance(res, Integral) and not isinstance(res, bool) and res >= 2
+        check_parameter("resolution", res, ok, "an integer >= 2")
+
+
+@dataclass
+class WearResult:
+    """Wear kinetics of one profile: curve, events and summary figures (lengths in the profile's units).
+
+    path, wear: the wear curve ``h(S')`` (see module docstring). events: list of event dictionaries.
+    incubation_path: ``S'`` of the first failure (NaN if none before ``params.path``).
+    first_layer_thickness: thickness of the first delaminated layer (0 if wear starts at the surface,
+    NaN if nothing failed). steady_rate: late-time ``dh/dS'`` (NaN if fewer than two failures in the last
+    quarter of the path). steady_rate_estimate: window integral ``dh/dS'`` (inf if it diverges).
+    window: ``W`` used. grid_spacing: material cell ``dz``. residual_depth, residual_damage: material
+    depths and damage of the examined nodes below the surface right after the first failure (``Q*``).
+    """
+
+    path: np.ndarray
+    wear: np.ndarray
+    events: list[dict]
+    incubation_path: float
+    first_layer_thickness: float
+    steady_rate: float
+    steady_rate_estimate: float
+    window: float
+    grid_spacing: float = math.nan
+    residual_depth: np.ndarray = field(default_factory=lambda: np.empty(0))
+    residual_damage: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    def to_summary(self) -> dict:
+        """The ``wear`` block of ``summary.json``; non-finite numbers become ``None`` (``window: None`` is
+        the unbounded window, ``steady_rate_estimate: None`` a divergent integral or none computed)."""
+
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "incubation_path": num(self.incubation_path),
+            "first_layer_thickness": num(self.first_layer_thickness),
+            "steady_rate": num(self.steady_rate),
+            "steady_rate_estimate": num(self.steady_rate_estimate),
+            "events": [dict(e) for e in self.events],
+            "window": num(self.window),
+        }
+
+
+# ---------------------------------------------------------------------------------------------------
+# the event-driven scheme
+# ---------------------------------------------------------------------------------------------------
+class _Run:
+    """State, buffers and rate tables of one kinetics run (the scheme of the module docstring).
+
+    ``q[n]``: damage of material node ``n`` (created on demand); ``t_front[j]``: path spent with the front
+    in cell ``j``; ``t_inc``: path spent before the first failure; ``rate_inc[n]`` / ``rate_front[k]``:
+    ``dQ/dS'`` of node ``n`` before the first failure / of the node ``k`` cells below a front.
+    """
+
+    def __init__(self, profile: DepthProfile, params: WearParameters) -> None:
+        self.profile, self.params = profile, params
+        window = float(params.window)
+        z_peak, _ = profile.peak(window)
+        dz = profile.half_decay_depth / params.resolution
+        if z_peak > 0.0:
+            dz = z_peak / max(1, round(z_peak / dz))
+        self.dz = dz
+        zeta_active = min(profile.monotone_depth, window + dz)
+        self.k_active = int(math.floor(zeta_active / dz + 0.5)) + 2
+        self.k_window = int(math.floor(window / dz + 0.5)) + 1 if math.isfinite(window) else MAX_NODES
+        self.estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
+                                    params.initial_damage, window, params.spacing_ratio)
+        expected = self.estimate * params.path if math.isfinite(self.estimate) else 0.0
+        nodes = int(min(MAX_NODES, 1.25 * expected / dz + 4 * self.k_active + 64))
+        self.q = np.zeros(nodes)
+        self.t_front = np.zeros(nodes)
+        self._tables(nodes)
+        self.n_created, self.j, self.front = 0, 0, False
+        self.s, self.t_inc = 0.0, 0.0
+        self.ev_path: list[float] = []
+        self.ev_node: list[int] = []
+        self.ev_kind: list[int] = []
+
+    def _tables(self, nodes: int) -> None:
+        p, w, dz = self.params, float(self.params.window), self.dz
+        z = dz * np.arange(nodes)
+        self.rate_inc = damage_per_path(self.profile(z), p.m, p.spacing_ratio) * (z <= w)
+        zeta = dz * np.maximum(np.arange(nodes) - 0.5, 0.0)  # node k cells below a front in [z_j, z_j + dz]
+        inside = np.clip((w - zeta) / dz + 0.5, 0.0, 1.0) if math.isfinite(w) else np.ones(nodes)
+        self.rate_front = damage_per_path(self.profile(zeta), p.m, p.spacing_ratio) * inside
+        self.rate_front[0] = 0.0  # the failed surface node itself
+        self.rate_front_reversed = self.rate_front[::-1].copy()
+        with np.errstate(divide="ignore"):
+            self.inv_front = 1.0 / self.rate_front[1 : self.k_active + 1]
+
+    def _grow(self) -> None:
+        old = self.q.size
+        if old >= MAX_NODES:
+            raise RuntimeError(
+                f"wear kinetics needs more than {MAX_NODES} material nodes (dz = {self.dz:.3g}): "
+                "lower the resolution or the path"
+            )
+        new = min(MAX_NODES, 2 * old)
+        self.q = np.concatenate((self.q, np.zeros(new - old)))
+        self.t_front = np.concatenate((self.t_front, np.zeros(new - old)))
+        self._tables(new)
+
+    def _create(self, upto: int) -> None:
+        """Create nodes ``n_created .. upto`` (all below the surface) with their exact damage from the
+        history so far: ``Q0 + t_inc rate_inc[n] + sum_jj t_front[jj] rate_front[n - jj]``."""
+        n0, count = self.n_created, upto + 1 - self.n_created
+        q = self.params.initial_damage + self.t_inc * self.rate_inc[n0 : upto + 1]
+        first, stop = max(0, n0 - self.k_window), self.j + 1  # rate_front[k > k_window] = 0
+        if self.front and stop > first:
+            last = self.rate_front.size - 1
+            # row r of the window view holds rate_front[upto - r - jj] for jj = first .. stop - 1
+            rows = sliding_window_view(self.rate_front_reversed, stop - first)
+            rows = rows[last - upto + first : last - upto + first + count]
+            q += (rows @ self.t_front[first:stop])[::-1]
+        self.q[n0 : upto + 1] = q
+        self.n_created = upto + 1
+
+    def advance(self, budget: int | None) -> None:
+        """Run until the path end or until ``budget`` more failures (``None``: no limit) have happened.
+
+        Nodes are created a zone-length ahead of need and updated with the examined ones, which costs
+        little and calls :meth:`_create` once per ``k_active`` surface steps.
+        """
+        path_end, tol, k_act = float(self.params.path), FAILURE_TOLERANCE, self.k_active
+        inv_front, rate_front = self.inv_front, self.rate_front
+        done = 0
+        while budget is None or done < budget:
+            j = self.j
+            lo, hi = (j + 1, j + k_act) if self.front else (0, k_act - 1)
+            if hi >= self.n_created:
+                while hi + k_act >= self.q.size:
+                    self._grow()
+                    inv_front, rate_front = self.inv_front, self.rate_front
+                self._create(hi + k_act)
+            q = self.q[lo : self.n_created]
+            if self.front:
+                rates = rate_front[1 : self.n_created - j]
+                times = (1.0 - q[:k_act]) * inv_front
+            else:
+                rates = self.rate_inc[lo : self.n_created]
+                with np.errstate(divide="ignore"):
+                    times = (1.0 - q[:k_act]) / rates[:k_act]
+            k = int(times.argmin())
+            best = float(times[k])
+            if not math.isfinite(best) or self.s + best > path_end:
+                return
+            q += best * rates
+            q[k] = 1.0
+            if self.front:
+                self.t_front[j] += best
+            else:
+                self.t_inc += best
+            self.s += best
+            istar = lo + k
+            if k + 1 < k_act and q[k + 1 : k_act].max() >= 1.0 - tol:  # simultaneous deeper failures
+                istar = lo + k_act - 1 - int(np.argmax(q[k_act - 1 : k : -1] >= 1.0 - tol))
+            delaminated = istar >= j + 2 if self.front else istar > j
+            self.ev_path.append(self.s)
+            self.ev_node.append(istar)
+            self.ev_kind.append(_DELAMINATION if delaminated else _SURFACE)
+            self.j, self.front = istar, True
+            done += 1
+
+    def examined_nodes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Material depths and damage of the nodes below the surface in the examined zone."""
+        lo = self.j + 1 if self.front else self.j
+        idx = np.arange(lo, min(lo + self.k_active, self.n_created))
+        return idx * self.dz, self.q[idx].copy()
+
+
+def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParameters) -> WearResult:
+    """Wear kinetics for the profile ``sigma_tilde(depth)`` (dimensionless; depth in length units below the
+    current surface), to the path ``params.path``. Scheme, extension rules and outputs: module docstring."""
+    profile = DepthProfile(depth, sigma_tilde)
+    run = _Run(profile, params)
+    run.advance(1)
+    residual_depth, residual_damage = run.examined_nodes()
+    run.advance(None)
+    n_ev = len(run.ev_path)
+    s_ev = np.asarray(run.ev_path, dtype=float)
+    h_ev = np.asarray(run.ev_node, dtype=float) * run.dz
+    kind = np.asarray(run.ev_kind, dtype=np.int8)
+    s_fail, h_fail = _failure_points(s_ev, h_ev, kind)
+    path_end = float(params.path)
+    path = np.concatenate(([0.0], s_fail, [path_end]))
+    wear = np.concatenate(([0.0], h_fail, [h_fail[-1] if n_ev else 0.0]))
+    if n_ev:
+        incubation = float(s_ev[0])
+        first_layer = float(h_ev[0]) if kind[0] == _DELAMINATION else 0.0
+    else:
+        incubation = first_layer = math.nan
+    return WearResult(
+        path=path,
+        wear=wear,
+        events=_group_events(s_ev, h_ev, kind),
+        incubation_path=incubation,
+        first_layer_thickness=first_layer,
+        steady_rate=_late_rate(s_fail, h_fail, path_end),
+        steady_rate_estimate=run.estimate,
+        window=float(params.window),
+        grid_spacing=run.dz,
+        residual_depth=residual_depth,
+        residual_damage=residual_damage,
+    )
+
+
+def _failure_points(s_ev: np.ndarray, h_ev: np.ndarray, kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Wear-curve points of the failures: one per surface-wear step (the depth reached), two per
+    delamination (the surface before and after the jump, at the same path)."""
+    delam = kind == _DELAMINATION
+    reps = np.where(delam, 2, 1)
+    s_pts, h_pts = np.repeat(s_ev, reps), np.repeat(h_ev, reps)
+    before = np.concatenate(([0.0], h_ev[:-1]))
+    h_pts[(np.cumsum(reps) - reps)[delam]] = before[delam]
+    return s_pts, h_pts
+
+
+def _late_rate(s_pts: np.ndarray, h_pts: np.ndarray, path_end: float) -> float:
+    """Secant ``dh/dS'`` over the failure points in the last ``LATE_FRACTION`` of the path (NaN if < 2)."""
+    late = s_pts >= (1.0 - LATE_FRACTION) * path_end
+    if np.count_nonzero(late) < 2:
+        return math.nan
+    s, h = s_pts[late], h_pts[late]
+    return float((h[-1] - h[0]) / (s[-1] - s[0])) if s[-1] > s[0] else math.nan
+
+
+def _group_events(s_ev: np.ndarray, h_ev: np.ndarray, kind: np.ndarray) -> list[dict]:
+    """Event dictionaries (module docstring): delaminations one by one, surface-wear steps in runs."""
+    events: list[dict] = []
+    run: dict | None = None
+    start: tuple[float, float] | None = None  # where the front started: the last delamination
+    h_prev = 0.0
+    for s, h, k in zip(s_ev.tolist(), h_ev.tolist(), kind.tolist(), strict=True):
+        if k == _DELAMINATION:
+            run = None
+            events.append({"kind": "delamination", "path": s, "depth": h, "path_end": s, "depth_end": h,
+                           "thickness": h - h_prev})
+            start = (s, h)
+        else:
+            if run is None:
+                s0, h0 = start if start is not None else (s, h_prev)
+                run = {"kind": "surface", "path": s0, "depth": h0}
+                events.append(run)
+            run.update(path_end=s, depth_end=h, thickness=h - run["depth"])
+        h_prev = h
+    return events
