@@ -155,9 +155,10 @@ class _FastSystem:
     """Matrix-free: GMRES on the bordered system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``,
     preconditioned by the circulant inverse of ``A_SS`` (a rank-two change for the border)."""
 
-    def __init__(self, op: ContactOperator) -> None:
+    def __init__(self, op: ContactOperator, tight: float) -> None:
         self.op = op
         self.h2 = op.h**2
+        self.tight = tight
 
     def solve(self, masks, f_act, p0, d0, rtol, load):
         aso = ActiveSetOperator(self.op, masks)
@@ -180,6 +181,11 @@ class _FastSystem:
         M = spla.LinearOperator((n + 1, n + 1), matvec=precond, dtype=float)
         rhs = np.concatenate([-f_act, [load / (self.h2 * n)]])
         z0 = np.concatenate([p0, [d0 / alpha]])
+        if rtol > self.tight:
+            # Inexact step: reduce the warm start's (preconditioned) residual by rtol, so that a changed
+            # active set always gets a new solution, never the stale one.
+            r0 = np.linalg.norm(precond(rhs - matvec(z0)))
+            rtol = max(self.tight, rtol * r0 / np.linalg.norm(precond(rhs)))
         z, info = spla.gmres(
             A, rhs, x0=z0, rtol=rtol, atol=0.0, restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
             M=M, callback=cb, callback_type="pr_norm",
@@ -420,7 +426,7 @@ def solve_contact(
         if method == "pk":
             p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, d_ref, tol, progress)
         else:
-            system = _DenseSystem(op) if method == "dense" else _FastSystem(op)
+            system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
             p, D, it, li, resid = _active_set_solve(op, system, f, load, p_init, d_ref, tol, progress)
         its += it
         lin += li

@@ -26,6 +26,7 @@ import scipy.fft as sfft
 from bem.conventions import EXP_TAIL
 from bem.influence import influence_at, influence_table
 from bem.material import Material
+from bem.precondition import CreepFilter
 from bem.regions import Plan, Region
 
 #: Far pairs: centre distance >= FAR_RATIO * (half-diagonal_a + half-diagonal_b).
@@ -45,6 +46,28 @@ def _fft_shape(bx: int, by: int) -> tuple[int, int]:
     return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
 
 
+def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
+    """FFT of the circulant embedding of a kernel ``table`` (offsets centred) for a (bx, by) box acting on
+    itself. Cached per table (tables are themselves cached by :mod:`bem.influence`), so a warm rerun of
+    the same problem transforms no kernel again."""
+    key = (id(table), bx, by)
+    hit = _KERNEL_HAT.get(key)
+    if hit is not None and hit[0] is table:
+        _KERNEL_HAT.move_to_end(key)
+        return hit[1]
+    cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
+    sub = table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
+    mx, my = _fft_shape(bx, by)
+    emb = np.zeros((mx, my))
+    emb[: 2 * bx - 1, : 2 * by - 1] = sub
+    emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
+    khat = sfft.rfft2(emb, workers=WORKERS)
+    _KERNEL_HAT[key] = (table, khat)
+    while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
+        _KERNEL_HAT.popitem(last=False)
+    return khat
+
+
 @dataclass
 class Cluster:
     """Regions coupled exactly, embedded in their lattice bounding box ``[I0, I0+Bx) x [J0, J0+By)``."""
@@ -55,41 +78,21 @@ class Cluster:
     Bx: int
     By: int
     table: np.ndarray
-
-    def kernel_hat(self, bx: int, by: int) -> np.ndarray:
-        """FFT of the circulant embedding of the kernel for a (bx, by) box acting on itself.
-
-        Cached per kernel table (tables are themselves cached by :mod:`bem.influence`), so a warm rerun
-        of the same problem transforms no kernel again."""
-        key = (id(self.table), bx, by)
-        hit = _KERNEL_HAT.get(key)
-        if hit is not None and hit[0] is self.table:
-            _KERNEL_HAT.move_to_end(key)
-            return hit[1]
-        cx, cy = self.Bx - 1, self.By - 1
-        sub = self.table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
-        mx, my = _fft_shape(bx, by)
-        emb = np.zeros((mx, my))
-        emb[: 2 * bx - 1, : 2 * by - 1] = sub
-        emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
-        khat = sfft.rfft2(emb, workers=WORKERS)
-        _KERNEL_HAT[key] = (self.table, khat)
-        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
-            _KERNEL_HAT.popitem(last=False)
-        return khat
+    prec_table: np.ndarray
 
     def convolve(self, p: np.ndarray) -> np.ndarray:
         """``w = A p`` for a box array ``p`` of any shape (bx, by) <= (Bx, By) acting on itself."""
         bx, by = p.shape
-        khat = self.kernel_hat(bx, by)
+        khat = _kernel_hat(self.table, bx, by)
         mx, my = _fft_shape(bx, by)
         w = sfft.irfft2(sfft.rfft2(p, s=(mx, my), workers=WORKERS) * khat, s=(mx, my), workers=WORKERS)
         return w[:bx, :by]
 
     def deconvolve(self, r: np.ndarray) -> np.ndarray:
-        """Circulant inverse of :meth:`convolve` on the same box: the FFT preconditioner."""
+        """Circulant inverse of the preconditioner kernel on the same box (the operator's own kernel, or the
+        instantaneous elastic one when a creep filter completes the preconditioner)."""
         bx, by = r.shape
-        khat = self.kernel_hat(bx, by)
+        khat = _kernel_hat(self.prec_table, bx, by)
         mx, my = _fft_shape(bx, by)
         z = sfft.irfft2(sfft.rfft2(r, s=(mx, my), workers=WORKERS) / khat, s=(mx, my), workers=WORKERS)
         return z[:bx, :by]
@@ -135,6 +138,7 @@ class ContactOperator:
         self.velocity = float(velocity)
         self.plan = plan
         self.h = plan.h
+        self.creep_filter = CreepFilter.inverse_of(material, self.velocity, plan.h)
         regions = plan.regions
         n = len(regions)
         near = np.ones((n, n), dtype=bool)
@@ -202,7 +206,11 @@ class ContactOperator:
             Bx = max(regions[m].i0 + regions[m].nx for m in members) - I0
             By = max(regions[m].j0 + regions[m].ny for m in members) - J0
             table = influence_table(self.material, self.velocity, self.h, Bx - 1, By - 1)
-            clusters.append(Cluster(members, I0, J0, Bx, By, table))
+            prec = table
+            if self.creep_filter is not None:
+                elastic = Material(E=self.material.E, nu=self.material.nu)
+                prec = influence_table(elastic, 0.0, self.h, Bx - 1, By - 1)
+            clusters.append(Cluster(members, I0, J0, Bx, By, table, prec))
         return clusters
 
     def _build_far_field(self) -> None:
@@ -349,10 +357,15 @@ class ActiveSetOperator:
         return y
 
     def precondition(self, r: np.ndarray) -> np.ndarray:
-        """Approximate ``A_SS^{-1} r`` by the circulant inverse on each cluster's active box."""
+        """Approximate ``A_SS^{-1} r`` on each cluster's active box: the circulant inverse of the operator,
+        or, for a viscoelastic operator, the elastic circulant inverse followed by the inverse creep filter
+        (:mod:`bem.precondition`), which does not wrap the wake around the box."""
         z = np.empty(self.n)
         for cl, gi, si, sj, shape in self._parts:
             sub = np.zeros(shape)
             sub[si, sj] = r[gi]
-            z[gi] = cl.deconvolve(sub)[si, sj]
+            q = cl.deconvolve(sub)
+            if self.op.creep_filter is not None:
+                q = self.op.creep_filter.apply(q)
+            z[gi] = q[si, sj]
         return z
