@@ -1,0 +1,7 @@
+"""``python -m wear``: the ``elastowear`` command line."""
+
+import sys
+
+from wear.cli import main
+
+sys.exit(main())

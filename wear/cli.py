@@ -1,0 +1,199 @@
+"""The ``elastowear`` command line (also ``python -m wear``).
+
+Exit status: 0 success, 2 bad input (invalid scene or option, existing output without ``--force``),
+1 numerical failure (solver did not converge, non-finite result). Messages go to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from wear import presets
+from wear.output import NumericalError
+from wear.scene import Scene, SceneError, load_scene
+
+#: Subcommands implemented elsewhere: name -> (module, function, one-line help). Called as ``fn(argv)``.
+DISPATCH: dict[str, tuple[str, str, str]] = {
+    "validate": ("validation.report", "main",
+                 "validation report: BEM vs Hertz vs FEM vs limits (--quick, --stress-test, --out DIR)"),
+    "bench": ("validation.bench", "main", "run time against error tables (--out DIR)"),
+    "sweep": ("wear.sweep", "main",
+              "parameter studies on Dask: sweep SWEEP.toml [--scheduler ADDR] [--out DIR]"),
+}
+
+
+def _err(msg: str) -> None:
+    print(f"elastowear: {msg}", file=sys.stderr)
+
+
+def resolve_scene(source: str | None, overrides: Sequence[str], default: str = presets.DEFAULT
+                  ) -> tuple[Scene, str]:
+    """The scene named on the command line and a short name for it (file stem or preset name).
+
+    ``source``: a TOML file, a built-in preset name, or ``None`` for the preset ``default``.
+    """
+    if source is None:
+        return presets.load(default, overrides), default
+    path = Path(source)
+    if path.exists() or path.suffix == ".toml":
+        return load_scene(path, overrides), path.stem
+    if source in presets.names():
+        return presets.load(source, overrides), source
+    raise SceneError(f"SCENE = {source!r}: no such file and not a preset name; allowed: a TOML file or one "
+                     "of the names `elastowear presets` lists")
+
+
+# -- commands -------------------------------------------------------------------------------------------
+def cmd_run(args: argparse.Namespace) -> int:
+    """``run``: one scene into ``--out``."""
+    from wear.pipeline import run_scene
+
+    scene, name = resolve_scene(args.scene, args.set)
+    out = Path(args.out) if args.out else Path("runs") / name
+    summary = run_scene(scene, out, force=args.force, progress=not args.no_progress)
+    c, s, w = summary["contact"], summary["stress"], summary["wear"]
+    print(f"wrote {out}/ ({', '.join(summary['files'])})")
+    if c is not None:
+        print(f"  contact: approach {c['approach']:.6g}, max pressure {c['max_pressure']:.6g}, "
+              f"friction coefficient {c['friction_coefficient']:.6g}")
+    if s is not None:
+        print(f"  stress: max sigma_p/E_long {s['max_reduced_stress_over_E_long']:.6g} at depth "
+              f"{s['depth_of_max']:.6g}")
+    if w is not None and w.get("incubation_path") is not None:
+        print(f"  wear: incubation path S'* {w['incubation_path']:.6g}")
+    print(f"  total time {summary['timing']['total']:.2f} s")
+    return 0
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    """``presets``: names and titles."""
+    names = presets.names()
+    width = max(len(n) for n in names)
+    for n in names:
+        mark = " (default)" if n == presets.DEFAULT else ""
+        print(f"{n:<{width}}  {presets.title(n)}{mark}")
+    return 0
+
+
+def cmd_show_preset(args: argparse.Namespace) -> int:
+    """``show-preset NAME``: the resolved preset as TOML."""
+    scene = presets.load(args.name)
+    header = (f"elastowear preset {args.name!r} (all defaults filled in; stress.depth/points absent = "
+              f"automatic)\nrun it: elastowear run {args.name}   or save this text and run the file")
+    sys.stdout.write(presets.to_toml(scene, header))
+    return 0
+
+
+def cmd_fem(args: argparse.Namespace) -> int:
+    """``fem``: the scikit-fem reference for a scene's single elastic asperity."""
+    from wear.output import RunDirectory
+
+    scene, name = resolve_scene(args.scene, args.set, default="single")
+    mat = scene.material.build()
+    if scene.asperities.n != 1 or not mat.is_elastic:
+        raise SceneError(f"fem: the scene has {scene.asperities.n} asperities and c_eff = {mat.c_eff:g}; "
+                         "allowed: exactly one elastic asperity (asperities.count = 1, no creep / c = 1)")
+    out = Path(args.out) if args.out else Path("runs") / f"{name}-fem"
+    import fem_check
+
+    kwargs = {} if args.cells_per_radius is None else {"cells_per_radius": args.cells_per_radius}
+    with RunDirectory(out, args.force) as rd:
+        try:
+            result = fem_check.solve_indentation(mat.E, mat.nu, scene.asperities.radius, scene.sliding.load,
+                                                 **kwargs)
+        except fem_check.ContactNotConverged as exc:
+            raise NumericalError(f"FEM contact: {exc}") from exc
+        fem_check.write_outputs(result, rd.path)
+        rd.commit()
+    print(f"wrote {out}/ (max pressure {result.max_pressure:.6g}, contact radius "
+          f"{result.contact_radius:.6g}, approach {result.approach:.6g}, dofs {result.dofs})")
+    return 0
+
+
+def _dispatch(name: str, argv: list[str]) -> int:
+    module, func, _ = DISPATCH[name]
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name == module or module.startswith(f"{exc.name}."):
+            _err(f"{name}: not available in this installation (module {module} not found)")
+            return 1
+        raise
+    rc = getattr(mod, func)(argv)
+    return 0 if rc is None else int(rc)
+
+
+# -- parser ---------------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser (``validate``/``bench``/``sweep`` are listed; their options belong to them)."""
+    p = argparse.ArgumentParser(prog="elastowear", description="Fatigue wear of elastomers in sliding "
+                                "contact: viscoelastic BEM, subsurface stress, damage kinetics.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    def scene_args(sp: argparse.ArgumentParser, what: str) -> None:
+        sp.add_argument("scene", nargs="?", metavar="SCENE",
+                        help=f"scene TOML file or built-in preset name (default: {what})")
+        sp.add_argument("--out", metavar="DIR", help="output directory (default: runs/<scene name>)")
+        sp.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override a scene key; VALUE is a TOML literal (else a string); repeatable")
+        sp.add_argument("--force", action="store_true", help="replace a non-empty output directory")
+
+    run = sub.add_parser("run", help="run one scene (contact, stress, wear, VTK, plots)")
+    scene_args(run, f"the preset {presets.DEFAULT!r}, the paper's Fig. 2 case")
+    run.add_argument("--no-progress", action="store_true", help="no progress bars")
+    run.set_defaults(func=cmd_run)
+
+    sub.add_parser("presets", help="list the built-in scenes").set_defaults(func=cmd_presets)
+    sp = sub.add_parser("show-preset", help="print a built-in scene as TOML")
+    sp.add_argument("name", metavar="NAME")
+    sp.set_defaults(func=cmd_show_preset)
+
+    fem = sub.add_parser("fem", help="scikit-fem reference for a single elastic asperity")
+    scene_args(fem, "the preset 'single'")
+    fem.add_argument("--cells-per-radius", type=int, metavar="N",
+                     help="FE mesh size a_Hertz/N near the contact (default: the FEM's own)")
+    fem.set_defaults(func=cmd_fem)
+
+    for name, (_, _, text) in DISPATCH.items():
+        sub.add_parser(name, help=text, add_help=False)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] in DISPATCH:
+            return _dispatch(argv[0], argv[1:])
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:
+            return 0 if exc.code in (0, None) else 2
+        if args.command is None:
+            parser.print_help(sys.stderr)
+            return 2
+        return args.func(args)
+    except KeyboardInterrupt:
+        _err("interrupted (no output directory was completed)")
+        return 130
+    except BrokenPipeError:
+        # stdout closed early (e.g. `elastowear presets | head`): not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except SceneError as exc:
+        _err(f"bad input:\n{exc}")
+        return 2
+    except NumericalError as exc:
+        _err(f"numerical failure: {exc}")
+        return 1
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        _err(f"numerical failure: {type(exc).__name__}: {exc}")
+        return 1

@@ -1,0 +1,312 @@
+"""``elastowear run``: one scene through contact -> stress profile -> wear, plus VTK files and plots.
+
+Only the stages ``[output] want`` needs are computed (:func:`plan_stages`): ``stress_profile``,
+``stress_xz``, ``vtk`` and ``plots`` need ``contact``; ``wear`` needs ``stress_profile``. Outputs go
+through :class:`wear.output.RunDirectory` (all-or-nothing, ``summary.json`` written last) and every
+number and array is checked finite before it is written (:class:`wear.output.NumericalError`).
+
+Files (in the scene's units):
+
+* ``summary.json``: ``scene`` (resolved; ``stress.depth``/``stress.points`` absent = automatic, the
+  values used are ``stress.depth_range``/``stress.points``),
+  ``derived``, ``contact``, ``stress``, ``stress_xz``, ``wear`` (``null`` when not computed), ``timing``
+  (seconds per stage), ``versions``, ``files``.
+* contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`wear.output.write_pressure`).
+* stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
+  ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
+* wear: ``wear_curve.csv`` (``path`` S', ``wear`` h).
+* stress_xz: the stresses on a uniform grid of the plane y = 0 (:func:`xz_grid`), to ``stress.depth``
+  or, by default, 4 equivalent contact radii deep (written by vtk and plots).
+* vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`wear.vtk`).
+* plots: ``pressure_map.png``, ``stress_xz.png``, ``stress_profile.png``, ``wear_curve.png`` for the
+  stages computed (:mod:`wear.plots`).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import platform
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from wear.output import NumericalError, RunDirectory, check_finite, write_csv, write_json, write_pressure
+from wear.scene import WANT_NAMES, Scene, derived, load_scene
+
+#: Which computed stages each wanted item needs.
+NEEDS: dict[str, tuple[str, ...]] = {
+    "contact": ("contact",),
+    "stress_profile": ("contact", "stress_profile"),
+    "stress_xz": ("contact", "stress_xz"),
+    "wear": ("contact", "stress_profile", "wear"),
+    "vtk": ("contact", "vtk"),
+    "plots": ("contact", "plots"),
+}
+#: Most points of the XZ stress grid along x and along depth.
+XZ_MAX_X = 241
+XZ_DEPTHS = 121
+#: Depth of the XZ plane when ``stress.depth`` is not given, in equivalent contact radii sqrt(A/pi).
+XZ_DEPTH_RADII = 4.0
+#: Margin of the XZ plane beyond the outermost contacts, as a fraction of its depth.
+XZ_MARGIN = 0.5
+#: Depth chunks of the stress evaluations when a progress bar is shown (one call otherwise: chunking
+#: repeats the FFT set-up).
+CHUNKS = 8
+#: Distributions reported under ``versions``.
+PACKAGES = ("elastowear", "numpy", "scipy", "numba", "pydantic", "pyvista", "vtk", "matplotlib", "tqdm",
+            "tomli-w", "scikit-fem", "meshio", "dask", "distributed")
+
+
+def plan_stages(want: list[str]) -> list[str]:
+    """The stages to run for ``want``, in execution order (dependencies included)."""
+    needed = {s for w in want for s in NEEDS[w]}
+    return [s for s in WANT_NAMES if s in needed]
+
+
+def versions() -> dict[str, str | None]:
+    """Python and package versions (``None`` for a package that is not installed)."""
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _bar(progress: bool, desc: str, total: int | None = None) -> tqdm:
+    return tqdm(total=total, desc=desc, file=sys.stderr, leave=False,
+                disable=not (progress and sys.stderr.isatty()))
+
+
+def _chunks(values: np.ndarray, bar: tqdm) -> list[np.ndarray]:
+    """Split ``values`` for progress reporting (a single chunk when the bar is disabled)."""
+    return [values] if bar.disable else np.array_split(values, min(CHUNKS, len(values)))
+
+
+def _contact_radius(contact: Mapping[str, Any]) -> float:
+    """Equivalent radius sqrt(A/pi) of the largest asperity contact (length)."""
+    return float(np.sqrt(max(a["contact_area"] for a in contact["asperities"]) / np.pi))
+
+
+# -- stages ---------------------------------------------------------------------------------------------
+def _stage_contact(scene: Scene, progress: bool) -> tuple[Any, dict[str, Any]]:
+    from bem.contact import ContactError, solve_contact
+
+    asp, sl = scene.asperities, scene.sliding
+    with _bar(progress, "contact (active-set iterations)") as bar:
+        def report(iteration: int, residual: float, active: int) -> None:
+            bar.update(1)
+            bar.set_postfix(residual=f"{residual:.2e}", active=active, refresh=False)
+
+        try:
+            sol = solve_contact(scene.material.build(), asp.radius, asp.centres(), sl.load, sl.velocity,
+                                cells=scene.mesh.cells, method="fast", tol=1e-8, progress=report)
+        except ContactError as exc:
+            raise NumericalError(f"contact solver: {exc}") from exc
+    summary = dict(sol.to_summary())
+    check_finite("contact", summary)
+    for i, p in enumerate(sol.patches):
+        check_finite(f"contact.pressure[{i}]", p.p)
+    return sol, summary
+
+
+def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_long: float,
+                          progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    from bem.stress import default_depths, reduced_stress_profile
+    from bem.stress.derived import DEFAULT_DEPTH_RADII
+
+    a = _contact_radius(contact)
+    depth = scene.stress.depth
+    if depth is None and "wear" in scene.output.want and np.isfinite(scene.wear.window):
+        depth = max(DEFAULT_DEPTH_RADII * a, scene.wear.window)  # the profile covers the damage window
+    depths = np.asarray(default_depths(a, depth=depth, points=scene.stress.points), dtype=float)
+    sig, xm = [], []
+    with _bar(progress, "stress profile (depths)", total=len(depths)) as bar:
+        for chunk in _chunks(depths, bar):
+            prof = reduced_stress_profile(sol.patches, scene.material.nu, chunk)
+            sig.append(np.asarray(prof.sigma_max, dtype=float))
+            xm.append(np.asarray(prof.x_of_max, dtype=float))
+            bar.update(len(chunk))
+    data = {"depth": depths, "sigma_p": np.concatenate(sig), "x_of_max": np.concatenate(xm)}
+    data["sigma_tilde"] = data["sigma_p"] / E_long
+    for k, v in data.items():
+        check_finite(f"stress_profile.{k}", v)
+    k = int(np.argmax(data["sigma_p"]))
+    summary = {
+        "max_reduced_stress": float(data["sigma_p"][k]),
+        "max_reduced_stress_over_E_long": float(data["sigma_tilde"][k]),
+        "depth_of_max": float(depths[k]),
+        "x_of_max": float(data["x_of_max"][k]),
+        "depth_range": [float(depths[0]), float(depths[-1])],
+        "points": int(len(depths)),
+    }
+    return data, summary
+
+
+def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float) -> tuple[np.ndarray, np.ndarray]:
+    """Uniform XZ grid (length): x on lattice cell centres (every k-th, at most ``XZ_MAX_X``) spanning the
+    contacts plus a margin of ``XZ_MARGIN * depth``, and ``XZ_DEPTHS`` depths from 0 to ``depth``
+    (:func:`_xz_depth`)."""
+    h = sol.h
+    lo = min(a["x_min"] for a in contact["asperities"]) - XZ_MARGIN * depth
+    hi = max(a["x_max"] for a in contact["asperities"]) + XZ_MARGIN * depth
+    i_lo, i_hi = int(np.floor(lo / h)), int(np.ceil(hi / h))
+    step = max(1, int(np.ceil((i_hi - i_lo) / (XZ_MAX_X - 1))))
+    x = h * (i_lo + step * np.arange((i_hi - i_lo) // step + 1))
+    return x, np.linspace(0.0, depth, XZ_DEPTHS)
+
+
+def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: float, E_long: float,
+                     progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    from bem.stress import stress_on_xz_plane, von_mises
+
+    x, z = xz_grid(sol, contact, depth)
+    parts = []
+    with _bar(progress, "stress XZ plane (depths)", total=len(z)) as bar:
+        for chunk in _chunks(z, bar):
+            parts.append(np.asarray(stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk), float))
+            bar.update(len(chunk))
+    stress = np.concatenate(parts, axis=1)
+    vm = np.asarray(von_mises(stress), dtype=float)
+    check_finite("stress_xz.stress", stress)
+    check_finite("stress_xz.von_mises", vm)
+    i, k = np.unravel_index(int(np.argmax(vm)), vm.shape)
+    summary = {
+        "max_reduced_stress": float(vm[i, k]),
+        "max_reduced_stress_over_E_long": float(vm[i, k] / E_long),
+        "x_of_max": float(x[i]),
+        "depth_of_max": float(z[k]),
+        "x_range": [float(x[0]), float(x[-1])],
+        "depth_range": [float(z[0]), float(z[-1])],
+        "shape": [len(x), len(z)],
+    }
+    return {"x": x, "z": z, "stress": stress, "von_mises": vm}, summary
+
+
+def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
+    from wear.kinetics import WearParameters, run_kinetics
+
+    w = scene.wear
+    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window,
+                            initial_damage=w.initial_damage, path=w.path,
+                            spacing_ratio=scene.asperities.spacing_ratio())
+    result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
+    check_finite("wear.path", result.path)
+    check_finite("wear.wear", result.wear)
+    summary = dict(result.to_summary())
+    check_finite("wear", summary)
+    return result, summary
+
+
+# -- the run --------------------------------------------------------------------------------------------
+def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool = False,
+              progress: bool = True) -> dict[str, Any]:
+    """Run one scene into ``out_dir`` and return the summary (the content of ``summary.json``).
+
+    ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
+    existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
+    Raises :class:`wear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
+    :class:`wear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
+    ``out_dir`` behind (an existing one is untouched).
+    """
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    t_start = time.perf_counter()
+    stages = plan_stages(scene.output.want)
+    der = derived(scene)
+    check_finite("derived", der)
+    E_long = float(der["E_long"])
+    timing: dict[str, float] = {}
+    summary: dict[str, Any] = {"scene": scene.to_dict(json_safe=True), "derived": der, "contact": None,
+                               "stress": None, "stress_xz": None, "wear": None, "timing": timing,
+                               "versions": versions(), "files": []}
+    files: list[str] = summary["files"]
+
+    with RunDirectory(out_dir, force) as rd:
+        out = rd.path
+        sol = profile = xz = wear_result = None
+
+        def timed(name: str, t0: float) -> None:
+            timing[name] = time.perf_counter() - t0
+
+        if "contact" in stages:
+            t0 = time.perf_counter()
+            sol, summary["contact"] = _stage_contact(scene, progress)
+            files += write_pressure(out, sol.patches, scene.asperities.centres())
+            timed("contact", t0)
+        if "stress_profile" in stages:
+            t0 = time.perf_counter()
+            profile, summary["stress"] = _stage_stress_profile(scene, sol, summary["contact"], E_long,
+                                                               progress)
+            write_csv(out / "stress_profile.csv", {k: profile[k] for k in
+                                                   ("depth", "sigma_tilde", "x_of_max", "sigma_p")})
+            files.append("stress_profile.csv")
+            timed("stress_profile", t0)
+        if "stress_xz" in stages:
+            t0 = time.perf_counter()
+            depth = _xz_depth(scene, summary["contact"])
+            xz, summary["stress_xz"] = _stage_stress_xz(scene, sol, summary["contact"], depth, E_long,
+                                                        progress)
+            timed("stress_xz", t0)
+        if "wear" in stages:
+            t0 = time.perf_counter()
+            wear_result, summary["wear"] = _stage_wear(scene, profile)
+            write_csv(out / "wear_curve.csv", {"path": wear_result.path, "wear": wear_result.wear})
+            files.append("wear_curve.csv")
+            timed("wear", t0)
+        if "vtk" in stages:
+            from wear import vtk
+
+            t0 = time.perf_counter()
+            vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
+            files.append("pressure.vti")
+            if xz is not None:
+                vtk.write_stress_xz_vti(out / "stress_xz.vti", xz["x"], xz["z"], xz["stress"],
+                                        xz["von_mises"])
+                files.append("stress_xz.vti")
+            timed("vtk", t0)
+        if "plots" in stages:
+            from wear import plots
+
+            t0 = time.perf_counter()
+            asp = summary["contact"]["asperities"]
+            plots.pressure_map(out / "pressure_map.png", sol.patches, asp,
+                               title=_title(scene, "contact pressure"))
+            files.append("pressure_map.png")
+            if xz is not None:
+                plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long, asp,
+                                title=_title(scene, "reduced stress, plane y = 0"))
+                files.append("stress_xz.png")
+            if profile is not None:
+                plots.stress_profile(out / "stress_profile.png", profile["depth"], profile["sigma_tilde"],
+                                     title=_title(scene, "reduced-stress profile"))
+                files.append("stress_profile.png")
+            if wear_result is not None:
+                plots.wear_curve(out / "wear_curve.png", wear_result.path, wear_result.wear,
+                                 summary["wear"].get("events", []), scene.wear.window,
+                                 title=_title(scene, "wear curve"))
+                files.append("wear_curve.png")
+            timed("plots", t0)
+        files.append("summary.json")
+        timing["total"] = time.perf_counter() - t_start
+        write_json(out / "summary.json", summary, "summary")
+        rd.commit()
+    return summary
+
+
+def _xz_depth(scene: Scene, contact: Mapping[str, Any]) -> float:
+    """Depth of the XZ plane (length): ``stress.depth`` if given, else ``XZ_DEPTH_RADII`` equivalent contact
+    radii of the largest contact."""
+    if scene.stress.depth is not None:
+        return float(scene.stress.depth)
+    return XZ_DEPTH_RADII * _contact_radius(contact)
+
+
+def _title(scene: Scene, what: str) -> str:
+    return f"{what[0].upper()}{what[1:]} | {scene.title}" if scene.title else f"{what[0].upper()}{what[1:]}"

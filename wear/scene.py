@@ -1,0 +1,483 @@
+"""Scene files: the validated model of ``docs/scene-format.md`` (the user contract).
+
+A scene is one TOML file (or a dict of the same shape). :func:`load_scene` reads it, applies
+``--set section.key=value`` overrides, validates everything *before* any computation and returns a
+:class:`Scene` with every default filled in. Any problem raises :class:`SceneError`, whose message names
+the dotted key (``material.nu``), the value given and what is allowed, one line per problem.
+
+Units are whatever consistent system the scene uses (the presets: asperity radius r = 1, long-term shear
+modulus G_long = 1). Frame and signs: :mod:`bem.conventions`.
+
+Beyond per-key ranges, two whole-scene rules are enforced:
+
+* **Overlap.** Every pair of asperity centres must be at least ``OVERLAP_FACTOR`` (2.2) times ``a_all``
+  apart, where ``a_all`` is the long-term Hertz contact radius for the *whole* load on one asperity (the
+  largest contact any asperity can reach). The contact radius per asperity must also stay below the
+  asperity radius (the paraboloid asperity model needs a < r).
+* **Fit to the mesh.** The contact solver's plan (:func:`bem.regions.plan_regions`: ``mesh.cells`` across
+  the long-term contact diameter per asperity, one square candidate region per asperity) is built
+  before any computation: more than ``CELL_BUDGET`` (4e6) candidate cells is rejected naming
+  ``mesh.cells``; a contact that does not fit between the midlines to its neighbours (with a margin of
+  cells) is rejected naming ``asperities.spacing`` / ``asperities.positions``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+import typing
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import PydanticCustomError
+
+from bem.hertz import Hertz
+from bem.material import CreepTerm, Material
+from bem.regions import MAX_CELLS, REGION_HALF_WIDTH, plan_regions
+
+#: The stage / output names ``[output] want`` accepts.
+WANT_NAMES: tuple[str, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")
+#: Minimum centre distance in units of the long-term Hertz radius for the whole load on one asperity.
+OVERLAP_FACTOR = 2.2
+#: Total candidate cells above which a scene is rejected (naming ``mesh.cells``): the solver's own guard.
+CELL_BUDGET = MAX_CELLS
+
+#: Exclusive key groups per section: giving keys from both sides of a pair is an error.
+EXCLUSIVE: dict[str, list[tuple[tuple[str, ...], tuple[str, ...]]]] = {
+    "material": [(("E",), ("E_long",)), (("creep",), ("c", "lambdas"))],
+    "asperities": [(("positions",), ("count", "spacing"))],
+}
+
+
+class SceneError(ValueError):
+    """Invalid scene or override. The message names the dotted key, the value and what is allowed."""
+
+
+def _scene_error(key: str, value: Any, allowed: str) -> PydanticCustomError:
+    """A validation error that :func:`_format_errors` renders as ``key = value: allowed``."""
+    return PydanticCustomError("scene", "{key} = {value}: {allowed}", {"key": key, "value": value,
+                                                                      "allowed": allowed})
+
+
+class _Section(BaseModel):
+    """Common configuration: unknown keys rejected, no type coercion, no NaN/inf unless a field allows it."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class CreepTermSpec(_Section):
+    """One explicit creep term ``k exp(-t/lambda)``."""
+
+    k: float = Field(ge=0.0, description="k >= 0 (1/time)")
+    lam: float = Field(alias="lambda", gt=0.0, description="lambda > 0 (time)")
+
+
+class MaterialSpec(_Section):
+    """``[material]``: Poisson ratio, one modulus (E or E_long), creep kernel (creep or c/lambdas)."""
+
+    nu: float = Field(0.47, ge=0.0, lt=0.5, description="0 <= nu < 0.5")
+    E: float | None = Field(None, gt=0.0, description="E > 0 (instantaneous Young's modulus)")
+    E_long: float | None = Field(None, gt=0.0, description="E_long > 0 (long-term Young's modulus)")
+    creep: list[CreepTermSpec] | None = Field(None, description="a list of {k, lambda} tables")
+    c: float | None = Field(None, ge=1.0, description="c >= 1 (c = E/E_long; 1 is elastic)")
+    lambdas: list[Annotated[float, Field(gt=0.0)]] | None = Field(
+        None, description="a list of retardation times, each > 0 (time)")
+
+    @model_validator(mode="after")
+    def _exclusive_and_defaults(self) -> MaterialSpec:
+        if self.E is not None and self.E_long is not None:
+            raise _scene_error(
+                "E", f"{self.E!r} and material.E_long = {self.E_long!r}",
+                "give exactly one of material.E (instantaneous) or material.E_long (long-term)")
+        if self.E is None and self.E_long is None:
+            self.E = 1.0
+        shorthand = self.c is not None or self.lambdas is not None
+        if self.creep is not None and shorthand:
+            raise _scene_error("creep", "given together with material.c/lambdas",
+                               "give either material.creep or the shorthand material.c + material.lambdas")
+        if self.lambdas is not None and self.c is None:
+            raise _scene_error("lambdas", self.lambdas, "material.lambdas needs material.c (c >= 1)")
+        if self.c is not None and self.c > 1.0 and not self.lambdas:
+            raise _scene_error("lambdas", self.lambdas, "c > 1 needs at least one retardation time")
+        return self
+
+    def terms(self) -> tuple[CreepTerm, ...]:
+        """The Prony creep terms (k in 1/time, lambda in time); empty for an elastic material."""
+        if self.creep is not None:
+            return tuple(CreepTerm(k=t.k, lam=t.lam) for t in self.creep)
+        if self.c is not None:
+            return Material.from_c(1.0, self.nu, self.c, list(self.lambdas or [])).terms
+        return ()
+
+    def build(self) -> Material:
+        """The :class:`bem.material.Material` of this section (moduli in the scene's stress unit)."""
+        terms = self.terms()
+        if self.E_long is not None:
+            return Material.from_long_term(self.E_long, self.nu, terms)
+        return Material(E=float(self.E), nu=self.nu, terms=terms)
+
+
+class AsperitiesSpec(_Section):
+    """``[asperities]``: identical spheres, a centred row on the x axis or explicit centres."""
+
+    radius: float = Field(1.0, gt=0.0, description="radius > 0 (length)")
+    count: int | None = Field(None, ge=1, description="an integer >= 1")
+    spacing: float | None = Field(None, gt=0.0, description="spacing > 0 (length)")
+    positions: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = Field(
+        None, min_length=1, description="a non-empty list of [x, y] centres (length)")
+
+    @model_validator(mode="after")
+    def _exclusive_and_defaults(self) -> AsperitiesSpec:
+        if self.positions is not None:
+            given = [k for k in ("count", "spacing") if getattr(self, k) is not None]
+            if given:
+                raise _scene_error("positions", "given together with " + ", ".join(
+                    f"asperities.{k}" for k in given),
+                    "give either asperities.positions or asperities.count/spacing")
+        else:
+            if self.count is None:
+                self.count = 3
+            if self.spacing is None:
+                self.spacing = 1.0
+        return self
+
+    @property
+    def n(self) -> int:
+        """Number of asperities."""
+        return len(self.positions) if self.positions is not None else int(self.count)
+
+    def centres(self) -> np.ndarray:
+        """Asperity centres, shape (n, 2) (length); a row is centred on x = 0."""
+        if self.positions is not None:
+            return np.array(self.positions, dtype=float).reshape(-1, 2)
+        n = int(self.count)
+        x = (np.arange(n) - 0.5 * (n - 1)) * float(self.spacing)
+        return np.column_stack([x, np.zeros(n)])
+
+    def spacing_ratio(self) -> float:
+        """L' = L/r for the wear path S' = g N dt L'.
+
+        Row: spacing/radius. Explicit positions: mean x distance between neighbours (sorted by x) over
+        the radius. One asperity: 1 (S' then counts passes of the single asperity, g N dt).
+        """
+        if self.n == 1:
+            return 1.0
+        if self.positions is None:
+            return float(self.spacing) / self.radius
+        x = np.sort(self.centres()[:, 0])
+        span = float(x[-1] - x[0])
+        return span / ((self.n - 1) * self.radius) if span > 0.0 else 1.0
+
+
+class SlidingSpec(_Section):
+    """``[sliding]``: total normal load and sliding speed (asperities move in +x)."""
+
+    load: float = Field(0.12, gt=0.0, description="load > 0 (force, total on the whole system)")
+    velocity: float = Field(1.25, ge=0.0, description="velocity >= 0 (length/time; 0 = fully relaxed limit)")
+
+
+class MeshSpec(_Section):
+    """``[mesh]``: cells across the expected contact diameter of one asperity."""
+
+    cells: int = Field(48, ge=4, le=1024, description="an integer in [4, 1024]")
+
+
+class StressSpec(_Section):
+    """``[stress]``: depth range and resolution of the reduced-stress profile (``None`` = automatic)."""
+
+    depth: float | None = Field(None, gt=0.0, description="depth > 0 (length)")
+    points: int | None = Field(None, ge=2, le=10000, description="an integer in [2, 10000]")
+
+
+class WearSpec(_Section):
+    """``[wear]``: damage law q = g (sigma_p/E_long)^m and the kinetics run (physics.md §6)."""
+
+    g: float = Field(1.0, gt=0.0, description="g > 0 (1/time)")
+    m: float = Field(0.3, gt=0.0, le=20.0, description="0 < m <= 20")
+    cycle_time: float = Field(1.0, gt=0.0, description="cycle_time > 0 (time)")
+    window: float = Field(2.0, gt=0.0, allow_inf_nan=True,
+                          description="window > 0 (length; inf = unbounded)")
+    initial_damage: float = Field(0.0, ge=0.0, lt=1.0, description="0 <= initial_damage < 1")
+    path: float = Field(10.0, gt=0.0, description="path > 0 (S' = g N dt L')")
+
+    @field_validator("window", mode="before")
+    @classmethod
+    def _inf_string(cls, v: Any) -> Any:
+        """Accept the string "inf" (how an unbounded window is stored in JSON)."""
+        if isinstance(v, str) and v.strip().lower() in ("inf", "+inf", "infinity"):
+            return math.inf
+        return v
+
+
+class OutputSpec(_Section):
+    """``[output]``: which stages and files to produce."""
+
+    want: list[Literal["contact", "stress_profile", "stress_xz", "wear", "vtk", "plots"]] = Field(
+        default_factory=lambda: list(WANT_NAMES), description="a list of names from " + ", ".join(WANT_NAMES))
+
+    @field_validator("want")
+    @classmethod
+    def _dedupe(cls, v: list[str]) -> list[str]:
+        return list(dict.fromkeys(v))
+
+
+class Scene(_Section):
+    """One validated scene (all sections present, defaults filled in)."""
+
+    title: str = Field("", description="a string")
+    material: MaterialSpec = Field(default_factory=MaterialSpec, description="a table")
+    asperities: AsperitiesSpec = Field(default_factory=AsperitiesSpec, description="a table")
+    sliding: SlidingSpec = Field(default_factory=SlidingSpec, description="a table")
+    mesh: MeshSpec = Field(default_factory=MeshSpec, description="a table")
+    stress: StressSpec = Field(default_factory=StressSpec, description="a table")
+    wear: WearSpec = Field(default_factory=WearSpec, description="a table")
+    output: OutputSpec = Field(default_factory=OutputSpec, description="a table")
+
+    @model_validator(mode="after")
+    def _whole_scene(self) -> Scene:
+        mat = self.material.build()
+        asp = self.asperities
+        n, load, r = asp.n, self.sliding.load, asp.radius
+        a_one = Hertz(load / n, r, mat.E_star_long).a
+        if a_one >= r:
+            raise _scene_error(
+                "sliding.load", load,
+                f"the long-term Hertz contact radius per asperity would be {a_one:.4g} >= "
+                f"asperities.radius = {r:.4g}; the asperity model needs a < r (lower the load)")
+        if n > 1:
+            a_all = Hertz(load, r, mat.E_star_long).a
+            dmin, pair = _closest_pair(asp.centres())
+            if dmin < OVERLAP_FACTOR * a_all:
+                key = "asperities.positions" if asp.positions is not None else "asperities.spacing"
+                value = pair if asp.positions is not None else asp.spacing
+                raise _scene_error(
+                    key, value,
+                    f"asperities overlap: centre distance {dmin:.4g} < {OVERLAP_FACTOR} x a_all = "
+                    f"{OVERLAP_FACTOR * a_all:.4g} (rule: every centre distance >= {OVERLAP_FACTOR} times "
+                    f"the long-term Hertz contact radius a_all = {a_all:.4g} for the whole load "
+                    f"{load:.4g} on one asperity); move them apart or lower sliding.load")
+        try:
+            plan_regions(mat, r, asp.centres(), load, cells=self.mesh.cells)
+        except ValueError as exc:
+            if "candidate cells" in str(exc):
+                per = max(4, int(math.sqrt(CELL_BUDGET / n) / REGION_HALF_WIDTH))
+                raise _scene_error(
+                    "mesh.cells", self.mesh.cells,
+                    f"the planned candidate grid for {n} asperities exceeds the budget of {CELL_BUDGET:.0e} "
+                    f"cells ({exc}); allowed for this scene: roughly mesh.cells <= {per}") from None
+            key = "asperities.positions" if asp.positions is not None else "asperities.spacing"
+            value = asp.positions if asp.positions is not None else asp.spacing
+            raise _scene_error(key, value, f"does not fit the mesh: {exc}; move the asperities apart, "
+                               "lower sliding.load or raise mesh.cells") from None
+        return self
+
+    # -- helpers ----------------------------------------------------------------------------------
+    def to_dict(self, json_safe: bool = False) -> dict[str, Any]:
+        """The resolved scene as plain data (keys as in the TOML; unset exclusive partners omitted).
+
+        ``json_safe`` writes an unbounded ``wear.window`` as the string "inf" (strict JSON has no inf).
+        """
+        d = self.model_dump(by_alias=True, exclude_none=True)
+        if json_safe and math.isinf(d["wear"]["window"]):
+            d["wear"]["window"] = "inf"
+        return d
+
+
+def _closest_pair(centres: np.ndarray) -> tuple[float, list[list[float]]]:
+    """Smallest centre distance and the pair of centres that realises it."""
+    from scipy.spatial import cKDTree
+
+    dist, idx = cKDTree(centres).query(centres, k=2)
+    i = int(np.argmin(dist[:, 1]))
+    j = int(idx[i, 1])
+    return float(dist[i, 1]), [centres[i].tolist(), centres[j].tolist()]
+
+
+def planned_cells(scene: Scene) -> int:
+    """Initial number of candidate cells of the contact solver's plan (:func:`bem.regions.plan_regions`)."""
+    asp = scene.asperities
+    plan = plan_regions(scene.material.build(), asp.radius, asp.centres(), scene.sliding.load,
+                        cells=scene.mesh.cells)
+    return plan.cells
+
+
+def derived(scene: Scene) -> dict[str, Any]:
+    """Derived quantities of a scene (in its units).
+
+    Returns ``c_eff``, ``E``, ``E_long``, ``G_long`` (moduli), ``P_prime = P/(G_long r^2)``,
+    ``V_prime = V/r``, ``deborah`` (list ``V lambda_j / a_long``, a_long = long-term Hertz radius for the load
+    per asperity), ``hertz_long`` / ``hertz_instantaneous`` (``a``, ``p0``, ``approach`` for the load per
+    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L') and ``planned_cells``.
+    """
+    mat = scene.material.build()
+    r, n = scene.asperities.radius, scene.asperities.n
+    load, v = scene.sliding.load, scene.sliding.velocity
+    h_long = Hertz(load / n, r, mat.E_star_long)
+    h_inst = Hertz(load / n, r, mat.E_star)
+    groups = mat.paper_groups(r, load, v)
+    return {
+        "c_eff": mat.c_eff,
+        "E": mat.E,
+        "E_long": mat.E_long,
+        "G_long": mat.G_long,
+        "P_prime": groups["P_prime"],
+        "V_prime": groups["V_prime"],
+        "deborah": mat.deborah(v, h_long.a).tolist(),
+        "hertz_long": h_long.as_dict(),
+        "hertz_instantaneous": h_inst.as_dict(),
+        "n_asperities": n,
+        "load_per_asperity": load / n,
+        "spacing_ratio": scene.asperities.spacing_ratio(),
+        "planned_cells": planned_cells(scene),
+    }
+
+
+# -- error formatting ---------------------------------------------------------------------------------
+def _dotted(loc: Sequence[str | int]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The BaseModel class inside an annotation such as ``list[CreepTermSpec] | None``."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _field_at(loc: Sequence[str | int]) -> tuple[type[BaseModel] | None, Any]:
+    """(model class holding the last named key, its FieldInfo) for an error location."""
+    cls: type[BaseModel] | None = Scene
+    info = None
+    holder = None
+    for part in loc:
+        if isinstance(part, int) or cls is None:
+            continue
+        by_alias = {(f.alias or name): f for name, f in cls.model_fields.items()}
+        info = by_alias.get(part)
+        holder = cls
+        if info is None:
+            return holder, None
+        cls = _model_in(info.annotation)
+    return holder, info
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _format_errors(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        loc = e["loc"]
+        if e["type"] == "scene":
+            ctx = e["ctx"]
+            key = ctx["key"] if "." in ctx["key"] else _dotted(list(loc) + [ctx["key"]])
+            value = ctx["value"] if isinstance(ctx["value"], str) else _short(ctx["value"])
+            lines.append(f"{key} = {value}: {ctx['allowed']}")
+            continue
+        key = _dotted(loc)
+        holder, info = _field_at(loc)
+        if e["type"] == "extra_forbidden":
+            names = sorted((f.alias or n) for n, f in holder.model_fields.items()) if holder else []
+            section = _dotted(loc[:-1]) or "top level"
+            lines.append(f"{key} = {_short(e['input'])}: unknown key; allowed keys in [{section}]: "
+                         + ", ".join(names))
+            continue
+        allowed = info.description if info is not None and info.description else "see docs/scene-format.md"
+        if e["type"] == "missing":
+            lines.append(f"{key}: required key missing; allowed: {allowed}")
+        elif e["type"] in ("model_type", "model_attributes_type", "dict_type"):
+            lines.append(f"{key} = {_short(e['input'])}: expected a TOML table; allowed: {allowed}")
+        else:
+            lines.append(f"{key} = {_short(e['input'])}: {e['msg']}; allowed: {allowed}")
+    return "\n".join(lines)
+
+
+# -- loading ------------------------------------------------------------------------------------------
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split ``section.key=value``; the value is parsed as a TOML literal, else kept as a string."""
+    key, sep, raw = text.partition("=")
+    parts = key.strip().split(".")
+    if not sep or not all(p.strip() for p in parts):
+        raise SceneError(f"--set {text!r}: expected section.key=value (e.g. material.nu=0.45)")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return [p.strip() for p in parts], value
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Apply ``--set`` overrides to a copy of ``data``.
+
+    An override of one side of an exclusive pair (E / E_long, creep / c+lambdas, positions / count+spacing)
+    removes the other side *when that came from the file*, so ``--set material.E_long=3`` on a file that
+    gives ``E`` just works; giving both sides in overrides is still an error.
+    """
+    out = copy.deepcopy(data)
+    from_overrides: set[tuple[str, ...]] = set()
+    for text in overrides:
+        parts, value = parse_override(text)
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.setdefault(part, {})
+            if not isinstance(nxt, dict):
+                raise SceneError(f"--set {text!r}: {_dotted(parts[: i + 1])} = {_short(nxt)} is not a table")
+            node = nxt
+        if len(parts) == 2:
+            for side_a, side_b in EXCLUSIVE.get(parts[0], []):
+                for mine, other in ((side_a, side_b), (side_b, side_a)):
+                    if parts[1] in mine:
+                        for k in other:
+                            if (parts[0], k) not in from_overrides:
+                                node.pop(k, None)
+        node[parts[-1]] = value
+        from_overrides.add(tuple(parts))
+    return out
+
+
+def read_scene_file(path: str | Path) -> dict[str, Any]:
+    """Parse a scene TOML file into a dict (SceneError if missing or not valid TOML)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(f"scene file {str(p)!r}: not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"scene file {str(p)!r}: cannot be read ({exc})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"scene file {str(p)!r}: not valid TOML ({exc})") from None
+
+
+def load_scene(source: str | Path | Mapping[str, Any] | None = None, overrides: Sequence[str] = ()) -> Scene:
+    """Read, override and validate a scene.
+
+    ``source``: a TOML file path, a dict of the same shape, or ``None`` for the schema defaults.
+    ``overrides``: ``section.key=value`` strings (values are TOML literals, else strings).
+    Raises :class:`SceneError` naming key, value and what is allowed.
+    """
+    if source is None:
+        data: dict[str, Any] = {}
+    elif isinstance(source, Mapping):
+        data = copy.deepcopy(dict(source))
+    else:
+        data = read_scene_file(source)
+    data = apply_overrides(data, overrides)
+    try:
+        return Scene.model_validate(data)
+    except ValidationError as exc:
+        raise SceneError(_format_errors(exc)) from None
