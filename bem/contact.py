@@ -39,7 +39,7 @@ MAX_ACTIVE_SET_ITERATIONS = 200
 #: Most region enlargements before giving up.
 MAX_GROWTH = 8
 #: GMRES restart length and iteration cap per linear solve.
-GMRES_RESTART = 60
+GMRES_RESTART = 30
 GMRES_MAXITER = 40
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000

@@ -91,6 +91,20 @@ class Plan:
         return sum(r.size for r in self.regions)
 
 
+def _align(h: float, centres: np.ndarray) -> float:
+    """Shrink ``h`` (by less than one cell in the smallest centre coordinate) so that every asperity
+    centre sits on a cell centre when the centres are commensurate (rows at a spacing, centred on 0):
+    the discretisation then has the layout's symmetry. Otherwise ``h`` is returned unchanged."""
+    coords = np.abs(centres.ravel())
+    coords = coords[coords > 1e-12 * max(1.0, coords.max(initial=0.0))]
+    if len(coords) == 0:
+        return h
+    d = float(coords.min())
+    h_new = d / np.ceil(d / h)
+    ratio = coords / h_new
+    return h_new if np.allclose(ratio, np.rint(ratio), rtol=0.0, atol=1e-9) else h
+
+
 def plan_regions(
     material: Material,
     radius: float,
@@ -102,8 +116,9 @@ def plan_regions(
     """Plan the lattice and one candidate region per asperity.
 
     ``cells`` is the number of cells across the long-term Hertz contact diameter of one asperity carrying
-    ``load / n``; ``half_width`` (length) overrides the initial square half-width of every region
-    (default :data:`REGION_HALF_WIDTH` long-term Hertz radii). Raises ``ValueError`` naming the parameter
+    ``load / n`` (the cell size is then shrunk slightly so that commensurate centres sit on cell centres);
+    ``half_width`` (length) overrides the initial square half-width of every region (default
+    :data:`REGION_HALF_WIDTH` long-term Hertz radii). Raises ``ValueError`` naming the parameter
     when the asperities' contacts would merge or the plan exceeds :data:`MAX_CELLS`.
     """
     centres = np.atleast_2d(np.asarray(centres, dtype=float))
@@ -118,7 +133,7 @@ def plan_regions(
     n = len(centres)
     hl = Hertz(load / n, radius, material.E_star_long)
     hi = Hertz(load / n, radius, material.E_star)
-    h = 2.0 * hl.a / cells
+    h = _align(2.0 * hl.a / cells, centres)
     hw = REGION_HALF_WIDTH * hl.a if half_width is None else float(half_width)
     if not (hw > 0 and np.isfinite(hw)):
         raise ValueError(f"half_width = {half_width!r}: must be finite and > 0")
