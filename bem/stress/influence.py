@@ -1,0 +1,182 @@
+"""Stress in the half-space due to a uniform pressure on one rectangular surface cell (closed form).
+
+Frame and signs: :mod:`bem.conventions` (depth ``z >= 0`` into the body, tension positive, so
+``sigma_zz = -p`` under a loaded cell at the surface). Components are ordered ``(xx, yy, zz, xy, yz, zx)``.
+The Boussinesq stresses do not depend on the elastic modulus, only on Poisson's ratio ``nu``.
+
+Love (1929) / Johnson (*Contact Mechanics* §3.2): with ``psi = iint p/rho`` and ``psi1 = iint p ln(rho + z)``,
+
+    sigma_xx = [2 nu psi_z - z psi_xx - (1 - 2 nu) psi1_xx] / (2 pi),   sigma_yy likewise (x <-> y),
+    sigma_zz = [psi_z - z psi_zz] / (2 pi),
+    tau_xy = -[(1 - 2 nu) psi1_xy + z psi_xy] / (2 pi),
+    tau_yz = -z psi_yz / (2 pi),  tau_zx = -z psi_xz / (2 pi).
+
+For a uniform unit pressure on ``xi1 < xi < xi2, eta1 < eta < eta2`` every derivative is a corner sum
+``S[f] = f(Xu, Yu) - f(Xl, Yu) - f(Xu, Yl) + f(Xl, Yl)`` with ``X = x - xi``, ``Y = y - eta``
+(``Xu = x - xi1``, ``Xl = x - xi2``). The corner functions used here (``rho^2 = X^2 + Y^2 + z^2``) are
+
+    psi_z   : -atan2(X Y, z rho)                      psi_xy  : 1/rho
+    psi_xx  : -X Y / (rho (X^2 + z^2))                psi_yy  : -X Y / (rho (Y^2 + z^2))
+    psi_xz  : -z Y / (rho (X^2 + z^2))                psi_yz  : -z X / (rho (Y^2 + z^2))
+    psi1_xx : atan2(X Y (X^2 + Y^2), (rho + z)(X^2 rho + z Y^2))   psi1_yy : atan2(X Y, z rho) - psi1_xx
+    psi1_xy : ln(rho + z),                 psi_zz = -psi_xx - psi_yy (harmonic),
+
+each correct up to terms depending on one corner coordinate only (which cancel in ``S``). They are chosen
+free of cancellation: no ``rho - z`` (written ``(X^2 + Y^2)/(rho + z)``), no ``atan(a) - atan(b)``, no
+``ln(Y + rho)`` with ``Y < 0``; every factor that is singular on a cell-edge line at ``z = 0`` is multiplied
+by ``z`` and is set to its ``z -> 0`` value 0 there. Field points exactly on a cell corner at ``z = 0`` are
+genuinely singular (``tau_xy`` is log-infinite there) and are not supported.
+
+Far from the cell the corner sum loses about ``(d/h)^2`` ulps (``d`` = distance to the cell centre); beyond
+``d > FAR h`` the cell stress is instead the 3 x 3 Gauss-Legendre integral of the point-load (Boussinesq)
+kernel over the cell, whose truncation error is about ``1e-2 (h/d)^6`` relative.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+#: Cell-centre distance (in cell sides) beyond which a single cell uses the Gauss point-load expansion.
+FAR = 50.0
+
+_INV2PI = 1.0 / (2.0 * math.pi)
+_G3 = math.sqrt(0.6)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def corner6(X: float, Y: float, z: float, nu: float, lnref: float, out: np.ndarray) -> None:
+    """Corner values of the six stresses (order xx, yy, zz, xy, yz, zx) for unit pressure, written into
+    ``out[0:6]``; ``S[out]`` over the four corners of a cell is the cell's stress. ``lnref`` is subtracted
+    from ``ln(rho + z)`` (any constant: it cancels in ``S``; used to keep the log term small)."""
+    z = z + 0.0  # -0.0 -> +0.0 so that atan2(., z rho) takes the z > 0 branch
+    X2 = X * X
+    Y2 = Y * Y
+    R2 = X2 + Y2
+    z2 = z * z
+    rho = math.sqrt(R2 + z2)
+    rpz = rho + z
+    XY = X * Y
+    f0 = math.atan2(XY, z * rho)
+    # psi1_xx corner; psi1_yy corner = f0 - f6 exactly (psi1 is harmonic and psi1_z = psi)
+    f6 = math.atan2(XY * R2, rpz * (X2 * rho + z * Y2))
+    f8 = math.log(rpz) - lnref
+    zf1 = 0.0
+    zf2 = 0.0
+    zf3 = 0.0
+    zf4 = 0.0
+    zf5 = 0.0
+    if z > 0.0:
+        ir = 1.0 / rho
+        gx = z * ir / (X2 + z2)
+        gy = z * ir / (Y2 + z2)
+        zf1 = -XY * gx
+        zf2 = -XY * gy
+        zf3 = z * ir
+        zf4 = -z * Y * gx
+        zf5 = -z * X * gy
+    c = 1.0 - 2.0 * nu
+    out[0] = _INV2PI * (-2.0 * nu * f0 - zf1 - c * f6)
+    out[1] = _INV2PI * (-2.0 * nu * f0 - zf2 - c * (f0 - f6))
+    out[2] = _INV2PI * (-f0 + zf1 + zf2)
+    out[3] = -_INV2PI * (c * f8 + zf3)
+    out[4] = -_INV2PI * zf5
+    out[5] = -_INV2PI * zf4
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def point6(X: float, Y: float, z: float, nu: float, out: np.ndarray) -> None:
+    """Boussinesq stresses per unit normal force at offset ``(X, Y)`` and depth ``z > 0`` (1/length^2),
+    added into ``out[0:6]``. Written through ``ln(rho + z)`` derivatives: no ``1/r^2`` on the axis."""
+    rho2 = X * X + Y * Y + z * z
+    rho = math.sqrt(rho2)
+    ir3 = 1.0 / (rho2 * rho)
+    ir5 = ir3 / rho2
+    rpz = rho + z
+    q = (2.0 * rho + z) * ir3 / (rpz * rpz)
+    l0 = 1.0 / (rho * rpz)
+    p_z = -z * ir3
+    p_xx = 3.0 * X * X * ir5 - ir3
+    p_yy = 3.0 * Y * Y * ir5 - ir3
+    p_zz = 3.0 * z * z * ir5 - ir3
+    c = 1.0 - 2.0 * nu
+    out[0] += _INV2PI * (2.0 * nu * p_z - z * p_xx - c * (l0 - X * X * q))
+    out[1] += _INV2PI * (2.0 * nu * p_z - z * p_yy - c * (l0 - Y * Y * q))
+    out[2] += _INV2PI * (p_z - z * p_zz)
+    out[3] += -_INV2PI * (-c * X * Y * q + 3.0 * z * X * Y * ir5)
+    out[4] += -_INV2PI * 3.0 * z * z * Y * ir5
+    out[5] += -_INV2PI * 3.0 * z * z * X * ir5
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cell_stress_kernel(dx: np.ndarray, dy: np.ndarray, z: np.ndarray, hx: float, hy: float, nu: float,
+                        far: float) -> np.ndarray:
+    n = dx.shape[0]
+    res = np.zeros((n, 6))
+    tmp = np.empty(6)
+    gx = np.array([-_G3, 0.0, _G3])
+    gw = np.array([5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
+    hmax = max(hx, hy)
+    for k in range(n):
+        d = math.sqrt(dx[k] ** 2 + dy[k] ** 2 + z[k] ** 2)
+        if d > far * hmax:
+            for a in range(3):
+                for b in range(3):
+                    w = gw[a] * gw[b] * 0.25 * hx * hy
+                    for c in range(6):
+                        tmp[c] = 0.0
+                    point6(dx[k] - 0.5 * hx * gx[a], dy[k] - 0.5 * hy * gx[b], z[k], nu, tmp)
+                    for c in range(6):
+                        res[k, c] += w * tmp[c]
+        else:
+            lnref = math.log(d + z[k]) if d > 0.0 else 0.0
+            for sx in range(2):
+                for sy in range(2):
+                    X = dx[k] + (0.5 - sx) * hx
+                    Y = dy[k] + (0.5 - sy) * hy
+                    corner6(X, Y, z[k], nu, lnref, tmp)
+                    sg = 1.0 if sx == sy else -1.0
+                    for c in range(6):
+                        res[k, c] += sg * tmp[c]
+    return res
+
+
+def cell_stress(dx: np.ndarray, dy: np.ndarray, z: np.ndarray, h: float, nu: float) -> np.ndarray:
+    """Stress ``(..., 6)`` (per unit pressure: dimensionless) at offset ``(dx, dy)`` from the centre of a
+    square cell of side ``h`` (length) and depth ``z >= 0`` (length).
+
+    Closed form (Love's corner sums) within ``FAR`` cell sides of the cell, 3 x 3 Gauss point-load
+    expansion beyond; arrays broadcast.
+    """
+    dx, dy, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (dx, dy, z)))
+    if np.any(z < 0.0):
+        raise ValueError("depth z must be >= 0")
+    shape = dx.shape
+    res = _cell_stress_kernel(dx.ravel().copy(), dy.ravel().copy(), z.ravel().copy(), float(h), float(h),
+                              float(nu), FAR)
+    return res.reshape(shape + (6,))
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def corner_table(X: np.ndarray, Y: np.ndarray, z: float, nu: float) -> np.ndarray:
+    """Corner values ``(6, len(X), len(Y))`` of the six unit-pressure stresses at depth ``z`` on the
+    tensor grid of corner offsets ``X x Y`` (length); ``ln(rho + z)`` is referred to ``ln(rho_max + z)``."""
+    nx = X.shape[0]
+    ny = Y.shape[0]
+    out = np.empty((6, nx, ny))
+    big = 0.0
+    for v in X:
+        big = max(big, abs(v))
+    bigy = 0.0
+    for v in Y:
+        bigy = max(bigy, abs(v))
+    lnref = math.log(math.sqrt(big * big + bigy * bigy + z * z) + z + 1e-300)
+    for i in nb.prange(nx):
+        tmp = np.empty(6)
+        for j in range(ny):
+            corner6(X[i], Y[j], z, nu, lnref, tmp)
+            for c in range(6):
+                out[c, i, j] = tmp[c]
+    return out
