@@ -1,0 +1,267 @@
+"""Numerical stress test: the edges of the parameter space (issue 6, item 3).
+
+Every case must end either converged -- finite outputs, complementarity and force balance verified here
+independently of the solver (gap recomputed with a fresh operator) -- or with a clear error (a
+``ContactError`` / ``ValueError`` with a message naming the cause); never a hang (each case runs under a
+wall-clock alarm of :data:`TIMEOUT` s) and never NaN/inf. Monotone physics per family: the approach grows
+with the load; mu vanishes at both velocity ends (below 1/10 of its value at De = 1).
+
+Tolerances: p >= 0 exactly; penetration and |p g| within 1e-6 (relative to D and p_mean D: 100 x the solver
+tolerance 1e-8, the solver's own acceptance level); force balance 1e-6 relative (likewise).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bem.contact import ContactError, ContactSolution, solve_contact
+from bem.hertz import Hertz
+from bem.material import Material
+from bem.operators import ContactOperator
+from validation import cases
+from validation.checks import Check, Figure, holds
+from wear.kinetics import WearParameters, run_kinetics
+
+SECTION = "Numerical stress test"
+#: Wall-clock limit per case (s): a case that runs longer counts as a hang.
+TIMEOUT = 120.0
+#: Solver tolerance and the verification tolerance derived from it.
+TOL = 1e-8
+VERIFY = 100 * TOL
+
+
+class CaseTimeout(Exception):
+    """A case exceeded :data:`TIMEOUT`."""
+
+
+@dataclass
+class Outcome:
+    """Result of one case: ``status`` is "converged", "clear error" or "FAIL"."""
+
+    name: str
+    params: dict[str, Any]
+    status: str
+    seconds: float
+    message: str = ""
+    figures: dict[str, float] = field(default_factory=dict)
+
+    def row(self) -> dict[str, Any]:
+        return {
+            "case": self.name,
+            **{k: v for k, v in self.params.items()},
+            "status": self.status,
+            "time (s)": self.seconds,
+            "detail": self.message[:160],
+            **{k: v for k, v in self.figures.items()},
+        }
+
+
+def _alarm(_signum: int, _frame: object) -> None:
+    raise CaseTimeout(f"no result within {TIMEOUT:g} s")
+
+
+def run_case(name: str, params: dict[str, Any], fn: Callable[[], dict[str, float]]) -> Outcome:
+    """Run ``fn`` under the alarm; classify its end."""
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, TIMEOUT)
+    t0 = time.perf_counter()
+    try:
+        figs = fn()
+        bad = [k for k, v in figs.items() if not math.isfinite(v)]
+        status, msg = ("FAIL", f"non-finite output {bad}") if bad else ("converged", "")
+    except CaseTimeout as exc:
+        status, msg, figs = "FAIL", f"hang: {exc}", {}
+    except (ContactError, ValueError) as exc:
+        text = str(exc)
+        status, msg, figs = ("clear error", text, {}) if text else ("FAIL", "error without a message", {})
+    except Exception as exc:  # noqa: BLE001 -- any other exception is a failure of the stress test
+        status, msg, figs = "FAIL", f"{type(exc).__name__}: {exc}", {}
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, old)
+    return Outcome(name, params, status, time.perf_counter() - t0, msg, figs)
+
+
+def verify(sol: ContactSolution, material: Material, velocity: float, load: float) -> dict[str, float]:
+    """Independent complementarity and force balance of a converged solution; raises ``AssertionError``
+    (reported as FAIL) when violated. Returns the figures of the case."""
+    op = ContactOperator(material, velocity, sol.plan)
+    p = [pt.p for pt in sol.patches]
+    w = op.apply(p)
+    D = sol.approach
+    gaps = [wi + r.height(sol.plan.h, sol.radius) - D for wi, r in zip(w, sol.plan.regions, strict=True)]
+    pmean = load / (sol.h**2 * max(1, sum(int((pi > 0).sum()) for pi in p)))
+    pen = max(float(np.clip(-g, 0, None).max()) for g in gaps) / abs(D)
+    comp = max(float(np.abs(pi * g).max()) for pi, g in zip(p, gaps, strict=True)) / (pmean * abs(D))
+    force = abs(sum(float(pi.sum()) for pi in p) * sol.h**2 / load - 1)
+    figs = {
+        "approach": D,
+        "mu": sol.friction_coefficient,
+        "max pressure": sol.max_pressure,
+        "penetration/D": pen,
+        "|p g|/(p_mean D)": comp,
+        "force imbalance": force,
+        "min pressure": min(float(pi.min()) for pi in p),
+    }
+    if not all(math.isfinite(v) for v in figs.values()):
+        return figs
+    if figs["min pressure"] < 0 or pen > VERIFY or comp > VERIFY or force > VERIFY:
+        raise AssertionError(f"complementarity/force balance violated: {figs}")
+    return figs
+
+
+def contact_case(
+    c: float,
+    deborah: float,
+    nu: float = cases.NU,
+    load: float = cases.LOAD,
+    cells: int = 24,
+    spacing_a: float | None = None,
+    n: int = 1,
+) -> Callable[[], dict[str, float]]:
+    """A contact solve: ``n`` spheres at ``spacing_a`` long-term Hertz radii (of the load per sphere)."""
+
+    def fn() -> dict[str, float]:
+        mat = cases.one_term(c, nu) if c > 1 else cases.elastic(nu)
+        a = Hertz(load, cases.RADIUS, mat.E_star_long).a
+        centres = (
+            cases.ONE
+            if n == 1
+            else np.column_stack([spacing_a * a * (np.arange(n) - (n - 1) / 2), np.zeros(n)])
+        )
+        V = 0.0 if c == 1 else deborah * a / float(mat.lam[0])
+        sol = solve_contact(mat, cases.RADIUS, centres, n * load, V, cells=cells, tol=TOL)
+        return verify(sol, mat, V, n * load)
+
+    return fn
+
+
+def wear_case(m: float) -> Callable[[], dict[str, float]]:
+    """Wear kinetics with exponent ``m`` on the closed-form Hertz profile, to three incubation paths."""
+
+    def fn() -> dict[str, float]:
+        from validation.wearcheck import hertz_profile
+
+        z, s = hertz_profile(201)
+        r = run_kinetics(z, s, WearParameters(m=m, window=2.0, path=3.0 / s.max() ** m))
+        return {
+            "incubation": r.incubation_path,
+            "final wear": float(r.wear[-1]),
+            "events": float(len(r.events)),
+        }
+
+    return fn
+
+
+def fem_case(cells_per_radius: int, nu: float) -> Callable[[], dict[str, float]]:
+    def fn() -> dict[str, float]:
+        f = cases.fem(nu, cells_per_radius)
+        hz = cases.elastic_bem(nu, 12).hertz
+        return {"p0 error": f.max_pressure / hz.p0 - 1, "approach error": f.approach / hz.approach - 1}
+
+    return fn
+
+
+def case_list(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]]:
+    """The cases: (name, parameters, callable)."""
+    out: list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]] = []
+
+    def add(name: str, **kw: Any) -> None:
+        out.append((name, kw, contact_case(**kw)))
+
+    add("elastic, nu = 0", c=1.0, deborah=0.0, nu=0.0, cells=16)
+    add("elastic, nu = 0.4999", c=1.0, deborah=0.0, nu=0.4999, cells=16)
+    add("c = 1000, De = 1e-4", c=1000.0, deborah=1e-4, cells=16)
+    add("c = 1000, De = 1e4 (contact of a few cells)", c=1000.0, deborah=1e4, cells=16)
+    add("c = 5, De = 1e4", c=5.0, deborah=1e4, cells=16)
+    add("coarsest mesh (4 cells across)", c=5.0, deborah=1.0, cells=4)
+    add("nearly touching asperities (spacing 2.2 a)", c=5.0, deborah=1.0, cells=16, spacing_a=2.2, n=3)
+    add("contacts filling their regions (spacing 2.6 a)", c=5.0, deborah=1.0, cells=16, spacing_a=2.6, n=3)
+    out.append(("wear m = 0.1", {"m": 0.1}, wear_case(0.1)))
+    out.append(("wear m = 10", {"m": 10.0}, wear_case(10.0)))
+    if not quick:
+        add("c = 1000, De = 1", c=1000.0, deborah=1.0, cells=24)
+        add("c = 1000, nu = 0.4999, De = 1", c=1000.0, deborah=1.0, nu=0.4999, cells=24)
+        add("c = 5, nu = 0, De = 1e-4", c=5.0, deborah=1e-4, nu=0.0, cells=24)
+        add(
+            "far apart asperities (spacing 50 a, 5 spheres)",
+            c=5.0,
+            deborah=1.0,
+            cells=24,
+            spacing_a=50.0,
+            n=5,
+        )
+        add("fine mesh (128 cells across)", c=5.0, deborah=1.0, cells=128)
+        add("heavy load (100 x)", c=5.0, deborah=1.0, load=100 * cases.LOAD, cells=24)
+        add("light load (1e-4 x)", c=5.0, deborah=1.0, load=1e-4 * cases.LOAD, cells=24)
+        out.append(("FEM coarse mesh (4 per radius), nu = 0.4999", {"nu": 0.4999}, fem_case(4, 0.4999)))
+        out.append(("FEM 32 per radius, nu = 0", {"nu": 0.0}, fem_case(32, 0.0)))
+    return out
+
+
+def monotone(quick: bool) -> list[Check]:
+    """Approach grows with load; mu vanishes at both velocity ends."""
+    checks = []
+    families = (
+        [(1000.0, 1.0), (5.0, 1e4)] if quick else [(1000.0, 1.0), (5.0, 1e4), (1.0, 0.0), (1000.0, 1e-4)]
+    )
+    for c, de in families:
+        D = [contact_case(c, de, load=f * cases.LOAD, cells=12)()["approach"] for f in (0.1, 1.0, 10.0)]
+        checks.append(
+            holds(
+                f"approach grows with load (c = {c:g}, De = {de:g})",
+                bool(np.all(np.diff(D) > 0)),
+                "D = " + ", ".join(f"{x:.4g}" for x in D) + " for P x 0.1, 1, 10",
+                "monotone physics",
+            )
+        )
+    for c in (1000.0,) if quick else (1.5, 5.0, 1000.0):
+        mu = [contact_case(c, de, cells=12)()["mu"] for de in (1e-4, 1.0, 1e4)]
+        checks.append(
+            holds(
+                f"mu vanishes at both velocity ends (c = {c:g})",
+                mu[0] < 0.1 * mu[1] and mu[2] < 0.1 * mu[1],
+                "mu = " + ", ".join(f"{x:.3g}" for x in mu) + " at De = 1e-4, 1, 1e4",
+                "ends below 1/10 of the value at De = 1",
+            )
+        )
+    return checks
+
+
+def stress_test(quick: bool, out: Path) -> list[Figure]:
+    """Run the stress test; one figure (a table) with a check per case and the monotone checks."""
+    outcomes = [run_case(n, p, f) for n, p, f in case_list(quick)]
+    checks = [
+        holds(
+            f"{o.name}: converged or a clear error",
+            o.status != "FAIL",
+            o.status + (f" ({o.message[:120]})" if o.message else ""),
+            "never a hang, never NaN/inf, complementarity verified",
+        )
+        for o in outcomes
+    ]
+    checks += monotone(quick)
+    text = (
+        f"{sum(o.status == 'converged' for o in outcomes)} converged, "
+        f"{sum(o.status == 'clear error' for o in outcomes)} ended with a clear error, "
+        f"{sum(o.status == 'FAIL' for o in outcomes)} failed. Each case ran under a {TIMEOUT:g} s alarm."
+    )
+    return [
+        Figure(
+            "stress_test" + ("_quick" if quick else ""),
+            "Numerical stress test over the parameter edges",
+            SECTION,
+            None,
+            checks,
+            text,
+            [o.row() for o in outcomes],
+        )
+    ]
