@@ -41,6 +41,11 @@ MAX_GROWTH = 8
 #: GMRES restart length and iteration cap per linear solve.
 GMRES_RESTART = 30
 GMRES_MAXITER = 40
+#: Damping of the active-set growth: at most max(MIN_JOIN, JOIN_FRACTION * active cells) cells join per
+#: iteration (the most penetrating ones), which keeps strongly non-symmetric (high c) problems from
+#: oscillating between far too large and far too small contact sets.
+JOIN_FRACTION = 1.0
+MIN_JOIN = 16
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000
 #: Relative tolerance of the linear solves while the active set is still changing (inexact Newton).
@@ -261,6 +266,8 @@ def _active_set_solve(
         key = b"".join(np.packbits(m).tobytes() for m in masks)
         cycling = key in seen
         seen.add(key)
+        if n_pen > max(MIN_JOIN, int(JOIN_FRACTION * n_act)):
+            pen = _most_penetrating(g, pen, max(MIN_JOIN, int(JOIN_FRACTION * n_act)))
         if n_neg > 0 and (cycling or n_pen == 0):
             # The paper's rule: drop cells in tension first; join penetrating cells once none are left.
             masks = [m & ~a for m, a in zip(masks, neg, strict=True)]
@@ -271,6 +278,13 @@ def _active_set_solve(
         if not any(m.any() for m in masks):
             raise ContactError("the active set became empty", resid, it)
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
+
+
+def _most_penetrating(g: list[np.ndarray], pen: list[np.ndarray], count: int) -> list[np.ndarray]:
+    """The ``count`` penetrating cells with the most negative gap (ties kept)."""
+    values = np.concatenate([gi[m] for gi, m in zip(g, pen, strict=True)])
+    cut = np.partition(values, count - 1)[count - 1]
+    return [m & (gi <= cut) for gi, m in zip(g, pen, strict=True)]
 
 
 def _polonsky_keer(
