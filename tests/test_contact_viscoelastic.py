@@ -130,3 +130,19 @@ def test_long_range_error_within_bound():
         for pa, pe in zip(approx.patches, exact.patches, strict=True):
             assert np.abs(pa.p - pe.p).max() < 1e-6 * pe.p.max()
         assert approx.approach == pytest.approx(exact.approach, rel=1e-7)
+
+
+@pytest.mark.parametrize("nu", [0.4999, 0.0])
+def test_extreme_creep_converges_with_complementarity(nu):
+    """c = 1000 at De = 1: a strongly non-symmetric operator whose contact is a few cells across at the
+    instantaneous size; the damped active set must settle, with complementarity on the whole region."""
+    terms = Material.from_c(1.0, nu, 1000.0, [1.0]).terms
+    mat = Material.from_long_term(2.0 * (1.0 + nu), nu, terms)
+    a = Hertz(LOAD, 1.0, mat.E_star_long).a
+    sol = solve_contact(mat, 1.0, ONE, LOAD, a, cells=24)
+    assert sol.iterations < 60
+    assert sol.residual < 1e-6
+    p = sol.patches[0].p
+    assert np.all(p >= 0) and np.isfinite(p).all()
+    assert p.sum() * sol.h**2 == pytest.approx(LOAD, rel=1e-7)
+    assert sol.friction_coefficient > 0
