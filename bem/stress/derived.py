@@ -14,13 +14,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from bem.grid import PressurePatch
-from bem.stress.evaluate import LineEngine, _check_nu, _direct_on_lattice, merge_patches, stress_on_plane
+from bem.stress.evaluate import LineEngine, _check_nu, merge_patches, stress_on_plane
 
 #: Defaults of :func:`default_depths`: depth range and point count, and the grading length, in units of
 #: the contact radius (the far field decays like ``(a/z)^2``: 1 % of the peak-ish value at 10 a).
 DEFAULT_DEPTH_RADII = 10.0
 DEFAULT_POINTS = 200
 GRADING_RADII = 0.25
+#: Pressure rows equal to their mirrors about y = 0 to within this fraction of max |p| count as symmetric
+#: for the profile: tau_xy and tau_yz on the line (linear in the antisymmetric part, <~ 1e-11 p) are dropped,
+#: which changes von Mises by their square (~1e-22 p); solver and quadrature pressures are symmetric only
+#: to rounding.
+PROFILE_SYM_RTOL = 1e-12
 
 
 def von_mises(s: np.ndarray) -> np.ndarray:
@@ -99,7 +104,8 @@ def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu:
     Only the line ``y = 0`` is computed: on the lattice columns (cell-centre ``x``) of the bounding box by
     the FFT line engine; the maximum over ``x`` is then refined: at the vertex of the parabola through
     the grid maximum and its two neighbours the stress is evaluated exactly (direct summation, cost
-    ``depths x corners``) and kept if larger. (Interpolating the parabola instead is not accurate within
+    ``depths x corners``, over half of the corner rows for a pressure symmetric about y = 0) and kept if
+    larger. (Interpolating the parabola instead is not accurate within
     a few cells of the surface, where the field of a piecewise-constant pressure ripples on the cell scale.)
     """
     nu = _check_nu(nu)
@@ -108,7 +114,7 @@ def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu:
         raise ValueError("depths must be finite and >= 0")
     lat = merge_patches(patches)
     nx = lat.p.shape[0]
-    eng = LineEngine(lat, nu, 0.0, 0, nx)
+    eng = LineEngine(lat, nu, 0.0, 0, nx, sym_rtol=PROFILE_SYM_RTOL)
     vm = von_mises(eng.stress(depths))  # (nz, nx)
     k = np.argmax(vm, axis=1)
     rows = np.arange(depths.size)
@@ -124,8 +130,7 @@ def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu:
     ok &= shift != 0.0
     if np.any(ok):
         xr = x_best[ok] + shift[ok] * lat.h
-        pts = np.column_stack([xr, np.zeros(xr.size), depths[ok]])
-        vr = von_mises(_direct_on_lattice(lat, nu, pts))
+        vr = von_mises(eng.at(xr, depths[ok]))
         better = vr > best[ok]
         idx = np.nonzero(ok)[0][better]
         best[idx] = vr[better]

@@ -15,7 +15,13 @@ bounding-box array. Two strategies, both exact for the discretisation (up to rou
   (corner table, using the parity of each corner function in ``X`` and ``Y`` to evaluate a half/quarter of
   it) convolved with the pressure by zero-padded FFT (``scipy.fft``, all cores). Cost per depth
   ``O(N log N)`` for a plane; for a line ``y = const`` (the reduced-stress profile) only the ``x``
-  direction is transformed: corner table ``2 nx x ny`` plus ``6 ny`` FFTs of length ``~2 nx``.
+  direction is transformed: corner table ``2 nx x ny`` plus ``6 ny`` FFTs of length ``~2 nx``. On a
+  column window symmetric about the box (the bounding box itself, the profile) each kernel row is even or
+  odd in ``x``: only ``X > 0`` corners are evaluated and its spectrum (a DCT-I / DST-I) comes from a real
+  FFT of half the length; rows symmetric about the line are folded (``Y`` parity), and when the pressure is
+  symmetric too the Y-odd components (xy, yz: zero on the line) are skipped (4 components, no logarithm).
+  Corner rows are evaluated by a vectorised loop (:func:`bem.stress.influence.corner_row`, branch-free
+  ``atan2``).
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from bem.grid import PressurePatch
-from bem.stress.influence import corner6, corner_table
+from bem.stress.influence import EVEN_Y, corner6, corner_row, corner_table
 
 #: Parity of each stress corner function under ``X -> -X`` and ``Y -> -Y`` (order xx, yy, zz, xy, yz, zx).
 _PARITY_X = np.array([-1.0, -1.0, -1.0, 1.0, -1.0, 1.0])
@@ -38,7 +44,7 @@ _PARITY_Y = np.array([-1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 #: Byte budget of the cache of plane-kernel FFTs (keyed by h, nu, z, shape, margin).
 KERNEL_CACHE_BYTES = 256 * 2**20
 #: Memory bound of one batch of depths in the line engine (kernels and their FFTs).
-LINE_BATCH_BYTES = 256 * 2**20
+LINE_BATCH_BYTES = 64 * 2**20
 _WORKERS = os.cpu_count() or 1
 
 
@@ -223,50 +229,186 @@ def stress_on_plane(patches: Sequence[PressurePatch] | PressurePatch, nu: float,
 # FFT along x on a line y = const (the XZ plane, the reduced-stress profile)
 # ---------------------------------------------------------------------------------------------------------
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _line_kernels(X, Y, zs, nu, symx, parx, L):
-    """Cell kernels ``(len(zs), 6, rows, L)`` (zero-padded to the FFT length ``L``) at the depths ``zs``.
+def _line_kernels(X, Y, zs, nu, symx, six, parx, nchunk, out):
+    """Cell kernels into ``out (len(zs), ncomp, rows, L)`` (zero-padded to the FFT length ``L``) at the
+    depths ``zs``: all six components with ``six``, else the ``EVEN_Y`` ones (``parx`` their X parities).
 
     Corner offsets: ``X`` (all, or ``X > 0`` only with ``symx``: ``F(-X) = parx F(X)``), ``Y`` the row
     edges (``rows + 1``). Entry ``t`` of a kernel row is the cell offset whose corners are ``X[t + 1]``
     (upper) and ``X[t]`` (lower) of the full corner list, differenced over the row's two edges.
-    Two parallel phases (corner table, then differences) per call, for all depths at once."""
+    Parallel over depths x ``nchunk`` blocks of rows; each corner row is evaluated once per block (plus
+    the block's first edge) and differenced while in cache."""
     nz = zs.shape[0]
     nyc = Y.shape[0]
     nr = nyc - 1
     nxh = X.shape[0]
     nq = 2 * nxh if symx else nxh
+    nc = out.shape[1]
+    L = out.shape[3]
     big = 0.0
     for v in X:
         big = max(big, abs(v))
     for v in Y:
         big = max(big, abs(v))
-    F = np.empty((nz, 6, nyc, nxh))
-    for m in nb.prange(nz * nyc):
-        b = m // nyc
-        j = m % nyc
+    step = (nr + nchunk - 1) // nchunk
+    for m in nb.prange(nz * nchunk):
+        b = m // nchunk
+        r0 = (m % nchunk) * step
+        r1 = min(nr, r0 + step)
+        if r0 >= r1:
+            continue
         z = zs[b]
         lnref = math.log(math.sqrt(2.0 * big * big + z * z) + z + 1e-300)
-        tmp = np.empty(6)
-        for i in range(nxh):
-            corner6(X[i], Y[j], z, nu, lnref, tmp)
-            for c in range(6):
-                F[b, c, j, i] = tmp[c]
-    out = np.zeros((nz, 6, nr, L))
-    for m in nb.prange(nz * nr):
-        b = m // nr
-        r = m % nr
+        F = np.empty((2, 6, nxh))  # corner rows r and r + 1 (alternating slots)
         g = np.empty(nq)
-        for c in range(6):
-            if symx:
-                for q in range(nxh):
-                    d = F[b, c, r, q] - F[b, c, r + 1, q]
-                    g[nxh + q] = d
-                    g[nxh - 1 - q] = parx[c] * d
-            else:
-                for q in range(nq):
-                    g[q] = F[b, c, r, q] - F[b, c, r + 1, q]
-            for t in range(nq - 1):
-                out[b, c, r, t] = g[t + 1] - g[t]
+        corner_row(X, Y[r0], z, nu, lnref, six, F[0])
+        for r in range(r0, r1):
+            cu = (r - r0 + 1) % 2
+            pv = 1 - cu
+            corner_row(X, Y[r + 1], z, nu, lnref, six, F[cu])
+            for c in range(nc):
+                o = out[b, c, r]
+                if symx:
+                    pc = parx[c]
+                    for q in range(nxh):
+                        d = F[pv, c, q] - F[cu, c, q]
+                        g[nxh + q] = d
+                        g[nxh - 1 - q] = pc * d
+                else:
+                    for q in range(nq):
+                        g[q] = F[pv, c, q] - F[cu, c, q]
+                for t in range(nq - 1):
+                    o[t] = g[t + 1] - g[t]
+                for t in range(nq - 1, L):
+                    o[t] = 0.0
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _line_kernels_sym(X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, c1):
+    """Symmetric-columns variant of :func:`_line_kernels` for the half-length transforms (see
+    :class:`LineEngine`): each kernel row ``k(o)``, ``|o| < len(X)``, even or odd in ``o`` (corner parity
+    ``parx = -1`` or ``+1``), is placed circularly with period ``2N`` (``N = out.shape[3]``) and
+    written as the length-``N`` sequence whose real FFT gives its DCT-I (even) or DST-I (odd) of
+    length ``N + 1`` (Numerical Recipes ``cosft1`` / ``sinft``); for even rows ``c1`` receives the first
+    odd DCT coefficient, the start of the recurrence of the odd ones. ``cosT``, ``sinT``: ``cos, sin(pi
+    t / N)``, ``t < N``."""
+    nz = zs.shape[0]
+    nyc = Y.shape[0]
+    nr = nyc - 1
+    nxh = X.shape[0]
+    nc = out.shape[1]
+    N = out.shape[3]
+    big = 0.0
+    for v in X:
+        big = max(big, abs(v))
+    for v in Y:
+        big = max(big, abs(v))
+    step = (nr + nchunk - 1) // nchunk
+    for m in nb.prange(nz * nchunk):
+        b = m // nchunk
+        r0 = (m % nchunk) * step
+        r1 = min(nr, r0 + step)
+        if r0 >= r1:
+            continue
+        z = zs[b]
+        lnref = math.log(math.sqrt(2.0 * big * big + z * z) + z + 1e-300)
+        F = np.empty((2, 6, nxh))
+        x = np.zeros(N + 1)  # the kernel row k(0..N), zero beyond nxh - 1
+        corner_row(X, Y[r0], z, nu, lnref, six, F[0])
+        for r in range(r0, r1):
+            cu = (r - r0 + 1) % 2
+            pv = 1 - cu
+            corner_row(X, Y[r + 1], z, nu, lnref, six, F[cu])
+            for c in range(nc):
+                pc = parx[c]
+                dprev = F[pv, c, 0] - F[cu, c, 0]
+                x[0] = (1.0 - pc) * dprev
+                for q in range(1, nxh):
+                    d = F[pv, c, q] - F[cu, c, q]
+                    x[q] = d - dprev
+                    dprev = d
+                o = out[b, c, r]
+                if pc < 0.0:  # even kernel: cosft1 pre-processing
+                    acc = 0.5 * (x[0] - x[N])
+                    o[0] = 0.5 * (x[0] + x[N])
+                    for t in range(1, N):
+                        a = x[t]
+                        e = x[N - t]
+                        o[t] = 0.5 * (a + e) - sinT[t] * (a - e)
+                        acc += a * cosT[t]
+                    c1[b, c, r] = acc
+                else:  # odd kernel: sinft pre-processing
+                    o[0] = 0.0
+                    for t in range(1, N):
+                        a = x[t]
+                        e = x[N - t]
+                        o[t] = sinT[t] * (a + e) + 0.5 * (a - e)
+
+
+@nb.njit(cache=True, parallel=True)
+def _row_sum_sym(yh, c1, pre, pim, odd, parx, nblk):
+    """``out[b, c, f] = sum_j K_j[f] P[j, f]``, ``f = 0..N``, with the kernel spectra ``K = 2 C`` (even
+    rows) or ``-2i S`` (odd rows) recovered from the half-length FFTs ``yh`` (``cosft1`` / ``sinft``
+    post-processing: even-index coefficients directly, odd-index ones by recurrence). ``pre``, ``pim``
+    ``(2, rows, N + 1)``: real and imaginary parts of the even [0] and odd [1] pressure-row spectra.
+    Parallel over ``nblk`` blocks of rows (each pressure row is read once per call)."""
+    nz = yh.shape[0]
+    nc = yh.shape[1]
+    nr = yh.shape[2]
+    h = yh.shape[3] - 1  # N / 2
+    nf = 2 * h + 1
+    acc = np.zeros((nblk, 2, nz, nc, nf))
+    step = (nr + nblk - 1) // nblk
+    for q in nb.prange(nblk):
+        v = np.empty(nf)  # a kernel row's spectrum: 2 C (real), or 2 S with K = -i (2 S)
+        ore = acc[q, 0]
+        oim = acc[q, 1]
+        for j in range(q * step, min(nr, (q + 1) * step)):
+            for b in range(nz):
+                for c in range(nc):
+                    y = yh[b, c, j]
+                    even = parx[c] < 0.0
+                    if even:
+                        for k in range(h + 1):
+                            v[2 * k] = 2.0 * y[k].real
+                        cc = c1[b, c, j]
+                        for k in range(h):
+                            if k > 0:
+                                cc -= y[k].imag
+                            v[2 * k + 1] = 2.0 * cc
+                    else:
+                        v[0] = 0.0
+                        for k in range(1, h):  # S_2k = -Im y_k (S_0 = S_N = 0)
+                            v[2 * k] = -2.0 * y[k].imag
+                        v[2 * h] = 0.0
+                        ss = 0.5 * y[0].real
+                        for k in range(h):
+                            if k > 0:
+                                ss += y[k].real
+                            v[2 * k + 1] = 2.0 * ss
+                    po = 1 if odd[c] else 0
+                    pr = pre[po, j]
+                    pi = pim[po, j]
+                    orr = ore[b, c]
+                    oii = oim[b, c]
+                    if even:
+                        for f in range(nf):
+                            orr[f] += v[f] * pr[f]
+                            oii[f] += v[f] * pi[f]
+                    else:
+                        for f in range(nf):
+                            orr[f] += v[f] * pi[f]
+                            oii[f] -= v[f] * pr[f]
+    out = np.empty((nz, nc, nf), dtype=np.complex128)
+    for b in range(nz):
+        for c in range(nc):
+            for f in range(nf):
+                sr = 0.0
+                si = 0.0
+                for q in range(nblk):
+                    sr += acc[q, 0, b, c, f]
+                    si += acc[q, 1, b, c, f]
+                out[b, c, f] = complex(sr, si)
     return out
 
 
@@ -276,10 +418,11 @@ def _row_sum(kh, pe, po, odd):
     nz = kh.shape[0]
     nr = kh.shape[2]
     nk = kh.shape[3]
-    out = np.zeros((nz, 6, nk), dtype=np.complex128)
-    for m in nb.prange(nz * 6):
-        b = m // 6
-        c = m % 6
+    nc = kh.shape[1]
+    out = np.zeros((nz, nc, nk), dtype=np.complex128)
+    for m in nb.prange(nz * nc):
+        b = m // nc
+        c = m % nc
         p = po if odd[c] else pe
         for j in range(nr):
             for k in range(nk):
@@ -293,13 +436,20 @@ class LineEngine:
     (``(n + nx) x rows``) and ``6 rows`` 1-D FFTs of length ``~n + nx``. When the columns are the bounding
     box, only ``X > 0`` corners are evaluated (parity in ``X``); when the loaded rows are symmetric about
     ``y_line``, only half of the rows are (the cell kernels are even or odd in ``Y``: the pressure rows
-    enter as ``p(j) + p(j')`` or ``p(j) - p(j')``, ``j'`` the mirror row)."""
+    enter as ``p(j) + p(j')`` or ``p(j) - p(j')``, ``j'`` the mirror row). If moreover the pressure is
+    symmetric about the line (``max |p(j) - p(j')| <= sym_rtol max |p|``; default exact equality), the
+    Y-odd components (xy, yz), which depend on ``p(j) - p(j')`` only, are not computed and returned as 0:
+    the even ones stay exact, the odd ones are then at most ``~ sym_rtol max |p|`` (their von Mises
+    contribution is quadratic in that)."""
 
     #: components whose cell kernel is odd in Y (xy, yz): minus the corner parity
     _ODD_Y = _PARITY_Y > 0.0
 
-    def __init__(self, lat: PressurePatch, nu: float, y_line: float, i0: int, n: int) -> None:
+    def __init__(self, lat: PressurePatch, nu: float, y_line: float, i0: int, n: int,
+                 sym_rtol: float = 0.0) -> None:
         self.lat, self.nu, self.i0, self.n = lat, float(nu), int(i0), int(n)
+        self.y_line = float(y_line)
+        self._rows = None
         nx = lat.p.shape[0]
         rows = np.nonzero(np.any(lat.p != 0.0, axis=0))[0]
         j0, j1 = (int(rows[0]), int(rows[-1]) + 1) if rows.size else (0, 0)
@@ -309,7 +459,11 @@ class LineEngine:
         ycorn = y_line - (lat.y0 - 0.5 * lat.h + lat.h * np.arange(j0, j1 + 1))
         self.qmin, self.qmax = self.i0 - nx, self.i0 + self.n - 1  # corner X = (q + 1/2) h
         self.symx = self.qmin == -self.qmax - 1
-        self.L = sfft.next_fast_len(self.n + nx - 1, real=True)
+        if self.symx:  # circular kernel of period L = 2 N, N >= qmax + 1, N even with N / 2 a fast length
+            self.N = 2 * sfft.next_fast_len(-(-(self.qmax + 1) // 2), real=True)
+            self.L = 2 * self.N
+        else:
+            self.L = sfft.next_fast_len(self.n + nx - 1, real=True)
         ph = sfft.rfft(lat.p[:, j0:j1], n=self.L, axis=0, workers=_WORKERS).T
         self.ysym = nr > 0 and bool(np.all(np.abs(ycorn + ycorn[::-1]) <= 1e-9 * lat.h))
         if self.ysym:
@@ -322,7 +476,14 @@ class LineEngine:
         else:
             self.ycorn = ycorn
             self.pe = self.po = np.ascontiguousarray(ph)
+        # rows symmetric about y_line and a pressure symmetric in them: the Y-odd components (xy, yz)
+        # vanish identically on the line and are not computed
+        prow = lat.p[:, j0:j1]
+        asym = np.abs(prow - prow[:, ::-1]).max() if nr else 0.0
+        self.even_only = self.ysym and bool(asym <= sym_rtol * np.abs(prow).max())
+        self.comps = EVEN_Y if self.even_only else np.arange(6)
         self.x = lat.x0 + lat.h * (self.i0 + np.arange(self.n))
+        self._j0, self._j1 = j0, j1
 
     def stress(self, z: np.ndarray) -> np.ndarray:
         """Stress ``(len(z), n, 6)`` (unit of the pressure) on the line at the depths ``z >= 0`` (length),
@@ -334,18 +495,135 @@ class LineEngine:
         h = self.lat.h
         q0 = 0 if self.symx else self.qmin
         xs = (np.arange(q0, self.qmax + 1) + 0.5) * h
-        per_depth = 6 * (self.ycorn.size - 1) * self.L * 8 * 3  # real kernel + its complex FFT
-        batch = max(1, int(LINE_BATCH_BYTES // per_depth))
+        comps = self.comps
+        nc = comps.size
+        nr = self.ycorn.size - 1
+        per_depth = nc * nr * self.L * 8 * 2  # real kernel + its complex FFT
+        batch = int(min(z.size, max(1, LINE_BATCH_BYTES // per_depth)))
         nx = self.lat.p.shape[0]
+        parx = _PARITY_X[comps].copy()
+        odd = self._ODD_Y[comps].copy()
+        threads = nb.get_num_threads()
+        if self.symx:
+            self._stress_sym(z, xs, batch, parx, odd, threads, out)
+            return out
+        kbuf = np.empty((batch, nc, nr, self.L))
         for b0 in range(0, z.size, batch):
             zb = z[b0: b0 + batch]
-            k = _line_kernels(xs, self.ycorn, zb, self.nu, self.symx, _PARITY_X, self.L)
+            k = kbuf[: zb.size]
+            nchunk = max(1, min(nr, -(-4 * threads // zb.size)))
+            _line_kernels(xs, self.ycorn, zb, self.nu, self.symx, not self.even_only, parx, nchunk, k)
             kh = sfft.rfft(k, axis=3, workers=_WORKERS)
-            del k
-            sh = _row_sum(kh, self.pe, self.po, self._ODD_Y)
+            sh = _row_sum(kh, self.pe, self.po, odd)
+            del kh
             s = sfft.irfft(sh, n=self.L, axis=2, workers=_WORKERS)
-            out[b0: b0 + zb.size] = np.moveaxis(s[:, :, nx - 1: nx - 1 + self.n], 1, 2)
+            out[b0: b0 + zb.size, :, comps] = np.moveaxis(s[:, :, nx - 1: nx - 1 + self.n], 1, 2)
         return out
+
+    def _stress_sym(self, z, xs, batch, parx, odd, threads, out):
+        """Symmetric columns: every kernel row is even or odd about offset 0; placed circularly (period
+        ``L = 2N``) its spectrum is real or imaginary, a DCT-I / DST-I of length ``N + 1``, computed from
+        one real FFT of length ``N`` (``cosft1`` / ``sinft``): half the transform work and memory."""
+        N, L = self.N, self.L
+        comps = self.comps
+        nc = comps.size
+        nr = self.ycorn.size - 1
+        batch = int(min(z.size, 2 * batch))
+        t = np.arange(N) * (np.pi / N)
+        cosT, sinT = np.cos(t), np.sin(t)
+        if not hasattr(self, "_pre"):
+            pp = np.stack([self.pe, self.po])
+            self._pre, self._pim = np.ascontiguousarray(pp.real), np.ascontiguousarray(pp.imag)
+        kbuf = np.empty((batch, nc, nr, N))
+        c1buf = np.empty((batch, nc, nr))
+        cols = (self.i0 + np.arange(self.n)) % L
+        for b0 in range(0, z.size, batch):
+            zb = z[b0: b0 + batch]
+            k = kbuf[: zb.size]
+            nchunk = max(1, min(nr, -(-4 * threads // zb.size)))
+            _line_kernels_sym(xs, self.ycorn, zb, self.nu, not self.even_only, parx, nchunk, cosT, sinT, k,
+                              c1buf)
+            yh = sfft.rfft(k, axis=3, workers=_WORKERS)
+            sh = _row_sum_sym(yh, c1buf, self._pre, self._pim, odd, parx, min(nr, threads))
+            del yh
+            s = sfft.irfft(sh, n=L, axis=2, workers=_WORKERS)
+            out[b0: b0 + zb.size, :, comps] = np.moveaxis(s[:, :, cols], 1, 2)
+
+
+    def _folded_rows(self):
+        """Corner rows for :meth:`at`: corner x (nx + 1), per corner row its y offset from the line, the
+        weights ``D`` (second difference of the pressure) and the span of non-zero weights. With
+        ``even_only`` the mirror rows are folded onto one (weight doubled)."""
+        if self._rows is None:
+            lat = self.lat
+            j0, j1 = self._j0, self._j1
+            nr = j1 - j0
+            pp = np.pad(lat.p[:, j0:j1], 1)
+            d = pp[1:, 1:] - pp[:-1, 1:] - pp[1:, :-1] + pp[:-1, :-1]  # (nx + 1, nr + 1)
+            yoff = self.y_line - (lat.y0 - 0.5 * lat.h + lat.h * np.arange(j0, j1 + 1))
+            if self.even_only:
+                # the corner functions of the Y-even kernels are odd in Y: F(X, -Y) = -F(X, Y), so a row
+                # and its mirror combine with the difference of their weights
+                e = np.arange((nr + 1) // 2, nr + 1)
+                d = np.where(e > nr - e, d[:, e] - d[:, nr - e], d[:, e])
+                yoff = yoff[e]
+            nzc = d != 0.0
+            keep = np.any(nzc, axis=0)
+            d, yoff, nzc = d[:, keep], yoff[keep], nzc[:, keep]
+            lo = np.argmax(nzc, axis=0)
+            hi = d.shape[0] - np.argmax(nzc[::-1], axis=0)
+            xc = lat.x0 - 0.5 * lat.h + lat.h * np.arange(d.shape[0])
+            self._rows = (xc, yoff.copy(), np.ascontiguousarray(d.T), lo.astype(np.int64),
+                          hi.astype(np.int64))
+        return self._rows
+
+    def at(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Stress ``(m, 6)`` at the points ``(x[k], y_line, z[k])`` (any ``x``, length) by direct summation
+        over the lattice corners (exact; with ``even_only`` over half of the corner rows, and the Y-odd
+        components, zero there, are not computed)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        z = np.ascontiguousarray(z, dtype=float)
+        out = np.zeros((x.size, 6))
+        if self.empty or x.size == 0:
+            return out
+        xc, yoff, w, lo, hi = self._folded_rows()
+        lat = self.lat
+        xm = lat.x0 + 0.5 * lat.h * (lat.p.shape[0] - 1)
+        r = _direct_rows(x, z, xc, yoff, w, lo, hi, self.nu, not self.even_only, xm)
+        out[:, self.comps] = r
+        return out
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _direct_rows(px, pz, xc, yoff, w, lo, hi, nu, six, xm):
+    """``sum_rows sum_i w[row, i] F(px - xc[i], yoff[row], pz)`` for each point, components as
+    :func:`corner_row` (``(m, 6)`` with ``six``, else ``(m, 4)``)."""
+    m = px.shape[0]
+    nc = 6 if six else 4
+    out = np.zeros((m, nc))
+    ncx = xc.shape[0]
+    ymax = 0.0
+    for v in yoff:
+        ymax = max(ymax, abs(v))
+    for k in nb.prange(m):
+        z = pz[k]
+        lnref = math.log(math.sqrt((px[k] - xm) ** 2 + ymax * ymax + z * z) + z + 1e-300)
+        X = np.empty(ncx)
+        buf = np.empty((6, ncx))
+        acc = np.zeros(6)
+        for r in range(yoff.shape[0]):
+            a, b = lo[r], hi[r]
+            for i in range(a, b):
+                X[i - a] = px[k] - xc[i]
+            corner_row(X[: b - a], yoff[r], z, nu, lnref, six, buf)
+            for c in range(nc):
+                s = 0.0
+                for i in range(a, b):
+                    s += w[r, i] * buf[c, i - a]
+                acc[c] += s
+        for c in range(nc):
+            out[k, c] = acc[c]
+    return out
 
 
 def _lattice_columns(lat: PressurePatch, x: np.ndarray) -> np.ndarray | None:

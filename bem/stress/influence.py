@@ -45,6 +45,34 @@ FAR = 50.0
 _INV2PI = 1.0 / (2.0 * math.pi)
 _G3 = math.sqrt(0.6)
 
+# Cephes atan rational approximation on |t| <= tan(pi/8) (relative error < 2 ulp with the reduction below)
+_P0, _P1, _P2, _P3, _P4 = (-8.750608600031904122785e-1, -1.615753718733365076637e1,
+                           -7.500855792314704667340e1, -1.228866684490136173410e2, -6.485021904942025371773e1)
+_Q0, _Q1, _Q2, _Q3, _Q4 = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
+                           4.853903996359136964868e2, 1.945506571482613964425e2)
+_MOREBITS = 6.123233995736765886130e-17  # pi/2 - fl(pi/2)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def atan2p(y: float, x: float) -> float:
+    """``atan2(y, x)`` for ``x >= 0`` (``atan2(0, 0) = 0``), branch-free so that loops over it vectorise
+    (libm ``atan2`` is an opaque call); relative error <= 2 ulp (Cephes reduction and rational form)."""
+    ay = abs(y)
+    swap = ay > x
+    num = min(ay, x)
+    den = max(ay, x)
+    den = den if den > 0.0 else 1.0
+    a = num / den
+    big = a > 0.41421356237309504880
+    t = (a - 1.0) / (a + 1.0) if big else a
+    t2 = t * t
+    p = (((_P0 * t2 + _P1) * t2 + _P2) * t2 + _P3) * t2 + _P4
+    q = ((((t2 + _Q0) * t2 + _Q1) * t2 + _Q2) * t2 + _Q3) * t2 + _Q4
+    r = t + t * t2 * p / q
+    r = r + (0.78539816339744830962 + 0.5 * _MOREBITS) if big else r
+    r = (1.57079632679489661923 + _MOREBITS) - r if swap else r
+    return math.copysign(r, y)
+
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def corner6(X: float, Y: float, z: float, nu: float, lnref: float, out: np.ndarray) -> None:
@@ -59,9 +87,9 @@ def corner6(X: float, Y: float, z: float, nu: float, lnref: float, out: np.ndarr
     rho = math.sqrt(R2 + z2)
     rpz = rho + z
     XY = X * Y
-    f0 = math.atan2(XY, z * rho)
+    f0 = atan2p(XY, z * rho)
     # psi1_xx corner; psi1_yy corner = f0 - f6 exactly (psi1 is harmonic and psi1_z = psi)
-    f6 = math.atan2(XY * R2, rpz * (X2 * rho + z * Y2))
+    f6 = atan2p(XY * R2, rpz * (X2 * rho + z * Y2))
     f8 = math.log(rpz) - lnref
     zf1 = 0.0
     zf2 = 0.0
@@ -84,6 +112,67 @@ def corner6(X: float, Y: float, z: float, nu: float, lnref: float, out: np.ndarr
     out[3] = -_INV2PI * (c * f8 + zf3)
     out[4] = -_INV2PI * zf5
     out[5] = -_INV2PI * zf4
+
+
+#: Components evaluated by :func:`corner_row` with ``six=False``: those even in ``Y`` (xx, yy, zz, zx), the
+#: only non-zero ones on a line about which the pressure is symmetric.
+EVEN_Y = np.array([0, 1, 2, 5])
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _corner_parts(x: float, Y: float, Y2: float, z: float, z2: float, zpos: bool):
+    """``(f0, f6, z/rho, z gx, z gy, rho + z)`` of :func:`corner6` at ``(x, Y, z)`` (branch-free)."""
+    X2 = x * x
+    R2 = X2 + Y2
+    rho = math.sqrt(R2 + z2)
+    rpz = rho + z
+    XY = x * Y
+    f0 = atan2p(XY, z * rho)
+    f6 = atan2p(XY * R2, rpz * (X2 * rho + z * Y2))
+    # z = 0: the z-multiplied terms vanish (guarded divisors: rho = 0 or X2 + z2 = 0 only at z = 0)
+    zir = z / (rho if zpos else 1.0)
+    gx = zir / ((X2 + z2) if zpos else 1.0)
+    gy = zir / ((Y2 + z2) if zpos else 1.0)
+    return f0, f6, zir, gx, gy, rpz
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def corner_row(X: np.ndarray, Y: float, z: float, nu: float, lnref: float, six: bool,
+               out: np.ndarray) -> None:
+    """Corner values (as :func:`corner6`) at the offsets ``(X[i], Y)``, into ``out[c, i]``: all six
+    components with ``six``, else only ``EVEN_Y`` (no logarithm: the loop vectorises)."""
+    z = z + 0.0
+    n = X.shape[0]
+    Y2 = Y * Y
+    z2 = z * z
+    c = 1.0 - 2.0 * nu
+    zpos = z > 0.0
+    o0, o1, o2, o3 = out[0], out[1], out[2], out[3]
+    if six:
+        o4, o5 = out[4], out[5]
+        for i in range(n):
+            x = X[i]
+            f0, f6, zir, gx, gy, rpz = _corner_parts(x, Y, Y2, z, z2, zpos)
+            XY = x * Y
+            zf1 = -XY * gx
+            zf2 = -XY * gy
+            o0[i] = _INV2PI * (-2.0 * nu * f0 - zf1 - c * f6)
+            o1[i] = _INV2PI * (-2.0 * nu * f0 - zf2 - c * (f0 - f6))
+            o2[i] = _INV2PI * (-f0 + zf1 + zf2)
+            o3[i] = -_INV2PI * (c * (math.log(rpz) - lnref) + zir)
+            o4[i] = _INV2PI * z * x * gy
+            o5[i] = _INV2PI * z * Y * gx
+    else:
+        for i in range(n):
+            x = X[i]
+            f0, f6, zir, gx, gy, rpz = _corner_parts(x, Y, Y2, z, z2, zpos)
+            XY = x * Y
+            zf1 = -XY * gx
+            zf2 = -XY * gy
+            o0[i] = _INV2PI * (-2.0 * nu * f0 - zf1 - c * f6)
+            o1[i] = _INV2PI * (-2.0 * nu * f0 - zf2 - c * (f0 - f6))
+            o2[i] = _INV2PI * (-f0 + zf1 + zf2)
+            o3[i] = _INV2PI * z * Y * gx
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -173,10 +262,10 @@ def corner_table(X: np.ndarray, Y: np.ndarray, z: float, nu: float) -> np.ndarra
     for v in Y:
         bigy = max(bigy, abs(v))
     lnref = math.log(math.sqrt(big * big + bigy * bigy + z * z) + z + 1e-300)
-    for i in nb.prange(nx):
-        tmp = np.empty(6)
-        for j in range(ny):
-            corner6(X[i], Y[j], z, nu, lnref, tmp)
-            for c in range(6):
-                out[c, i, j] = tmp[c]
+    for j in nb.prange(ny):
+        tmp = np.empty((6, nx))
+        corner_row(X, Y[j], z, nu, lnref, True, tmp)
+        for c in range(6):
+            for i in range(nx):
+                out[c, i, j] = tmp[c, i]
     return out
