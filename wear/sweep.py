@@ -1,0 +1,353 @@
+"""``elastowear sweep SWEEP.toml [--scheduler ADDRESS] [--out DIR]``: parameter studies on Dask.
+
+A sweep file names a base scene and varies any scene keys over lists or ranges::
+
+    title = "Fig. 6 family"              # optional (default: the file name)
+    base = "fig6_v3_c5"                  # a preset name, a scene TOML path (relative to this file) or a table
+    mode = "grid"                        # "grid": every combination (last key fastest) | "zip": in lockstep
+
+    [set]                                # optional: overrides applied to every case (dotted or nested keys)
+    "mesh.cells" = 32
+
+    [vary]                               # scene key -> list of values, or a range table
+    "sliding.velocity" = [3.0, 10.0]
+    "material.c" = [1.0, 5.0, 20.0, 50.0]
+    # "wear.m" = { start = 0.3, stop = 3.0, num = 4, log = true }   (both ends included)
+
+Keys and values follow ``--set`` (docs/scene-format.md): giving one side of an exclusive pair (e.g.
+``material.c`` on a base with ``material.creep``) replaces the base's other side. Every case is resolved
+and validated before anything is computed: any invalid case gives exit status 2 and a message naming
+the case and the key (:mod:`wear.sweep_spec`). A case's title is "<sweep title>: <varied values>" unless
+``title`` is set or varied.
+
+Running. Each case has a stable id (a hash of its resolved scene, title excluded) and its own run
+directory ``OUT/cases/<id>/`` written by :func:`wear.pipeline.run_scene`, which is all-or-nothing: a case
+is finished iff its ``summary.json`` exists. Finished cases are skipped, so running the same command again
+after an interruption (Ctrl-C, a killed job) resumes; stale partial directories of interrupted cases are
+removed first. A case that raises records ``OUT/cases/<id>/error.json`` (type, message, traceback) and
+the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``: a
+``LocalCluster`` of ``--workers`` (2) worker processes with one task slot each, each running numba with
+``--threads-per-worker`` (1) threads; ``--scheduler ADDRESS`` uses an existing cluster instead (then OUT
+must be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
+
+Kernels are reused across cases that share them: cases whose contact kernel key
+(:func:`wear.sweep_spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
+in-process cache of :mod:`bem.influence` builds that kernel once for all of them; when there are fewer
+tasks than worker slots the largest is split (:func:`wear.sweep_spec.plan_tasks`). The family plots are
+drawn on the cluster too, in parallel, before it is shut down.
+
+Outputs in OUT: ``sweep.csv`` (+ ``sweep.parquet`` if pyarrow is importable) and the family plots
+(:mod:`wear.sweep_table`), ``sweep.json`` (the sweep; every case's id, values, status and run time; this
+run's counts and time), and ``cases/<id>/``. Exit status 0 when every case finished, 1 when any case failed
+(the table is still written), 2 on bad input, 130 on interruption.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from wear.output import OutputExistsError, write_json
+from wear.pipeline import run_scene
+from wear.scene import SceneError, load_scene
+from wear.sweep_spec import Case, Sweep, describe, load_sweep, plan_tasks
+from wear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_result, rows, write_table
+
+#: Seconds to wait for ``--scheduler ADDRESS`` to answer.
+CONNECT_TIMEOUT = 10
+
+
+@dataclass
+class SweepReport:
+    """The outcome of :func:`run_sweep`: every case's result (sweep order), the ids computed by this run,
+    the ids found finished, the output files, the run time and where the cases ran."""
+
+    out: Path
+    results: list[CaseResult]
+    computed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    files: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+    executor: str = ""
+
+    @property
+    def failed(self) -> list[CaseResult]:
+        """The cases that have no summary after this run."""
+        return [r for r in self.results if r.status != "ok"]
+
+
+# -- the worker side ------------------------------------------------------------------------------------
+def _record_error(target: Path, case_id: str, exc: BaseException) -> str:
+    """Write ``target/error.json`` for a failed case; returns ``"Type: message"``."""
+    target.mkdir(parents=True, exist_ok=True)
+    write_json(target / "error.json", {
+        "id": case_id, "type": type(exc).__name__, "message": str(exc),
+        "traceback": "".join(traceback.format_exception(exc)),
+    }, "error")
+    return f"{type(exc).__name__}: {exc}"
+
+
+def run_case(case_id: str, scene_data: dict[str, Any], cases_dir: str | Path) -> dict[str, Any]:
+    """Run one case into ``cases_dir/case_id`` unless it is finished; record any error.
+
+    Returns ``{"id", "status": "computed" | "skipped" | "failed", "error", "seconds"}``.
+    """
+    target = Path(cases_dir) / case_id
+    if (target / "summary.json").is_file():
+        return {"id": case_id, "status": "skipped", "error": None, "seconds": 0.0}
+    t0 = time.perf_counter()
+    try:
+        run_scene(load_scene(scene_data), target, force=True, progress=False)
+    except Exception as exc:  # any failure of one case is recorded, the sweep goes on
+        return {"id": case_id, "status": "failed", "error": _record_error(target, case_id, exc),
+                "seconds": time.perf_counter() - t0}
+    return {"id": case_id, "status": "computed", "error": None, "seconds": time.perf_counter() - t0}
+
+
+def run_cases(cases: Sequence[tuple[str, dict[str, Any]]], cases_dir: str) -> list[dict[str, Any]]:
+    """One task: run the cases in order in this process (they share a contact kernel, which
+    :mod:`bem.influence` then builds once). Returns the :func:`run_case` records."""
+    return [run_case(cid, data, cases_dir) for cid, data in cases]
+
+
+def _payload(task: Sequence[Case]) -> list[tuple[str, dict[str, Any]]]:
+    return [(c.id, c.scene.to_dict(json_safe=True)) for c in task]
+
+
+# -- runners: where the work runs ----------------------------------------------------------------------
+Call = Callable[[], Any]
+
+
+class SerialRunner:
+    """Runs every call in this process, in order."""
+
+    name = "serial"
+    slots = 1
+
+    def as_completed(self, fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]
+                     ) -> Iterator[tuple[int, Call]]:
+        """``(index, get)`` per call; ``get()`` runs it (and raises what it raises)."""
+        for i, args in enumerate(calls):
+            yield i, functools.partial(fn, *args)
+
+
+class DaskRunner:
+    """Runs calls as tasks on a Dask ``distributed`` client."""
+
+    def __init__(self, client: Any, name: str) -> None:
+        self.client = client
+        self.name = name
+
+    @property
+    def slots(self) -> int:
+        """Worker threads of the cluster now (at least 1)."""
+        return max(1, sum(self.client.nthreads().values()))
+
+    def as_completed(self, fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]
+                     ) -> Iterator[tuple[int, Call]]:
+        """``(index, get)`` in order of completion; ``get()`` returns the result or raises the task's
+        error."""
+        from distributed import as_completed
+
+        futures = {self.client.submit(fn, *args, pure=False): i for i, args in enumerate(calls)}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result
+
+
+@contextmanager
+def dask_runner(scheduler: str | None, workers: int, threads: int) -> Iterator[DaskRunner]:
+    """A client of ``scheduler``, or of a new LocalCluster of ``workers`` processes (one task slot each,
+    ``threads`` numba threads each); closed on exit."""
+    from distributed import Client, LocalCluster
+
+    with ExitStack() as stack:
+        if scheduler:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout=CONNECT_TIMEOUT))
+            except OSError as exc:
+                raise SceneError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+            yield DaskRunner(client, scheduler)
+            return
+        cluster = stack.enter_context(LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            env={"NUMBA_NUM_THREADS": str(threads)}))
+        client = stack.enter_context(Client(cluster))
+        yield DaskRunner(client, f"local cluster, {workers} workers x {threads} thread(s)")
+
+
+def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: Path,
+               done: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run ``cases`` grouped by kernel (:func:`plan_tasks`); ``done(records)`` after each task. A task that
+    raises (a lost worker) fails its unfinished cases."""
+    tasks = plan_tasks(cases, runner.slots)
+    for i, get in runner.as_completed(run_cases, [(_payload(t), str(cases_dir)) for t in tasks]):
+        try:
+            records = get()
+        except Exception as exc:  # the task itself was lost: record it on each unfinished case
+            records = []
+            for c in tasks[i]:
+                if (cases_dir / c.id / "summary.json").is_file():
+                    records.append({"id": c.id, "status": "computed", "error": None, "seconds": 0.0})
+                else:
+                    records.append({"id": c.id, "status": "failed", "seconds": 0.0,
+                                    "error": _record_error(cases_dir / c.id, c.id, exc)})
+        done(records)
+
+
+# -- the sweep ------------------------------------------------------------------------------------------
+def prepare_out(out: Path) -> Path:
+    """Create ``OUT/cases`` (refusing a non-empty OUT that is not a sweep output) and remove the partial
+    directories that interrupted cases left behind; returns the cases directory."""
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"--out {str(out)!r}: exists and is not a directory")
+    ours = (out / "cases").is_dir() or (out / "sweep.json").exists()
+    if out.is_dir() and any(out.iterdir()) and not ours:
+        raise OutputExistsError(f"--out {str(out)!r}: a non-empty directory that is not a sweep output "
+                                "(no cases/ or sweep.json); allowed: a new, empty or earlier sweep directory")
+    cases_dir = out / "cases"
+    cases_dir.mkdir(parents=True, exist_ok=True)
+    for stale in [*cases_dir.glob(".*.partial-*"), *cases_dir.glob(".*.old-*")]:
+        shutil.rmtree(stale, ignore_errors=True)
+    return cases_dir
+
+
+def _json_safe(value: Any) -> Any:
+    """Non-finite floats as strings ("inf"), for strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None, workers: int = 2,
+              threads: int = 1, serial: bool = False, progress: bool = True) -> SweepReport:
+    """Run the unfinished cases of ``sweep`` into ``out_dir`` and write the table, plots and manifest.
+
+    ``serial`` runs in this process; otherwise on Dask (``scheduler`` address, or a local cluster of
+    ``workers`` processes with ``threads`` numba threads each). Progress (cases completed) on stderr.
+    """
+    t0 = time.perf_counter()
+    out = Path(out_dir).absolute()
+    cases_dir = prepare_out(out)
+    unique = {c.id: c for c in sweep.cases}
+    pending = [c for c in unique.values() if not (cases_dir / c.id / "summary.json").is_file()]
+    report = SweepReport(out=out, results=[])
+    report.skipped = sorted(set(unique) - {c.id for c in pending})
+    failed = 0
+
+    def done(records: list[dict[str, Any]]) -> None:
+        nonlocal failed
+        for rec in records:
+            if rec["status"] == "computed":
+                report.computed.append(rec["id"])
+            elif rec["status"] == "skipped":
+                report.skipped.append(rec["id"])
+            failed += rec["status"] == "failed"
+        bar.set_postfix(failed=failed, refresh=False)
+        bar.update(len(records))
+
+    with ExitStack() as stack:
+        runner: SerialRunner | DaskRunner = SerialRunner()
+        if pending and not serial:
+            runner = stack.enter_context(dask_runner(scheduler, workers, threads))
+        report.executor = runner.name if pending else "nothing to compute"
+        with tqdm(total=len(pending), desc="sweep cases", unit="case", file=sys.stderr,
+                  disable=not progress or not pending) as bar:
+            _run_tasks(runner, pending, cases_dir, done)
+        report.results = [read_result(c, cases_dir) for c in sweep.cases]
+        varied = list(sweep.vary)
+        report.files = write_table(out, rows(report.results, varied))
+        calls = [(out, report.results, varied, kind, family, sweep.title) for kind, family in FAMILY_PLOTS]
+        plots = dict(runner.as_completed(family_plot, calls))  # on the cluster: drawn in parallel
+        report.files += [name for _, get in sorted(plots.items()) if (name := get()) is not None]
+    report.seconds = time.perf_counter() - t0
+    manifest = {
+        "sweep": _json_safe(sweep.spec()),
+        "cases": [{"case": r.case.index, "id": r.case.id, "values": _json_safe(r.case.values),
+                   "status": r.status, "error": r.error,
+                   "seconds": (r.summary or {}).get("timing", {}).get("total")} for r in report.results],
+        "run": {"executor": report.executor, "computed": len(report.computed), "skipped": len(report.skipped),
+                "failed": len(report.failed), "seconds": report.seconds},
+        "files": [*report.files, "sweep.json"],
+    }
+    write_json(out / "sweep.json", manifest, "sweep")
+    report.files.append("sweep.json")
+    return report
+
+
+# -- command line ---------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """Options of ``elastowear sweep``."""
+    p = argparse.ArgumentParser(prog="elastowear sweep", description="Run a parameter study on Dask "
+                                "(resumable: finished cases are not recomputed).")
+    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep file name>)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--workers", type=int, default=2, metavar="N", help="local cluster processes (default 2)")
+    p.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
+                   help="numba threads per local worker (default 1)")
+    p.add_argument("--serial", action="store_true", help="run the cases in this process, without Dask")
+    p.add_argument("--dry-run", action="store_true", help="validate and list the cases; compute nothing")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _err(msg: str) -> None:
+    print(f"elastowear sweep: {msg}", file=sys.stderr)
+
+
+def _dry_run(sweep: Sweep, out: Path) -> int:
+    print(f"{sweep.title}: {len(sweep.cases)} cases ({sweep.mode} of {', '.join(sweep.vary) or 'nothing'}), "
+          f"base {sweep.base_name}, output {out}/")
+    states = {"ok": "finished", "failed": "failed", "missing": "pending"}
+    for c in sweep.cases:
+        state = states[read_result(c, out / "cases").status]
+        print(f"  {c.index:4d}  {c.id}  {state:8s}  {describe(c.values)}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``elastowear sweep``; returns the exit status."""
+    try:
+        args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:
+        return 0 if exc.code in (0, None) else 2
+    try:
+        for opt in ("workers", "threads_per_worker"):
+            if getattr(args, opt) < 1:
+                name = opt.replace("_", "-")
+                raise SceneError(f"--{name} = {getattr(args, opt)}: allowed: an integer >= 1")
+        sweep = load_sweep(args.sweep)
+        out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
+        if args.dry_run:
+            return _dry_run(sweep, out)
+        report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+                           threads=args.threads_per_worker, serial=args.serial, progress=not args.no_progress)
+    except SceneError as exc:
+        _err(f"bad input:\n{exc}")
+        return 2
+    except KeyboardInterrupt:
+        _err("interrupted: finished cases are kept; run the same command again to resume")
+        return 130
+    n = len(sweep.cases)
+    print(f"wrote {report.out}/ ({', '.join(report.files)})")
+    print(f"  {n} cases: {len(report.computed)} computed, {len(report.skipped)} already finished, "
+          f"{len(report.failed)} failed; {report.seconds:.1f} s ({report.executor})")
+    for r in report.failed:
+        _err(f"{r.case.label} [{r.case.id}] {r.status}: {r.error} (see {r.path}/error.json)")
+    return 1 if report.failed else 0

@@ -1,0 +1,219 @@
+"""The results of a sweep: one table of the summary figures and the family plots.
+
+Everything here is read back from the case directories (``OUT/cases/<id>/summary.json``,
+``error.json``, ``stress_profile.csv``, ``wear_curve.csv``), never from the run in memory, so a resumed
+sweep gives the same table as an uninterrupted one.
+
+* ``sweep.csv`` (and ``sweep.parquet`` when pyarrow is importable): one row per case in sweep order,
+  columns :data:`LEAD`, the varied keys (dotted names; lists and tables as compact JSON), then
+  :data:`FIGURES` and ``load_share_<i>`` (load of asperity i over the total load). Empty cells where a
+  figure was not computed or the case failed. Run times are not in the table (a recomputed case would
+  change it); they are in ``sweep.json``.
+* Family plots (PNG): ``stress_profile_by_velocity.png``, ``stress_profile_by_c.png``,
+  ``wear_curve_by_velocity.png``, ``wear_curve_by_c.png``: curves labelled by the sliding velocity
+  (``sliding.velocity``) or the effective ratio c = E/E_long (``derived.c_eff``); one panel per combination
+  of the other varied keys, in sweep order. A family is drawn when at least two of its values have the curve.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from wear.output import write_text_atomic
+from wear.sweep_spec import Case
+
+#: First columns of the table.
+LEAD = ("case", "id", "status", "error")
+#: Summary figures: column -> (summary section, key).
+FIGURES: dict[str, tuple[str, str]] = {
+    "friction_coefficient": ("contact", "friction_coefficient"),
+    "approach": ("contact", "approach"),
+    "max_pressure": ("contact", "max_pressure"),
+    "max_reduced_stress_over_E_long": ("stress", "max_reduced_stress_over_E_long"),
+    "depth_of_max": ("stress", "depth_of_max"),
+    "incubation_path": ("wear", "incubation_path"),
+    "first_layer_thickness": ("wear", "first_layer_thickness"),
+    "steady_rate": ("wear", "steady_rate"),
+    "steady_rate_estimate": ("wear", "steady_rate_estimate"),
+}
+#: Family name -> (varied keys that set it, legend symbol); values from :func:`family_value`.
+FAMILIES: dict[str, tuple[frozenset[str], str]] = {
+    "velocity": (frozenset({"sliding.velocity"}), "V"),
+    "c": (frozenset({"material.c", "material.creep"}), "c"),
+}
+#: Curve kinds: name -> (file in a case dir, x column, y column).
+CURVES: dict[str, tuple[str, str, str]] = {
+    "stress_profile": ("stress_profile.csv", "sigma_tilde", "depth"),
+    "wear_curve": ("wear_curve.csv", "path", "wear"),
+}
+#: The family plots: (curve kind, family), each drawn by :func:`family_plot`.
+FAMILY_PLOTS: tuple[tuple[str, str], ...] = tuple((kind, family) for kind in CURVES for family in FAMILIES)
+DPI = 130
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """What a case directory holds: ``status`` "ok" (summary.json), "failed" (error.json) or "missing"."""
+
+    case: Case
+    status: str
+    summary: dict[str, Any] | None
+    error: str | None
+    path: Path
+
+
+def read_result(case: Case, cases_dir: Path) -> CaseResult:
+    """The state of one case on disk (a finished case is one whose ``summary.json`` exists)."""
+    path = cases_dir / case.id
+    if (path / "summary.json").is_file():
+        return CaseResult(case, "ok", json.loads((path / "summary.json").read_text("utf-8")), None, path)
+    if (path / "error.json").is_file():
+        err = json.loads((path / "error.json").read_text("utf-8"))
+        return CaseResult(case, "failed", None, f"{err['type']}: {err['message']}", path)
+    return CaseResult(case, "missing", None, None, path)
+
+
+def _cell(value: Any) -> Any:
+    """A table cell: numbers and strings as they are, None as None, lists and tables as compact JSON."""
+    if isinstance(value, (list, tuple, Mapping)):
+        return json.dumps(value, separators=(",", ":"))
+    return value
+
+
+def rows(results: Sequence[CaseResult], varied: Sequence[str]) -> list[dict[str, Any]]:
+    """The table as a list of rows (dicts with the same keys, in column order)."""
+    shares = max((len(r.summary["contact"]["asperities"]) for r in results
+                  if r.summary is not None and r.summary.get("contact")), default=0)
+    out = []
+    for r in results:
+        row: dict[str, Any] = {"case": r.case.index, "id": r.case.id, "status": r.status, "error": r.error}
+        row.update({k: _cell(r.case.values[k]) for k in varied})
+        s = r.summary or {}
+        for col, (section, key) in FIGURES.items():
+            row[col] = (s.get(section) or {}).get(key)
+        contact = s.get("contact") or {}
+        asp = contact.get("asperities") or []
+        total = sum(a["load"] for a in asp)
+        for i in range(shares):
+            row[f"load_share_{i}"] = asp[i]["load"] / total if i < len(asp) and total > 0 else None
+        out.append(row)
+    return out
+
+
+def _csv_text(table: Sequence[Mapping[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    if table:
+        w.writerow(list(table[0]))
+    for row in table:
+        w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in row.values()])
+    return buf.getvalue()
+
+
+def write_table(out: Path, table: Sequence[Mapping[str, Any]]) -> list[str]:
+    """``sweep.csv`` always, ``sweep.parquet`` if pyarrow is importable (both atomic); the names written."""
+    write_text_atomic(out / "sweep.csv", _csv_text(table))
+    written = ["sweep.csv"]
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return written
+    tmp = out / f".sweep.parquet.{os.getpid()}.tmp"
+    try:
+        pq.write_table(pa.Table.from_pylist([dict(r) for r in table]), tmp)
+        os.replace(tmp, out / "sweep.parquet")
+    finally:
+        tmp.unlink(missing_ok=True)
+    return written + ["sweep.parquet"]
+
+
+# -- family plots ---------------------------------------------------------------------------------------
+def family_value(summary: Mapping[str, Any], family: str) -> float:
+    """The resolved velocity or c_eff of a finished case."""
+    if family == "velocity":
+        return float(summary["scene"]["sliding"]["velocity"])
+    return float(summary["derived"]["c_eff"])
+
+
+def _read_curve(path: Path, xcol: str, ycol: str) -> tuple[np.ndarray, np.ndarray] | None:
+    if not path.is_file():
+        return None
+    with path.open(newline="", encoding="utf-8") as fh:
+        data = list(csv.DictReader(fh))
+    return (np.array([float(d[xcol]) for d in data]), np.array([float(d[ycol]) for d in data]))
+
+
+def _save(fig: Figure, path: Path) -> None:
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def family_plot(out: Path, results: Sequence[CaseResult], varied: Sequence[str], kind: str,
+                family: str, title: str) -> str | None:
+    """Draw ``<kind>_by_<family>.png`` (see the module doc); the file name, or None if not drawn."""
+    fname, xcol, ycol = CURVES[kind]
+    keys, symbol = FAMILIES[family]
+    others = [k for k in varied if k not in keys]
+    panels: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
+    for r in results:
+        curve = _read_curve(r.path / fname, xcol, ycol) if r.summary is not None else None
+        if curve is None:
+            continue
+        panel = ", ".join(f"{k} = {_cell(r.case.values[k])}" for k in others)
+        panels.setdefault(panel, []).append((family_value(r.summary, family), *curve))
+    if not any(len({v for v, _, _ in curves}) >= 2 for curves in panels.values()):
+        return None
+    ncols = min(3, len(panels))
+    nrows = -(-len(panels) // ncols)
+    fig = Figure(figsize=(4.6 * ncols, 3.8 * nrows + 0.4), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    for ax, (panel, curves) in zip(axes, panels.items(), strict=False):
+        values = sorted({v for v, _, _ in curves})
+        colours = dict(zip(values, _colours(len(values)), strict=True))
+        for v, x, y in sorted(curves, key=lambda c: c[0]):
+            ax.plot(x, y, color=colours[v], lw=1.6, label=f"{symbol} = {v:g}")
+        if kind == "stress_profile":
+            ax.invert_yaxis()
+            ax.set_xlim(left=0.0)
+            ax.set_xlabel(r"$\tilde\sigma_p = \max_x \sigma_p / E_{long}$")
+            ax.set_ylabel("depth z")
+        else:
+            ax.set_xlabel(r"friction path $S' = g N \Delta t L'$")
+            ax.set_ylabel("wear displacement h")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+        if panel:
+            ax.set_title(panel, fontsize="medium")
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    what = "reduced-stress profile" if kind == "stress_profile" else "wear curve"
+    fig.suptitle(f"{title}: {what} by {'velocity' if family == 'velocity' else 'c = E/E_long'}")
+    name = f"{kind}_by_{family}.png"
+    _save(fig, out / name)
+    return name
+
+
+def _colours(n: int) -> list[tuple[float, ...]]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    return [tuple(cmap(0.85 * i / max(1, n - 1))) for i in range(n)]
+
+
