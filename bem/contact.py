@@ -46,6 +46,13 @@ GMRES_MAXITER = 40
 #: oscillating between far too large and far too small contact sets.
 JOIN_FRACTION = 1.0
 MIN_JOIN = 16
+#: Nested iteration: a fast solve with at least this many candidate cells first solves the same problem
+#: with PREDICTOR_COARSENING times coarser cells and starts from that active set and pressure. The Hertz
+#: initial guess is good for symmetric (elastic) operators, so there the predictor pays only on grids
+#: PREDICTOR_SYMMETRIC_FACTOR times larger (measured with benchmarks/bench_contact.py).
+PREDICTOR_MIN_CELLS = 10_000
+PREDICTOR_SYMMETRIC_FACTOR = 10
+PREDICTOR_COARSENING = 4
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000
 #: Relative tolerance of the linear solves while the active set is still changing (inexact Newton).
@@ -365,6 +372,23 @@ def _remap(p_old: np.ndarray, r_old: Region, r_new: Region) -> np.ndarray:
     return out
 
 
+def _prolong(patches: list[PressurePatch], plan: Plan) -> list[np.ndarray]:
+    """Coarse-grid pressures sampled at the fine regions' cell centres (nearest coarse cell): the
+    predicted active set and warm start of a fine solve."""
+    out = []
+    for r in plan.regions:
+        x, y = r.x(plan.h), r.y(plan.h)
+        p = np.zeros((r.nx, r.ny))
+        for patch in patches:
+            ix = np.rint((x - patch.x0) / patch.h).astype(int)
+            iy = np.rint((y - patch.y0) / patch.h).astype(int)
+            okx = (ix >= 0) & (ix < patch.p.shape[0])
+            oky = (iy >= 0) & (iy < patch.p.shape[1])
+            p[np.ix_(okx, oky)] += patch.p[np.ix_(ix[okx], iy[oky])]
+        out.append(p)
+    return out
+
+
 def _asperity_result(r: Region, p: np.ndarray, h: float, radius: float) -> AsperityResult:
     x = r.x(h)
     cx, cy = r.centre
@@ -433,6 +457,14 @@ def solve_contact(
     if velocity > 0 and not material.is_elastic:
         d_ref = float(np.sqrt(d_ref * plan.hertz_instantaneous.approach))
     p_init = None
+    symmetric = material.is_elastic or velocity == 0.0 or not np.isfinite(velocity)
+    threshold = PREDICTOR_MIN_CELLS * (PREDICTOR_SYMMETRIC_FACTOR if symmetric else 1)
+    if method == "fast" and plan.cells >= threshold and cells / PREDICTOR_COARSENING >= 8:
+        coarse = solve_contact(
+            material, radius, centres, load, velocity, cells=cells / PREDICTOR_COARSENING,
+            tol=max(tol, 1e-6), long_range=long_range,
+        )
+        p_init = _prolong(coarse.patches, plan)
     its = lin = 0
     for _growth in range(MAX_GROWTH + 1):
         op = ContactOperator(material, velocity, plan, long_range=long_range)
