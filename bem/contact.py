@@ -16,6 +16,9 @@ contact set, cells that penetrate join it; on each set the linear system ``A_SS 
   GMRES preconditioned by the circulant inverse of the operator (suits the non-symmetric viscoelastic
   operator as well as the symmetric elastic one), warm-started across active sets.
 
+A large fast solve starts from a solve on a 4x coarser lattice (nested iteration), which cuts the
+active-set iterations of viscoelastic problems, whose contact is far from the Hertz initial guess.
+
 All end by checking complementarity on the full candidate set; a solve that does not converge raises
 :class:`ContactError` with the residual and the iteration count.
 """
