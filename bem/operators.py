@@ -26,6 +26,7 @@ import scipy.fft as sfft
 from bem.conventions import EXP_TAIL
 from bem.influence import influence_at, influence_table
 from bem.material import Material
+from bem.parallel import FFT_WORKERS
 from bem.precondition import CreepFilter
 from bem.regions import Plan, Region
 
@@ -35,8 +36,6 @@ FAR_RATIO = 2.0
 WAKE_REACH = EXP_TAIL
 #: Chebyshev nodes per direction for far-pair coupling.
 CHEB_NODES = 10
-#: FFT worker threads.
-WORKERS = -1
 #: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
 KERNEL_HAT_CACHE = 64
 _KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -61,7 +60,7 @@ def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     emb = np.zeros((mx, my))
     emb[: 2 * bx - 1, : 2 * by - 1] = sub
     emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
-    khat = sfft.rfft2(emb, workers=WORKERS)
+    khat = sfft.rfft2(emb, workers=FFT_WORKERS)
     _KERNEL_HAT[key] = (table, khat)
     while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
         _KERNEL_HAT.popitem(last=False)
@@ -85,7 +84,8 @@ class Cluster:
         bx, by = p.shape
         khat = _kernel_hat(self.table, bx, by)
         mx, my = _fft_shape(bx, by)
-        w = sfft.irfft2(sfft.rfft2(p, s=(mx, my), workers=WORKERS) * khat, s=(mx, my), workers=WORKERS)
+        ph = sfft.rfft2(p, s=(mx, my), workers=FFT_WORKERS)
+        w = sfft.irfft2(ph * khat, s=(mx, my), workers=FFT_WORKERS)
         return w[:bx, :by]
 
     def deconvolve(self, r: np.ndarray) -> np.ndarray:
@@ -94,7 +94,8 @@ class Cluster:
         bx, by = r.shape
         khat = _kernel_hat(self.prec_table, bx, by)
         mx, my = _fft_shape(bx, by)
-        z = sfft.irfft2(sfft.rfft2(r, s=(mx, my), workers=WORKERS) / khat, s=(mx, my), workers=WORKERS)
+        rh = sfft.rfft2(r, s=(mx, my), workers=FFT_WORKERS)
+        z = sfft.irfft2(rh / khat, s=(mx, my), workers=FFT_WORKERS)
         return z[:bx, :by]
 
 

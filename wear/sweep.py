@@ -182,7 +182,7 @@ def dask_runner(scheduler: str | None, workers: int, threads: int) -> Iterator[D
             return
         cluster = stack.enter_context(LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-            env={"NUMBA_NUM_THREADS": str(threads)}))
+            env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
         client = stack.enter_context(Client(cluster))
         yield DaskRunner(client, f"local cluster, {workers} workers x {threads} thread(s)")
 
