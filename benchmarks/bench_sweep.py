@@ -119,7 +119,8 @@ def _flat_vary(vary: dict, prefix: str = "") -> dict[str, list]:
 def _run(sweep: Path, out: Path, extra: list[str]) -> tuple[float, float]:
     """Wall time and CPU time (user + system, all descendant processes) of one ``elastowear sweep``
     command with options ``extra`` (it must succeed)."""
-    cmd = [sys.executable, "-m", "wear", "sweep", str(sweep), "--out", str(out), "--no-progress", *extra]
+    cmd = [sys.executable, "-m", "elastowear", "sweep", str(sweep), "--out", str(out), "--no-progress",
+           *extra]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out.parent)

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from wear import cli, presets
-from wear.scene import load_scene
+from elastowear import cli, presets
+from elastowear.scene import load_scene
 
 INVALID = [
     # (kind, scene dict, text the message must contain)
@@ -126,7 +126,8 @@ def test_dispatch_to_missing_module_is_reported(monkeypatch, capsys):
 
 def test_python_dash_m_and_console_script(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    r = subprocess.run([sys.executable, "-m", "wear", "presets"], capture_output=True, text=True, env=env)
+    r = subprocess.run([sys.executable, "-m", "elastowear", "presets"], capture_output=True, text=True,
+                       env=env)
     assert r.returncode == 0 and "fig2" in r.stdout
     bad = tmp_path / "bad.toml"
     bad.write_text('[wear]\nm = -1.0\n')

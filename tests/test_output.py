@@ -13,8 +13,8 @@ import pyvista as pv
 
 from bem.grid import PressurePatch
 from bem.hertz import Hertz
-from wear import plots, vtk
-from wear.output import (
+from elastowear import plots, vtk
+from elastowear.output import (
     NumericalError,
     OutputExistsError,
     RunDirectory,
@@ -25,7 +25,7 @@ from wear.output import (
     write_json,
     write_pressure,
 )
-from wear.scene import SceneError
+from elastowear.scene import SceneError
 
 
 def hertz_patches(h: float = 0.05) -> tuple[list[PressurePatch], np.ndarray]:

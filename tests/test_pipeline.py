@@ -12,10 +12,10 @@ import pyvista as pv
 import bem.contact
 from bem.grid import PressurePatch
 from bem.hertz import Hertz
-from wear import cli, pipeline, presets
-from wear.output import NumericalError
-from wear.pipeline import plan_stages, run_scene
-from wear.scene import derived, load_scene
+from elastowear import cli, pipeline, presets
+from elastowear.output import NumericalError
+from elastowear.pipeline import plan_stages, run_scene
+from elastowear.scene import derived, load_scene
 
 SUMMARY_KEYS = {"scene", "derived", "contact", "stress", "wear", "timing", "versions"}
 CONTACT_KEYS = {"approach", "max_pressure", "contact_area", "friction_coefficient", "asperities",

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bem.material import Material
-from wear import presets
-from wear.scene import (
+from elastowear import presets
+from elastowear.scene import (
     CELL_BUDGET,
     OVERLAP_FACTOR,
     Scene,

@@ -8,10 +8,10 @@ import json
 
 import pytest
 
-import wear.sweep as sweep_mod
-from wear.output import NumericalError
-from wear.scene import SceneError, load_scene
-from wear.sweep_spec import case_id, expand_range, kernel_key, load_sweep, plan_tasks, toml_literal
+import elastowear.sweep as sweep_mod
+from elastowear.output import NumericalError
+from elastowear.scene import SceneError, load_scene
+from elastowear.sweep_spec import case_id, expand_range, kernel_key, load_sweep, plan_tasks, toml_literal
 
 #: A tiny scene: one asperity, 8 cells across the contact, 16 profile depths.
 TINY = {

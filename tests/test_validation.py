@@ -11,10 +11,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from bem.contact import solve_contact
+from elastowear.cli import main as cli
+from elastowear.scene import SceneError, load_scene
 from validation import cases
 from validation.stress_test import contact_case, run_case, verify
-from wear.cli import main as cli
-from wear.scene import SceneError, load_scene
 
 PROPERTY = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wear import presets
-from wear.pipeline import run_scene
+from elastowear import presets
+from elastowear.pipeline import run_scene
 
 OVERRIDES = ["mesh.cells=16", "stress.points=100", 'output.want=["contact", "stress_profile", "wear"]']
 

@@ -27,11 +27,11 @@ from bem.contact import solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
 from bem.stress import stress_at_points, stress_on_xz_plane, von_mises
+from elastowear.output import OutputExistsError, RunDirectory, write_text_atomic
 from validation import cases
 from validation.checks import _json_tree
 from validation.measure import hertz_grid, pressure_l2, timed
 from validation.plotting import save, subplots
-from wear.output import OutputExistsError, RunDirectory, write_text_atomic
 
 NU = cases.NU
 LOAD = cases.LOAD

@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from bem.contact import solve_contact
+from elastowear import presets
 from validation import cases
 from validation.checks import Check, Figure, holds
 from validation.plotting import save, subplots
-from wear import presets
 from wear.kinetics import WearParameters, WearResult, run_kinetics
 
 SECTION = "The paper's Figs. 2-6"

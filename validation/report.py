@@ -16,9 +16,9 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from elastowear.output import OutputExistsError, RunDirectory, write_text_atomic
 from validation import cases, convergence, elastic, figures, multi, stress_test, viscoelastic, wearcheck
 from validation.checks import Figure
-from wear.output import OutputExistsError, RunDirectory, write_text_atomic
 
 Builder = Callable[[cases.Mode, Path], list[Figure]]
 

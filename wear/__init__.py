@@ -1,2 +1,2 @@
-"""wear: scenes, the ``elastowear`` command line, the run pipeline and its outputs, and the fatigue damage
-and wear kinetics (physics.md §6). Scene format: docs/scene-format.md."""
+"""wear: the fatigue-damage law and the event-driven wear kinetics (physics.md §6) on a depth profile of the
+reduced stress. Knows nothing of scenes, files or the command line (those are :mod:`elastowear`)."""

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bem.grid import PressurePatch
-from wear.output import assemble_pressure, check_finite
+from elastowear.output import assemble_pressure, check_finite
 
 if TYPE_CHECKING:
     import pyvista

@@ -2,8 +2,8 @@
 
 Only the stages ``[output] want`` needs are computed (:func:`plan_stages`): ``stress_profile``,
 ``stress_xz``, ``vtk`` and ``plots`` need ``contact``; ``wear`` needs ``stress_profile``. Outputs go
-through :class:`wear.output.RunDirectory` (all-or-nothing, ``summary.json`` written last) and every
-number and array is checked finite before it is written (:class:`wear.output.NumericalError`).
+through :class:`elastowear.output.RunDirectory` (all-or-nothing, ``summary.json`` written last) and every
+number and array is checked finite before it is written (:class:`elastowear.output.NumericalError`).
 
 Files (in the scene's units):
 
@@ -11,15 +11,15 @@ Files (in the scene's units):
   values used are ``stress.depth_range``/``stress.points``),
   ``derived``, ``contact``, ``stress``, ``stress_xz``, ``wear`` (``null`` when not computed), ``timing``
   (seconds per stage), ``versions``, ``files``.
-* contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`wear.output.write_pressure`).
+* contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.write_pressure`).
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
   ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
 * wear: ``wear_curve.csv`` (``path`` S', ``wear`` h).
 * stress_xz: the stresses on a uniform grid of the plane y = 0 (:func:`xz_grid`), to ``stress.depth``
   or, by default, 4 equivalent contact radii deep (written by vtk and plots).
-* vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`wear.vtk`).
+* vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`elastowear.vtk`).
 * plots: ``pressure_map.png``, ``stress_xz.png``, ``stress_profile.png``, ``wear_curve.png`` for the
-  stages computed (:mod:`wear.plots`).
+  stages computed (:mod:`elastowear.plots`).
 """
 
 from __future__ import annotations
@@ -35,8 +35,15 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from wear.output import NumericalError, RunDirectory, check_finite, write_csv, write_json, write_pressure
-from wear.scene import WANT_NAMES, Scene, derived, load_scene
+from elastowear.output import (
+    NumericalError,
+    RunDirectory,
+    check_finite,
+    write_csv,
+    write_json,
+    write_pressure,
+)
+from elastowear.scene import WANT_NAMES, Scene, derived, load_scene
 
 #: Which computed stages each wanted item needs.
 NEEDS: dict[str, tuple[str, ...]] = {
@@ -211,8 +218,8 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
 
     ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
     existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
-    Raises :class:`wear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
-    :class:`wear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
+    Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
+    :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
     ``out_dir`` behind (an existing one is untouched).
     """
     if not isinstance(scene, Scene):
@@ -261,7 +268,7 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
             files.append("wear_curve.csv")
             timed("wear", t0)
         if "vtk" in stages:
-            from wear import vtk
+            from elastowear import vtk
 
             t0 = time.perf_counter()
             vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
@@ -272,7 +279,7 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
                 files.append("stress_xz.vti")
             timed("vtk", t0)
         if "plots" in stages:
-            from wear import plots
+            from elastowear import plots
 
             t0 = time.perf_counter()
             asp = summary["contact"]["asperities"]

@@ -1,4 +1,4 @@
-"""The ``elastowear`` command line (also ``python -m wear``).
+"""The ``elastowear`` command line (also ``python -m elastowear``).
 
 Exit status: 0 success, 2 bad input (invalid scene or option, existing output without ``--force``),
 1 numerical failure (solver did not converge, non-finite result). Messages go to stderr.
@@ -15,16 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from wear import presets
-from wear.output import NumericalError
-from wear.scene import Scene, SceneError, load_scene
+from elastowear import presets
+from elastowear.output import NumericalError
+from elastowear.scene import Scene, SceneError, load_scene
 
 #: Subcommands implemented elsewhere: name -> (module, function, one-line help). Called as ``fn(argv)``.
 DISPATCH: dict[str, tuple[str, str, str]] = {
     "validate": ("validation.report", "main",
                  "validation report: BEM vs Hertz vs FEM vs limits (--quick, --stress-test, --out DIR)"),
     "bench": ("validation.bench", "main", "run time against error tables (--out DIR)"),
-    "sweep": ("wear.sweep", "main",
+    "sweep": ("elastowear.sweep", "main",
               "parameter studies on Dask: sweep SWEEP.toml [--scheduler ADDR] [--out DIR]"),
 }
 
@@ -53,7 +53,7 @@ def resolve_scene(source: str | None, overrides: Sequence[str], default: str = p
 # -- commands -------------------------------------------------------------------------------------------
 def cmd_run(args: argparse.Namespace) -> int:
     """``run``: one scene into ``--out``."""
-    from wear.pipeline import run_scene
+    from elastowear.pipeline import run_scene
 
     scene, name = resolve_scene(args.scene, args.set)
     out = Path(args.out) if args.out else Path("runs") / name
@@ -93,7 +93,7 @@ def cmd_show_preset(args: argparse.Namespace) -> int:
 
 def cmd_fem(args: argparse.Namespace) -> int:
     """``fem``: the scikit-fem reference for a scene's single elastic asperity."""
-    from wear.output import RunDirectory
+    from elastowear.output import RunDirectory
 
     scene, name = resolve_scene(args.scene, args.set, default="single")
     mat = scene.material.build()

@@ -1,4 +1,4 @@
-"""Built-in scenes: the TOML files under ``wear/presets/`` (the paper's figure cases among them).
+"""Built-in scenes: the TOML files under ``elastowear/presets/`` (the paper's figure cases among them).
 
 ``fig2`` is the default scene. Families for Figs. 3-6 come in two versions: the paper's literal
 retardation times (``fig3_v0.5``) and the "Deborah-scaled" copy with every lambda_j x 300 (``fig3_v0.5_de``):
@@ -15,14 +15,14 @@ from typing import Any
 
 import tomli_w
 
-from wear.scene import Scene, SceneError, load_scene
+from elastowear.scene import Scene, SceneError, load_scene
 
 #: The scene ``elastowear run`` uses without a file.
 DEFAULT = "fig2"
 
 
 def _files() -> dict[str, Any]:
-    root = resources.files("wear") / "presets"
+    root = resources.files("elastowear") / "presets"
     return {p.name[: -len(".toml")]: p for p in root.iterdir() if p.name.endswith(".toml")}
 
 

@@ -30,8 +30,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from wear.output import write_text_atomic
-from wear.sweep_spec import Case
+from elastowear.output import write_text_atomic
+from elastowear.sweep_spec import Case
 
 #: First columns of the table.
 LEAD = ("case", "id", "status", "error")

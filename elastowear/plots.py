@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from bem.grid import PressurePatch
-from wear.output import assemble_pressure
+from elastowear.output import assemble_pressure
 
 DPI = 130
 

@@ -17,13 +17,13 @@ A sweep file names a base scene and varies any scene keys over lists or ranges::
 Keys and values follow ``--set`` (docs/scene-format.md): giving one side of an exclusive pair (e.g.
 ``material.c`` on a base with ``material.creep``) replaces the base's other side. Every case is resolved
 and validated before anything is computed: any invalid case gives exit status 2 and a message naming
-the case and the key (:mod:`wear.sweep_spec`). A case's title is "<sweep title>: <varied values>" unless
+the case and the key (:mod:`elastowear.sweep_spec`). A case's title is "<sweep title>: <varied values>" unless
 ``title`` is set or varied.
 
 Running. Each case has a stable id (a hash of its resolved scene, title excluded) and its own run
-directory ``OUT/cases/<id>/`` written by :func:`wear.pipeline.run_scene`, which is all-or-nothing: a case
-is finished iff its ``summary.json`` exists. Finished cases are skipped, so running the same command again
-after an interruption (Ctrl-C, a killed job) resumes; stale partial directories of interrupted cases are
+directory ``OUT/cases/<id>/`` written by :func:`elastowear.pipeline.run_scene`, which is all-or-nothing:
+a case is finished iff its ``summary.json`` exists. Finished cases are skipped, so running the same command
+again after an interruption (Ctrl-C, a killed job) resumes; stale partial directories of interrupted cases are
 removed first. A case that raises records ``OUT/cases/<id>/error.json`` (type, message, traceback) and
 the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``: a
 ``LocalCluster`` of ``--workers`` (2) worker processes with one task slot each, each running numba with
@@ -31,13 +31,13 @@ the others go on; failed cases are tried again on the next run. The cases run on
 must be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
 
 Kernels are reused across cases that share them: cases whose contact kernel key
-(:func:`wear.sweep_spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
+(:func:`elastowear.sweep_spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
 in-process cache of :mod:`bem.influence` builds that kernel once for all of them; when there are fewer
-tasks than worker slots the largest is split (:func:`wear.sweep_spec.plan_tasks`). The family plots are
+tasks than worker slots the largest is split (:func:`elastowear.sweep_spec.plan_tasks`). The family plots are
 drawn on the cluster too, in parallel, before it is shut down.
 
 Outputs in OUT: ``sweep.csv`` (+ ``sweep.parquet`` if pyarrow is importable) and the family plots
-(:mod:`wear.sweep_table`), ``sweep.json`` (the sweep; every case's id, values, status and run time; this
+(:mod:`elastowear.sweep_table`), ``sweep.json`` (the sweep; every case's id, values, status and run time; this
 run's counts and time), and ``cases/<id>/``. Exit status 0 when every case finished, 1 when any case failed
 (the table is still written), 2 on bad input, 130 on interruption.
 """
@@ -59,11 +59,11 @@ from typing import Any
 
 from tqdm import tqdm
 
-from wear.output import OutputExistsError, write_json
-from wear.pipeline import run_scene
-from wear.scene import SceneError, load_scene
-from wear.sweep_spec import Case, Sweep, describe, load_sweep, plan_tasks
-from wear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_result, rows, write_table
+from elastowear.output import OutputExistsError, write_json
+from elastowear.pipeline import run_scene
+from elastowear.scene import SceneError, load_scene
+from elastowear.sweep_spec import Case, Sweep, describe, load_sweep, plan_tasks
+from elastowear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_result, rows, write_table
 
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
 CONNECT_TIMEOUT = 10

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from bem.grid import PressurePatch
-from wear.scene import SceneError
+from elastowear.scene import SceneError
 
 
 class OutputExistsError(SceneError):

@@ -1,8 +1,8 @@
 """Sweep files: parse ``SWEEP.toml``, expand it into validated cases, give each a stable id, group by kernel.
 
-A sweep file names a base scene and the scene keys to vary (format: :mod:`wear.sweep`). Every case is
-resolved and validated with :func:`wear.scene.load_scene` *before* any computation; all problems are
-reported together in one :class:`wear.scene.SceneError` that names the case (its number and varied
+A sweep file names a base scene and the scene keys to vary (format: :mod:`elastowear.sweep`). Every case is
+resolved and validated with :func:`elastowear.scene.load_scene` *before* any computation; all problems are
+reported together in one :class:`elastowear.scene.SceneError` that names the case (its number and varied
 values) and the scene key.
 
 Ranges ``{start, stop, num, log = false}`` include both ends (``numpy.linspace`` / ``numpy.geomspace``);
@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from bem.regions import plan_regions
-from wear import presets
-from wear.scene import Scene, SceneError, apply_overrides, load_scene, read_scene_file
+from elastowear import presets
+from elastowear.scene import Scene, SceneError, apply_overrides, load_scene, read_scene_file
 
 #: Top-level keys of a sweep file.
 SWEEP_KEYS = ("title", "base", "mode", "set", "vary")
