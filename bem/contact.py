@@ -35,7 +35,7 @@ import scipy.sparse.linalg as spla
 from bem.grid import PressurePatch
 from bem.material import Material
 from bem.operators import ActiveSetOperator, ContactOperator
-from bem.regions import Plan, Region, plan_regions
+from bem.regions import Plan, Region, plan_regions, small_region
 
 #: Most active-set iterations per solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
@@ -56,6 +56,10 @@ MIN_JOIN = 16
 PREDICTOR_MIN_CELLS = 10_000
 PREDICTOR_SYMMETRIC_FACTOR = 10
 PREDICTOR_COARSENING = 4
+PREDICTOR_MIN_COARSE = 8
+#: An expected contact radius above this fraction of its sphere radius is first solved on the coarse grid
+#: (a contact reaching the sphere radius is refused there, cheaply).
+CHECK_RADIUS_RATIO = 0.7
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000
 #: Relative tolerance of the linear solves while the active set is still changing (inexact Newton).
@@ -363,15 +367,21 @@ def _residual(p, g, masks, D, load, h2) -> float:
     return max(gap_act / scale, pen / scale, ten / pmean, force)
 
 
-def _edges_touched(r: Region, p: np.ndarray) -> tuple[bool, bool, bool, bool]:
+def _edges_touched(p: np.ndarray) -> tuple[bool, bool, bool, bool]:
     c = p > 0
     return bool(c[0].any()), bool(c[-1].any()), bool(c[:, 0].any()), bool(c[:, -1].any())
 
 
-def _remap(p_old: np.ndarray, r_old: Region, r_new: Region) -> np.ndarray:
-    out = np.zeros((r_new.nx, r_new.ny))
-    di, dj = r_old.i0 - r_new.i0, r_old.j0 - r_new.j0
-    out[di : di + r_old.nx, dj : dj + r_old.ny] = p_old
+def _transfer(p_old: list[np.ndarray], old: tuple[Region, ...], new: tuple[Region, ...]) -> list[np.ndarray]:
+    """Pressures of the old regions placed into the new ones (each old region lies inside one new region
+    after growth and merging); a new region without an old one (a recessed asperity) starts at zero."""
+    out = [np.zeros((r.nx, r.ny)) for r in new]
+    for pr, ro in zip(p_old, old, strict=True):
+        for q, rn in enumerate(new):
+            if rn.contains(ro):
+                di, dj = ro.i0 - rn.i0, ro.j0 - rn.j0
+                out[q][di : di + ro.nx, dj : dj + ro.ny] += pr
+                break
     return out
 
 
@@ -387,31 +397,65 @@ def _prolong(patches: list[PressurePatch], plan: Plan) -> list[np.ndarray]:
             iy = np.rint((y - patch.y0) / patch.h).astype(int)
             okx = (ix >= 0) & (ix < patch.p.shape[0])
             oky = (iy >= 0) & (iy < patch.p.shape[1])
-            p[np.ix_(okx, oky)] += patch.p[np.ix_(ix[okx], iy[oky])]
+            if okx.any() and oky.any():
+                p[np.ix_(okx, oky)] += patch.p[np.ix_(ix[okx], iy[oky])]
         out.append(p)
     return out
 
 
-def _asperity_result(r: Region, p: np.ndarray, h: float, radius: float) -> AsperityResult:
-    x = r.x(h)
-    cx, cy = r.centre
-    row = int(np.clip(np.rint(cy / h) - r.j0, 0, r.ny - 1))
-    line = p[:, row]
-    on = np.flatnonzero(line > 0)
-    if len(on):
-        x_min, x_max = _edge(x, line, on[0], -1), _edge(x, line, on[-1], +1)
-    else:
+def _asperity_results(plan: Plan, p: list[np.ndarray], owners: list[np.ndarray]) -> list[AsperityResult]:
+    """Per-asperity figures, a cell counting for the asperity whose surface is lowest there (vectorised
+    over cells with bincount; the centre-line extent per asperity from the region holding its centre)."""
+    s, h = plan.system, plan.h
+    n = s.n
+    load, area, fric = np.zeros(n), np.zeros(n), np.zeros(n)
+    pmax = np.zeros(n)
+    for r, pr, ow in zip(plan.regions, p, owners, strict=True):
+        o = ow.ravel()
+        pv = pr.ravel()
+        X = np.repeat(r.x(h), r.ny)
+        load += np.bincount(o, weights=pv, minlength=n)
+        area += np.bincount(o, weights=(pv > 0).astype(float), minlength=n)
+        fric += np.bincount(o, weights=pv * (X - s.centres[o, 0]) / s.radii[o], minlength=n)
+        np.maximum.at(pmax, o, pv)
+    out = []
+    where = {}
+    for q, r in enumerate(plan.regions):
+        for m in r.members:
+            where[m] = q
+    for k in range(n):
+        cx, cy = s.centres[k]
         x_min = x_max = cx
-    return AsperityResult(
-        x=cx,
-        y=cy,
-        load=float(p.sum() * h * h),
-        contact_area=float((p > 0).sum() * h * h),
-        max_pressure=float(p.max()),
-        x_min=float(x_min),
-        x_max=float(x_max),
-        friction_force=float((p * (x[:, None] - cx)).sum() * h * h / radius),
-    )
+        q = where.get(k)
+        if q is not None and load[k] > 0:
+            r = plan.regions[q]
+            row = int(np.clip(np.rint(cy / h) - r.j0, 0, r.ny - 1))
+            line = np.where(owners[q][:, row] == k, p[q][:, row], 0.0)
+            on = np.flatnonzero(line > 0)
+            if len(on):
+                x = r.x(h)
+                x_min, x_max = _edge(x, line, on[0], -1), _edge(x, line, on[-1], +1)
+        out.append(AsperityResult(
+            x=float(cx), y=float(cy), load=float(load[k] * h * h), contact_area=float(area[k] * h * h),
+            max_pressure=float(pmax[k]), x_min=float(x_min), x_max=float(x_max),
+            friction_force=float(fric[k] * h * h),
+        ))
+    return out
+
+
+def _contact_reach(plan: Plan, p: list[np.ndarray], owners: list[np.ndarray]) -> np.ndarray:
+    """Largest distance (length) from each asperity's centre to the far edge of a loaded cell it owns."""
+    s, h = plan.system, plan.h
+    reach = np.zeros(s.n)
+    for r, pr, ow in zip(plan.regions, p, owners, strict=True):
+        on = pr > 0
+        if not on.any():
+            continue
+        ii, jj = np.nonzero(on)
+        o = ow[ii, jj]
+        d = np.hypot((r.i0 + ii) * h - s.centres[o, 0], (r.j0 + jj) * h - s.centres[o, 1]) + h / np.sqrt(2)
+        np.maximum.at(reach, o, d)
+    return reach
 
 
 def _edge(x: np.ndarray, line: np.ndarray, k: int, step: int) -> float:
@@ -425,9 +469,21 @@ def _edge(x: np.ndarray, line: np.ndarray, k: int, step: int) -> float:
     return float(x[k] + step * 0.5 * h)
 
 
+class ContactModelError(ValueError):
+    """The scene leaves the model's validity (a contact radius reaching its sphere radius): ``asperity``
+    (index), ``contact_radius`` and ``radius`` (length)."""
+
+    def __init__(self, asperity: int, contact_radius: float, radius: float) -> None:
+        super().__init__(
+            f"the solved contact of asperity {asperity} reaches {contact_radius:.4g} from its centre, at "
+            f"least its sphere radius {radius:.4g}: the sphere (paraboloid) model needs contacts "
+            "smaller than the sphere (lower the load)")
+        self.asperity, self.contact_radius, self.radius = asperity, contact_radius, radius
+
+
 def solve_contact(
     material: Material,
-    radius: float,
+    radius: float | np.ndarray,
     centres: np.ndarray,
     load: float,
     velocity: float,
@@ -437,15 +493,20 @@ def solve_contact(
     half_width: float | None = None,
     long_range: bool = True,
     progress: Callable[[int, float, int], None] | None = None,
+    heights: np.ndarray | None = None,
 ) -> ContactSolution:
-    """Solve the steady sliding contact of spheres of radius ``radius`` at ``centres`` ((n, 2), length)
-    under total ``load`` (force) at ``velocity`` (length/time; 0 = fully relaxed).
+    """Solve the steady sliding contact of spheres of radius ``radius`` (one value or one per asperity) at
+    ``centres`` ((n, 2), length) with apex ``heights`` (length, default equal) under total ``load`` (force)
+    at ``velocity`` (length/time; 0 = fully relaxed).
 
-    ``cells``: cells across the long-term Hertz contact diameter of one asperity (sets ``h``);
-    ``half_width``: initial half-width of each square candidate region (length; default from Hertz),
-    grown automatically when the contact reaches a side; ``tol``: relative tolerance of the linear solves
-    and of the final complementarity check; ``long_range``: use the far-pair approximation
-    (:mod:`bem.operators`). ``progress(iteration, residual, active_cells)`` is called per iteration.
+    ``cells``: cells across the mean expected contact diameter (sets ``h``; :func:`bem.regions.plan_regions`);
+    ``half_width``: initial half-width of each touching asperity's square candidate region (length; default
+    from the expected contact), grown automatically when the contact reaches a side and merged with
+    regions it reaches; ``tol``: relative tolerance of the linear solves and of the final complementarity
+    check; ``long_range``: use the far-pair approximation (:mod:`bem.operators`).
+    ``progress(iteration, residual, active_cells)`` is called per iteration. Raises
+    :class:`ContactModelError` when a solved contact reaches its sphere radius, ``ValueError`` for bad
+    parameters and :class:`ContactError` when a solve does not converge.
     """
     if method not in ("fast", "dense", "pk"):
         raise ValueError(f"method = {method!r}: allowed 'fast', 'dense' or 'pk' (elastic only)")
@@ -455,23 +516,32 @@ def solve_contact(
         raise ValueError(f"velocity = {velocity!r}: must be >= 0")
     if not (0 < tol < 1e-2):
         raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
-    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width)
-    d_ref = plan.hertz_long.approach
-    if velocity > 0 and not material.is_elastic:
-        d_ref = float(np.sqrt(d_ref * plan.hertz_instantaneous.approach))
+    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width,
+                        velocity=velocity, heights=heights)
+    # Initial active set (f < d_ref / 2) and approach: between the expected and the instantaneous approach
+    # for a viscoelastic operator, whose contact is smaller at its leading edge than the estimate.
+    d_ref = float(np.sqrt(plan.expected_approach * plan.instantaneous_approach))
     p_init = None
     symmetric = material.is_elastic or velocity == 0.0 or not np.isfinite(velocity)
     threshold = PREDICTOR_MIN_CELLS * (PREDICTOR_SYMMETRIC_FACTOR if symmetric else 1)
-    if method == "fast" and plan.cells >= threshold and cells / PREDICTOR_COARSENING >= 8:
+    # A contact expected near its sphere radius is checked on the coarse grid first: a scene beyond the
+    # model is then refused after a cheap solve.
+    near_limit = float(np.max(plan.expected_radius / plan.system.radii)) >= CHECK_RADIUS_RATIO
+    large = plan.cells >= threshold and cells / PREDICTOR_COARSENING >= PREDICTOR_MIN_COARSE
+    if method == "fast" and (large or (near_limit and cells > PREDICTOR_MIN_COARSE)):
         coarse = solve_contact(
-            material, radius, centres, load, velocity, cells=cells / PREDICTOR_COARSENING,
-            tol=max(tol, 1e-6), long_range=long_range,
+            material, radius, centres, load, velocity,
+            cells=max(PREDICTOR_MIN_COARSE, cells / PREDICTOR_COARSENING),
+            tol=max(tol, 1e-6), long_range=long_range, heights=heights,
         )
         p_init = _prolong(coarse.patches, plan)
     its = lin = 0
+    radii = plan.system.radii
     for _growth in range(MAX_GROWTH + 1):
         op = ContactOperator(material, velocity, plan, long_range=long_range)
-        f = [r.height(plan.h, radius) for r in plan.regions]
+        surf = [plan.surface(r) for r in plan.regions]
+        f = [fs for fs, _ in surf]
+        owners = [ow for _, ow in surf]
         if method == "pk":
             p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, d_ref, tol, progress)
         else:
@@ -479,34 +549,37 @@ def solve_contact(
             p, D, it, li, resid = _active_set_solve(op, system, f, load, p_init, d_ref, tol, progress)
         its += it
         lin += li
-        new_regions, grew = [], False
+        reach = _contact_reach(plan, p, owners)
+        over = np.flatnonzero(reach >= radii)
+        if len(over):
+            k = int(over[np.argmax(reach[over] / radii[over])])
+            raise ContactModelError(k, float(reach[k]), float(radii[k]))
+        new_regions, changed = [], False
         for r, pr in zip(plan.regions, p, strict=True):
-            sides = _edges_touched(r, pr)
+            sides = _edges_touched(pr)
             if any(sides):
-                blocked = [s and r.at_limit(k) for k, s in enumerate(sides)]
-                if any(blocked):
-                    raise ContactError(
-                        f"the contact of asperity {r.index} reaches the midline to a neighbour: the contacts "
-                        "merge, which one region per asperity cannot represent",
-                        resid,
-                        its,
-                    )
                 r = r.grown(sides)
-                grew = True
+                changed = True
             new_regions.append(r)
-        if not grew:
+        # A recessed asperity without a region carries nothing while its apex stays above the approach
+        # (the surface only deflects into the body, w >= 0); otherwise it gets a region and is solved.
+        for k in plan.unplanned:
+            if plan.system.recess[k] <= D:
+                new_regions.append(small_region(plan, int(k)))
+                changed = True
+        if not changed:
             break
-        p_init = [_remap(pr, ro, rn) for pr, ro, rn in zip(p, plan.regions, new_regions, strict=True)]
-        plan = Plan(plan.h, tuple(new_regions), plan.hertz_long, plan.hertz_instantaneous)
+        old = plan.regions
+        plan = plan.with_regions(new_regions)
+        p_init = _transfer(p, old, plan.regions)
     else:
         raise ContactError("the candidate regions kept growing", resid, its)
     if not (resid <= max(100.0 * tol, 1e-9) and np.isfinite(D)):
         raise ContactError("complementarity check failed", resid, its)
     h = plan.h
     patches = [PressurePatch(r.i0 * h, r.j0 * h, h, pr) for r, pr in zip(plan.regions, p, strict=True)]
-    asperities = [_asperity_result(r, pr, h, radius) for r, pr in zip(plan.regions, p, strict=True)]
     return ContactSolution(
-        h=h, radius=float(radius), patches=patches, asperities=asperities, approach=D, load=float(load),
-        iterations=its, residual=resid, converged=True, method=method, linear_iterations=lin,
-        far_pairs=len(op.far_pairs), plan=plan,
+        h=h, radius=float(radii.mean()), patches=patches, asperities=_asperity_results(plan, p, owners),
+        approach=D, load=float(load), iterations=its, residual=resid, converged=True, method=method,
+        linear_iterations=lin, far_pairs=len(op.far_pairs), plan=plan,
     )

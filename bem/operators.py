@@ -142,12 +142,7 @@ class ContactOperator:
         self.creep_filter = CreepFilter.inverse_of(material, self.velocity, plan.h)
         regions = plan.regions
         n = len(regions)
-        near = np.ones((n, n), dtype=bool)
-        if long_range and n > 1:
-            near = np.array(
-                [[a == b or self._near(regions[a], regions[b]) for b in range(n)] for a in range(n)]
-            )
-            near = near | near.T
+        near = self._near_matrix(regions) if long_range and n > 1 else np.ones((n, n), dtype=bool)
         self.clusters = self._build_clusters(regions, near)
         self.cluster_of = np.empty(n, dtype=int)
         for c, cl in enumerate(self.clusters):
@@ -162,29 +157,23 @@ class ContactOperator:
             self._build_far_field()
 
     # -- classification ------------------------------------------------------------------------
-    def _box(self, r: Region) -> tuple[float, float, float, float]:
+    def _near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
+        """Whether target ``a`` and source ``b`` must be coupled exactly (module docstring), symmetric,
+        vectorised over all pairs."""
         h = self.h
-        return (r.i0 - 0.5) * h, (r.i0 + r.nx - 0.5) * h, (r.j0 - 0.5) * h, (r.j0 + r.ny - 0.5) * h
-
-    def _near(self, ra: Region, rb: Region) -> bool:
-        """Whether target ``ra`` and source ``rb`` must be coupled exactly (see the module docstring)."""
-        xa0, xa1, ya0, ya1 = self._box(ra)
-        xb0, xb1, yb0, yb1 = self._box(rb)
-        ca = np.array([(xa0 + xa1) / 2, (ya0 + ya1) / 2])
-        cb = np.array([(xb0 + xb1) / 2, (yb0 + yb1) / 2])
-        half = 0.5 * np.hypot(xa1 - xa0, ya1 - ya0) + 0.5 * np.hypot(xb1 - xb0, yb1 - yb0)
-        if np.linalg.norm(ca - cb) < FAR_RATIO * half:
-            return True
-        if self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity):
-            return False
-        reach = WAKE_REACH * self.velocity * float(self.material.lam.max())
-
-        def wake(t: tuple[float, ...], s: tuple[float, ...]) -> bool:
-            behind = t[0] < s[1] and s[0] - t[1] < reach
-            return behind and t[2] < s[3] and s[2] < t[3]
-
-        a, b = (xa0, xa1, ya0, ya1), (xb0, xb1, yb0, yb1)
-        return wake(a, b) or wake(b, a)
+        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=float)
+        x0, x1, y0, y1 = ((b[:, k] - 0.5) * h for k in range(4))
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        half = 0.5 * np.hypot(x1 - x0, y1 - y0)
+        dist = np.hypot(cx[:, None] - cx[None, :], cy[:, None] - cy[None, :])
+        near = dist < FAR_RATIO * (half[:, None] + half[None, :])
+        if not (self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity)):
+            reach = WAKE_REACH * self.velocity * float(self.material.lam.max())
+            # target t behind source s (within the wake reach) and overlapping its y-range
+            behind = (x0[:, None] < x1[None, :]) & (x0[None, :] - x1[:, None] < reach)
+            overlap_y = (y0[:, None] < y1[None, :]) & (y0[None, :] < y1[:, None])
+            near |= behind & overlap_y
+        return near | near.T
 
     def _build_clusters(self, regions: tuple[Region, ...], near: np.ndarray) -> list[Cluster]:
         n = len(regions)

@@ -1,6 +1,34 @@
-"""Candidate regions: one rectangle of cells per asperity on the global lattice, sized from Hertz.
+"""Candidate regions planned from the physics: rectangles of cells on one global lattice, sized from each
+asperity's expected load share and the modulus the sliding speed engages, merged when contacts approach.
 
 Frame and lattice: :mod:`bem.conventions` (cell ``(i, j)`` of the lattice is centred at ``(i h, j h)``).
+
+The asperity system (:class:`AsperitySystem`): spheres (paraboloids) of radii ``R_i`` with centres
+``(x_i, y_i)`` and apex heights ``z_i``; the rigid surface is their envelope, measured from the tallest apex:
+``f(x, y) = min_i [d_i + ((x - x_i)^2 + (y - y_i)^2) / (2 R_i)]``, ``d_i = max(z) - z_i >= 0`` (the recess of
+apex i), so the approach ``D`` counts from the first touch of the tallest apex. A cell belongs to the
+asperity whose surface is lowest there (:meth:`Plan.surface`).
+
+Planning (:func:`plan_regions`), all closed form, O(n) per asperity (no solve):
+
+1. **Expected load shares.** Each asperity as an independent Hertz contact at a common approach ``D``:
+   ``a_i = sqrt(R_i (D - d_i)_+)``, ``P_i = (4/3) E*/F(a_i) a_i^3 / R_i``, with ``F`` the creep compliance
+   the velocity engages (:func:`engaged_compliance`: ``F = c_eff`` at De -> 0, 1 at De -> inf); ``D`` from
+   ``sum P_i = P`` by bisection. Interaction through the half-space is left to the solver.
+2. **Cell size** ``h = 2 a_ref / cells``, ``a_ref`` the mean expected contact radius of the asperities
+   expected to touch (for equal asperities: the Hertz radius of ``P/n`` at the engaged modulus; at
+   velocity 0 the long-term one).
+3. **Regions.** A square of half-width ``REGION_HALF_WIDTH a_i`` (at least ``MIN_HALF_CELLS`` cells) per
+   touching asperity; a small square for one that may touch (``d_i < RECESS_MARGIN D``); none for lower
+   ones (the solver checks after the solve that their apex gap is open, :attr:`Plan.unplanned`).
+4. **Merging.** Regions whose boxes overlap are replaced by their bounding box (repeated to a fixed
+   point), which then belongs to all its asperities: contacts that approach or join are solved as one
+   contact, exactly like an isolated one. The solver grows a region on a side its contact reaches, and
+   merges again.
+
+Refused (``ValueError`` naming the parameter) only where the model breaks: an expected contact radius
+reaching its sphere radius even with the instantaneous modulus, or more than :data:`MAX_CELLS` candidate
+cells (memory/time guard, O(cells) memory).
 """
 
 from __future__ import annotations
@@ -8,35 +36,94 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from bem.hertz import Hertz
 from bem.material import Material
 
-#: Initial half-width of a candidate region, in long-term Hertz radii of the load per asperity.
+#: Initial half-width of a candidate region, in expected contact radii of its asperity.
 REGION_HALF_WIDTH = 1.3
+#: Smallest initial half-width of a region, in cells.
+MIN_HALF_CELLS = 2
 #: Factor by which a region side grows when the contact reaches it.
 REGION_GROWTH = 1.5
-#: A contact closer than this to the midline between two asperities means the asperities' contacts merge.
-MIN_GAP_CELLS = 2
+#: An asperity whose recess is below RECESS_MARGIN times the expected approach gets a (small) region.
+RECESS_MARGIN = 2.0
 #: Largest number of candidate cells a plan may have (memory/time guard, checked before any work).
 MAX_CELLS = 4_000_000
+#: Bisection steps for the expected approach (relative precision 2^-BISECTION).
+BISECTION = 60
+
+
+def engaged_compliance(material: Material, velocity: float, a: np.ndarray | float) -> np.ndarray:
+    """Compliance factor ``F = 1 + sum_j kappa_j / (1 + De_j)``, ``De_j = V lambda_j / a``: the modulus
+    ``E / F`` that sliding at ``V`` (length/time) engages under a contact of radius ``a`` (length).
+
+    ``F = c_eff`` (long-term) for ``V = 0``, 1 (instantaneous) for ``V -> inf``. An interpolation in the
+    Deborah number used only to size the plan: the Hertz radius at ``E / F`` lies 0-75 % above the solved
+    equivalent radius ``sqrt(A/pi)`` for one term with c = 5-1000 and De = 0.3-30 (measured; the solved
+    contact is asymmetric and longer than that), which is what a candidate region needs.
+    """
+    a = np.asarray(a, dtype=float)
+    if material.is_elastic:
+        return np.ones_like(a)
+    if velocity == 0.0:
+        return np.full_like(a, material.c_eff)
+    if not np.isfinite(velocity):
+        return np.ones_like(a)
+    with np.errstate(divide="ignore"):
+        de = velocity * material.lam / a[..., None]
+    return 1.0 + np.sum(material.kappa / (1.0 + de), axis=-1)
+
+
+@dataclass(frozen=True)
+class AsperitySystem:
+    """Spheres: ``centres`` (n, 2), ``radii`` (n,) (length), ``recess`` (n,) = tallest apex height minus this
+    apex height (length, >= 0)."""
+
+    centres: np.ndarray
+    radii: np.ndarray
+    recess: np.ndarray
+
+    @classmethod
+    def build(cls, centres: np.ndarray, radius: float | np.ndarray,
+              heights: np.ndarray | None = None) -> AsperitySystem:
+        """From centres (n, 2), one radius or n radii, and n apex heights (default all equal); checked."""
+        centres = np.atleast_2d(np.asarray(centres, dtype=float))
+        if centres.ndim != 2 or centres.shape[1] != 2 or len(centres) == 0:
+            raise ValueError(f"centres: shape {centres.shape} given, (n, 2) with n >= 1 required")
+        if not np.all(np.isfinite(centres)):
+            raise ValueError("centres: must be finite")
+        n = len(centres)
+        radii = np.broadcast_to(np.asarray(radius, dtype=float), (n,)).copy() if np.ndim(radius) == 0 \
+            else np.asarray(radius, dtype=float)
+        if radii.shape != (n,):
+            raise ValueError(f"radius: {radii.shape[0]} radii given for {n} asperities")
+        if not np.all((radii > 0) & np.isfinite(radii)):
+            raise ValueError(f"radius = {radius!r}: every radius must be finite and > 0")
+        z = np.zeros(n) if heights is None else np.asarray(heights, dtype=float)
+        if z.shape != (n,):
+            raise ValueError(f"heights: {z.size} heights given for {n} asperities")
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"heights = {heights!r}: must be finite")
+        return cls(centres=centres, radii=radii, recess=z.max() - z)
+
+    @property
+    def n(self) -> int:
+        return len(self.centres)
 
 
 @dataclass(frozen=True)
 class Region:
-    """Lattice cells ``i0 <= i < i0 + nx``, ``j0 <= j < j0 + ny`` around asperity ``index``.
+    """Lattice cells ``i0 <= i < i0 + nx``, ``j0 <= j < j0 + ny``, candidate cells of the asperities
+    ``members`` (several when their contacts approach or merge)."""
 
-    ``limits`` are the lattice bounds ``(i_lo, i_hi, j_lo, j_hi)`` the region may never cross (midlines to
-    neighbouring asperities), so regions never overlap.
-    """
-
-    index: int
-    centre: tuple[float, float]
+    members: tuple[int, ...]
     i0: int
     j0: int
     nx: int
     ny: int
-    limits: tuple[int, int, int, int]
 
     @property
     def size(self) -> int:
@@ -50,45 +137,117 @@ class Region:
         """Cell-centre y coordinates (length)."""
         return (self.j0 + np.arange(self.ny)) * h
 
-    def height(self, h: float, radius: float) -> np.ndarray:
-        """Asperity surface height ``f = ((x-cx)^2 + (y-cy)^2)/(2 r)`` at the cell centres, shape (nx, ny)."""
-        dx = self.x(h) - self.centre[0]
-        dy = self.y(h) - self.centre[1]
-        return (dx[:, None] ** 2 + dy[None, :] ** 2) / (2.0 * radius)
-
     def grown(self, sides: tuple[bool, bool, bool, bool]) -> Region:
-        """A copy grown by :data:`REGION_GROWTH` on the flagged sides (-x, +x, -y, +y), within ``limits``."""
-        lo_i, hi_i, lo_j, hi_j = self.i0, self.i0 + self.nx, self.j0, self.j0 + self.ny
+        """A copy grown by :data:`REGION_GROWTH` on the flagged sides (-x, +x, -y, +y)."""
         gx = max(2, int(np.ceil((REGION_GROWTH - 1.0) * self.nx / 2)))
         gy = max(2, int(np.ceil((REGION_GROWTH - 1.0) * self.ny / 2)))
-        if sides[0]:
-            lo_i = max(self.limits[0], lo_i - gx)
-        if sides[1]:
-            hi_i = min(self.limits[1], hi_i + gx)
-        if sides[2]:
-            lo_j = max(self.limits[2], lo_j - gy)
-        if sides[3]:
-            hi_j = min(self.limits[3], hi_j + gy)
+        lo_i = self.i0 - gx * sides[0]
+        hi_i = self.i0 + self.nx + gx * sides[1]
+        lo_j = self.j0 - gy * sides[2]
+        hi_j = self.j0 + self.ny + gy * sides[3]
         return replace(self, i0=lo_i, j0=lo_j, nx=hi_i - lo_i, ny=hi_j - lo_j)
 
-    def at_limit(self, side: int) -> bool:
-        """Whether side ``side`` (0: -x, 1: +x, 2: -y, 3: +y) already touches its limit."""
-        edge = (self.i0, self.i0 + self.nx, self.j0, self.j0 + self.ny)[side]
-        return edge == self.limits[side]
+    def contains(self, other: Region) -> bool:
+        return (self.i0 <= other.i0 and other.i0 + other.nx <= self.i0 + self.nx
+                and self.j0 <= other.j0 and other.j0 + other.ny <= self.j0 + self.ny)
+
+
+def merge_overlapping(regions: list[Region] | tuple[Region, ...]) -> tuple[Region, ...]:
+    """Replace every group of overlapping regions by its bounding box (members united), repeated until no
+    two regions overlap. Vectorised over pairs; regions are returned sorted by their first member."""
+    regs = list(regions)
+    while len(regs) > 1:
+        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regs])
+        ov = ((b[:, None, 0] < b[None, :, 1]) & (b[None, :, 0] < b[:, None, 1])
+              & (b[:, None, 2] < b[None, :, 3]) & (b[None, :, 2] < b[:, None, 3]))
+        a_idx, b_idx = np.nonzero(np.triu(ov, 1))
+        if len(a_idx) == 0:
+            break
+        m = len(regs)
+        graph = coo_matrix((np.ones(len(a_idx)), (a_idx, b_idx)), shape=(m, m))
+        k, label = connected_components(graph, directed=False)
+        out = []
+        for c in range(k):
+            idx = np.flatnonzero(label == c)
+            if len(idx) == 1:
+                out.append(regs[idx[0]])
+                continue
+            bb = b[idx]
+            i0, i1, j0, j1 = bb[:, 0].min(), bb[:, 1].max(), bb[:, 2].min(), bb[:, 3].max()
+            members = tuple(sorted({mm for q in idx for mm in regs[q].members}))
+            out.append(Region(members, int(i0), int(j0), int(i1 - i0), int(j1 - j0)))
+        regs = out
+    return tuple(sorted(regs, key=lambda r: r.members[0]))
 
 
 @dataclass(frozen=True)
 class Plan:
-    """Cell size ``h`` (length), regions, and the Hertz reference used to size them."""
+    """Cell size ``h`` (length), regions, the asperity system, the expected shares and the Hertz references.
+
+    ``shares`` (force), ``expected_radius`` (length) and ``expected_approach`` (length) are the estimates of
+    step 1 (``instantaneous_approach`` the same at the instantaneous modulus); ``a_ref`` the radius ``h``
+    was sized from; :attr:`unplanned` the asperities without a region.
+    ``hertz_long`` / ``hertz_instantaneous``: Hertz for the mean load per asperity on the mean radius.
+    """
 
     h: float
     regions: tuple[Region, ...]
+    system: AsperitySystem
+    shares: np.ndarray
+    expected_radius: np.ndarray
+    expected_approach: float
+    instantaneous_approach: float
+    a_ref: float
     hertz_long: Hertz
     hertz_instantaneous: Hertz
 
     @property
     def cells(self) -> int:
         return sum(r.size for r in self.regions)
+
+    @property
+    def unplanned(self) -> np.ndarray:
+        """Indices of the asperities that are members of no region."""
+        have = np.zeros(self.system.n, dtype=bool)
+        for r in self.regions:
+            have[list(r.members)] = True
+        return np.flatnonzero(~have)
+
+    def with_regions(self, regions: list[Region] | tuple[Region, ...]) -> Plan:
+        """The same plan with other regions (merged where they overlap; checked against the budget)."""
+        plan = replace(self, regions=merge_overlapping(regions))
+        _check_budget(plan)
+        return plan
+
+    def surface(self, region: Region) -> tuple[np.ndarray, np.ndarray]:
+        """Envelope height ``f`` (length, 0 at the tallest apex) at the cell centres of ``region`` and the
+        index of the asperity whose surface is lowest there (``owner``), both of shape (nx, ny).
+
+        Only asperities whose surface can be lowest somewhere in the region are evaluated (a bound on each
+        sphere's lowest point over the region box against the members' highest), so this is exact and
+        O(cells) for a field.
+        """
+        s, h = self.system, self.h
+        x0, x1 = region.i0 * h, (region.i0 + region.nx - 1) * h
+        y0, y1 = region.j0 * h, (region.j0 + region.ny - 1) * h
+        cx, cy = s.centres[:, 0], s.centres[:, 1]
+        dx = np.maximum(np.maximum(x0 - cx, cx - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - cy, cy - y1), 0.0)
+        low = s.recess + (dx**2 + dy**2) / (2.0 * s.radii)
+        m = np.array(region.members)
+        fx = np.maximum(np.abs(x0 - cx[m]), np.abs(x1 - cx[m]))
+        fy = np.maximum(np.abs(y0 - cy[m]), np.abs(y1 - cy[m]))
+        high = float(np.min(s.recess[m] + (fx**2 + fy**2) / (2.0 * s.radii[m])))
+        cand = np.flatnonzero(low <= high)
+        x, y = region.x(h), region.y(h)
+        f = np.full((region.nx, region.ny), np.inf)
+        owner = np.zeros((region.nx, region.ny), dtype=np.int64)
+        for q in cand:
+            fq = s.recess[q] + ((x[:, None] - cx[q]) ** 2 + (y[None, :] - cy[q]) ** 2) / (2.0 * s.radii[q])
+            lower = fq < f
+            f[lower] = fq[lower]
+            owner[lower] = q
+        return f, owner
 
 
 def _align(h: float, centres: np.ndarray) -> float:
@@ -105,73 +264,103 @@ def _align(h: float, centres: np.ndarray) -> float:
     return h_new if np.allclose(ratio, np.rint(ratio), rtol=0.0, atol=1e-9) else h
 
 
+def expected_contacts(material: Material, velocity: float, system: AsperitySystem,
+                      load: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Step 1 of the plan: expected loads ``P_i`` (force), contact radii ``a_i`` (length) and the common
+    approach ``D`` (length) of independent Hertz contacts at the engaged modulus with ``sum P_i = load``."""
+    E_star = material.E_star
+    R, d = system.radii, system.recess
+
+    def loads(D: float) -> tuple[np.ndarray, np.ndarray]:
+        a = np.sqrt(R * np.clip(D - d, 0.0, None))
+        return 4.0 / 3.0 * E_star / engaged_compliance(material, velocity, a) * a**3 / R, a
+
+    first = int(np.argmin(d))
+    hi = float(d[first] + Hertz(load, R[first], material.E_star_long).approach)
+    lo = 0.0
+    for _ in range(BISECTION):
+        mid = 0.5 * (lo + hi)
+        if loads(mid)[0].sum() < load:
+            lo = mid
+        else:
+            hi = mid
+    P, a = loads(hi)
+    return P * (load / P.sum()), a, hi
+
+
+def _check_budget(plan: Plan) -> None:
+    if plan.cells > MAX_CELLS:
+        raise ValueError(f"cells: the plan needs {plan.cells} candidate cells, at most {MAX_CELLS} "
+                         "(memory/time guard): lower the resolution")
+
+
 def plan_regions(
     material: Material,
-    radius: float,
+    radius: float | np.ndarray,
     centres: np.ndarray,
     load: float,
     cells: float = 48,
     half_width: float | None = None,
+    velocity: float = 0.0,
+    heights: np.ndarray | None = None,
 ) -> Plan:
-    """Plan the lattice and one candidate region per asperity.
+    """Plan the lattice and the candidate regions (module docstring, steps 1-4). Cheap: no solve.
 
-    ``cells`` is the number of cells across the long-term Hertz contact diameter of one asperity carrying
-    ``load / n`` (the cell size is then shrunk slightly so that commensurate centres sit on cell centres);
-    ``half_width`` (length) overrides the initial square half-width of every region (default
-    :data:`REGION_HALF_WIDTH` long-term Hertz radii). Raises ``ValueError`` naming the parameter
-    when the asperities' contacts would merge or the plan exceeds :data:`MAX_CELLS`.
+    ``radius``: one sphere radius or one per asperity (length); ``centres`` (n, 2) (length); ``load`` total
+    force; ``cells``: cells across the mean expected contact diameter (sets ``h``, then shrunk slightly so
+    that commensurate centres sit on cell centres); ``half_width`` (length) overrides the initial square
+    half-width of every touching asperity's region; ``velocity`` (length/time) selects the engaged modulus
+    (0 = long-term); ``heights``: apex heights (length, default all equal). Raises ``ValueError`` naming the
+    parameter when the plan exceeds :data:`MAX_CELLS` or an expected contact reaches its sphere radius even
+    with the instantaneous modulus.
     """
-    centres = np.atleast_2d(np.asarray(centres, dtype=float))
-    if centres.ndim != 2 or centres.shape[1] != 2 or len(centres) == 0:
-        raise ValueError(f"centres: shape {centres.shape} given, (n, 2) with n >= 1 required")
-    if not (radius > 0 and np.isfinite(radius)):
-        raise ValueError(f"radius = {radius!r}: must be finite and > 0")
+    system = AsperitySystem.build(centres, radius, heights)
     if not (load > 0 and np.isfinite(load)):
         raise ValueError(f"load = {load!r}: must be finite and > 0")
     if not (np.isfinite(cells) and cells >= 4):
         raise ValueError(f"cells = {cells!r}: must be >= 4")
-    n = len(centres)
-    hl = Hertz(load / n, radius, material.E_star_long)
-    hi = Hertz(load / n, radius, material.E_star)
-    h = _align(2.0 * hl.a / cells, centres)
-    hw = REGION_HALF_WIDTH * hl.a if half_width is None else float(half_width)
-    if not (hw > 0 and np.isfinite(hw)):
+    if not (velocity >= 0):
+        raise ValueError(f"velocity = {velocity!r}: must be >= 0")
+    if half_width is not None and not (half_width > 0 and np.isfinite(half_width)):
         raise ValueError(f"half_width = {half_width!r}: must be finite and > 0")
-    big = np.iinfo(np.int64).max // 4
+    n = system.n
+    inst = Material(E=material.E, nu=material.nu)
+    _, a_inst, D_inst = expected_contacts(inst, 0.0, system, load)
+    bad = np.flatnonzero(a_inst >= system.radii)
+    if len(bad):
+        k = int(bad[np.argmax(a_inst[bad] / system.radii[bad])])
+        raise ValueError(
+            f"load = {load:.6g}: asperity {k} (radius {system.radii[k]:.4g}) would have a contact radius "
+            f"of at least {a_inst[k]:.4g} even with the instantaneous modulus; the sphere model needs a "
+            "contact radius below the sphere radius (lower the load)")
+    shares, a_exp, D = expected_contacts(material, velocity, system, load)
+    touching = shares > 0
+    a_ref = float(a_exp[touching].mean())
+    h = _align(2.0 * a_ref / cells, system.centres)
     regions = []
-    for k, (cx, cy) in enumerate(centres):
-        lim = [-big, big, -big, big]
-        for q, (qx, qy) in enumerate(centres):
-            if q == k:
-                continue
-            # Separate along the axis of larger separation at the midline (regions stay rectangles).
-            dx, dy = qx - cx, qy - cy
-            if abs(dx) >= abs(dy):
-                mid = 0.5 * (cx + qx) / h
-                if dx > 0:
-                    lim[1] = min(lim[1], int(np.floor(mid + 0.5)))
-                else:
-                    lim[0] = max(lim[0], int(np.floor(mid + 0.5)))
-            else:
-                mid = 0.5 * (cy + qy) / h
-                if dy > 0:
-                    lim[3] = min(lim[3], int(np.floor(mid + 0.5)))
-                else:
-                    lim[2] = max(lim[2], int(np.floor(mid + 0.5)))
-        i_lo = max(lim[0], int(np.ceil((cx - hw) / h)))
-        i_hi = min(lim[1], int(np.floor((cx + hw) / h)) + 1)
-        j_lo = max(lim[2], int(np.ceil((cy - hw) / h)))
-        j_hi = min(lim[3], int(np.floor((cy + hw) / h)) + 1)
-        # The contact of radius ~a must fit between the midlines with a margin.
-        need = hl.a / h + MIN_GAP_CELLS
-        ci, cj = cx / h, cy / h
-        if min(ci - lim[0], lim[1] - ci, cj - lim[2], lim[3] - cj) < need:
-            raise ValueError(
-                f"asperity {k} at ({cx:g}, {cy:g}) is too close to a neighbour: the long-term Hertz contact "
-                f"radius {hl.a:.4g} plus {MIN_GAP_CELLS} cells must fit within half the centre distance"
-            )
-        regions.append(Region(k, (float(cx), float(cy)), i_lo, j_lo, i_hi - i_lo, j_hi - j_lo, tuple(lim)))
-    plan = Plan(h=h, regions=tuple(regions), hertz_long=hl, hertz_instantaneous=hi)
-    if plan.cells > MAX_CELLS:
-        raise ValueError(f"cells = {cells}: the plan needs {plan.cells} candidate cells, at most {MAX_CELLS}")
-    return plan
+    for k in np.flatnonzero(touching | (system.recess < RECESS_MARGIN * D)):
+        cx, cy = system.centres[k]
+        if touching[k]:
+            hw = REGION_HALF_WIDTH * a_exp[k] if half_width is None else float(half_width)
+        else:
+            hw = 0.0
+        hw = max(hw, MIN_HALF_CELLS * h)
+        i_lo, i_hi = int(np.ceil((cx - hw) / h)), int(np.floor((cx + hw) / h)) + 1
+        j_lo, j_hi = int(np.ceil((cy - hw) / h)), int(np.floor((cy + hw) / h)) + 1
+        regions.append(Region((int(k),), i_lo, j_lo, i_hi - i_lo, j_hi - j_lo))
+    mean_r = float(system.radii.mean())
+    plan = Plan(
+        h=h, regions=(), system=system, shares=shares, expected_radius=a_exp, expected_approach=D,
+        instantaneous_approach=D_inst, a_ref=a_ref, hertz_long=Hertz(load / n, mean_r, material.E_star_long),
+        hertz_instantaneous=Hertz(load / n, mean_r, material.E_star),
+    )
+    return plan.with_regions(regions)
+
+
+def small_region(plan: Plan, k: int) -> Region:
+    """The smallest region (half-width :data:`MIN_HALF_CELLS` cells) around the apex of asperity ``k``."""
+    cx, cy = plan.system.centres[k]
+    hw = MIN_HALF_CELLS * plan.h
+    i_lo, i_hi = int(np.ceil((cx - hw) / plan.h)), int(np.floor((cx + hw) / plan.h)) + 1
+    j_lo, j_hi = int(np.ceil((cy - hw) / plan.h)), int(np.floor((cy + hw) / plan.h)) + 1
+    return Region((int(k),), i_lo, j_lo, i_hi - i_lo, j_hi - j_lo)

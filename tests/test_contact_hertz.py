@@ -84,7 +84,9 @@ def test_non_convergence_raises(monkeypatch):
         ({"cells": 2}, "cells"),
         ({"velocity": -1.0}, "velocity"),
         ({"method": "magic"}, "method"),
-        ({"centres": np.array([[0.0, 0.0], [0.05, 0.0]])}, "too close"),
+        ({"load": 50.0}, "sphere radius"),  # contact radius > r even at the instantaneous modulus
+        ({"radius": np.array([1.0, 2.0])}, "radii given"),
+        ({"heights": np.array([0.0, 1.0])}, "heights given"),
     ],
 )
 def test_invalid_arguments_name_the_parameter(kwargs, word):

@@ -21,17 +21,19 @@ def _v(deborah: float) -> float:
     return deborah * A_LONG / MAT.lam[0]
 
 
-def _elastic(E: float, cells: float):
-    """Elastic solve on the same lattice as a viscoelastic solve with ``cells`` (h is set from a_long)."""
+def _elastic(E: float, cells: float, sol):
+    """Elastic solve on the same lattice as the viscoelastic solve ``sol`` with ``cells`` (h is set from the
+    radius ``sol.plan.a_ref`` the plan expected at the engaged modulus)."""
     mat = Material(E=E, nu=NU)
-    return solve_contact(mat, 1.0, ONE, LOAD, 0.0, cells=cells * Hertz(LOAD, 1.0, mat.E_star).a / A_LONG)
+    a = Hertz(LOAD, 1.0, mat.E_star).a
+    return solve_contact(mat, 1.0, ONE, LOAD, 0.0, cells=cells * a / sol.plan.a_ref)
 
 
 @pytest.mark.parametrize(("deborah", "modulus"), [(1e-7, "long"), (1e7, "instantaneous")])
 def test_slow_and_fast_limits_are_hertz(deborah, modulus):
     E = MAT.E_long if modulus == "long" else MAT.E
     sol = solve_contact(MAT, 1.0, ONE, LOAD, _v(deborah), cells=40)
-    ref = _elastic(E, 40)  # same grid: differs only by the O(De) / O(1/De) viscoelastic terms
+    ref = _elastic(E, 40, sol)  # same grid: differs only by the O(De) / O(1/De) viscoelastic terms
     hz = Hertz(LOAD, 1.0, E / (1 - NU**2))
     assert sol.approach == pytest.approx(ref.approach, rel=1e-5)
     assert sol.max_pressure == pytest.approx(ref.max_pressure, rel=1e-5)
