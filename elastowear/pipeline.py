@@ -43,7 +43,7 @@ from elastowear.output import (
     write_json,
     write_pressure,
 )
-from elastowear.scene import WANT_NAMES, Scene, derived, load_scene
+from elastowear.scene import WANT_NAMES, Scene, SceneError, derived, load_scene
 
 #: Which computed stages each wanted item needs.
 NEEDS: dict[str, tuple[str, ...]] = {
@@ -103,7 +103,7 @@ def _contact_radius(contact: Mapping[str, Any]) -> float:
 
 # -- stages ---------------------------------------------------------------------------------------------
 def _stage_contact(scene: Scene, progress: bool) -> tuple[Any, dict[str, Any]]:
-    from bem.contact import ContactError, solve_contact
+    from bem.contact import ContactError, ContactModelError, solve_contact
 
     asp, sl = scene.asperities, scene.sliding
     with _bar(progress, "contact (active-set iterations)") as bar:
@@ -112,8 +112,11 @@ def _stage_contact(scene: Scene, progress: bool) -> tuple[Any, dict[str, Any]]:
             bar.set_postfix(residual=f"{residual:.2e}", active=active, refresh=False)
 
         try:
-            sol = solve_contact(scene.material.build(), asp.radius, asp.centres(), sl.load, sl.velocity,
-                                cells=scene.mesh.cells, method="fast", tol=1e-8, progress=report)
+            sol = solve_contact(scene.material.build(), asp.radii_array(), asp.centres(), sl.load,
+                                sl.velocity, cells=scene.mesh.cells, method="fast", tol=1e-8, progress=report,
+                                heights=asp.heights_array())
+        except ContactModelError as exc:
+            raise SceneError(f"sliding.load = {sl.load!r}: {exc}") from None
         except ContactError as exc:
             raise NumericalError(f"contact solver: {exc}") from exc
     summary = dict(sol.to_summary())
@@ -230,9 +233,9 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
     check_finite("derived", der)
     E_long = float(der["E_long"])
     timing: dict[str, float] = {}
-    summary: dict[str, Any] = {"scene": scene.to_dict(json_safe=True), "derived": der, "contact": None,
-                               "stress": None, "stress_xz": None, "wear": None, "timing": timing,
-                               "versions": versions(), "files": []}
+    summary: dict[str, Any] = {"scene": scene.to_dict(json_safe=True, resolved=True), "derived": der,
+                               "contact": None, "stress": None, "stress_xz": None, "wear": None,
+                               "timing": timing, "versions": versions(), "files": []}
     files: list[str] = summary["files"]
 
     with RunDirectory(out_dir, force) as rd:

@@ -8,17 +8,15 @@ the dotted key (``material.nu``), the value given and what is allowed, one line 
 Units are whatever consistent system the scene uses (the presets: asperity radius r = 1, long-term shear
 modulus G_long = 1). Frame and signs: :mod:`bem.conventions`.
 
-Beyond per-key ranges, two whole-scene rules are enforced:
+Beyond per-key ranges, the whole scene is checked against the contact solver's plan
+(:func:`bem.regions.plan_regions`, closed form, O(n); no a-priori overlap rule: contacts that approach
+or merge are solved as one contact):
 
-* **Overlap.** Every pair of asperity centres must be at least ``OVERLAP_FACTOR`` (2.2) times ``a_all``
-  apart, where ``a_all`` is the long-term Hertz contact radius for the *whole* load on one asperity (the
-  largest contact any asperity can reach). The contact radius per asperity must also stay below the
-  asperity radius (the paraboloid asperity model needs a < r).
-* **Fit to the mesh.** The contact solver's plan (:func:`bem.regions.plan_regions`: ``mesh.cells`` across
-  the long-term contact diameter per asperity, one square candidate region per asperity) is built
-  before any computation: more than ``CELL_BUDGET`` (4e6) candidate cells is rejected naming
-  ``mesh.cells``; a contact that does not fit between the midlines to its neighbours (with a margin of
-  cells) is rejected naming ``asperities.spacing`` / ``asperities.positions``.
+* **Model validity.** A contact radius reaching its sphere radius even at the instantaneous modulus is
+  rejected naming ``sliding.load`` (the solver itself refuses a *solved* contact that reaches it).
+* **Fit to the budget.** More than ``CELL_BUDGET`` (4e6) candidate cells is rejected naming ``mesh.cells``.
+* **Generated fields** (``[asperities.random]``) are drawn here, deterministically from the seed
+  (:func:`random_field`); a field that cannot be placed at ``min_distance`` is rejected naming the count.
 """
 
 from __future__ import annotations
@@ -32,24 +30,36 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from bem.hertz import Hertz
 from bem.material import CreepTerm, Material
-from bem.regions import MAX_CELLS, REGION_HALF_WIDTH, plan_regions
+from bem.regions import MAX_CELLS, REGION_HALF_WIDTH, Plan, plan_regions
 
 #: The stage / output names ``[output] want`` accepts.
 WANT_NAMES: tuple[str, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")
-#: Minimum centre distance in units of the long-term Hertz radius for the whole load on one asperity.
-OVERLAP_FACTOR = 2.2
+#: Random sequential addition of disks jams at this area fraction (Feder 1980): a field asking for more
+#: is rejected before any attempt.
+RSA_JAMMING = 0.547
+#: Candidate centres drawn per requested asperity before a random field is given up.
+RANDOM_ATTEMPTS = 1000
 #: Total candidate cells above which a scene is rejected (naming ``mesh.cells``): the solver's own guard.
 CELL_BUDGET = MAX_CELLS
 
 #: Exclusive key groups per section: giving keys from both sides of a pair is an error.
 EXCLUSIVE: dict[str, list[tuple[tuple[str, ...], tuple[str, ...]]]] = {
     "material": [(("E",), ("E_long",)), (("creep",), ("c", "lambdas"))],
-    "asperities": [(("positions",), ("count", "spacing"))],
+    "asperities": [(("positions",), ("count", "spacing")), (("radius",), ("radii",)),
+                   (("random",), ("count", "spacing", "positions", "heights", "radii"))],
 }
 
 
@@ -121,17 +131,107 @@ class MaterialSpec(_Section):
         return Material(E=float(self.E), nu=self.nu, terms=terms)
 
 
+class RandomFieldSpec(_Section):
+    """``[asperities.random]``: a generated field (centres uniform in a square, no two closer than
+    ``min_distance``; normal apex heights and radii)."""
+
+    count: int = Field(ge=1, le=100_000, description="an integer in [1, 100000]")
+    side: float = Field(gt=0.0, description="side > 0 (length; centres in [-side/2, side/2]^2)")
+    min_distance: float = Field(0.0, ge=0.0, description="min_distance >= 0 (length)")
+    height_std: float = Field(0.0, ge=0.0, description="height_std >= 0 (length)")
+    radius_std: float = Field(0.0, ge=0.0, description="radius_std >= 0 (length)")
+    seed: int = Field(0, ge=0, description="an integer >= 0")
+
+
+def random_field(spec: RandomFieldSpec, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres (n, 2), radii (n,) and apex heights (n,) (length) of a random field, deterministic in
+    ``spec.seed``: centres by random sequential addition (candidates uniform in the square, rejected
+    within ``min_distance`` of an accepted one; a cell list keeps each test O(1)), then heights
+    ``N(0, height_std)``, then radii ``N(radius, radius_std)`` redrawn where <= 0.
+
+    Raises ``ValueError`` (what is allowed) when the field cannot be placed.
+    """
+    n, side, d = spec.count, spec.side, spec.min_distance
+    if d > 0 and n * np.pi * d**2 / 4 > RSA_JAMMING * (side + d) ** 2:
+        raise ValueError(
+            f"{n} disks of diameter asperities.random.min_distance = {d:g} cannot be placed in "
+            f"a square of side {side:g} (random addition jams at an area fraction of {RSA_JAMMING}); "
+            f"allowed here: count <= {int(RSA_JAMMING * (side + d) ** 2 / (np.pi * d**2 / 4))}")
+    rng = np.random.default_rng(spec.seed)
+    pts = np.empty((n, 2))
+    placed = 0
+    if d == 0:
+        pts = rng.uniform(-side / 2, side / 2, size=(n, 2))
+        placed = n
+    else:
+        cell = d / np.sqrt(2.0)  # at most one centre per cell
+        m = int(np.ceil(side / cell)) + 1
+        grid = -np.ones((m + 4, m + 4), dtype=np.int64)
+        tries = 0
+        while placed < n and tries < RANDOM_ATTEMPTS * n:
+            batch = rng.uniform(-side / 2, side / 2, size=(min(4096, RANDOM_ATTEMPTS * n - tries), 2))
+            tries += len(batch)
+            for x, y in batch:
+                gi, gj = int((x + side / 2) / cell) + 2, int((y + side / 2) / cell) + 2
+                near = grid[gi - 2 : gi + 3, gj - 2 : gj + 3]
+                idx = near[near >= 0]
+                if len(idx) and np.min((pts[idx, 0] - x) ** 2 + (pts[idx, 1] - y) ** 2) < d * d:
+                    continue
+                pts[placed] = (x, y)
+                grid[gi, gj] = placed
+                placed += 1
+                if placed == n:
+                    break
+        if placed < n:
+            raise ValueError(
+                f"only {placed} centres could be placed at asperities.random.min_distance = {d:g} "
+                f"in a square of side {side:g} after {tries} attempts; lower count or min_distance, or raise "
+                "side")
+    heights = rng.normal(0.0, spec.height_std, size=n) if spec.height_std > 0 else np.zeros(n)
+    radii = np.full(n, float(radius))
+    if spec.radius_std > 0:
+        radii = rng.normal(radius, spec.radius_std, size=n)
+        bad = radii <= 0
+        while bad.any():
+            radii[bad] = rng.normal(radius, spec.radius_std, size=int(bad.sum()))
+            bad = radii <= 0
+    return pts, radii, heights
+
+
 class AsperitiesSpec(_Section):
-    """``[asperities]``: identical spheres, a centred row on the x axis or explicit centres."""
+    """``[asperities]``: spheres of one radius or one radius each, apex heights; a centred row on the x
+    axis, explicit centres, or a generated random field."""
 
     radius: float = Field(1.0, gt=0.0, description="radius > 0 (length)")
+    radii: list[Annotated[float, Field(gt=0.0)]] | None = Field(
+        None, min_length=1, description="a non-empty list of radii, each > 0 (length), one per asperity")
     count: int | None = Field(None, ge=1, description="an integer >= 1")
     spacing: float | None = Field(None, gt=0.0, description="spacing > 0 (length)")
     positions: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = Field(
         None, min_length=1, description="a non-empty list of [x, y] centres (length)")
+    heights: list[float] | None = Field(
+        None, min_length=1, description="a list of apex heights (length), one per asperity")
+    random: RandomFieldSpec | None = Field(None, description="a table (count, side, min_distance, ...)")
+    _field: tuple[np.ndarray, np.ndarray, np.ndarray] | None = PrivateAttr(None)
 
     @model_validator(mode="after")
     def _exclusive_and_defaults(self) -> AsperitiesSpec:
+        if self.random is not None:
+            given = [k for k in ("count", "spacing", "positions", "heights", "radii")
+                     if getattr(self, k) is not None]
+            if given:
+                raise _scene_error("random", "given together with " + ", ".join(
+                    f"asperities.{k}" for k in given),
+                    "a generated field [asperities.random] excludes count, spacing, positions, heights "
+                    "and radii (it draws them)")
+            try:
+                self._field = random_field(self.random, self.radius)
+            except ValueError as exc:
+                raise _scene_error("asperities.random.count", self.random.count, str(exc)) from None
+            return self
+        if self.radii is not None and "radius" in self.model_fields_set:
+            raise _scene_error("radii", "given together with asperities.radius",
+                               "give either asperities.radius (all) or asperities.radii (one each)")
         if self.positions is not None:
             given = [k for k in ("count", "spacing") if getattr(self, k) is not None]
             if given:
@@ -143,34 +243,75 @@ class AsperitiesSpec(_Section):
                 self.count = 3
             if self.spacing is None:
                 self.spacing = 1.0
+        n = len(self.positions) if self.positions is not None else int(self.count)
+        source = "len(asperities.positions)" if self.positions is not None else "asperities.count"
+        for key in ("radii", "heights"):
+            v = getattr(self, key)
+            if v is not None and len(v) != n:
+                raise _scene_error(key, v, f"one value per asperity: {n} ({source}), {len(v)} given")
         return self
 
     @property
     def n(self) -> int:
         """Number of asperities."""
+        if self._field is not None:
+            return len(self._field[0])
         return len(self.positions) if self.positions is not None else int(self.count)
 
     def centres(self) -> np.ndarray:
         """Asperity centres, shape (n, 2) (length); a row is centred on x = 0."""
+        if self._field is not None:
+            return self._field[0].copy()
         if self.positions is not None:
             return np.array(self.positions, dtype=float).reshape(-1, 2)
         n = int(self.count)
         x = (np.arange(n) - 0.5 * (n - 1)) * float(self.spacing)
         return np.column_stack([x, np.zeros(n)])
 
+    def radii_array(self) -> np.ndarray:
+        """Sphere radius of each asperity, shape (n,) (length)."""
+        if self._field is not None:
+            return self._field[1].copy()
+        if self.radii is not None:
+            return np.array(self.radii, dtype=float)
+        return np.full(self.n, float(self.radius))
+
+    def heights_array(self) -> np.ndarray:
+        """Apex height of each asperity above the common datum, shape (n,) (length)."""
+        if self._field is not None:
+            return self._field[2].copy()
+        if self.heights is not None:
+            return np.array(self.heights, dtype=float)
+        return np.zeros(self.n)
+
+    @property
+    def uniform(self) -> bool:
+        """Equal radii and heights (the paper's idealised systems)."""
+        return bool(np.all(self.radii_array() == self.radii_array()[0])
+                    and np.all(self.heights_array() == self.heights_array()[0]))
+
+    def mean_radius(self) -> float:
+        return float(self.radii_array().mean())
+
+    def resolved(self) -> dict[str, Any]:
+        """The explicit ``positions``, ``radii`` and ``heights`` of the system (for summary.json: a generated
+        field is repeated exactly from them)."""
+        return {"positions": self.centres().tolist(), "radii": self.radii_array().tolist(),
+                "heights": self.heights_array().tolist()}
+
     def spacing_ratio(self) -> float:
         """L' = L/r for the wear path S' = g N dt L'.
 
-        Row: spacing/radius. Explicit positions: mean x distance between neighbours (sorted by x) over
-        the radius. One asperity: 1 (S' then counts passes of the single asperity, g N dt).
+        Row: spacing/radius. Explicit positions or a field: mean x distance between neighbours (sorted by
+        x) over the mean radius. One asperity: 1 (S' then counts passes of the single asperity, g N dt).
         """
         if self.n == 1:
             return 1.0
-        if self.positions is None:
-            return float(self.spacing) / self.radius
+        if self.positions is None and self._field is None:
+            return float(self.spacing) / self.mean_radius()
         x = np.sort(self.centres()[:, 0])
         span = float(x[-1] - x[0])
-        return span / ((self.n - 1) * self.radius) if span > 0.0 else 1.0
+        return span / ((self.n - 1) * self.mean_radius()) if span > 0.0 else 1.0
 
 
 class SlidingSpec(_Section):
@@ -239,70 +380,52 @@ class Scene(_Section):
 
     @model_validator(mode="after")
     def _whole_scene(self) -> Scene:
-        mat = self.material.build()
-        asp = self.asperities
-        n, load, r = asp.n, self.sliding.load, asp.radius
-        a_one = Hertz(load / n, r, mat.E_star_long).a
-        if a_one >= r:
-            raise _scene_error(
-                "sliding.load", load,
-                f"the long-term Hertz contact radius per asperity would be {a_one:.4g} >= "
-                f"asperities.radius = {r:.4g}; the asperity model needs a < r (lower the load)")
-        if n > 1:
-            a_all = Hertz(load, r, mat.E_star_long).a
-            dmin, pair = _closest_pair(asp.centres())
-            if dmin < OVERLAP_FACTOR * a_all:
-                key = "asperities.positions" if asp.positions is not None else "asperities.spacing"
-                value = pair if asp.positions is not None else asp.spacing
-                raise _scene_error(
-                    key, value,
-                    f"asperities overlap: centre distance {dmin:.4g} < {OVERLAP_FACTOR} x a_all = "
-                    f"{OVERLAP_FACTOR * a_all:.4g} (rule: every centre distance >= {OVERLAP_FACTOR} times "
-                    f"the long-term Hertz contact radius a_all = {a_all:.4g} for the whole load "
-                    f"{load:.4g} on one asperity); move them apart or lower sliding.load")
+        n = self.asperities.n
         try:
-            plan_regions(mat, r, asp.centres(), load, cells=self.mesh.cells)
+            contact_plan(self)
         except ValueError as exc:
-            if "candidate cells" in str(exc):
+            text = str(exc)
+            if text.startswith("cells"):
                 per = max(4, int(math.sqrt(CELL_BUDGET / n) / REGION_HALF_WIDTH))
                 raise _scene_error(
                     "mesh.cells", self.mesh.cells,
                     f"the planned candidate grid for {n} asperities exceeds the budget of {CELL_BUDGET:.0e} "
-                    f"cells ({exc}); allowed for this scene: roughly mesh.cells <= {per}") from None
-            key = "asperities.positions" if asp.positions is not None else "asperities.spacing"
-            value = asp.positions if asp.positions is not None else asp.spacing
-            raise _scene_error(key, value, f"does not fit the mesh: {exc}; move the asperities apart, "
-                               "lower sliding.load or raise mesh.cells") from None
+                    f"cells ({text}); allowed for this scene: roughly mesh.cells <= {per}") from None
+            if text.startswith("load"):
+                raise _scene_error("sliding.load", self.sliding.load, text.partition(": ")[2]) from None
+            raise _scene_error("asperities", "(the asperity system)", text) from None
         return self
 
     # -- helpers ----------------------------------------------------------------------------------
-    def to_dict(self, json_safe: bool = False) -> dict[str, Any]:
+    def to_dict(self, json_safe: bool = False, resolved: bool = False) -> dict[str, Any]:
         """The resolved scene as plain data (keys as in the TOML; unset exclusive partners omitted).
 
         ``json_safe`` writes an unbounded ``wear.window`` as the string "inf" (strict JSON has no inf).
+        ``resolved`` replaces a generated ``[asperities.random]`` field by its explicit ``positions``,
+        ``radii`` and ``heights`` (so the scene reruns exactly; the generator spec is in ``derived``).
         """
         d = self.model_dump(by_alias=True, exclude_none=True)
         if json_safe and math.isinf(d["wear"]["window"]):
             d["wear"]["window"] = "inf"
+        if resolved and self.asperities.random is not None:
+            asp = d["asperities"]
+            asp.pop("random")
+            asp.pop("radius", None)
+            asp.update(self.asperities.resolved())
         return d
 
 
-def _closest_pair(centres: np.ndarray) -> tuple[float, list[list[float]]]:
-    """Smallest centre distance and the pair of centres that realises it."""
-    from scipy.spatial import cKDTree
-
-    dist, idx = cKDTree(centres).query(centres, k=2)
-    i = int(np.argmin(dist[:, 1]))
-    j = int(idx[i, 1])
-    return float(dist[i, 1]), [centres[i].tolist(), centres[j].tolist()]
+def contact_plan(scene: Scene) -> Plan:
+    """The contact solver's initial plan of the scene (:func:`bem.regions.plan_regions`; closed form,
+    cheap: scene validation and resource checks call it)."""
+    asp = scene.asperities
+    return plan_regions(scene.material.build(), asp.radii_array(), asp.centres(), scene.sliding.load,
+                        cells=scene.mesh.cells, velocity=scene.sliding.velocity, heights=asp.heights_array())
 
 
 def planned_cells(scene: Scene) -> int:
-    """Initial number of candidate cells of the contact solver's plan (:func:`bem.regions.plan_regions`)."""
-    asp = scene.asperities
-    plan = plan_regions(scene.material.build(), asp.radius, asp.centres(), scene.sliding.load,
-                        cells=scene.mesh.cells)
-    return plan.cells
+    """Initial number of candidate cells of the contact solver's plan (:func:`contact_plan`)."""
+    return contact_plan(scene).cells
 
 
 def derived(scene: Scene) -> dict[str, Any]:
@@ -311,15 +434,20 @@ def derived(scene: Scene) -> dict[str, Any]:
     Returns ``c_eff``, ``E``, ``E_long``, ``G_long`` (moduli), ``P_prime = P/(G_long r^2)``,
     ``V_prime = V/r``, ``deborah`` (list ``V lambda_j / a_long``, a_long = long-term Hertz radius for the load
     per asperity), ``hertz_long`` / ``hertz_instantaneous`` (``a``, ``p0``, ``approach`` for the load per
-    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L') and ``planned_cells``.
+    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L') and ``planned_cells``
+    (r = the mean radius when the radii differ). For unequal systems also ``expected_loads`` (the plan's
+    estimate per asperity, force) and ``expected_touching``; for a generated field ``random_field`` (the
+    generator spec; the drawn field is in ``scene.asperities``).
     """
     mat = scene.material.build()
-    r, n = scene.asperities.radius, scene.asperities.n
+    asp = scene.asperities
+    r, n = asp.mean_radius(), asp.n
     load, v = scene.sliding.load, scene.sliding.velocity
     h_long = Hertz(load / n, r, mat.E_star_long)
     h_inst = Hertz(load / n, r, mat.E_star)
     groups = mat.paper_groups(r, load, v)
-    return {
+    plan = contact_plan(scene)
+    out = {
         "c_eff": mat.c_eff,
         "E": mat.E,
         "E_long": mat.E_long,
@@ -331,9 +459,15 @@ def derived(scene: Scene) -> dict[str, Any]:
         "hertz_instantaneous": h_inst.as_dict(),
         "n_asperities": n,
         "load_per_asperity": load / n,
-        "spacing_ratio": scene.asperities.spacing_ratio(),
-        "planned_cells": planned_cells(scene),
+        "spacing_ratio": asp.spacing_ratio(),
+        "planned_cells": plan.cells,
     }
+    if not asp.uniform:
+        out["expected_loads"] = plan.shares.tolist()
+        out["expected_touching"] = int((plan.shares > 0).sum())
+    if asp.random is not None:
+        out["random_field"] = asp.random.model_dump()
+    return out
 
 
 # -- error formatting ---------------------------------------------------------------------------------

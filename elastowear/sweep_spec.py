@@ -23,9 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from bem.regions import plan_regions
 from elastowear import presets
-from elastowear.scene import Scene, SceneError, apply_overrides, load_scene, read_scene_file
+from elastowear.scene import Scene, SceneError, apply_overrides, contact_plan, load_scene, read_scene_file
 
 #: Top-level keys of a sweep file.
 SWEEP_KEYS = ("title", "base", "mode", "set", "vary")
@@ -277,8 +276,7 @@ def kernel_key(scene: Scene) -> tuple:
     """What the contact kernel (:func:`bem.influence.influence_table`) of a scene depends on: the lattice
     cell size h of the solver's plan, E, nu, the creep terms and the velocity (irrelevant when elastic)."""
     mat = scene.material.build()
-    asp = scene.asperities
-    h = plan_regions(mat, asp.radius, asp.centres(), scene.sliding.load, cells=scene.mesh.cells).h
+    h = contact_plan(scene).h
     terms = tuple(zip(np.asarray(mat.k, float).tolist(), np.asarray(mat.lam, float).tolist(), strict=True))
     velocity = None if mat.is_elastic else float(scene.sliding.velocity)
     return (float(h), float(mat.E), float(mat.nu), terms, velocity)

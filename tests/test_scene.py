@@ -13,7 +13,6 @@ from bem.material import Material
 from elastowear import presets
 from elastowear.scene import (
     CELL_BUDGET,
-    OVERLAP_FACTOR,
     Scene,
     SceneError,
     apply_overrides,
@@ -118,22 +117,50 @@ def test_shorthand_incomplete():
     assert "material.lambdas" in error_of({"material": {"c": 5.0}})
 
 
-def test_overlapping_asperities():
-    msg = error_of({"asperities": {"count": 3, "spacing": 0.5}})
-    assert "asperities.spacing = 0.5" in msg and "overlap" in msg and f"{OVERLAP_FACTOR}" in msg
-    assert "long-term Hertz" in msg and "whole load" in msg
-    msg = error_of({"asperities": {"positions": [[0.0, 0.0], [3.0, 0.0], [0.0, 0.2]]}})
-    assert "asperities.positions" in msg and "[[0.0, 0.0], [0.0, 0.2]]" in msg
+def test_close_and_merging_asperities_are_accepted():
+    """No a-priori overlap rule: contacts that approach or merge are solved as one contact."""
+    assert load_scene({"asperities": {"count": 3, "spacing": 0.5}}).asperities.n == 3
+    load_scene({"asperities": {"positions": [[0.0, 0.0], [3.0, 0.0], [0.0, 0.2]]}})
 
 
-def test_overlap_rule_boundary():
-    """Just above 2.2 a_all is accepted, just below rejected (a_all: Hertz, whole load on one asperity)."""
-    s = load_scene({"asperities": {"count": 2, "spacing": 5.0}, "sliding": {"load": 0.12}})
-    from bem.hertz import Hertz
+@pytest.mark.parametrize(
+    ("data", "words"),
+    [
+        ({"asperities": {"count": 3, "radii": [1.0, 2.0]}},
+         ("asperities.radii", "3 (asperities.count), 2 given")),
+        ({"asperities": {"positions": [[0.0, 0.0], [2.0, 0.0]], "heights": [0.0]}},
+         ("asperities.heights", "2 (len(asperities.positions)), 1 given")),
+        ({"asperities": {"radius": 1.0, "radii": [1.0, 1.0, 1.0]}},
+         ("asperities.radii", "asperities.radius")),
+        ({"asperities": {"radii": [1.0, -1.0, 1.0]}}, ("asperities.radii[1]", "greater than 0")),
+        ({"asperities": {"random": {"count": 5, "side": 5.0}, "heights": [0.0] * 5}},
+         ("asperities.random", "asperities.heights", "excludes")),
+        ({"asperities": {"random": {"count": 500, "side": 5.0, "min_distance": 1.0}}},
+         ("asperities.random.count = 500", "jams", "count <=")),
+        ({"asperities": {"random": {"count": 5, "side": -1.0}}}, ("asperities.random.side", "side > 0")),
+        ({"asperities": {"random": {"side": 5.0}}}, ("asperities.random.count", "required")),
+    ],
+)
+def test_asperity_lists_and_fields_validated(data, words):
+    msg = error_of(data)
+    assert all(w in msg for w in words), msg
 
-    a_all = Hertz(0.12, 1.0, s.material.build().E_star_long).a
-    load_scene({"asperities": {"count": 2, "spacing": OVERLAP_FACTOR * a_all * 1.01}, "mesh": {"cells": 64}})
-    assert "overlap" in error_of({"asperities": {"count": 2, "spacing": OVERLAP_FACTOR * a_all * 0.99}})
+
+def test_random_field_resolved_and_repeatable():
+    spec = {"asperities": {"random": {"count": 30, "side": 8.0, "min_distance": 1.0, "height_std": 0.01,
+                                      "radius_std": 0.1, "seed": 3}}, "sliding": {"load": 0.5}}
+    a, b = load_scene(spec).asperities, load_scene(spec).asperities
+    assert np.array_equal(a.centres(), b.centres()) and np.array_equal(a.heights_array(), b.heights_array())
+    c = a.centres()
+    d = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1]) + 10 * np.eye(len(c))
+    assert d.min() >= 1.0 and np.abs(c).max() <= 4.0 and np.all(a.radii_array() > 0)
+    other = load_scene(spec, ["asperities.random.seed=4"]).asperities
+    assert not np.array_equal(other.centres(), a.centres())
+    # the resolved scene reruns exactly, without the generator
+    resolved = load_scene(spec).to_dict(resolved=True)
+    assert "random" not in resolved["asperities"]
+    again = load_scene(resolved).asperities
+    assert np.array_equal(again.centres(), c) and np.array_equal(again.radii_array(), a.radii_array())
 
 
 def test_load_that_does_not_fit_the_mesh():
@@ -141,14 +168,11 @@ def test_load_that_does_not_fit_the_mesh():
     assert "mesh.cells = 1024" in msg and f"{CELL_BUDGET:.0e}" in msg and "mesh.cells <=" in msg
     allowed = int(msg.rsplit("mesh.cells <=", 1)[1].split()[0])
     assert planned_cells(load_scene({"mesh": {"cells": int(0.97 * allowed)}})) <= CELL_BUDGET
-    # A contact that leaves too few cells to the midline between neighbours.
-    msg = error_of({"asperities": {"count": 2, "spacing": 0.95}, "mesh": {"cells": 4}})
-    assert "asperities.spacing = 0.95" in msg and "does not fit the mesh" in msg
 
 
 def test_load_too_large_for_the_asperity():
     msg = error_of({"asperities": {"count": 1}, "sliding": {"load": 50.0}})
-    assert "sliding.load = 50.0" in msg and "a < r" in msg
+    assert "sliding.load = 50.0" in msg and "contact radius below the sphere radius" in msg
 
 
 def test_several_errors_reported_together():
