@@ -403,21 +403,27 @@ def _prolong(patches: list[PressurePatch], plan: Plan) -> list[np.ndarray]:
     return out
 
 
-def _asperity_results(plan: Plan, p: list[np.ndarray], owners: list[np.ndarray]) -> list[AsperityResult]:
-    """Per-asperity figures, a cell counting for the asperity whose surface is lowest there (vectorised
-    over cells with bincount; the centre-line extent per asperity from the region holding its centre)."""
+def _asperity_results(plan: Plan, p: list[np.ndarray], owners: list[tuple[np.ndarray, np.ndarray]]
+                      ) -> list[AsperityResult]:
+    """Per-asperity figures, a cell counting for the asperity whose surface is lowest there, half for each
+    of two equally low ones (vectorised over cells with bincount; the centre-line extent per asperity from
+    the region holding its centre)."""
     s, h = plan.system, plan.h
     n = s.n
     load, area, fric = np.zeros(n), np.zeros(n), np.zeros(n)
     pmax = np.zeros(n)
-    for r, pr, ow in zip(plan.regions, p, owners, strict=True):
-        o = ow.ravel()
+    for r, pr, (ow, tie) in zip(plan.regions, p, owners, strict=True):
         pv = pr.ravel()
         X = np.repeat(r.x(h), r.ny)
-        load += np.bincount(o, weights=pv, minlength=n)
-        area += np.bincount(o, weights=(pv > 0).astype(float), minlength=n)
-        fric += np.bincount(o, weights=pv * (X - s.centres[o, 0]) / s.radii[o], minlength=n)
-        np.maximum.at(pmax, o, pv)
+        t = tie.ravel()
+        shared = t >= 0
+        for o, wgt in ((ow.ravel(), np.where(shared, 0.5, 1.0)), (t[shared], 0.5)):
+            pw = pv if o.size == pv.size else pv[shared]
+            xw = X if o.size == X.size else X[shared]
+            load += np.bincount(o, weights=pw * wgt, minlength=n)
+            area += np.bincount(o, weights=(pw > 0) * wgt, minlength=n)
+            fric += np.bincount(o, weights=pw * wgt * (xw - s.centres[o, 0]) / s.radii[o], minlength=n)
+            np.maximum.at(pmax, o, pw)
     out = []
     where = {}
     for q, r in enumerate(plan.regions):
@@ -430,7 +436,8 @@ def _asperity_results(plan: Plan, p: list[np.ndarray], owners: list[np.ndarray])
         if q is not None and load[k] > 0:
             r = plan.regions[q]
             row = int(np.clip(np.rint(cy / h) - r.j0, 0, r.ny - 1))
-            line = np.where(owners[q][:, row] == k, p[q][:, row], 0.0)
+            mine = (owners[q][0][:, row] == k) | (owners[q][1][:, row] == k)
+            line = np.where(mine, p[q][:, row], 0.0)
             on = np.flatnonzero(line > 0)
             if len(on):
                 x = r.x(h)
@@ -443,11 +450,12 @@ def _asperity_results(plan: Plan, p: list[np.ndarray], owners: list[np.ndarray])
     return out
 
 
-def _contact_reach(plan: Plan, p: list[np.ndarray], owners: list[np.ndarray]) -> np.ndarray:
+def _contact_reach(plan: Plan, p: list[np.ndarray], owners: list[tuple[np.ndarray, np.ndarray]]
+                   ) -> np.ndarray:
     """Largest distance (length) from each asperity's centre to the far edge of a loaded cell it owns."""
     s, h = plan.system, plan.h
     reach = np.zeros(s.n)
-    for r, pr, ow in zip(plan.regions, p, owners, strict=True):
+    for r, pr, (ow, _) in zip(plan.regions, p, owners, strict=True):
         on = pr > 0
         if not on.any():
             continue
@@ -540,8 +548,8 @@ def solve_contact(
     for _growth in range(MAX_GROWTH + 1):
         op = ContactOperator(material, velocity, plan, long_range=long_range)
         surf = [plan.surface(r) for r in plan.regions]
-        f = [fs for fs, _ in surf]
-        owners = [ow for _, ow in surf]
+        f = [sf[0] for sf in surf]
+        owners = [(sf[1], sf[2]) for sf in surf]
         if method == "pk":
             p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, d_ref, tol, progress)
         else:

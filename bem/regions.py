@@ -7,7 +7,7 @@ The asperity system (:class:`AsperitySystem`): spheres (paraboloids) of radii ``
 ``(x_i, y_i)`` and apex heights ``z_i``; the rigid surface is their envelope, measured from the tallest apex:
 ``f(x, y) = min_i [d_i + ((x - x_i)^2 + (y - y_i)^2) / (2 R_i)]``, ``d_i = max(z) - z_i >= 0`` (the recess of
 apex i), so the approach ``D`` counts from the first touch of the tallest apex. A cell belongs to the
-asperity whose surface is lowest there (:meth:`Plan.surface`).
+asperity whose surface is lowest there, half to each of two equally low ones (:meth:`Plan.surface`).
 
 Planning (:func:`plan_regions`), all closed form, O(n) per asperity (no solve):
 
@@ -219,9 +219,11 @@ class Plan:
         _check_budget(plan)
         return plan
 
-    def surface(self, region: Region) -> tuple[np.ndarray, np.ndarray]:
-        """Envelope height ``f`` (length, 0 at the tallest apex) at the cell centres of ``region`` and the
-        index of the asperity whose surface is lowest there (``owner``), both of shape (nx, ny).
+    def surface(self, region: Region) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Envelope height ``f`` (length, 0 at the tallest apex) at the cell centres of ``region``, the index
+        of the asperity whose surface is lowest there (``owner``) and, where two surfaces are equally low
+        (a cell centre on the ridge between them, relative tolerance 1e-12), the second one (``tie``, else
+        -1); all of shape (nx, ny).
 
         Only asperities whose surface can be lowest somewhere in the region are evaluated (a bound on each
         sphere's lowest point over the region box against the members' highest), so this is exact and
@@ -242,12 +244,17 @@ class Plan:
         x, y = region.x(h), region.y(h)
         f = np.full((region.nx, region.ny), np.inf)
         owner = np.zeros((region.nx, region.ny), dtype=np.int64)
+        tie = -np.ones((region.nx, region.ny), dtype=np.int64)
+        scale = 1e-12 * max(float(high), h * h / float(s.radii.min()))
         for q in cand:
             fq = s.recess[q] + ((x[:, None] - cx[q]) ** 2 + (y[None, :] - cy[q]) ** 2) / (2.0 * s.radii[q])
-            lower = fq < f
+            same = np.abs(fq - f) <= scale
+            tie[same] = q
+            lower = (fq < f) & ~same
             f[lower] = fq[lower]
             owner[lower] = q
-        return f, owner
+            tie[lower] = -1
+        return f, owner, tie
 
 
 def _align(h: float, centres: np.ndarray) -> float:

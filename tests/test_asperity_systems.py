@@ -1,0 +1,206 @@
+"""General asperity systems (issue 9): unequal radii and apex heights, merging contacts, random fields,
+and the scenes the former a-priori overlap rule refused (physics.md §4, scene-format.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bem.contact import ContactModelError, solve_contact
+from bem.hertz import Hertz
+from bem.material import Material
+from bem.operators import ContactOperator
+from elastowear.scene import load_scene
+
+NU = 0.47
+ELASTIC = Material(E=2.0 * (1.0 + NU), nu=NU)  # G = 1
+ROW = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+
+
+def _gaps(sol, material: Material, velocity: float) -> list[np.ndarray]:
+    """Gaps g = w + f - D on every candidate cell, recomputed independently of the solver."""
+    op = ContactOperator(material, velocity, sol.plan, long_range=False)
+    w = op.apply([pt.p for pt in sol.patches])
+    return [wi + sol.plan.surface(r)[0] - sol.approach for wi, r in zip(w, sol.plan.regions, strict=True)]
+
+
+# -- unequal radii and heights ---------------------------------------------------------------------------
+def test_far_spheres_of_different_radii_each_follow_their_own_hertz():
+    """Two spheres (R = 0.5 and 2) ten apart share one approach: each contact is Hertz for its own radius
+    and its own load. The far neighbour adds a nearly uniform displacement (its gradient over the contact
+    is ~a/d = 2 % of a 1 % effect), so the remaining error is the discretisation error of ~25-50 cells
+    across a contact (test_contact_hertz: p0 converges at order 2, ~1e-3 at 24 cells)."""
+    radii = np.array([0.5, 2.0])
+    centres = np.array([[-5.0, 0.0], [5.0, 0.0]])
+    sol = solve_contact(ELASTIC, radii, centres, 0.08, 0.0, cells=36, tol=1e-10)
+    assert sum(a.load for a in sol.asperities) == pytest.approx(0.08, rel=1e-9)
+    for a, R in zip(sol.asperities, radii, strict=True):
+        hz = Hertz(a.load, R, ELASTIC.E_star)
+        assert a.max_pressure == pytest.approx(hz.p0, rel=3e-3)
+        assert 0.5 * (a.x_max - a.x_min) == pytest.approx(hz.a, rel=1e-2)
+        wrong = Hertz(a.load, radii.sum() - R, ELASTIC.E_star)  # the other sphere's radius: far off
+        assert abs(a.max_pressure / wrong.p0 - 1) > 0.3
+    # the larger sphere carries more (P ~ sqrt(R) D^1.5 at a common approach)
+    assert sol.asperities[1].load > sol.asperities[0].load
+
+
+def test_recessed_asperity_whose_gap_stays_open_carries_exactly_nothing():
+    """The middle apex lies below the approach (a rigid interference), but the outer contacts deflect the
+    surface under it by more: its gap stays open and it carries exactly 0."""
+    far = solve_contact(ELASTIC, 1.0, ROW, 0.08, 0.0, cells=16, heights=np.array([0.0, -1.0, 0.0]))
+    D0 = far.approach
+    assert far.asperities[1].load == 0.0
+    op = ContactOperator(ELASTIC, 0.0, far.plan, long_range=False)
+    # deflection at the middle apex from the outer contacts: a probe region at the origin
+    w_mid = _deflection_at_origin(far, op)
+    assert 0.0 < w_mid < D0
+    recess = D0 - 0.5 * w_mid  # apex below the approach, above the deflected surface
+    sol = solve_contact(ELASTIC, 1.0, ROW, 0.08, 0.0, cells=16, heights=np.array([0.0, -recess, 0.0]))
+    assert sol.approach > recess  # rigidly it would penetrate
+    assert sol.asperities[1].load == 0.0 and sol.asperities[1].contact_area == 0.0
+    assert min(float(g.min()) for g in _gaps(sol, ELASTIC, 0.0)) > -1e-8 * sol.approach
+    # ... and a shallower recess makes it touch
+    touch = solve_contact(ELASTIC, 1.0, ROW, 0.08, 0.0, cells=16, heights=np.array([0.0, -0.5 * recess, 0.0]))
+    assert touch.asperities[1].load > 0.0
+
+
+def _deflection_at_origin(sol, op: ContactOperator) -> float:
+    """Surface displacement at (0, 0) due to the solved pressure (exact lattice sum of the kernel)."""
+    from bem.influence import influence_at
+
+    w = 0.0
+    for pt in sol.patches:
+        X, Y = np.meshgrid(pt.x, pt.y, indexing="ij")
+        w += float((influence_at(op.material, 0.0, sol.h, -X.ravel(), -Y.ravel()) * pt.p.ravel()).sum())
+    return w
+
+
+def test_raising_one_apex_moves_load_to_it_monotonically():
+    loads = []
+    for dz in (-0.01, 0.0, 0.002, 0.005, 0.01):
+        sol = solve_contact(ELASTIC, 1.0, ROW, 0.12, 0.0, cells=16, heights=np.array([0.0, dz, 0.0]))
+        ld = [a.load for a in sol.asperities]
+        assert sum(ld) == pytest.approx(0.12, rel=1e-7)  # 10 x the solver tolerance (1e-8)
+        assert ld[0] == pytest.approx(ld[2], rel=1e-7)  # mirror symmetry of the row
+        loads.append(ld[1])
+    assert np.all(np.diff(loads) > 0), loads
+    assert loads[-1] > 0.12 / 3 > loads[0]
+
+
+# -- merging contacts --------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("material", "velocity", "axis"), [
+    (ELASTIC, 0.0, 0),
+    (Material.from_long_term(2.0 * (1.0 + NU), NU, Material.from_c(1.0, NU, 5.0, [0.2]).terms), 1.0, 1),
+])
+def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(material, velocity, axis):
+    """Two equal spheres 0.3 apart under 0.2 (isolated Hertz radius 0.27 each: the contacts join across
+    the ridge of the envelope) along x (elastic) or side by side in y (viscoelastic, mirror-symmetric
+    about y = 0): one region, equal loads, pressure > 0 all the way between the centres, and the pressure
+    equals the paper's dense method on one large region covering both, to the solver tolerance."""
+    centres = np.zeros((2, 2))
+    centres[:, axis] = [-0.15, 0.15]
+    sol = solve_contact(material, 1.0, centres, 0.2, velocity, cells=12, tol=1e-10)
+    assert len(sol.plan.regions) == 1 and sol.plan.regions[0].members == (0, 1)
+    a, b = sol.asperities
+    assert a.load == pytest.approx(b.load, rel=1e-8)
+    assert a.load + b.load == pytest.approx(0.2, rel=1e-10)
+    pt = sol.patches[0]
+    between = np.abs(pt.x if axis == 0 else pt.y) <= 0.15 + 1e-9
+    centre_line = np.argmin(np.abs(pt.y if axis == 0 else pt.x))
+    segment = pt.p[between, centre_line] if axis == 0 else pt.p[centre_line, between]
+    assert segment.min() > 0  # one joined contact
+    ref = solve_contact(material, 1.0, centres, 0.2, velocity, cells=12, tol=1e-10, method="dense",
+                        half_width=0.75)
+    assert ref.plan.h == sol.plan.h
+    big, small = ref.patches[0], sol.patches[0]
+    di = int(round((small.x0 - big.x0) / sol.h))
+    dj = int(round((small.y0 - big.y0) / sol.h))
+    inner = big.p[di : di + small.p.shape[0], dj : dj + small.p.shape[1]]
+    assert np.abs(inner - small.p).max() < 1e-7 * small.p.max()
+    assert big.p.sum() - inner.sum() == 0.0  # nothing outside the fast solver's region
+    assert sol.approach == pytest.approx(ref.approach, rel=1e-8)
+
+
+def test_merged_region_converges_at_the_isolated_orders():
+    """Two spheres 0.55 apart under 0.1 (contacts 0.41 wide, 0.17 apart): their candidate regions overlap
+    and are merged into one. Approach and maximum pressure, fitted against the 96-cell solution over
+    12, 24, 48 cells, converge at order >= 1.7, as the isolated Hertz contact does (2.08 and 2.0 in
+    test_contact_hertz); loads stay symmetric at every level. (Contacts that join across the ridge of
+    the envelope converge more slowly: the ridge is a notch in the indenter, where the pressure has a
+    logarithmic dip; see the README.)"""
+    centres = np.array([[-0.275, 0.0], [0.275, 0.0]])
+    rows = []
+    for cells in (12, 24, 48, 96):
+        sol = solve_contact(ELASTIC, 1.0, centres, 0.1, 0.0, cells=cells)
+        assert len(sol.plan.regions) == 1
+        assert sol.asperities[0].load == pytest.approx(sol.asperities[1].load, rel=1e-7)
+        assert sol.asperities[1].x_min > 0.05  # the contacts stay apart
+        rows.append((sol.approach, sol.max_pressure))
+    err = np.abs(np.array(rows[:3]) - np.array(rows[3]))
+    orders = [-np.polyfit(np.log([12, 24, 48]), np.log(err[:, k]), 1)[0] for k in range(2)]
+    assert min(orders) >= 1.7, orders
+
+
+# -- scenes the overlap rule refused ----------------------------------------------------------------------
+def test_three_soft_spheres_at_spacing_one_run():
+    scene = load_scene({
+        "material": {"E": 1.0, "nu": NU, "c": 5.0, "lambdas": [0.001, 0.005, 0.0002]},
+        "asperities": {"count": 3, "spacing": 1.0, "radius": 1.0},
+        "sliding": {"load": 0.0408, "velocity": 1.0}, "mesh": {"cells": 16},
+    })
+    asp = scene.asperities
+    sol = solve_contact(scene.material.build(), asp.radii_array(), asp.centres(), 0.0408, 1.0, cells=16)
+    loads = [a.load for a in sol.asperities]
+    assert sum(loads) == pytest.approx(0.0408, rel=1e-7) and min(loads) > 0
+    # the contacts are wide (long-term modulus E/5 at these Deborah numbers) but apart
+    assert sol.asperities[0].x_max < sol.asperities[1].x_min
+
+
+def test_extreme_creep_at_high_speed_is_near_instantaneous_hertz():
+    """c = 1000, V = 1e4, De = V lambda / a ~ 1e4 >> c: the long-term Hertz radius (1.17) exceeds r, but
+    the material answers with its instantaneous modulus and the contact is within a few per cent of
+    the instantaneous Hertz size (the delayed compliance ~ (c - 1)/De = 6 %)."""
+    scene = load_scene({
+        "material": {"E": 14.7, "nu": NU, "c": 1000.0, "lambdas": [0.16]},
+        "asperities": {"count": 1}, "sliding": {"load": 0.04, "velocity": 1e4}, "mesh": {"cells": 24},
+    })
+    mat = scene.material.build()
+    assert Hertz(0.04, 1.0, mat.E_star_long).a > 1.0
+    sol = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1e4, cells=24)
+    hi = Hertz(0.04, 1.0, mat.E_star)
+    a_eq = np.sqrt(sol.contact_area / np.pi)
+    assert 1.0 <= a_eq / hi.a < 1.06
+    assert sol.approach / hi.approach < 1.4
+
+
+def test_contact_reaching_the_sphere_radius_is_refused_early():
+    mat = Material.from_c(1.0, NU, 1000.0, [0.001, 0.005, 0.0002])
+    with pytest.raises(ContactModelError, match="sphere radius"):
+        solve_contact(mat, 1.0, ROW, 0.12, 1e4, cells=24)
+
+
+# -- random fields -----------------------------------------------------------------------------------------
+FIELD = {"asperities": {"random": {"count": 12, "side": 6.0, "min_distance": 1.0, "height_std": 0.05,
+                                   "radius_std": 0.1, "seed": 7}},
+         "sliding": {"load": 0.1, "velocity": 0.0}, "mesh": {"cells": 10}}
+
+
+def _solve(scene, order=None):
+    asp = scene.asperities
+    idx = np.arange(asp.n) if order is None else order
+    return solve_contact(scene.material.build(), asp.radii_array()[idx], asp.centres()[idx],
+                         scene.sliding.load, scene.sliding.velocity, cells=scene.mesh.cells,
+                         heights=asp.heights_array()[idx], tol=1e-10)
+
+
+def test_random_field_same_seed_same_result_loads_sum_and_permutation_invariance():
+    scene = load_scene(FIELD)
+    a, b = _solve(scene), _solve(load_scene(FIELD))
+    assert [x.load for x in a.asperities] == [x.load for x in b.asperities]
+    loads = np.array([x.load for x in a.asperities])
+    assert loads.sum() == pytest.approx(0.1, rel=1e-9)
+    assert (loads == 0).sum() >= 3 and (loads > 0).sum() >= 3  # low apexes carry nothing
+    perm = np.random.default_rng(0).permutation(scene.asperities.n)
+    c = _solve(scene, perm)
+    assert np.allclose([x.load for x in c.asperities], loads[perm], rtol=0, atol=1e-8 * loads.max())
+    assert c.approach == pytest.approx(a.approach, rel=1e-8)
