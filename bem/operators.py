@@ -13,6 +13,11 @@ lattice bounding box and its operator is a zero-padded FFT convolution, exact fo
 Far pairs use tensor-product Chebyshev interpolation of the kernel with :data:`CHEB_NODES` nodes per
 direction on both the source and the target box; for ``FAR_RATIO = 2`` the relative error of the far
 contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.py``).
+
+Dense fields. The far node matrix grows like the square of the number of asperities; when it would have
+more entries than the padded FFT box of the whole system, every region goes into one cluster instead:
+one zero-padded FFT over the bounding box (products restricted to the active cells' box), memory O(box),
+the viscoelastic wake exact (:meth:`ContactOperator._dense_field`).
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from bem.conventions import EXP_TAIL
 from bem.influence import influence_at, influence_table
@@ -36,6 +43,9 @@ FAR_RATIO = 2.0
 WAKE_REACH = EXP_TAIL
 #: Chebyshev nodes per direction for far-pair coupling.
 CHEB_NODES = 10
+#: One FFT over the whole system replaces the far pairs when their node matrix has more entries than this
+#: many times the padded FFT box (:meth:`ContactOperator._dense_field`).
+DENSE_FIELD_RATIO = 1.0
 #: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
 KERNEL_HAT_CACHE = 64
 _KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -142,14 +152,18 @@ class ContactOperator:
         self.creep_filter = CreepFilter.inverse_of(material, self.velocity, plan.h)
         regions = plan.regions
         n = len(regions)
-        near = self._near_matrix(regions) if long_range and n > 1 else np.ones((n, n), dtype=bool)
-        self.clusters = self._build_clusters(regions, near)
+        if long_range and n > 1:
+            _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
+            if self._dense_field(regions, label):
+                label = np.zeros(n, dtype=int)
+        else:
+            label = np.zeros(n, dtype=int)
+        self.clusters = self._build_clusters(regions, label)
         self.cluster_of = np.empty(n, dtype=int)
         for c, cl in enumerate(self.clusters):
             self.cluster_of[cl.members] = c
-        self.far_pairs = [
-            (a, b) for a in range(n) for b in range(n) if self.cluster_of[a] != self.cluster_of[b]
-        ]
+        fa, fb = np.nonzero(self.cluster_of[:, None] != self.cluster_of[None, :])
+        self.far_pairs = list(zip(fa.tolist(), fb.tolist(), strict=True))
         self._far: dict[int, FarField] = {}
         self._far_slot: dict[int, tuple[int, int]] = {}
         self._far_matrix = np.zeros((0, 0))
@@ -175,22 +189,25 @@ class ContactOperator:
             near |= behind & overlap_y
         return near | near.T
 
-    def _build_clusters(self, regions: tuple[Region, ...], near: np.ndarray) -> list[Cluster]:
-        n = len(regions)
-        label = -np.ones(n, dtype=int)
+    @staticmethod
+    def _dense_field(regions: tuple[Region, ...], label: np.ndarray) -> bool:
+        """Whether one zero-padded FFT over the bounding box of all regions is cheaper than the far-pair
+        coupling: the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built
+        once with kernel evaluations, then one dense product per matvec) against the padded FFT box of
+        the whole system (its cells times :data:`DENSE_FIELD_RATIO`). A dense field of many asperities
+        takes the FFT (memory O(cells), the wake exact); a few far-apart ones keep the far pairs."""
+        nodes = np.array([min(CHEB_NODES, r.nx) * min(CHEB_NODES, r.ny) for r in regions], dtype=float)
+        per_cluster = np.bincount(label, weights=nodes)
+        far_entries = nodes.sum() ** 2 - float((per_cluster**2).sum())
+        bx = max(r.i0 + r.nx for r in regions) - min(r.i0 for r in regions)
+        by = max(r.j0 + r.ny for r in regions) - min(r.j0 for r in regions)
+        mx, my = _fft_shape(bx, by)
+        return far_entries > DENSE_FIELD_RATIO * mx * my
+
+    def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
         clusters = []
-        for s in range(n):
-            if label[s] >= 0:
-                continue
-            stack, members = [s], []
-            label[s] = len(clusters)
-            while stack:
-                a = stack.pop()
-                members.append(a)
-                for b in np.flatnonzero(near[a] & (label < 0)):
-                    label[b] = label[s]
-                    stack.append(int(b))
-            members.sort()
+        for c in range(int(label.max()) + 1):
+            members = [int(m) for m in np.flatnonzero(label == c)]
             I0 = min(regions[m].i0 for m in members)
             J0 = min(regions[m].j0 for m in members)
             Bx = max(regions[m].i0 + regions[m].nx for m in members) - I0
