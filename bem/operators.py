@@ -46,6 +46,8 @@ CHEB_NODES = 10
 #: One FFT over the whole system replaces the far pairs when their node matrix has more entries than this
 #: many times the padded FFT box (:meth:`ContactOperator._dense_field`).
 DENSE_FIELD_RATIO = 1.0
+#: ... and more than this many entries (below it both are cheap; the far pairs are then kept).
+DENSE_FIELD_MIN_ENTRIES = 1_000_000
 #: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
 KERNEL_HAT_CACHE = 64
 _KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -194,7 +196,8 @@ class ContactOperator:
         """Whether one zero-padded FFT over the bounding box of all regions is cheaper than the far-pair
         coupling: the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built
         once with kernel evaluations, then one dense product per matvec) against the padded FFT box of
-        the whole system (its cells times :data:`DENSE_FIELD_RATIO`). A dense field of many asperities
+        the whole system (its cells times :data:`DENSE_FIELD_RATIO`, and at least
+        :data:`DENSE_FIELD_MIN_ENTRIES`). A dense field of many asperities
         takes the FFT (memory O(cells), the wake exact); a few far-apart ones keep the far pairs."""
         nodes = np.array([min(CHEB_NODES, r.nx) * min(CHEB_NODES, r.ny) for r in regions], dtype=float)
         per_cluster = np.bincount(label, weights=nodes)
@@ -202,7 +205,7 @@ class ContactOperator:
         bx = max(r.i0 + r.nx for r in regions) - min(r.i0 for r in regions)
         by = max(r.j0 + r.ny for r in regions) - min(r.j0 for r in regions)
         mx, my = _fft_shape(bx, by)
-        return far_entries > DENSE_FIELD_RATIO * mx * my
+        return far_entries > max(DENSE_FIELD_MIN_ENTRIES, DENSE_FIELD_RATIO * mx * my)
 
     def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
         clusters = []
