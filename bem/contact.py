@@ -129,6 +129,11 @@ class ContactSolution:
     def max_pressure(self) -> float:
         return max(a.max_pressure for a in self.asperities)
 
+    def owners(self) -> list[np.ndarray]:
+        """Per patch, the index of the asperity each cell counts for (lowest surface; on a ridge between
+        two, the first: :meth:`bem.regions.Plan.surface`)."""
+        return [self.plan.surface(r)[1] for r in self.plan.regions]
+
     @property
     def contact_area(self) -> float:
         return sum(a.contact_area for a in self.asperities)

@@ -168,20 +168,27 @@ def assemble_pressure(patches: Sequence[PressurePatch]) -> tuple[float, float, f
     return x0, y0, h, P
 
 
-def write_pressure(out_dir: Path, patches: Sequence[PressurePatch], centres: np.ndarray) -> list[str]:
-    """``pressure.npz`` (per region ``x_<i>``, ``y_<i>`` cell centres and ``p_<i>[ix, iy]``, plus ``h`` and
-    ``centres``) and ``pressure.csv`` (the row of cells through each asperity centre: asperity, x, y, p).
+def write_pressure(out_dir: Path, patches: Sequence[PressurePatch], centres: np.ndarray,
+                   members: Sequence[Sequence[int]] | None = None) -> list[str]:
+    """``pressure.npz`` (per region ``x_<i>``, ``y_<i>`` cell centres, ``p_<i>[ix, iy]`` and ``members_<i>``
+    (the asperities the region holds), plus ``h`` and ``centres``) and ``pressure.csv`` (the row of cells
+    through each asperity centre in the region holding it: asperity, x, y, p; an asperity in no region,
+    recessed and carrying nothing, has no rows). ``members`` defaults to region i = asperity i.
     Returns the file names written."""
-    arrays: dict[str, np.ndarray] = {"h": np.array(patches[0].h), "centres": np.asarray(centres, float)}
+    centres = np.asarray(centres, float)
+    if members is None:
+        members = [(i,) for i in range(len(patches))]
+    arrays: dict[str, np.ndarray] = {"h": np.array(patches[0].h), "centres": centres}
     rows: dict[str, list[Any]] = {"asperity": [], "x": [], "y": [], "p": []}
-    for i, p in enumerate(patches):
+    for i, (p, mem) in enumerate(zip(patches, members, strict=True)):
         arrays[f"x_{i}"], arrays[f"y_{i}"], arrays[f"p_{i}"] = p.x, p.y, np.asarray(p.p, float)
-        cy = centres[i][1] if i < len(centres) else 0.0
-        j = int(np.argmin(np.abs(p.y - cy)))
-        rows["asperity"] += [i] * len(p.x)
-        rows["x"] += p.x.tolist()
-        rows["y"] += [float(p.y[j])] * len(p.x)
-        rows["p"] += p.p[:, j].tolist()
+        arrays[f"members_{i}"] = np.asarray(mem, dtype=np.int64)
+        for k in mem:
+            j = int(np.argmin(np.abs(p.y - centres[k][1])))
+            rows["asperity"] += [int(k)] * len(p.x)
+            rows["x"] += p.x.tolist()
+            rows["y"] += [float(p.y[j])] * len(p.x)
+            rows["p"] += p.p[:, j].tolist()
     write_npz(out_dir / "pressure.npz", arrays)
     write_csv(out_dir / "pressure.csv", rows)
     return ["pressure.npz", "pressure.csv"]

@@ -15,11 +15,16 @@ Files (in the scene's units):
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
   ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
 * wear: ``wear_curve.csv`` (``path`` S', ``wear`` h).
-* stress_xz: the stresses on a uniform grid of the plane y = 0 (:func:`xz_grid`), to ``stress.depth``
+* stress_profile and stress_xz are taken along the track ``y`` = ``stress.track``, by default the most
+  loaded asperity's y (:func:`track_of`; summary key ``track``).
+* contact: also ``asperity_loads.csv`` (:func:`asperity_table`: per asperity radius, apex height, load,
+  load share, area, maximum pressure, extent).
+* stress_xz: the stresses on a uniform grid of the plane y = track (:func:`xz_grid`), to ``stress.depth``
   or, by default, 4 equivalent contact radii deep (written by vtk and plots).
 * vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`elastowear.vtk`).
 * plots: ``pressure_map.png``, ``stress_xz.png``, ``stress_profile.png``, ``wear_curve.png`` for the
-  stages computed (:mod:`elastowear.plots`).
+  stages computed, and ``load_shares.png`` (histogram) for ``HISTOGRAM_MIN_ASPERITIES`` or more
+  asperities (:mod:`elastowear.plots`).
 """
 
 from __future__ import annotations
@@ -61,6 +66,8 @@ XZ_DEPTHS = 121
 XZ_DEPTH_RADII = 4.0
 #: Margin of the XZ plane beyond the outermost contacts, as a fraction of its depth.
 XZ_MARGIN = 0.5
+#: Scenes with at least this many asperities get the load-share histogram ``load_shares.png``.
+HISTOGRAM_MIN_ASPERITIES = 5
 #: Depth chunks of the stress evaluations when a progress bar is shown (one call otherwise: chunking
 #: repeats the FFT set-up).
 CHUNKS = 8
@@ -126,12 +133,29 @@ def _stage_contact(scene: Scene, progress: bool) -> tuple[Any, dict[str, Any]]:
     return sol, summary
 
 
+def track_of(scene: Scene, contact: Mapping[str, Any]) -> float:
+    """The track y (length) of the stress profile and the XZ plane: ``stress.track`` if given, else the y
+    of the most loaded asperity (physics.md §6, general asperity systems)."""
+    if scene.stress.track is not None:
+        return float(scene.stress.track)
+    loads = [a["load"] for a in contact["asperities"]]
+    return float(contact["asperities"][int(np.argmax(loads))]["y"])
+
+
+def _on_track(contact: Mapping[str, Any], track: float) -> list[Mapping[str, Any]]:
+    """The asperities whose contact (equivalent radius sqrt(A/pi)) the track crosses; all if none does."""
+    on = [a for a in contact["asperities"]
+          if a["load"] > 0 and abs(a["y"] - track) <= np.sqrt(a["contact_area"] / np.pi)]
+    return on or list(contact["asperities"])
+
+
 def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_long: float,
                           progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     from bem.stress import default_depths, reduced_stress_profile
     from bem.stress.derived import DEFAULT_DEPTH_RADII
 
     a = _contact_radius(contact)
+    track = track_of(scene, contact)
     depth = scene.stress.depth
     if depth is None and "wear" in scene.output.want and np.isfinite(scene.wear.window):
         depth = max(DEFAULT_DEPTH_RADII * a, scene.wear.window)  # the profile covers the damage window
@@ -139,7 +163,7 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
     sig, xm = [], []
     with _bar(progress, "stress profile (depths)", total=len(depths)) as bar:
         for chunk in _chunks(depths, bar):
-            prof = reduced_stress_profile(sol.patches, scene.material.nu, chunk)
+            prof = reduced_stress_profile(sol.patches, scene.material.nu, chunk, y=track)
             sig.append(np.asarray(prof.sigma_max, dtype=float))
             xm.append(np.asarray(prof.x_of_max, dtype=float))
             bar.update(len(chunk))
@@ -155,17 +179,20 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
         "x_of_max": float(data["x_of_max"][k]),
         "depth_range": [float(depths[0]), float(depths[-1])],
         "points": int(len(depths)),
+        "track": track,
     }
     return data, summary
 
 
-def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float) -> tuple[np.ndarray, np.ndarray]:
+def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
+            track: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Uniform XZ grid (length): x on lattice cell centres (every k-th, at most ``XZ_MAX_X``) spanning the
-    contacts plus a margin of ``XZ_MARGIN * depth``, and ``XZ_DEPTHS`` depths from 0 to ``depth``
-    (:func:`_xz_depth`)."""
+    contacts the track ``y`` crosses plus a margin of ``XZ_MARGIN * depth``, and ``XZ_DEPTHS`` depths from
+    0 to ``depth`` (:func:`_xz_depth`)."""
     h = sol.h
-    lo = min(a["x_min"] for a in contact["asperities"]) - XZ_MARGIN * depth
-    hi = max(a["x_max"] for a in contact["asperities"]) + XZ_MARGIN * depth
+    on = _on_track(contact, track)
+    lo = min(min(a["x_min"], a["x"]) for a in on) - XZ_MARGIN * depth
+    hi = max(max(a["x_max"], a["x"]) for a in on) + XZ_MARGIN * depth
     i_lo, i_hi = int(np.floor(lo / h)), int(np.ceil(hi / h))
     step = max(1, int(np.ceil((i_hi - i_lo) / (XZ_MAX_X - 1))))
     x = h * (i_lo + step * np.arange((i_hi - i_lo) // step + 1))
@@ -176,11 +203,13 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
                      progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     from bem.stress import stress_on_xz_plane, von_mises
 
-    x, z = xz_grid(sol, contact, depth)
+    track = track_of(scene, contact)
+    x, z = xz_grid(sol, contact, depth, track)
     parts = []
     with _bar(progress, "stress XZ plane (depths)", total=len(z)) as bar:
         for chunk in _chunks(z, bar):
-            parts.append(np.asarray(stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk), float))
+            parts.append(np.asarray(stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk, y=track),
+                                    float))
             bar.update(len(chunk))
     stress = np.concatenate(parts, axis=1)
     vm = np.asarray(von_mises(stress), dtype=float)
@@ -195,6 +224,7 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
         "x_range": [float(x[0]), float(x[-1])],
         "depth_range": [float(z[0]), float(z[-1])],
         "shape": [len(x), len(z)],
+        "track": track,
     }
     return {"x": x, "z": z, "stress": stress, "von_mises": vm}, summary
 
@@ -212,6 +242,23 @@ def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, d
     summary = dict(result.to_summary())
     check_finite("wear", summary)
     return result, summary
+
+
+def asperity_table(scene: Scene, contact: Mapping[str, Any]) -> dict[str, list[Any]]:
+    """Columns of ``asperity_loads.csv``: per asperity (in the order of the positions) ``index``, ``x``,
+    ``y``, ``radius``, ``height`` (apex, length), ``load`` (force), ``load_share`` (load / total),
+    ``contact_area``, ``max_pressure``, ``x_min``, ``x_max``."""
+    asp = scene.asperities
+    rows = contact["asperities"]
+    total = scene.sliding.load
+    return {
+        "index": list(range(len(rows))),
+        "x": [a["x"] for a in rows], "y": [a["y"] for a in rows],
+        "radius": asp.radii_array().tolist(), "height": asp.heights_array().tolist(),
+        "load": [a["load"] for a in rows], "load_share": [a["load"] / total for a in rows],
+        "contact_area": [a["contact_area"] for a in rows], "max_pressure": [a["max_pressure"] for a in rows],
+        "x_min": [a["x_min"] for a in rows], "x_max": [a["x_max"] for a in rows],
+    }
 
 
 # -- the run --------------------------------------------------------------------------------------------
@@ -248,7 +295,10 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
         if "contact" in stages:
             t0 = time.perf_counter()
             sol, summary["contact"] = _stage_contact(scene, progress)
-            files += write_pressure(out, sol.patches, scene.asperities.centres())
+            files += write_pressure(out, sol.patches, scene.asperities.centres(),
+                                    [r.members for r in sol.plan.regions])
+            write_csv(out / "asperity_loads.csv", asperity_table(scene, summary["contact"]))
+            files.append("asperity_loads.csv")
             timed("contact", t0)
         if "stress_profile" in stages:
             t0 = time.perf_counter()
@@ -274,7 +324,7 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
             from elastowear import vtk
 
             t0 = time.perf_counter()
-            vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
+            vtk.write_pressure_vti(out / "pressure.vti", sol.patches, sol.owners())
             files.append("pressure.vti")
             if xz is not None:
                 vtk.write_stress_xz_vti(out / "stress_xz.vti", xz["x"], xz["z"], xz["stress"],
@@ -289,9 +339,15 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
             plots.pressure_map(out / "pressure_map.png", sol.patches, asp,
                                title=_title(scene, "contact pressure"))
             files.append("pressure_map.png")
+            if len(asp) >= HISTOGRAM_MIN_ASPERITIES:
+                plots.load_shares(out / "load_shares.png", [a["load"] for a in asp], scene.sliding.load,
+                                  title=_title(scene, "load shares"))
+                files.append("load_shares.png")
             if xz is not None:
-                plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long, asp,
-                                title=_title(scene, "reduced stress, plane y = 0"))
+                track = summary["stress_xz"]["track"]
+                plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long,
+                                _on_track(summary["contact"], track),
+                                title=_title(scene, f"reduced stress, plane y = {track:.4g}"))
                 files.append("stress_xz.png")
             if profile is not None:
                 plots.stress_profile(out / "stress_profile.png", profile["depth"], profile["sigma_tilde"],

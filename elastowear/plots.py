@@ -20,6 +20,8 @@ from bem.grid import PressurePatch
 from elastowear.output import assemble_pressure
 
 DPI = 130
+#: Largest number of image cells along a side of the pressure map before blocks are merged.
+MAP_MAX_PIXELS = 1000
 
 
 def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
@@ -47,8 +49,17 @@ def _save(fig: Figure, path: Path) -> None:
 def pressure_map(path: str | Path, patches: Sequence[PressurePatch],
                  asperities: Sequence[Mapping[str, float]], title: str = "") -> None:
     """Contact pressure p(x, y) on the surface, all asperities, white contact outlines (p > 0) and a cross
-    at each asperity centre. ``asperities``: the ``contact.asperities`` summary entries."""
+    at each asperity centre. ``asperities``: the ``contact.asperities`` summary entries. A lattice wider
+    than ``MAP_MAX_PIXELS`` cells is shown in k x k blocks (block maximum, no outlines), so a field of
+    thousands of asperities stays readable."""
     x0, y0, h, P = assemble_pressure(patches)
+    k = max(1, int(np.ceil(max(P.shape) / MAP_MAX_PIXELS)))
+    if k > 1:  # a large field: k x k blocks, block maximum (a small contact stays visible)
+        nx, ny = -(-P.shape[0] // k), -(-P.shape[1] // k)
+        padded = np.zeros((nx * k, ny * k))
+        padded[: P.shape[0], : P.shape[1]] = P
+        P = padded.reshape(nx, k, ny, k).max(axis=(1, 3))
+        x0, y0, h = x0 + 0.5 * (k - 1) * h, y0 + 0.5 * (k - 1) * h, k * h
     xe = x0 - 0.5 * h + h * np.arange(P.shape[0] + 1)
     ye = y0 - 0.5 * h + h * np.arange(P.shape[1] + 1)
     span = (xe[-1] - xe[0], ye[-1] - ye[0])
@@ -60,12 +71,12 @@ def pressure_map(path: str | Path, patches: Sequence[PressurePatch],
     # A colorbar as tall as the (equal-aspect) map, just right of it.
     fig.colorbar(mesh, cax=ax.inset_axes((1.02, 0.0, 0.025, 1.0)),
                  label="contact pressure p (scene stress unit)")
-    if P.max() > 0 and min(P.shape) > 1:
+    if P.max() > 0 and min(P.shape) > 1 and k == 1:
         xc = x0 + h * np.arange(P.shape[0])
         yc = y0 + h * np.arange(P.shape[1])
         ax.contour(xc, yc, (P.T > 0).astype(float), levels=[0.5], colors="white", linewidths=1.0)
-    for a in asperities:
-        ax.plot([a["x"]], [a["y"]], "+", color="red", ms=8)
+    ax.plot([a["x"] for a in asperities], [a["y"] for a in asperities], "+", color="red",
+            ms=8 if len(asperities) <= 50 else 3, lw=0.6)
     ax.set_aspect("equal")
     ax.set_xlabel("x, sliding direction (scene length unit)")
     ax.set_ylabel("y (scene length unit)")
@@ -125,4 +136,22 @@ def wear_curve(path: str | Path, s_path: np.ndarray, wear: np.ndarray, events: S
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left")
     _title(fig, ax, title or "Fatigue wear")
+    _save(fig, Path(path))
+
+
+def load_shares(path: str | Path, loads: Sequence[float], total: float, title: str = "") -> None:
+    """Histogram of the asperities' load shares ``P_i / P`` (in per cent of the total ``total``), the
+    asperities carrying nothing counted separately in the legend."""
+    share = 100.0 * np.asarray(loads, dtype=float) / total
+    fig, ax = _new((6.0, 4.0))
+    carrying = share[share > 0]
+    bins = max(5, min(40, int(np.sqrt(max(1, carrying.size))) * 2))
+    ax.hist(carrying, bins=bins, color="C0", edgecolor="white",
+            label=f"{carrying.size} carrying (mean {carrying.mean() if carrying.size else 0.0:.3g} %)")
+    ax.plot([], [], " ", label=f"{int((share == 0).sum())} carrying nothing")
+    ax.set_xlabel("load share P_i / P (%)")
+    ax.set_ylabel("asperities")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right")
+    _title(fig, ax, title or "Load shares")
     _save(fig, Path(path))

@@ -33,8 +33,8 @@ def _sort_key(name: str) -> tuple:
 
 
 def names() -> list[str]:
-    """All preset names, in a stable human order."""
-    return sorted(_files(), key=_sort_key)
+    """All preset names, in a stable human order, the default scene first."""
+    return sorted(_files(), key=lambda n: (n != DEFAULT, _sort_key(n)))
 
 
 def raw(name: str) -> dict[str, Any]:

@@ -328,10 +328,13 @@ class MeshSpec(_Section):
 
 
 class StressSpec(_Section):
-    """``[stress]``: depth range and resolution of the reduced-stress profile (``None`` = automatic)."""
+    """``[stress]``: depth range and resolution of the reduced-stress profile and the track ``y`` along which
+    it and the XZ plane are taken (``None`` = automatic; physics.md §6, general asperity systems)."""
 
     depth: float | None = Field(None, gt=0.0, description="depth > 0 (length)")
     points: int | None = Field(None, ge=2, le=10000, description="an integer in [2, 10000]")
+    track: float | None = Field(None, description="a finite y (length) of the line along which sigma~_p(z) "
+                                "and the XZ plane are taken; absent: the most loaded asperity's y")
 
 
 class WearSpec(_Section):

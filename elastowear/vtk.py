@@ -2,7 +2,8 @@
 
 * ``pressure.vti``: an ``ImageData`` whose *cells* are the BEM cells of the common lattice over the
   bounding box of all pressure patches (z = 0 plane); cell data ``pressure`` (scene's stress unit, 0
-  outside every candidate region) and ``region`` (asperity index, -1 outside every region). Beyond
+  outside every candidate region) and ``region`` (index of the asperity whose surface is lowest there,
+  -1 outside every region). Beyond
   ``MAX_IMAGE_CELLS`` cells (asperities far apart) k x k blocks are merged; field data ``coarsening`` = k.
 * ``stress_xz.vti``: an ``ImageData`` of *points* in the plane y = 0 with **z = -depth** (the body lies
   below the surface plane z = 0, as in the paper's figures; the array ``depth`` holds the positive depth).
@@ -32,8 +33,10 @@ MAX_IMAGE_CELLS = 4_000_000
 STRESS_COMPONENTS = ("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_yz", "sigma_zx")
 
 
-def pressure_image(patches: Sequence[PressurePatch]) -> pyvista.ImageData:
-    """``pyvista.ImageData`` with one cell per lattice cell and cell data ``pressure`` and ``region``.
+def pressure_image(patches: Sequence[PressurePatch],
+                   owners: Sequence[np.ndarray] | None = None) -> pyvista.ImageData:
+    """``pyvista.ImageData`` with one cell per lattice cell and cell data ``pressure`` and ``region`` (the
+    asperity the cell counts for, from ``owners`` (one int array per patch); default the patch index).
 
     If the bounding box of widely spaced asperities holds more than ``MAX_IMAGE_CELLS`` cells, blocks of
     k x k lattice cells are merged (mean pressure; region of the block's first cell) and the field data
@@ -46,7 +49,7 @@ def pressure_image(patches: Sequence[PressurePatch]) -> pyvista.ImageData:
     region = np.full(P.shape, -1, dtype=np.int32)
     for k, p in enumerate(patches):
         i, j = round((p.x0 - x0) / h), round((p.y0 - y0) / h)
-        region[i : i + p.p.shape[0], j : j + p.p.shape[1]] = k
+        region[i : i + p.p.shape[0], j : j + p.p.shape[1]] = k if owners is None else owners[k]
     k = max(1, math.ceil(math.sqrt(P.size / MAX_IMAGE_CELLS)))
     while -(-P.shape[0] // k) * -(-P.shape[1] // k) > MAX_IMAGE_CELLS:
         k += 1
@@ -105,9 +108,10 @@ def _save(img: pyvista.ImageData, path: Path) -> None:
         raise
 
 
-def write_pressure_vti(path: str | Path, patches: Sequence[PressurePatch]) -> None:
+def write_pressure_vti(path: str | Path, patches: Sequence[PressurePatch],
+                       owners: Sequence[np.ndarray] | None = None) -> None:
     """Write ``pressure.vti`` (see module docstring)."""
-    _save(pressure_image(patches), Path(path))
+    _save(pressure_image(patches, owners), Path(path))
 
 
 def write_stress_xz_vti(path: str | Path, x: np.ndarray, z: np.ndarray, stress: np.ndarray,

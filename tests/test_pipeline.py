@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -38,6 +39,7 @@ class FakeSolution:
     """Hertz pressure per asperity with the ContactSolution interface the pipeline uses."""
 
     def __init__(self, material, radius, centres, load, h_cells=8, poison=None):
+        radius = float(np.mean(radius))
         hz = Hertz(load / len(centres), radius, material.E_star_long)
         self.h = 2 * hz.a / h_cells
         self.patches, self.asperities = [], []
@@ -52,6 +54,10 @@ class FakeSolution:
             self.asperities.append({"x": cx, "y": cy, "load": load / len(centres),
                                     "contact_area": np.pi * hz.a**2, "max_pressure": hz.p0,
                                     "x_min": cx - hz.a, "x_max": cx + hz.a})
+        self.plan = SimpleNamespace(regions=[SimpleNamespace(members=(i,)) for i in range(len(centres))])
+
+    def owners(self):
+        return [np.full(p.p.shape, i) for i, p in enumerate(self.patches)]
 
     def to_summary(self):
         return {"approach": 0.1, "max_pressure": max(a["max_pressure"] for a in self.asperities),
@@ -64,7 +70,8 @@ def fake_contact(monkeypatch):
     """Replace the contact solver; returns a dict to set ``poison`` (a pressure value) or ``raise``."""
     control: dict = {}
 
-    def solve(material, radius, centres, load, velocity, cells=48, method="fast", tol=1e-8, progress=None):
+    def solve(material, radius, centres, load, velocity, cells=48, method="fast", tol=1e-8, progress=None,
+              heights=None):
         if "raise" in control:
             raise control["raise"]
         progress(1, 1e-3, 10)
@@ -108,8 +115,8 @@ def test_only_wanted_stages_run(tmp_path, fake_contact, monkeypatch):
     scene = presets.load("fig2", ['output.want=["vtk", "plots"]'])
     s = run_scene(scene, tmp_path / "out", progress=False)
     files = sorted(os.listdir(tmp_path / "out"))
-    assert files == sorted(["pressure.npz", "pressure.csv", "pressure.vti", "pressure_map.png",
-                            "summary.json"])
+    assert files == sorted(["pressure.npz", "pressure.csv", "asperity_loads.csv", "pressure.vti",
+                            "pressure_map.png", "summary.json"])
     assert sorted(s["files"]) == files
     assert CONTACT_KEYS <= set(s["contact"]) and s["stress"] is None and s["stress_xz"] is None
     assert set(s["timing"]) == {"contact", "vtk", "plots", "total"}
@@ -159,9 +166,9 @@ def test_end_to_end_single_sphere(tmp_path):
     out = tmp_path / "single"
     s = run_scene(presets.load("single", ["mesh.cells=24", "stress.points=80"]), out, progress=False)
     files = set(os.listdir(out))
-    assert files == {"summary.json", "pressure.npz", "pressure.csv", "stress_profile.csv",
-                     "wear_curve.csv", "pressure.vti", "stress_xz.vti", "pressure_map.png", "stress_xz.png",
-                     "stress_profile.png", "wear_curve.png"}
+    assert files == {"summary.json", "pressure.npz", "pressure.csv", "asperity_loads.csv",
+                     "stress_profile.csv", "wear_curve.csv", "pressure.vti", "stress_xz.vti",
+                     "pressure_map.png", "stress_xz.png", "stress_profile.png", "wear_curve.png"}
     on_disk = strict_json(out / "summary.json")
     assert SUMMARY_KEYS <= set(on_disk)
     assert CONTACT_KEYS <= set(on_disk["contact"]) and on_disk["contact"]["converged"] is True
@@ -190,8 +197,8 @@ def test_xz_plane_without_profile(tmp_path):
                                           'output.want=["stress_xz", "vtk"]']), out, progress=False)
     assert s["stress"] is None and s["wear"] is None
     assert s["stress_xz"]["depth_range"] == [0.0, 0.5]
-    assert sorted(os.listdir(out)) == ["pressure.csv", "pressure.npz", "pressure.vti", "stress_xz.vti",
-                                       "summary.json"]
+    assert sorted(os.listdir(out)) == ["asperity_loads.csv", "pressure.csv", "pressure.npz", "pressure.vti",
+                                       "stress_xz.vti", "summary.json"]
     img = pv.read(out / "stress_xz.vti")
     assert img.bounds[4] == pytest.approx(-0.5)
     assert img.point_data["von_mises"].max() == pytest.approx(s["stress_xz"]["max_reduced_stress"])

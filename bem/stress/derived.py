@@ -48,8 +48,9 @@ def principal_stresses(s: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ReducedStressProfile:
-    """``sigma_max[k] = max_x sigma_p(x, 0, depth[k])`` (unit of the pressure, not normalised by E_long)
-    and the ``x_of_max[k]`` (length) where it is attained, at the depths ``depth`` (length)."""
+    """``sigma_max[k] = max_x sigma_p(x, y, depth[k])`` on the track ``y`` (unit of the pressure, not
+    normalised by E_long) and the ``x_of_max[k]`` (length) where it is attained, at the depths ``depth``
+    (length)."""
 
     depth: np.ndarray
     sigma_max: np.ndarray
@@ -98,10 +99,11 @@ def default_depths(contact_radius: float, depth: float | None = None,
 
 
 def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu: float,
-                           depths: np.ndarray) -> ReducedStressProfile:
-    """``max_x sigma_p(x, 0, z)`` for each depth (length, ``>= 0``), and its ``x``.
+                           depths: np.ndarray, y: float = 0.0) -> ReducedStressProfile:
+    """``max_x sigma_p(x, y, z)`` for each depth (length, ``>= 0``) along the track ``y`` (length), and its
+    ``x``.
 
-    Only the line ``y = 0`` is computed: on the lattice columns (cell-centre ``x``) of the bounding box by
+    Only the line ``y`` is computed: on the lattice columns (cell-centre ``x``) of the bounding box by
     the FFT line engine; the maximum over ``x`` is then refined: at the vertex of the parabola through
     the grid maximum and its two neighbours the stress is evaluated exactly (direct summation, cost
     ``depths x corners``, over half of the corner rows for a pressure symmetric about y = 0) and kept if
@@ -114,7 +116,9 @@ def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu:
         raise ValueError("depths must be finite and >= 0")
     lat = merge_patches(patches)
     nx = lat.p.shape[0]
-    eng = LineEngine(lat, nu, 0.0, 0, nx, sym_rtol=PROFILE_SYM_RTOL)
+    if not np.isfinite(y):
+        raise ValueError(f"y = {y!r}: must be finite")
+    eng = LineEngine(lat, nu, float(y), 0, nx, sym_rtol=PROFILE_SYM_RTOL)
     vm = von_mises(eng.stress(depths))  # (nz, nx)
     k = np.argmax(vm, axis=1)
     rows = np.arange(depths.size)
