@@ -204,3 +204,33 @@ def test_random_field_same_seed_same_result_loads_sum_and_permutation_invariance
     c = _solve(scene, perm)
     assert np.allclose([x.load for x in c.asperities], loads[perm], rtol=0, atol=1e-8 * loads.max())
     assert c.approach == pytest.approx(a.approach, rel=1e-8)
+
+
+def test_field_through_the_pipeline_track_and_outputs(tmp_path):
+    """A small field end to end: the resolved field in summary.json reruns to the same loads; the profile
+    and the XZ plane run along the most loaded asperity's y unless stress.track names another; per-asperity
+    loads and the load-share histogram are written."""
+    import csv
+    import json
+
+    from elastowear.pipeline import run_scene
+
+    data = {**FIELD, "mesh": {"cells": 8}, "stress": {"points": 20},
+            "output": {"want": ["contact", "stress_profile", "stress_xz", "plots"]}}
+    s = run_scene(load_scene(data), tmp_path / "a", progress=False)
+    loads = [a["load"] for a in s["contact"]["asperities"]]
+    top = s["contact"]["asperities"][int(np.argmax(loads))]
+    assert s["stress"]["track"] == top["y"] and s["stress_xz"]["track"] == top["y"]
+    assert {"asperity_loads.csv", "load_shares.png"} <= set(s["files"])
+    with open(tmp_path / "a" / "asperity_loads.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["load"]) for r in rows] == pytest.approx(loads, rel=1e-12)
+    assert sum(float(r["load_share"]) for r in rows) == pytest.approx(1.0, rel=1e-7)
+    scene = json.loads((tmp_path / "a" / "summary.json").read_text())["scene"]
+    assert "random" not in scene["asperities"] and len(scene["asperities"]["positions"]) == 12
+    again = run_scene(load_scene({**scene, "output": {"want": ["contact"]}}), tmp_path / "b", progress=False)
+    assert [a["load"] for a in again["contact"]["asperities"]] == pytest.approx(loads, rel=1e-9, abs=1e-14)
+    other = run_scene(load_scene({**data, "stress": {"points": 20, "track": 0.1234}}), tmp_path / "c",
+                      progress=False)
+    assert other["stress"]["track"] == 0.1234
+    assert other["stress"]["max_reduced_stress"] != s["stress"]["max_reduced_stress"]
