@@ -97,7 +97,7 @@ def verify(sol: ContactSolution, material: Material, velocity: float, load: floa
     p = [pt.p for pt in sol.patches]
     w = op.apply(p)
     D = sol.approach
-    gaps = [wi + r.height(sol.plan.h, sol.radius) - D for wi, r in zip(w, sol.plan.regions, strict=True)]
+    gaps = [wi + sol.plan.surface(r)[0] - D for wi, r in zip(w, sol.plan.regions, strict=True)]
     pmean = load / (sol.h**2 * max(1, sum(int((pi > 0).sum()) for pi in p)))
     pen = max(float(np.clip(-g, 0, None).max()) for g in gaps) / abs(D)
     comp = max(float(np.abs(pi * g).max()) for pi, g in zip(p, gaps, strict=True)) / (pmean * abs(D))
@@ -170,6 +170,84 @@ def fem_case(cells_per_radius: int, nu: float) -> Callable[[], dict[str, float]]
     return fn
 
 
+# ---- issue 9: general asperity systems (merging contacts, unequal radii/heights, random fields) ----------
+def system_case(
+    c: float,
+    centres_a: list[list[float]],
+    radii: list[float] | None = None,
+    heights_d: list[float] | None = None,
+    load: float = cases.LOAD,
+    cells: int = 12,
+) -> Callable[[], dict[str, float]]:
+    """A contact solve of a general system at De = 1 (c > 1): centres in long-term Hertz radii ``a`` of
+    ``load`` per sphere, apex heights in long-term Hertz approaches of that load."""
+
+    def fn() -> dict[str, float]:
+        mat = cases.one_term(c, cases.NU) if c > 1 else cases.elastic(cases.NU)
+        hz = Hertz(load, cases.RADIUS, mat.E_star_long)
+        centres = hz.a * np.asarray(centres_a, dtype=float)
+        n = len(centres)
+        heights = None if heights_d is None else hz.approach * np.asarray(heights_d, dtype=float)
+        V = 0.0 if c == 1 else hz.a / float(mat.lam[0])
+        r = cases.RADIUS if radii is None else np.asarray(radii, dtype=float)
+        sol = solve_contact(mat, r, centres, n * load, V, cells=cells, tol=TOL, heights=heights)
+        return {**verify(sol, mat, V, n * load), "regions": float(len(sol.plan.regions)),
+                "touching": float(sum(a.load > 0 for a in sol.asperities))}
+
+    return fn
+
+
+def field_case(count: int, c: float, height_std: float, cells: int = 10) -> Callable[[], dict[str, float]]:
+    """A generated field (elastowear.scene.random_field, seed 1, min_distance 1, side 1.4 sqrt(count)),
+    contacts of about 0.15 r, De = 1 for c > 1."""
+
+    def fn() -> dict[str, float]:
+        from elastowear.scene import RandomFieldSpec, random_field
+
+        spec = RandomFieldSpec(count=count, side=1.4 * float(np.sqrt(count)), min_distance=1.0,
+                               height_std=height_std, seed=1)
+        centres, radii, heights = random_field(spec, 1.0)
+        mat = cases.one_term(c, cases.NU) if c > 1 else cases.elastic(cases.NU)
+        load = count * 4.0 / 3.0 * mat.E_star_long * 0.15**3
+        V = 0.0 if c == 1 else 0.15 / float(mat.lam[0])
+        sol = solve_contact(mat, radii, centres, load, V, cells=cells, tol=TOL, heights=heights)
+        return {**verify(sol, mat, V, load), "touching": float(sum(a.load > 0 for a in sol.asperities))}
+
+    return fn
+
+
+def system_cases(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]]:
+    """Issue 9's widening of the sweep: every case converges (verified) or ends in a clear error."""
+    out: list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]] = []
+
+    def add(name: str, fn_: Callable[..., Callable[[], dict[str, float]]], **kw: Any) -> None:
+        out.append((name, kw, fn_(**kw)))
+
+    add("nearly touching contacts (spacing 2.05 a, elastic)", system_case, c=1.0,
+        centres_a=[[-1.025, 0.0], [1.025, 0.0]])
+    add("merging contacts (spacing 1.2 a, c = 5, De = 1)", system_case, c=5.0,
+        centres_a=[[-0.6, 0.0], [0.6, 0.0]])
+    add("merging side by side in y (spacing 1.2 a, c = 5)", system_case, c=5.0,
+        centres_a=[[0.0, -0.6], [0.0, 0.6]])
+    add("unequal heights (middle 0.5 D low, spacing 3 a, c = 5)", system_case, c=5.0,
+        centres_a=[[-3.0, 0.0], [0.0, 0.0], [3.0, 0.0]], heights_d=[0.0, -0.5, 0.0])
+    add("recessed far below (middle 5 D low)", system_case, c=5.0,
+        centres_a=[[-3.0, 0.0], [0.0, 0.0], [3.0, 0.0]], heights_d=[0.0, -5.0, 0.0])
+    add("unequal radii (0.5, 1, 2), spacing 4 a", system_case, c=5.0,
+        centres_a=[[-4.0, 0.0], [0.0, 0.0], [4.0, 0.0]], radii=[0.5, 1.0, 2.0])
+    add("random field, 8 asperities, c = 5", field_case, count=8, c=5.0, height_std=0.01)
+    add("contact beyond the sphere radius (clear error)", system_case, c=1.0, centres_a=[[0.0, 0.0]],
+        load=200.0)
+    if not quick:
+        add("random field, 30 asperities, elastic, height_std 0.03", field_case, count=30, c=1.0,
+            height_std=0.03)
+        add("random field, 30 asperities, c = 5", field_case, count=30, c=5.0, height_std=0.01)
+        add("three merging (spacing 1.5 a, c = 1000, De = 1)", system_case, c=1000.0,
+            centres_a=[[-1.5, 0.0], [0.0, 0.0], [1.5, 0.0]], cells=16)
+    return out
+# ---- end of issue 9 block ---------------------------------------------------------------------------------
+
+
 def case_list(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]]:
     """The cases: (name, parameters, callable)."""
     out: list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]] = []
@@ -204,6 +282,7 @@ def case_list(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[
         add("light load (1e-4 x)", c=5.0, deborah=1.0, load=1e-4 * cases.LOAD, cells=24)
         out.append(("FEM coarse mesh (4 per radius), nu = 0.4999", {"nu": 0.4999}, fem_case(4, 0.4999)))
         out.append(("FEM 32 per radius, nu = 0", {"nu": 0.0}, fem_case(32, 0.0)))
+    out += system_cases(quick)
     return out
 
 

@@ -1,0 +1,104 @@
+"""Random-field benchmark (issue 9): cost per asperity, memory and error for n = 10, 100, 1000 asperities.
+
+Usage: ``python benchmarks/bench_field.py [--counts 10 100 1000] [--no-fine] [--out FILE.md]``.
+
+Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, centres in a square of side
+``SIDE_FACTOR sqrt(n)`` (area fraction 0.40 of disks of diameter 1), load ``n P1`` with ``P1`` the Hertz
+load of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and
+viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve (kernel
+build included, cold cache), peak traced memory (tracemalloc: numpy buffers included), candidate cells,
+and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
+change of an asperity's load relative to the mean load. One Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+from bem import influence
+from bem.contact import solve_contact
+from elastowear.scene import load_scene
+
+SIDE_FACTOR = 1.4
+A_TARGET = 0.15
+CELLS, FINE = 16, 24
+E_LONG, NU = 2.94, 0.47
+
+
+def scene(n: int, viscoelastic: bool):
+    p1 = 4.0 / 3.0 * E_LONG / (1 - NU**2) * A_TARGET**3
+    mat = {"E_long": E_LONG, "nu": NU}
+    if viscoelastic:
+        mat.update(c=5.0, lambdas=[A_TARGET])  # V = 1: De = V lambda / a = 1
+    return load_scene({
+        "material": mat,
+        "asperities": {"random": {"count": n, "side": SIDE_FACTOR * np.sqrt(n), "min_distance": 1.0,
+                                  "height_std": 0.01, "seed": 1}},
+        "sliding": {"load": n * p1, "velocity": 1.0}, "mesh": {"cells": CELLS},
+    })
+
+
+def solve(sc, cells: int):
+    asp = sc.asperities
+    return solve_contact(sc.material.build(), asp.radii_array(), asp.centres(), sc.sliding.load,
+                         sc.sliding.velocity, cells=cells, heights=asp.heights_array())
+
+
+def case(n: int, viscoelastic: bool, fine: bool) -> dict:
+    sc = scene(n, viscoelastic)
+    influence.clear_cache()
+    tracemalloc.start()
+    t = time.perf_counter()
+    sol = solve(sc, CELLS)
+    wall = time.perf_counter() - t
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    out = {"n": n, "kind": "viscoelastic" if viscoelastic else "elastic", "time": wall, "per": wall / n,
+           "peak_mb": peak / 2**20, "cells": sol.plan.cells,
+           "touching": sum(a.load > 0 for a in sol.asperities),
+           "a_mean": float(np.mean([np.sqrt(a.contact_area / np.pi) for a in sol.asperities if a.load > 0])),
+           "err_D": None, "err_P": None}
+    if fine:
+        ref = solve(sc, FINE)
+        loads = np.array([a.load for a in sol.asperities])
+        out["err_D"] = abs(sol.approach / ref.approach - 1)
+        out["err_P"] = float(np.abs(loads - [a.load for a in ref.asperities]).max() / loads.mean())
+    return out
+
+
+def fmt(v: float | None) -> str:
+    return "-" if v is None else f"{v:.2e}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--counts", type=int, nargs="+", default=[10, 100, 1000])
+    ap.add_argument("--no-fine", action="store_true", help="skip the finer-grid error estimate")
+    ap.add_argument("--elastic-only", action="store_true")
+    ap.add_argument("--out", help="also write the table to this Markdown file")
+    args = ap.parse_args(argv)
+    rows = ["| n | material | time (s) | time / n (s) | peak traced memory (MB) | candidate cells | "
+            "touching | mean a | approach error | load error / mean load |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for n in args.counts:
+        for ve in (False,) if args.elastic_only else (False, True):
+            r = case(n, ve, not args.no_fine)
+            rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['per']:.4f} | {r['peak_mb']:.0f} | "
+                        f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {fmt(r['err_D'])} | "
+                        f"{fmt(r['err_P'])} |")
+            print(rows[-1], flush=True)
+    text = "\n".join(rows)
+    print(text)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
