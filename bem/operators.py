@@ -46,8 +46,11 @@ CHEB_NODES = 10
 #: One FFT over the whole system replaces the far pairs when their node matrix has more entries than this
 #: many times the padded FFT box (:meth:`ContactOperator._dense_field`).
 DENSE_FIELD_RATIO = 1.0
-#: ... and more than this many entries (below it both are cheap; the far pairs are then kept).
+#: ... and more than this many entries (below it both are cheap; the far pairs are then kept). A delayed
+#: (viscoelastic) far entry costs an adaptive quadrature, a table entry of the FFT kernel a recursion step,
+#: so the delayed kernel switches earlier.
 DENSE_FIELD_MIN_ENTRIES = 1_000_000
+DENSE_FIELD_MIN_ENTRIES_DELAYED = 100_000
 #: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
 KERNEL_HAT_CACHE = 64
 _KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
@@ -191,21 +194,23 @@ class ContactOperator:
             near |= behind & overlap_y
         return near | near.T
 
-    @staticmethod
-    def _dense_field(regions: tuple[Region, ...], label: np.ndarray) -> bool:
+    def _dense_field(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
         """Whether one zero-padded FFT over the bounding box of all regions is cheaper than the far-pair
         coupling: the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built
         once with kernel evaluations, then one dense product per matvec) against the padded FFT box of
         the whole system (its cells times :data:`DENSE_FIELD_RATIO`, and at least
-        :data:`DENSE_FIELD_MIN_ENTRIES`). A dense field of many asperities
-        takes the FFT (memory O(cells), the wake exact); a few far-apart ones keep the far pairs."""
+        :data:`DENSE_FIELD_MIN_ENTRIES`, or ``..._DELAYED`` for a viscoelastic kernel). A dense field of
+        many asperities takes the FFT (memory O(cells), the wake exact); a few far-apart ones keep the far
+        pairs."""
         nodes = np.array([min(CHEB_NODES, r.nx) * min(CHEB_NODES, r.ny) for r in regions], dtype=float)
         per_cluster = np.bincount(label, weights=nodes)
         far_entries = nodes.sum() ** 2 - float((per_cluster**2).sum())
         bx = max(r.i0 + r.nx for r in regions) - min(r.i0 for r in regions)
         by = max(r.j0 + r.ny for r in regions) - min(r.j0 for r in regions)
         mx, my = _fft_shape(bx, by)
-        return far_entries > max(DENSE_FIELD_MIN_ENTRIES, DENSE_FIELD_RATIO * mx * my)
+        delayed = not (self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity))
+        floor = DENSE_FIELD_MIN_ENTRIES_DELAYED if delayed else DENSE_FIELD_MIN_ENTRIES
+        return far_entries > max(floor, DENSE_FIELD_RATIO * mx * my)
 
     def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
         clusters = []
