@@ -212,7 +212,8 @@ class AsperitiesSpec(_Section):
     heights: list[float] | None = Field(
         None, min_length=1, description="a list of apex heights (length), one per asperity")
     random: RandomFieldSpec | None = Field(None, description="a table (count, side, min_distance, ...)")
-    _field: tuple[np.ndarray, np.ndarray, np.ndarray] | None = PrivateAttr(None)
+    #: the drawn field (centres, radii, heights) as plain tuples, so that scenes compare with ==
+    _field: tuple[tuple, tuple, tuple] | None = PrivateAttr(None)
 
     @model_validator(mode="after")
     def _exclusive_and_defaults(self) -> AsperitiesSpec:
@@ -225,7 +226,8 @@ class AsperitiesSpec(_Section):
                     "a generated field [asperities.random] excludes count, spacing, positions, heights "
                     "and radii (it draws them)")
             try:
-                self._field = random_field(self.random, self.radius)
+                c, r, z = random_field(self.random, self.radius)
+                self._field = (tuple(map(tuple, c.tolist())), tuple(r.tolist()), tuple(z.tolist()))
             except ValueError as exc:
                 raise _scene_error("asperities.random.count", self.random.count, str(exc)) from None
             return self
@@ -261,7 +263,7 @@ class AsperitiesSpec(_Section):
     def centres(self) -> np.ndarray:
         """Asperity centres, shape (n, 2) (length); a row is centred on x = 0."""
         if self._field is not None:
-            return self._field[0].copy()
+            return np.array(self._field[0], dtype=float).reshape(-1, 2)
         if self.positions is not None:
             return np.array(self.positions, dtype=float).reshape(-1, 2)
         n = int(self.count)
@@ -271,7 +273,7 @@ class AsperitiesSpec(_Section):
     def radii_array(self) -> np.ndarray:
         """Sphere radius of each asperity, shape (n,) (length)."""
         if self._field is not None:
-            return self._field[1].copy()
+            return np.array(self._field[1], dtype=float)
         if self.radii is not None:
             return np.array(self.radii, dtype=float)
         return np.full(self.n, float(self.radius))
@@ -279,7 +281,7 @@ class AsperitiesSpec(_Section):
     def heights_array(self) -> np.ndarray:
         """Apex height of each asperity above the common datum, shape (n,) (length)."""
         if self._field is not None:
-            return self._field[2].copy()
+            return np.array(self._field[2], dtype=float)
         if self.heights is not None:
             return np.array(self.heights, dtype=float)
         return np.zeros(self.n)

@@ -22,7 +22,9 @@ INVALID = [
     ("wrong type", {"sliding": {"load": "heavy"}}, ["sliding.load = 'heavy'", "load > 0"]),
     ("out of range", {"material": {"nu": 0.5}}, ["material.nu = 0.5", "0 <= nu < 0.5"]),
     ("exclusive", {"material": {"E": 1.0, "E_long": 1.0}}, ["material.E", "material.E_long", "exactly one"]),
-    ("overlap", {"asperities": {"count": 2, "spacing": 0.3}}, ["asperities.spacing = 0.3", "overlap", "2.2"]),
+    ("list length", {"asperities": {"count": 2, "heights": [0.0]}},
+     ["asperities.heights = [0.0]", "one value per asperity"]),
+    ("contact beyond the sphere", {"sliding": {"load": 500.0}}, ["sliding.load = 500.0", "sphere radius"]),
     ("does not fit", {"asperities": {"count": 3}, "mesh": {"cells": 1000}}, ["mesh.cells = 1000", "budget"]),
 ]
 
