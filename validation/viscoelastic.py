@@ -46,10 +46,10 @@ def limits(mode: cases.Mode, out: Path) -> list[Figure]:
     ):
         sol = cases.viscoelastic_one(C_LIMITS, de, cells)
         el = Material(E=E, nu=cases.NU)
-        # same lattice: h is set from the long-term radius, so rescale cells by a_E / a_long
+        # same lattice: h is set from the radius the plan expected (a_ref), so rescale cells by a_E / a_ref
         hz = Hertz(cases.LOAD, cases.RADIUS, el.E_star)
         ref = solve_contact(
-            el, cases.RADIUS, cases.ONE, cases.LOAD, 0.0, cells=cells * hz.a / sol.plan.hertz_long.a
+            el, cases.RADIUS, cases.ONE, cases.LOAD, 0.0, cells=cells * hz.a / sol.plan.a_ref
         )
         tol = bound + 10 * SOLVER_TOL
         basis = (
