@@ -26,6 +26,7 @@ from bem import influence
 from bem.contact import solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
+from bem.regions import plan_regions
 
 NU = 0.47
 LOAD = 0.04
@@ -78,15 +79,19 @@ def viscoelastic_table(grids: list[int], repeat: int) -> list[str]:
         "| N | elastic fast (s) | visco cold (s) | visco warm (s) | cold / elastic | warm / elastic | mu |",
         "|---|---|---|---|---|---|---|",
     ]
+    # h is set from the contact radius the plan expects at the engaged modulus (a_ref): rescale cells so
+    # that the viscoelastic grid is the same N x N grid over 6 a_long as the elastic one
+    a_ref = plan_regions(ve, 1.0, ONE, LOAD, cells=48, velocity=velocity).a_ref
     for n in grids:
         kw = dict(cells=n / 3.0, half_width=3.0 * hz.a * (1 + 1e-9))
+        kv = dict(cells=n / 3.0 * a_ref / hz.a, half_width=3.0 * hz.a * (1 + 1e-9))
         solve_contact(el, 1.0, ONE, LOAD, 0.0, **kw)
         t_el, _ = _time(lambda kw=kw: solve_contact(el, 1.0, ONE, LOAD, 0.0, **kw), repeat)
         influence.clear_cache()
         t = time.perf_counter()
-        solve_contact(ve, 1.0, ONE, LOAD, velocity, **kw)
+        solve_contact(ve, 1.0, ONE, LOAD, velocity, **kv)
         t_cold = time.perf_counter() - t
-        t_warm, s = _time(lambda kw=kw: solve_contact(ve, 1.0, ONE, LOAD, velocity, **kw), repeat)
+        t_warm, s = _time(lambda kv=kv: solve_contact(ve, 1.0, ONE, LOAD, velocity, **kv), repeat)
         rows.append(
             f"| {n} | {t_el:.3f} | {t_cold:.3f} | {t_warm:.3f} | {t_cold / t_el:.2f} | {t_warm / t_el:.2f} | "
             f"{s.friction_coefficient:.4f} |"
