@@ -1,7 +1,10 @@
 """The ``elastowear`` command line (also ``python -m elastowear``).
 
-Exit status: 0 success, 2 bad input (invalid scene or option, existing output without ``--force``),
-1 numerical failure (solver did not converge, non-finite result). Messages go to stderr.
+Exit status: 0 success, 2 bad input (invalid scene or option, a scene beyond the resource limits, an
+output path that cannot be used, existing output without ``--force``), 1 numerical failure (solver did
+not converge, non-finite result) or an internal error, 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
+Every failure is reported as one line per problem on stderr (``elastowear: ...``); ``--debug`` anywhere on
+the command line (or ``ELASTOWEAR_DEBUG=1``) also prints the traceback.
 """
 
 from __future__ import annotations
@@ -9,7 +12,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -29,8 +34,24 @@ DISPATCH: dict[str, tuple[str, str, str]] = {
 }
 
 
+#: ``elastowear fem --cells-per-radius`` range: at least one element per contact radius; at most 128 (about
+#: 4e5 degrees of freedom, a few GiB for the sparse factorisation: fem_check's dofs grow as N^2).
+FEM_CELLS_PER_RADIUS = (1, 128)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (batch schedulers send it): unwinds like Ctrl-C, so no partial output is left."""
+
+
 def _err(msg: str) -> None:
     print(f"elastowear: {msg}", file=sys.stderr)
+
+
+def _lines(prefix: str, exc: BaseException) -> None:
+    """One stderr line per line of the exception's message."""
+    text = str(exc) or type(exc).__name__
+    for line in text.splitlines() or [text]:
+        _err(f"{prefix}{line}")
 
 
 def resolve_scene(source: str | None, overrides: Sequence[str], default: str = presets.DEFAULT
@@ -103,6 +124,10 @@ def cmd_fem(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{name}-fem"
     import fem_check
 
+    lo, hi = FEM_CELLS_PER_RADIUS
+    if args.cells_per_radius is not None and not lo <= args.cells_per_radius <= hi:
+        raise SceneError(f"--cells-per-radius = {args.cells_per_radius}: allowed: an integer in [{lo}, {hi}] "
+                         f"(FE elements per Hertz contact radius; the degrees of freedom grow as its square)")
     kwargs = {} if args.cells_per_radius is None else {"cells_per_radius": args.cells_per_radius}
     with RunDirectory(out, args.force) as rd:
         try:
@@ -166,9 +191,32 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv or os.environ.get("ELASTOWEAR_DEBUG", "") not in ("", "0")
+    argv = [a for a in argv if a != "--debug"]
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        pass
+    try:
+        return _main(argv, debug)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str], debug: bool) -> int:
+    def trace() -> None:
+        if debug:
+            traceback.print_exc(file=sys.stderr)
+
     try:
         if argv and argv[0] in DISPATCH:
             return _dispatch(argv[0], argv[1:])
@@ -181,7 +229,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.print_help(sys.stderr)
             return 2
         return args.func(args)
+    except Terminated:
+        trace()
+        _err("terminated by SIGTERM (no output directory was completed)")
+        return 143
     except KeyboardInterrupt:
+        trace()
         _err("interrupted (no output directory was completed)")
         return 130
     except BrokenPipeError:
@@ -189,11 +242,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except SceneError as exc:
-        _err(f"bad input:\n{exc}")
+        trace()
+        _lines("bad input: ", exc)
         return 2
     except NumericalError as exc:
-        _err(f"numerical failure: {exc}")
+        trace()
+        _lines("numerical failure: ", exc)
         return 1
     except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        trace()
         _err(f"numerical failure: {type(exc).__name__}: {exc}")
+        return 1
+    except MemoryError as exc:
+        trace()
+        _err(f"out of memory ({exc or 'MemoryError'}): the scene needs more memory than this machine has; "
+             "lower mesh.cells or drop stages from output.want (rerun with --debug for the traceback)")
+        return 1
+    except OSError as exc:
+        trace()
+        where = f" ({exc.filename})" if exc.filename else ""
+        _err(f"operating-system error: {exc.strerror or exc}{where}")
+        return 2
+    except Exception as exc:  # the last resort: one line, never a bare traceback
+        trace()
+        text = " ".join(str(exc).split())
+        _err(f"internal error: {type(exc).__name__}: {text} (rerun with --debug for the traceback)")
         return 1

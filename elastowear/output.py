@@ -18,6 +18,8 @@ import io
 import json
 import os
 import shutil
+import socket
+import sys
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -188,19 +190,159 @@ def write_pressure(out_dir: Path, patches: Sequence[PressurePatch], centres: np.
 
 
 # -- the run directory ----------------------------------------------------------------------------------
-def _nonempty(path: Path) -> bool:
-    return path.exists() and (not path.is_dir() or any(path.iterdir()))
+#: Summaries whose ``files`` list is the manifest of a directory elastowear wrote (run, fem).
+MANIFESTS = ("summary.json", "fem_summary.json")
+#: The error record a failed sweep case leaves (``{id, type, message, traceback}``).
+ERROR_RECORD = "error.json"
+#: Marker inside a partial directory while a run writes it: JSON ``{writer, pid, host, started}``.
+PARTIAL_MARKER = ".elastowear-partial.json"
+#: Longest suffix :func:`tempfile.mkdtemp` appends (``.partial-`` + 8 random characters, ``.old-`` + 8).
+_SUFFIX = len(".partial-") + 8
+
+
+class OutputError(SceneError):
+    """An output path that cannot be used (exit status 2); the message names ``--out`` and the reason."""
+
+
+def _os_reason(exc: OSError) -> str:
+    reason = exc.strerror or type(exc).__name__
+    return f"{reason} ({exc.filename})" if exc.filename else reason
+
+
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest ancestor of ``path`` (absolute) that exists."""
+    for parent in path.parents:
+        if os.path.lexists(parent):
+            return parent
+    return Path(path.anchor)
+
+
+def is_elastowear_dir(path: str | Path) -> tuple[bool, str]:
+    """Whether ``path`` is a directory elastowear wrote, and why not.
+
+    Ours means: a run or fem directory whose ``summary.json`` / ``fem_summary.json`` lists in ``files``
+    every entry the directory holds (the manifest), or a failed sweep case holding only its
+    ``error.json`` record. Anything else (a file the manifest does not list, no manifest) is not ours.
+    """
+    path = Path(path)
+    entries = sorted(os.listdir(path))
+    if entries == [ERROR_RECORD]:
+        try:
+            rec = json.loads((path / ERROR_RECORD).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            rec = None
+        if isinstance(rec, dict) and {"id", "type", "message", "traceback"} <= set(rec):
+            return True, ""
+        return False, f"{ERROR_RECORD} is not an elastowear error record"
+    for name in MANIFESTS:
+        if name in entries:
+            try:
+                data = json.loads((path / name).read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                return False, f"{name} is not readable JSON"
+            files = data.get("files") if isinstance(data, dict) else None
+            if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+                return False, f"{name} has no list of the files it wrote"
+            foreign = [e for e in entries if e not in set(files) | {name}]
+            if foreign:
+                return False, f"it holds {foreign[0]!r}, which {name} does not list"
+            return True, ""
+    return False, "no " + " or ".join(MANIFESTS) + " listing its files"
 
 
 def check_target(target: str | Path, force: bool) -> Path:
-    """Refuse an existing non-empty output (or a file in the way) unless ``force``; returns the path."""
-    target = Path(target)
-    if target.exists() and not target.is_dir():
-        raise OutputExistsError(f"--out {str(target)!r}: exists and is not a directory")
-    if _nonempty(target) and not force:
-        raise OutputExistsError(f"--out {str(target)!r}: directory exists and is not empty; "
-                                "allowed: a new or empty directory, or pass --force to replace it")
-    return target
+    """Check an output directory before any work and return its real path (symlinks resolved).
+
+    Refused (:class:`OutputError` / :class:`OutputExistsError`, exit status 2), naming ``--out`` and the
+    reason: a file in the way (also as an ancestor), the current directory or one containing it, a name
+    too long for the hidden ``.NAME.partial-XXXXXXXX`` sibling, a parent that cannot be written, a
+    non-empty directory without ``force``, and with ``force`` one that elastowear did not write
+    (:func:`is_elastowear_dir`).
+    """
+    shown = str(target)
+    real = Path(os.path.realpath(Path(target).expanduser()))
+    cwd = Path(os.path.realpath(os.getcwd()))
+    if real == cwd or real in cwd.parents:
+        raise OutputError(f"--out {shown!r}: is the current directory or contains it; allowed: a new "
+                          "directory (e.g. --out runs/NAME)")
+    if os.path.lexists(real) and not real.is_dir():
+        raise OutputExistsError(f"--out {shown!r}: exists and is not a directory")
+    anc = _existing_ancestor(real)
+    if not anc.is_dir():
+        raise OutputError(f"--out {shown!r}: {str(anc)!r} is not a directory")
+    try:
+        name_max = os.pathconf(anc, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    between = [len(p.name) for p in real.relative_to(anc).parents if p.name]
+    longest = max([*between, len(real.name) + 1 + _SUFFIX])
+    if longest > name_max:
+        raise OutputError(f"--out {shown!r}: the name is {len(real.name)} characters; the hidden sibling "
+                          f"'.{real.name[:12]}....partial-XXXXXXXX' written first needs {longest} > "
+                          f"{name_max} (the file system's limit); allowed: a name of at most "
+                          f"{name_max - 1 - _SUFFIX} characters")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {shown!r}: cannot create it in {str(anc)!r} (no write permission or a "
+                          "read-only file system)")
+    if real.is_dir() and any(real.iterdir()):
+        if not force:
+            raise OutputExistsError(f"--out {shown!r}: directory exists and is not empty; "
+                                    "allowed: a new or empty directory, or pass --force to replace it")
+        ours, why = is_elastowear_dir(real)
+        if not ours:
+            raise OutputExistsError(f"--out {shown!r}: --force replaces only a directory elastowear wrote, "
+                                    f"and this one is not ({why}); nothing was changed; allowed: a new "
+                                    "directory, or remove this one yourself")
+    return real
+
+
+def _process_start(pid: int) -> str | None:
+    """Start time of process ``pid`` (clock ticks since boot, from /proc), or ``None`` if unknown."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]
+
+
+def _alive(pid: int, started: str | None) -> bool:
+    """Whether the process that wrote a partial marker still runs (same pid and, where known, start)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    now = _process_start(pid)
+    return started is None or now is None or now == started
+
+
+def remove_stale(parent: str | Path, name: str = "*", log: Any = None) -> list[Path]:
+    """Remove the ``.NAME.partial-*`` directories in ``parent`` that a killed run of elastowear left.
+
+    Only directories holding elastowear's :data:`PARTIAL_MARKER` whose writing process (pid, same host)
+    no longer runs are removed; anything else is left alone. ``log(message)`` is called for each removed
+    directory (default: a line on stderr). Returns the removed paths.
+    """
+    removed = []
+    for cand in sorted(Path(parent).glob(f".{name}.partial-*")):
+        if cand.is_symlink() or not cand.is_dir():
+            continue
+        try:
+            mark = json.loads((cand / PARTIAL_MARKER).read_text(encoding="utf-8"))
+            pid, host, started = int(mark["pid"]), str(mark["host"]), mark.get("started")
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if mark.get("writer") != "elastowear" or host != socket.gethostname() or _alive(pid, started):
+            continue
+        shutil.rmtree(cand, ignore_errors=True)
+        removed.append(cand)
+        msg = f"removed {str(cand)!r}, left by a killed elastowear run (pid {pid})"
+        if log is None:
+            print(f"elastowear: {msg}", file=sys.stderr)
+        else:
+            log(msg)
+    return removed
 
 
 class RunDirectory:
@@ -208,24 +350,41 @@ class RunDirectory:
 
     ``with RunDirectory(target, force) as rd:`` write files into ``rd.path`` (a hidden sibling of
     ``target``), then call ``rd.commit()``; on exception (including KeyboardInterrupt) or without commit
-    the partial directory is removed and ``target`` is untouched.
+    the partial directory is removed and ``target`` is untouched. ``target`` is checked when the object is
+    made (:func:`check_target`: before any work), symlinks are followed (the directory a link points to
+    is the one written), partial directories that killed runs of the same target left are removed
+    (:func:`remove_stale`), and an ``OSError`` while writing (full disk, quota, read-only) becomes an
+    :class:`OutputError` naming ``--out`` and the OS reason.
     """
 
     def __init__(self, target: str | Path, force: bool = False) -> None:
-        self.target = check_target(target, force).absolute()
+        self.shown = str(target)
+        self.target = check_target(target, force)
         self.force = force
         self.path: Path = self.target
         self.committed = False
 
     def __enter__(self) -> RunDirectory:
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", dir=self.target.parent))
-        os.chmod(self.path, 0o777 & ~_umask())
+        try:
+            self.target.parent.mkdir(parents=True, exist_ok=True)
+            remove_stale(self.target.parent, self.target.name)
+            self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", dir=self.target.parent))
+        except OSError as exc:
+            raise OutputError(f"--out {self.shown!r}: cannot create it ({_os_reason(exc)})") from None
+        try:
+            os.chmod(self.path, 0o777 & ~_umask())
+            mark = {"writer": "elastowear", "pid": os.getpid(), "host": socket.gethostname(),
+                    "started": _process_start(os.getpid())}
+            (self.path / PARTIAL_MARKER).write_text(json.dumps(mark), encoding="utf-8")
+        except OSError as exc:
+            shutil.rmtree(self.path, ignore_errors=True)
+            raise OutputError(f"--out {self.shown!r}: cannot write ({_os_reason(exc)})") from None
         return self
 
     def commit(self) -> Path:
         """Move the finished directory into place (replacing an old one only if ``force``)."""
         check_target(self.target, self.force)
+        (self.path / PARTIAL_MARKER).unlink(missing_ok=True)
         old = None
         if self.target.exists():
             if any(self.target.iterdir()):
@@ -245,6 +404,9 @@ class RunDirectory:
         self.committed = True
         return self.target
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: object) -> None:
         if not self.committed:
             shutil.rmtree(self.path, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise OutputError(f"--out {self.shown!r}: cannot write ({_os_reason(exc)})") from exc

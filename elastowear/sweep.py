@@ -47,8 +47,9 @@ from __future__ import annotations
 import argparse
 import functools
 import math
-import shutil
+import os
 import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -59,7 +60,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from elastowear.output import OutputExistsError, write_json
+from elastowear.output import OutputError, OutputExistsError, remove_stale, write_json
 from elastowear.pipeline import run_scene
 from elastowear.scene import SceneError, load_scene
 from elastowear.sweep_spec import Case, Sweep, describe, load_sweep, plan_tasks
@@ -207,9 +208,11 @@ def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: 
 
 
 # -- the sweep ------------------------------------------------------------------------------------------
-def prepare_out(out: Path) -> Path:
+def prepare_out(out: Path) -> tuple[Path, list[Path]]:
     """Create ``OUT/cases`` (refusing a non-empty OUT that is not a sweep output) and remove the partial
-    directories that interrupted cases left behind; returns the cases directory."""
+    directories that killed runs of cases left behind (:func:`elastowear.output.remove_stale`: only
+    elastowear's own, of dead processes); returns the cases directory and the directories this call
+    created (so that a sweep that fails before any case can remove them again)."""
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"--out {str(out)!r}: exists and is not a directory")
     ours = (out / "cases").is_dir() or (out / "sweep.json").exists()
@@ -217,10 +220,26 @@ def prepare_out(out: Path) -> Path:
         raise OutputExistsError(f"--out {str(out)!r}: a non-empty directory that is not a sweep output "
                                 "(no cases/ or sweep.json); allowed: a new, empty or earlier sweep directory")
     cases_dir = out / "cases"
-    cases_dir.mkdir(parents=True, exist_ok=True)
-    for stale in [*cases_dir.glob(".*.partial-*"), *cases_dir.glob(".*.old-*")]:
-        shutil.rmtree(stale, ignore_errors=True)
-    return cases_dir
+    created = [p for p in (cases_dir, *cases_dir.parents) if not p.exists()]
+    try:
+        cases_dir.mkdir(parents=True, exist_ok=True)
+        remove_stale(cases_dir)
+        probe = tempfile.mkdtemp(prefix=".write-probe-", dir=cases_dir)
+        os.rmdir(probe)
+    except OSError as exc:
+        _remove_empty(created)
+        raise OutputError(f"--out {str(out)!r}: cannot write a sweep there "
+                          f"({exc.strerror or type(exc).__name__}: {exc.filename or cases_dir})") from None
+    return cases_dir, created
+
+
+def _remove_empty(created: Sequence[Path]) -> None:
+    """Remove the directories of ``created`` (innermost first) that are still empty."""
+    for p in created:
+        try:
+            p.rmdir()
+        except OSError:
+            break
 
 
 def _json_safe(value: Any) -> Any:
@@ -243,7 +262,17 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None
     """
     t0 = time.perf_counter()
     out = Path(out_dir).absolute()
-    cases_dir = prepare_out(out)
+    cases_dir, created = prepare_out(out)
+    try:
+        return _run_prepared(sweep, out, cases_dir, t0, scheduler, workers, threads, serial, progress)
+    except BaseException:
+        _remove_empty(created)  # e.g. an unreachable scheduler: no empty cases/ left behind
+        raise
+
+
+def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler: str | None, workers: int,
+                  threads: int, serial: bool, progress: bool) -> SweepReport:
+    """The body of :func:`run_sweep` once ``OUT/cases`` exists."""
     unique = {c.id: c for c in sweep.cases}
     pending = [c for c in unique.values() if not (cases_dir / c.id / "summary.json").is_file()]
     report = SweepReport(out=out, results=[])
@@ -339,7 +368,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
                            threads=args.threads_per_worker, serial=args.serial, progress=not args.no_progress)
     except SceneError as exc:
-        _err(f"bad input:\n{exc}")
+        for line in str(exc).splitlines():
+            _err(f"bad input: {line}")
         return 2
     except KeyboardInterrupt:
         _err("interrupted: finished cases are kept; run the same command again to resume")

@@ -91,13 +91,14 @@ def test_show_unknown_preset(capsys):
 def test_existing_output_refused_without_force(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "summary.json").write_text("{}")
+    old = '{"files": ["summary.json"]}'  # an earlier run's summary: its manifest lists what it wrote
+    (out / "summary.json").write_text(old)
     rc, _, err = run_main(capsys, "run", "--set", "output.want=[]", "--out", str(out))
     assert rc == 2 and "--force" in err and "not empty" in err
-    assert (out / "summary.json").read_text() == "{}"
+    assert (out / "summary.json").read_text() == old
     rc, stdout, _ = run_main(capsys, "run", "--set", "output.want=[]", "--out", str(out), "--force")
     assert rc == 0 and "summary.json" in stdout
-    assert (out / "summary.json").read_text() != "{}"
+    assert (out / "summary.json").read_text() != old
 
 
 def test_fem_needs_one_elastic_asperity(tmp_path, capsys):

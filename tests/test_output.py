@@ -94,7 +94,7 @@ def test_empty_directory_is_used_and_force_replaces(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
     with RunDirectory(out) as rd:
-        (rd.path / "summary.json").write_text("{}")
+        (rd.path / "summary.json").write_text('{"files": ["summary.json"]}')
         rd.commit()
     assert os.listdir(out) == ["summary.json"]
     with RunDirectory(out, force=True) as rd:
@@ -116,11 +116,12 @@ def test_crash_leaves_nothing_that_looks_complete(tmp_path, exc):
 def test_crash_with_force_keeps_old_result(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
-    (out / "summary.json").write_text('{"old": true}')
+    (out / "summary.json").write_text('{"old": true, "files": ["summary.json"]}')
     with pytest.raises(RuntimeError), RunDirectory(out, force=True) as rd:
         (rd.path / "summary.json").write_text("{}")
         raise RuntimeError("crash before commit")
-    assert json.loads((out / "summary.json").read_text()) == {"old": True} and no_partials(tmp_path)
+    assert json.loads((out / "summary.json").read_text()) == {"old": True, "files": ["summary.json"]}
+    assert no_partials(tmp_path)
 
 
 def test_file_in_the_way(tmp_path):
