@@ -105,6 +105,77 @@ def _align(h: float, centres: np.ndarray) -> float:
     return h_new if np.allclose(ratio, np.rint(ratio), rtol=0.0, atol=1e-9) else h
 
 
+def _cone_min(s: np.ndarray, t: np.ndarray, strict: bool) -> np.ndarray:
+    """For each point k, the smallest ``s_q`` over the other points q of its forward cone
+    ``s_q - s_k >= |t_q - t_k|`` (``>`` if ``strict``); ``inf`` where the cone is empty.
+
+    In the rotated coordinates ``u = s + t``, ``v = s - t`` the cone is the quadrant ``u_q >= u_k,
+    v_q >= v_k`` (strictly, if ``strict``): an offline dominance query, done by a sweep in decreasing
+    ``u`` with a Fenwick tree of prefix minima over the ranks of decreasing ``v``: O(n log n).
+    """
+    n = len(s)
+    u, v = s + t, s - t
+    v_vals = np.unique(v)
+    rank = len(v_vals) - np.searchsorted(v_vals, v)  # 1 = largest v; the cone is a prefix of ranks
+    tree = np.full(len(v_vals) + 1, np.inf).tolist()
+    best = np.full(n, np.inf)
+    order = np.lexsort((-v, -u))  # decreasing u, within equal u decreasing v
+    sv, rk, uu = s.tolist(), rank.tolist(), u.tolist()
+    size = len(tree) - 1
+
+    def insert(i: int) -> None:
+        r, val = rk[i], sv[i]
+        while r <= size:
+            if val < tree[r]:
+                tree[r] = val
+            r += r & -r
+
+    def query(r: int) -> float:
+        out = np.inf
+        while r > 0:
+            if tree[r] < out:
+                out = tree[r]
+            r -= r & -r
+        return out
+
+    idx = order.tolist()
+    g = 0
+    while g < n:
+        e = g
+        while e < n and uu[idx[e]] == uu[idx[g]]:
+            e += 1
+        for i in idx[g:e]:
+            if strict:  # equal u is outside a strict cone: query the whole group before inserting it
+                best[i] = query(rk[i] - 1)
+            else:  # equal u and larger v (inserted just before, in this order) is inside
+                best[i] = query(rk[i])
+                insert(i)
+        if strict:
+            for i in idx[g:e]:
+                insert(i)
+        g = e
+    return best
+
+
+def _midline_limits(centres: np.ndarray, h: float, big: int) -> np.ndarray:
+    """Lattice bounds ``(i_lo, i_hi, j_lo, j_hi)`` per asperity: the midlines to the nearest neighbour in
+    each direction, a neighbour counting along the axis of larger separation (x on ties), ``+-big`` where
+    there is none. Equal to checking every pair, in O(n log n) (:func:`_cone_min`)."""
+    x, y = centres[:, 0], centres[:, 1]
+
+    def mid(own: np.ndarray, other: np.ndarray, sign: float, fallback: int) -> np.ndarray:
+        out = np.full(len(own), fallback, dtype=np.int64)
+        ok = np.isfinite(other)
+        out[ok] = np.floor(0.5 * (own[ok] + sign * other[ok]) / h + 0.5).astype(np.int64)
+        return out
+
+    hi_x = mid(x, _cone_min(x, y, strict=False), 1.0, big)  # nearest neighbour in +x
+    lo_x = mid(x, _cone_min(-x, y, strict=False), -1.0, -big)
+    hi_y = mid(y, _cone_min(y, x, strict=True), 1.0, big)
+    lo_y = mid(y, _cone_min(-y, x, strict=True), -1.0, -big)
+    return np.column_stack([lo_x, hi_x, lo_y, hi_y])
+
+
 def plan_regions(
     material: Material,
     radius: float,
@@ -138,26 +209,10 @@ def plan_regions(
     if not (hw > 0 and np.isfinite(hw)):
         raise ValueError(f"half_width = {half_width!r}: must be finite and > 0")
     big = np.iinfo(np.int64).max // 4
+    limits = _midline_limits(centres, h, big)
     regions = []
     for k, (cx, cy) in enumerate(centres):
-        lim = [-big, big, -big, big]
-        for q, (qx, qy) in enumerate(centres):
-            if q == k:
-                continue
-            # Separate along the axis of larger separation at the midline (regions stay rectangles).
-            dx, dy = qx - cx, qy - cy
-            if abs(dx) >= abs(dy):
-                mid = 0.5 * (cx + qx) / h
-                if dx > 0:
-                    lim[1] = min(lim[1], int(np.floor(mid + 0.5)))
-                else:
-                    lim[0] = max(lim[0], int(np.floor(mid + 0.5)))
-            else:
-                mid = 0.5 * (cy + qy) / h
-                if dy > 0:
-                    lim[3] = min(lim[3], int(np.floor(mid + 0.5)))
-                else:
-                    lim[2] = max(lim[2], int(np.floor(mid + 0.5)))
+        lim = [int(v) for v in limits[k]]
         i_lo = max(lim[0], int(np.ceil((cx - hw) / h)))
         i_hi = min(lim[1], int(np.floor((cx + hw) / h)) + 1)
         j_lo = max(lim[2], int(np.ceil((cy - hw) / h)))
