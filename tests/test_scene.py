@@ -292,7 +292,8 @@ RANGES = {
 @settings(max_examples=60, deadline=None)
 @given(st.fixed_dictionaries({k: v[0] for k, v in RANGES.items()}), st.sampled_from(sorted(RANGES)))
 def test_property_valid_accepted_invalid_rejected(values, bad_key):
-    data: dict = {"asperities": {"count": 3, "spacing": 10.0}}
+    # contact only: the stress stages' resource limits (scene.check_resources) are tested on their own
+    data: dict = {"asperities": {"count": 3, "spacing": 10.0}, "output": {"want": ["contact"]}}
     for (section, key), v in values.items():
         data.setdefault(section, {})[key] = v
     s = load_scene(data)
