@@ -439,9 +439,9 @@ def check_resources(scene: Scene) -> dict[str, Any]:
         raise _scene_error(where_key, where_val,
                            f"a candidate region reaches {far:.4g} from the origin = {far / h:.3g} "
                            f"cells of the lattice (cell size h = {h:.4g} at mesh.cells = {cells}); the "
-                           f"lattice holds at most {MAX_LATTICE_INDEX} cells from the origin (float64 exactness); "
-                           f"allowed: centres within {MAX_LATTICE_INDEX * h - hw:.4g} of the origin, or "
-                           "lower mesh.cells")
+                           f"lattice holds at most {MAX_LATTICE_INDEX} cells from the origin (float64 "
+                           f"exactness); allowed: centres within {MAX_LATTICE_INDEX * h - hw:.4g} of the "
+                           "origin, or lower mesh.cells")
     box = float(np.prod((np.ptp(c, axis=0) + 2.0 * hw) / h + 1.0))
     stress = any(w in scene.output.want for w in STRESS_WANTS)
     mem = _physical_memory()
@@ -579,15 +579,30 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
     return out
 
 
+#: Largest scene file read (bytes): a scene is a few kB; an endless device or a huge file is refused.
+MAX_SCENE_BYTES = 16 * 2**20
+
+
 def read_scene_file(path: str | Path) -> dict[str, Any]:
-    """Parse a scene TOML file into a dict (SceneError if missing or not valid TOML)."""
+    """Parse a scene TOML file into a dict (SceneError if missing, not a regular file, larger than
+    ``MAX_SCENE_BYTES``, not UTF-8 or not valid TOML). A UTF-8 byte-order mark is accepted."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        if p.is_dir():
+            raise SceneError(f"scene file {str(p)!r}: is a directory; allowed: a TOML file")
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_SCENE_BYTES + 1)
     except FileNotFoundError:
         raise SceneError(f"scene file {str(p)!r}: not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"scene file {str(p)!r}: cannot be read ({exc})") from None
+    except OSError as exc:
+        raise SceneError(f"scene file {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_SCENE_BYTES:
+        raise SceneError(f"scene file {str(p)!r}: more than {MAX_SCENE_BYTES} bytes (an endless device or "
+                         "not a scene); allowed: a TOML scene file")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"scene file {str(p)!r}: not UTF-8 text ({exc})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
