@@ -43,7 +43,7 @@ from elastowear.output import (
     write_json,
     write_pressure,
 )
-from elastowear.scene import WANT_NAMES, Scene, derived, load_scene
+from elastowear.scene import WANT_NAMES, Scene, SceneError, derived, load_scene
 
 #: Which computed stages each wanted item needs.
 NEEDS: dict[str, tuple[str, ...]] = {
@@ -197,13 +197,16 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
 
 
 def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
-    from wear.kinetics import WearParameters, run_kinetics
+    from wear.kinetics import KineticsTooLarge, WearParameters, run_kinetics
 
     w = scene.wear
     params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window,
                             initial_damage=w.initial_damage, path=w.path,
                             spacing_ratio=scene.asperities.spacing_ratio())
-    result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
+    try:
+        result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
+    except KineticsTooLarge as exc:  # the path the scene asks for is beyond the kinetics' node budget
+        raise SceneError(f"wear.path = {w.path!r}: {exc}") from None
     check_finite("wear.path", result.path)
     check_finite("wear.wear", result.wear)
     summary = dict(result.to_summary())

@@ -68,6 +68,15 @@ FAILURE_TOLERANCE = 1e-12
 _SURFACE, _DELAMINATION = 0, 1
 
 
+class KineticsTooLarge(RuntimeError):
+    """The run would need more than :data:`MAX_NODES` material nodes. ``path_max`` estimates the largest
+    ``params.path`` (S') that fits, from the window-integral rate (``None`` where it is not finite)."""
+
+    def __init__(self, message: str, path_max: float | None) -> None:
+        super().__init__(message)
+        self.path_max = path_max
+
+
 @dataclass(frozen=True)
 class WearParameters:
     """Parameters of the damage law and the kinetics run.
@@ -169,7 +178,14 @@ class _Run:
         self.estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
                                     params.initial_damage, window, params.spacing_ratio)
         expected = self.estimate * params.path if math.isfinite(self.estimate) else 0.0
-        nodes = int(min(MAX_NODES, 1.25 * expected / dz + 4 * self.k_active + 64))
+        need = 1.25 * expected / dz + 4 * self.k_active + 64
+        if need > MAX_NODES:  # known before any work: refuse now rather than after the doublings
+            fit = (MAX_NODES - 4 * self.k_active - 64) * dz / (1.25 * self.estimate)
+            raise KineticsTooLarge(
+                f"wear kinetics would need about {need:.3g} material nodes (dz = {dz:.3g}, estimated wear "
+                f"{expected:.3g} at rate {self.estimate:.3g} per unit path), more than {MAX_NODES}; "
+                f"allowed: a path of at most about {fit:.3g}", fit if fit > 0 else None)
+        nodes = int(min(MAX_NODES, need))
         self.q = np.zeros(nodes)
         self.t_front = np.zeros(nodes)
         self._tables(nodes)
@@ -194,10 +210,9 @@ class _Run:
     def _grow(self) -> None:
         old = self.q.size
         if old >= MAX_NODES:
-            raise RuntimeError(
-                f"wear kinetics needs more than {MAX_NODES} material nodes (dz = {self.dz:.3g}): "
-                "lower the resolution or the path"
-            )
+            raise KineticsTooLarge(
+                f"wear kinetics needs more than {MAX_NODES} material nodes (dz = {self.dz:.3g}) at path "
+                f"{self.s:.4g}: lower the resolution or the path", self.s if self.s > 0 else None)
         new = min(MAX_NODES, 2 * old)
         self.q = np.concatenate((self.q, np.zeros(new - old)))
         self.t_front = np.concatenate((self.t_front, np.zeros(new - old)))
