@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import shutil
 import socket
@@ -155,7 +156,23 @@ def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray]) -> None:
 # -- the pressure data file -----------------------------------------------------------------------------
 def assemble_pressure(patches: Sequence[PressurePatch]) -> tuple[float, float, float, np.ndarray]:
     """All patches on their common lattice: ``(x0, y0, h, P)`` with ``P[ix, iy]`` centred at
-    ``(x0 + ix h, y0 + iy h)`` (length; pressure in the scene's stress unit), 0 outside every patch."""
+    ``(x0 + ix h, y0 + iy h)`` (length; pressure in the scene's stress unit), 0 outside every patch.
+    Dense over the bounding box: for widely spaced asperities use :func:`coarse_pressure`."""
+    x0, y0, h, _, P, _ = coarse_pressure(patches, max_cells=None)
+    return x0, y0, h, P
+
+
+def coarse_pressure(patches: Sequence[PressurePatch], max_cells: int | None
+                    ) -> tuple[float, float, float, int, np.ndarray, np.ndarray]:
+    """The patches' pressure over their bounding box in blocks of k x k lattice cells, k the smallest
+    integer that keeps the image within ``max_cells`` (``None``: k = 1), built block by block (never the
+    dense box first, which for asperities far apart would not fit in memory).
+
+    Returns ``(x0, y0, h, k, P, region)``: ``x0``, ``y0`` the centre of the first lattice cell, ``h`` the
+    lattice cell size (length), ``P[bx, by]`` the block mean (scene's stress unit; 0 outside every patch),
+    ``region[bx, by]`` the index of the patch holding the block's first lattice cell (later patches win;
+    -1 outside every patch).
+    """
     if not patches:
         raise ValueError("no pressure patches")
     h = patches[0].h
@@ -164,10 +181,25 @@ def assemble_pressure(patches: Sequence[PressurePatch]) -> tuple[float, float, f
     offs = [(round((p.x0 - x0) / h), round((p.y0 - y0) / h)) for p in patches]
     nx = max(i + p.p.shape[0] for (i, _), p in zip(offs, patches, strict=True))
     ny = max(j + p.p.shape[1] for (_, j), p in zip(offs, patches, strict=True))
-    P = np.zeros((nx, ny))
-    for (i, j), p in zip(offs, patches, strict=True):
-        P[i : i + p.p.shape[0], j : j + p.p.shape[1]] += p.p
-    return x0, y0, h, P
+    k = 1
+    if max_cells is not None:
+        k = max(1, math.ceil(math.sqrt(nx * ny / max_cells)))
+        while -(-nx // k) * -(-ny // k) > max_cells:
+            k += 1
+    P = np.zeros((-(-nx // k), -(-ny // k)))
+    region = np.full(P.shape, -1, dtype=np.int32)
+    for idx, ((i, j), p) in enumerate(zip(offs, patches, strict=True)):
+        a, b = p.p.shape
+        bi, bj = (i + np.arange(a)) // k, (j + np.arange(b)) // k
+        if k == 1:
+            P[i : i + a, j : j + b] += p.p
+        else:
+            np.add.at(P, (bi[:, None], bj[None, :]), p.p)
+        # blocks whose first lattice cell lies in this patch
+        region[-(-i // k) : (i + a - 1) // k + 1, -(-j // k) : (j + b - 1) // k + 1] = idx
+    if k > 1:
+        P /= k * k
+    return x0, y0, h, k, P, region
 
 
 def write_pressure(out_dir: Path, patches: Sequence[PressurePatch], centres: np.ndarray) -> list[str]:

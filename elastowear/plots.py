@@ -17,9 +17,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from bem.grid import PressurePatch
-from elastowear.output import assemble_pressure
+from elastowear.output import coarse_pressure
 
 DPI = 130
+#: Largest pressure-map image (blocks): beyond, k x k lattice cells are averaged (asperities far apart).
+MAP_MAX_CELLS = 4_000_000
 
 
 def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
@@ -29,8 +31,10 @@ def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
 
 
 def _title(fig: Figure, ax: Any, text: str) -> None:
-    """A title wrapped to the figure width."""
-    ax.set_title(textwrap.fill(text, width=int(fig.get_figwidth() * 12)), fontsize=9)
+    """A title wrapped to the figure width, drawn literally: free text (the scene's title) is never parsed
+    as mathtext or TeX, so ``$``, ``\\`` and braces appear as typed."""
+    ax.set_title(textwrap.fill(text, width=int(fig.get_figwidth() * 12)), fontsize=9, usetex=False,
+                 parse_math=False)
 
 
 def _save(fig: Figure, path: Path) -> None:
@@ -48,9 +52,9 @@ def pressure_map(path: str | Path, patches: Sequence[PressurePatch],
                  asperities: Sequence[Mapping[str, float]], title: str = "") -> None:
     """Contact pressure p(x, y) on the surface, all asperities, white contact outlines (p > 0) and a cross
     at each asperity centre. ``asperities``: the ``contact.asperities`` summary entries."""
-    x0, y0, h, P = assemble_pressure(patches)
-    xe = x0 - 0.5 * h + h * np.arange(P.shape[0] + 1)
-    ye = y0 - 0.5 * h + h * np.arange(P.shape[1] + 1)
+    x0, y0, h, k, P, _ = coarse_pressure(patches, MAP_MAX_CELLS)
+    xe = x0 - 0.5 * h + k * h * np.arange(P.shape[0] + 1)
+    ye = y0 - 0.5 * h + k * h * np.arange(P.shape[1] + 1)
     span = (xe[-1] - xe[0], ye[-1] - ye[0])
     width = float(np.clip(2.5 + 3.2 * span[0] / span[1], 5.0, 12.0))
     height = float(np.clip((width - 2.2) * span[1] / span[0] + 1.4, 2.6, 8.0))
@@ -61,8 +65,8 @@ def pressure_map(path: str | Path, patches: Sequence[PressurePatch],
     fig.colorbar(mesh, cax=ax.inset_axes((1.02, 0.0, 0.025, 1.0)),
                  label="contact pressure p (scene stress unit)")
     if P.max() > 0 and min(P.shape) > 1:
-        xc = x0 + h * np.arange(P.shape[0])
-        yc = y0 + h * np.arange(P.shape[1])
+        xc = x0 + (0.5 * (k - 1) + k * np.arange(P.shape[0])) * h  # block centres
+        yc = y0 + (0.5 * (k - 1) + k * np.arange(P.shape[1])) * h
         ax.contour(xc, yc, (P.T > 0).astype(float), levels=[0.5], colors="white", linewidths=1.0)
     for a in asperities:
         ax.plot([a["x"]], [a["y"]], "+", color="red", ms=8)

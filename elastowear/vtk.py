@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bem.grid import PressurePatch
-from elastowear.output import assemble_pressure, check_finite
+from elastowear.output import check_finite, coarse_pressure
 
 if TYPE_CHECKING:
     import pyvista
@@ -41,21 +40,8 @@ def pressure_image(patches: Sequence[PressurePatch]) -> pyvista.ImageData:
     """
     import pyvista as pv
 
-    x0, y0, h, P = assemble_pressure(patches)
+    x0, y0, h, k, P, region = coarse_pressure(patches, MAX_IMAGE_CELLS)
     check_finite("pressure", P)
-    region = np.full(P.shape, -1, dtype=np.int32)
-    for k, p in enumerate(patches):
-        i, j = round((p.x0 - x0) / h), round((p.y0 - y0) / h)
-        region[i : i + p.p.shape[0], j : j + p.p.shape[1]] = k
-    k = max(1, math.ceil(math.sqrt(P.size / MAX_IMAGE_CELLS)))
-    while -(-P.shape[0] // k) * -(-P.shape[1] // k) > MAX_IMAGE_CELLS:
-        k += 1
-    if k > 1:
-        nx, ny = -(-P.shape[0] // k), -(-P.shape[1] // k)
-        padded = np.zeros((nx * k, ny * k))
-        padded[: P.shape[0], : P.shape[1]] = P
-        P = padded.reshape(nx, k, ny, k).mean(axis=(1, 3))
-        region = region[::k, ::k]
     img = pv.ImageData(dimensions=(P.shape[0] + 1, P.shape[1] + 1, 1), spacing=(k * h, k * h, k * h),
                        origin=(x0 - 0.5 * h, y0 - 0.5 * h, 0.0))
     img.cell_data["pressure"] = P.ravel(order="F")
