@@ -222,8 +222,9 @@ def write_pressure(out_dir: Path, patches: Sequence[PressurePatch], centres: np.
 
 
 # -- the run directory ----------------------------------------------------------------------------------
-#: Summaries whose ``files`` list is the manifest of a directory elastowear wrote (run, fem).
-MANIFESTS = ("summary.json", "fem_summary.json")
+#: Summaries whose ``files`` list is the manifest of a directory elastowear wrote (run, fem, validate,
+#: bench).
+MANIFESTS = ("summary.json", "fem_summary.json", "report.json", "bench.json")
 #: The error record a failed sweep case leaves (``{id, type, message, traceback}``).
 ERROR_RECORD = "error.json"
 #: Marker inside a partial directory while a run writes it: JSON ``{writer, pid, host, started}``.

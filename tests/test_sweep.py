@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import csv
 import json
+import socket
+import subprocess
+import sys
 
 import pytest
 
 import elastowear.sweep as sweep_mod
-from elastowear.output import NumericalError
+from elastowear.output import PARTIAL_MARKER, NumericalError
 from elastowear.scene import SceneError, load_scene
 from elastowear.sweep_spec import case_id, expand_range, kernel_key, load_sweep, plan_tasks, toml_literal
 
@@ -185,7 +188,12 @@ def test_interrupted_dask_sweep_resumes_without_recomputing(tmp_path, capsys):
     for p in lost.iterdir():
         p.unlink()
     lost.rmdir()
-    (out / "cases" / f".{rows[1]['id']}.partial-xyz").mkdir()  # what a killed worker leaves behind
+    partial = out / "cases" / f".{rows[1]['id']}.partial-xyz"  # what a killed worker leaves behind:
+    partial.mkdir()  # a partial directory whose marker names a process that no longer runs
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    (partial / PARTIAL_MARKER).write_text(json.dumps({"writer": "elastowear", "pid": int(dead),
+                                                      "host": socket.gethostname(), "started": None}))
     (out / "sweep.csv").unlink()
 
     assert sweep_mod.main([path, "--out", str(out), "--workers", "1", "--no-progress"]) == 0

@@ -14,6 +14,7 @@ import argparse
 import importlib.util
 import json
 import math
+import os
 import resource
 import sys
 from collections.abc import Sequence
@@ -27,7 +28,7 @@ from bem.contact import solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
 from bem.stress import stress_at_points, stress_on_xz_plane, von_mises
-from elastowear.output import OutputExistsError, RunDirectory, write_text_atomic
+from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
 from validation import cases
 from validation.checks import _json_tree
 from validation.measure import hertz_grid, pressure_l2, timed
@@ -352,9 +353,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             ]
             md = "\n".join(text) + "\n"
             write_text_atomic(rd.path / "bench.md", md)
-            write_text_atomic(rd.path / "bench.json", json.dumps(_json_tree(tables), indent=1) + "\n")
+            files = sorted({*os.listdir(rd.path), "bench.md", "bench.json"})  # the manifest (see --force)
+            write_text_atomic(rd.path / "bench.json", json.dumps({**_json_tree(tables), "files": files},
+                                                                 indent=1) + "\n")
             rd.commit()
-    except OutputExistsError as exc:
+    except (OutputExistsError, OutputError) as exc:
         print(f"elastowear bench: {exc}", file=sys.stderr)
         return 2
     print(md)

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from elastowear.output import OutputExistsError, RunDirectory, write_text_atomic
+from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
 from validation import cases, convergence, elastic, figures, multi, stress_test, viscoelastic, wearcheck
 from validation.checks import Figure
 
@@ -191,11 +192,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "passed": passed,
                 "seconds": seconds,
                 "figures": [f.to_json() for f in figs],
+                # the manifest: what this report directory holds (`--force` replaces only such a directory)
+                "files": sorted({*os.listdir(rd.path), "report.md", "report.json"}),
             }
             write_text_atomic(rd.path / "report.md", markdown(figs, title, argv, seconds))
             write_text_atomic(rd.path / "report.json", json.dumps(doc, indent=1, allow_nan=False) + "\n")
             rd.commit()
-    except OutputExistsError as exc:
+    except (OutputExistsError, OutputError) as exc:
         print(f"elastowear validate: {exc}", file=sys.stderr)
         return 2
     n_fail = sum(not c.passed for f in figs for c in f.checks)
