@@ -34,8 +34,9 @@ DISPATCH: dict[str, tuple[str, str, str]] = {
 }
 
 
-#: ``elastowear fem --cells-per-radius`` range: at least one element per contact radius; at most 128 (about
-#: 4e5 degrees of freedom, a few GiB for the sparse factorisation: fem_check's dofs grow as N^2).
+#: ``elastowear fem --cells-per-radius`` range: at least one element per contact radius; at most 128
+#: (measured: N = 48 gives 36 098 dofs and 0.30 GB peak, N = 96 114 370 dofs and 0.96 GB, memory ~ N^1.7,
+#: so about 1.6 GB and several minutes at 128).
 FEM_CELLS_PER_RADIUS = (1, 128)
 
 
@@ -127,7 +128,7 @@ def cmd_fem(args: argparse.Namespace) -> int:
     lo, hi = FEM_CELLS_PER_RADIUS
     if args.cells_per_radius is not None and not lo <= args.cells_per_radius <= hi:
         raise SceneError(f"--cells-per-radius = {args.cells_per_radius}: allowed: an integer in [{lo}, {hi}] "
-                         f"(FE elements per Hertz contact radius; the degrees of freedom grow as its square)")
+                         f"(FE elements per Hertz contact radius; memory and time grow about as its square)")
     kwargs = {} if args.cells_per_radius is None else {"cells_per_radius": args.cells_per_radius}
     with RunDirectory(out, args.force) as rd:
         try:
