@@ -419,8 +419,11 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return [p.strip() for p in parts], value
 
 
-def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str | tuple[str, Any]]) -> dict[str, Any]:
     """Apply ``--set`` overrides to a copy of ``data``.
+
+    Each override is a ``section.key=value`` string (:func:`parse_override`) or a ``(dotted_key, value)``
+    pair with a Python value (the Python API's ``set={...}``).
 
     An override of one side of an exclusive pair (E / E_long, creep / c+lambdas, positions / count+spacing)
     removes the other side *when that came from the file*, so ``--set material.E_long=3`` on a file that
@@ -428,8 +431,16 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
     """
     out = copy.deepcopy(data)
     from_overrides: set[tuple[str, ...]] = set()
-    for text in overrides:
-        parts, value = parse_override(text)
+    for item in overrides:
+        if isinstance(item, str):
+            text = item
+            parts, value = parse_override(item)
+        else:
+            key, value = item
+            text = f"{key}={value!r}"
+            parts = str(key).split(".")
+            if not all(p.strip() for p in parts):
+                raise SceneError(f"set {key!r}: expected a dotted key section.key (e.g. material.nu)")
         node = out
         for i, part in enumerate(parts[:-1]):
             nxt = node.setdefault(part, {})
@@ -463,11 +474,13 @@ def read_scene_file(path: str | Path) -> dict[str, Any]:
         raise SceneError(f"scene file {str(p)!r}: not valid TOML ({exc})") from None
 
 
-def load_scene(source: str | Path | Mapping[str, Any] | None = None, overrides: Sequence[str] = ()) -> Scene:
+def load_scene(source: str | Path | Mapping[str, Any] | None = None,
+               overrides: Sequence[str | tuple[str, Any]] = ()) -> Scene:
     """Read, override and validate a scene.
 
     ``source``: a TOML file path, a dict of the same shape, or ``None`` for the schema defaults.
-    ``overrides``: ``section.key=value`` strings (values are TOML literals, else strings).
+    ``overrides``: ``section.key=value`` strings (values are TOML literals, else strings) or
+    ``(dotted_key, value)`` pairs (:func:`apply_overrides`).
     Raises :class:`SceneError` naming key, value and what is allowed.
     """
     if source is None:

@@ -29,6 +29,12 @@ class StressField:
     probe_basis: object
 
 
+#: Samples within this fraction of the largest von Mises sample enter the least-squares fit of the peak.
+PEAK_FIT_FRACTION = 0.9
+#: Degree of that fit (a quartic follows the asymmetric peak; a parabola is biased by the asymmetry).
+PEAK_FIT_DEGREE = 4
+
+
 @dataclass
 class LineProfile:
     """Stresses sampled along the axis: ``depth`` (length), ``components`` (stress), von Mises maximum."""
@@ -81,17 +87,34 @@ def sample(field: StressField, r: np.ndarray, z: np.ndarray) -> dict[str, np.nda
 
 
 def axis_profile(field: StressField, depth: float, spacing: float) -> LineProfile:
-    """Sample the axis ``r = 0`` from the surface to ``depth`` every ``spacing`` (length); locate the
-    von Mises maximum by a parabola through the largest sample and its neighbours."""
+    """Sample the axis ``r = 0`` from the surface to ``depth`` every ``spacing`` (length) and locate the
+    von Mises maximum (value in stress units, depth in length).
+
+    The maximum of the axis von Mises stress is flat, so its depth is ill-conditioned: the element-scale
+    wiggles of the recovered (projected) stress move the largest *sample* by several per cent of the depth
+    (4.4 % at 16 elements per radius). The maximum is therefore taken from a least-squares polynomial of
+    degree :data:`PEAK_FIT_DEGREE` through all samples of the contiguous window where the von Mises stress
+    is within :data:`PEAK_FIT_FRACTION` of its largest sample: this averages the wiggles and keeps the
+    smooth peak (depth within 0.3 % of Huber's closed form from 8 elements per radius on).
+    """
     n = int(np.ceil(depth / spacing)) + 1
     z = np.linspace(0.0, depth, n)
     comps = sample(field, np.zeros_like(z), z)
     vm = comps["von_mises"]
-    k = int(np.clip(np.argmax(vm), 1, n - 2))
-    y0, y1, y2 = vm[k - 1 : k + 2]
-    curv = y0 - 2 * y1 + y2
-    shift = 0.5 * (y0 - y2) / curv if curv < 0 else 0.0
-    shift = float(np.clip(shift, -1.0, 1.0))
-    zmax = z[k] + shift * (z[1] - z[0])
-    vmax = y1 - 0.25 * (y0 - y2) * shift
+    k = int(np.argmax(vm))
+    near = vm >= PEAK_FIT_FRACTION * vm[k]
+    lo, hi = k, k
+    while lo > 0 and near[lo - 1]:
+        lo -= 1
+    while hi < n - 1 and near[hi + 1]:
+        hi += 1
+    zmax, vmax = float(z[k]), float(vm[k])
+    if hi - lo + 1 > 2 * PEAK_FIT_DEGREE:
+        fit = np.polynomial.Polynomial.fit(z[lo : hi + 1], vm[lo : hi + 1], PEAK_FIT_DEGREE)
+        roots = fit.deriv().roots()
+        roots = roots[np.isreal(roots)].real
+        roots = roots[(roots > z[lo]) & (roots < z[hi])]
+        if len(roots):
+            zmax = float(roots[np.argmax(fit(roots))])
+            vmax = float(fit(zmax))
     return LineProfile(z, comps, float(vmax), float(zmax))
