@@ -115,11 +115,22 @@ class ContactSolution:
     linear_iterations: int
     far_pairs: int
     plan: Plan = field(repr=False)
+    #: The operator is symmetric (elastic material or velocity 0): no dissipation, so mu = 0 exactly.
+    symmetric: bool = False
+    #: Relative tolerance the solve was converged to.
+    tol: float = 0.0
 
     @property
     def friction_coefficient(self) -> float:
-        """Hysteretic friction ``mu = T/P`` (> 0 when the pressure leans toward +x)."""
-        return sum(a.friction_force for a in self.asperities) / self.load
+        """Hysteretic friction ``mu = T/P`` (dimensionless; > 0 when the pressure leans toward +x).
+
+        Where symmetry makes it zero (:attr:`symmetric`: a conservative, elastic response) a computed value
+        within the solver tolerance (``|mu| <= tol``: the pressure is converged to a relative ``tol`` and
+        ``|x - x_i| / r < 1`` in the contact) is rounding and reported as exactly 0; a larger one is kept,
+        so a fault is not hidden.
+        """
+        mu = sum(a.friction_force for a in self.asperities) / self.load
+        return 0.0 if self.symmetric and abs(mu) <= self.tol else mu
 
     @property
     def max_pressure(self) -> float:
@@ -508,5 +519,5 @@ def solve_contact(
     return ContactSolution(
         h=h, radius=float(radius), patches=patches, asperities=asperities, approach=D, load=float(load),
         iterations=its, residual=resid, converged=True, method=method, linear_iterations=lin,
-        far_pairs=len(op.far_pairs), plan=plan,
+        far_pairs=len(op.far_pairs), plan=plan, symmetric=symmetric, tol=tol,
     )

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from elastowear import presets
+from elastowear import catalog as presets
+from elastowear.api import resolve
 from elastowear.output import NumericalError
-from elastowear.scene import Scene, SceneError, load_scene
+from elastowear.scene import Scene, SceneError
 
 #: Subcommands implemented elsewhere: name -> (module, function, one-line help). Called as ``fn(argv)``.
 DISPATCH: dict[str, tuple[str, str, str]] = {
@@ -37,17 +38,10 @@ def resolve_scene(source: str | None, overrides: Sequence[str], default: str = p
                   ) -> tuple[Scene, str]:
     """The scene named on the command line and a short name for it (file stem or preset name).
 
-    ``source``: a TOML file, a built-in preset name, or ``None`` for the preset ``default``.
+    ``source``: a TOML file, a built-in preset name, or ``None`` for the preset ``default``; resolved
+    as the Python API's :func:`elastowear.load_scene` resolves it.
     """
-    if source is None:
-        return presets.load(default, overrides), default
-    path = Path(source)
-    if path.exists() or path.suffix == ".toml":
-        return load_scene(path, overrides), path.stem
-    if source in presets.names():
-        return presets.load(source, overrides), source
-    raise SceneError(f"SCENE = {source!r}: no such file and not a preset name; allowed: a TOML file or one "
-                     "of the names `elastowear presets` lists")
+    return resolve(source, list(overrides), default)
 
 
 # -- commands -------------------------------------------------------------------------------------------

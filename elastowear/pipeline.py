@@ -29,6 +29,7 @@ import platform
 import sys
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,8 @@ XZ_MARGIN = 0.5
 #: Depth chunks of the stress evaluations when a progress bar is shown (one call otherwise: chunking
 #: repeats the FFT set-up).
 CHUNKS = 8
+#: Columns of ``stress_profile.csv`` (and of :attr:`elastowear.Result.profile`).
+PROFILE_COLUMNS = ("depth", "sigma_tilde", "x_of_max", "sigma_p")
 #: Distributions reported under ``versions``.
 PACKAGES = ("elastowear", "numpy", "scipy", "numba", "pydantic", "pyvista", "vtk", "matplotlib", "tqdm",
             "tomli-w", "scikit-fem", "meshio", "dask", "distributed")
@@ -212,18 +215,49 @@ def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, d
 
 
 # -- the run --------------------------------------------------------------------------------------------
-def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool = False,
-              progress: bool = True) -> dict[str, Any]:
-    """Run one scene into ``out_dir`` and return the summary (the content of ``summary.json``).
+@dataclass
+class Computed:
+    """What :func:`compute` produced, in the scene's units (see the module docstring for the arrays).
 
-    ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
-    existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
-    Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
-    :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
-    ``out_dir`` behind (an existing one is untouched).
+    ``summary``: the content of ``summary.json`` (``files`` lists what :func:`write` writes);
+    ``contact``: the :class:`bem.contact.ContactSolution`; ``profile``: the stress-profile columns;
+    ``xz``: ``x``, ``z``, ``stress`` (6, nx, nz), ``von_mises`` (nx, nz); ``wear``: the
+    :class:`wear.kinetics.WearResult`. ``None`` for what the scene did not ask for.
     """
-    if not isinstance(scene, Scene):
-        scene = load_scene(scene)
+
+    scene: Scene
+    stages: list[str]
+    summary: dict[str, Any]
+    contact: Any = None
+    profile: dict[str, np.ndarray] | None = None
+    xz: dict[str, np.ndarray] | None = None
+    wear: Any = None
+
+
+def output_files(stages: list[str], xz: bool) -> list[str]:
+    """The files a run of ``stages`` writes (``xz``: the XZ plane was computed), ``summary.json`` last."""
+    files: list[str] = []
+    if "contact" in stages:
+        files += ["pressure.npz", "pressure.csv"]
+    if "stress_profile" in stages:
+        files.append("stress_profile.csv")
+    if "wear" in stages:
+        files.append("wear_curve.csv")
+    if "vtk" in stages:
+        files += ["pressure.vti"] + (["stress_xz.vti"] if xz else [])
+    if "plots" in stages:
+        files.append("pressure_map.png")
+        files += ["stress_xz.png"] if xz else []
+        files += ["stress_profile.png"] if "stress_profile" in stages else []
+        files += ["wear_curve.png"] if "wear" in stages else []
+    return files + ["summary.json"]
+
+
+def compute(scene: Scene, progress: bool = True) -> Computed:
+    """Compute every stage ``scene.output.want`` needs, in memory (nothing is written).
+
+    Raises :class:`elastowear.output.NumericalError` (solver failure or a non-finite result).
+    """
     t_start = time.perf_counter()
     stages = plan_stages(scene.output.want)
     der = derived(scene)
@@ -233,78 +267,121 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
     summary: dict[str, Any] = {"scene": scene.to_dict(json_safe=True), "derived": der, "contact": None,
                                "stress": None, "stress_xz": None, "wear": None, "timing": timing,
                                "versions": versions(), "files": []}
-    files: list[str] = summary["files"]
+    res = Computed(scene, stages, summary)
 
-    with RunDirectory(out_dir, force) as rd:
-        out = rd.path
-        sol = profile = xz = wear_result = None
+    def timed(name: str, t0: float) -> None:
+        timing[name] = time.perf_counter() - t0
 
-        def timed(name: str, t0: float) -> None:
-            timing[name] = time.perf_counter() - t0
-
-        if "contact" in stages:
-            t0 = time.perf_counter()
-            sol, summary["contact"] = _stage_contact(scene, progress)
-            files += write_pressure(out, sol.patches, scene.asperities.centres())
-            timed("contact", t0)
-        if "stress_profile" in stages:
-            t0 = time.perf_counter()
-            profile, summary["stress"] = _stage_stress_profile(scene, sol, summary["contact"], E_long,
+    if "contact" in stages:
+        t0 = time.perf_counter()
+        res.contact, summary["contact"] = _stage_contact(scene, progress)
+        timed("contact", t0)
+    if "stress_profile" in stages:
+        t0 = time.perf_counter()
+        res.profile, summary["stress"] = _stage_stress_profile(scene, res.contact, summary["contact"], E_long,
                                                                progress)
-            write_csv(out / "stress_profile.csv", {k: profile[k] for k in
-                                                   ("depth", "sigma_tilde", "x_of_max", "sigma_p")})
-            files.append("stress_profile.csv")
-            timed("stress_profile", t0)
-        if "stress_xz" in stages:
-            t0 = time.perf_counter()
-            depth = _xz_depth(scene, summary["contact"])
-            xz, summary["stress_xz"] = _stage_stress_xz(scene, sol, summary["contact"], depth, E_long,
+        timed("stress_profile", t0)
+    if "stress_xz" in stages:
+        t0 = time.perf_counter()
+        depth = _xz_depth(scene, summary["contact"])
+        res.xz, summary["stress_xz"] = _stage_stress_xz(scene, res.contact, summary["contact"], depth, E_long,
                                                         progress)
-            timed("stress_xz", t0)
-        if "wear" in stages:
-            t0 = time.perf_counter()
-            wear_result, summary["wear"] = _stage_wear(scene, profile)
-            write_csv(out / "wear_curve.csv", {"path": wear_result.path, "wear": wear_result.wear})
-            files.append("wear_curve.csv")
-            timed("wear", t0)
-        if "vtk" in stages:
-            from elastowear import vtk
+        timed("stress_xz", t0)
+    if "wear" in stages:
+        t0 = time.perf_counter()
+        res.wear, summary["wear"] = _stage_wear(scene, res.profile)
+        timed("wear", t0)
+    summary["files"] = output_files(stages, res.xz is not None)
+    timing["total"] = time.perf_counter() - t_start
+    return res
 
-            t0 = time.perf_counter()
-            vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
-            files.append("pressure.vti")
-            if xz is not None:
-                vtk.write_stress_xz_vti(out / "stress_xz.vti", xz["x"], xz["z"], xz["stress"],
-                                        xz["von_mises"])
-                files.append("stress_xz.vti")
-            timed("vtk", t0)
-        if "plots" in stages:
-            from elastowear import plots
 
-            t0 = time.perf_counter()
-            asp = summary["contact"]["asperities"]
-            plots.pressure_map(out / "pressure_map.png", sol.patches, asp,
-                               title=_title(scene, "contact pressure"))
-            files.append("pressure_map.png")
-            if xz is not None:
-                plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long, asp,
-                                title=_title(scene, "reduced stress, plane y = 0"))
-                files.append("stress_xz.png")
-            if profile is not None:
-                plots.stress_profile(out / "stress_profile.png", profile["depth"], profile["sigma_tilde"],
-                                     title=_title(scene, "reduced-stress profile"))
-                files.append("stress_profile.png")
-            if wear_result is not None:
-                plots.wear_curve(out / "wear_curve.png", wear_result.path, wear_result.wear,
-                                 summary["wear"].get("events", []), scene.wear.window,
-                                 title=_title(scene, "wear curve"))
-                files.append("wear_curve.png")
-            timed("plots", t0)
-        files.append("summary.json")
-        timing["total"] = time.perf_counter() - t_start
-        write_json(out / "summary.json", summary, "summary")
+def write(res: Computed, out: Path) -> None:
+    """Write the files of ``res.summary["files"]`` into the directory ``out`` (``summary.json`` last);
+    the time taken is added to ``res.summary["timing"]`` (``vtk``, ``plots``, ``total``)."""
+    scene, stages, summary, sol = res.scene, res.stages, res.summary, res.contact
+    timing = summary["timing"]
+    t_start = time.perf_counter()
+    written: list[str] = []
+    if sol is not None:
+        written += write_pressure(out, sol.patches, scene.asperities.centres())
+    if res.profile is not None:
+        write_csv(out / "stress_profile.csv", {k: res.profile[k] for k in PROFILE_COLUMNS})
+        written.append("stress_profile.csv")
+    if res.wear is not None:
+        write_csv(out / "wear_curve.csv", {"path": res.wear.path, "wear": res.wear.wear})
+        written.append("wear_curve.csv")
+    if "vtk" in stages:
+        from elastowear import vtk
+
+        t0 = time.perf_counter()
+        vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
+        written.append("pressure.vti")
+        if res.xz is not None:
+            vtk.write_stress_xz_vti(out / "stress_xz.vti", res.xz["x"], res.xz["z"], res.xz["stress"],
+                                    res.xz["von_mises"])
+            written.append("stress_xz.vti")
+        timing["vtk"] = time.perf_counter() - t0
+    if "plots" in stages:
+        t0 = time.perf_counter()
+        written += _plots(res, out)
+        timing["plots"] = time.perf_counter() - t0
+    written.append("summary.json")
+    if written != summary["files"]:
+        raise RuntimeError(f"internal: wrote {written}, the summary lists {summary['files']}")
+    timing["total"] += time.perf_counter() - t_start
+    write_json(out / "summary.json", summary, "summary")
+
+
+def _plots(res: Computed, out: Path) -> list[str]:
+    from elastowear import plots
+
+    scene, summary, sol = res.scene, res.summary, res.contact
+    xz, profile, wear = res.xz, res.profile, res.wear
+    E_long = float(summary["derived"]["E_long"])
+    asp = summary["contact"]["asperities"]
+    files = ["pressure_map.png"]
+    plots.pressure_map(out / "pressure_map.png", sol.patches, asp, title=_title(scene, "contact pressure"))
+    if xz is not None:
+        plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long, asp,
+                        title=_title(scene, "reduced stress, plane y = 0"))
+        files.append("stress_xz.png")
+    if profile is not None:
+        plots.stress_profile(out / "stress_profile.png", profile["depth"], profile["sigma_tilde"],
+                             title=_title(scene, "reduced-stress profile"))
+        files.append("stress_profile.png")
+    if wear is not None:
+        plots.wear_curve(out / "wear_curve.png", wear.path, wear.wear, summary["wear"].get("events", []),
+                         scene.wear.window, title=_title(scene, "wear curve"))
+        files.append("wear_curve.png")
+    return files
+
+
+def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, force: bool = False,
+              progress: bool = True) -> dict[str, Any]:
+    """Run one scene into ``out_dir`` and return the summary (the content of ``summary.json``).
+
+    ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
+    existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
+    Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
+    :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
+    ``out_dir`` behind (an existing one is untouched). The Python API is :func:`elastowear.run`.
+    """
+    return run_computed(scene, out_dir, force, progress).summary
+
+
+def run_computed(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, force: bool = False,
+                 progress: bool = True) -> Computed:
+    """:func:`run_scene` returning everything computed; ``out_dir = None`` writes nothing."""
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    if out_dir is None:
+        return compute(scene, progress)
+    with RunDirectory(out_dir, force) as rd:  # refuses an existing output before any work
+        res = compute(scene, progress)
+        write(res, rd.path)
         rd.commit()
-    return summary
+    return res
 
 
 def _xz_depth(scene: Scene, contact: Mapping[str, Any]) -> float:

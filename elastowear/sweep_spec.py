@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from bem.regions import plan_regions
-from elastowear import presets
+from elastowear import catalog as presets
 from elastowear.scene import Scene, SceneError, apply_overrides, load_scene, read_scene_file
 
 #: Top-level keys of a sweep file.

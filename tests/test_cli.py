@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from elastowear import cli, presets
+from elastowear import catalog as presets
+from elastowear import cli
 from elastowear.scene import load_scene
 
 INVALID = [

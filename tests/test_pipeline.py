@@ -12,7 +12,8 @@ import pyvista as pv
 import bem.contact
 from bem.grid import PressurePatch
 from bem.hertz import Hertz
-from elastowear import cli, pipeline, presets
+from elastowear import catalog as presets
+from elastowear import cli, pipeline
 from elastowear.output import NumericalError
 from elastowear.pipeline import plan_stages, run_scene
 from elastowear.scene import derived, load_scene

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bem.material import Material
-from elastowear import presets
+from elastowear import catalog as presets
 from elastowear.scene import (
     CELL_BUDGET,
     OVERLAP_FACTOR,

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from elastowear import presets
+from elastowear import catalog as presets
 from elastowear.pipeline import run_scene
 
 OVERRIDES = ["mesh.cells=16", "stress.points=100", 'output.want=["contact", "stress_profile", "wear"]']

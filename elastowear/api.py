@@ -1,0 +1,167 @@
+"""The Python API (docs/scene-format.md "Python API"): scenes and runs from notebooks and scripts.
+
+    import elastowear as ew
+    scene = ew.load_scene("fig2", set={"sliding.velocity": 3.0})
+    res = ew.run(scene, want=["contact", "stress_profile"])   # in memory; nothing is written ...
+    res = ew.run(scene, out="runs/fig2")                       # ... unless out is given (as run --out)
+
+Everything is in the scene's units (the presets: asperity radius r = 1, long-term shear modulus G_long =
+1). Bad input raises :class:`elastowear.SceneError` with the message the CLI prints (exit status 2
+there); a numerical failure raises :class:`elastowear.NumericalError` (exit status 1 there).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from elastowear import catalog as _presets
+from elastowear.output import assemble_pressure, dumps_json
+from elastowear.pipeline import PROFILE_COLUMNS, Computed, run_computed
+from elastowear.scene import Scene, SceneError
+from elastowear.scene import load_scene as _load
+
+#: What ``set=`` accepts: ``{"section.key": value}`` with Python values, or ``"section.key=value"``
+#: strings with TOML literals (the CLI's ``--set``).
+Overrides = Mapping[str, Any] | Sequence[str] | None
+
+
+def presets() -> list[str]:
+    """Names of the built-in scenes (``elastowear presets``), in a stable order."""
+    return _presets.names()
+
+
+def _overrides(set_: Overrides) -> list[str | tuple[str, Any]]:
+    if set_ is None:
+        return []
+    if isinstance(set_, Mapping):
+        return list(set_.items())
+    if isinstance(set_, str):
+        return [set_]
+    return list(set_)
+
+
+def resolve(source: str | Path | Mapping[str, Any] | Scene | None, set: Overrides = None,
+            default: str = _presets.DEFAULT) -> tuple[Scene, str]:
+    """The validated scene for ``source`` and a short name for it (preset name or file stem; ``scene``
+    for a mapping). ``source``: a preset name, a TOML file, a mapping of the same shape, a :class:`Scene`,
+    or ``None`` for the preset ``default``. A string is a file if that path exists or ends in ``.toml``,
+    else a preset name."""
+    overrides = _overrides(set)
+    if source is None:
+        return _presets.load(default, overrides), default
+    if isinstance(source, Scene):
+        return _load(source.to_dict(), overrides), "scene"
+    if isinstance(source, Mapping):
+        return _load(source, overrides), "scene"
+    path = Path(source)
+    if path.exists() or path.suffix == ".toml":
+        return _load(path, overrides), path.stem
+    if str(source) in _presets.names():
+        return _presets.load(str(source), overrides), str(source)
+    raise SceneError(f"SCENE = {str(source)!r}: no such file and not a preset name; allowed: a TOML file or "
+                     "one of the names `elastowear presets` lists")
+
+
+def load_scene(source: str | Path | Mapping[str, Any] | Scene | None = None, set: Overrides = None) -> Scene:
+    """A validated scene from a preset name, a TOML path, a mapping or a :class:`Scene` (``None``: the
+    default preset ``fig2``), with overrides ``set`` (``{"sliding.velocity": 3.0}`` or
+    ``["sliding.velocity=3.0"]``). Raises :class:`SceneError` naming the key, the value and what is
+    allowed."""
+    return resolve(source, set)[0]
+
+
+@dataclass(frozen=True)
+class Result:
+    """One run: :attr:`summary` (exactly the content of ``summary.json``), the computed arrays, and
+    :attr:`out` (the directory written, or ``None``). Arrays are ``None`` for stages not computed."""
+
+    scene: Scene
+    summary: dict[str, Any]
+    out: Path | None
+    _computed: Computed
+
+    @property
+    def contact(self) -> Any:
+        """The :class:`bem.contact.ContactSolution` (pressure patches, per-asperity results), or ``None``."""
+        return self._computed.contact
+
+    @cached_property
+    def _pressure_image(self) -> tuple[float, float, float, np.ndarray] | None:
+        sol = self._computed.contact
+        return None if sol is None else assemble_pressure(sol.patches)
+
+    @property
+    def pressure(self) -> np.ndarray | None:
+        """Contact pressure ``P[ix, iy]`` (stress) on the common lattice of all regions, cell centres at
+        :attr:`pressure_x` ``[ix]``, :attr:`pressure_y` ``[iy]``; 0 outside the candidate regions."""
+        img = self._pressure_image
+        return None if img is None else img[3]
+
+    @property
+    def pressure_x(self) -> np.ndarray | None:
+        """x of the cell centres of :attr:`pressure` (length; sliding direction +x)."""
+        img = self._pressure_image
+        return None if img is None else img[0] + img[2] * np.arange(img[3].shape[0])
+
+    @property
+    def pressure_y(self) -> np.ndarray | None:
+        """y of the cell centres of :attr:`pressure` (length)."""
+        img = self._pressure_image
+        return None if img is None else img[1] + img[2] * np.arange(img[3].shape[1])
+
+    @property
+    def profile(self) -> np.ndarray | None:
+        """The reduced-stress profile as a structured array with the columns of ``stress_profile.csv``:
+        ``depth`` (length), ``sigma_tilde`` (max over x of σ_p / E_long), ``x_of_max`` (length),
+        ``sigma_p`` (stress)."""
+        p = self._computed.profile
+        return None if p is None else _table({k: p[k] for k in PROFILE_COLUMNS})
+
+    @property
+    def wear_curve(self) -> np.ndarray | None:
+        """The wear curve as a structured array: ``path`` (S') and ``wear`` (h, length)."""
+        w = self._computed.wear
+        return None if w is None else _table({"path": w.path, "wear": w.wear})
+
+    @property
+    def stress_xz(self) -> dict[str, np.ndarray] | None:
+        """The XZ plane: ``x`` (nx,), ``z`` (nz,) (length, depth z >= 0), ``stress`` (nx, nz, 6) in the
+        order xx, yy, zz, xy, yz, zx (stress; compression negative, :mod:`bem.stress`), ``von_mises``
+        (nx, nz) (stress)."""
+        xz = self._computed.xz
+        return None if xz is None else dict(xz)
+
+
+def _table(columns: Mapping[str, np.ndarray]) -> np.ndarray:
+    cols = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+    out = np.empty(len(next(iter(cols.values()))), dtype=[(k, float) for k in cols])
+    for k, v in cols.items():
+        out[k] = v
+    return out
+
+
+def run(scene: str | Path | Mapping[str, Any] | Scene | None = None, want: Sequence[str] | None = None,
+        out: str | Path | None = None, force: bool = False, progress: bool = True,
+        set: Overrides = None) -> Result:
+    """Run a scene (anything :func:`load_scene` accepts) and return a :class:`Result`.
+
+    ``want``: what to compute (``output.want`` names; default: the scene's own); ``out``: write the run
+    directory exactly as ``elastowear run --out`` does (all-or-nothing; an existing non-empty directory
+    is refused unless ``force``); without it nothing is written (``vtk`` and ``plots`` then produce no
+    files). ``progress``: tqdm bars on stderr when it is a terminal. ``set``: overrides as in
+    :func:`load_scene`.
+    """
+    overrides = _overrides(set)
+    if want is not None:
+        overrides.append(("output.want", list(want)))
+    sc = load_scene(scene, overrides)
+    computed = run_computed(sc, out, force=force, progress=progress)
+    summary = json.loads(dumps_json(computed.summary))
+    return Result(sc, summary, None if out is None else Path(out), computed)
