@@ -143,6 +143,45 @@ def test_full_disk_is_one_line_naming_out(tmp_path, capsys, monkeypatch):
     assert os.listdir(tmp_path) == []  # neither the run nor its partial directory
 
 
+def _in_own_mount(tmp_path: Path, options: str, argv: list[str]) -> subprocess.CompletedProcess:
+    """Run ``elastowear argv`` in a private mount namespace with a tmpfs (``options``) on ``tmp_path/m``
+    (a real read-only or full file system, without touching the machine's mounts); stdout ends with
+    ``LEFT`` and the entries left on that file system."""
+    if subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode != 0:
+        pytest.skip("no private mount namespaces here (unshare -m)")
+    mnt = tmp_path / "m"
+    mnt.mkdir()
+    cmd = (f"mount -t tmpfs -o {options} tmpfs {mnt} && cd {tmp_path} && {sys.executable} -m elastowear "
+           + " ".join(f"'{a}'" for a in argv) + f"; rc=$?; echo LEFT; ls -A {mnt}; exit $rc")
+    return subprocess.run(["unshare", "-m", "sh", "-c", cmd], capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+
+
+def test_read_only_file_system_really(tmp_path):
+    res = _in_own_mount(tmp_path, "ro,size=1m", ["run", *CHEAP, "--out", str(tmp_path / "m" / "run")])
+    line = one_line(res.stderr)
+    assert res.returncode == 2 and "--out" in line and "read-only" in line, res.stderr
+    assert res.stdout.split("LEFT")[-1].split() == []
+
+
+def test_full_disk_really(tmp_path):
+    """A 4 KiB file system: the partial directory and its marker fit, the first result file does not."""
+    res = _in_own_mount(tmp_path, "size=4k", ["run", *CHEAP, "--out", str(tmp_path / "m" / "run")])
+    line = one_line(res.stderr)
+    assert res.returncode == 2 and "--out" in line and "No space left on device" in line, res.stderr
+    assert res.stdout.split("LEFT")[-1].split() == []  # the partial directory was removed
+
+
+def test_sweep_out_on_a_read_only_file_system_really(tmp_path):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('title = "t"\nbase = "single"\n[set]\n"output.want" = ["contact"]\n[vary]\n'
+                     '"wear.m" = [0.3]\n')
+    res = _in_own_mount(tmp_path, "ro,size=1m", ["sweep", str(sweep), "--out", str(tmp_path / "m" / "out"),
+                                                 "--serial", "--no-progress"])
+    assert res.returncode == 2 and "--out" in res.stderr and "Read-only file system" in res.stderr
+    assert "Traceback" not in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
 def test_sweep_out_unwritable_exits_2(tmp_path, capsys, monkeypatch):
     sweep = tmp_path / "s.toml"
     sweep.write_text('title = "t"\nbase = "single"\n[set]\n"output.want" = ["contact"]\n"mesh.cells" = 8\n'
