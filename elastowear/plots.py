@@ -20,6 +20,8 @@ from bem.grid import PressurePatch
 from elastowear.output import coarse_pressure
 
 DPI = 130
+#: Most lines of a figure title (a longer scene title is cut, with " ...").
+TITLE_LINES = 3
 #: Largest pressure-map image (blocks): beyond, k x k lattice cells are averaged (asperities far apart).
 MAP_MAX_CELLS = 4_000_000
 
@@ -31,10 +33,10 @@ def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
 
 
 def _title(fig: Figure, ax: Any, text: str) -> None:
-    """A title wrapped to the figure width, drawn literally: free text (the scene's title) is never parsed
-    as mathtext or TeX, so ``$``, ``\\`` and braces appear as typed."""
-    ax.set_title(textwrap.fill(text, width=int(fig.get_figwidth() * 12)), fontsize=9, usetex=False,
-                 parse_math=False)
+    """A title wrapped to the figure width (at most ``TITLE_LINES`` lines), drawn literally: free text
+    (the scene's title) is never parsed as mathtext or TeX, so ``$``, ``\\`` and braces appear as typed."""
+    ax.set_title(textwrap.fill(text, width=int(fig.get_figwidth() * 12), max_lines=TITLE_LINES,
+                               placeholder=" ..."), fontsize=9, usetex=False, parse_math=False)
 
 
 def _save(fig: Figure, path: Path) -> None:

@@ -66,6 +66,8 @@ from elastowear.scene import SceneError, load_scene
 from elastowear.sweep_spec import Case, Sweep, describe, load_sweep, plan_tasks
 from elastowear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_result, rows, write_table
 
+#: Most local workers (and numba threads per worker) per core: beyond, a LocalCluster only thrashes.
+MAX_PER_CORE = 4
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
 CONNECT_TIMEOUT = 10
 
@@ -357,10 +359,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return 0 if exc.code in (0, None) else 2
     try:
+        most = MAX_PER_CORE * (os.cpu_count() or 1)
         for opt in ("workers", "threads_per_worker"):
-            if getattr(args, opt) < 1:
+            if not 1 <= getattr(args, opt) <= most:
                 name = opt.replace("_", "-")
-                raise SceneError(f"--{name} = {getattr(args, opt)}: allowed: an integer >= 1")
+                raise SceneError(f"--{name} = {getattr(args, opt)}: allowed: an integer in [1, {most}] "
+                                 f"(at most {MAX_PER_CORE} per core of this machine)")
         sweep = load_sweep(args.sweep)
         out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
         if args.dry_run:

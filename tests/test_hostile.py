@@ -200,6 +200,15 @@ def test_sweep_out_unwritable_exits_2(tmp_path, capsys, monkeypatch):
     assert rc == 2 and "--out" in err and "Permission denied" in err and "Traceback" not in err
 
 
+@pytest.mark.parametrize("opt", ["--workers", "--threads-per-worker"])
+def test_sweep_worker_counts_are_bounded(tmp_path, capsys, opt):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('title = "t"\nbase = "single"\n[vary]\n"wear.m" = [0.3]\n')
+    rc = sweep_mod.main([str(sweep), "--out", str(tmp_path / "o"), opt, "100000", "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2 and f"{opt} = 100000: allowed: an integer in [1, " in err and not (tmp_path / "o").exists()
+
+
 def test_unreachable_scheduler_leaves_no_empty_cases(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sweep_mod, "CONNECT_TIMEOUT", 1)
     sweep = tmp_path / "s.toml"
@@ -333,6 +342,14 @@ def test_title_is_drawn_literally(tmp_path, capsys):
     assert rc == 0, err
     assert (tmp_path / "p" / "pressure_map.png").stat().st_size > 1000
     assert json.loads((tmp_path / "p" / "summary.json").read_text())["scene"]["title"] == title
+
+
+def test_huge_title_is_cut_in_the_plots(tmp_path, capsys):
+    title = "word " * 20000
+    rc, _, err = run_main(capsys, "run", "single", "--set", f"title='{title}'", "--set", "mesh.cells=8",
+                          "--set", 'output.want=["plots"]', "--out", str(tmp_path / "p"))
+    assert rc == 0, err
+    assert (tmp_path / "p" / "pressure_map.png").stat().st_size < 500_000
 
 
 # -- 4. fem options ------------------------------------------------------------------------------------------
