@@ -35,10 +35,10 @@ DISPATCH: dict[str, tuple[str, str, str]] = {
 }
 
 
-#: ``elastowear fem --cells-per-radius`` range: at least one element per contact radius; at most 128
+#: ``elastowear fem --cells-per-radius`` range: at least 2 (fem_check's own minimum); at most 128
 #: (measured: N = 48 gives 36 098 dofs and 0.30 GB peak, N = 96 114 370 dofs and 0.96 GB, memory ~ N^1.7,
 #: so about 1.6 GB and several minutes at 128).
-FEM_CELLS_PER_RADIUS = (1, 128)
+FEM_CELLS_PER_RADIUS = (2, 128)
 
 
 class Terminated(KeyboardInterrupt):
@@ -111,7 +111,8 @@ def cmd_fem(args: argparse.Namespace) -> int:
     """``fem``: the scikit-fem reference for a scene's single elastic asperity."""
     from elastowear.output import RunDirectory
 
-    scene, name = resolve_scene(args.scene, args.set, default="single")
+    # the FEM needs only material, asperity and load: the BEM stress/wear stages' limits do not apply
+    scene, name = resolve_scene(args.scene, [*args.set, "output.want=[]"], default="single")
     mat = scene.material.build()
     if scene.asperities.n != 1 or not mat.is_elastic:
         raise SceneError(f"fem: the scene has {scene.asperities.n} asperities and c_eff = {mat.c_eff:g}; "

@@ -441,7 +441,8 @@ def check_resources(scene: Scene) -> dict[str, Any]:
                            f"cells of the lattice (cell size h = {h:.4g} at mesh.cells = {cells}); the "
                            f"lattice holds at most {MAX_LATTICE_INDEX} cells from the origin (float64 "
                            f"exactness); allowed: centres within {MAX_LATTICE_INDEX * h - hw:.4g} of the "
-                           "origin, or lower mesh.cells")
+                           "origin, or a coarser cell (lower mesh.cells; h follows from the Hertz contact "
+                           "radius of sliding.load, asperities.radius and the moduli)")
     box = float(np.prod((np.ptp(c, axis=0) + 2.0 * hw) / h + 1.0))
     stress = any(w in scene.output.want for w in STRESS_WANTS)
     mem = _physical_memory()

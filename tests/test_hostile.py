@@ -353,11 +353,11 @@ def test_huge_title_is_cut_in_the_plots(tmp_path, capsys):
 
 
 # -- 4. fem options ------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("n", ["0", "-3", "100000"])
+@pytest.mark.parametrize("n", ["0", "-3", "1", "100000"])
 def test_fem_cells_per_radius_out_of_range(tmp_path, capsys, n):
     rc, _, err = run_main(capsys, "fem", "--cells-per-radius", n, "--out", str(tmp_path / "f"))
     line = one_line(err)
-    assert rc == 2 and f"--cells-per-radius = {n}" in line and "[1, 128]" in line
+    assert rc == 2 and f"--cells-per-radius = {n}" in line and "[2, 128]" in line
     assert not (tmp_path / "f").exists()
 
 
