@@ -317,7 +317,8 @@ def derived(scene: Scene) -> dict[str, Any]:
     Returns ``c_eff``, ``E``, ``E_long``, ``G_long`` (moduli), ``P_prime = P/(G_long r^2)``,
     ``V_prime = V/r``, ``deborah`` (list ``V lambda_j / a_long``, a_long = long-term Hertz radius for the load
     per asperity), ``hertz_long`` / ``hertz_instantaneous`` (``a``, ``p0``, ``approach`` for the load per
-    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L') and ``planned_cells``.
+    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L'), ``planned_cells`` and
+    ``resources`` (the estimates of :func:`check_resources`).
     """
     mat = scene.material.build()
     r, n = scene.asperities.radius, scene.asperities.n
@@ -339,6 +340,7 @@ def derived(scene: Scene) -> dict[str, Any]:
         "load_per_asperity": load / n,
         "spacing_ratio": scene.asperities.spacing_ratio(),
         "planned_cells": planned_cells(scene),
+        "resources": check_resources(scene),
     }
 
 
