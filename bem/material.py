@@ -66,6 +66,15 @@ class Material:
         c_eff = 1.0 + sum(t.kappa for t in terms)
         return cls(E=E_long * c_eff, nu=nu, terms=tuple(terms))
 
+    def time_shifted(self, a_T: float) -> Material:
+        """The same material with every retardation time multiplied by the shift factor ``a_T`` (> 0):
+        ``lambda_j -> a_T lambda_j``, ``k_j -> k_j / a_T`` (so ``kappa_j``, ``E`` and ``E_long`` are kept).
+        Time-temperature superposition without a vertical (modulus) shift; :mod:`bem.time_temperature`."""
+        if not (np.isfinite(a_T) and a_T > 0.0):
+            raise ValueError(f"a_T = {a_T!r}: must be finite and > 0")
+        return Material(E=self.E, nu=self.nu,
+                        terms=tuple(CreepTerm(k=t.k / a_T, lam=t.lam * a_T) for t in self.terms))
+
     # -- moduli ---------------------------------------------------------------------------------
     @property
     def is_elastic(self) -> bool:

@@ -1,0 +1,134 @@
+"""DMA master-curve files (``[material] dma = "file.csv"``): reading and checking.
+
+Format (decided here; README "Scenes"): UTF-8 text, comma-separated; lines starting with ``#`` and blank
+lines are ignored; the first other line is the header, then one row per frequency. Required columns, in
+any order (extra columns are ignored, names are case-insensitive):
+
+* ``frequency [Hz]`` or ``frequency [rad/s]`` (parentheses also accepted): the frequency and its unit;
+  the unit is mandatory. The master curve's time unit is therefore the **second**: the fitted relaxation
+  times are in seconds and the scene's velocity must be in length/second.
+* ``E_storage`` and ``E_loss``, optionally followed by a unit in brackets (``E_storage [MPa]``): the
+  moduli in the scene's stress unit (the bracket is recorded, not converted).
+
+The curve is at the reference temperature of ``[material.wlf]`` / ``[material.arrhenius]``. Checks: at least
+``MIN_POINTS`` rows, every value a finite number, frequency > 0 and strictly monotone (either direction),
+E_storage > 0 and E_loss > 0 (the fit weights each point by 1/modulus). Problems raise
+:class:`MasterCurveError` naming the file, the line and the problem.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: Fewest data rows a master curve may have.
+MIN_POINTS = 5
+#: Frequency units (as written in the header, lower case) and their factor to rad/s.
+FREQUENCY_UNITS: dict[str, float] = {"hz": 2.0 * math.pi, "rad/s": 1.0}
+_HEADER = re.compile(r"^\s*([A-Za-z_']+)\s*(?:[\[(]\s*([^\])]*?)\s*[\])])?\s*$")
+
+
+class MasterCurveError(ValueError):
+    """A master-curve file that cannot be used; the message names the file and the problem."""
+
+
+@dataclass(frozen=True)
+class MasterCurve:
+    """A checked master curve: ``omega`` (rad/s, ascending), ``storage``/``loss`` moduli (stress units)."""
+
+    path: str
+    omega: np.ndarray
+    storage: np.ndarray
+    loss: np.ndarray
+    frequency_unit: str
+    modulus_unit: str | None
+
+    def as_dict(self) -> dict[str, object]:
+        return {"file": self.path, "points": int(len(self.omega)), "frequency_unit": self.frequency_unit,
+                "modulus_unit": self.modulus_unit,
+                "omega_range": [float(self.omega[0]), float(self.omega[-1])]}
+
+
+def read_master_curve(path: str | Path) -> MasterCurve:
+    """Read and check a master-curve CSV (module docstring); :class:`MasterCurveError` on any problem."""
+    p = Path(path)
+    name = str(p)
+
+    def fail(problem: str) -> MasterCurveError:
+        return MasterCurveError(f"DMA file {name!r}: {problem}")
+
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise fail("not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(f"cannot be read ({exc})") from None
+    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))
+            if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise fail("empty (no header line)")
+    header_line, header = rows[0]
+    columns: dict[str, tuple[int, str | None]] = {}
+    for j, cell in enumerate(header):
+        m = _HEADER.match(cell)
+        if m:
+            columns.setdefault(m.group(1).lower(), (j, m.group(2)))
+    missing = [c for c in ("frequency", "e_storage", "e_loss") if c not in columns]
+    if missing:
+        raise fail(f"line {header_line}: missing column(s) {', '.join(missing)} in the header "
+                   f"{','.join(header)!r}; required: 'frequency [Hz]' or 'frequency [rad/s]', 'E_storage', "
+                   "'E_loss'")
+    unit = (columns["frequency"][1] or "").strip()
+    if unit.lower() not in FREQUENCY_UNITS:
+        raise fail(f"line {header_line}: frequency unit {unit!r} not allowed; write the header as "
+                   "'frequency [Hz]' or 'frequency [rad/s]'")
+    idx = [columns[c][0] for c in ("frequency", "e_storage", "e_loss")]
+    data = []
+    for line, r in rows[1:]:
+        try:
+            values = [float(r[j]) for j in idx]
+        except (IndexError, ValueError):
+            raise fail(f"line {line}: expected numbers in the frequency, E_storage and E_loss columns, got "
+                       f"{','.join(r)!r}") from None
+        if not all(math.isfinite(v) for v in values):
+            raise fail(f"line {line}: non-finite value in {','.join(r)!r}")
+        data.append((line, *values))
+    if len(data) < MIN_POINTS:
+        raise fail(f"too few points: {len(data)} data rows, at least {MIN_POINTS} needed")
+    arr = np.array([d[1:] for d in data])
+    lines = [d[0] for d in data]
+    for k, col in ((0, "frequency"), (1, "E_storage"), (2, "E_loss")):
+        bad = np.flatnonzero(~(arr[:, k] > 0.0))
+        if bad.size:
+            what = "negative" if arr[bad[0], k] < 0 else "zero"
+            raise fail(f"line {lines[bad[0]]}: {col} = {arr[bad[0], k]!r} is {what}; {col} must be > 0")
+    step = np.diff(arr[:, 0])
+    if not (np.all(step > 0) or np.all(step < 0)):
+        sign = np.sign(step[0])
+        k = int(np.flatnonzero(np.sign(step) != sign)[0]) + 1 if sign != 0 else 1
+        raise fail(f"line {lines[k]}: frequency {arr[k, 0]!r} after {arr[k - 1, 0]!r}: the frequencies must "
+                   "be strictly increasing (or strictly decreasing), without repeats")
+    units = {columns["e_storage"][1], columns["e_loss"][1]} - {None}
+    if len(units) > 1:
+        raise fail(f"line {header_line}: E_storage and E_loss in different units "
+                   f"({', '.join(sorted(units))}); give both in the scene's stress unit")
+    arr = arr[np.argsort(arr[:, 0])]
+    return MasterCurve(path=name, omega=arr[:, 0] * FREQUENCY_UNITS[unit.lower()], storage=arr[:, 1],
+                       loss=arr[:, 2], frequency_unit=unit,
+                       modulus_unit=units.pop() if len(units) == 1 else None)
+
+
+def write_master_curve(path: str | Path, frequency: np.ndarray, storage: np.ndarray, loss: np.ndarray,
+                       unit: str = "Hz", modulus_unit: str | None = None) -> None:
+    """Write a master curve in the format :func:`read_master_curve` reads (for examples and tests)."""
+    mu = f" [{modulus_unit}]" if modulus_unit else ""
+    lines = [f"frequency [{unit}],E_storage{mu},E_loss{mu}"]
+    lines += [f"{f!r},{s!r},{lo!r}" for f, s, lo in zip(np.asarray(frequency, float).tolist(),
+                                                        np.asarray(storage, float).tolist(),
+                                                        np.asarray(loss, float).tolist(), strict=True)]
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
