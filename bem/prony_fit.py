@@ -39,6 +39,9 @@ from bem.prony import RelaxationSeries, RelaxationTerm
 DEFAULT_PER_DECADE = 2
 #: Decades by which the grid extends beyond the data window on each side.
 EXTEND_DECADES = 1.0
+#: A fitted E_inf below this fraction of the storage modulus at the lowest frequency is an extrapolation by
+#: more than two orders of magnitude (the data do not reach the rubbery plateau): rejected.
+MIN_PLATEAU_FRACTION = 1e-2
 
 
 def tau_grid(omega_min: float, omega_max: float, per_decade: int = DEFAULT_PER_DECADE) -> np.ndarray:
@@ -76,8 +79,9 @@ def fit_relaxation(omega: np.ndarray, storage: np.ndarray, loss: np.ndarray,
     """Fit ``E_inf`` and the amplitudes on :func:`tau_grid` to ``E'(omega)``, ``E''(omega)`` (module doc).
 
     ``omega`` in rad/time (positive, any order), ``storage``/``loss`` > 0. Raises ``ValueError`` for invalid
-    data, fewer data points than unknowns, or a fit without a relaxed modulus (``E_inf = 0``: the data do
-    not reach the rubbery plateau, the fitted material would be a fluid).
+    data, fewer data points than unknowns, or a fit whose relaxed modulus ``E_inf`` is below
+    ``MIN_PLATEAU_FRACTION`` of the lowest-frequency storage modulus (the data do not reach the rubbery
+    plateau; ``E_inf = 0`` would be a fluid, which the half-space model excludes).
     """
     omega, storage, loss = (np.asarray(a, dtype=float).ravel() for a in (omega, storage, loss))
     if not (omega.shape == storage.shape == loss.shape):
@@ -99,9 +103,12 @@ def fit_relaxation(omega: np.ndarray, storage: np.ndarray, loss: np.ndarray,
     scale = np.linalg.norm(a, axis=0)  # column equilibration (nnls is scale-sensitive in its tolerance)
     y, _ = nnls(a / scale, np.ones(2 * len(omega)), maxiter=50 * a.shape[1])
     x = y / scale
-    if not x[0] > 0.0:
-        raise ValueError("the fit gives no relaxed modulus (E_inf = 0): the data do not reach the rubbery "
-                         "plateau at low frequency; extend the master curve to lower frequencies")
+    lowest = float(storage[np.argmin(omega)])
+    if not x[0] >= MIN_PLATEAU_FRACTION * lowest:
+        raise ValueError(f"the fit gives a relaxed modulus E_inf = {x[0]:.3g}, below "
+                         f"{MIN_PLATEAU_FRACTION:g} of the storage modulus {lowest:.3g} at the lowest "
+                         "frequency: the data do not reach the rubbery plateau; extend the master curve to "
+                         "lower frequencies")
     series = RelaxationSeries(E_inf=float(x[0]),
                               terms=tuple(RelaxationTerm(E=float(e), tau=float(t))
                                           for e, t in zip(x[1:], tau, strict=True) if e > 0.0))
