@@ -105,13 +105,15 @@ def read_master_curve(path: str | Path) -> MasterCurve:
     for k, col in ((0, "frequency"), (1, "E_storage"), (2, "E_loss")):
         bad = np.flatnonzero(~(arr[:, k] > 0.0))
         if bad.size:
-            what = "negative" if arr[bad[0], k] < 0 else "zero"
-            raise fail(f"line {lines[bad[0]]}: {col} = {arr[bad[0], k]!r} is {what}; {col} must be > 0")
+            value = float(arr[bad[0], k])
+            what = "negative" if value < 0 else "zero"
+            raise fail(f"line {lines[bad[0]]}: {col} = {value!r} is {what}; {col} must be > 0")
     step = np.diff(arr[:, 0])
     if not (np.all(step > 0) or np.all(step < 0)):
         sign = np.sign(step[0])
         k = int(np.flatnonzero(np.sign(step) != sign)[0]) + 1 if sign != 0 else 1
-        raise fail(f"line {lines[k]}: frequency {arr[k, 0]!r} after {arr[k - 1, 0]!r}: the frequencies must "
+        raise fail(f"line {lines[k]}: frequency {float(arr[k, 0])!r} after {float(arr[k - 1, 0])!r}: the "
+                   "frequencies must "
                    "be strictly increasing (or strictly decreasing), without repeats")
     units = {columns["e_storage"][1], columns["e_loss"][1]} - {None}
     if len(units) > 1:
