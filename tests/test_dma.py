@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -136,3 +137,16 @@ def test_missing_and_unreadable_files_exit_2(tmp_path, capsys):
     os.mkdir(tmp_path / "adir.csv")
     rc = cli.main(["run", scene_file(tmp_path, "adir.csv"), "--out", str(tmp_path / "out")])
     assert rc == 2 and "adir.csv': cannot be read" in capsys.readouterr().err
+
+
+def test_example_dma_scene(monkeypatch, tmp_path):
+    # examples/rubber_dma.toml: the master curve of the mu_v_t rubber written to 6 digits; terms on the grid,
+    # so the fit recovers the series to the file's rounding (~1e-6).
+    monkeypatch.chdir(tmp_path)
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    d = derived(load_scene(examples / "rubber_dma.toml"))
+    assert d["dma_fit"]["storage_max_rel_error"] < 1e-5 and d["dma_fit"]["loss_max_rel_error"] < 1e-5
+    big = sorted((t["tau"], t["E"]) for t in d["relaxation"]["terms"] if t["E"] > 1e-3)
+    a_T = d["a_T"]
+    assert np.allclose([tau / a_T for tau, _ in big], [1e-3, 1e-2, 1e-1, 1.0], rtol=1e-4)
+    assert np.allclose([e for _, e in big], [6.0, 5.0, 4.0, 3.0], rtol=1e-4)
