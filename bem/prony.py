@@ -43,6 +43,13 @@ roots of ``h(r) = 1 + sum_j kappa_j/(1 - r lambda_j)`` (eigenvalues of ``diag(1/
 ``-expm1(ln r + ln tau)``. That keeps full *relative* accuracy for every rate when the times span many
 decades (a dense eigensolver resolves the small eigenvalues only to ``eps * max rate``). Terms with equal
 times are merged (their amplitudes add); zero amplitudes are dropped.
+
+**Conditioning.** The compliances of the two forms agree to rounding for every series
+(:func:`compliance_check`). The *round trip* of an individual term is limited by how far its relaxation
+time lies from the nearest retardation time: a term with a small amplitude has ``lambda`` within a log
+distance ``d = |ln(lambda/tau)| << 1`` of ``tau``, which a double stores only to about ``eps |ln tau|``,
+so ``E_i`` comes back to about ``eps |ln tau| / d`` (measured: relative error x d <= 1e-14 over random
+series with amplitudes spanning seven decades, ``tests/test_prony.py``).
 """
 
 from __future__ import annotations

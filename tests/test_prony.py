@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bem.material import CreepTerm, Material
 from bem.prony import (
@@ -143,3 +145,22 @@ def test_invalid_series():
         RelaxationTerm(1.0, -1.0)
     with pytest.raises(ValueError, match="a_T"):
         SCENE_FORMAT_EXAMPLE.time_shifted(0.0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.floats(-8.0, 4.0), st.floats(-3.0, 4.0)), min_size=1, max_size=12))
+def test_property_random_series(pairs):
+    # Any series (times 1e-8..1e4, amplitudes 1e-3..1e4 x E_inf, at least 0.01 decade apart): the
+    # compliances agree to rounding, and each term's round trip is accurate to ~eps |ln tau| / d, d the log
+    # distance of its relaxation time from the nearest retardation time (module docstring, Conditioning).
+    lt = sorted({round(t, 2) for t, _ in pairs})
+    amp = {round(t, 2): a for t, a in pairs}
+    series = RelaxationSeries(1.0, tuple(RelaxationTerm(10.0 ** amp[t], 10.0**t) for t in lt))
+    m = relaxation_to_creep(series, 0.3)
+    assert compliance_check(series, m).max_rel_diff < 1e-12
+    back = creep_to_relaxation(m)
+    order = np.argsort(series.tau)[::-1]
+    d = np.min(np.abs(np.log(m.lam[None, :] / series.tau[order][:, None])), axis=1)
+    err = np.abs(back.E / series.E[order] - 1.0)
+    assert np.all(err * d < 1e-13), (err, d)
+    assert np.all(np.abs(back.tau / series.tau[order] - 1.0) < 1e-12)
