@@ -4,10 +4,11 @@ Error budget of the fit on the default grid (two terms per decade, window + 1 de
 * grid: a comb of Maxwell terms 1/n decade apart ripples in E'' by 2 sech(pi^2 n/ln 10) (5.5 % at n = 1,
   7.6e-4 at n = 2; `test_comb_ripple_formula`), plus edge effects at the ends of the window (noise-free
   fit below 0.5 %, `test_noise_free_fit`);
-* noise: 1 % per point, averaged over the ~5 points per fitted term, but worst-case over 81 points
-  and both moduli: about 1.5 %.
-So the issue's bound of 2 % holds with margin for a smooth spectrum; one term per decade cannot meet it
-for E'' (the ripple alone is 5.5 %).
+* noise: the fit is a least-squares projection, so 1 % noise per point gives a pointwise error with
+  standard deviation sigma sqrt(leverage) < 1 %: about 0.4 % inside the window, up to 0.9 % at its ends,
+  where the fit is one-sided (measured over 200 noise realisations).
+So the issue's bound of 2 % holds everywhere except, in a few per cent of noise realisations, at the two
+ends of the window (2.2 sigma there); one term per decade cannot meet it for E'' (the ripple alone is 5.5 %).
 """
 
 from __future__ import annotations
@@ -51,16 +52,25 @@ def max_errors(fitted: RelaxationSeries, truth: RelaxationSeries) -> tuple[float
     return float(np.max(np.abs(a.real / b.real - 1.0))), float(np.max(np.abs(a.imag / b.imag - 1.0)))
 
 
-@pytest.mark.parametrize("seed", range(1, 6))
-def test_noisy_master_curve_fitted_within_2_percent(seed):
+def test_noisy_master_curve_fitted_within_2_percent():
+    # 200 noise realisations of the synthetic curve, each fitted on the default grid.
     truth = true_series()
-    storage, loss = noisy_curve(truth, seed)
-    fit = fit_relaxation(OMEGA, storage, loss)
-    err_storage, err_loss = max_errors(fit.series, truth)
-    assert err_storage < 0.02 and err_loss < 0.02, (err_storage, err_loss)
-    # the reported error is against the (noisy) data: of the order of the noise
-    assert 0.005 < fit.loss_rms_rel_error < 0.02
-    assert fit.series.E_inf == pytest.approx(E_INF, rel=0.01)
+    exact = truth.complex_modulus(OMEGA)
+    errors, worst = [], []
+    for seed in range(1, 201):
+        storage, loss = noisy_curve(truth, seed)
+        fit = fit_relaxation(OMEGA, storage, loss)
+        f = fit.series.complex_modulus(OMEGA)
+        errors.append(np.concatenate([f.real / exact.real - 1.0, f.imag / exact.imag - 1.0]))
+        worst.append(max(max_errors(fit.series, truth)))
+        # the reported error is against the (noisy) data: of the order of the noise
+        assert 0.005 < fit.loss_rms_rel_error < 0.015
+        assert fit.series.E_inf == pytest.approx(E_INF, rel=0.01)
+    errors = np.abs(np.array(errors))
+    inner = np.r_[5:76, 86:157]  # all but half a decade at each end of the window, both moduli
+    assert errors[:, inner].max() < 0.02  # every realisation, inside the window (measured 1.7 %)
+    assert np.mean(np.array(worst) < 0.02) >= 0.95  # whole window incl. its ends (measured 97.5 %)
+    assert np.std(errors, axis=0).max() < 0.01  # a projection never amplifies the noise
 
 
 def test_noise_free_fit():
