@@ -3,16 +3,17 @@
 One rigid sphere (radius r = 1) slides over a rubber given as the relaxation Prony series an FE code would
 use (``[material] relaxation``), with WLF shift constants referred to 20 °C (``[material.wlf]``). For each
 temperature T the speed is swept over five decades; every case is a validated scene (so it could be run
-with ``elastowear run`` as well) solved by the contact solver.
+with ``elastowear run`` as well) run through the Python API (``ew.run``, contact only).
 
-Output (``--out``, default ``runs/mu_v_t``): ``mu_v_t.csv`` (T, a_T, V, a_T V, mu) and ``mu_v_t.png``:
-left, mu against log10 V, one curve per temperature (hotter = faster relaxation = the curve moves to
-higher speeds); right, the same points against log10(a_T V), where they fall on one master curve
-(time-temperature superposition: the contact depends on V and the times only through V a_T tau_i).
+Output (``--out``, default ``runs/mu_v_t``; all-or-nothing, an existing non-empty directory is refused
+unless ``--force``): ``mu_v_t.csv`` (T, a_T, V, a_T V, mu) and ``mu_v_t.png``: left, mu against log10 V,
+one curve per temperature (hotter = faster relaxation = the curve moves to higher speeds); right, the same
+points against log10(a_T V), where they fall on one master curve (time-temperature superposition: the
+contact depends on V and the times only through V a_T tau_i).
 
 Units: the presets' (r = 1, G_long = 1, so E_inf = 2(1 + nu)); times in s, V in r/s, T in °C.
 
-    python examples/mu_v_t.py [--quick] [--out DIR]
+    python examples/mu_v_t.py [--quick] [--out DIR] [--force]
 
 ``--quick`` (used by the test suite) takes one speed per decade instead of four and a coarser mesh.
 """
@@ -20,14 +21,14 @@ Units: the presets' (r = 1, G_long = 1, so E_inf = 2(1 + nu)); times in s, V in 
 from __future__ import annotations
 
 import argparse
-import csv
-import sys
-from pathlib import Path
+from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-from bem.contact import solve_contact
-from elastowear.scene import derived, load_scene
+import elastowear as ew
+from elastowear.output import RunDirectory, write_csv
 
 NU = 0.47
 #: The rubber: relaxation Prony series at T_ref (E in units of G_long, tau in s).
@@ -47,67 +48,58 @@ def scene_for(temperature: float, velocity: float, cells: int) -> dict:
     return {"title": f"mu(V, T): T = {temperature:g} C, V = {velocity:.3g}",
             "material": {"nu": NU, "relaxation": RELAXATION, "wlf": WLF, "temperature": temperature},
             "asperities": {"count": 1}, "sliding": {"load": LOAD, "velocity": velocity},
-            "mesh": {"cells": cells}, "output": {"want": ["contact"]}}
+            "mesh": {"cells": cells}}
 
 
-def sweep(quick: bool) -> list[dict[str, float]]:
-    """mu for every (T, V); returns one row per case."""
+def sweep(quick: bool) -> dict[str, list[float]]:
+    """mu for every (T, V): columns T, a_T, V, a_T_V, mu (one entry per case)."""
     per_decade, cells = (1, 12) if quick else (4, 20)
     decades = np.log10(V_RANGE[1] / V_RANGE[0])
     speeds = np.geomspace(*V_RANGE, int(round(decades * per_decade)) + 1)
-    rows = []
+    rows: dict[str, list[float]] = {"T": [], "a_T": [], "V": [], "a_T_V": [], "mu": []}
     for T in TEMPERATURES:
         for v in speeds:
-            scene = load_scene(scene_for(T, float(v), cells))
-            a_T = derived(scene)["a_T"]
-            sol = solve_contact(scene.material.build(), scene.asperities.radius, scene.asperities.centres(),
-                                scene.sliding.load, scene.sliding.velocity, cells=scene.mesh.cells)
-            rows.append({"T": T, "a_T": a_T, "V": float(v), "a_T_V": a_T * float(v),
-                         "mu": sol.friction_coefficient})
+            res = ew.run(scene_for(T, float(v), cells), want=["contact"], progress=False)
+            a_T = res.summary["derived"]["a_T"]
+            for key, val in (("T", T), ("a_T", a_T), ("V", float(v)), ("a_T_V", a_T * float(v)),
+                             ("mu", res.summary["contact"]["friction_coefficient"])):
+                rows[key].append(val)
     return rows
 
 
-def plot(rows: list[dict[str, float]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), sharey=True, constrained_layout=True)
+def plot(rows: dict[str, list[float]]) -> Figure:
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    left, right = fig.subplots(1, 2, sharey=True)
+    T_all = np.array(rows["T"])
     for T, colour in zip(TEMPERATURES, ("tab:blue", "tab:green", "tab:red"), strict=True):
-        sel = [r for r in rows if r["T"] == T]
-        v = np.log10([r["V"] for r in sel])
-        va = np.log10([r["a_T_V"] for r in sel])
-        mu = [r["mu"] for r in sel]
-        label = f"T = {T:g} °C (a_T = {sel[0]['a_T']:.3g})"
-        left.plot(v, mu, "o-", color=colour, label=label)
-        right.plot(va, mu, "o", color=colour, label=label)
-    left.set_xlabel("log10 V  (V in r/s)")
-    left.set_ylabel("friction coefficient μ")
-    left.set_title("μ(V) at three temperatures")
-    right.set_xlabel(f"log10 (a_T V)  (reduced to T_ref = {WLF['T_ref']:g} °C)")
-    right.set_title("master curve")
+        sel = T_all == T
+        mu = np.array(rows["mu"])[sel]
+        label = f"T = {T:g} °C (a_T = {np.array(rows['a_T'])[sel][0]:.3g})"
+        left.plot(np.log10(np.array(rows["V"])[sel]), mu, "o-", color=colour, label=label)
+        right.plot(np.log10(np.array(rows["a_T_V"])[sel]), mu, "o", color=colour, label=label)
+    left.set(xlabel="log10 V  (V in r/s)", ylabel="friction coefficient μ",
+             title="μ(V) at three temperatures")
+    right.set(xlabel=f"log10 (a_T V)  (reduced to T_ref = {WLF['T_ref']:g} °C)", title="master curve")
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
     left.legend()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer speeds and a coarser mesh")
-    parser.add_argument("--out", default="runs/mu_v_t", help="output directory")
-    args = parser.parse_args(argv)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = sweep(args.quick)
-    with open(out / "mu_v_t.csv", "w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    plot(rows, out / "mu_v_t.png")
-    print(f"wrote {out / 'mu_v_t.csv'} and {out / 'mu_v_t.png'} ({len(rows)} cases)")
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="runs/mu_v_t", help="output directory [runs/mu_v_t]")
+    ap.add_argument("--quick", action="store_true", help="one speed per decade and a coarser mesh")
+    ap.add_argument("--force", action="store_true", help="replace an existing output directory")
+    args = ap.parse_args(argv)
+    with RunDirectory(args.out, args.force) as rd:  # refuses an existing result before any work
+        rows = sweep(args.quick)
+        write_csv(rd.path / "mu_v_t.csv", rows)
+        FigureCanvasAgg(plot(rows)).print_png(str(rd.path / "mu_v_t.png"))
+        rd.commit()
+    print(f"wrote {args.out}/ (mu_v_t.csv, mu_v_t.png; {len(rows['mu'])} cases)")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
