@@ -147,11 +147,9 @@ def _one_minus(x: float, log_time: np.ndarray) -> np.ndarray:
     return -np.expm1(x + log_time)
 
 
-def _roots(func, poles: np.ndarray, last_hi: float | None) -> np.ndarray:
-    """Roots of a function of ``x = ln r`` that is monotone between consecutive ``poles`` (ascending, in ln r)
-    with one root in each gap; ``last_hi`` adds the interval ``(poles[-1], last_hi)``, otherwise the
-    first interval ``(-inf, poles[0])`` must be covered by the caller's ``poles[0]`` lower bound."""
-    edges = list(poles) + ([last_hi] if last_hi is not None else [])
+def _roots(func, edges: np.ndarray) -> np.ndarray:
+    """The root in each interval ``(edges[i], edges[i + 1])`` (ascending, in ``x = ln r``) of a function of
+    ``x`` that is monotone there and changes sign once (the edges are its poles or bounds of the root)."""
     out = []
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
         a, b = _inside(func, lo, hi)
@@ -190,7 +188,7 @@ def relaxation_to_creep(series: RelaxationSeries, nu: float) -> Material:
     # Poles of f at ln r = -ln tau_i (ascending); the first root lies in [ln(1/(c tau_1)), ln(1/tau_1)).
     poles = -log_tau
     first_lo = poles[0] - math.log(c_eff) - math.log(2.0)
-    x = _roots(f, np.concatenate([[first_lo], poles]), None)
+    x = _roots(f, np.concatenate([[first_lo], poles]))
     terms = []
     for xj in x:
         u = _one_minus(float(xj), log_tau)
@@ -212,7 +210,8 @@ def creep_to_relaxation(material: Material) -> RelaxationSeries:
         return float(1.0 + np.sum(kap / _one_minus(x, log_lam)))
 
     poles = -log_lam
-    x = _roots(h, poles, poles[-1] + math.log(c_eff) + math.log(2.0))
+    # One root between consecutive poles, the last in (ln(1/lambda_n), ln(c_eff/lambda_n)].
+    x = _roots(h, np.concatenate([poles, [poles[-1] + math.log(c_eff) + math.log(2.0)]]))
     terms = []
     for xi in x:
         u = _one_minus(float(xi), log_lam)
