@@ -55,6 +55,7 @@ series with amplitudes spanning seven decades, ``tests/test_prony.py``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -147,7 +148,7 @@ def _one_minus(x: float, log_time: np.ndarray) -> np.ndarray:
     return -np.expm1(x + log_time)
 
 
-def _roots(func, edges: np.ndarray) -> np.ndarray:
+def _roots(func: Callable[[float], float], edges: np.ndarray) -> np.ndarray:
     """The root in each interval ``(edges[i], edges[i + 1])`` (ascending, in ``x = ln r``) of a function of
     ``x`` that is monotone there and changes sign once (the edges are its poles or bounds of the root)."""
     out = []
@@ -157,7 +158,7 @@ def _roots(func, edges: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _inside(func, lo: float, hi: float) -> tuple[float, float]:
+def _inside(func: Callable[[float], float], lo: float, hi: float) -> tuple[float, float]:
     """Nudge the ends of ``(lo, hi)`` inwards (off the poles) until ``func`` changes sign between them."""
     width = hi - lo
     for rel in (1e-15, 1e-13, 1e-11, 1e-9, 1e-7):
