@@ -8,6 +8,13 @@ the dotted key (``material.nu``), the value given and what is allowed, one line 
 Units are whatever consistent system the scene uses (the presets: asperity radius r = 1, long-term shear
 modulus G_long = 1). Frame and signs: :mod:`bem.conventions`.
 
+The material may be given as creep terms, the c-shorthand, a relaxation Prony series or a DMA master-curve
+file (:mod:`elastowear.dma`, fitted by :mod:`bem.prony_fit`); relaxation series are converted exactly to
+creep terms (:mod:`bem.prony`) and every time constant is shifted by a_T when ``material.temperature`` and
+a shift law are given (:mod:`bem.time_temperature`). This is resolved once, at validation
+(:meth:`MaterialSpec.build`). A relative ``material.dma`` path is taken from the scene file's directory
+(from the current directory for a mapping or an override) and stored absolute in the resolved scene.
+
 Beyond per-key ranges, two whole-scene rules are enforced:
 
 * **Overlap.** Every pair of asperity centres must be at least ``OVERLAP_FACTOR`` (2.2) times ``a_all``
