@@ -1,8 +1,8 @@
 """DMA master-curve files (``[material] dma = "file.csv"``): reading and checking.
 
-Format (decided here; README "Scenes"): UTF-8 text, comma-separated; lines starting with ``#`` and blank
-lines are ignored; the first other line is the header, then one row per frequency. Required columns, in
-any order (extra columns are ignored, names are case-insensitive):
+Format (decided here; README "Scenes"): UTF-8 text (a BOM is allowed), comma-separated; lines starting
+with ``#`` and blank lines are ignored; the first other line is the header, then one row per frequency.
+Required columns, in any order (extra columns are ignored, names are case-insensitive):
 
 * ``frequency [Hz]`` or ``frequency [rad/s]`` (parentheses also accepted): the frequency and its unit;
   the unit is mandatory. The master curve's time unit is therefore the **second**: the fitted relaxation
@@ -63,7 +63,7 @@ def read_master_curve(path: str | Path) -> MasterCurve:
         return MasterCurveError(f"DMA file {name!r}: {problem}")
 
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a leading BOM (spreadsheet exports) is dropped
     except FileNotFoundError:
         raise fail("not found") from None
     except (OSError, UnicodeDecodeError) as exc:

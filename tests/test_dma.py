@@ -73,6 +73,8 @@ def test_header_variants_comments_and_descending_order(tmp_path):
     curve = read_master_curve(path)
     assert curve.frequency_unit == "rad/s" and curve.modulus_unit is None
     assert np.all(np.diff(curve.omega) > 0) and np.allclose(curve.omega, FREQ_HZ)
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())  # spreadsheet export with a UTF-8 BOM
+    assert np.array_equal(read_master_curve(path).storage, curve.storage)
 
 
 def test_dma_per_decade_key_and_exclusions(tmp_path):
