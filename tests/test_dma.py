@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from bem.prony import RelaxationSeries, RelaxationTerm
 from elastowear import cli
-from elastowear.dma import read_master_curve, write_master_curve
+from elastowear.dma import MasterCurveError, read_master_curve, write_master_curve
 from elastowear.scene import SceneError, derived, load_scene
 
 SERIES = RelaxationSeries(2.94, tuple(RelaxationTerm(e, t) for e, t in
@@ -152,3 +154,21 @@ def test_example_dma_scene(monkeypatch, tmp_path):
     a_T = d["a_T"]
     assert np.allclose([tau / a_T for tau, _ in big], [1e-3, 1e-2, 1e-1, 1.0], rtol=1e-4)
     assert np.allclose([e for _, e in big], [6.0, 5.0, 4.0, 3.0], rtol=1e-4)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(st.binary(max_size=300),
+                 st.lists(st.lists(st.sampled_from(["1", "-2", "0", "nan", "1e3", "x", "", "frequency [Hz]",
+                                                    "E_storage", "E_loss", "#"]), max_size=4), max_size=10)
+                 .map(lambda rows: "\n".join(",".join(r) for r in rows).encode())))
+def test_property_any_file_gives_a_curve_or_a_clear_error(tmp_path, content):
+    # Whatever the bytes: a checked curve, or MasterCurveError naming the file (never another exception).
+    path = tmp_path / "fuzz.csv"
+    path.write_bytes(content)
+    try:
+        curve = read_master_curve(path)
+    except MasterCurveError as exc:
+        assert str(exc).startswith(f"DMA file {str(path)!r}: ")
+    else:
+        assert len(curve.omega) >= 5 and np.all(np.diff(curve.omega) > 0)
+        assert np.all(curve.storage > 0) and np.all(curve.loss > 0)
