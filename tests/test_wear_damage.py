@@ -30,7 +30,7 @@ def test_profile_extension_rules():
     assert p.peak() == (1.0, 0.4)
     assert p.peak(window=0.8) == (0.8, pytest.approx(0.36))
     assert p.monotone_depth == 1.0
-    assert p.half_decay_depth == pytest.approx(1.0 + 0.2 / 0.3)
+    assert p.half_decay_depth() == pytest.approx(1.0 + 0.2 / 0.3)
 
 
 @pytest.mark.parametrize("m", [0.3, 0.5, 1.0, 2.7])

@@ -143,7 +143,7 @@ def test_curve_events_and_summary_are_consistent():
     assert surface == pytest.approx(r.wear[-1])
     summary = r.to_summary()
     assert set(summary) == {"incubation_path", "first_layer_thickness", "steady_rate", "steady_rate_estimate",
-                            "events", "window"}
+                            "events", "window", "threshold", "damaged_depth", "resolution", "note"}
     assert summary["window"] == 1.5 and summary["events"] == r.events
     json.dumps(summary, allow_nan=False)
 

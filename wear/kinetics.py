@@ -2,21 +2,27 @@
 
 Input: the reduced-stress profile ``sigma_tilde(zeta)`` below the *current* surface (:mod:`wear.profile`)
 and :class:`WearParameters`. Time is the friction path ``S' = g N dt L'``; per unit of path a material
-point at depth ``zeta = z - h`` below the current surface ``h`` gains ``dQ/dS' = sigma_tilde(zeta)^m / L'``
-(:func:`wear.damage.damage_per_path`) while it is inside the damage window ``0 <= zeta <= W``, and nothing
-deeper. ``z`` is the material coordinate (depth below the original surface, length).
+point at depth ``zeta = z - h`` below the current surface ``h`` gains
+``dQ/dS' = (sigma_tilde(zeta) - sigma_th)_+^m / L'`` (:func:`wear.damage.damage_per_path`; ``sigma_th`` the
+fatigue threshold, 0 = the paper's law) while it is inside the damage window ``0 <= zeta <= W``, and nothing
+deeper. ``z`` is the material coordinate (depth below the original surface, length). With a threshold the
+damage stops at the bottom of the damaged zone (:meth:`wear.profile.DepthProfile.damaged_depth`) whatever
+``W``: the effective window is the smaller of the two. A threshold at or above the maximum of
+``sigma_tilde`` (within ``W``) damages nothing: the result has no events and says so in ``note``.
 
 Scheme
 ------
 Material nodes ``z_n = n dz`` (uniform: the surface sweeps through the material, so every depth it passes
-needs the same resolution). ``dz = l / resolution`` with ``l`` the half-decay depth of the profile (the
-depth below its maximum where ``sigma_tilde`` has fallen to half), shrunk so that the depth of the maximum
-is a node. Nodes are created on demand, so the material below the active zone costs nothing.
+needs the same resolution). ``dz = l / resolution`` with ``l`` the half-decay depth of the damage driver
+(the depth below the maximum where ``sigma_tilde - sigma_th`` has fallen to half its maximum; without a
+threshold, where ``sigma_tilde`` has halved), shrunk so that the depth of the maximum is a node. Nodes
+are created on demand, so the material below the active zone costs nothing.
 
 * *Incubation* (intact original surface, ``h = 0``): the rates are constant, so the first failure is the
   node with the smallest ``(1 - Q)/rate``, reached exactly. With the node at the maximum this gives
-  ``S'* = L' (1 - Q0) / max sigma_tilde^m``, the first layer as thick as the depth of the maximum, and the
-  damage left below it ``Q*(z) = Q0 + S'* sigma_tilde(z)^m / L'`` with no discretisation error.
+  ``S'* = L' (1 - Q0) / (max sigma_tilde - sigma_th)^m``, the first layer as thick as the depth of the
+  maximum, and the damage left below it ``Q*(z) = Q0 + S'* (sigma_tilde(z) - sigma_th)_+^m / L'`` with no
+  discretisation error.
 * *After the first failure* the surface node has failed and a *front* is eating the cell below it,
   ``[z_j, z_{j+1}]``. While it does, the surface is taken at the cell midpoint ``h = z_j + dz/2`` and a
   node's window weight is the fraction of that cell's travel during which the node is inside ``W``;
@@ -25,8 +31,12 @@ is a node. Nodes are created on demand, so the material below the active zone co
   deeper node fails first, everything above it comes off: a *delamination*. Several nodes reaching
   ``Q = 1`` together count as one failure at the deepest of them.
 * The only error is the cell-by-cell representation of the moving surface: for steady surface wear the
-  scheme is the midpoint rule of ``int_0^W sigma_tilde^m dzeta``, so the late-time rate converges to the
-  window integral at second order in ``dz``; event paths and depths carry ``O(dz)`` errors.
+  scheme is the midpoint rule of ``int_0^W (sigma_tilde - sigma_th)_+^m dzeta``, so the late-time rate
+  converges to the window integral at second order in ``dz`` for a smooth integrand (the window's end is
+  weighted by the fraction of a cell inside it, which keeps order 2). With a threshold the integrand ends
+  like ``(zeta_th - zeta)^m`` at the bottom of the damaged zone, and there the midpoint rule converges at
+  order ``min(2, 1 + m)`` (its coefficient depends on where ``zeta_th`` falls between nodes). Event paths
+  and depths carry ``O(dz)`` errors.
 * Which nodes can fail next: beyond the depth ``zeta_mono`` where the profile stops rising (and beyond
   ``W``) both the damage and the rate are non-increasing with depth, so a deeper node never fails first.
   Only ``zeta <= min(zeta_mono, W + dz)`` plus one node are examined; a node entering that zone gets its
@@ -36,7 +46,9 @@ is a node. Nodes are created on demand, so the material below the active zone co
 Outputs (:class:`WearResult`): the wear curve ``h(S')`` through the failure points (a delamination appears
 as two points at the same path; between surface-wear steps ``h`` is linear; the curve ends at
 ``params.path`` with the last surface depth); the events; the late-time rate ``dh/dS'``, the secant of
-the wear curve over the last quarter of the path; and the window estimate of :func:`wear.damage.window_rate`.
+the wear curve over the last quarter of the path; and the window estimate of :func:`wear.damage.window_rate`
+(for the same threshold). :func:`resolution_check` reruns at double resolution and reports how much the
+reported figures move.
 Events are dictionaries with keys ``kind``, ``path``, ``depth``, ``path_end``, ``depth_end``, ``thickness``:
 
 * ``"delamination"``: at path ``path`` the point at material depth ``depth`` failed and the layer of
@@ -48,6 +60,7 @@ Events are dictionaries with keys ``kind``, ``path``, ``depth``, ``path_end``, `
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from numbers import Integral
@@ -56,8 +69,10 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from wear.damage import check_parameter, damage_per_path, window_rate
-from wear.profile import DepthProfile
+from wear.profile import DepthProfile, check_threshold
 
+#: Default material-grid cells per half-decay depth of the damage driver (``WearParameters.resolution``).
+DEFAULT_RESOLUTION = 40
 #: Fraction of the path, at its end, over which the late-time rate ``dh/dS'`` is measured.
 LATE_FRACTION = 0.25
 #: Largest material grid (nodes) the kinetics will allocate before giving up.
@@ -76,7 +91,9 @@ class WearParameters:
     window: damage window ``W`` below the current surface (length of the profile's depths), > 0, ``inf``
     for an unbounded window. initial_damage: ``Q0`` of the fresh material, in [0, 1). path: end of the
     run in ``S' = g N dt L'``, > 0. spacing_ratio: ``L'`` = asperity spacing / radius, > 0.
-    resolution: material-grid cells per half-decay depth of the profile (see module docstring), >= 2.
+    resolution: material-grid cells per half-decay depth of the damage driver (module docstring), >= 2.
+    threshold: fatigue threshold ``sigma_th`` on the scale of ``sigma_tilde`` (dimensionless), >= 0;
+    0 is the paper's law.
     """
 
     g: float = 1.0
@@ -86,7 +103,8 @@ class WearParameters:
     initial_damage: float = 0.0
     path: float = 10.0
     spacing_ratio: float = 1.0
-    resolution: int = 40
+    resolution: int = DEFAULT_RESOLUTION
+    threshold: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("g", "m", "cycle_time", "path", "spacing_ratio"):
@@ -100,6 +118,9 @@ class WearParameters:
         res = self.resolution
         ok = isinstance(res, Integral) and not isinstance(res, bool) and res >= 2
         check_parameter("resolution", res, ok, "an integer >= 2")
+        th = self.threshold
+        check_parameter("threshold", th, isinstance(th, int | float) and math.isfinite(th) and th >= 0.0,
+                        "a finite number >= 0")
 
 
 @dataclass
@@ -109,10 +130,17 @@ class WearResult:
     path, wear: the wear curve ``h(S')`` (see module docstring). events: list of event dictionaries.
     incubation_path: ``S'`` of the first failure (NaN if none before ``params.path``).
     first_layer_thickness: thickness of the first delaminated layer (0 if wear starts at the surface,
-    NaN if nothing failed). steady_rate: late-time ``dh/dS'`` (NaN if fewer than two failures in the last
-    quarter of the path). steady_rate_estimate: window integral ``dh/dS'`` (inf if it diverges).
-    window: ``W`` used. grid_spacing: material cell ``dz``. residual_depth, residual_damage: material
-    depths and damage of the examined nodes below the surface right after the first failure (``Q*``).
+    NaN if nothing failed). steady_rate: late-time ``dh/dS'``, :meth:`rate_between` over the last
+    ``LATE_FRACTION`` of the path (NaN if fewer than two failures there). steady_rate_estimate: window
+    integral ``dh/dS'`` (inf if it diverges).
+    window: ``W`` used. threshold: ``sigma_th`` used. damaged_depth: bottom of the damaged zone below the
+    surface, ``min(W, zeta_th)`` (length; inf without a threshold and window, 0 if nothing is damaged).
+    resolution: the material-grid resolution used. note: a sentence when there is no wear (threshold at
+    or above the maximum, or no failure before the path end), else ``None``.
+    grid_spacing: material cell ``dz`` (NaN if nothing is damaged). residual_depth, residual_damage:
+    material depths and damage of the examined nodes below the surface right after the first failure.
+    failure_path, failure_depth: every failure (surface step or delamination) in order, with the surface
+    depth right after it.
     """
 
     path: np.ndarray
@@ -123,13 +151,31 @@ class WearResult:
     steady_rate: float
     steady_rate_estimate: float
     window: float
+    threshold: float = 0.0
+    damaged_depth: float = math.inf
+    resolution: int = DEFAULT_RESOLUTION
+    note: str | None = None
     grid_spacing: float = math.nan
     residual_depth: np.ndarray = field(default_factory=lambda: np.empty(0))
     residual_damage: np.ndarray = field(default_factory=lambda: np.empty(0))
+    failure_path: np.ndarray = field(default_factory=lambda: np.empty(0))
+    failure_depth: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    def rate_between(self, start: float, end: float) -> float:
+        """Mean wear rate ``dh/dS'`` (length per unit S') over ``start <= S' <= end``: the secant between the
+        first and the last failure in that range, each taken with the surface depth right after it, so
+        that a periodic train of delaminations is measured over whole periods (NaN if fewer than two
+        failures at distinct paths)."""
+        inside = (self.failure_path >= start) & (self.failure_path <= end)
+        s, h = self.failure_path[inside], self.failure_depth[inside]
+        if s.size < 2 or not s[-1] > s[0]:
+            return math.nan
+        return float((h[-1] - h[0]) / (s[-1] - s[0]))
 
     def to_summary(self) -> dict:
         """The ``wear`` block of ``summary.json``; non-finite numbers become ``None`` (``window: None`` is
-        the unbounded window, ``steady_rate_estimate: None`` a divergent integral or none computed)."""
+        the unbounded window, ``steady_rate_estimate: None`` a divergent integral or none computed,
+        ``damaged_depth: None`` an unbounded damaged zone)."""
 
         def num(x: float) -> float | None:
             return float(x) if math.isfinite(x) else None
@@ -141,6 +187,10 @@ class WearResult:
             "steady_rate_estimate": num(self.steady_rate_estimate),
             "events": [dict(e) for e in self.events],
             "window": num(self.window),
+            "threshold": float(self.threshold),
+            "damaged_depth": num(self.damaged_depth),
+            "resolution": int(self.resolution),
+            "note": self.note,
         }
 
 
@@ -157,17 +207,19 @@ class _Run:
 
     def __init__(self, profile: DepthProfile, params: WearParameters) -> None:
         self.profile, self.params = profile, params
-        window = float(params.window)
+        window, th = float(params.window), check_threshold(params.threshold)
         z_peak, _ = profile.peak(window)
-        dz = profile.half_decay_depth / params.resolution
+        self.reach = min(window, profile.damaged_depth(th))  # effective window: W or the damaged zone
+        dz = profile.half_decay_depth(th) / params.resolution
         if z_peak > 0.0:
             dz = z_peak / max(1, round(z_peak / dz))
         self.dz = dz
-        zeta_active = min(profile.monotone_depth, window + dz)
+        zeta_active = min(profile.monotone_depth, self.reach + dz)
         self.k_active = int(math.floor(zeta_active / dz + 0.5)) + 2
-        self.k_window = int(math.floor(window / dz + 0.5)) + 1 if math.isfinite(window) else MAX_NODES
+        reach = self.reach
+        self.k_window = int(math.floor(reach / dz + 0.5)) + 1 if math.isfinite(reach) else MAX_NODES
         self.estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
-                                    params.initial_damage, window, params.spacing_ratio)
+                                    params.initial_damage, window, params.spacing_ratio, th)
         expected = self.estimate * params.path if math.isfinite(self.estimate) else 0.0
         nodes = int(min(MAX_NODES, 1.25 * expected / dz + 4 * self.k_active + 64))
         self.q = np.zeros(nodes)
@@ -182,10 +234,10 @@ class _Run:
     def _tables(self, nodes: int) -> None:
         p, w, dz = self.params, float(self.params.window), self.dz
         z = dz * np.arange(nodes)
-        self.rate_inc = damage_per_path(self.profile(z), p.m, p.spacing_ratio) * (z <= w)
+        self.rate_inc = damage_per_path(self.profile(z), p.m, p.spacing_ratio, p.threshold) * (z <= w)
         zeta = dz * np.maximum(np.arange(nodes) - 0.5, 0.0)  # node k cells below a front in [z_j, z_j + dz]
         inside = np.clip((w - zeta) / dz + 0.5, 0.0, 1.0) if math.isfinite(w) else np.ones(nodes)
-        self.rate_front = damage_per_path(self.profile(zeta), p.m, p.spacing_ratio) * inside
+        self.rate_front = damage_per_path(self.profile(zeta), p.m, p.spacing_ratio, p.threshold) * inside
         self.rate_front[0] = 0.0  # the failed surface node itself
         self.rate_front_reversed = self.rate_front[::-1].copy()
         with np.errstate(divide="ignore"):
@@ -275,6 +327,15 @@ def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParamet
     """Wear kinetics for the profile ``sigma_tilde(depth)`` (dimensionless; depth in length units below the
     current surface), to the path ``params.path``. Scheme, extension rules and outputs: module docstring."""
     profile = DepthProfile(depth, sigma_tilde)
+    th = check_threshold(params.threshold)
+    s_max = profile.peak(float(params.window))[1]
+    common = {"window": float(params.window), "threshold": th, "resolution": int(params.resolution)}
+    if th >= s_max:
+        note = (f"threshold {th:.6g} >= max sigma~_p {s_max:.6g} (within the window): no damage accrues, "
+                "no wear")
+        return WearResult(path=np.array([0.0, float(params.path)]), wear=np.zeros(2), events=[],
+                          incubation_path=math.nan, first_layer_thickness=math.nan, steady_rate=math.nan,
+                          steady_rate_estimate=0.0, damaged_depth=0.0, note=note, **common)
     run = _Run(profile, params)
     run.advance(1)
     residual_depth, residual_damage = run.examined_nodes()
@@ -287,24 +348,83 @@ def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParamet
     path_end = float(params.path)
     path = np.concatenate(([0.0], s_fail, [path_end]))
     wear = np.concatenate(([0.0], h_fail, [h_fail[-1] if n_ev else 0.0]))
+    note = None
     if n_ev:
         incubation = float(s_ev[0])
         first_layer = float(h_ev[0]) if kind[0] == _DELAMINATION else 0.0
     else:
         incubation = first_layer = math.nan
-    return WearResult(
+        s_star = params.spacing_ratio * (1.0 - params.initial_damage) / (s_max - th) ** params.m
+        note = f"no failure before S' = {float(params.path):.6g} (incubation S'* = {s_star:.6g}): no wear yet"
+    result = WearResult(
         path=path,
         wear=wear,
         events=_group_events(s_ev, h_ev, kind),
         incubation_path=incubation,
         first_layer_thickness=first_layer,
-        steady_rate=_late_rate(s_fail, h_fail, path_end),
+        steady_rate=math.nan,
         steady_rate_estimate=run.estimate,
-        window=float(params.window),
+        damaged_depth=run.reach,
+        note=note,
         grid_spacing=run.dz,
+        **common,
         residual_depth=residual_depth,
         residual_damage=residual_damage,
+        failure_path=s_ev,
+        failure_depth=h_ev,
     )
+    result.steady_rate = result.rate_between((1.0 - LATE_FRACTION) * path_end, path_end)
+    return result
+
+
+#: Figures of :class:`WearResult` compared by :func:`resolution_check`.
+CHECKED_FIGURES = ("incubation_path", "first_layer_thickness", "steady_rate", "final_wear")
+
+
+def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParameters,
+                     result: WearResult | None = None) -> dict:
+    """Rerun the kinetics at double ``params.resolution`` and report how much the reported figures move.
+
+    ``result``: the run at ``params.resolution`` if already computed (else it is computed here). Returns
+    ``resolution`` and ``doubled`` (the two resolutions), ``differences``: for each of
+    :data:`CHECKED_FIGURES` (``final_wear`` = h at the path end) the relative difference
+    ``|x_2 - x_1| / |x_2|`` (0 when both are 0, ``None`` when either is undefined), ``delaminations``
+    (count at each resolution), ``events_agree`` (the same sequence of event kinds) and ``note`` (a
+    sentence when the event pattern changes or the doubled run cannot be made, else ``None``). The
+    incubation path and first layer are exact at every resolution, so their differences are rounding;
+    the late rate moves at the order of the midpoint rule (module docstring), event paths at ``O(dz)``.
+    """
+    fine_params = dataclasses.replace(params, resolution=2 * params.resolution)
+    coarse = result if result is not None else run_kinetics(depth, sigma_tilde, params)
+    out: dict = {"resolution": int(params.resolution), "doubled": int(fine_params.resolution)}
+    try:
+        fine = run_kinetics(depth, sigma_tilde, fine_params)
+    except RuntimeError as exc:
+        out.update(differences=None, delaminations=None, events_agree=None,
+                   note=f"doubled-resolution check not run: {exc}")
+        return out
+
+    def figure(r: WearResult, name: str) -> float:
+        return float(r.wear[-1]) if name == "final_wear" else float(getattr(r, name))
+
+    def rel(a: float, b: float) -> float | None:
+        if not (math.isfinite(a) and math.isfinite(b)):
+            return None
+        return 0.0 if a == b else abs(b - a) / abs(b) if b != 0.0 else None
+
+    kinds = [[e["kind"] for e in r.events] for r in (coarse, fine)]
+    n_del = [k.count("delamination") for k in kinds]
+    agree = kinds[0] == kinds[1]
+    out.update(
+        differences={n: rel(figure(coarse, n), figure(fine, n)) for n in CHECKED_FIGURES},
+        delaminations=n_del,
+        events_agree=agree,
+        note=None if agree else (
+            f"the event pattern changes under doubling ({n_del[0]} delaminations, {len(kinds[0])} events at "
+            f"resolution {params.resolution}; {n_del[1]}, {len(kinds[1])} at {fine_params.resolution}): "
+            "the event sequence is not resolved, raise wear.resolution"),
+    )
+    return out
 
 
 def _failure_points(s_ev: np.ndarray, h_ev: np.ndarray, kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -316,15 +436,6 @@ def _failure_points(s_ev: np.ndarray, h_ev: np.ndarray, kind: np.ndarray) -> tup
     before = np.concatenate(([0.0], h_ev[:-1]))
     h_pts[(np.cumsum(reps) - reps)[delam]] = before[delam]
     return s_pts, h_pts
-
-
-def _late_rate(s_pts: np.ndarray, h_pts: np.ndarray, path_end: float) -> float:
-    """Secant ``dh/dS'`` over the failure points in the last ``LATE_FRACTION`` of the path (NaN if < 2)."""
-    late = s_pts >= (1.0 - LATE_FRACTION) * path_end
-    if np.count_nonzero(late) < 2:
-        return math.nan
-    s, h = s_pts[late], h_pts[late]
-    return float((h[-1] - h[0]) / (s[-1] - s[0])) if s[-1] > s[0] else math.nan
 
 
 def _group_events(s_ev: np.ndarray, h_ev: np.ndarray, kind: np.ndarray) -> list[dict]:

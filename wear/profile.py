@@ -8,9 +8,11 @@ applies below every new surface). Between and beyond the given depths it is exte
 * ``0 <= zeta < zeta_0`` (if the first depth is below the surface): held at ``sigma_0``;
 * ``zeta > zeta_K``: the far-field decay of a finite group of loads, ``sigma_K (zeta_K / zeta)^2``.
 
-Integrals of ``sigma_tilde^m`` are evaluated in closed form on this extension (exact for it, no
-quadrature error), so grid-convergence studies measure only the sampling of the profile and the
-material grid of the kinetics.
+Integrals of the damage driver ``(sigma_tilde - sigma_th)_+^m`` (``sigma_th`` >= 0: the fatigue threshold,
+physics.md §6; 0 is the paper's law) are evaluated in closed form on this extension (exact for it, no
+quadrature error), except the part of the 1/zeta^2 tail above a threshold > 0, which has no elementary
+antiderivative and is integrated by Gauss-Jacobi quadrature to rounding (``TAIL_NODES`` nodes per panel);
+so grid-convergence studies measure only the sampling of the profile and the material grid of the kinetics.
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import roots_jacobi
+
+#: Gauss nodes per panel of the thresholded tail integral (error at rounding for the panels used).
+TAIL_NODES = 24
 
 
 def _check_exponent(m: float) -> float:
@@ -25,6 +31,14 @@ def _check_exponent(m: float) -> float:
     if not (np.isfinite(m) and m > 0.0):
         raise ValueError(f"m = {m!r}: must be finite and > 0")
     return m
+
+
+def check_threshold(threshold: float) -> float:
+    """The fatigue threshold ``sigma_th`` (dimensionless) as a float; ``ValueError`` unless finite, >= 0."""
+    threshold = float(threshold)
+    if not (np.isfinite(threshold) and threshold >= 0.0):
+        raise ValueError(f"threshold = {threshold!r}: must be finite and >= 0")
+    return threshold
 
 
 @dataclass(frozen=True)
@@ -72,9 +86,11 @@ class DepthProfile:
         tail = s_last * (z_last / np.maximum(zeta, z_last)) ** 2
         return np.where(zeta > z_last, tail, inner)
 
-    def power(self, zeta: np.ndarray | float, m: float) -> np.ndarray:
-        """``sigma_tilde(zeta)^m`` (dimensionless) at depths ``zeta`` (length)."""
-        return self(zeta) ** _check_exponent(m)
+    def power(self, zeta: np.ndarray | float, m: float, threshold: float = 0.0) -> np.ndarray:
+        """``(sigma_tilde(zeta) - threshold)_+^m`` (dimensionless) at depths ``zeta`` (length); ``threshold``
+        is ``sigma_th`` on the scale of ``sigma_tilde`` (0: ``sigma_tilde^m``, the paper's law)."""
+        excess = np.maximum(self(zeta) - check_threshold(threshold), 0.0)
+        return excess ** _check_exponent(m)
 
     # -- shape descriptors ----------------------------------------------------------------------
     def peak(self, window: float = np.inf) -> tuple[float, float]:
@@ -99,11 +115,15 @@ class DepthProfile:
         rises = np.nonzero(np.diff(self.sigma) > 0.0)[0]
         return float(self.depth[rises[-1] + 1]) if rises.size else 0.0
 
-    @property
-    def half_decay_depth(self) -> float:
-        """Depth (length) below the maximum at which ``sigma_tilde`` first falls to half its maximum."""
+    def half_decay_depth(self, threshold: float = 0.0) -> float:
+        """Depth (length) below the maximum at which the excess ``sigma_tilde - threshold`` first falls to
+        half its maximum (``threshold = 0``: where ``sigma_tilde`` falls to half its maximum). The
+        ``threshold`` must lie below the maximum."""
+        threshold = check_threshold(threshold)
         z_peak, s_peak = self.peak()
-        half = 0.5 * s_peak
+        if not threshold < s_peak:
+            raise ValueError(f"threshold = {threshold!r}: must be below the maximum {s_peak!r}")
+        half = threshold + 0.5 * (s_peak - threshold)
         below = np.nonzero((self.depth > z_peak) & (self.sigma <= half))[0]
         if below.size:
             k = int(below[0])
@@ -111,26 +131,55 @@ class DepthProfile:
             return float(z0 + (z1 - z0) * (s0 - half) / (s0 - s1))
         return float(self.depth[-1] * np.sqrt(self.sigma[-1] / half))
 
-    # -- integrals ------------------------------------------------------------------------------
-    def integral_of_power(self, m: float, window: float) -> float:
-        """``int_0^window sigma_tilde(zeta)^m dzeta`` (length), exact for the piecewise-linear extension.
+    def damaged_depth(self, threshold: float) -> float:
+        """Deepest depth (length) at which ``sigma_tilde > threshold``: the bottom of the damaged zone.
 
-        Infinite for ``window = inf`` and ``m <= 1/2`` (the ``zeta^-2m`` tail does not converge).
+        ``inf`` for ``threshold = 0`` (the 1/zeta^2 tail never reaches 0); 0 when the threshold is at or
+        above the maximum (nothing is damaged); beyond the last given depth from the tail,
+        ``depth[-1] sqrt(sigma[-1] / threshold)``.
         """
-        m = _check_exponent(m)
+        threshold = check_threshold(threshold)
+        if threshold == 0.0:
+            return np.inf
+        z, s = self.depth, self.sigma
+        if s[-1] > threshold:
+            return float(z[-1] * np.sqrt(s[-1] / threshold))
+        above = np.nonzero(s > threshold)[0]
+        if not above.size:
+            return 0.0
+        k = int(above[-1])  # s[k] > threshold >= s[k + 1]
+        return float(z[k] + (z[k + 1] - z[k]) * (s[k] - threshold) / (s[k] - s[k + 1]))
+
+    # -- integrals ------------------------------------------------------------------------------
+    def integral_of_power(self, m: float, window: float, threshold: float = 0.0) -> float:
+        """``int_0^window (sigma_tilde(zeta) - threshold)_+^m dzeta`` (length) on the extension: exact for
+        its piecewise-linear part (segments split where they cross the threshold), the tail part in closed
+        form for ``threshold = 0`` and by quadrature to rounding otherwise.
+
+        Infinite for ``window = inf``, ``threshold = 0`` and ``m <= 1/2`` (the ``zeta^-2m`` tail does not
+        converge); finite for every ``m`` with a threshold > 0 (the damaged zone ends at
+        :meth:`damaged_depth`).
+        """
+        m, threshold = _check_exponent(m), check_threshold(threshold)
         window = float(window)
         if not window > 0.0:
             raise ValueError(f"window = {window!r}: must be > 0 (inf allowed)")
         z, s = self.depth, self.sigma
-        total = min(z[0], window) * s[0] ** m  # constant part above the first given depth
+        total = min(z[0], window) * max(s[0] - threshold, 0.0) ** m  # constant part above the first depth
         if window > z[0]:
             zb = np.minimum(z, window)
             keep = np.concatenate(([True], zb[1:] > zb[:-1]))
             zb = zb[keep]
-            sb = self(zb)
-            total += float(np.sum(_linear_power_integral(zb[:-1], zb[1:], sb[:-1], sb[1:], m)))
+            sb = self(zb) - threshold
+            ta, tb = np.maximum(sb[:-1], 0.0), np.maximum(sb[1:], 0.0)
+            span = zb[1:] - zb[:-1]
+            crossing = (sb[:-1] > 0.0) != (sb[1:] > 0.0)
+            with np.errstate(divide="ignore", invalid="ignore"):  # length of the part above the threshold
+                part = np.where(crossing, span * np.maximum(ta, tb) / np.abs(sb[:-1] - sb[1:]), span)
+            part = np.where((ta > 0.0) | (tb > 0.0), part, 0.0)
+            total += float(np.sum(_linear_power_integral(np.zeros_like(part), part, ta, tb, m)))
         if window > z[-1]:
-            total += _tail_power_integral(z[-1], s[-1], m, window)
+            total += _tail_power_integral(z[-1], s[-1], m, window, threshold)
         return float(total)
 
 
@@ -148,11 +197,48 @@ def _linear_power_integral(za, zb, sa, sb, m: float) -> np.ndarray:
     return np.where(close, series, exact)
 
 
-def _tail_power_integral(z_last: float, s_last: float, m: float, window: float) -> float:
-    """``int_{z_last}^{window} (s_last (z_last/zeta)^2)^m dzeta`` (length)."""
+def _tail_power_integral(z_last: float, s_last: float, m: float, window: float,
+                         threshold: float = 0.0) -> float:
+    """``int_{z_last}^{window} (s_last (z_last/zeta)^2 - threshold)_+^m dzeta`` (length)."""
+    if threshold > 0.0:
+        return _tail_threshold_integral(z_last, s_last, m, window, threshold)
     c = s_last**m * z_last ** (2.0 * m)
     if m == 0.5:
         return float(c * np.log(window / z_last)) if np.isfinite(window) else np.inf
     if np.isinf(window):
         return float(c * z_last ** (1.0 - 2.0 * m) / (2.0 * m - 1.0)) if m > 0.5 else np.inf
     return float(c * (window ** (1.0 - 2.0 * m) - z_last ** (1.0 - 2.0 * m)) / (1.0 - 2.0 * m))
+
+
+def _tail_threshold_integral(z_last: float, s_last: float, m: float, window: float,
+                             threshold: float) -> float:
+    """The tail integral above a threshold > 0 (length). With ``zeta = zeta_th u``, ``zeta_th`` the depth
+    where the tail meets the threshold, it is ``threshold^m zeta_th int_{u0}^{u1} (1 - u^2)^m u^-2m du``;
+    the integrand is smooth on geometric panels ``[u, 2u]`` below 1/2 (Gauss-Legendre) and has the end
+    behaviour ``(1 - u)^m`` at ``u = 1``, integrated with that weight by Gauss-Jacobi on ``[1/2, 1]``
+    (minus ``[u1, 1]`` when the window ends inside)."""
+    if s_last <= threshold:
+        return 0.0
+    zeta_th = z_last * float(np.sqrt(s_last / threshold))
+    u0, u1 = z_last / zeta_th, min(window, zeta_th) / zeta_th
+    if u1 <= u0:
+        return 0.0
+    x, w = np.polynomial.legendre.leggauss(TAIL_NODES)
+    xj, wj = roots_jacobi(TAIL_NODES, m, 0.0)  # weight (1 - x)^m on [-1, 1]
+
+    def smooth(a: float, b: float) -> float:  # Gauss-Legendre on [a, b], b <= 2a, b <= 1/2-ish
+        u = 0.5 * (a + b) + 0.5 * (b - a) * x
+        return float(0.5 * (b - a) * np.sum(w * (1.0 - u * u) ** m * u ** (-2.0 * m)))
+
+    def to_one(a: float) -> float:  # int_a^1 with the (1 - u)^m end behaviour as the weight
+        u = 0.5 * (1.0 + a) + 0.5 * (1.0 - a) * xj
+        return float((0.5 * (1.0 - a)) ** (1.0 + m) * np.sum(wj * (1.0 + u) ** m * u ** (-2.0 * m)))
+
+    total, a = 0.0, u0
+    while a < min(u1, 0.5):
+        b = min(2.0 * a, u1, 0.5)
+        total += smooth(a, b)
+        a = b
+    if u1 > a:
+        total += to_one(a) - (to_one(u1) if u1 < 1.0 else 0.0)
+    return float(threshold**m * zeta_th * total)
