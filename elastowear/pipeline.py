@@ -14,7 +14,11 @@ Files (in the scene's units):
 * contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.write_pressure`).
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
   ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
-* wear: ``wear_curve.csv`` (``path`` S', ``wear`` h).
+* wear: ``wear_curve.csv`` (``path`` S', ``wear`` h). The summary's ``wear`` block adds ``threshold``,
+  ``damaged_depth``, ``resolution``, ``note`` (why there is no wear, if there is none) and
+  ``resolution_check`` (:func:`wear.kinetics.resolution_check`: the reported figures at double
+  ``wear.resolution``). With a threshold and an automatic ``stress.depth`` the profile is extended until
+  it covers the damaged zone (:func:`_cover_damaged_zone`).
 * stress_xz: the stresses on a uniform grid of the plane y = 0 (:func:`xz_grid`), to ``stress.depth``
   or, by default, 4 equivalent contact radii deep (written by vtk and plots).
 * vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`elastowear.vtk`).
@@ -64,6 +68,11 @@ XZ_MARGIN = 0.5
 #: Depth chunks of the stress evaluations when a progress bar is shown (one call otherwise: chunking
 #: repeats the FFT set-up).
 CHUNKS = 8
+#: Automatic profile depth with a fatigue threshold (:func:`_cover_damaged_zone`): depths added per round,
+#: margin beyond the far-field estimate of the damaged zone's bottom, and most rounds.
+COVER_POINTS = 40
+COVER_MARGIN = 1.25
+COVER_ROUNDS = 6
 #: Distributions reported under ``versions``.
 PACKAGES = ("elastowear", "numpy", "scipy", "numba", "pydantic", "pyvista", "vtk", "matplotlib", "tqdm",
             "tomli-w", "scikit-fem", "meshio", "dask", "distributed")
@@ -130,8 +139,9 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
 
     a = _contact_radius(contact)
     depth = scene.stress.depth
-    if depth is None and "wear" in scene.output.want and np.isfinite(scene.wear.window):
-        depth = max(DEFAULT_DEPTH_RADII * a, scene.wear.window)  # the profile covers the damage window
+    window = scene.wear.window_used()
+    if depth is None and "wear" in scene.output.want and np.isfinite(window):
+        depth = max(DEFAULT_DEPTH_RADII * a, window)  # the profile covers the damage window
     depths = np.asarray(default_depths(a, depth=depth, points=scene.stress.points), dtype=float)
     sig, xm = [], []
     with _bar(progress, "stress profile (depths)", total=len(depths)) as bar:
@@ -141,6 +151,9 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
             xm.append(np.asarray(prof.x_of_max, dtype=float))
             bar.update(len(chunk))
     data = {"depth": depths, "sigma_p": np.concatenate(sig), "x_of_max": np.concatenate(xm)}
+    if scene.stress.depth is None and "wear" in scene.output.want:
+        _cover_damaged_zone(data, sol, scene, E_long)
+    depths = data["depth"]
     data["sigma_tilde"] = data["sigma_p"] / E_long
     for k, v in data.items():
         check_finite(f"stress_profile.{k}", v)
@@ -154,6 +167,27 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
         "points": int(len(depths)),
     }
     return data, summary
+
+
+def _cover_damaged_zone(data: dict[str, np.ndarray], sol: Any, scene: Scene, E_long: float) -> None:
+    """Extend the automatic profile (in place) below its last depth until it covers the damaged zone of a
+    fatigue threshold: while ``sigma_p/E_long`` at the last depth is still above ``wear.threshold`` (and
+    the window reaches deeper), add ``COVER_POINTS`` depths down to ``COVER_MARGIN`` times the depth where
+    the 1/z^2 far field would meet the threshold (at most ``COVER_ROUNDS`` times; beyond, the kinetics
+    extend the profile like 1/z^2). No-op without a threshold."""
+    from bem.stress import reduced_stress_profile
+
+    th, window = scene.wear.threshold, scene.wear.window_used()
+    for _ in range(COVER_ROUNDS):
+        z_last, s_last = float(data["depth"][-1]), float(data["sigma_p"][-1]) / E_long
+        if not (th > 0.0 and s_last > th and window > z_last):
+            return
+        deepest = min(window, COVER_MARGIN * z_last * np.sqrt(s_last / th))
+        extra = np.geomspace(z_last, deepest, COVER_POINTS + 1)[1:]
+        prof = reduced_stress_profile(sol.patches, scene.material.nu, extra)
+        data["depth"] = np.concatenate((data["depth"], extra))
+        data["sigma_p"] = np.concatenate((data["sigma_p"], np.asarray(prof.sigma_max, dtype=float)))
+        data["x_of_max"] = np.concatenate((data["x_of_max"], np.asarray(prof.x_of_max, dtype=float)))
 
 
 def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float) -> tuple[np.ndarray, np.ndarray]:
@@ -197,16 +231,18 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
 
 
 def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
-    from wear.kinetics import WearParameters, run_kinetics
+    from wear.kinetics import WearParameters, resolution_check, run_kinetics
 
     w = scene.wear
-    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window,
+    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window_used(),
                             initial_damage=w.initial_damage, path=w.path,
-                            spacing_ratio=scene.asperities.spacing_ratio())
+                            spacing_ratio=scene.asperities.spacing_ratio(), resolution=w.resolution,
+                            threshold=w.threshold)
     result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
     check_finite("wear.path", result.path)
     check_finite("wear.wear", result.wear)
     summary = dict(result.to_summary())
+    summary["resolution_check"] = resolution_check(profile["depth"], profile["sigma_tilde"], params, result)
     check_finite("wear", summary)
     return result, summary
 
@@ -296,7 +332,7 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
                 files.append("stress_profile.png")
             if wear_result is not None:
                 plots.wear_curve(out / "wear_curve.png", wear_result.path, wear_result.wear,
-                                 summary["wear"].get("events", []), scene.wear.window,
+                                 summary["wear"].get("events", []), scene.wear.window_used(),
                                  title=_title(scene, "wear curve"))
                 files.append("wear_curve.png")
             timed("plots", t0)

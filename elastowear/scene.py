@@ -38,11 +38,17 @@ from pydantic_core import PydanticCustomError
 from bem.hertz import Hertz
 from bem.material import CreepTerm, Material
 from bem.regions import MAX_CELLS, REGION_HALF_WIDTH, plan_regions
+from wear.kinetics import DEFAULT_RESOLUTION
 
 #: The stage / output names ``[output] want`` accepts.
 WANT_NAMES: tuple[str, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")
 #: Minimum centre distance in units of the long-term Hertz radius for the whole load on one asperity.
 OVERLAP_FACTOR = 2.2
+#: The damage window (length) ``wear.window = "auto"`` means without a fatigue threshold.
+AUTO_WINDOW = 2.0
+#: What ``wear.window`` accepts (its error message).
+WINDOW_ALLOWED = (f'window > 0 (length; inf = unbounded) or "auto" ({AUTO_WINDOW:g} without a threshold, '
+                  "inf with one)")
 #: Total candidate cells above which a scene is rejected (naming ``mesh.cells``): the solver's own guard.
 CELL_BUDGET = MAX_CELLS
 
@@ -194,23 +200,45 @@ class StressSpec(_Section):
 
 
 class WearSpec(_Section):
-    """``[wear]``: damage law q = g (sigma_p/E_long)^m and the kinetics run (physics.md §6)."""
+    """``[wear]``: damage law q = g (sigma_p/E_long - threshold)_+^m and the kinetics run (physics.md §6).
+
+    ``window = "auto"`` (the default) resolves to ``AUTO_WINDOW`` without a threshold (the paper's law needs
+    a window) and to ``inf`` with one (the threshold bounds the damaged zone): :meth:`window_used`.
+    """
 
     g: float = Field(1.0, gt=0.0, description="g > 0 (1/time)")
     m: float = Field(0.3, gt=0.0, le=20.0, description="0 < m <= 20")
     cycle_time: float = Field(1.0, gt=0.0, description="cycle_time > 0 (time)")
-    window: float = Field(2.0, gt=0.0, allow_inf_nan=True,
-                          description="window > 0 (length; inf = unbounded)")
+    window: Annotated[float, Field(allow_inf_nan=True)] | Literal["auto"] = Field("auto",
+                                                                                 description=WINDOW_ALLOWED)
+    threshold: float = Field(0.0, ge=0.0, description="threshold >= 0 (sigma~_th: fatigue threshold over "
+                                                      "E_long, the scale of sigma~_p; 0 = the paper's law)")
     initial_damage: float = Field(0.0, ge=0.0, lt=1.0, description="0 <= initial_damage < 1")
     path: float = Field(10.0, gt=0.0, description="path > 0 (S' = g N dt L')")
+    resolution: int = Field(DEFAULT_RESOLUTION, ge=2, le=2000,
+                            description="an integer in [2, 2000] (material-grid cells per half-decay depth)")
+
+    def window_used(self) -> float:
+        """The damage window W (length) the kinetics use: ``window``, or for ``"auto"`` ``AUTO_WINDOW``
+        without a threshold and ``inf`` with one."""
+        if self.window == "auto":
+            return math.inf if self.threshold > 0.0 else AUTO_WINDOW
+        return float(self.window)
 
     @field_validator("window", mode="before")
     @classmethod
-    def _inf_string(cls, v: Any) -> Any:
-        """Accept the string "inf" (how an unbounded window is stored in JSON)."""
-        if isinstance(v, str) and v.strip().lower() in ("inf", "+inf", "infinity"):
-            return math.inf
-        return v
+    def _window_value(cls, v: Any) -> Any:
+        """"auto", a number > 0, inf, or the string "inf" (how an unbounded window is stored in JSON); one
+        error naming the key otherwise."""
+        if isinstance(v, str):
+            text = v.strip().lower()
+            if text in ("inf", "+inf", "infinity"):
+                return math.inf
+            if text == "auto":
+                return "auto"
+        elif isinstance(v, int | float) and not isinstance(v, bool) and v > 0.0:
+            return float(v)
+        raise _scene_error("wear.window", repr(v), WINDOW_ALLOWED)
 
 
 class OutputSpec(_Section):
@@ -282,7 +310,8 @@ class Scene(_Section):
         ``json_safe`` writes an unbounded ``wear.window`` as the string "inf" (strict JSON has no inf).
         """
         d = self.model_dump(by_alias=True, exclude_none=True)
-        if json_safe and math.isinf(d["wear"]["window"]):
+        window = d["wear"]["window"]
+        if json_safe and isinstance(window, float) and math.isinf(window):
             d["wear"]["window"] = "inf"
         return d
 

@@ -41,7 +41,8 @@ def test_defaults_filled_in():
     assert s.mesh.cells == 48
     assert (s.stress.depth, s.stress.points) == (None, None)
     w = s.wear
-    assert (w.g, w.m, w.cycle_time, w.window, w.initial_damage, w.path) == (1.0, 0.3, 1.0, 2.0, 0.0, 10.0)
+    assert (w.g, w.m, w.cycle_time, w.window, w.initial_damage, w.path) == (1.0, 0.3, 1.0, "auto", 0.0, 10.0)
+    assert (w.threshold, w.resolution, w.window_used()) == (0.0, 40, 2.0)
     assert s.output.want == ["contact", "stress_profile", "stress_xz", "wear", "vtk", "plots"]
     np.testing.assert_allclose(s.asperities.centres(), [[-1, 0], [0, 0], [1, 0]])
 

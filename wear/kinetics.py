@@ -389,7 +389,9 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
     ``resolution`` and ``doubled`` (the two resolutions), ``differences``: for each of
     :data:`CHECKED_FIGURES` (``final_wear`` = h at the path end) the relative difference
     ``|x_2 - x_1| / |x_2|`` (0 when both are 0, ``None`` when either is undefined), ``delaminations``
-    (count at each resolution), ``events_agree`` (the same sequence of event kinds) and ``note`` (a
+    (count at each resolution), ``events_agree`` (the same event pattern: the sequence of event kinds with
+    a train of consecutive delaminations counted as one, so that a periodic train whose period moves by a
+    cell still agrees; the counts are reported separately) and ``note`` (a
     sentence when the event pattern changes or the doubled run cannot be made, else ``None``). The
     incubation path and first layer are exact at every resolution, so their differences are rounding;
     the late rate moves at the order of the midpoint rule (module docstring), event paths at ``O(dz)``.
@@ -414,7 +416,7 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
 
     kinds = [[e["kind"] for e in r.events] for r in (coarse, fine)]
     n_del = [k.count("delamination") for k in kinds]
-    agree = kinds[0] == kinds[1]
+    agree = _pattern(kinds[0]) == _pattern(kinds[1])
     out.update(
         differences={n: rel(figure(coarse, n), figure(fine, n)) for n in CHECKED_FIGURES},
         delaminations=n_del,
@@ -425,6 +427,11 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
             "the event sequence is not resolved, raise wear.resolution"),
     )
     return out
+
+
+def _pattern(kinds: list[str]) -> list[str]:
+    """Event kinds with runs of consecutive delaminations collapsed to one."""
+    return [k for i, k in enumerate(kinds) if i == 0 or k != "delamination" or kinds[i - 1] != k]
 
 
 def _failure_points(s_ev: np.ndarray, h_ev: np.ndarray, kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
