@@ -33,6 +33,7 @@ BUILDERS: dict[str, Builder] = {
     "long_range": multi.long_range,
     "multi_stress": multi.stress,
     "wear_kinetics": wearcheck.kinetics,
+    "wear_laws": wearcheck.laws,
     "paper_fig2": figures.fig2,
     "paper_fig3_4": figures.fig3_4,
     "paper_fig5_6": figures.fig5_6,
