@@ -15,6 +15,7 @@ than 2x), without pass/fail.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +38,11 @@ FIG6 = {
     10.0: ("fig6_v10_c1", "fig6_v10_c5", "fig6_v10_c20", "fig6_v10_c50"),
 }
 VARIANTS = {"literal": "", "Deborah-scaled": "_de"}
+#: The wear figures add the threshold presets (``..._th``: sigma~_th = 0.5 x the elastic max sigma~_p,
+#: W = inf).
+WEAR_VARIANTS = {**VARIANTS, "literal, threshold": "_th", "Deborah-scaled, threshold": "_de_th"}
+#: "Stabilises": the wear rates over the last two quarters of the path differ by less than this fraction.
+STABLE = 0.05
 #: "A few per cent": the literal velocity effect on max sigma~_p must stay below this.
 FEW_PERCENT = 0.05
 #: "Much more": the change c = 1 -> 5 must exceed this multiple of the change 5 -> 50.
@@ -69,41 +75,55 @@ class Case:
 
 
 def _name(base: str, variant: str) -> str:
-    # c = 1 is elastic: its literal and scaled presets are the same case
-    return base if (variant and base.endswith("_c1")) else base + variant
+    # c = 1 is elastic: its literal and scaled presets are the same case (with or without the threshold)
+    if base.endswith("_c1"):
+        return base + ("_th" if variant.endswith("_th") else "")
+    return base + variant
+
+
+def _wear(sc, z: np.ndarray, sig: np.ndarray) -> WearResult:
+    """The wear kinetics of scene ``sc`` on the profile ``sig(z)`` (its [wear] keys, resolved window)."""
+    p = sc.wear
+    return run_kinetics(
+        z,
+        sig,
+        WearParameters(
+            g=p.g,
+            m=p.m,
+            cycle_time=p.cycle_time,
+            window=p.window_used(),
+            initial_damage=p.initial_damage,
+            path=p.path,
+            spacing_ratio=sc.asperities.spacing_ratio(),
+            resolution=p.resolution,
+            threshold=p.threshold,
+        ),
+    )
 
 
 @functools.cache
 def solve_case(name: str, cells: int, points: int, with_wear: bool, quick_depth: bool) -> Case:
     """Solve preset ``name`` at ``cells`` with ``points`` profile depths down to the damage window (to 5a
     with ``quick_depth``; beyond the last depth the kinetics extend the profile like 1/z^2), and its wear
-    kinetics if ``with_wear``."""
+    kinetics if ``with_wear``. A threshold preset (``..._th``) shares the contact and profile of the preset
+    without the suffix (the same mechanical problem; that profile reaches at least 5a, below the damaged
+    zone) and runs its own [wear]."""
     sc = presets.load(name)
+    if name.endswith("_th"):
+        base = solve_case(name[: -len("_th")], cells, points, False, quick_depth)
+        wear = _wear(sc, base.depth, base.sigma) if with_wear else None
+        return dataclasses.replace(base, name=name, wear=wear)
     mat = sc.material.build()
     sol = solve_contact(
         mat, sc.asperities.radius, sc.asperities.centres(), sc.sliding.load, sc.sliding.velocity, cells=cells
     )
     a = sol.plan.hertz_long.a
-    deepest = 5 * a if quick_depth or not np.isfinite(sc.wear.window) else max(sc.wear.window, 5 * a)
+    window = sc.wear.window_used()
+    deepest = 5 * a if quick_depth or not np.isfinite(window) else max(window, 5 * a)
     z = cases.graded_depths(a, deepest, points)
     sig, xm = cases.reduced_profile(sol, mat.nu, z)
     sig = sig / mat.E_long
-    w = None
-    if with_wear:
-        p = sc.wear
-        w = run_kinetics(
-            z,
-            sig,
-            WearParameters(
-                g=p.g,
-                m=p.m,
-                cycle_time=p.cycle_time,
-                window=p.window,
-                initial_damage=p.initial_damage,
-                path=p.path,
-                spacing_ratio=sc.asperities.spacing_ratio(),
-            ),
-        )
+    w = _wear(sc, z, sig) if with_wear else None
     return Case(
         name,
         mat.c_eff,
@@ -289,11 +309,13 @@ def fig3_4(mode: cases.Mode, out: Path) -> list[Figure]:
 
 
 def fig5_6(mode: cases.Mode, out: Path) -> list[Figure]:
-    """Figs. 5-6: wear curves by velocity and by c, with the incubation and steady-rate trends."""
-    fig, ax = subplots(3, 2, 4.2, 3.4)
+    """Figs. 5-6: wear curves by velocity and by c, with the incubation and steady-rate trends, for the
+    paper's law with the presets' window (literal and Deborah-scaled) and for the threshold law (``_th``)."""
+    fig, ax = subplots(3, len(WEAR_VARIANTS), 4.2, 3.4)
     table, trends, checks = [], [], []
-    for k, (label, v) in enumerate(VARIANTS.items()):
+    for k, (label, v) in enumerate(WEAR_VARIANTS.items()):
         f5 = _cases(mode, FIG5, v, with_wear=True)
+        stable = [_stabilises(cs.wear) for cs in f5]
         for cs in f5:
             ax[k, 0].plot(cs.wear.path, cs.wear.wear, label=f"V' = {cs.velocity:g}")
         ax[k, 0].set(title=f"Fig. 5 {label} (c = 5)", xlabel="S'", ylabel="wear h / r")
@@ -320,6 +342,7 @@ def fig5_6(mode: cases.Mode, out: Path) -> list[Figure]:
             ax[k, j].set(title=f"Fig. 6 {label} (V' = {vel:g})", xlabel="S'", ylabel="wear h / r")
             inc = [cs.wear.incubation_path for cs in f6]
             rate = [cs.wear.steady_rate_estimate for cs in f6]
+            stable += [_stabilises(cs.wear) for cs in f6]
             longest = inc[0] == max(inc) and rate[0] == min(rate)
             trends += [
                 (
@@ -348,9 +371,19 @@ def fig5_6(mode: cases.Mode, out: Path) -> list[Figure]:
                     "first layer": cs.wear.first_layer_thickness,
                     "late rate": cs.wear.steady_rate,
                     "window rate": cs.wear.steady_rate_estimate,
+                    "last two quarter rates": [round(x, 4) for x in _quarters(cs.wear)[-2:]],
                 }
                 for cs in f6
             ]
+        trends.append(
+            (
+                label,
+                f"after incubation the rate stabilises (last two quarter rates within {100 * STABLE:g} %)",
+                all(ok for ok, _ in stable),
+                f"{sum(ok for ok, _ in stable)} of {len(stable)} cases; worst change "
+                f"{max(d for _, d in stable):.3g}",
+            )
+        )
         if label == "literal":
             checks.append(
                 Check(
@@ -366,14 +399,31 @@ def fig5_6(mode: cases.Mode, out: Path) -> list[Figure]:
             a.legend(fontsize=7)
     png = save(fig, out, "paper_fig5_6.png")
     text = _trend_text(trends) + (
-        "\n\nWear with the presets' m = 0.3 and damage window W = 2: for m < 1/2 the "
-        "steady rate depends on W (see the wear-kinetics figure)."
+        "\n\nWear with the presets' m = 0.3: the paper's law with the damage window W = 2 (literal and "
+        "Deborah-scaled rows; for m < 1/2 its steady rate depends on W and its curves stall at h = W, see "
+        "'Wear laws') and the threshold law of the `_th` presets (sigma~_th = 0.5 x the elastic case's max "
+        "sigma~_p = 0.0447, W = inf). 'Window rate' is the integral estimate of the steady rate, 'late rate' "
+        "the measured secant over the last quarter; a trend that does not hold is a finding of the model, "
+        "not tuned away."
     )
     return [
         Figure(
             "paper_fig5_6", "Figs. 5-6: wear curves by velocity and by c", SECTION, png, checks, text, table
         )
     ]
+
+
+def _quarters(w: WearResult) -> list[float]:
+    """Mean wear rate over each quarter of the path (phase-matched secants, NaN without two failures)."""
+    q = np.linspace(0.0, float(w.path[-1]), 5)
+    return [w.rate_between(a, b) for a, b in zip(q[:-1], q[1:], strict=True)]
+
+
+def _stabilises(w: WearResult) -> tuple[bool, float]:
+    """(whether the last two quarter rates differ by less than ``STABLE``, their relative change)."""
+    q3, q4 = _quarters(w)[-2:]
+    change = abs(q4 - q3) / q4 if np.isfinite(q3) and np.isfinite(q4) and q4 > 0 else np.inf
+    return bool(change < STABLE), float(change)
 
 
 def _trend_text(trends: list[tuple[str, str, bool, str]]) -> str:
