@@ -67,6 +67,7 @@ from numbers import Integral
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
+from scipy.signal import fftconvolve
 
 from wear.damage import check_parameter, damage_per_path, window_rate
 from wear.profile import DepthProfile, check_threshold
@@ -77,6 +78,8 @@ DEFAULT_RESOLUTION = 40
 LATE_FRACTION = 0.25
 #: Largest material grid (nodes) the kinetics will allocate before giving up.
 MAX_NODES = 1 << 22
+#: Front cells per block of the history folded into the far-field damage by FFT convolution (long windows).
+HISTORY_BLOCK = 2048
 #: Nodes within this damage of 1 when a failure occurs fail with it (simultaneous failure).
 FAILURE_TOLERANCE = 1e-12
 
@@ -225,6 +228,11 @@ class _Run:
         self.q = np.zeros(nodes)
         self.t_front = np.zeros(nodes)
         self._tables(nodes)
+        # history folded by blocks (windows longer than two blocks): far[n] = sum over the front cells
+        # jj < folded of t_front[jj] rate_front[n - jj], kept for the nodes not yet created
+        self.blocked = self.k_window > 2 * HISTORY_BLOCK
+        self.far = np.zeros(nodes) if self.blocked else np.empty(0)
+        self.folded = 0
         self.n_created, self.j, self.front = 0, 0, False
         self.s, self.t_inc = 0.0, 0.0
         self.ev_path: list[float] = []
@@ -254,13 +262,36 @@ class _Run:
         self.q = np.concatenate((self.q, np.zeros(new - old)))
         self.t_front = np.concatenate((self.t_front, np.zeros(new - old)))
         self._tables(new)
+        if self.blocked:
+            self.far = np.concatenate((self.far, self._history(0, self.folded, old, new)))
+
+    def _history(self, a: int, b: int, lo: int, hi: int) -> np.ndarray:
+        """``sum_{a <= jj < b} t_front[jj] rate_front[n - jj]`` for nodes ``lo <= n < hi`` (``lo >= b``), by
+        FFT convolution (rounding ~1e-16 of the largest term)."""
+        if b <= a:
+            return np.zeros(hi - lo)
+        kernel = self.rate_front[lo - b + 1 : hi - a]  # rate_front[k], k = lo - (b - 1) .. hi - 1 - a
+        full = fftconvolve(self.t_front[a:b], kernel)
+        return full[b - a - 1 : b - a - 1 + hi - lo]
+
+    def _fold(self) -> None:
+        """Fold every completed block of front cells into ``far`` for the nodes not yet created."""
+        while self.j >= self.folded + HISTORY_BLOCK:
+            a, b = self.folded, self.folded + HISTORY_BLOCK
+            self.far[self.n_created :] += self._history(a, b, self.n_created, self.far.size)
+            self.folded = b
 
     def _create(self, upto: int) -> None:
         """Create nodes ``n_created .. upto`` (all below the surface) with their exact damage from the
-        history so far: ``Q0 + t_inc rate_inc[n] + sum_jj t_front[jj] rate_front[n - jj]``."""
+        history so far: ``Q0 + t_inc rate_inc[n] + sum_jj t_front[jj] rate_front[n - jj]`` (the completed
+        blocks of a long window from ``far``, the rest summed directly)."""
         n0, count = self.n_created, upto + 1 - self.n_created
         q = self.params.initial_damage + self.t_inc * self.rate_inc[n0 : upto + 1]
         first, stop = max(0, n0 - self.k_window), self.j + 1  # rate_front[k > k_window] = 0
+        if self.blocked:
+            self._fold()
+            q += self.far[n0 : upto + 1]
+            first = max(first, self.folded)
         if self.front and stop > first:
             last = self.rate_front.size - 1
             # row r of the window view holds rate_front[upto - r - jj] for jj = first .. stop - 1
