@@ -65,6 +65,7 @@ import math
 from dataclasses import dataclass, field
 from numbers import Integral
 
+import numba as nb
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy.signal import fftconvolve
@@ -78,6 +79,10 @@ DEFAULT_RESOLUTION = 40
 LATE_FRACTION = 0.25
 #: Largest material grid (nodes) the kinetics will allocate before giving up.
 MAX_NODES = 1 << 22
+#: Nodes created ahead of the examined zone at a time (at least the zone's length).
+CREATE_AHEAD = 256
+#: Failures per call of the compiled front loop (buffer length).
+EVENT_CHUNK = 4096
 #: Front cells per block of the history folded into the far-field damage by FFT convolution (long windows).
 HISTORY_BLOCK = 2048
 #: Nodes within this damage of 1 when a failure occurs fail with it (simultaneous failure).
@@ -304,24 +309,28 @@ class _Run:
     def advance(self, budget: int | None) -> None:
         """Run until the path end or until ``budget`` more failures (``None``: no limit) have happened.
 
-        Nodes are created a zone-length ahead of need and updated with the examined ones, which costs
-        little and calls :meth:`_create` once per ``k_active`` surface steps.
+        Nodes are created ``CREATE_AHEAD`` (at least a zone length) ahead of need and updated with the
+        examined ones. Once a front exists and no budget is set, the failures between two node creations
+        run in the compiled :func:`_front_events` (the same arithmetic as the step below).
         """
         path_end, tol, k_act = float(self.params.path), FAILURE_TOLERANCE, self.k_active
-        inv_front, rate_front = self.inv_front, self.rate_front
+        ahead = max(k_act, CREATE_AHEAD)
         done = 0
         while budget is None or done < budget:
             j = self.j
             lo, hi = (j + 1, j + k_act) if self.front else (0, k_act - 1)
             if hi >= self.n_created:
-                while hi + k_act >= self.q.size:
+                while hi + ahead >= self.q.size:
                     self._grow()
-                    inv_front, rate_front = self.inv_front, self.rate_front
-                self._create(hi + k_act)
+                self._create(hi + ahead)
+            if self.front and budget is None:
+                if self._compiled(path_end, tol):
+                    return
+                continue
             q = self.q[lo : self.n_created]
             if self.front:
-                rates = rate_front[1 : self.n_created - j]
-                times = (1.0 - q[:k_act]) * inv_front
+                rates = self.rate_front[1 : self.n_created - j]
+                times = (1.0 - q[:k_act]) * self.inv_front
             else:
                 rates = self.rate_inc[lo : self.n_created]
                 with np.errstate(divide="ignore"):
@@ -347,11 +356,62 @@ class _Run:
             self.j, self.front = istar, True
             done += 1
 
+    def _compiled(self, path_end: float, tol: float) -> bool:
+        """Front failures by :func:`_front_events` until new nodes are needed; True at the path end."""
+        ev_s, ev_n, ev_k = (np.empty(EVENT_CHUNK), np.empty(EVENT_CHUNK, np.int64),
+                            np.empty(EVENT_CHUNK, np.int8))
+        j, s, n, finished = _front_events(self.q, self.rate_front, self.inv_front, self.t_front, self.j,
+                                          self.n_created, self.k_active, self.s, path_end, tol, ev_s, ev_n,
+                                          ev_k)
+        self.j, self.s = int(j), float(s)
+        self.ev_path.extend(ev_s[:n].tolist())
+        self.ev_node.extend(ev_n[:n].tolist())
+        self.ev_kind.extend(ev_k[:n].tolist())
+        return bool(finished)
+
     def examined_nodes(self) -> tuple[np.ndarray, np.ndarray]:
         """Material depths and damage of the nodes below the surface in the examined zone."""
         lo = self.j + 1 if self.front else self.j
         idx = np.arange(lo, min(lo + self.k_active, self.n_created))
         return idx * self.dz, self.q[idx].copy()
+
+
+@nb.njit(cache=True)
+def _front_events(q, rate_front, inv_front, t_front, j, n_created, k_act, s, path_end, tol, ev_s, ev_n, ev_k):
+    """Failures with a front, the arithmetic of :meth:`_Run.advance` (argmin taking the first NaN or the
+    first minimum, like numpy), until the examined zone reaches past the created nodes, the event buffers
+    are full, or the next failure lies beyond ``path_end``. Returns ``(j, s, events, finished)``."""
+    n = 0
+    while n < ev_s.size:
+        lo = j + 1
+        if j + k_act >= n_created:
+            return j, s, n, False
+        k, best = 0, (1.0 - q[lo]) * inv_front[0]
+        if best == best:
+            for i in range(1, k_act):
+                tt = (1.0 - q[lo + i]) * inv_front[i]
+                if tt != tt:
+                    k, best = i, tt
+                    break
+                if tt < best:
+                    k, best = i, tt
+        if not (best < np.inf) or s + best > path_end:
+            return j, s, n, True
+        for i in range(lo, n_created):
+            q[i] += best * rate_front[i - j]
+        q[lo + k] = 1.0
+        t_front[j] += best
+        s += best
+        istar = lo + k
+        for i in range(k_act - 1, k, -1):  # simultaneous deeper failures: the deepest of them
+            if q[lo + i] >= 1.0 - tol:
+                istar = lo + i
+                break
+        ev_s[n], ev_n[n] = s, istar
+        ev_k[n] = _DELAMINATION if istar >= j + 2 else _SURFACE
+        j = istar
+        n += 1
+    return j, s, n, False
 
 
 def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParameters) -> WearResult:
