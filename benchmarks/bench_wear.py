@@ -48,7 +48,8 @@ def main() -> int:
     slow = []
     for law, (window, threshold) in laws.items():
         for resolution in (20, default_resolution, 80):
-            params = WearParameters(m=0.3, window=window, threshold=threshold, path=100.0, resolution=resolution)
+            params = WearParameters(m=0.3, window=window, threshold=threshold, path=100.0,
+                                    resolution=resolution)
             times = []
             for _ in range(1 if law == "paper" else 5):
                 t0 = time.perf_counter()
@@ -61,8 +62,8 @@ def main() -> int:
                 check = time.perf_counter() - t0
             cells = int(round(r.wear[-1] / r.grid_spacing))
             dev = r.steady_rate / r.steady_rate_estimate - 1.0
-            print(f"{law:>9} {window:5.1f} {resolution:4d} {r.grid_spacing:9.3g} {cells:7d} {len(r.events):6d} "
-                  f"{times[0]:8.3f} {min(times):8.3f} {dev:11.2e} {check:8.3f}")
+            print(f"{law:>9} {window:5.1f} {resolution:4d} {r.grid_spacing:9.3g} {cells:7d} "
+                  f"{len(r.events):6d} {times[0]:8.3f} {min(times):8.3f} {dev:11.2e} {check:8.3f}")
             if resolution == default_resolution and min(times) > LIMIT_S:
                 slow.append(law)
     print("PASS" if not slow else f"FAIL: slower than {LIMIT_S} s: {', '.join(slow)}")

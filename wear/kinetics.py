@@ -40,8 +40,11 @@ are created on demand, so the material below the active zone costs nothing.
 * Which nodes can fail next: beyond the depth ``zeta_mono`` where the profile stops rising (and beyond
   ``W``) both the damage and the rate are non-increasing with depth, so a deeper node never fails first.
   Only ``zeta <= min(zeta_mono, W + dz)`` plus one node are examined; a node entering that zone gets its
-  damage from the exact history sum ``Q0 + sum_k dS'_k rate(z - h_k)`` (so ``W = inf`` is exact too, at a
-  cost that grows with the square of the number of nodes crossed).
+  damage from the exact history sum ``Q0 + sum_k dS'_k rate(z - h_k)`` (so ``W = inf`` is exact too). For
+  windows longer than two ``HISTORY_BLOCK``s the completed blocks of front cells are folded into a
+  far-field damage by FFT convolution (rounding-level differences, cost ``O(N log N)`` per block instead
+  of a sum over the whole history for every new node). The failures between node creations run in a
+  compiled loop (:func:`_front_events`) with the same arithmetic.
 
 Outputs (:class:`WearResult`): the wear curve ``h(S')`` through the failure points (a delamination appears
 as two points at the same path; between surface-wear steps ``h`` is linear; the curve ends at
