@@ -12,7 +12,7 @@ from scipy.integrate import quad
 from test_wear_damage import hertz_axis_profile
 from test_wear_kinetics import DEPTH
 
-from elastowear import presets
+from elastowear import catalog as presets
 from elastowear.pipeline import run_scene
 from wear.damage import damage_per_path, damage_rate, window_rate, window_sensitivity
 from wear.kinetics import WearParameters, resolution_check, run_kinetics
