@@ -400,8 +400,9 @@ def fig5_6(mode: cases.Mode, out: Path) -> list[Figure]:
     png = save(fig, out, "paper_fig5_6.png")
     text = _trend_text(trends) + (
         "\n\nWear with the presets' m = 0.3: the paper's law with the damage window W = 2 (literal and "
-        "Deborah-scaled rows; for m < 1/2 its steady rate depends on W and its curves stall at h = W, see "
-        "'Wear laws') and the threshold law of the `_th` presets (sigma~_th = 0.5 x the elastic case's max "
+        "Deborah-scaled rows; for m < 1/2 its steady rate depends on W and its curves stall at h = W and 2W, "
+        "the flat steps at h = 2 and 4 above: artefacts of the hard window, see 'Wear laws') and the "
+        "threshold law of the `_th` presets (sigma~_th = 0.5 x the elastic case's max "
         "sigma~_p = 0.0447, W = inf). 'Window rate' is the integral estimate of the steady rate, 'late rate' "
         "the measured secant over the last quarter; a trend that does not hold is a finding of the model, "
         "not tuned away."
