@@ -207,3 +207,17 @@ def test_pipeline_covers_the_damaged_zone_and_reports_no_wear(tmp_path):
     s2 = run_scene(presets.load("single", base + [f"wear.threshold={2 * top}"]), tmp_path / "none",
                    progress=False)
     assert s2["wear"]["events"] == [] and "no wear" in s2["wear"]["note"]
+
+
+def test_resolution_check_flags_a_grid_scale_train_of_delaminations():
+    """Threshold 0.5 max, m = 0.3: at 10 cells per half-decay depth the later layers are 2 cells thick and
+    their number nearly doubles at 20 (85 -> 152): flagged; at 80 -> 160 the train is resolved (197, 198)."""
+    p = WearParameters(m=0.3, window=math.inf, threshold=0.5 * S_MAX, path=40.0, resolution=10)
+    coarse = resolution_check(DEPTH, SIGMA, p)
+    assert coarse["events_agree"] is True and "train of delaminations is not resolved" in coarse["note"]
+    assert coarse["delaminations"][1] > 1.5 * coarse["delaminations"][0]
+    fine = resolution_check(DEPTH, SIGMA, WearParameters(m=0.3, window=math.inf, threshold=0.5 * S_MAX,
+                                                         path=40.0, resolution=80))
+    assert fine["note"] is None and abs(fine["delaminations"][1] - fine["delaminations"][0]) <= 2
+    t1, t2 = fine["later_layer_thickness"]
+    assert t2 == pytest.approx(t1, rel=0.02)

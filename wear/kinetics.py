@@ -471,6 +471,9 @@ def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParamet
     return result
 
 
+#: Relative change of the number of delaminations under doubling above which :func:`resolution_check` calls a
+#: train unresolved (far above the O(dz) change of a resolved train at the default resolution).
+TRAIN_CHANGE = 0.25
 #: Figures of :class:`WearResult` compared by :func:`resolution_check`.
 CHECKED_FIGURES = ("incubation_path", "first_layer_thickness", "steady_rate", "final_wear")
 
@@ -483,10 +486,12 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
     ``resolution`` and ``doubled`` (the two resolutions), ``differences``: for each of
     :data:`CHECKED_FIGURES` (``final_wear`` = h at the path end) the relative difference
     ``|x_2 - x_1| / |x_2|`` (0 when both are 0, ``None`` when either is undefined), ``delaminations``
-    (count at each resolution), ``events_agree`` (the same event pattern: the sequence of event kinds with
-    a train of consecutive delaminations counted as one, so that a periodic train whose period moves by a
-    cell still agrees; the counts are reported separately) and ``note`` (a
-    sentence when the event pattern changes or the doubled run cannot be made, else ``None``). The
+    (count at each resolution), ``later_layer_thickness`` (mean thickness of the delaminations after the
+    first, length, at each resolution; ``None`` without any), ``events_agree`` (the same event pattern: the
+    sequence of event kinds with a train of consecutive delaminations counted as one, so that a periodic
+    train whose period moves by a cell still agrees) and ``note`` (a sentence when the event pattern
+    changes, when the number of delaminations changes by more than ``TRAIN_CHANGE`` (a grid-scale train),
+    or when the doubled run cannot be made; else ``None``). The
     incubation path and first layer are exact at every resolution, so their differences are rounding;
     the late rate moves at the order of the midpoint rule (module docstring), event paths at ``O(dz)``.
     """
@@ -496,7 +501,7 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
     try:
         fine = run_kinetics(depth, sigma_tilde, fine_params)
     except RuntimeError as exc:
-        out.update(differences=None, delaminations=None, events_agree=None,
+        out.update(differences=None, delaminations=None, later_layer_thickness=None, events_agree=None,
                    note=f"doubled-resolution check not run: {exc}")
         return out
 
@@ -511,16 +516,33 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
     kinds = [[e["kind"] for e in r.events] for r in (coarse, fine)]
     n_del = [k.count("delamination") for k in kinds]
     agree = _pattern(kinds[0]) == _pattern(kinds[1])
+    layers = [_later_layer(r) for r in (coarse, fine)]
+    train_agrees = abs(n_del[1] - n_del[0]) <= TRAIN_CHANGE * max(n_del)
+    note = None
+    if not agree:
+        note = (f"the event pattern changes under doubling ({n_del[0]} delaminations, {len(kinds[0])} events "
+                f"at resolution {params.resolution}; {n_del[1]}, {len(kinds[1])} at "
+                f"{fine_params.resolution}): the event sequence is not resolved, raise wear.resolution")
+    elif not train_agrees:
+        cells = layers[0] / coarse.grid_spacing
+        note = (f"the train of delaminations is not resolved: {n_del[0]} at resolution {params.resolution} "
+                f"(mean later layer {layers[0]:.3g} = {cells:.1f} cells), {n_del[1]} at "
+                f"{fine_params.resolution}; raise wear.resolution for the layers (the rate differences above "
+                "say whether the wear rate is resolved)")
     out.update(
         differences={n: rel(figure(coarse, n), figure(fine, n)) for n in CHECKED_FIGURES},
         delaminations=n_del,
+        later_layer_thickness=[x if math.isfinite(x) else None for x in layers],
         events_agree=agree,
-        note=None if agree else (
-            f"the event pattern changes under doubling ({n_del[0]} delaminations, {len(kinds[0])} events at "
-            f"resolution {params.resolution}; {n_del[1]}, {len(kinds[1])} at {fine_params.resolution}): "
-            "the event sequence is not resolved, raise wear.resolution"),
+        note=note,
     )
     return out
+
+
+def _later_layer(r: WearResult) -> float:
+    """Mean thickness (length) of the delaminated layers after the first (NaN if there are none)."""
+    later = [e["thickness"] for e in r.events[1:] if e["kind"] == "delamination"]
+    return float(np.mean(later)) if later else math.nan
 
 
 def _pattern(kinds: list[str]) -> list[str]:
