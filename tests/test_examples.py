@@ -31,3 +31,25 @@ def test_fig5_from_python(tmp_path, capsys):
     assert np.all(np.diff(table["incubation_path"]) < 0)
     with pytest.raises(Exception, match="not empty"):
         ex.main(["--out", str(out), "--quick"])
+
+
+def test_mu_v_t_quick(tmp_path):
+    ex = load("mu_v_t")
+    out = tmp_path / "mu"
+    assert ex.main(["--quick", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["mu_v_t.csv", "mu_v_t.png"]
+    table = np.genfromtxt(out / "mu_v_t.csv", delimiter=",", names=True)
+    assert len(table) == 3 * 6  # three temperatures x five decades at one speed per decade
+    assert np.all(np.isfinite(table["mu"])) and np.all(table["mu"] > 0)
+    w = ex.WLF
+    peaks = {}
+    for T in ex.TEMPERATURES:
+        sel = table[table["T"] == T]
+        log_a = -w["C1"] * (T - w["T_ref"]) / (w["C2"] + T - w["T_ref"])
+        assert np.allclose(np.log10(sel["a_T"]), log_a, rtol=0, atol=1e-12)
+        assert np.allclose(sel["a_T_V"], sel["a_T"] * sel["V"], rtol=1e-15)
+        peaks[T] = sel["V"][np.argmax(sel["mu"])]
+    # hotter rubber relaxes faster: the friction maximum moves to higher speeds
+    assert peaks[0.0] < peaks[20.0] < peaks[40.0]
+    with pytest.raises(Exception, match="not empty"):
+        ex.main(["--quick", "--out", str(out)])
