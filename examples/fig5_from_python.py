@@ -3,6 +3,11 @@
 
     python examples/fig5_from_python.py --out runs/fig5            # the presets' mesh (48 cells)
     python examples/fig5_from_python.py --out runs/fig5 --quick    # 16 cells, a few seconds
+    python examples/fig5_from_python.py --out runs/fig5_th --law threshold
+
+``--law window`` (default) is the paper's damage law with the presets' damage window W = 2 (its steps at
+h = W, 2W are artefacts of W, physics.md §6); ``--law threshold`` the same family with a fatigue
+threshold (presets ``fig5_*_de_th``: σ̃_th = 0.0447, half the elastic case's maximum; no window).
 
 Writes ``fig5.png`` and ``fig5.csv`` (one row per velocity: incubation S'*, first-layer thickness, late
 rate) into ``--out`` (all-or-nothing; an existing non-empty directory is refused unless ``--force``) and
@@ -21,6 +26,7 @@ import elastowear as ew
 from elastowear.output import RunDirectory, write_csv
 
 PRESETS = {0.5: "fig5_v0.5_de", 1.25: "fig5_v1.25_de", 3.0: "fig5_v3_de"}
+SUFFIX = {"window": "", "threshold": "_th"}
 QUICK = {"mesh.cells": 16, "stress.points": 100}
 
 
@@ -32,6 +38,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="runs/fig5", help="output directory [runs/fig5]")
     ap.add_argument("--quick", action="store_true", help="coarse mesh (16 cells across a contact)")
+    ap.add_argument("--law", choices=sorted(SUFFIX), default="window",
+                    help="damage law: the paper's with the window W = 2, or with a fatigue threshold")
     ap.add_argument("--force", action="store_true", help="replace an existing output directory")
     args = ap.parse_args(argv)
 
@@ -41,7 +49,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows: dict[str, list[float]] = {"velocity": [], "incubation_path": [], "first_layer_thickness": [],
                                         "steady_rate": []}
         for v, name in PRESETS.items():
-            res = ew.run(name, want=["contact", "stress_profile", "wear"], set=QUICK if args.quick else None)
+            res = ew.run(name + SUFFIX[args.law], want=["contact", "stress_profile", "wear"],
+                         set=QUICK if args.quick else None)
             w, prof, curve = res.summary["wear"], res.profile, res.wear_curve
             ax_w.plot(curve["path"], curve["wear"], label=f"V' = {v:g}")
             ax_s.plot(prof["sigma_tilde"], prof["depth"], label=f"V' = {v:g}")
@@ -52,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"V' = {v:<5g} S'* = {_fmt(w['incubation_path'])}  first layer = "
                   f"{_fmt(w['first_layer_thickness'])}  late rate = {_fmt(w['steady_rate'])}")
         ax_w.set(xlabel="sliding path S' = g N Δt L'", ylabel="wear h / r",
-                 title="Fig. 5: wear curves by velocity")
+                 title=f"Fig. 5: wear curves by velocity ({args.law} law)")
         ax_s.set(xlabel="σ̃_p = max_x σ_p / E_long", ylabel="depth z / r", ylim=(1.0, 0.0),
                  title="reduced-stress profiles")
         for ax in (ax_w, ax_s):

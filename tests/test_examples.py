@@ -31,6 +31,11 @@ def test_fig5_from_python(tmp_path, capsys):
     assert np.all(np.diff(table["incubation_path"]) < 0)
     with pytest.raises(Exception, match="not empty"):
         ex.main(["--out", str(out), "--quick"])
+    th = tmp_path / "fig5_th"
+    assert ex.main(["--out", str(th), "--quick", "--law", "threshold"]) == 0
+    table_th = np.genfromtxt(th / "fig5.csv", delimiter=",", names=True)
+    # a threshold can only lengthen the incubation: S'* = L'(1 - Q0)/(max - th)^m > L'(1 - Q0)/max^m
+    assert np.all(table_th["incubation_path"] > table["incubation_path"])
 
 
 def test_mu_v_t_quick(tmp_path):
