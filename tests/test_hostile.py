@@ -182,6 +182,13 @@ def test_sweep_out_on_a_read_only_file_system_really(tmp_path):
     assert "Traceback" not in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
 
+def test_validate_out_on_a_read_only_file_system_really(tmp_path):
+    res = _in_own_mount(tmp_path, "ro,size=1m", ["validate", "--only", "limits", "--out",
+                                                 str(tmp_path / "m" / "report")])
+    assert res.returncode == 2 and "--out" in res.stderr and "read-only" in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr
+
+
 def test_sweep_out_unwritable_exits_2(tmp_path, capsys, monkeypatch):
     sweep = tmp_path / "s.toml"
     sweep.write_text('title = "t"\nbase = "single"\n[set]\n"output.want" = ["contact"]\n"mesh.cells" = 8\n'
@@ -381,6 +388,20 @@ def test_force_replaces_its_own_run_but_not_one_with_user_files_added(tmp_path, 
     line = one_line(err)
     assert rc == 2 and "'notes.txt'" in line and "does not list" in line
     assert (out / "notes.txt").read_text() == "mine" and (out / "summary.json").is_file()
+
+
+def test_python_api_follows_the_same_output_rules(tmp_path):
+    import elastowear as ew
+    from elastowear.scene import SceneError
+
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "data.csv").write_text("1,2\n")
+    with pytest.raises(SceneError, match="only a directory elastowear wrote"):
+        ew.run(ew.load_scene("single"), want=[], out=mine, force=True)
+    assert os.listdir(mine) == ["data.csv"]
+    res = ew.run(ew.load_scene("single"), want=[], out=tmp_path / "run")
+    assert res.summary["files"] == ["summary.json"] and leftovers(tmp_path) == []
 
 
 def test_force_onto_the_current_directory_is_refused(tmp_path, capsys, monkeypatch):
