@@ -17,11 +17,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from bem.grid import PressurePatch
-from elastowear.output import assemble_pressure
+from elastowear.output import coarse_pressure
 
 DPI = 130
-#: Largest number of image cells along a side of the pressure map before blocks are merged.
-MAP_MAX_PIXELS = 1000
+#: Most lines of a figure title (a longer scene title is cut, with " ...").
+TITLE_LINES = 3
+#: Largest pressure-map image (blocks): beyond, k x k lattice cells are averaged (asperities far apart, or
+#: a field of thousands of asperities: about 1000 x 1000 blocks stay readable).
+MAP_MAX_CELLS = 1_000_000
 
 
 def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
@@ -31,8 +34,10 @@ def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
 
 
 def _title(fig: Figure, ax: Any, text: str) -> None:
-    """A title wrapped to the figure width."""
-    ax.set_title(textwrap.fill(text, width=int(fig.get_figwidth() * 12)), fontsize=9)
+    """A title wrapped to the figure width (at most ``TITLE_LINES`` lines), drawn literally: free text
+    (the scene's title) is never parsed as mathtext or TeX, so ``$``, ``\\`` and braces appear as typed."""
+    ax.set_title(textwrap.fill(text, width=int(fig.get_figwidth() * 12), max_lines=TITLE_LINES,
+                               placeholder=" ..."), fontsize=9, usetex=False, parse_math=False)
 
 
 def _save(fig: Figure, path: Path) -> None:
@@ -49,19 +54,10 @@ def _save(fig: Figure, path: Path) -> None:
 def pressure_map(path: str | Path, patches: Sequence[PressurePatch],
                  asperities: Sequence[Mapping[str, float]], title: str = "") -> None:
     """Contact pressure p(x, y) on the surface, all asperities, white contact outlines (p > 0) and a cross
-    at each asperity centre. ``asperities``: the ``contact.asperities`` summary entries. A lattice wider
-    than ``MAP_MAX_PIXELS`` cells is shown in k x k blocks (block maximum, no outlines), so a field of
-    thousands of asperities stays readable."""
-    x0, y0, h, P = assemble_pressure(patches)
-    k = max(1, int(np.ceil(max(P.shape) / MAP_MAX_PIXELS)))
-    if k > 1:  # a large field: k x k blocks, block maximum (a small contact stays visible)
-        nx, ny = -(-P.shape[0] // k), -(-P.shape[1] // k)
-        padded = np.zeros((nx * k, ny * k))
-        padded[: P.shape[0], : P.shape[1]] = P
-        P = padded.reshape(nx, k, ny, k).max(axis=(1, 3))
-        x0, y0, h = x0 + 0.5 * (k - 1) * h, y0 + 0.5 * (k - 1) * h, k * h
-    xe = x0 - 0.5 * h + h * np.arange(P.shape[0] + 1)
-    ye = y0 - 0.5 * h + h * np.arange(P.shape[1] + 1)
+    at each asperity centre. ``asperities``: the ``contact.asperities`` summary entries."""
+    x0, y0, h, k, P, _ = coarse_pressure(patches, MAP_MAX_CELLS)
+    xe = x0 - 0.5 * h + k * h * np.arange(P.shape[0] + 1)
+    ye = y0 - 0.5 * h + k * h * np.arange(P.shape[1] + 1)
     span = (xe[-1] - xe[0], ye[-1] - ye[0])
     width = float(np.clip(2.5 + 3.2 * span[0] / span[1], 5.0, 12.0))
     height = float(np.clip((width - 2.2) * span[1] / span[0] + 1.4, 2.6, 8.0))
@@ -71,9 +67,9 @@ def pressure_map(path: str | Path, patches: Sequence[PressurePatch],
     # A colorbar as tall as the (equal-aspect) map, just right of it.
     fig.colorbar(mesh, cax=ax.inset_axes((1.02, 0.0, 0.025, 1.0)),
                  label="contact pressure p (scene stress unit)")
-    if P.max() > 0 and min(P.shape) > 1 and k == 1:
-        xc = x0 + h * np.arange(P.shape[0])
-        yc = y0 + h * np.arange(P.shape[1])
+    if P.max() > 0 and min(P.shape) > 1:
+        xc = x0 + (0.5 * (k - 1) + k * np.arange(P.shape[0])) * h  # block centres
+        yc = y0 + (0.5 * (k - 1) + k * np.arange(P.shape[1])) * h
         ax.contour(xc, yc, (P.T > 0).astype(float), levels=[0.5], colors="white", linewidths=1.0)
     ax.plot([a["x"] for a in asperities], [a["y"] for a in asperities], "+", color="red",
             ms=8 if len(asperities) <= 50 else 3, lw=0.6)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from elastowear import presets
+from elastowear import catalog as presets
 from elastowear.scene import Scene, SceneError, apply_overrides, contact_plan, load_scene, read_scene_file
 
 #: Top-level keys of a sweep file.
