@@ -152,15 +152,29 @@ class Region:
                 and self.j0 <= other.j0 and other.j0 + other.ny <= self.j0 + self.ny)
 
 
+def _overlapping_pairs(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs of overlapping boxes ``b`` (m, 4) = ``(i0, i1, j0, j1)`` (half-open cell ranges), by a
+    sweep along x: sorted by ``i0``, the candidates of box k are the boxes starting before ``i1_k`` (a
+    searchsorted range), filtered by the y overlap. O(m log m + candidate pairs), no m x m array."""
+    m = len(b)
+    order = np.argsort(b[:, 0], kind="stable")
+    bs = b[order]
+    hi = np.searchsorted(bs[:, 0], bs[:, 1], side="left")
+    counts = np.maximum(hi - np.arange(m) - 1, 0)
+    first = np.repeat(np.arange(m), counts)
+    start = np.cumsum(counts) - counts
+    second = first + 1 + (np.arange(int(counts.sum())) - start[first])
+    keep = (bs[second, 2] < bs[first, 3]) & (bs[first, 2] < bs[second, 3])
+    return order[first[keep]], order[second[keep]]
+
+
 def merge_overlapping(regions: list[Region] | tuple[Region, ...]) -> tuple[Region, ...]:
     """Replace every group of overlapping regions by its bounding box (members united), repeated until no
     two regions overlap. Vectorised over pairs; regions are returned sorted by their first member."""
     regs = list(regions)
     while len(regs) > 1:
         b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regs])
-        ov = ((b[:, None, 0] < b[None, :, 1]) & (b[None, :, 0] < b[:, None, 1])
-              & (b[:, None, 2] < b[None, :, 3]) & (b[None, :, 2] < b[:, None, 3]))
-        a_idx, b_idx = np.nonzero(np.triu(ov, 1))
+        a_idx, b_idx = _overlapping_pairs(b)
         if len(a_idx) == 0:
             break
         m = len(regs)

@@ -234,3 +234,21 @@ def test_field_through_the_pipeline_track_and_outputs(tmp_path):
                       progress=False)
     assert other["stress"]["track"] == 0.1234
     assert other["stress"]["max_reduced_stress"] != s["stress"]["max_reduced_stress"]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_region_overlap_sweep_equals_all_pairs(seed):
+    """The x sweep that finds overlapping candidate regions (bem.regions._overlapping_pairs, used to merge
+    them) returns exactly the pairs an all-pairs comparison finds, on random boxes full of shared edges."""
+    from bem.regions import _overlapping_pairs
+
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        m = int(rng.integers(1, 60))
+        i0, j0 = rng.integers(-30, 30, m), rng.integers(-30, 30, m)
+        b = np.column_stack([i0, i0 + rng.integers(1, 15, m), j0, j0 + rng.integers(1, 15, m)])
+        ov = ((b[:, None, 0] < b[None, :, 1]) & (b[None, :, 0] < b[:, None, 1])
+              & (b[:, None, 2] < b[None, :, 3]) & (b[None, :, 2] < b[:, None, 3]))
+        ref = {tuple(sorted(p)) for p in zip(*np.nonzero(np.triu(ov, 1)), strict=True)}
+        got = {tuple(sorted(p)) for p in zip(*_overlapping_pairs(b), strict=True)}
+        assert got == ref
