@@ -10,11 +10,22 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+import bem.influence
 from bem.contact import solve_contact
+from bem.regions import plan_regions
 from elastowear.cli import main as cli
 from elastowear.scene import SceneError, load_scene
 from validation import cases
-from validation.stress_test import contact_case, run_case, verify
+from validation.stress_test import (
+    EXPECT,
+    Expect,
+    case_list,
+    contact_case,
+    expected,
+    geometry,
+    run_case,
+    verify,
+)
 
 PROPERTY = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -92,6 +103,53 @@ def test_stress_test_classifies_hangs_nan_and_clear_errors(monkeypatch):
     assert s.run_case("ok", {}, lambda: {"x": 1.0}).status == "converged"
 
 
+def test_expected_outcome_is_named_not_any_error():
+    """Guards against: the stress test counting any ValueError (e.g. a shape error of a crashing solve) as a
+    pass. A case meets its expectation only by converging, or by the named error with a matching message."""
+    def raiser(text):
+        return lambda: (_ for _ in ()).throw(ValueError(text))
+
+    shape = run_case("c", {}, raiser("operands could not be broadcast"))
+    planner = run_case("c", {}, raiser("asperity 0 is too close to a neighbour"))
+    ok = run_case("c", {}, lambda: {"x": 1.0})
+    refused = Expect("ValueError", "too close to a neighbour")
+    assert Expect().met(ok) and not Expect().met(shape) and not Expect().met(planner)
+    assert refused.met(planner) and not refused.met(shape) and not refused.met(ok)
+    assert not Expect("ContactError", "too close").met(planner)
+    names = {name for name, _, _ in case_list(False)}
+    assert set(EXPECT) <= names  # every named expectation belongs to a case
+
+
+def test_hard_cases_reach_the_solver_and_converge():
+    """Guards against: the "nearly touching" and "contacts filling their regions" cases being refused by the
+    planner before any solve (they used to be, at 16 cells across, and passed as "clear errors"). Both must
+    converge, verified by direct summation of the pointwise kernel."""
+    hard = [c for c in case_list(True) if c[0].startswith(("nearly touching", "contacts filling"))]
+    assert len(hard) == 2
+    for name, _params, fn in hard:
+        out = run_case(name, {}, fn)
+        assert expected(name) == Expect(), "flip the test with the expectation"
+        assert out.status == "converged", out.message
+        assert out.figures["direct"] == 1.0 and out.figures["force imbalance"] < 1e-6
+
+
+def test_direct_recheck_sees_a_kernel_error(monkeypatch):
+    """Guards against: the re-check rebuilding the operator from the same cached influence table as the solver
+    (then neither it nor dense-vs-fast can see a kernel error). A 1e-4 relative error of the delayed table,
+    in a small viscoelastic three-asperity row, must break the directly recomputed complementarity
+    (penetration ~ 1e-4 D against the 1e-6 tolerance); without it the same case verifies."""
+    fn = contact_case(5.0, 1.0, cells=8, spacing_a=3.5, n=3)
+    assert fn()["direct"] == 1.0
+    table = bem.influence.delayed_table
+    monkeypatch.setattr(bem.influence, "delayed_table", lambda *args: (1 + 1e-4) * table(*args))
+    bem.influence.clear_cache()
+    try:
+        with pytest.raises(AssertionError, match="complementarity"):
+            fn()
+    finally:
+        bem.influence.clear_cache()
+
+
 def test_verify_detects_a_corrupted_solution():
     mat = cases.elastic(cases.NU)
     sol = solve_contact(mat, 1.0, cases.ONE, cases.LOAD, 0.0, cells=12)
@@ -134,10 +192,18 @@ def test_mu_vanishes_at_both_velocity_ends(lc, nu):
 @PROPERTY
 @given(st.integers(2, 5), st.floats(2.8, 12.0), log_de)
 def test_multi_asperity_force_balance(n, spacing_a, lde):
+    """A row the planner admits must converge (verified by direct summation); one it refuses must end with
+    the planner's named error. Guards against counting any error, e.g. a crashing solve, as a pass."""
+    mat, centres, V = geometry(5.0, 10.0**lde, cases.NU, cases.LOAD, spacing_a, n)
+    try:
+        plan_regions(mat, cases.RADIUS, centres, n * cases.LOAD, cells=8)
+        expect = Expect()
+    except ValueError:
+        expect = Expect("ValueError", "too close to a neighbour")
     out = run_case("row", {}, contact_case(5.0, 10.0**lde, cells=8, spacing_a=spacing_a, n=n))
-    assert out.status in ("converged", "clear error"), out.message
+    assert expect.met(out), (expect.describe(), out.status, out.error, out.message)
     if out.status == "converged":
-        assert out.figures["force imbalance"] < 1e-6
+        assert out.figures["force imbalance"] < 1e-6 and out.figures["direct"] == 1.0
 
 
 BAD = [

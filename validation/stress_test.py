@@ -1,18 +1,27 @@
-"""Numerical stress test: the edges of the parameter space (issue 6, item 3).
+"""Numerical stress test: the edges of the parameter space (issue 6, item 3; expectations issue 14).
 
-Every case must end either converged -- finite outputs, complementarity and force balance verified here
-independently of the solver (gap recomputed with a fresh operator) -- or with a clear error (a
-``ContactError`` / ``ValueError`` with a message naming the cause); never a hang (each case runs under a
-wall-clock alarm of :data:`TIMEOUT` s) and never NaN/inf. Monotone physics per family: the approach grows
-with the load; mu vanishes at both velocity ends (below 1/10 of its value at De = 1).
+Every case has an expected outcome (:data:`EXPECT`, default "converged"): either converged -- finite
+outputs, complementarity and force balance verified here independently of the solver -- or a *named*
+error (exception class and a message pattern); any other end, including a different error, is a failure.
+Never a hang (each case runs under a wall-clock alarm of :data:`TIMEOUT` s) and never NaN/inf. Monotone
+physics per family: the approach grows with the load; mu vanishes at both velocity ends (below 1/10 of
+its value at De = 1).
+
+Independent re-check (:func:`verify`): the gaps are recomputed by direct summation over the lattice offsets
+of the pointwise kernel :func:`bem.influence.influence_at` (adaptive quadrature, not the cached influence
+table, no FFT, no Chebyshev far field) whenever targets x loaded cells <= :data:`DIRECT_LIMIT`; larger
+cases fall back to a freshly built operator.
 
 Tolerances: p >= 0 exactly; penetration and |p g| within 1e-6 (relative to D and p_mean D: 100 x the solver
-tolerance 1e-8, the solver's own acceptance level); force balance 1e-6 relative (likewise).
+tolerance 1e-8, the solver's own acceptance level); force balance 1e-6 relative (likewise). The solver's
+operator and the direct sum differ by the kernel quadratures (~1e-10 relative) and the far-field
+approximation (4^-10 of the far part), both far below that.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import signal
 import time
 from collections.abc import Callable
@@ -24,6 +33,7 @@ import numpy as np
 
 from bem.contact import ContactError, ContactSolution, solve_contact
 from bem.hertz import Hertz
+from bem.influence import influence_at
 from bem.material import Material
 from bem.operators import ContactOperator
 from validation import cases
@@ -36,6 +46,8 @@ TIMEOUT = 120.0
 #: Solver tolerance and the verification tolerance derived from it.
 TOL = 1e-8
 VERIFY = 100 * TOL
+#: Largest (candidate cells x loaded cells) for which :func:`verify` sums the pointwise kernel directly.
+DIRECT_LIMIT = 40_000_000
 
 
 class CaseTimeout(Exception):
@@ -44,7 +56,8 @@ class CaseTimeout(Exception):
 
 @dataclass
 class Outcome:
-    """Result of one case: ``status`` is "converged", "clear error" or "FAIL"."""
+    """Result of one case: ``status`` is "converged", "clear error" or "FAIL"; ``error`` names the exception
+    class of a "clear error"."""
 
     name: str
     params: dict[str, Any]
@@ -52,12 +65,13 @@ class Outcome:
     seconds: float
     message: str = ""
     figures: dict[str, float] = field(default_factory=dict)
+    error: str = ""
 
     def row(self) -> dict[str, Any]:
         return {
             "case": self.name,
             **{k: v for k, v in self.params.items()},
-            "status": self.status,
+            "status": self.status + (f" ({self.error})" if self.error else ""),
             "time (s)": self.seconds,
             "detail": self.message[:160],
             **{k: v for k, v in self.figures.items()},
@@ -73,6 +87,7 @@ def run_case(name: str, params: dict[str, Any], fn: Callable[[], dict[str, float
     old = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, TIMEOUT)
     t0 = time.perf_counter()
+    error = ""
     try:
         figs = fn()
         bad = [k for k, v in figs.items() if not math.isfinite(v)]
@@ -82,20 +97,89 @@ def run_case(name: str, params: dict[str, Any], fn: Callable[[], dict[str, float
     except (ContactError, ValueError) as exc:
         text = str(exc)
         status, msg, figs = ("clear error", text, {}) if text else ("FAIL", "error without a message", {})
+        error = type(exc).__name__
     except Exception as exc:  # noqa: BLE001 -- any other exception is a failure of the stress test
         status, msg, figs = "FAIL", f"{type(exc).__name__}: {exc}", {}
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, old)
-    return Outcome(name, params, status, time.perf_counter() - t0, msg, figs)
+    return Outcome(name, params, status, time.perf_counter() - t0, msg, figs, error)
+
+
+@dataclass(frozen=True)
+class Expect:
+    """Expected end of a case: ``error`` ``None`` = converged (verified), else the exception class name and
+    a regular expression its message must match (a different error, or a converged run, is a failure)."""
+
+    error: str | None = None
+    pattern: str = ""
+
+    def met(self, o: Outcome) -> bool:
+        if self.error is None:
+            return o.status == "converged"
+        named = o.status == "clear error" and o.error == self.error
+        return named and re.search(self.pattern, o.message) is not None
+
+    def describe(self) -> str:
+        return "converged" if self.error is None else f"{self.error} matching {self.pattern!r}"
+
+
+CONVERGED = Expect()
+#: Cases whose expected end is a named error (all others must converge). Flip an entry here when the
+#: behaviour is meant to change (e.g. issue 9: merged contacts solved instead of refused by the planner).
+EXPECT: dict[str, Expect] = {
+    "overlapping contacts (spacing 1.5 a): refused by the planner": Expect(
+        "ValueError", "too close to a neighbour"
+    ),
+    "below the coarsest mesh (3 cells across)": Expect("ValueError", r"cells = 3"),
+}
+
+
+def expected(name: str) -> Expect:
+    """The expected outcome of case ``name`` (default: converged)."""
+    return EXPECT.get(name, CONVERGED)
+
+
+def direct_displacements(
+    material: Material, velocity: float, sol: ContactSolution
+) -> list[np.ndarray] | None:
+    """Surface displacements of every candidate region (length) by direct summation of the pointwise
+    kernel :func:`bem.influence.influence_at` over the lattice offsets between all candidate cells and all
+    loaded cells; independent of the cached influence tables, the FFT and the far-field approximation.
+    ``None`` when the case exceeds :data:`DIRECT_LIMIT`."""
+    h, regions = sol.h, sol.plan.regions
+    ti = np.concatenate([np.repeat(r.i0 + np.arange(r.nx), r.ny) for r in regions])
+    tj = np.concatenate([np.tile(r.j0 + np.arange(r.ny), r.nx) for r in regions])
+    p = np.concatenate([pt.p.ravel() for pt in sol.patches])
+    src = np.flatnonzero(p != 0.0)
+    if len(ti) * len(src) > DIRECT_LIMIT:
+        return None
+    si, sj, ps = ti[src], tj[src], p[src]
+    mx, my = int(ti.max() - ti.min()), int(tj.max() - tj.min())
+    m, n = np.meshgrid(np.arange(-mx, mx + 1), np.arange(-my, my + 1), indexing="ij")
+    kernel = influence_at(material, velocity, h, m * h, n * h)  # [di + mx, dj + my]
+    w = np.empty(len(ti))
+    step = max(1, 4_000_000 // max(1, len(src)))
+    for k in range(0, len(ti), step):
+        di = ti[k : k + step, None] - si[None, :] + mx
+        dj = tj[k : k + step, None] - sj[None, :] + my
+        w[k : k + step] = kernel[di, dj] @ ps
+    out, k = [], 0
+    for r in regions:
+        out.append(w[k : k + r.size].reshape(r.nx, r.ny))
+        k += r.size
+    return out
 
 
 def verify(sol: ContactSolution, material: Material, velocity: float, load: float) -> dict[str, float]:
     """Independent complementarity and force balance of a converged solution; raises ``AssertionError``
-    (reported as FAIL) when violated. Returns the figures of the case."""
-    op = ContactOperator(material, velocity, sol.plan)
+    (reported as FAIL) when violated. Returns the figures of the case (``direct`` = 1 when the gaps came
+    from :func:`direct_displacements`, 0 when from a fresh operator)."""
     p = [pt.p for pt in sol.patches]
-    w = op.apply(p)
+    w = direct_displacements(material, velocity, sol)
+    direct = w is not None
+    if w is None:
+        w = ContactOperator(material, velocity, sol.plan).apply(p)
     D = sol.approach
     gaps = [wi + r.height(sol.plan.h, sol.radius) - D for wi, r in zip(w, sol.plan.regions, strict=True)]
     pmean = load / (sol.h**2 * max(1, sum(int((pi > 0).sum()) for pi in p)))
@@ -110,12 +194,27 @@ def verify(sol: ContactSolution, material: Material, velocity: float, load: floa
         "|p g|/(p_mean D)": comp,
         "force imbalance": force,
         "min pressure": min(float(pi.min()) for pi in p),
+        "direct": float(direct),
     }
     if not all(math.isfinite(v) for v in figs.values()):
         return figs
     if figs["min pressure"] < 0 or pen > VERIFY or comp > VERIFY or force > VERIFY:
         raise AssertionError(f"complementarity/force balance violated: {figs}")
     return figs
+
+
+def geometry(
+    c: float, deborah: float, nu: float, load: float, spacing_a: float | None, n: int
+) -> tuple[Material, np.ndarray, float]:
+    """Material, centres ((n, 2), length) and velocity of a :func:`contact_case`: ``n`` spheres on the x axis
+    at ``spacing_a`` long-term Hertz radii of the load per sphere, at the Deborah number of the first term."""
+    mat = cases.one_term(c, nu) if c > 1 else cases.elastic(nu)
+    a = Hertz(load, cases.RADIUS, mat.E_star_long).a
+    centres = (
+        cases.ONE if n == 1 else np.column_stack([spacing_a * a * (np.arange(n) - (n - 1) / 2), np.zeros(n)])
+    )
+    V = 0.0 if c == 1 else deborah * a / float(mat.lam[0])
+    return mat, centres, V
 
 
 def contact_case(
@@ -130,14 +229,7 @@ def contact_case(
     """A contact solve: ``n`` spheres at ``spacing_a`` long-term Hertz radii (of the load per sphere)."""
 
     def fn() -> dict[str, float]:
-        mat = cases.one_term(c, nu) if c > 1 else cases.elastic(nu)
-        a = Hertz(load, cases.RADIUS, mat.E_star_long).a
-        centres = (
-            cases.ONE
-            if n == 1
-            else np.column_stack([spacing_a * a * (np.arange(n) - (n - 1) / 2), np.zeros(n)])
-        )
-        V = 0.0 if c == 1 else deborah * a / float(mat.lam[0])
+        mat, centres, V = geometry(c, deborah, nu, load, spacing_a, n)
         sol = solve_contact(mat, cases.RADIUS, centres, n * load, V, cells=cells, tol=TOL)
         return verify(sol, mat, V, n * load)
 
@@ -183,8 +275,12 @@ def case_list(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[
     add("c = 1000, De = 1e4 (contact of a few cells)", c=1000.0, deborah=1e4, cells=16)
     add("c = 5, De = 1e4", c=5.0, deborah=1e4, cells=16)
     add("coarsest mesh (4 cells across)", c=5.0, deborah=1.0, cells=4)
-    add("nearly touching asperities (spacing 2.2 a)", c=5.0, deborah=1.0, cells=16, spacing_a=2.2, n=3)
-    add("contacts filling their regions (spacing 2.6 a)", c=5.0, deborah=1.0, cells=16, spacing_a=2.6, n=3)
+    # The two hard cases must reach the solver: the planner needs the long-term contact radius plus
+    # MIN_GAP_CELLS cells within half the spacing, so their meshes are fine enough for that (at 16 cells
+    # across a contact both were refused before any solve).
+    add("nearly touching asperities (spacing 2.2 a)", c=5.0, deborah=1.0, cells=40, spacing_a=2.2, n=3)
+    add("contacts filling their regions (spacing 2.6 a)", c=5.0, deborah=1.0, cells=20, spacing_a=2.6, n=3)
+    add("below the coarsest mesh (3 cells across)", c=5.0, deborah=1.0, cells=3)
     out.append(("wear m = 0.1", {"m": 0.1}, wear_case(0.1)))
     out.append(("wear m = 10", {"m": 10.0}, wear_case(10.0)))
     if not quick:
@@ -198,6 +294,14 @@ def case_list(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[
             cells=24,
             spacing_a=50.0,
             n=5,
+        )
+        add(
+            "overlapping contacts (spacing 1.5 a): refused by the planner",
+            c=5.0,
+            deborah=1.0,
+            cells=16,
+            spacing_a=1.5,
+            n=3,
         )
         add("fine mesh (128 cells across)", c=5.0, deborah=1.0, cells=128)
         add("heavy load (100 x)", c=5.0, deborah=1.0, load=100 * cases.LOAD, cells=24)
@@ -241,10 +345,11 @@ def stress_test(quick: bool, out: Path) -> list[Figure]:
     outcomes = [run_case(n, p, f) for n, p, f in case_list(quick)]
     checks = [
         holds(
-            f"{o.name}: converged or a clear error",
-            o.status != "FAIL",
-            o.status + (f" ({o.message[:120]})" if o.message else ""),
-            "never a hang, never NaN/inf, complementarity verified",
+            f"{o.name}: {expected(o.name).describe()}",
+            expected(o.name).met(o),
+            o.status + (f" {o.error}" if o.error else "") + (f" ({o.message[:120]})" if o.message else ""),
+            "the expected end (validation.stress_test.EXPECT); never a hang, never NaN/inf, complementarity "
+            "verified" + (" by direct summation of the pointwise kernel" if o.figures.get("direct") else ""),
         )
         for o in outcomes
     ]
@@ -252,7 +357,9 @@ def stress_test(quick: bool, out: Path) -> list[Figure]:
     text = (
         f"{sum(o.status == 'converged' for o in outcomes)} converged, "
         f"{sum(o.status == 'clear error' for o in outcomes)} ended with a clear error, "
-        f"{sum(o.status == 'FAIL' for o in outcomes)} failed. Each case ran under a {TIMEOUT:g} s alarm."
+        f"{sum(o.status == 'FAIL' for o in outcomes)} failed; "
+        f"{sum(not expected(o.name).met(o) for o in outcomes)} did not end as expected. "
+        f"Each case ran under a {TIMEOUT:g} s alarm."
     )
     return [
         Figure(
