@@ -6,6 +6,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -23,7 +27,9 @@ from elastowear.output import (
     dumps_json,
     write_csv,
     write_json,
+    write_npz,
     write_pressure,
+    write_text_atomic,
 )
 from elastowear.scene import SceneError
 
@@ -77,6 +83,116 @@ def test_write_csv_checks_columns(tmp_path):
     with pytest.raises(NumericalError, match="b.csv:s"):
         write_csv(tmp_path / "b.csv", {"depth": [0.0, 1.0], "s": np.array([1.0, np.nan])})
     assert not (tmp_path / "b.csv").exists()
+
+
+# -- crash safety of single files (guards against: the temporary-file-and-rename write replaced by a plain
+# write, which every other test of outputs passes) ------------------------------------------------------
+def test_write_that_raises_midway_keeps_the_old_file(tmp_path, monkeypatch):
+    target = tmp_path / "pressure.npz"
+    write_npz(target, {"p": np.arange(3.0)})
+    old = target.read_bytes()
+
+    def half_then_crash(fh, **arrays):
+        fh.write(b"PK\x03\x04 half an archive")
+        raise OSError("No space left on device")
+
+    monkeypatch.setattr(np, "savez_compressed", half_then_crash)
+    with pytest.raises(OSError, match="No space"):
+        write_npz(target, {"p": np.arange(5.0)})
+    assert target.read_bytes() == old and os.listdir(tmp_path) == ["pressure.npz"]
+
+
+def test_text_write_failing_before_rename_keeps_the_old_file(tmp_path, monkeypatch):
+    """The bytes are written, then the flush to disk fails: nothing of the new text may be visible."""
+    target = tmp_path / "report.md"
+    write_text_atomic(target, "old report\n")
+
+    def fail(_fd):
+        raise OSError("I/O error")
+
+    monkeypatch.setattr(os, "fsync", fail)
+    with pytest.raises(OSError, match="I/O error"):
+        write_text_atomic(target, "new report, much longer than the old one\n")
+    assert target.read_text() == "old report\n" and os.listdir(tmp_path) == ["report.md"]
+
+
+def test_failing_rename_keeps_the_old_file(tmp_path, monkeypatch):
+    target = tmp_path / "summary.json"
+    write_json(target, {"v": 1})
+
+    def fail(src, dst, *a, **k):
+        raise OSError("rename failed")
+
+    monkeypatch.setattr(os, "replace", fail)
+    monkeypatch.setattr(os, "rename", fail)
+    with pytest.raises(OSError, match="rename failed"):
+        write_json(target, {"v": 2})
+    assert json.loads(target.read_text()) == {"v": 1} and os.listdir(tmp_path) == ["summary.json"]
+
+
+def test_failing_final_rename_of_a_forced_run_keeps_the_old_result(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "summary.json").write_text('{"old": true}')
+    real_rename, real_replace = os.rename, os.replace
+
+    def into_target_fails(real):
+        def rename(src, dst, *a, **k):
+            if os.path.abspath(dst) == str(out.absolute()) and ".partial-" in os.fspath(src):
+                raise OSError("rename failed")
+            return real(src, dst, *a, **k)
+
+        return rename
+
+    monkeypatch.setattr(os, "rename", into_target_fails(real_rename))
+    monkeypatch.setattr(os, "replace", into_target_fails(real_replace))
+    with pytest.raises(OSError, match="rename failed"), RunDirectory(out, force=True) as rd:
+        (rd.path / "summary.json").write_text('{"new": true}')
+        rd.commit()
+    assert os.listdir(out) == ["summary.json"]
+    assert json.loads((out / "summary.json").read_text()) == {"old": True}
+    assert no_partials(tmp_path) and sorted(os.listdir(tmp_path)) == ["run"]
+
+
+def _kill_run_midway(tmp_path, out, *extra):
+    """Start ``elastowear run single`` into ``out``, SIGKILL it once its partial directory holds a file but
+    before it finished; returns the partial directories left behind."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "elastowear", "run", "single", "--out", str(out), "--no-progress", *extra]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            partial = [d for d in tmp_path.iterdir() if d.name.startswith(f".{out.name}.partial-")]
+            if partial and any(partial[0].iterdir()):
+                break
+            assert proc.poll() is None, proc.stderr.read().decode()
+            time.sleep(0.01)
+        else:
+            raise AssertionError("the run wrote nothing within 120 s")
+        assert proc.poll() is None, "the run finished before it could be killed"
+        os.kill(proc.pid, signal.SIGKILL)
+        assert proc.wait(30) == -signal.SIGKILL
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return [d for d in tmp_path.iterdir() if d.name.startswith(f".{out.name}.")]
+
+
+def test_kill_9_during_run_leaves_no_result_directory(tmp_path):
+    """Guards against: results written straight into --out (a killed run then leaves a directory that looks
+    like a result). SIGKILL cannot be caught: only the hidden partial sibling may remain, without
+    summary.json; with --force the old result stays complete and untouched."""
+    out = tmp_path / "out"
+    left = _kill_run_midway(tmp_path, out)
+    assert not out.exists()
+    assert left and not any((d / "summary.json").exists() for d in left)
+    out.mkdir()
+    (out / "summary.json").write_text('{"old": true}')
+    _kill_run_midway(tmp_path, out, "--force")
+    assert os.listdir(out) == ["summary.json"]
+    assert json.loads((out / "summary.json").read_text()) == {"old": True}
 
 
 # -- run directory ----------------------------------------------------------------------------------------
