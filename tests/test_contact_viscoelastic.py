@@ -146,3 +146,39 @@ def test_extreme_creep_converges_with_complementarity(nu):
     assert np.all(p >= 0) and np.isfinite(p).all()
     assert p.sum() * sol.h**2 == pytest.approx(LOAD, rel=1e-7)
     assert sol.friction_coefficient > 0
+
+
+@pytest.mark.parametrize("deborah", [0.3, 1.0])
+def test_nested_iteration_predictor_same_answer_fewer_iterations(deborah, monkeypatch):
+    """The nested-iteration predictor (bem.contact: a fast solve with >= PREDICTOR_MIN_CELLS candidate cells
+    first solves a PREDICTOR_COARSENING x coarser problem and starts from its active set and pressure) on a
+    problem above its threshold (80 cells across: 11 025 candidate cells), against the same solve with the
+    predictor switched off.
+
+    Guards against: the predictor never running in the suite (the largest problem had 2 883 cells), and a
+    predictor that mispredicts (prolongation misplaced or dropped) -- it must cut the fine-grid active-set
+    iterations, which is what it is for. Both solves end on the same active set, so their pressures differ
+    only by the linear solves: <= 2 x 1e3 x tol of p_max (condition number of the active-set system below
+    ~1e3 at this size, as for dense vs fast in validation/multi.py).
+    """
+    import bem.contact as bc
+
+    V, tol = _v(deborah), 1e-10
+    real, coarse_calls = bc.solve_contact, []
+
+    def spy(*args, **kwargs):
+        coarse_calls.append(kwargs.get("cells"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(bc, "solve_contact", spy)
+    with_pred = real(MAT, 1.0, ONE, LOAD, V, cells=80, tol=tol)
+    assert with_pred.plan.cells >= bc.PREDICTOR_MIN_CELLS
+    assert coarse_calls == [80 / bc.PREDICTOR_COARSENING]  # the predictor ran, once, on the coarse grid
+    monkeypatch.setattr(bc, "PREDICTOR_MIN_CELLS", 10**12)
+    without = real(MAT, 1.0, ONE, LOAD, V, cells=80, tol=tol)
+    assert len(coarse_calls) == 1
+    p1, p0 = with_pred.patches[0].p, without.patches[0].p
+    assert p1.shape == p0.shape and np.array_equal(p1 > 0, p0 > 0)
+    assert np.abs(p1 - p0).max() <= 2e3 * tol * without.max_pressure
+    assert with_pred.approach == pytest.approx(without.approach, rel=2e3 * tol)
+    assert with_pred.iterations < without.iterations
