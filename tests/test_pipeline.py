@@ -10,12 +10,16 @@ import pytest
 import pyvista as pv
 
 import bem.contact
+from bem.contact import solve_contact
 from bem.grid import PressurePatch
 from bem.hertz import Hertz
+from bem.stress import reduced_stress_profile
 from elastowear import cli, pipeline, presets
 from elastowear.output import NumericalError
 from elastowear.pipeline import plan_stages, run_scene
 from elastowear.scene import derived, load_scene
+from validation.cases import hertz_axis_von_mises
+from validation.checks import SAFETY, richardson
 
 SUMMARY_KEYS = {"scene", "derived", "contact", "stress", "wear", "timing", "versions"}
 CONTACT_KEYS = {"approach", "max_pressure", "contact_area", "friction_coefficient", "asperities",
@@ -168,12 +172,28 @@ def test_end_to_end_single_sphere(tmp_path):
     assert ASPERITY_KEYS <= set(on_disk["contact"]["asperities"][0])
     assert STRESS_KEYS <= set(on_disk["stress"]) and WEAR_KEYS <= set(on_disk["wear"])
     assert on_disk["scene"]["stress"]["points"] == 80
-    # Hertz: max reduced stress 0.5452 p0 at 0.5377 a (nu = 0.47), coarse grid.
-    hz = s["derived"]["hertz_long"]
-    assert s["stress"]["max_reduced_stress"] == pytest.approx(0.5452 * hz["p0"], rel=0.05)
-    assert s["stress"]["depth_of_max"] == pytest.approx(0.5377 * hz["a"], rel=0.1)
     prof = np.genfromtxt(out / "stress_profile.csv", delimiter=",", names=True)
     assert prof.dtype.names[:3] == ("depth", "sigma_tilde", "x_of_max") and len(prof) == 80
+    # Hertz (physics.md §5: the maximum, 0.5452 p0 at 0.5377 a for nu = 0.47, is on the axis): the closed
+    # form on the same sampled depths is the reference, so only the BEM discretisation error remains. Its
+    # bound: SAFETY (2) x the Richardson estimate |q_24 - q_12| / (2^1.5 - 1) at the order 1.5 of the axis
+    # maximum (validation/elastic.py), from a 12-cell solve of the same scene (measured: error 5.5e-5
+    # relative, bound 8.4e-4; before: 5 % and 10 %).
+    scene = presets.load("single")
+    mat = scene.material.build()
+    hz = Hertz(scene.sliding.load, scene.asperities.radius, mat.E_star_long)
+    exact = hertz_axis_von_mises(hz, mat.nu, prof["depth"])
+    k = int(np.argmax(exact))
+    coarse = solve_contact(mat, scene.asperities.radius, scene.asperities.centres(), scene.sliding.load,
+                           scene.sliding.velocity, cells=12)
+    q12 = reduced_stress_profile(coarse.patches, mat.nu, prof["depth"]).peak_stress
+    q24 = s["stress"]["max_reduced_stress"]
+    tol = SAFETY * richardson(q24, q12, 1.5)
+    assert abs(q24 - exact[k]) <= tol, (q24 / exact[k] - 1, tol / exact[k])
+    # the depth of the maximum is the sampled depth where the exact profile peaks, or a neighbour sample
+    # whose exact value is within the error bound of the peak (a near tie the discretisation may flip)
+    allowed = [j for j in (k - 1, k, k + 1) if exact[k] - exact[j] <= 2.0 * tol]
+    assert s["stress"]["depth_of_max"] in prof["depth"][allowed]
     assert prof["sigma_tilde"].max() == pytest.approx(s["stress"]["max_reduced_stress_over_E_long"])
     curve = np.genfromtxt(out / "wear_curve.csv", delimiter=",", names=True)
     assert curve.dtype.names == ("path", "wear") and curve["path"][-1] == pytest.approx(10.0)
@@ -195,6 +215,8 @@ def test_xz_plane_without_profile(tmp_path):
     img = pv.read(out / "stress_xz.vti")
     assert img.bounds[4] == pytest.approx(-0.5)
     assert img.point_data["von_mises"].max() == pytest.approx(s["stress_xz"]["max_reduced_stress"])
-    # On the surface under the centre sigma_zz = -p (tension positive).
+    # On the surface at the centre cell (its centre is a plane point at z = 0, where a piecewise-constant
+    # pressure gives sigma_zz = -p exactly; tension positive): the identity to rounding (before: 5 %).
     n = int(np.argmin(np.linalg.norm(img.points - [0.0, 0.0, 0.0], axis=1)))
-    assert img.point_data["sigma_zz"][n] == pytest.approx(-s["contact"]["max_pressure"], rel=0.05)
+    assert np.linalg.norm(img.points[n]) < 1e-12
+    assert img.point_data["sigma_zz"][n] == pytest.approx(-s["contact"]["max_pressure"], rel=1e-12)
