@@ -11,9 +11,13 @@ import numpy as np
 import pytest
 
 from fem_check import HertzReference, solve_indentation
+from validation.checks import SAFETY, richardson_estimate
 
 E, R, P = 1.0, 1.0, 0.05
 MESHES = (8, 16, 32)
+#: Convergence order assumed for FE point values (P2 displacement, P1 multiplier at a square-root edge: the
+#: conservative lower bound also used by validation/elastic.py).
+FEM_ORDER = 1.0
 
 
 @cache
@@ -58,11 +62,17 @@ def test_point_values_within_converging_norms(nu):
         # |max f - max g| <= sup |f - g| on the sampled axis
         assert abs(res.max_reduced_stress - vm) / hz.p0 <= axis_error(hz, res, "von_mises")
         assert abs(res.depth_of_max - z_vm) <= h0
-        # the pressure peak is a nodal value of the multiplier: within the nodal error of the profile
-        assert (
-            abs(res.max_pressure / hz.p0 - 1.0)
-            <= np.max(np.abs(res.pressure - hz.pressure(res.r_nodes))) / hz.p0 + 1e-12
-        )
+        # The pressure peak and the stress maximum against SAFETY x the Richardson estimate at the FE order 1
+        # (validation/elastic.py) from the coarser meshes (the guarded estimate with three meshes). Guards
+        # against the old bound |max lambda - p0| <= max |lambda - p(r)|, true by construction (the nodal
+        # maximum sits at r = 0, where p = p0) and 5-9 % wide because of the contact edge.
+        k = MESHES.index(n)
+        if k >= 1:
+            coarser = [run(nu, m)[1] for m in MESHES[: k + 1]]
+            est_p = richardson_estimate([r.max_pressure for r in coarser], FEM_ORDER) / hz.p0
+            assert abs(res.max_pressure / hz.p0 - 1.0) <= SAFETY * est_p, (n, est_p)
+            est_vm = richardson_estimate([r.max_reduced_stress for r in coarser], FEM_ORDER) / hz.p0
+            assert abs(res.max_reduced_stress - vm) / hz.p0 <= SAFETY * est_vm, (n, est_vm)
         lo, hi = res.contact_radius_bracket
         assert lo < hz.a < hi and hi - lo <= 1.01 * h0
         assert abs(res.contact_radius - hz.a) <= 0.25 * h0
