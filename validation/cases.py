@@ -45,7 +45,7 @@ class Mode:
     @property
     def fem_cells(self) -> tuple[int, ...]:
         """FE elements per Hertz radius of the FEM refinement."""
-        return (8, 16) if self.quick else (8, 16, 32)
+        return (8, 16, 32)
 
     @property
     def figure_cells(self) -> int:
