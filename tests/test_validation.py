@@ -62,6 +62,16 @@ def test_validate_quick_passes_and_reports_every_tolerance(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_full_validate_runs_the_slow_tests():
+    """Guards against: the tests marked slow running nowhere although pyproject.toml says `elastowear
+    validate` runs them. The full report has the item, --quick does not, and it finds them."""
+    import validation.report as report
+    from validation.slowtests import TESTS
+
+    assert "slow_tests" in report.BUILDERS and "slow_tests" not in report.QUICK
+    assert TESTS.is_dir() and (TESTS / "test_stress_influence.py").exists()
+
+
 def test_a_failing_check_gives_exit_1_and_a_complete_report(tmp_path, monkeypatch):
     import validation.checks as checks
 

@@ -17,7 +17,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from elastowear.output import OutputExistsError, RunDirectory, write_text_atomic
-from validation import cases, convergence, elastic, figures, multi, stress_test, viscoelastic, wearcheck
+from validation import (
+    cases,
+    convergence,
+    elastic,
+    figures,
+    multi,
+    slowtests,
+    stress_test,
+    viscoelastic,
+    wearcheck,
+)
 from validation.checks import Figure
 
 Builder = Callable[[cases.Mode, Path], list[Figure]]
@@ -37,8 +47,9 @@ BUILDERS: dict[str, Builder] = {
     "paper_fig3_4": figures.fig3_4,
     "paper_fig5_6": figures.fig5_6,
     "stress_test_quick": lambda mode, out: stress_test.stress_test(True, out),
+    "slow_tests": slowtests.slow_tests,
 }
-QUICK = tuple(k for k in BUILDERS if k != "paper_fig5_6")
+QUICK = tuple(k for k in BUILDERS if k not in ("paper_fig5_6", "slow_tests"))
 STRESS = {"stress_test": lambda mode, out: stress_test.stress_test(False, out)}
 
 
