@@ -336,7 +336,9 @@ def test_only_families_with_two_values_are_drawn(tmp_path):
 
 
 def test_parquet_matches_csv(tmp_path):
-    pq = pytest.importorskip("pyarrow.parquet")
+    """pyarrow is in the test extra: imported, not skipped, so the Parquet path always runs here."""
+    import pyarrow.parquet as pq
+
     path = write_sweep(tmp_path, '"sliding.velocity" = [1.0, 3.0]')
     out = tmp_path / "out"
     assert sweep_mod.main([path, "--out", str(out), "--serial", "--no-progress"]) == 0
