@@ -1,0 +1,297 @@
+"""Mutation check of the test suite (issue 14): each fault the issue describes is applied to the source in a
+temporary copy of the repository, the tests that guard against it are run there, and the suite must fail.
+
+Not collected by pytest (the name does not start with ``test_``) and not run in CI: it takes minutes.
+
+    python tests/faults.py            # baseline (unmutated copy must pass), then every fault; prints a table
+    python tests/faults.py --list     # the faults and their tests
+    python tests/faults.py --only wake_rule_off atomic_plain_write
+
+Each fault is a set of exact text replacements (each ``old`` must occur exactly once, otherwise the fault
+is reported as "does not apply": the code it targets has changed and the fault needs updating). The copy
+keeps modification times, so the numba caches of unchanged modules stay valid. Exit status 0 when the
+baseline passes and every fault makes its tests fail.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Fault:
+    """``edits``: (old, new) replacements in the file ``path`` (relative to the repository)."""
+
+    key: str
+    what: str
+    path: str
+    edits: tuple[tuple[str, str], ...]
+    tests: tuple[str, ...]
+
+
+FAULTS = (
+    Fault(
+        "profile_first_patch",
+        "sigma_p(z) evaluated over the first pressure patch only",
+        "bem/stress/derived.py",
+        (("    lat = merge_patches(patches)\n    nx = lat.p.shape[0]",
+          "    lat = merge_patches(patches if isinstance(patches, PressurePatch) else patches[:1])\n"
+          "    nx = lat.p.shape[0]"),),
+        ("tests/test_stress_multi.py",),
+    ),
+    Fault(
+        "wake_rule_off",
+        "long range: the wake rule disabled (wake pairs coupled by Chebyshev)",
+        "bem/operators.py",
+        (("        return wake(a, b) or wake(b, a)", "        return False"),),
+        ("tests/test_operators.py",),
+    ),
+    Fault(
+        "multi_solve_crash",
+        "every viscoelastic multi-asperity solve crashes with a shape error",
+        "bem/contact.py",
+        (("    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width)\n",
+          "    if len(np.atleast_2d(centres)) > 1 and velocity > 0 and not material.is_elastic:\n"
+          "        raise ValueError('operands could not be broadcast together with shapes (3,) (4,)')\n"
+          "    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width)\n"),),
+        ("tests/test_validation.py::test_multi_asperity_force_balance",
+         "tests/test_validation.py::test_hard_cases_reach_the_solver_and_converge"),
+    ),
+    Fault(
+        "hard_cases_refused",
+        "stress test: the two hard cases back at 16 cells (refused by the planner, never solved)",
+        "validation/stress_test.py",
+        (("cells=40, spacing_a=2.2", "cells=16, spacing_a=2.2"),
+         ("cells=20, spacing_a=2.6", "cells=16, spacing_a=2.6")),
+        ("tests/test_validation.py::test_hard_cases_reach_the_solver_and_converge",),
+    ),
+    Fault(
+        "table_kernel_error",
+        "cached influence table: delayed kernel 1e-4 too large (solver and operator re-check share it)",
+        "bem/influence.py",
+        (("            lambda ell: delayed_table(h, ell, mx, my),",
+          "            lambda ell: 1.0001 * delayed_table(h, ell, mx, my),"),),
+        ("tests/test_contact_viscoelastic.py::test_dense_and_fast_agree_viscoelastic_row",
+         "tests/test_validation.py::test_multi_asperity_force_balance",
+         "tests/test_validation.py::test_direct_recheck_sees_a_kernel_error"),
+    ),
+    Fault(
+        "atomic_plain_write",
+        "output files written in place (no temporary file and rename)",
+        "elastowear/output.py",
+        (('    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)\n',
+          '    with open(path, "wb") as fh:\n        write(fh)\n    return\n'
+          '    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)\n'),),
+        ("tests/test_output.py",),
+    ),
+    Fault(
+        "rundir_in_place",
+        "run directory: results written straight into --out (no hidden partial directory)",
+        "elastowear/output.py",
+        (('        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", '
+          'dir=self.target.parent))\n',
+          '        self.target.mkdir(exist_ok=True)\n        self.path = self.target\n'),
+         ("        check_target(self.target, self.force)\n        old = None\n",
+          "        if self.path == self.target:\n"
+          "            self.committed = True\n            return self.target\n"
+          "        check_target(self.target, self.force)\n        old = None\n")),
+        ("tests/test_output.py::test_kill_9_during_run_leaves_no_result_directory",),
+    ),
+    Fault(
+        "predictor_misplaced",
+        "nested iteration: the coarse prediction prolonged with a sign error (lost)",
+        "bem/contact.py",
+        (("            ix = np.rint((x - patch.x0) / patch.h).astype(int)",
+          "            ix = np.rint((patch.x0 - x) / patch.h).astype(int)"),),
+        ("tests/test_contact_viscoelastic.py::test_nested_iteration_predictor_same_answer_fewer_iterations",),
+    ),
+    Fault(
+        "pipeline_nu",
+        "pipeline: the stress profile evaluated with nu = 0.5 instead of the scene's (-2.3 % on Hertz)",
+        "elastowear/pipeline.py",
+        (("reduced_stress_profile(sol.patches, scene.material.nu, chunk)",
+          "reduced_stress_profile(sol.patches, 0.5, chunk)"),),
+        ("tests/test_pipeline.py::test_end_to_end_single_sphere",),
+    ),
+    Fault(
+        "xz_surface_offset",
+        "pipeline: the XZ plane's surface row moved to 1e-6 of its depth (sigma_zz no longer -p)",
+        "elastowear/pipeline.py",
+        (("    return x, np.linspace(0.0, depth, XZ_DEPTHS)",
+          "    return x, np.maximum(np.linspace(0.0, depth, XZ_DEPTHS), 1e-6 * depth)"),),
+        ("tests/test_pipeline.py::test_xz_plane_without_profile",),
+    ),
+    Fault(
+        "peak_depth_off_by_one",
+        "profile: depth of the maximum reported one sample too deep",
+        "bem/stress/derived.py",
+        (("        return float(self.depth[self._k])",
+          "        return float(self.depth[min(self._k + 1, self.depth.size - 1)])"),),
+        ("tests/test_stress_viscoelastic.py", "tests/test_pipeline.py::test_end_to_end_single_sphere"),
+    ),
+    Fault(
+        "peak_stress_plus_0.3pct",
+        "profile: max sigma_p 0.3 % too high (synthetic: the size the old 5e-3 tolerance let through)",
+        "bem/stress/derived.py",
+        (("        return float(self.sigma_max[self._k])",
+          "        return float(1.003 * self.sigma_max[self._k])"),),
+        ("tests/test_stress_viscoelastic.py",),
+    ),
+    Fault(
+        "fem_peak_plus_0.08pct",
+        "FEM: pressure peak 0.08 % too high (synthetic; the old bound was 5-9 % wide by construction)",
+        "fem_check/solver.py",
+        (("        max_pressure=float(np.max(lam)),", "        max_pressure=float(1.0008 * np.max(lam)),"),),
+        ("tests/test_fem_hertz.py::test_point_values_within_converging_norms",),
+    ),
+    Fault(
+        "fem_depth_plus_12pct",
+        "FEM: depth of the max von Mises 12 % too deep (the two-grid quick check allowed 0.12 a = 22 %)",
+        "fem_check/solver.py",
+        (("        max_reduced_stress=prof.max_value,\n        depth_of_max=prof.max_depth,\n"
+          "        dofs=disc.dofs,\n        iterations=iterations,",
+          "        max_reduced_stress=prof.max_value,\n        depth_of_max=1.12 * prof.max_depth,\n"
+          "        dofs=disc.dofs,\n        iterations=iterations,"),),
+        ("tests/test_validation.py::test_validate_quick_passes_and_reports_every_tolerance",),
+    ),
+    Fault(
+        "slow_tests_not_in_validate",
+        "full validate no longer runs the tests marked slow",
+        "validation/report.py",
+        (('    "slow_tests": slowtests.slow_tests,\n', ""),),
+        ("tests/test_validation.py::test_full_validate_runs_the_slow_tests",),
+    ),
+    Fault(
+        "parquet_rows_reversed",
+        "sweep table: Parquet rows written in reverse order",
+        "elastowear/sweep_table.py",
+        (("pa.Table.from_pylist([dict(r) for r in table])",
+          "pa.Table.from_pylist([dict(r) for r in table][::-1])"),),
+        ("tests/test_sweep.py::test_parquet_matches_csv",),
+    ),
+)
+
+
+def copy_repo(dst: Path) -> None:
+    """Tracked and untracked-but-not-ignored files, plus the __pycache__ directories beside them (numba
+    caches), with their modification times."""
+    out = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT, check=True,
+                         capture_output=True).stdout.decode()
+    dirs = set()
+    for rel in filter(None, out.split("\0")):
+        src = ROOT / rel
+        if not src.is_file():
+            continue
+        (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dst / rel)
+        dirs.add(src.parent)
+    for d in dirs:
+        cache = d / "__pycache__"
+        if cache.is_dir():
+            shutil.copytree(cache, dst / cache.relative_to(ROOT), dirs_exist_ok=True)
+
+
+def run_tests(root: Path, tests: tuple[str, ...]) -> tuple[int, list[str], float]:
+    """pytest on ``tests`` inside the copy ``root`` (imports from the copy first): exit status, the failed
+    test names, seconds."""
+    xml = root / ".faults-junit.xml"
+    xml.unlink(missing_ok=True)
+    env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1")
+    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", f"--junitxml={xml}", *tests]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
+    seconds = time.perf_counter() - t0
+    failed = []
+    if xml.exists():
+        for tc in ET.parse(xml).getroot().iter("testcase"):
+            if any(c.tag in ("failure", "error") for c in tc):
+                failed.append(tc.get("name", "?"))
+    if proc.returncode not in (0, 1):  # collection error, usage error, ...
+        failed.append(f"pytest exit {proc.returncode}: {proc.stdout[-300:]}{proc.stderr[-300:]}")
+    return proc.returncode, failed, seconds
+
+
+def apply(root: Path, fault: Fault) -> tuple[bytes, os.stat_result] | str:
+    """Apply ``fault`` in the copy; returns the original bytes and stat for restoring, or why it does not
+    apply."""
+    path = root / fault.path
+    original, st = path.read_bytes(), path.stat()
+    text = original.decode()
+    for old, new in fault.edits:
+        n = text.count(old)
+        if n != 1:
+            return f"does not apply: {n} matches of {old.strip()[:60]!r}"
+        text = text.replace(old, new)
+    path.write_text(text)
+    return original, st
+
+
+def restore(root: Path, fault: Fault, saved: tuple[bytes, os.stat_result]) -> None:
+    path = root / fault.path
+    path.write_bytes(saved[0])
+    os.utime(path, ns=(saved[1].st_atime_ns, saved[1].st_mtime_ns))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", metavar="KEY", help="run only these faults")
+    ap.add_argument("--list", action="store_true", help="list the faults and exit")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run")
+    args = ap.parse_args(argv)
+    faults = [f for f in FAULTS if not args.only or f.key in args.only]
+    if args.only and len(faults) != len(set(args.only)):
+        known = {f.key for f in FAULTS}
+        ap.error(f"unknown fault(s) {sorted(set(args.only) - known)}; known: {sorted(known)}")
+    if args.list:
+        for f in faults:
+            print(f"{f.key}: {f.what}\n    {f.path}; tests: {' '.join(f.tests)}")
+        return 0
+    ok = True
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="elastowear-faults-") as tmp:
+        root = Path(tmp)
+        copy_repo(root)
+        if not args.no_baseline:
+            tests = tuple(dict.fromkeys(t for f in faults for t in f.tests))
+            rc, failed, sec = run_tests(root, tests)
+            print(f"baseline (no fault): {'pass' if rc == 0 else 'FAIL ' + ', '.join(failed)} ({sec:.0f} s)")
+            if rc != 0:
+                print("the unmutated copy must pass first; stopping")
+                return 1
+        for f in faults:
+            saved = apply(root, f)
+            if isinstance(saved, str):
+                rows.append((f, "NOT APPLIED", saved, 0.0))
+                ok = False
+                continue
+            try:
+                rc, failed, sec = run_tests(root, f.tests)
+            finally:
+                restore(root, f, saved)
+            caught = rc != 0 and bool(failed)
+            ok &= caught
+            rows.append((f, "caught" if caught else "NOT CAUGHT", ", ".join(failed) or "-", sec))
+            print(f"  {f.key}: {'caught' if caught else 'NOT CAUGHT'} ({sec:.0f} s)", flush=True)
+    w = max(len(f.key) for f, *_ in rows) if rows else 10
+    print()
+    print(f"| {'fault':<{w}} | result | s | failing tests | what |")
+    print(f"|{'-' * (w + 2)}|---|---|---|---|")
+    for f, result, detail, sec in rows:
+        print(f"| {f.key:<{w}} | {result} | {sec:.0f} | {detail} | {f.what} ({f.path}) |")
+    print(f"\n{sum(r[1] == 'caught' for r in rows)} of {len(rows)} faults make the suite fail.")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
