@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from bem.contact import solve_contact
+from bem.hertz import Hertz
 from bem.operators import CHEB_NODES
 from bem.stress import stress_at_points, stress_on_xz_plane, von_mises
 from validation import cases
@@ -153,16 +154,40 @@ def long_range(mode: cases.Mode, out: Path) -> list[Figure]:
                     unit="p_max",
                 )
             )
+    # Real Deborah numbers: B ahead of A (A in B's wake: coupled exactly by the wake rule although far by
+    # distance) and C offset in y, far from both (tests/test_operators.py).
+    a = Hertz(cases.LOAD, cases.RADIUS, mat.E_star_long).a
+    cen = np.array([[0.0, 0.0], [10.0, 0.0], [5.0, 10.0]]) * a
+    for de in (1.0, 10.0):
+        Vd = cases.deborah_velocity(mat, de)
+        kw = dict(cells=12, tol=1e-11)
+        ap = solve_contact(mat, cases.RADIUS, cen, 3 * cases.LOAD, Vd, **kw)
+        ex = solve_contact(mat, cases.RADIUS, cen, 3 * cases.LOAD, Vd, long_range=False, **kw)
+        err = max(float(np.abs(pa.p - pe.p).max()) for pa, pe in zip(ap.patches, ex.patches, strict=True))
+        rows.append({"spacing": f"wake pair + offset, De = {de:g}", "far pairs": ap.far_pairs,
+                     "max pressure error / p_max": err / ex.max_pressure,
+                     "approach error": abs(ap.approach / ex.approach - 1)})
+        checks.append(
+            Check(
+                f"long-range error at De = {de:g}, wake pair exact ({ap.far_pairs} far pairs)",
+                err,
+                0.0,
+                err / ex.max_pressure if ap.far_pairs else float("inf"),
+                4.0**-CHEB_NODES,
+                f"documented bound 4^-{CHEB_NODES} (bem.operators); far pairs must exist",
+                unit="p_max",
+            )
+        )
     checks.append(
         holds(
             "the long-range treatment is used at the larger spacings",
-            rows[-1]["far pairs"] > 0,
-            f"far pairs {[r['far pairs'] for r in rows]}",
+            rows[len(spacings) - 1]["far pairs"] > 0,
+            f"far pairs {[r['far pairs'] for r in rows[: len(spacings)]]}",
             "switch-over FAR_RATIO (bem.operators)",
         )
     )
     fig, ax = subplots(1, 1, 5, 3.5)
-    far = [r for r in rows if r["far pairs"]]
+    far = [r for r in rows[: len(spacings)] if r["far pairs"]]
     ax[0, 0].semilogy(
         [r["spacing"] for r in far],
         [max(r["max pressure error / p_max"], 1e-17) for r in far],
@@ -181,7 +206,9 @@ def long_range(mode: cases.Mode, out: Path) -> list[Figure]:
             png,
             checks,
             "Three spheres (one offset in y) with exact coupling and with the far-pair approximation; "
-            "pairs closer than the switch-over are coupled exactly (no far pairs, zero error).",
+            "pairs closer than the switch-over are coupled exactly (no far pairs, zero error). At De = 1 "
+            "and 10: one sphere 10 a ahead of another (in its wake, so coupled exactly by the wake rule) and "
+            "a third offset by 10 a in y (far from both).",
             rows,
         )
     ]
