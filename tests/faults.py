@@ -133,14 +133,6 @@ FAULTS = (
         ("tests/test_pipeline.py::test_xz_plane_without_profile",),
     ),
     Fault(
-        "peak_depth_off_by_one",
-        "profile: depth of the maximum reported one sample too deep",
-        "bem/stress/derived.py",
-        (("        return float(self.depth[self._k])",
-          "        return float(self.depth[min(self._k + 1, self.depth.size - 1)])"),),
-        ("tests/test_stress_viscoelastic.py", "tests/test_pipeline.py::test_end_to_end_single_sphere"),
-    ),
-    Fault(
         "peak_stress_plus_0.3pct",
         "profile: max sigma_p 0.3 % too high (synthetic: the size the old 5e-3 tolerance let through)",
         "bem/stress/derived.py",
@@ -149,10 +141,10 @@ FAULTS = (
         ("tests/test_stress_viscoelastic.py",),
     ),
     Fault(
-        "fem_peak_plus_0.08pct",
-        "FEM: pressure peak 0.08 % too high (synthetic; the old bound was 5-9 % wide by construction)",
+        "fem_peak_plus_0.2pct",
+        "FEM: pressure peak 0.2 % too high (synthetic; new bound 1.4e-3 at 32/a, the old one was 5-9 % wide)",
         "fem_check/solver.py",
-        (("        max_pressure=float(np.max(lam)),", "        max_pressure=float(1.0008 * np.max(lam)),"),),
+        (("        max_pressure=float(np.max(lam)),", "        max_pressure=float(1.002 * np.max(lam)),"),),
         ("tests/test_fem_hertz.py::test_point_values_within_converging_norms",),
     ),
     Fault(

@@ -174,20 +174,25 @@ def test_end_to_end_single_sphere(tmp_path):
     assert on_disk["scene"]["stress"]["points"] == 80
     prof = np.genfromtxt(out / "stress_profile.csv", delimiter=",", names=True)
     assert prof.dtype.names[:3] == ("depth", "sigma_tilde", "x_of_max") and len(prof) == 80
+    # The pipeline's maximum is the library's: the same solve and profile at the same depths (identical up
+    # to rounding), so that a stage error (wrong nu, depths, patches) cannot hide in a tolerance.
     # Hertz (physics.md §5: the maximum, 0.5452 p0 at 0.5377 a for nu = 0.47, is on the axis): the closed
     # form on the same sampled depths is the reference, so only the BEM discretisation error remains. Its
     # bound: SAFETY (2) x the Richardson estimate |q_24 - q_12| / (2^1.5 - 1) at the order 1.5 of the axis
-    # maximum (validation/elastic.py), from a 12-cell solve of the same scene (measured: error 5.5e-5
-    # relative, bound 8.4e-4; before: 5 % and 10 %).
+    # maximum (validation/elastic.py), from 12- and 24-cell solves of the same scene (measured: error
+    # 5.5e-5 relative, bound 8.4e-4; before: 5 % and 10 %).
     scene = presets.load("single")
     mat = scene.material.build()
     hz = Hertz(scene.sliding.load, scene.asperities.radius, mat.E_star_long)
     exact = hertz_axis_von_mises(hz, mat.nu, prof["depth"])
     k = int(np.argmax(exact))
-    coarse = solve_contact(mat, scene.asperities.radius, scene.asperities.centres(), scene.sliding.load,
-                           scene.sliding.velocity, cells=12)
-    q12 = reduced_stress_profile(coarse.patches, mat.nu, prof["depth"]).peak_stress
-    q24 = s["stress"]["max_reduced_stress"]
+    q12, q24 = (
+        reduced_stress_profile(solve_contact(mat, scene.asperities.radius, scene.asperities.centres(),
+                                             scene.sliding.load, scene.sliding.velocity, cells=c).patches,
+                               mat.nu, prof["depth"]).peak_stress
+        for c in (12, 24)
+    )
+    assert s["stress"]["max_reduced_stress"] == pytest.approx(q24, rel=1e-12)
     tol = SAFETY * richardson(q24, q12, 1.5)
     assert abs(q24 - exact[k]) <= tol, (q24 / exact[k] - 1, tol / exact[k])
     # the depth of the maximum is the sampled depth where the exact profile peaks, or a neighbour sample

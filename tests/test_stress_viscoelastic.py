@@ -9,7 +9,7 @@ from bem.contact import solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
 from bem.stress import default_depths, reduced_stress_profile, stress_on_xz_plane, von_mises
-from validation.cases import hertz_axis_von_mises
+from validation.cases import hertz_axis_von_mises, refine_max
 from validation.checks import SAFETY, richardson
 
 NU, LOAD, E_LONG = 0.47, 0.04, 2.0 * 1.47
@@ -28,8 +28,11 @@ def _solve(c: float, deborah: float, cells: int = 16):
 
 
 def _peak(sol):
+    """Peak stress (E_LONG), its sampled depth and x (A_LONG), and the depth refined by the parabola through
+    the three samples around it (A_LONG)."""
     prof = reduced_stress_profile(sol.patches, NU, DEPTHS)
-    return prof.peak_stress / E_LONG, prof.peak_depth / A_LONG, prof.peak_x / A_LONG
+    refined = refine_max(DEPTHS, prof.sigma_max)[1] / A_LONG
+    return prof.peak_stress / E_LONG, prof.peak_depth / A_LONG, prof.peak_x / A_LONG, refined
 
 
 @pytest.fixture(scope="module")
@@ -60,9 +63,9 @@ def _hertz_on_samples(modulus: float, value: float, depth: float, tol: float):
 
 
 def test_maximum_grows_and_rises_with_c(peaks):
-    s1, d1, x1 = peaks["c1"]
-    s5, d5, _ = peaks["c5"]
-    s20, d20, _ = peaks["c20"]
+    s1, d1, x1, r1 = peaks["c1"]
+    s5, d5, *_ = peaks["c5"]
+    s20, d20, *_ = peaks["c20"]
     assert s1 < s5 < s20
     assert d1 > d5 > d20
     # c = 1 is Hertz (0.5452 p0 at 0.5377 a on the axis, physics.md §5), compared on the same sampled
@@ -73,13 +76,17 @@ def test_maximum_grows_and_rises_with_c(peaks):
     err, depth_ok = _hertz_on_samples(E_LONG, s1, d1, tol)
     assert err <= tol, (err, tol)
     assert depth_ok, d1
+    # the refined depth against 0.5377 a (four digits: +-5e-5 a), SAFETY x Richardson of the refined depth
+    # from 8 and 16 cells at PEAK_ORDER (measured 2.2e-4 a, bound 9e-4 a)
+    tol_z = SAFETY * richardson(r1, peaks["c1 coarse"][3], PEAK_ORDER) + 5e-5
+    assert abs(r1 - 0.5377) <= tol_z, (r1, tol_z)
     assert abs(x1) < 1e-9
 
 
 def test_maximum_rises_with_deborah_number(peaks):
-    _, d_slow, _ = peaks["slow"]
-    _, d_mid, x_mid = peaks["c5"]
-    _, d_fast, _ = peaks["fast"]
+    _, d_slow, *_ = peaks["slow"]
+    _, d_mid, x_mid, _ = peaks["c5"]
+    _, d_fast, *_ = peaks["fast"]
     assert d_mid < d_slow and d_fast < d_slow
     assert x_mid > 0.1  # the maximum sits toward the leading edge (+x)
 
@@ -90,13 +97,18 @@ def test_fast_limit_is_instantaneous_hertz(peaks):
     a third of that on the peak stress (p0 ~ D^(1/2), sigma ~ P^(1/3)); added to SAFETY x the Richardson
     estimate from 8 and 16 cells. (Before: 0.03 a_long on the depth at De = 100, where that remainder is
     0.18 and the bound could not be tighter.)"""
-    s, d, _ = peaks["instantaneous"]
+    s, d, _, r = peaks["instantaneous"]
     mat = _material(5.0)
     remainder = float(mat.kappa.sum()) * np.log(1e4) / 1e4 / 3.0
     tol = SAFETY * richardson(s, peaks["instantaneous coarse"][0], PEAK_ORDER) + remainder * s
     err, depth_ok = _hertz_on_samples(mat.E, s, d, tol)
     assert err <= tol, (err, tol)
     assert depth_ok, d
+    # refined depth: the contact radius, hence the depth, carries half the approach's remainder
+    z_inst = 0.5377 * 5.0 ** (-1.0 / 3.0)
+    tol_z = SAFETY * richardson(r, peaks["instantaneous coarse"][3], PEAK_ORDER)
+    tol_z += (1.5 * remainder + 5e-5) * z_inst
+    assert abs(r - z_inst) <= tol_z, (r, z_inst, tol_z)
 
 
 def test_field_is_asymmetric_in_x():
