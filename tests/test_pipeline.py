@@ -14,7 +14,8 @@ from bem.contact import solve_contact
 from bem.grid import PressurePatch
 from bem.hertz import Hertz
 from bem.stress import reduced_stress_profile
-from elastowear import cli, pipeline, presets
+from elastowear import catalog as presets
+from elastowear import cli, pipeline
 from elastowear.output import NumericalError
 from elastowear.pipeline import plan_stages, run_scene
 from elastowear.scene import derived, load_scene
