@@ -148,12 +148,12 @@ FAULTS = (
         ("tests/test_fem_hertz.py::test_point_values_within_converging_norms",),
     ),
     Fault(
-        "fem_depth_plus_18pct",
-        "FEM: depth of the max von Mises 18 % too deep (the issue example; 3 grids: bound 0.06 a = 11 %)",
+        "fem_depth_plus_2pct",
+        "FEM: depth of the max von Mises 2 % too deep (3 meshes: bound 2e-3 a; 2 meshes allowed 0.12 a)",
         "fem_check/solver.py",
         (("        max_reduced_stress=prof.max_value,\n        depth_of_max=prof.max_depth,\n"
           "        dofs=disc.dofs,\n        iterations=iterations,",
-          "        max_reduced_stress=prof.max_value,\n        depth_of_max=1.18 * prof.max_depth,\n"
+          "        max_reduced_stress=prof.max_value,\n        depth_of_max=1.02 * prof.max_depth,\n"
           "        dofs=disc.dofs,\n        iterations=iterations,"),),
         ("tests/test_validation.py::test_validate_quick_passes_and_reports_every_tolerance",),
     ),
