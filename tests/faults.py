@@ -149,7 +149,7 @@ FAULTS = (
     ),
     Fault(
         "fem_depth_plus_2pct",
-        "FEM: depth of the max von Mises 2 % too deep (3 meshes: bound 2e-3 a; 2 meshes allowed 0.12 a)",
+        "FEM: depth of the max von Mises 2 % too deep (three meshes: bound 2e-3 a)",
         "fem_check/solver.py",
         (("        max_reduced_stress=prof.max_value,\n        depth_of_max=prof.max_depth,\n"
           "        dofs=disc.dofs,\n        iterations=iterations,",
