@@ -175,6 +175,7 @@ def test_end_to_end_single_sphere(tmp_path):
     assert on_disk["scene"]["stress"]["points"] == 80
     prof = np.genfromtxt(out / "stress_profile.csv", delimiter=",", names=True)
     assert prof.dtype.names[:3] == ("depth", "sigma_tilde", "x_of_max") and len(prof) == 80
+    # Guards against: a stage error of a few per cent (e.g. the profile at nu = 0.5: -2.3 %) passing 5 %/10 %.
     # The pipeline's maximum is the library's: the same solve and profile at the same depths (identical up
     # to rounding), so that a stage error (wrong nu, depths, patches) cannot hide in a tolerance.
     # Hertz (physics.md §5: the maximum, 0.5452 p0 at 0.5377 a for nu = 0.47, is on the axis): the closed

@@ -68,6 +68,7 @@ def test_maximum_grows_and_rises_with_c(peaks):
     s20, d20, *_ = peaks["c20"]
     assert s1 < s5 < s20
     assert d1 > d5 > d20
+    # Guards against: errors of a few 1e-3 in sigma_p (e.g. +0.3 %) passing the old 5e-3 / 0.02 a bounds.
     # c = 1 is Hertz (0.5452 p0 at 0.5377 a on the axis, physics.md §5), compared on the same sampled
     # depths so that only the 16-cell discretisation error remains; its bound is SAFETY x the Richardson
     # estimate from 8 and 16 cells at PEAK_ORDER (measured 3.2e-4 relative, bound 1.6e-3; before: 5e-3, and
