@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import tomllib
 import typing
 from collections.abc import Mapping, Sequence
@@ -417,13 +418,13 @@ class WearSpec(_Section):
     @field_validator("window", mode="before")
     @classmethod
     def _window_value(cls, v: Any) -> Any:
-        """"auto", a number > 0, inf, or the string "inf" (how an unbounded window is stored in JSON); one
-        error naming the key otherwise."""
+        """"auto", a number > 0, inf, or the string "inf" (how an unbounded window is stored in JSON; no
+        other spelling such as "Infinity"); one error naming the key otherwise."""
         if isinstance(v, str):
-            text = v.strip().lower()
-            if text in ("inf", "+inf", "infinity"):
+            text = v.strip()
+            if text in ("inf", "+inf"):
                 return math.inf
-            if text == "auto":
+            if text.lower() == "auto":
                 return "auto"
         elif isinstance(v, int | float) and not isinstance(v, bool) and v > 0.0:
             return float(v)
@@ -453,6 +454,11 @@ class Scene(_Section):
     stress: StressSpec = Field(default_factory=StressSpec, description="a table")
     wear: WearSpec = Field(default_factory=WearSpec, description="a table")
     output: OutputSpec = Field(default_factory=OutputSpec, description="a table")
+
+    @model_validator(mode="after")
+    def _resources(self) -> Scene:
+        check_resources(self)  # before anything that could overflow or plan a huge grid
+        return self
 
     @model_validator(mode="after")
     def _whole_scene(self) -> Scene:
@@ -529,9 +535,10 @@ def derived(scene: Scene) -> dict[str, Any]:
     Returns ``c_eff``, ``E``, ``E_long``, ``G_long`` (moduli), ``P_prime = P/(G_long r^2)``,
     ``V_prime = V/r``, ``deborah`` (list ``V lambda_j / a_long``, a_long = long-term Hertz radius for the load
     per asperity), ``hertz_long`` / ``hertz_instantaneous`` (``a``, ``p0``, ``approach`` for the load per
-    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L') and ``planned_cells``,
-    and the material keys of :meth:`MaterialSpec.derived` (``creep``, ``relaxation``, ``conversion``,
-    ``dma_fit``, ``a_T``, ``temperature``).
+    asperity), plus ``n_asperities``, ``load_per_asperity``, ``spacing_ratio`` (L'), ``planned_cells`` and
+    ``resources`` (the estimates of :func:`check_resources`), and the material keys of
+    :meth:`MaterialSpec.derived` (``creep``, ``relaxation``, ``conversion``, ``dma_fit``, ``a_T``,
+    ``temperature``).
     """
     mat = scene.material.build()
     r, n = scene.asperities.radius, scene.asperities.n
@@ -554,7 +561,134 @@ def derived(scene: Scene) -> dict[str, Any]:
         "load_per_asperity": load / n,
         "spacing_ratio": scene.asperities.spacing_ratio(),
         "planned_cells": planned_cells(scene),
+        "resources": check_resources(scene),
     }
+
+
+# -- resource and range limits (checked before any work) -------------------------------------------------
+#: Largest magnitude of any number in a scene: products and powers of larger numbers (Hertz: a^3 ~ P r / E*)
+#: overflow double precision. (Tiny numbers are caught where they matter, by the derived Hertz checks.)
+MAGNITUDE = 1e100
+#: Largest lattice index (cells of size h from the origin) of any candidate region, profile depth or
+#: XZ-plane point: up to 2^22 a cell centre i h is exact in float64 to i * 2^-53 < 5e-10 h, inside the
+#: 1e-9 h tolerance the stress engines use to check that patches share one lattice.
+MAX_LATTICE_INDEX = 1 << 22
+#: Wanted outputs that run the stress engines, which allocate the dense lattice bounding box of all
+#: asperities.
+STRESS_WANTS = ("stress_profile", "stress_xz", "wear")
+#: Largest dense bounding box (cells) of all asperities' candidate regions for the stress stages (about
+#: 5 GiB at ``STRESS_BYTES_PER_CELL``; half the physical memory is the other limit).
+STRESS_BOX_BUDGET = 100_000_000
+#: Peak bytes per bounding-box cell of the stress stages (measured: 23.6 GiB asked for 4.6e8 cells, the
+#: positions [[0, 0], [1e5, 0]] of issue 15).
+STRESS_BYTES_PER_CELL = 56
+
+
+def _physical_memory() -> int | None:
+    """Bytes of physical memory, or ``None`` where the OS does not say."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _numbers(value: Any, key: str) -> typing.Iterator[tuple[str, float]]:
+    """Every float inside ``value`` (dicts and lists walked) with its dotted key."""
+    if isinstance(value, bool) or value is None:
+        return
+    if isinstance(value, float):
+        yield key, value
+    elif isinstance(value, Mapping):
+        for k, v in value.items():
+            yield from _numbers(v, f"{key}.{k}" if key else str(k))
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            yield from _numbers(v, f"{key}[{i}]")
+
+
+def check_resources(scene: Scene) -> dict[str, Any]:
+    """Range and resource checks of a whole scene, done before any planning or computation; cheap (O(n)
+    in the number of asperities, no grid is built).
+
+    Raises the scene validation error naming the key that sets the limit:
+
+    * any number with ``|v| > MAGNITUDE`` (``wear.window = inf`` allowed); a derived Hertz radius, pressure,
+      approach or cell size that is not a positive finite number;
+    * ``asperities.count`` (or the number of ``positions``): n (mesh.cells - 1)^2 candidate cells, a lower
+      bound of the contact plan, above the solver's budget ``CELL_BUDGET``;
+    * ``asperities.positions`` / ``spacing``: a centre more than ``MAX_LATTICE_INDEX`` cells from the
+      origin; with stress stages wanted, a lattice bounding box above ``STRESS_BOX_BUDGET`` cells or
+      (``STRESS_BYTES_PER_CELL`` each) above half the physical memory;
+    * ``stress.depth`` / ``wear.window`` deeper than ``MAX_LATTICE_INDEX`` cells.
+
+    Returns the estimates: ``cell_size``, ``contact_cells_min``, ``stress_box_cells``, ``stress_bytes``.
+    """
+    for key, v in _numbers(scene.model_dump(by_alias=True, exclude={"title"}), ""):
+        if key == "wear.window" and math.isinf(v):
+            continue
+        if abs(v) > MAGNITUDE:
+            raise _scene_error(key, v, f"|value| > {MAGNITUDE:g}: beyond what the computation can represent "
+                               "(products and powers of such numbers overflow); rescale the units")
+    asp, n, cells = scene.asperities, scene.asperities.n, scene.mesh.cells
+    count_key = "asperities.count" if asp.positions is None else "asperities.positions"
+    lower = n * (cells - 1) ** 2
+    if lower > CELL_BUDGET:
+        n_max = CELL_BUDGET // (cells - 1) ** 2
+        raise _scene_error(count_key, n if asp.positions is None else f"a list of {n} centres",
+                           f"{n} asperities at mesh.cells = {cells} need at least n (mesh.cells - 1)^2 = "
+                           f"{lower:.3g} candidate cells, more than the budget of {CELL_BUDGET:.0e}; allowed "
+                           f"at this mesh.cells: at most {n_max} asperities (or lower mesh.cells)")
+    load, r = scene.sliding.load, asp.radius
+    try:
+        mat = scene.material.build()
+        hz = Hertz(load / n, r, mat.E_star_long), Hertz(load / n, r, mat.E_star)
+        derived_values = [mat.E_star_long, mat.E_star, *(q for h_ in hz for q in (h_.a, h_.p0, h_.approach))]
+    except (ArithmeticError, ValueError) as exc:
+        raise _scene_error("sliding.load", load, f"the Hertz estimate of the contact fails ({exc}) with "
+                           f"asperities.radius = {r:g} and the material's moduli; rescale the units"
+                           ) from None
+    a = hz[0].a
+    h = 2.0 * a / cells
+    if not all(math.isfinite(q) and q > 0.0 for q in [*derived_values, h]):  # e.g. an underflow
+        raise _scene_error("sliding.load", load, f"with asperities.radius = {r:g} and the material's "
+                           f"moduli the Hertz contact radius {a:.4g} / pressure {hz[0].p0:.4g} / cell size "
+                           f"{h:.4g} is not a positive finite number; rescale the units")
+    c = asp.centres()
+    hw = REGION_HALF_WIDTH * a
+    where_key = "asperities.positions" if asp.positions is not None else "asperities.spacing"
+    where_val = asp.positions if asp.positions is not None else asp.spacing
+    far = float(np.max(np.abs(c))) + hw
+    if far / h > MAX_LATTICE_INDEX:
+        raise _scene_error(where_key, where_val,
+                           f"a candidate region reaches {far:.4g} from the origin = {far / h:.3g} "
+                           f"cells of the lattice (cell size h = {h:.4g} at mesh.cells = {cells}); the "
+                           f"lattice holds at most {MAX_LATTICE_INDEX} cells from the origin (float64 "
+                           f"exactness); allowed: centres within {MAX_LATTICE_INDEX * h - hw:.4g} of the "
+                           "origin, or a coarser cell (lower mesh.cells; h follows from the Hertz contact "
+                           "radius of sliding.load, asperities.radius and the moduli)")
+    box = float(np.prod((np.ptp(c, axis=0) + 2.0 * hw) / h + 1.0))
+    stress = any(w in scene.output.want for w in STRESS_WANTS)
+    mem = _physical_memory()
+    need = box * STRESS_BYTES_PER_CELL
+    if stress and (box > STRESS_BOX_BUDGET or (mem is not None and need > 0.5 * mem)):
+        wanted = ", ".join(w for w in STRESS_WANTS if w in scene.output.want)
+        raise _scene_error(where_key, where_val,
+                           f"the stress stages (output.want has {wanted}) work on the dense lattice box "
+                           f"around all asperities: {box:.3g} cells (~{need / 2**30:.3g} GiB), at most "
+                           f"{STRESS_BOX_BUDGET:.3g} cells"
+                           + (f" and half the physical memory ({mem / 2**31:.3g} GiB)" if mem else "")
+                           + "; allowed: asperities closer together, a lower mesh.cells, or output.want "
+                           "without stress_profile, stress_xz and wear")
+    deep = [("stress.depth", scene.stress.depth)]
+    if "wear" in scene.output.want and math.isfinite(scene.wear.window_used()):
+        deep.append(("wear.window", scene.wear.window_used()))
+    for key, depth in deep:
+        if depth is not None and (far + depth) / h > MAX_LATTICE_INDEX:
+            raise _scene_error(key, depth, f"{depth / h:.3g} cells of size h = {h:.4g} deep (mesh.cells = "
+                               f"{cells}); the stress grids hold at most {MAX_LATTICE_INDEX} cells from "
+                               f"the origin; allowed: at most {max(0.0, MAX_LATTICE_INDEX * h - far):.4g}")
+    return {"cell_size": h, "contact_cells_min": lower, "stress_box_cells": box if stress else 0.0,
+            "stress_bytes": need if stress else 0.0}
 
 
 # -- error formatting ---------------------------------------------------------------------------------
@@ -680,15 +814,30 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str | tuple[str, A
     return out
 
 
+#: Largest scene file read (bytes): a scene is a few kB; an endless device or a huge file is refused.
+MAX_SCENE_BYTES = 16 * 2**20
+
+
 def read_scene_file(path: str | Path) -> dict[str, Any]:
-    """Parse a scene TOML file into a dict (SceneError if missing or not valid TOML)."""
+    """Parse a scene TOML file into a dict (SceneError if missing, not a regular file, larger than
+    ``MAX_SCENE_BYTES``, not UTF-8 or not valid TOML). A UTF-8 byte-order mark is accepted."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        if p.is_dir():
+            raise SceneError(f"scene file {str(p)!r}: is a directory; allowed: a TOML file")
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_SCENE_BYTES + 1)
     except FileNotFoundError:
         raise SceneError(f"scene file {str(p)!r}: not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"scene file {str(p)!r}: cannot be read ({exc})") from None
+    except OSError as exc:
+        raise SceneError(f"scene file {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_SCENE_BYTES:
+        raise SceneError(f"scene file {str(p)!r}: more than {MAX_SCENE_BYTES} bytes (an endless device or "
+                         "not a scene); allowed: a TOML scene file")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"scene file {str(p)!r}: not UTF-8 text ({exc})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
