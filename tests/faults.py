@@ -102,10 +102,10 @@ FAULTS = (
         (('        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", '
           'dir=self.target.parent))\n',
           '        self.target.mkdir(exist_ok=True)\n        self.path = self.target\n'),
-         ("        check_target(self.target, self.force)\n        old = None\n",
+         ('        """Move the finished directory into place (replacing an old one only if ``force``)."""\n',
+          '        """Move the finished directory into place (replacing an old one only if ``force``)."""\n'
           "        if self.path == self.target:\n"
-          "            self.committed = True\n            return self.target\n"
-          "        check_target(self.target, self.force)\n        old = None\n")),
+          "            self.committed = True\n            return self.target\n")),
         ("tests/test_output.py::test_kill_9_during_run_leaves_no_result_directory",),
     ),
     Fault(

@@ -3,6 +3,7 @@ and the pressure/VTK/PNG writers."""
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -19,7 +20,9 @@ from bem.grid import PressurePatch
 from bem.hertz import Hertz
 from elastowear import plots, vtk
 from elastowear.output import (
+    PARTIAL_MARKER,
     NumericalError,
+    OutputError,
     OutputExistsError,
     RunDirectory,
     assemble_pressure,
@@ -121,11 +124,11 @@ def test_failing_rename_keeps_the_old_file(tmp_path, monkeypatch):
     write_json(target, {"v": 1})
 
     def fail(src, dst, *a, **k):
-        raise OSError("rename failed")
+        raise OSError(errno.EXDEV, "Invalid cross-device link")
 
     monkeypatch.setattr(os, "replace", fail)
     monkeypatch.setattr(os, "rename", fail)
-    with pytest.raises(OSError, match="rename failed"):
+    with pytest.raises(OSError, match="cross-device"):
         write_json(target, {"v": 2})
     assert json.loads(target.read_text()) == {"v": 1} and os.listdir(tmp_path) == ["summary.json"]
 
@@ -133,24 +136,25 @@ def test_failing_rename_keeps_the_old_file(tmp_path, monkeypatch):
 def test_failing_final_rename_of_a_forced_run_keeps_the_old_result(tmp_path, monkeypatch):
     out = tmp_path / "run"
     out.mkdir()
-    (out / "summary.json").write_text('{"old": true}')
+    (out / "summary.json").write_text('{"old": true, "files": ["summary.json"]}')  # an elastowear result
     real_rename, real_replace = os.rename, os.replace
 
     def into_target_fails(real):
         def rename(src, dst, *a, **k):
             if os.path.abspath(dst) == str(out.absolute()) and ".partial-" in os.fspath(src):
-                raise OSError("rename failed")
+                raise OSError(errno.EXDEV, "Invalid cross-device link")
             return real(src, dst, *a, **k)
 
         return rename
 
     monkeypatch.setattr(os, "rename", into_target_fails(real_rename))
     monkeypatch.setattr(os, "replace", into_target_fails(real_replace))
-    with pytest.raises(OSError, match="rename failed"), RunDirectory(out, force=True) as rd:
+    # the OS error surfaces as is or as OutputError naming --out and the reason
+    with pytest.raises((OSError, OutputError), match="cross-device"), RunDirectory(out, force=True) as rd:
         (rd.path / "summary.json").write_text('{"new": true}')
         rd.commit()
     assert os.listdir(out) == ["summary.json"]
-    assert json.loads((out / "summary.json").read_text()) == {"old": True}
+    assert json.loads((out / "summary.json").read_text()) == {"old": True, "files": ["summary.json"]}
     assert no_partials(tmp_path) and sorted(os.listdir(tmp_path)) == ["run"]
 
 
@@ -159,12 +163,15 @@ def _kill_run_midway(tmp_path, out, *extra):
     before it finished; returns the partial directories left behind."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     cmd = [sys.executable, "-m", "elastowear", "run", "single", "--out", str(out), "--no-progress", *extra]
+    before = {d.name for d in tmp_path.iterdir()}
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120.0
         while time.monotonic() < deadline:
-            partial = [d for d in tmp_path.iterdir() if d.name.startswith(f".{out.name}.partial-")]
-            if partial and any(partial[0].iterdir()):
+            partial = [d for d in tmp_path.iterdir()
+                       if d.name.startswith(f".{out.name}.partial-") and d.name not in before]
+            # a result file, not just the run's own marker
+            if partial and any(f.name != PARTIAL_MARKER for f in partial[0].iterdir()):
                 break
             assert proc.poll() is None, proc.stderr.read().decode()
             time.sleep(0.01)
@@ -189,10 +196,10 @@ def test_kill_9_during_run_leaves_no_result_directory(tmp_path):
     assert not out.exists()
     assert left and not any((d / "summary.json").exists() for d in left)
     out.mkdir()
-    (out / "summary.json").write_text('{"old": true}')
+    (out / "summary.json").write_text('{"old": true, "files": ["summary.json"]}')  # an elastowear result
     _kill_run_midway(tmp_path, out, "--force")
     assert os.listdir(out) == ["summary.json"]
-    assert json.loads((out / "summary.json").read_text()) == {"old": True}
+    assert json.loads((out / "summary.json").read_text()) == {"old": True, "files": ["summary.json"]}
 
 
 # -- run directory ----------------------------------------------------------------------------------------
