@@ -99,9 +99,9 @@ FAULTS = (
         "rundir_in_place",
         "run directory: results written straight into --out (no hidden partial directory)",
         "elastowear/output.py",
-        (('        self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", '
-          'dir=self.target.parent))\n',
-          '        self.target.mkdir(exist_ok=True)\n        self.path = self.target\n'),
+        (('self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", '
+          'dir=self.target.parent))',
+          "self.target.mkdir(exist_ok=True); self.path = self.target"),
          ('        """Move the finished directory into place (replacing an old one only if ``force``)."""\n',
           '        """Move the finished directory into place (replacing an old one only if ``force``)."""\n'
           "        if self.path == self.target:\n"
@@ -271,10 +271,12 @@ def main(argv: list[str] | None = None) -> int:
                 rc, failed, sec = run_tests(root, f.tests)
             finally:
                 restore(root, f, saved)
-            caught = rc != 0 and bool(failed)
+            # only failing tests count: a fault that breaks collection (syntax, import) is a broken fault
+            caught = rc == 1 and bool(failed)
+            result = "caught" if caught else ("BROKEN FAULT" if rc not in (0, 1) else "NOT CAUGHT")
             ok &= caught
-            rows.append((f, "caught" if caught else "NOT CAUGHT", ", ".join(failed) or "-", sec))
-            print(f"  {f.key}: {'caught' if caught else 'NOT CAUGHT'} ({sec:.0f} s)", flush=True)
+            rows.append((f, result, ", ".join(failed) or "-", sec))
+            print(f"  {f.key}: {result} ({sec:.0f} s)", flush=True)
     w = max(len(f.key) for f, *_ in rows) if rows else 10
     print()
     print(f"| {'fault':<{w}} | result | s | failing tests | what |")
