@@ -22,6 +22,7 @@ import numpy as np
 
 from elastowear import catalog as presets
 from elastowear.api import resolve
+from elastowear.options import OptionParser
 from elastowear.output import NumericalError
 from elastowear.scene import Scene, SceneError
 
@@ -154,7 +155,7 @@ def _dispatch(name: str, argv: list[str]) -> int:
 # -- parser ---------------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser (``validate``/``bench``/``sweep`` are listed; their options belong to them)."""
-    p = argparse.ArgumentParser(prog="elastowear", description="Fatigue wear of elastomers in sliding "
+    p = OptionParser(prog="elastowear", description="Fatigue wear of elastomers in sliding "
                                 "contact: viscoelastic BEM, subsurface stress, damage kinetics.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 

@@ -60,6 +60,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from elastowear.options import OptionParser
 from elastowear.output import OutputError, OutputExistsError, remove_stale, write_json
 from elastowear.pipeline import run_scene
 from elastowear.scene import SceneError, load_scene
@@ -324,7 +325,7 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
 # -- command line ---------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     """Options of ``elastowear sweep``."""
-    p = argparse.ArgumentParser(prog="elastowear sweep", description="Run a parameter study on Dask "
+    p = OptionParser(prog="elastowear sweep", description="Run a parameter study on Dask "
                                 "(resumable: finished cases are not recomputed).")
     p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep file name>)")

@@ -10,7 +10,6 @@ problem in the same run, with the time ratio. Timings are medians on a shared ma
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import json
 import math
@@ -28,6 +27,7 @@ from bem.contact import solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
 from bem.stress import stress_at_points, stress_on_xz_plane, von_mises
+from elastowear.options import OptionParser
 from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
 from validation import cases
 from validation.checks import _json_tree
@@ -317,7 +317,7 @@ def pareto(path_rows: dict[str, list[dict[str, Any]]], out: Path) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``elastowear bench``; returns the exit status."""
-    ap = argparse.ArgumentParser(prog="elastowear bench", description=__doc__.splitlines()[0])
+    ap = OptionParser(prog="elastowear bench", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small grids, one repetition")
     ap.add_argument("--out", default="bench-report", metavar="DIR")
     ap.add_argument("--force", action="store_true", help="replace a non-empty output directory")

@@ -9,7 +9,6 @@ or an existing output.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -17,6 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from elastowear.options import OptionParser
 from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
 from validation import (
     cases,
@@ -153,7 +153,7 @@ def build(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``elastowear validate``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="elastowear validate", description=__doc__.splitlines()[0])
+    ap = OptionParser(prog="elastowear validate", description=__doc__.splitlines()[0])
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--quick", action="store_true", help="the subset run by the test suite")
     g.add_argument("--stress-test", action="store_true", help="the numerical stress test only")
