@@ -35,6 +35,7 @@ import numpy as np
 
 from bem.conventions import EXP_TAIL
 from bem.material import Material
+from bem.parallel import run_blocks
 
 #: Beyond ``rho > _FAR h`` the cell integral uses its multipole expansion to order ``(h/rho)^6``
 #: (Love's corner differences lose about ``(rho/h)^2`` ulps; the truncation error is ~1e-14 at 20 h).
@@ -49,7 +50,7 @@ _LEVELS = 20
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 _FINE_X, _FINE_W = np.polynomial.legendre.leggauss(24)
 _STACK = 512
-#: Input sizes from which the point kernels run multi-threaded.
+#: Input sizes from which the point kernels run multi-threaded (:func:`bem.parallel.run_blocks`).
 _PAR_MIN_CELL = 4096
 _PAR_MIN_DELAYED = 8
 
@@ -88,34 +89,34 @@ def _cell1(x: float, y: float) -> float:
     return (fpp - fpm) - (fmp - fmm)
 
 
-@nb.njit(cache=True, parallel=True)
-def _cell1_par(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    out = np.empty(x.size)
-    for i in nb.prange(x.size):
+@nb.njit(cache=True, nogil=True)
+def _cell1_points(lo: int, hi: int, x: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    for i in range(lo, hi):
         out[i] = _cell1(x[i], y[i])
-    return out
-
-
-@nb.njit(cache=True)
-def _cell1_ser(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    out = np.empty(x.size)
-    for i in range(x.size):
-        out[i] = _cell1(x[i], y[i])
-    return out
 
 
 def _cell1_flat(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``I`` (h = 1) at 1-d arrays of points; threads only for large inputs (a parallel region per
-    scalar call is slow, badly so on a loaded machine)."""
-    return (_cell1_par if x.size >= _PAR_MIN_CELL else _cell1_ser)(x, y)
+    """``I`` (h = 1) at 1-d arrays of points; threads only for large inputs (a thread pool round trip
+    per small call is slow, badly so on a loaded machine)."""
+    out = np.empty(x.size)
+    if x.size >= _PAR_MIN_CELL:
+        run_blocks(_cell1_points, x.size, x, y, out)
+    else:
+        _cell1_points(0, x.size, x, y, out)
+    return out
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True)
+def _elastic_rows(lo: int, hi: int, out: np.ndarray) -> None:
+    """Rows ``m = lo .. hi - 1`` of the quarter table ``out[m, n] = I(m, n)`` (h = 1)."""
+    for m in range(lo, hi):
+        for n in range(out.shape[1]):
+            out[m, n] = _cell1(float(m), float(n))
+
+
 def _elastic_quarter(mx: int, my: int) -> np.ndarray:
     out = np.empty((mx + 1, my + 1))
-    for m in nb.prange(mx + 1):
-        for n in range(my + 1):
-            out[m, n] = _cell1(float(m), float(n))
+    run_blocks(_elastic_rows, mx + 1, out)
     return out
 
 
@@ -202,25 +203,21 @@ def _delayed_point(x: float, y: float, ell: float, gx: np.ndarray, gw: np.ndarra
     return total
 
 
-@nb.njit(cache=True, parallel=True)
-def _delayed_par(x: np.ndarray, y: np.ndarray, ell: float, gx: np.ndarray, gw: np.ndarray) -> np.ndarray:
-    out = np.empty(x.size)
-    for i in nb.prange(x.size):
+@nb.njit(cache=True, nogil=True)
+def _delayed_points(lo: int, hi: int, x: np.ndarray, y: np.ndarray, ell: float, gx: np.ndarray,
+                    gw: np.ndarray, out: np.ndarray) -> None:
+    for i in range(lo, hi):
         out[i] = _delayed_point(x[i], y[i], ell, gx, gw)
-    return out
-
-
-@nb.njit(cache=True)
-def _delayed_ser(x: np.ndarray, y: np.ndarray, ell: float, gx: np.ndarray, gw: np.ndarray) -> np.ndarray:
-    out = np.empty(x.size)
-    for i in range(x.size):
-        out[i] = _delayed_point(x[i], y[i], ell, gx, gw)
-    return out
 
 
 def _delayed_flat(x: np.ndarray, y: np.ndarray, ell: float) -> np.ndarray:
     """``D`` (h = 1) at 1-d arrays of points by the adaptive rule; threads only for several points."""
-    return (_delayed_par if x.size >= _PAR_MIN_DELAYED else _delayed_ser)(x, y, ell, _GL_X, _GL_W)
+    out = np.empty(x.size)
+    if x.size >= _PAR_MIN_DELAYED:
+        run_blocks(_delayed_points, x.size, x, y, float(ell), _GL_X, _GL_W, out)
+    else:
+        _delayed_points(0, x.size, x, y, float(ell), _GL_X, _GL_W, out)
+    return out
 
 
 # --------------------------------------------------------------------------------------------------
@@ -295,14 +292,21 @@ def _near_j(ell: float, R: int, p: int, levels: int) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True, parallel=True)
 def _delayed_rows(
     tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray, jnear: np.ndarray, R: int, mx: int, my: int
 ) -> np.ndarray:
-    """Recursion ``D(m) = J(m) + q D(m+1)`` from ``m = mx`` down to ``-mx``, one row ``n`` per thread;
-    far ``J`` by the one-panel product rule on the shifted lattice ``m + tau_k``."""
+    """Recursion ``D(m) = J(m) + q D(m+1)`` from ``m = mx`` down to ``-mx``, rows ``n`` on the kernel
+    threads; far ``J`` by the one-panel product rule on the shifted lattice ``m + tau_k``."""
     out = np.empty((2 * mx + 1, my + 1))
-    for n in nb.prange(my + 1):
+    run_blocks(_delayed_row_block, my + 1, tau, w, float(q), tail, jnear, int(R), int(mx), out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _delayed_row_block(lo: int, hi: int, tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray,
+                       jnear: np.ndarray, R: int, mx: int, out: np.ndarray) -> None:
+    """Rows ``n = lo .. hi - 1`` of :func:`_delayed_rows` into ``out``."""
+    for n in range(lo, hi):
         d = tail[n]
         yn = float(n)
         for m in range(mx, -mx - 1, -1):
@@ -314,7 +318,6 @@ def _delayed_rows(
                     j += w[k] * _cell1(m + tau[k], yn)
             d = j + q * d
             out[m + mx, n] = d
-    return out
 
 
 def _delayed_table1(

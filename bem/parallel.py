@@ -1,10 +1,44 @@
-"""The one place for thread counts: FFT worker threads of :mod:`scipy.fft` used by the operators and the
-stress evaluation. ``ELASTOWEAR_THREADS`` (environment) sets them, e.g. to 1 in each worker process of a
-Dask sweep so that processes do not oversubscribe the cores; default: all CPUs. Numba's threads follow
-``NUMBA_NUM_THREADS`` as usual."""
+"""The one place for thread counts: the worker threads of :mod:`scipy.fft` (operators, stress evaluation)
+and the threads that run the compiled kernels (:func:`run_blocks`). ``ELASTOWEAR_THREADS`` (environment)
+sets both, e.g. to 1 in each worker process of a Dask sweep so that processes do not oversubscribe the
+cores; default: all CPUs.
+
+The kernels are serial numba functions compiled with ``nogil=True``; :func:`run_blocks` runs their blocks on
+a pool of Python threads. This replaces numba's ``parallel=True``/``prange``, whose parfor lowering costs
+about a second of compilation per kernel (issue 10: cold start) for at most the core count in speed."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
-FFT_WORKERS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_count() or 1)
+THREADS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_count() or 1)
+#: ``workers=`` of the scipy.fft calls.
+FFT_WORKERS: int = THREADS
+#: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
+BLOCKS_PER_THREAD = 4
+
+_pool: ThreadPoolExecutor | None = None
+
+
+def _executor() -> ThreadPoolExecutor:
+    global _pool
+    if _pool is None:
+        _pool = ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="bem-kernel")
+    return _pool
+
+
+def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:
+    """Call ``kernel(lo, hi, *args)`` on consecutive ranges ``[lo, hi)`` covering ``range(n)``, on
+    :data:`THREADS` threads. ``kernel`` must release the GIL (numba ``nogil=True``) and write disjoint parts
+    of its outputs for disjoint ranges. Serial (one call) with one thread or ``n <= 1``; exceptions of any
+    block are raised here."""
+    if THREADS == 1 or n <= 1:
+        kernel(0, n, *args)
+        return
+    nblk = min(n, THREADS * BLOCKS_PER_THREAD)
+    edges = [n * k // nblk for k in range(nblk + 1)]
+    futures = [_executor().submit(kernel, edges[k], edges[k + 1], *args) for k in range(nblk)]
+    for f in futures:
+        f.result()

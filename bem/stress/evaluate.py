@@ -35,7 +35,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from bem.grid import PressurePatch
-from bem.parallel import FFT_WORKERS
+from bem.parallel import FFT_WORKERS, THREADS, run_blocks
 from bem.stress.influence import EVEN_Y, corner6, corner_row, corner_table
 
 #: Parity of each stress corner function under ``X -> -X`` and ``Y -> -Y`` (order xx, yy, zz, xy, yz, zx).
@@ -80,11 +80,10 @@ def merge_patches(patches: Sequence[PressurePatch] | PressurePatch) -> PressureP
 # ---------------------------------------------------------------------------------------------------------
 # direct summation
 # ---------------------------------------------------------------------------------------------------------
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def _direct(px, py, pz, cx, cy, w, nu, xc, yc):
-    m = px.shape[0]
-    out = np.zeros((m, 6))
-    for k in nb.prange(m):
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _direct(lo, hi, px, py, pz, cx, cy, w, nu, xc, yc, out):
+    """Points ``lo .. hi - 1`` of :func:`_direct_on_lattice` into ``out``."""
+    for k in range(lo, hi):
         tmp = np.empty(6)
         acc = np.zeros(6)
         z = pz[k]
@@ -96,7 +95,6 @@ def _direct(px, py, pz, cx, cy, w, nu, xc, yc):
                 acc[c] += wq * tmp[c]
         for c in range(6):
             out[k, c] = acc[c]
-    return out
 
 
 def _corner_weights(lat: PressurePatch) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -115,7 +113,10 @@ def _direct_on_lattice(lat: PressurePatch, nu: float, points: np.ndarray) -> np.
     xc = lat.x0 + 0.5 * lat.h * (lat.p.shape[0] - 1)
     yc = lat.y0 + 0.5 * lat.h * (lat.p.shape[1] - 1)
     pts = np.ascontiguousarray(points, dtype=float)
-    return _direct(pts[:, 0].copy(), pts[:, 1].copy(), pts[:, 2].copy(), cx, cy, w, float(nu), xc, yc)
+    out = np.empty((pts.shape[0], 6))
+    run_blocks(_direct, pts.shape[0], pts[:, 0].copy(), pts[:, 1].copy(), pts[:, 2].copy(), cx, cy, w,
+               float(nu), xc, yc, out)
+    return out
 
 
 def _check_nu(nu: float) -> float:
@@ -227,17 +228,17 @@ def stress_on_plane(patches: Sequence[PressurePatch] | PressurePatch, nu: float,
 # ---------------------------------------------------------------------------------------------------------
 # FFT along x on a line y = const (the XZ plane, the reduced-stress profile)
 # ---------------------------------------------------------------------------------------------------------
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def _line_kernels(X, Y, zs, nu, symx, six, parx, nchunk, out):
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _line_kernels(lo, hi, X, Y, zs, nu, symx, six, parx, nchunk, out):
     """Cell kernels into ``out (len(zs), ncomp, rows, L)`` (zero-padded to the FFT length ``L``) at the
     depths ``zs``: all six components with ``six``, else the ``EVEN_Y`` ones (``parx`` their X parities).
 
     Corner offsets: ``X`` (all, or ``X > 0`` only with ``symx``: ``F(-X) = parx F(X)``), ``Y`` the row
     edges (``rows + 1``). Entry ``t`` of a kernel row is the cell offset whose corners are ``X[t + 1]``
     (upper) and ``X[t]`` (lower) of the full corner list, differenced over the row's two edges.
-    Parallel over depths x ``nchunk`` blocks of rows; each corner row is evaluated once per block (plus
-    the block's first edge) and differenced while in cache."""
-    nz = zs.shape[0]
+    Work items ``lo .. hi - 1`` of depths x ``nchunk`` blocks of rows (:func:`bem.parallel.run_blocks`);
+    each corner row is evaluated once per block (plus the block's first edge) and differenced while in
+    cache."""
     nyc = Y.shape[0]
     nr = nyc - 1
     nxh = X.shape[0]
@@ -250,7 +251,7 @@ def _line_kernels(X, Y, zs, nu, symx, six, parx, nchunk, out):
     for v in Y:
         big = max(big, abs(v))
     step = (nr + nchunk - 1) // nchunk
-    for m in nb.prange(nz * nchunk):
+    for m in range(lo, hi):
         b = m // nchunk
         r0 = (m % nchunk) * step
         r1 = min(nr, r0 + step)
@@ -282,16 +283,15 @@ def _line_kernels(X, Y, zs, nu, symx, six, parx, nchunk, out):
                     o[t] = 0.0
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def _line_kernels_sym(X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, c1):
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _line_kernels_sym(lo, hi, X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, c1):
     """Symmetric-columns variant of :func:`_line_kernels` for the half-length transforms (see
     :class:`LineEngine`): each kernel row ``k(o)``, ``|o| < len(X)``, even or odd in ``o`` (corner parity
     ``parx = -1`` or ``+1``), is placed circularly with period ``2N`` (``N = out.shape[3]``) and
     written as the length-``N`` sequence whose real FFT gives its DCT-I (even) or DST-I (odd) of
     length ``N + 1`` (Numerical Recipes ``cosft1`` / ``sinft``); for even rows ``c1`` receives the first
     odd DCT coefficient, the start of the recurrence of the odd ones. ``cosT``, ``sinT``: ``cos, sin(pi
-    t / N)``, ``t < N``."""
-    nz = zs.shape[0]
+    t / N)``, ``t < N``. Work items ``lo .. hi - 1`` as :func:`_line_kernels`."""
     nyc = Y.shape[0]
     nr = nyc - 1
     nxh = X.shape[0]
@@ -303,7 +303,7 @@ def _line_kernels_sym(X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, c1):
     for v in Y:
         big = max(big, abs(v))
     step = (nr + nchunk - 1) // nchunk
-    for m in nb.prange(nz * nchunk):
+    for m in range(lo, hi):
         b = m // nchunk
         r0 = (m % nchunk) * step
         r1 = min(nr, r0 + step)
@@ -344,89 +344,93 @@ def _line_kernels_sym(X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, c1):
                         o[t] = sinT[t] * (a + e) + 0.5 * (a - e)
 
 
-@nb.njit(cache=True, parallel=True)
 def _row_sum_sym(yh, c1, pre, pim, odd, parx, nblk):
     """``out[b, c, f] = sum_j K_j[f] P[j, f]``, ``f = 0..N``, with the kernel spectra ``K = 2 C`` (even
     rows) or ``-2i S`` (odd rows) recovered from the half-length FFTs ``yh`` (``cosft1`` / ``sinft``
     post-processing: even-index coefficients directly, odd-index ones by recurrence). ``pre``, ``pim``
     ``(2, rows, N + 1)``: real and imaginary parts of the even [0] and odd [1] pressure-row spectra.
-    Parallel over ``nblk`` blocks of rows (each pressure row is read once per call)."""
+    Parallel over ``nblk`` blocks of rows (each pressure row is read once per call), summed here."""
+    nz, nc = yh.shape[0], yh.shape[1]
+    acc = np.zeros((nblk, 2, nz, nc, yh.shape[3] * 2 - 1))
+    run_blocks(_row_sum_sym_blocks, nblk, yh, c1, pre, pim, odd, parx, acc)
+    return acc[:, 0].sum(axis=0) + 1j * acc[:, 1].sum(axis=0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _row_sum_sym_blocks(lo, hi, yh, c1, pre, pim, odd, parx, acc):
+    """Blocks ``lo .. hi - 1`` of the rows of :func:`_row_sum_sym`, block ``q`` added into ``acc[q]``."""
+    for q in range(lo, hi):
+        _row_sum_sym_block(q, acc.shape[0], yh, c1, pre, pim, odd, parx, acc[q, 0], acc[q, 1])
+
+
+@nb.njit(cache=True, nogil=True)
+def _row_sum_sym_block(q, nblk, yh, c1, pre, pim, odd, parx, ore, oim):
+    """Rows ``j`` of block ``q`` (of ``nblk``) of :func:`_row_sum_sym`, added into ``ore``, ``oim``."""
     nz = yh.shape[0]
     nc = yh.shape[1]
     nr = yh.shape[2]
     h = yh.shape[3] - 1  # N / 2
     nf = 2 * h + 1
-    acc = np.zeros((nblk, 2, nz, nc, nf))
     step = (nr + nblk - 1) // nblk
-    for q in nb.prange(nblk):
-        v = np.empty(nf)  # a kernel row's spectrum: 2 C (real), or 2 S with K = -i (2 S)
-        ore = acc[q, 0]
-        oim = acc[q, 1]
-        for j in range(q * step, min(nr, (q + 1) * step)):
-            for b in range(nz):
-                for c in range(nc):
-                    y = yh[b, c, j]
-                    even = parx[c] < 0.0
-                    if even:
-                        for k in range(h + 1):
-                            v[2 * k] = 2.0 * y[k].real
-                        cc = c1[b, c, j]
-                        for k in range(h):
-                            if k > 0:
-                                cc -= y[k].imag
-                            v[2 * k + 1] = 2.0 * cc
-                    else:
-                        v[0] = 0.0
-                        for k in range(1, h):  # S_2k = -Im y_k (S_0 = S_N = 0)
-                            v[2 * k] = -2.0 * y[k].imag
-                        v[2 * h] = 0.0
-                        ss = 0.5 * y[0].real
-                        for k in range(h):
-                            if k > 0:
-                                ss += y[k].real
-                            v[2 * k + 1] = 2.0 * ss
-                    po = 1 if odd[c] else 0
-                    pr = pre[po, j]
-                    pi = pim[po, j]
-                    orr = ore[b, c]
-                    oii = oim[b, c]
-                    if even:
-                        for f in range(nf):
-                            orr[f] += v[f] * pr[f]
-                            oii[f] += v[f] * pi[f]
-                    else:
-                        for f in range(nf):
-                            orr[f] += v[f] * pi[f]
-                            oii[f] -= v[f] * pr[f]
-    out = np.empty((nz, nc, nf), dtype=np.complex128)
-    for b in range(nz):
-        for c in range(nc):
-            for f in range(nf):
-                sr = 0.0
-                si = 0.0
-                for q in range(nblk):
-                    sr += acc[q, 0, b, c, f]
-                    si += acc[q, 1, b, c, f]
-                out[b, c, f] = complex(sr, si)
+    v = np.empty(nf)  # a kernel row's spectrum: 2 C (real), or 2 S with K = -i (2 S)
+    for j in range(q * step, min(nr, (q + 1) * step)):
+        for b in range(nz):
+            for c in range(nc):
+                y = yh[b, c, j]
+                even = parx[c] < 0.0
+                if even:
+                    for k in range(h + 1):
+                        v[2 * k] = 2.0 * y[k].real
+                    cc = c1[b, c, j]
+                    for k in range(h):
+                        if k > 0:
+                            cc -= y[k].imag
+                        v[2 * k + 1] = 2.0 * cc
+                else:
+                    v[0] = 0.0
+                    for k in range(1, h):  # S_2k = -Im y_k (S_0 = S_N = 0)
+                        v[2 * k] = -2.0 * y[k].imag
+                    v[2 * h] = 0.0
+                    ss = 0.5 * y[0].real
+                    for k in range(h):
+                        if k > 0:
+                            ss += y[k].real
+                        v[2 * k + 1] = 2.0 * ss
+                po = 1 if odd[c] else 0
+                pr = pre[po, j]
+                pi = pim[po, j]
+                orr = ore[b, c]
+                oii = oim[b, c]
+                if even:
+                    for f in range(nf):
+                        orr[f] += v[f] * pr[f]
+                        oii[f] += v[f] * pi[f]
+                else:
+                    for f in range(nf):
+                        orr[f] += v[f] * pi[f]
+                        oii[f] -= v[f] * pr[f]
+
+
+def _row_sum(kh, pe, po, odd):
+    """``out[b, c, k] = sum_j kh[b, c, j, k] P[j, k]``, ``P = po`` for the components flagged ``odd``."""
+    out = np.zeros((kh.shape[0], kh.shape[1], kh.shape[3]), dtype=np.complex128)
+    run_blocks(_row_sum_items, kh.shape[0] * kh.shape[1], kh, pe, po, odd, out)
     return out
 
 
-@nb.njit(cache=True, parallel=True)
-def _row_sum(kh, pe, po, odd):
-    """``out[b, c, k] = sum_j kh[b, c, j, k] P[j, k]``, ``P = po`` for the components flagged ``odd``."""
-    nz = kh.shape[0]
+@nb.njit(cache=True, nogil=True)
+def _row_sum_items(lo, hi, kh, pe, po, odd, out):
+    """Items ``m = b nc + c``, ``lo <= m < hi``, of :func:`_row_sum` into ``out``."""
     nr = kh.shape[2]
     nk = kh.shape[3]
     nc = kh.shape[1]
-    out = np.zeros((nz, nc, nk), dtype=np.complex128)
-    for m in nb.prange(nz * nc):
+    for m in range(lo, hi):
         b = m // nc
         c = m % nc
         p = po if odd[c] else pe
         for j in range(nr):
             for k in range(nk):
                 out[b, c, k] += kh[b, c, j, k] * p[j, k]
-    return out
 
 
 class LineEngine:
@@ -502,7 +506,7 @@ class LineEngine:
         nx = self.lat.p.shape[0]
         parx = _PARITY_X[comps].copy()
         odd = self._ODD_Y[comps].copy()
-        threads = nb.get_num_threads()
+        threads = THREADS
         if self.symx:
             self._stress_sym(z, xs, batch, parx, odd, threads, out)
             return out
@@ -511,7 +515,8 @@ class LineEngine:
             zb = z[b0: b0 + batch]
             k = kbuf[: zb.size]
             nchunk = max(1, min(nr, -(-4 * threads // zb.size)))
-            _line_kernels(xs, self.ycorn, zb, self.nu, self.symx, not self.even_only, parx, nchunk, k)
+            run_blocks(_line_kernels, zb.size * nchunk, xs, self.ycorn, zb, self.nu, self.symx,
+                       not self.even_only, parx, nchunk, k)
             kh = sfft.rfft(k, axis=3, workers=FFT_WORKERS)
             sh = _row_sum(kh, self.pe, self.po, odd)
             del kh
@@ -540,8 +545,8 @@ class LineEngine:
             zb = z[b0: b0 + batch]
             k = kbuf[: zb.size]
             nchunk = max(1, min(nr, -(-4 * threads // zb.size)))
-            _line_kernels_sym(xs, self.ycorn, zb, self.nu, not self.even_only, parx, nchunk, cosT, sinT, k,
-                              c1buf)
+            run_blocks(_line_kernels_sym, zb.size * nchunk, xs, self.ycorn, zb, self.nu, not self.even_only,
+                       parx, nchunk, cosT, sinT, k, c1buf)
             yh = sfft.rfft(k, axis=3, workers=FFT_WORKERS)
             sh = _row_sum_sym(yh, c1buf, self._pre, self._pim, odd, parx, min(nr, threads))
             del yh
@@ -588,23 +593,22 @@ class LineEngine:
         xc, yoff, w, lo, hi = self._folded_rows()
         lat = self.lat
         xm = lat.x0 + 0.5 * lat.h * (lat.p.shape[0] - 1)
-        r = _direct_rows(x, z, xc, yoff, w, lo, hi, self.nu, not self.even_only, xm)
+        r = np.empty((x.size, self.comps.size))
+        run_blocks(_direct_rows, x.size, x, z, xc, yoff, w, lo, hi, self.nu, not self.even_only, xm, r)
         out[:, self.comps] = r
         return out
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def _direct_rows(px, pz, xc, yoff, w, lo, hi, nu, six, xm):
-    """``sum_rows sum_i w[row, i] F(px - xc[i], yoff[row], pz)`` for each point, components as
-    :func:`corner_row` (``(m, 6)`` with ``six``, else ``(m, 4)``)."""
-    m = px.shape[0]
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _direct_rows(k0, k1, px, pz, xc, yoff, w, lo, hi, nu, six, xm, out):
+    """``sum_rows sum_i w[row, i] F(px - xc[i], yoff[row], pz)`` for the points ``k0 .. k1 - 1`` into
+    ``out``, components as :func:`corner_row` (6 with ``six``, else 4)."""
     nc = 6 if six else 4
-    out = np.zeros((m, nc))
     ncx = xc.shape[0]
     ymax = 0.0
     for v in yoff:
         ymax = max(ymax, abs(v))
-    for k in nb.prange(m):
+    for k in range(k0, k1):
         z = pz[k]
         lnref = math.log(math.sqrt((px[k] - xm) ** 2 + ymax * ymax + z * z) + z + 1e-300)
         X = np.empty(ncx)
@@ -622,7 +626,6 @@ def _direct_rows(px, pz, xc, yoff, w, lo, hi, nu, six, xm):
                 acc[c] += s
         for c in range(nc):
             out[k, c] = acc[c]
-    return out
 
 
 def _lattice_columns(lat: PressurePatch, x: np.ndarray) -> np.ndarray | None:

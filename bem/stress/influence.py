@@ -39,6 +39,8 @@ import math
 import numba as nb
 import numpy as np
 
+from bem.parallel import run_blocks
+
 #: Cell-centre distance (in cell sides) beyond which a single cell uses the Gauss point-load expansion.
 FAR = 50.0
 
@@ -136,7 +138,7 @@ def _corner_parts(x: float, Y: float, Y2: float, z: float, z2: float, zpos: bool
     return f0, f6, zir, gx, gy, rpz
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def corner_row(X: np.ndarray, Y: float, z: float, nu: float, lnref: float, six: bool,
                out: np.ndarray) -> None:
     """Corner values (as :func:`corner6`) at the offsets ``(X[i], Y)``, into ``out[c, i]``: all six
@@ -248,24 +250,26 @@ def cell_stress(dx: np.ndarray, dy: np.ndarray, z: np.ndarray, h: float, nu: flo
     return res.reshape(shape + (6,))
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
 def corner_table(X: np.ndarray, Y: np.ndarray, z: float, nu: float) -> np.ndarray:
     """Corner values ``(6, len(X), len(Y))`` of the six unit-pressure stresses at depth ``z`` on the
     tensor grid of corner offsets ``X x Y`` (length); ``ln(rho + z)`` is referred to ``ln(rho_max + z)``."""
-    nx = X.shape[0]
-    ny = Y.shape[0]
-    out = np.empty((6, nx, ny))
-    big = 0.0
-    for v in X:
-        big = max(big, abs(v))
-    bigy = 0.0
-    for v in Y:
-        bigy = max(bigy, abs(v))
+    X = np.ascontiguousarray(X, dtype=float)
+    Y = np.ascontiguousarray(Y, dtype=float)
+    out = np.empty((6, X.shape[0], Y.shape[0]))
+    big = float(np.abs(X).max(initial=0.0))
+    bigy = float(np.abs(Y).max(initial=0.0))
     lnref = math.log(math.sqrt(big * big + bigy * bigy + z * z) + z + 1e-300)
-    for j in nb.prange(ny):
-        tmp = np.empty((6, nx))
+    run_blocks(_corner_table_rows, Y.shape[0], X, Y, float(z), float(nu), lnref, out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _corner_table_rows(lo, hi, X, Y, z, nu, lnref, out):
+    """Columns ``j = lo .. hi - 1`` of :func:`corner_table` into ``out``."""
+    nx = X.shape[0]
+    tmp = np.empty((6, nx))
+    for j in range(lo, hi):
         corner_row(X, Y[j], z, nu, lnref, True, tmp)
         for c in range(6):
             for i in range(nx):
                 out[c, i, j] = tmp[c, i]
-    return out
