@@ -358,22 +358,18 @@ def _row_sum_sym(yh, c1, pre, pim, odd, parx, nblk):
 
 @nb.njit(cache=True, nogil=True)
 def _row_sum_sym_blocks(lo, hi, yh, c1, pre, pim, odd, parx, acc):
-    """Blocks ``lo .. hi - 1`` of the rows of :func:`_row_sum_sym`, block ``q`` added into ``acc[q]``."""
-    for q in range(lo, hi):
-        _row_sum_sym_block(q, acc.shape[0], yh, c1, pre, pim, odd, parx, acc[q, 0], acc[q, 1])
-
-
-@nb.njit(cache=True, nogil=True)
-def _row_sum_sym_block(q, nblk, yh, c1, pre, pim, odd, parx, ore, oim):
-    """Rows ``j`` of block ``q`` (of ``nblk``) of :func:`_row_sum_sym`, added into ``ore``, ``oim``."""
+    """Blocks ``q = lo .. hi - 1`` of the rows of :func:`_row_sum_sym` (block ``q``: rows ``q step ..
+    (q + 1) step - 1``, ``step = ceil(rows / nblk)``), block ``q`` added into ``acc[q]``."""
     nz = yh.shape[0]
     nc = yh.shape[1]
     nr = yh.shape[2]
     h = yh.shape[3] - 1  # N / 2
     nf = 2 * h + 1
-    step = (nr + nblk - 1) // nblk
+    step = (nr + acc.shape[0] - 1) // acc.shape[0]
     v = np.empty(nf)  # a kernel row's spectrum: 2 C (real), or 2 S with K = -i (2 S)
-    for j in range(q * step, min(nr, (q + 1) * step)):
+    for j in range(lo * step, min(nr, hi * step)):
+        ore = acc[j // step, 0]
+        oim = acc[j // step, 1]
         for b in range(nz):
             for c in range(nc):
                 y = yh[b, c, j]
