@@ -27,6 +27,7 @@ Internally everything is computed for ``h = 1`` and scaled (``I ~ h``, ``D ~ h^2
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from functools import lru_cache
 
@@ -357,6 +358,7 @@ def delayed_table(h: float, ell: float, mx: int, my: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 _CACHE: dict[tuple, dict[tuple[int, int], np.ndarray]] = {}
 _CACHE_KEYS = 16
+_CACHE_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
 
 
 def _material_key(material: Material, velocity: float, h: float) -> tuple:
@@ -416,15 +418,17 @@ def influence_table(material: Material, velocity: float, h: float, mx: int, my: 
     _check_velocity(velocity)
     mx, my = int(mx), int(my)
     key = _material_key(material, velocity, h)
-    tables = _CACHE.get(key)
-    if tables is None:
-        if len(_CACHE) >= _CACHE_KEYS:
-            del _CACHE[next(iter(_CACHE))]
-        tables = _CACHE[key] = {}
-    hit = tables.get((mx, my))
+    with _CACHE_LOCK:
+        tables = _CACHE.get(key)
+        if tables is None:
+            if len(_CACHE) >= _CACHE_KEYS:
+                del _CACHE[next(iter(_CACHE))]
+            tables = _CACHE[key] = {}
+        hit = tables.get((mx, my))
+        known = list(tables.items())
     if hit is not None:
         return hit
-    for (bx, by), big in tables.items():
+    for (bx, by), big in known:
         if bx >= mx and by >= my:
             arr = big[bx - mx : bx + mx + 1, by - my : by + my + 1]
             break
@@ -437,7 +441,8 @@ def influence_table(material: Material, velocity: float, h: float, mx: int, my: 
             lambda ell: delayed_table(h, ell, mx, my),
         )
         arr.flags.writeable = False
-    tables[(mx, my)] = arr
+    with _CACHE_LOCK:
+        tables[(mx, my)] = arr
     return arr
 
 
@@ -466,4 +471,5 @@ def influence_at(material: Material, velocity: float, h: float, X: np.ndarray, Y
 
 def clear_cache() -> None:
     """Drop all cached influence tables (for timing and memory control)."""
-    _CACHE.clear()
+    with _CACHE_LOCK:
+        _CACHE.clear()

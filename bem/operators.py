@@ -17,6 +17,7 @@ contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -39,6 +40,7 @@ CHEB_NODES = 10
 #: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
 KERNEL_HAT_CACHE = 64
 _KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_KERNEL_HAT_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
 
 
 def _fft_shape(bx: int, by: int) -> tuple[int, int]:
@@ -50,10 +52,11 @@ def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     itself. Cached per table (tables are themselves cached by :mod:`bem.influence`), so a warm rerun of
     the same problem transforms no kernel again."""
     key = (id(table), bx, by)
-    hit = _KERNEL_HAT.get(key)
-    if hit is not None and hit[0] is table:
-        _KERNEL_HAT.move_to_end(key)
-        return hit[1]
+    with _KERNEL_HAT_LOCK:
+        hit = _KERNEL_HAT.get(key)
+        if hit is not None and hit[0] is table:
+            _KERNEL_HAT.move_to_end(key)
+            return hit[1]
     cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
     sub = table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
     mx, my = _fft_shape(bx, by)
@@ -61,9 +64,10 @@ def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     emb[: 2 * bx - 1, : 2 * by - 1] = sub
     emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
     khat = sfft.rfft2(emb, workers=FFT_WORKERS)
-    _KERNEL_HAT[key] = (table, khat)
-    while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
-        _KERNEL_HAT.popitem(last=False)
+    with _KERNEL_HAT_LOCK:
+        _KERNEL_HAT[key] = (table, khat)
+        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
+            _KERNEL_HAT.popitem(last=False)
     return khat
 
 

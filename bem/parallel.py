@@ -10,6 +10,7 @@ about a second of compilation per kernel (issue 10: cold start) for at most the 
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
@@ -20,13 +21,27 @@ FFT_WORKERS: int = THREADS
 BLOCKS_PER_THREAD = 4
 
 _pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
 
 
 def _executor() -> ThreadPoolExecutor:
+    """The process's kernel thread pool (created on first use, shared by all callers: cases run in threads
+    by a sweep share it, so kernel work never exceeds :data:`THREADS` threads)."""
     global _pool
-    if _pool is None:
-        _pool = ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="bem-kernel")
-    return _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="bem-kernel")
+        return _pool
+
+
+def _forget_pool() -> None:
+    """In a forked child the parent's pool threads do not exist: start a new pool on first use."""
+    global _pool, _pool_lock
+    _pool, _pool_lock = None, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
 
 
 def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:

@@ -1,31 +1,29 @@
-"""Sweep benchmark: an 8-case Fig. 6 family on a local Dask cluster against the same cases run serially.
+"""Sweep benchmark: the 8-case Fig. 6 example and a 32-case extension, run serially, on a fresh local
+cluster (threads, the default, and worker processes) and on an already-running cluster.
 
 Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--out FILE.md]``
-(default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}). Issue 5's target:
-Dask wall time <= 0.7 x the serial time on 2 cores.
+(default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
+stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {1, 3, 5, 10} x c in
+{1, 2, 5, 10, 20, 30, 50, 100}). Issue 10's target: a fresh cluster, start-up included, <= 0.7 x the
+serial wall time on 2 cores for the 8-case example.
 
-Two variants of the sweep are timed:
+Every mode is the user's command, timed from the outside in a fresh process and a fresh output directory
+(so every case is computed; imports, numba cache loads and kernel builds included):
 
-* ``full``: the sweep without its ``[set] output.want``, i.e. every case with the preset's own outputs
-  (contact, stress profile, XZ stress plane, wear, VTK, plots), as ``elastowear run fig6_...`` does;
-* ``lean``: the file as given (the example computes only contact, stress profile and wear).
+* serial: ``elastowear sweep FILE --serial`` (one process, kernels on all CPUs);
+* fresh cluster, threads: ``elastowear sweep FILE`` (the default: a LocalCluster inside the command's
+  process, 2 task threads sharing its kernel threads; start-up and shut-down included);
+* fresh cluster, processes: ``elastowear sweep FILE --processes`` (2 worker processes, 1 kernel thread
+  each; start-up and shut-down included);
+* running cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-process LocalCluster the benchmark
+  started and warmed with two cases at another resolution (imports and numba loads done, none of the timed
+  kernels cached; a fresh cluster per run): what a kept-up cluster costs per sweep.
 
-Both sides are the user's command, timed from the outside in fresh processes and fresh output
-directories (so every case is computed; imports, numba cache loads and kernel builds included):
-
-* serial: ``elastowear sweep FILE --serial`` (one process, numba with its default thread count);
-* Dask, new LocalCluster: ``elastowear sweep FILE`` (2 worker processes, 1 numba thread each; cluster
-  start-up and shut-down included): what the command costs from cold;
-* Dask, existing warm cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-worker LocalCluster the
-  benchmark started and warmed with two cases at another resolution (imports and numba loads done, none of
-  the timed kernels cached; a fresh cluster per run): what a kept-up cluster costs per sweep.
-
-The benchmark pins itself (and so both commands) to 2 CPUs when more are available. A warm-up run of two
-cases first fills the numba cache (after a source edit numba recompiles on first use, and every Dask worker
-would compile the same functions). Medians are reported, with the CPU time of each command. The machine may
-be shared: compare ratios, and look at the load. The commands run in the temporary directory, so
-``PYTHONPATH=SNAPSHOT`` (a copy of the packages) benchmarks that copy, with its own numba cache, while the
-working tree is being edited.
+The benchmark pins itself (and so the commands) to 2 CPUs when more are available. A warm-up run of two
+cases first fills the numba cache (after a source edit numba recompiles on first use). Medians are
+reported, with the CPU time of each command. The machine may be shared: compare ratios, and look at the
+load. The commands run in the temporary directory, so ``PYTHONPATH=SNAPSHOT`` (a copy of the packages)
+benchmarks that copy, with its own numba cache, while the working tree is being edited.
 """
 
 from __future__ import annotations
@@ -60,29 +58,29 @@ def _pin_two_cpus() -> str:
     return f"CPUs {sorted(os.sched_getaffinity(0))} of {os.cpu_count()}"
 
 
+#: The 32-case sweep: the example's base and [set], varied over 4 velocities x 8 values of c.
+VARY_32 = {"sliding.velocity": [1.0, 3.0, 5.0, 10.0],
+           "material.c": [1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 100.0]}
+
+
 def _variants(sweep: Path, tmp: Path) -> dict[str, Path]:
-    """``full`` (output.want removed from [set]) and ``lean`` (the file as given) sweep files."""
+    """``8 cases``: the file as given; ``32 cases``: the same base and ``[set]`` with :data:`VARY_32`."""
     data = tomllib.loads(sweep.read_text(encoding="utf-8"))
     if isinstance(data.get("base"), str) and (sweep.parent / data["base"]).is_file():
         data["base"] = str((sweep.parent / data["base"]).resolve())  # the copy lives elsewhere
-    fixed = dict(data.get("set", {}))
-    fixed.pop("output.want", None)
-    if isinstance(fixed.get("output"), dict):
-        fixed["output"] = {k: v for k, v in fixed["output"].items() if k != "want"}
-        if not fixed["output"]:
-            del fixed["output"]
-    data["set"] = fixed
-    if not fixed:
-        del data["set"]
-    full = tmp / f"{sweep.stem}_full.toml"
-    full.write_text(tomli_w.dumps(data), encoding="utf-8")
-    return {"full": full, "lean": sweep}
+    data["mode"] = "grid"
+    data["vary"] = VARY_32
+    big = tmp / f"{sweep.stem}_32.toml"
+    big.write_text(tomli_w.dumps(data), encoding="utf-8")
+    return {"8 cases": sweep, "32 cases": big}
 
 
-def _warm_up(full: Path, tmp: Path) -> float:
-    """Run the first and the last case of the full sweep once, untimed in the table: numba compiles (and
-    caches) any function whose cache a source edit invalidated, so no timed run pays for compilation."""
-    data = tomllib.loads(full.read_text(encoding="utf-8"))
+def _warm_up(sweep: Path, tmp: Path) -> float:
+    """Run the first and the last case of the sweep once, untimed in the table: numba compiles (and caches)
+    any function whose cache a source edit invalidated, so no timed run pays for compilation."""
+    data = tomllib.loads(sweep.read_text(encoding="utf-8"))
+    if isinstance(data.get("base"), str) and (sweep.parent / data["base"]).is_file():
+        data["base"] = str((sweep.parent / data["base"]).resolve())
     data["mode"] = "zip"
     data["vary"] = {k: [v[0], v[-1]] for k, v in _flat_vary(data.get("vary", {})).items()}
     warm = tmp / "warm_up.toml"
@@ -99,7 +97,7 @@ def _on_warm_cluster(sweep: Path, out: Path) -> tuple[float, float]:
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      env={"NUMBA_NUM_THREADS": "1"}) as cluster:
+                      env={"NUMBA_NUM_THREADS": "1", "ELASTOWEAR_THREADS": "1"}) as cluster:
         extra = ["--scheduler", cluster.scheduler_address]
         _run(out.parent / "warm_cluster.toml", out.with_name(out.name + "-warm-up"), extra=extra)
         return _run(sweep, out, extra=extra)
@@ -149,55 +147,61 @@ def _cell(runs: list[tuple[float, float]], serial: float) -> str:
     return f"{wall:.1f} ({_runs(runs)}) | **{ratio:.2f}** {'PASS' if ratio <= TARGET else 'FAIL'}"
 
 
-MODES = ("serial", "dask", "warm")
-HEADER = ("| variant | serial wall (s) | Dask, new LocalCluster (s) | ratio "
-          "| Dask, existing warm cluster (s) | ratio |")
+MODES = ("serial", "threads", "processes", "warm")
+OPTIONS = {"serial": ["--serial"], "threads": [], "processes": ["--processes"]}
+HEADER = ("| sweep | serial wall (s) | fresh cluster, threads (default) (s) | ratio "
+          "| fresh cluster, processes (s) | ratio | running cluster (s) | ratio |")
 EXPLAIN = (
-    "serial: `elastowear sweep FILE --serial` (numba default threads); Dask, new LocalCluster: `elastowear "
-    "sweep FILE` (2 workers x 1 thread, start-up and shut-down included); Dask, existing warm cluster: "
-    "`elastowear sweep FILE --scheduler ADDR` on 2 workers that have run two warm-up cases at mesh.cells = "
-    f"{WARM_CELLS}. Wall times of the whole commands; in brackets wall / CPU per run (CPU = user + system of "
-    "the command and its processes; for the warm cluster the client only).")
-PER_CASE = ("Per-case run time (s), `{variant}`, first runs (from sweep.json; the first case in a process "
-            "pays imports and numba cache loads; a case reusing a cached kernel is cheaper):")
+    "serial: `elastowear sweep FILE --serial`; fresh cluster, threads: `elastowear sweep FILE` (the "
+    "default, 2 task threads in the command's process); fresh cluster, processes: `elastowear sweep FILE "
+    "--processes` (2 worker processes x 1 kernel thread); both with start-up and shut-down; running "
+    "cluster: `elastowear sweep FILE --scheduler ADDR` on 2 worker processes that have run two warm-up "
+    f"cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in brackets wall / CPU per run "
+    "(CPU = user + system of the command and its processes; for the running cluster the client only).")
+PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the first cases in a process "
+            "pay imports and numba cache loads):")
 
 
 def main() -> None:
     """Run the benchmark and print (and optionally write) a Markdown report."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweep", type=Path, default=ROOT / "examples" / "sweep_fig6.toml")
-    ap.add_argument("--repeat", type=int, default=1, help="runs per variant and mode (default 1)")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per sweep and mode (default 1)")
     ap.add_argument("--out", type=Path, help="also write the report to this Markdown file")
     args = ap.parse_args()
     cpus = _pin_two_cpus()
     sweep = args.sweep.resolve()
     name = sweep.relative_to(ROOT) if sweep.is_relative_to(ROOT) else sweep
-    load0 = os.getloadavg()[0]
-    summary = [HEADER, "|---|---|---|---|---|---|"]
+    load0 = os.getloadavg()
+    summary = [HEADER, "|---|---|---|---|---|---|---|---|"]
     details: list[str] = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep-") as tmp:
         variants = _variants(sweep, Path(tmp))
-        warm = _warm_up(variants["full"], Path(tmp))
+        warm = _warm_up(sweep, Path(tmp))
         for variant, path in variants.items():
+            tag = variant.split()[0]
             runs: dict[str, list[tuple[float, float]]] = {m: [] for m in MODES}
             for i in range(args.repeat):
-                runs["serial"].append(_run(path, Path(tmp) / f"{variant}-serial{i}", ["--serial"]))
-                runs["dask"].append(_run(path, Path(tmp) / f"{variant}-dask{i}", []))
-                runs["warm"].append(_on_warm_cluster(path, Path(tmp) / f"{variant}-warm{i}"))
+                for mode, extra in OPTIONS.items():
+                    runs[mode].append(_run(path, Path(tmp) / f"{tag}-{mode}{i}", extra))
+                runs["warm"].append(_on_warm_cluster(path, Path(tmp) / f"{tag}-warm{i}"))
             serial = statistics.median(w for w, _ in runs["serial"])
             summary.append(f"| {variant} | {serial:.1f} ({_runs(runs['serial'])}) | "
-                           f"{_cell(runs['dask'], serial)} | {_cell(runs['warm'], serial)} |")
-            cases = {m: _case_seconds(Path(tmp) / f"{variant}-{m}0") for m in MODES}
-            details += ["", PER_CASE.format(variant=variant), "",
-                        "| case | values | serial | Dask, new cluster | Dask, warm cluster |",
-                        "|---|---|---|---|---|"]
-            details += [f"| {c} | {label} | {s:.2f} | {cases['dask'][c][1]:.2f} | {cases['warm'][c][1]:.2f} |"
-                        for c, (label, s) in cases["serial"].items()]
+                           + " | ".join(_cell(runs[m], serial) for m in MODES[1:]) + " |")
+            if tag == "8":
+                cases = {m: _case_seconds(Path(tmp) / f"{tag}-{m}0") for m in MODES}
+                details += ["", PER_CASE.format(variant=variant), "",
+                            "| case | values | serial | threads | processes | running cluster |",
+                            "|---|---|---|---|---|---|"]
+                details += [f"| {c} | {label} | {s:.2f} | " + " | ".join(f"{cases[m][c][1]:.2f}"
+                                                                         for m in MODES[1:]) + " |"
+                            for c, (label, s) in cases["serial"].items()]
     lines = [
-        f"# Sweep benchmark: `{name}`", "",
-        f"{cpus}; {args.repeat} run(s) per variant and mode, medians; load average (1 min) {load0:.1f} at "
-        f"the start, {os.getloadavg()[0]:.1f} at the end. Before timing, a warm-up run of two cases "
-        f"({warm:.1f} s) fills the numba cache.", "", EXPLAIN, "", *summary, *details,
+        f"# Sweep benchmark: `{name}` and its 32-case extension", "",
+        f"{cpus}; {args.repeat} run(s) per sweep and mode, medians; load average (1, 5, 15 min) "
+        f"{load0[0]:.1f}, {load0[1]:.1f}, {load0[2]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end. "
+        f"Before timing, a warm-up run of two cases ({warm:.1f} s) fills the numba cache.", "", EXPLAIN, "",
+        *summary, *details,
     ]
     text = "\n".join(lines) + "\n"
     print(text)

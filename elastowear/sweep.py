@@ -25,10 +25,15 @@ directory ``OUT/cases/<id>/`` written by :func:`elastowear.pipeline.run_scene`, 
 a case is finished iff its ``summary.json`` exists. Finished cases are skipped, so running the same command
 again after an interruption (Ctrl-C, a killed job) resumes; stale partial directories of interrupted cases are
 removed first. A case that raises records ``OUT/cases/<id>/error.json`` (type, message, traceback) and
-the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``: a
-``LocalCluster`` of ``--workers`` (2) worker processes with one task slot each, each running numba with
-``--threads-per-worker`` (1) threads; ``--scheduler ADDRESS`` uses an existing cluster instead (then OUT
-must be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
+the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``. By
+default on a ``LocalCluster`` inside this process with ``--workers`` (2) threads, i.e. up to that many cases
+at a time: the compiled kernels release the GIL and share this process's kernel threads
+(:mod:`bem.parallel`, ``ELASTOWEAR_THREADS``), and nothing is imported or loaded twice -- on 2 cores this
+beats worker processes, which each pay the imports and numba cache loads (about 3 s) before their first
+case (``python benchmarks/bench_sweep.py``). ``--processes`` starts ``--workers`` worker processes instead
+(one task slot each, ``--threads-per-worker`` (1) kernel threads each): isolation, and for cases long
+enough that the start-up does not matter. ``--scheduler ADDRESS`` uses an existing cluster (then OUT must
+be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
 
 Kernels are reused across cases that share them: cases whose contact kernel key
 (:func:`elastowear.sweep_spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
@@ -167,9 +172,11 @@ class DaskRunner:
 
 
 @contextmanager
-def dask_runner(scheduler: str | None, workers: int, threads: int) -> Iterator[DaskRunner]:
-    """A client of ``scheduler``, or of a new LocalCluster of ``workers`` processes (one task slot each,
-    ``threads`` numba threads each); closed on exit."""
+def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bool = False
+                ) -> Iterator[DaskRunner]:
+    """A client of ``scheduler``, or of a new LocalCluster: with ``processes``, ``workers`` processes (one
+    task slot each, ``threads`` kernel threads each); else one in-process worker with ``workers`` task
+    threads (the kernels use this process's thread pool, :mod:`bem.parallel`). Closed on exit."""
     from distributed import Client, LocalCluster
 
     with ExitStack() as stack:
@@ -180,11 +187,19 @@ def dask_runner(scheduler: str | None, workers: int, threads: int) -> Iterator[D
                 raise SceneError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
             yield DaskRunner(client, scheduler)
             return
-        cluster = stack.enter_context(LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-            env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
+        if processes:
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
+            name = f"local cluster, {workers} worker processes x {threads} kernel thread(s)"
+        else:
+            from bem.parallel import THREADS
+
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
+            name = f"local cluster in this process, {workers} task threads, {THREADS} kernel thread(s)"
         client = stack.enter_context(Client(cluster))
-        yield DaskRunner(client, f"local cluster, {workers} workers x {threads} thread(s)")
+        yield DaskRunner(client, name)
 
 
 def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: Path,
@@ -235,11 +250,13 @@ def _json_safe(value: Any) -> Any:
 
 
 def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None, workers: int = 2,
-              threads: int = 1, serial: bool = False, progress: bool = True) -> SweepReport:
+              threads: int = 1, serial: bool = False, processes: bool = False,
+              progress: bool = True) -> SweepReport:
     """Run the unfinished cases of ``sweep`` into ``out_dir`` and write the table, plots and manifest.
 
-    ``serial`` runs in this process; otherwise on Dask (``scheduler`` address, or a local cluster of
-    ``workers`` processes with ``threads`` numba threads each). Progress (cases completed) on stderr.
+    ``serial`` runs in this process; otherwise on Dask (``scheduler`` address, or a local cluster,
+    :func:`dask_runner`: ``workers`` task threads in this process, or with ``processes`` ``workers``
+    processes of ``threads`` kernel threads each). Progress (cases completed) on stderr.
     """
     t0 = time.perf_counter()
     out = Path(out_dir).absolute()
@@ -264,7 +281,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None
     with ExitStack() as stack:
         runner: SerialRunner | DaskRunner = SerialRunner()
         if pending and not serial:
-            runner = stack.enter_context(dask_runner(scheduler, workers, threads))
+            runner = stack.enter_context(dask_runner(scheduler, workers, threads, processes))
         report.executor = runner.name if pending else "nothing to compute"
         with tqdm(total=len(pending), desc="sweep cases", unit="case", file=sys.stderr,
                   disable=not progress or not pending) as bar:
@@ -298,9 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep file name>)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
-    p.add_argument("--workers", type=int, default=2, metavar="N", help="local cluster processes (default 2)")
+    p.add_argument("--workers", type=int, default=2, metavar="N",
+                   help="cases at a time on the local cluster: threads, or processes with --processes "
+                   "(default 2)")
+    p.add_argument("--processes", action="store_true",
+                   help="local cluster of worker processes instead of threads in this process")
     p.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
-                   help="numba threads per local worker (default 1)")
+                   help="kernel threads per local worker process, with --processes (default 1)")
     p.add_argument("--serial", action="store_true", help="run the cases in this process, without Dask")
     p.add_argument("--dry-run", action="store_true", help="validate and list the cases; compute nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -337,7 +358,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.dry_run:
             return _dry_run(sweep, out)
         report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                           threads=args.threads_per_worker, serial=args.serial, progress=not args.no_progress)
+                           threads=args.threads_per_worker, serial=args.serial, processes=args.processes,
+                           progress=not args.no_progress)
     except SceneError as exc:
         _err(f"bad input:\n{exc}")
         return 2

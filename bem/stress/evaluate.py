@@ -27,6 +27,7 @@ bounding-box array. Two strategies, both exact for the discretisation (up to rou
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
 
@@ -146,27 +147,34 @@ def stress_at_points(patches: Sequence[PressurePatch] | PressurePatch, nu: float
 # FFT on a plane
 # ---------------------------------------------------------------------------------------------------------
 class _ByteLRU:
-    """Least-recently-used cache bounded by the total bytes of its numpy values."""
+    """Least-recently-used cache bounded by the total bytes of its numpy values (thread-safe: cases may run
+    in threads, elastowear sweep)."""
 
     def __init__(self, budget: int) -> None:
         self.budget = budget
         self.data: OrderedDict[tuple, np.ndarray] = OrderedDict()
         self.nbytes = 0
+        self._lock = threading.Lock()
 
     def get(self, key: tuple) -> np.ndarray | None:
-        val = self.data.get(key)
-        if val is not None:
-            self.data.move_to_end(key)
-        return val
+        with self._lock:
+            val = self.data.get(key)
+            if val is not None:
+                self.data.move_to_end(key)
+            return val
 
     def put(self, key: tuple, val: np.ndarray) -> None:
         if val.nbytes > self.budget:
             return
-        self.data[key] = val
-        self.nbytes += val.nbytes
-        while self.nbytes > self.budget:
-            _, old = self.data.popitem(last=False)
-            self.nbytes -= old.nbytes
+        with self._lock:
+            old = self.data.pop(key, None)
+            if old is not None:
+                self.nbytes -= old.nbytes
+            self.data[key] = val
+            self.nbytes += val.nbytes
+            while self.nbytes > self.budget:
+                _, old = self.data.popitem(last=False)
+                self.nbytes -= old.nbytes
 
 
 _PLANE_CACHE = _ByteLRU(KERNEL_CACHE_BYTES)
