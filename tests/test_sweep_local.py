@@ -1,0 +1,93 @@
+"""Local sweep executors (issue 10): the default in-process cluster (cases in threads, kernels on the shared
+thread pool) and ``--processes`` give the same table as ``--serial``; the thread pool of
+:mod:`bem.parallel` covers every index once and reports a block's error."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+import numba as nb
+import numpy as np
+import pytest
+
+from bem import parallel
+from elastowear import sweep as sweep_mod
+
+SCENE = """title = "tiny"
+[material]
+nu = 0.47
+E_long = 2.94
+c = 5.0
+lambdas = [0.3]
+[asperities]
+radius = 1.0
+count = 1
+[sliding]
+load = 0.04
+velocity = 1.0
+[mesh]
+cells = 8
+[stress]
+points = 16
+[wear]
+path = 4.0
+[output]
+want = ["contact", "stress_profile", "wear"]
+"""
+
+
+def _table(tmp_path, options: list[str]) -> str:
+    (tmp_path / "tiny.toml").write_text(SCENE)
+    path = tmp_path / "sweep.toml"
+    path.write_text('title = "t"\nbase = "tiny.toml"\n[vary]\n"material.c" = [1.0, 5.0, 20.0]\n')
+    out = tmp_path / f"out{'_'.join(options)}"
+    assert sweep_mod.main([str(path), "--out", str(out), "--no-progress", *options]) == 0
+    return (out / "sweep.csv").read_text()
+
+
+def _numbers(table: str) -> tuple[list[list[str]], np.ndarray]:
+    rows = list(csv.reader(io.StringIO(table)))
+    head, body = rows[0], rows[1:]
+    num = [j for j, h in enumerate(head) if h not in ("id", "status", "error")]
+    text = [[r[j] for j in range(len(head)) if j not in num] for r in body]
+    return text, np.array([[float(r[j]) for j in num] for r in body])
+
+
+def test_thread_and_process_clusters_match_serial(tmp_path, capsys):
+    serial = _table(tmp_path, ["--serial"])
+    # same kernel thread count as serial: the same operations in the same order, the same bits
+    assert _table(tmp_path, []) == serial
+    assert "local cluster in this process, 2 task threads" in capsys.readouterr().out
+    # one kernel thread per process: FFT and block sums in another order, so equal up to rounding
+    # (a few ulps, amplified by the iterative solves that stop at 1e-8: far below 1e-9 relative)
+    text, values = _numbers(_table(tmp_path, ["--processes", "--workers", "2"]))
+    text_s, values_s = _numbers(serial)
+    assert text == text_s
+    np.testing.assert_allclose(values, values_s, rtol=1e-9, atol=1e-12)
+    assert "2 worker processes x 1 kernel thread(s)" in capsys.readouterr().out
+
+
+@nb.njit(nogil=True)
+def _mark(lo, hi, out):
+    for i in range(lo, hi):
+        out[i] += i + 1
+
+
+@nb.njit(nogil=True)
+def _fail_at(lo, hi, bad):
+    for i in range(lo, hi):
+        if i == bad:
+            raise ValueError("bad index")
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 1001])
+def test_run_blocks_covers_each_index_once(n):
+    out = np.zeros(n)
+    parallel.run_blocks(_mark, n, out)
+    assert np.array_equal(out, np.arange(1, n + 1))
+
+
+def test_run_blocks_raises_a_block_error():
+    with pytest.raises(ValueError, match="bad index"):
+        parallel.run_blocks(_fail_at, 100, 77)
