@@ -3,8 +3,8 @@ cluster (threads, the default, and worker processes) and on an already-running c
 
 Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--out FILE.md]``
 (default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
-stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {1, 3, 5, 10} x c in
-{1, 2, 5, 10, 20, 30, 50, 100}). Issue 10's target: a fresh cluster, start-up included, <= 0.7 x the
+stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {3, 5, 7, 10} x c in
+{1, 2, 5, 10, 15, 20, 35, 50}). Issue 10's target: a fresh cluster, start-up included, <= 0.7 x the
 serial wall time on 2 cores for the 8-case example.
 
 Every mode is the user's command, timed from the outside in a fresh process and a fresh output directory
@@ -58,9 +58,10 @@ def _pin_two_cpus() -> str:
     return f"CPUs {sorted(os.sched_getaffinity(0))} of {os.cpu_count()}"
 
 
-#: The 32-case sweep: the example's base and [set], varied over 4 velocities x 8 values of c.
-VARY_32 = {"sliding.velocity": [1.0, 3.0, 5.0, 10.0],
-           "material.c": [1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 50.0, 100.0]}
+#: The 32-case sweep: the example's base and [set], varied over 4 velocities x 8 values of c (the
+#: example's range: at V' = 1, c = 100 the contact iteration does not settle).
+VARY_32 = {"sliding.velocity": [3.0, 5.0, 7.0, 10.0],
+           "material.c": [1.0, 2.0, 5.0, 10.0, 15.0, 20.0, 35.0, 50.0]}
 
 
 def _variants(sweep: Path, tmp: Path) -> dict[str, Path]:

@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib
 import math
 import shutil
 import sys
@@ -72,6 +73,9 @@ from elastowear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_r
 
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
 CONNECT_TIMEOUT = 10
+#: Modules every case imports (lazily, in :mod:`elastowear.pipeline`): imported once before the task
+#: threads start, so that concurrent first cases do not queue on the import lock.
+SOLVER_MODULES = ("bem.contact", "bem.stress", "wear.kinetics")
 
 
 @dataclass
@@ -195,6 +199,8 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
         else:
             from bem.parallel import THREADS
 
+            for module in SOLVER_MODULES:
+                importlib.import_module(module)
             cluster = stack.enter_context(LocalCluster(
                 n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
             name = f"local cluster in this process, {workers} task threads, {THREADS} kernel thread(s)"
