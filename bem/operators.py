@@ -24,10 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft as sfft
 
+from bem import parallel
 from bem.conventions import EXP_TAIL
 from bem.influence import influence_at, influence_table
 from bem.material import Material
-from bem.parallel import FFT_WORKERS
 from bem.precondition import CreepFilter
 from bem.regions import Plan, Region
 
@@ -63,7 +63,7 @@ def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     emb = np.zeros((mx, my))
     emb[: 2 * bx - 1, : 2 * by - 1] = sub
     emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
-    khat = sfft.rfft2(emb, workers=FFT_WORKERS)
+    khat = sfft.rfft2(emb, workers=parallel.FFT_WORKERS)
     with _KERNEL_HAT_LOCK:
         _KERNEL_HAT[key] = (table, khat)
         while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
@@ -88,8 +88,8 @@ class Cluster:
         bx, by = p.shape
         khat = _kernel_hat(self.table, bx, by)
         mx, my = _fft_shape(bx, by)
-        ph = sfft.rfft2(p, s=(mx, my), workers=FFT_WORKERS)
-        w = sfft.irfft2(ph * khat, s=(mx, my), workers=FFT_WORKERS)
+        ph = sfft.rfft2(p, s=(mx, my), workers=parallel.FFT_WORKERS)
+        w = sfft.irfft2(ph * khat, s=(mx, my), workers=parallel.FFT_WORKERS)
         return w[:bx, :by]
 
     def deconvolve(self, r: np.ndarray) -> np.ndarray:
@@ -98,8 +98,8 @@ class Cluster:
         bx, by = r.shape
         khat = _kernel_hat(self.prec_table, bx, by)
         mx, my = _fft_shape(bx, by)
-        rh = sfft.rfft2(r, s=(mx, my), workers=FFT_WORKERS)
-        z = sfft.irfft2(rh / khat, s=(mx, my), workers=FFT_WORKERS)
+        rh = sfft.rfft2(r, s=(mx, my), workers=parallel.FFT_WORKERS)
+        z = sfft.irfft2(rh / khat, s=(mx, my), workers=parallel.FFT_WORKERS)
         return z[:bx, :by]
 
 

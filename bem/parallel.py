@@ -1,7 +1,8 @@
 """The one place for thread counts: the worker threads of :mod:`scipy.fft` (operators, stress evaluation)
 and the threads that run the compiled kernels (:func:`run_blocks`). ``ELASTOWEAR_THREADS`` (environment)
 sets both, e.g. to 1 in each worker process of a Dask sweep so that processes do not oversubscribe the
-cores; default: all CPUs.
+cores; default: all CPUs. :func:`set_threads` changes them at run time (read them as ``parallel.THREADS``,
+not by value).
 
 The kernels are serial numba functions compiled with ``nogil=True``; :func:`run_blocks` runs their blocks on
 a pool of Python threads. This replaces numba's ``parallel=True``/``prange``, whose parfor lowering costs
@@ -42,6 +43,21 @@ def _forget_pool() -> None:
 
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pool)
+
+
+def set_threads(n: int) -> int:
+    """Set :data:`THREADS` and :data:`FFT_WORKERS` of this process to ``n >= 1`` (e.g. 1 while a sweep runs
+    cases in several threads, each then running its kernels inline); returns the previous value."""
+    global THREADS, FFT_WORKERS, _pool
+    if int(n) < 1:
+        raise ValueError(f"threads = {n!r}: must be an integer >= 1")
+    old = THREADS
+    with _pool_lock:
+        THREADS = FFT_WORKERS = int(n)
+        if _pool is not None and _pool._max_workers < THREADS:
+            _pool.shutdown(wait=False)
+            _pool = None
+    return old
 
 
 def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:

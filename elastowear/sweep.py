@@ -27,12 +27,12 @@ again after an interruption (Ctrl-C, a killed job) resumes; stale partial direct
 removed first. A case that raises records ``OUT/cases/<id>/error.json`` (type, message, traceback) and
 the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``. By
 default on a ``LocalCluster`` inside this process with ``--workers`` (2) threads, i.e. up to that many cases
-at a time: the compiled kernels release the GIL and share this process's kernel threads
-(:mod:`bem.parallel`, ``ELASTOWEAR_THREADS``), and nothing is imported or loaded twice -- on 2 cores this
-beats worker processes, which each pay the imports and numba cache loads (about 3 s) before their first
-case (``python benchmarks/bench_sweep.py``). ``--processes`` starts ``--workers`` worker processes instead
-(one task slot each, ``--threads-per-worker`` (1) kernel threads each): isolation, and for cases long
-enough that the start-up does not matter. ``--scheduler ADDRESS`` uses an existing cluster (then OUT must
+at a time, each running its compiled kernels (which release the GIL) and FFTs on ``--threads-per-worker``
+(1) threads (:func:`bem.parallel.set_threads`), and nothing is imported or loaded twice: worker processes
+each pay the imports and numba cache loads (about 3 s) before their first case
+(``python benchmarks/bench_sweep.py``). ``--processes`` starts ``--workers`` worker processes instead (one
+task slot each, ``--threads-per-worker`` kernel threads each): isolation, and for cases long enough that
+the start-up does not matter. ``--scheduler ADDRESS`` uses an existing cluster (then OUT must
 be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
 
 Kernels are reused across cases that share them: cases whose contact kernel key
@@ -180,7 +180,7 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
                 ) -> Iterator[DaskRunner]:
     """A client of ``scheduler``, or of a new LocalCluster: with ``processes``, ``workers`` processes (one
     task slot each, ``threads`` kernel threads each); else one in-process worker with ``workers`` task
-    threads (the kernels use this process's thread pool, :mod:`bem.parallel`). Closed on exit."""
+    threads, this process's kernel threads set to ``threads`` meanwhile. Closed on exit."""
     from distributed import Client, LocalCluster
 
     with ExitStack() as stack:
@@ -197,13 +197,14 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
                 env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
             name = f"local cluster, {workers} worker processes x {threads} kernel thread(s)"
         else:
-            from bem.parallel import THREADS
+            from bem import parallel
 
             for module in SOLVER_MODULES:
                 importlib.import_module(module)
+            stack.callback(parallel.set_threads, parallel.set_threads(threads))
             cluster = stack.enter_context(LocalCluster(
                 n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
-            name = f"local cluster in this process, {workers} task threads, {THREADS} kernel thread(s)"
+            name = f"local cluster in this process, {workers} task threads x {threads} kernel thread(s)"
         client = stack.enter_context(Client(cluster))
         yield DaskRunner(client, name)
 
@@ -327,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--processes", action="store_true",
                    help="local cluster of worker processes instead of threads in this process")
     p.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
-                   help="kernel threads per local worker process, with --processes (default 1)")
+                   help="kernel threads per case on the local cluster (default 1)")
     p.add_argument("--serial", action="store_true", help="run the cases in this process, without Dask")
     p.add_argument("--dry-run", action="store_true", help="validate and list the cases; compute nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -55,17 +55,21 @@ def _numbers(table: str) -> tuple[list[list[str]], np.ndarray]:
 
 
 def test_thread_and_process_clusters_match_serial(tmp_path, capsys):
-    serial = _table(tmp_path, ["--serial"])
-    # same kernel thread count as serial: the same operations in the same order, the same bits
-    assert _table(tmp_path, []) == serial
-    assert "local cluster in this process, 2 task threads" in capsys.readouterr().out
-    # one kernel thread per process: FFT and block sums in another order, so equal up to rounding
-    # (a few ulps, amplified by the iterative solves that stop at 1e-8: far below 1e-9 relative)
-    text, values = _numbers(_table(tmp_path, ["--processes", "--workers", "2"]))
-    text_s, values_s = _numbers(serial)
-    assert text == text_s
-    np.testing.assert_allclose(values, values_s, rtol=1e-9, atol=1e-12)
-    assert "2 worker processes x 1 kernel thread(s)" in capsys.readouterr().out
+    threads = parallel.THREADS
+    text_s, values_s = _numbers(_table(tmp_path, ["--serial"]))
+    # with kernel threads as in the serial run: the same operations in the same order, the same bits
+    assert _numbers(_table(tmp_path, ["--threads-per-worker", str(parallel.THREADS)]))[1].tobytes() == \
+        values_s.tobytes()
+    capsys.readouterr()
+    # one kernel thread per case: FFT and block sums in another order, so equal up to rounding (a few
+    # ulps, amplified by the iterative solves that stop at 1e-8: far below 1e-9 relative)
+    for options, name in (([], "local cluster in this process, 2 task threads x 1 kernel thread(s)"),
+                          (["--processes"], "2 worker processes x 1 kernel thread(s)")):
+        text, values = _numbers(_table(tmp_path, options))
+        assert text == text_s
+        np.testing.assert_allclose(values, values_s, rtol=1e-9, atol=1e-12)
+        assert name in capsys.readouterr().out
+    assert parallel.THREADS == parallel.FFT_WORKERS == threads  # restored after the in-process cluster
 
 
 @nb.njit(nogil=True)

@@ -35,8 +35,9 @@ import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
+from bem import parallel
 from bem.grid import PressurePatch
-from bem.parallel import FFT_WORKERS, THREADS, run_blocks
+from bem.parallel import run_blocks
 from bem.stress.influence import EVEN_Y, corner6, corner_row, corner_table
 
 #: Parity of each stress corner function under ``X -> -X`` and ``Y -> -Y`` (order xx, yy, zz, xy, yz, zx).
@@ -201,7 +202,7 @@ def _plane_kernel_hat(h: float, nu: float, z: float, nx: int, ny: int, margin: i
     f = corner_table(_symmetric_corners(ex, h), _symmetric_corners(ey, h), z, nu)
     f = _mirror(_mirror(f, 1, _PARITY_X), 2, _PARITY_Y)
     k = f[:, 1:, 1:] - f[:, :-1, 1:] - f[:, 1:, :-1] + f[:, :-1, :-1]
-    kh = sfft.rfft2(k, s=shape, axes=(1, 2), workers=FFT_WORKERS)
+    kh = sfft.rfft2(k, s=shape, axes=(1, 2), workers=parallel.FFT_WORKERS)
     kh.setflags(write=False)
     _PLANE_CACHE.put(key, kh)
     return kh
@@ -225,8 +226,8 @@ def stress_on_plane(patches: Sequence[PressurePatch] | PressurePatch, nu: float,
     nox, noy = nx + 2 * margin, ny + 2 * margin
     shape = (sfft.next_fast_len(nox + nx - 1, real=True), sfft.next_fast_len(noy + ny - 1, real=True))
     kh = _plane_kernel_hat(lat.h, nu, float(z), nx, ny, margin, shape)
-    ph = sfft.rfft2(lat.p, s=shape, workers=FFT_WORKERS)
-    s = sfft.irfft2(kh * ph[None], s=shape, axes=(1, 2), workers=FFT_WORKERS)
+    ph = sfft.rfft2(lat.p, s=shape, workers=parallel.FFT_WORKERS)
+    s = sfft.irfft2(kh * ph[None], s=shape, axes=(1, 2), workers=parallel.FFT_WORKERS)
     s = np.moveaxis(s[:, nx - 1: nx - 1 + nox, ny - 1: ny - 1 + noy], 0, -1)
     x = lat.x0 + lat.h * (np.arange(nox) - margin)
     y = lat.y0 + lat.h * (np.arange(noy) - margin)
@@ -471,7 +472,7 @@ class LineEngine:
             self.L = 2 * self.N
         else:
             self.L = sfft.next_fast_len(self.n + nx - 1, real=True)
-        ph = sfft.rfft(lat.p[:, j0:j1], n=self.L, axis=0, workers=FFT_WORKERS).T
+        ph = sfft.rfft(lat.p[:, j0:j1], n=self.L, axis=0, workers=parallel.FFT_WORKERS).T
         self.ysym = nr > 0 and bool(np.all(np.abs(ycorn + ycorn[::-1]) <= 1e-9 * lat.h))
         if self.ysym:
             r0 = nr // 2  # rows r0..nr-1 and their mirrors nr-1-r; the middle row (odd nr) is its own mirror
@@ -510,7 +511,7 @@ class LineEngine:
         nx = self.lat.p.shape[0]
         parx = _PARITY_X[comps].copy()
         odd = self._ODD_Y[comps].copy()
-        threads = THREADS
+        threads = parallel.THREADS
         if self.symx:
             self._stress_sym(z, xs, batch, parx, odd, threads, out)
             return out
@@ -521,10 +522,10 @@ class LineEngine:
             nchunk = max(1, min(nr, -(-4 * threads // zb.size)))
             run_blocks(_line_kernels, zb.size * nchunk, xs, self.ycorn, zb, self.nu, self.symx,
                        not self.even_only, parx, nchunk, k)
-            kh = sfft.rfft(k, axis=3, workers=FFT_WORKERS)
+            kh = sfft.rfft(k, axis=3, workers=parallel.FFT_WORKERS)
             sh = _row_sum(kh, self.pe, self.po, odd)
             del kh
-            s = sfft.irfft(sh, n=self.L, axis=2, workers=FFT_WORKERS)
+            s = sfft.irfft(sh, n=self.L, axis=2, workers=parallel.FFT_WORKERS)
             out[b0: b0 + zb.size, :, comps] = np.moveaxis(s[:, :, nx - 1: nx - 1 + self.n], 1, 2)
         return out
 
@@ -551,10 +552,10 @@ class LineEngine:
             nchunk = max(1, min(nr, -(-4 * threads // zb.size)))
             run_blocks(_line_kernels_sym, zb.size * nchunk, xs, self.ycorn, zb, self.nu, not self.even_only,
                        parx, nchunk, cosT, sinT, k, c1buf)
-            yh = sfft.rfft(k, axis=3, workers=FFT_WORKERS)
+            yh = sfft.rfft(k, axis=3, workers=parallel.FFT_WORKERS)
             sh = _row_sum_sym(yh, c1buf, self._pre, self._pim, odd, parx, min(nr, threads))
             del yh
-            s = sfft.irfft(sh, n=L, axis=2, workers=FFT_WORKERS)
+            s = sfft.irfft(sh, n=L, axis=2, workers=parallel.FFT_WORKERS)
             out[b0: b0 + zb.size, :, comps] = np.moveaxis(s[:, :, cols], 1, 2)
 
 
