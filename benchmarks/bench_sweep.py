@@ -12,7 +12,7 @@ Every mode is the user's command, timed from the outside in a fresh process and 
 
 * serial: ``elastowear sweep FILE --serial`` (one process, kernels on all CPUs);
 * fresh cluster, threads: ``elastowear sweep FILE`` (the default: a LocalCluster inside the command's
-  process, 2 task threads sharing its kernel threads; start-up and shut-down included);
+  process, 2 task threads, each case's kernels and FFTs on 1 thread; start-up and shut-down included);
 * fresh cluster, processes: ``elastowear sweep FILE --processes`` (2 worker processes, 1 kernel thread
   each; start-up and shut-down included);
 * running cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-process LocalCluster the benchmark
@@ -154,11 +154,12 @@ HEADER = ("| sweep | serial wall (s) | fresh cluster, threads (default) (s) | ra
           "| fresh cluster, processes (s) | ratio | running cluster (s) | ratio |")
 EXPLAIN = (
     "serial: `elastowear sweep FILE --serial`; fresh cluster, threads: `elastowear sweep FILE` (the "
-    "default, 2 task threads in the command's process); fresh cluster, processes: `elastowear sweep FILE "
-    "--processes` (2 worker processes x 1 kernel thread); both with start-up and shut-down; running "
-    "cluster: `elastowear sweep FILE --scheduler ADDR` on 2 worker processes that have run two warm-up "
-    f"cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in brackets wall / CPU per run "
-    "(CPU = user + system of the command and its processes; for the running cluster the client only).")
+    "default, 2 task threads x 1 kernel thread in the command's process); fresh cluster, processes: "
+    "`elastowear sweep FILE --processes` (2 worker processes x 1 kernel thread); both with start-up "
+    "and shut-down; running cluster: `elastowear sweep FILE --scheduler ADDR` on 2 worker processes "
+    f"that have run two warm-up cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in "
+    "brackets wall / CPU per run (CPU = user + system of the command and its processes; for the running "
+    "cluster the client only).")
 PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the first cases in a process "
             "pay imports and numba cache loads):")
 
