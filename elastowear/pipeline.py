@@ -14,7 +14,11 @@ Files (in the scene's units):
 * contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.write_pressure`).
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
   ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
-* wear: ``wear_curve.csv`` (``path`` S', ``wear`` h).
+* wear: ``wear_curve.csv`` (``path`` S', ``wear`` h). The summary's ``wear`` block adds ``threshold``,
+  ``damaged_depth``, ``resolution``, ``note`` (why there is no wear, if there is none) and
+  ``resolution_check`` (:func:`wear.kinetics.resolution_check`: the reported figures at double
+  ``wear.resolution``). With a threshold and an automatic ``stress.depth`` the profile is extended until
+  it covers the damaged zone (:func:`_cover_damaged_zone`).
 * stress_xz: the stresses on a uniform grid of the plane y = 0 (:func:`xz_grid`), to ``stress.depth``
   or, by default, 4 equivalent contact radii deep (written by vtk and plots).
 * vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`elastowear.vtk`).
@@ -29,6 +33,7 @@ import platform
 import sys
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +48,7 @@ from elastowear.output import (
     write_json,
     write_pressure,
 )
-from elastowear.scene import WANT_NAMES, Scene, derived, load_scene
+from elastowear.scene import WANT_NAMES, Scene, SceneError, derived, load_scene
 
 #: Which computed stages each wanted item needs.
 NEEDS: dict[str, tuple[str, ...]] = {
@@ -64,6 +69,13 @@ XZ_MARGIN = 0.5
 #: Depth chunks of the stress evaluations when a progress bar is shown (one call otherwise: chunking
 #: repeats the FFT set-up).
 CHUNKS = 8
+#: Automatic profile depth with a fatigue threshold (:func:`_cover_damaged_zone`): depths added per round,
+#: margin beyond the far-field estimate of the damaged zone's bottom, and most rounds.
+COVER_POINTS = 40
+COVER_MARGIN = 1.25
+COVER_ROUNDS = 6
+#: Columns of ``stress_profile.csv`` (and of :attr:`elastowear.Result.profile`).
+PROFILE_COLUMNS = ("depth", "sigma_tilde", "x_of_max", "sigma_p")
 #: Distributions reported under ``versions``.
 PACKAGES = ("elastowear", "numpy", "scipy", "numba", "pydantic", "pyvista", "vtk", "matplotlib", "tqdm",
             "tomli-w", "scikit-fem", "meshio", "dask", "distributed")
@@ -130,8 +142,9 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
 
     a = _contact_radius(contact)
     depth = scene.stress.depth
-    if depth is None and "wear" in scene.output.want and np.isfinite(scene.wear.window):
-        depth = max(DEFAULT_DEPTH_RADII * a, scene.wear.window)  # the profile covers the damage window
+    window = scene.wear.window_used()
+    if depth is None and "wear" in scene.output.want and np.isfinite(window):
+        depth = max(DEFAULT_DEPTH_RADII * a, window)  # the profile covers the damage window
     depths = np.asarray(default_depths(a, depth=depth, points=scene.stress.points), dtype=float)
     sig, xm = [], []
     with _bar(progress, "stress profile (depths)", total=len(depths)) as bar:
@@ -141,6 +154,9 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
             xm.append(np.asarray(prof.x_of_max, dtype=float))
             bar.update(len(chunk))
     data = {"depth": depths, "sigma_p": np.concatenate(sig), "x_of_max": np.concatenate(xm)}
+    if scene.stress.depth is None and "wear" in scene.output.want:
+        _cover_damaged_zone(data, sol, scene, E_long)
+    depths = data["depth"]
     data["sigma_tilde"] = data["sigma_p"] / E_long
     for k, v in data.items():
         check_finite(f"stress_profile.{k}", v)
@@ -154,6 +170,27 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
         "points": int(len(depths)),
     }
     return data, summary
+
+
+def _cover_damaged_zone(data: dict[str, np.ndarray], sol: Any, scene: Scene, E_long: float) -> None:
+    """Extend the automatic profile (in place) below its last depth until it covers the damaged zone of a
+    fatigue threshold: while ``sigma_p/E_long`` at the last depth is still above ``wear.threshold`` (and
+    the window reaches deeper), add ``COVER_POINTS`` depths down to ``COVER_MARGIN`` times the depth where
+    the 1/z^2 far field would meet the threshold (at most ``COVER_ROUNDS`` times; beyond, the kinetics
+    extend the profile like 1/z^2). No-op without a threshold."""
+    from bem.stress import reduced_stress_profile
+
+    th, window = scene.wear.threshold, scene.wear.window_used()
+    for _ in range(COVER_ROUNDS):
+        z_last, s_last = float(data["depth"][-1]), float(data["sigma_p"][-1]) / E_long
+        if not (th > 0.0 and s_last > th and window > z_last):
+            return
+        deepest = min(window, COVER_MARGIN * z_last * np.sqrt(s_last / th))
+        extra = np.geomspace(z_last, deepest, COVER_POINTS + 1)[1:]
+        prof = reduced_stress_profile(sol.patches, scene.material.nu, extra)
+        data["depth"] = np.concatenate((data["depth"], extra))
+        data["sigma_p"] = np.concatenate((data["sigma_p"], np.asarray(prof.sigma_max, dtype=float)))
+        data["x_of_max"] = np.concatenate((data["x_of_max"], np.asarray(prof.x_of_max, dtype=float)))
 
 
 def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float) -> tuple[np.ndarray, np.ndarray]:
@@ -197,33 +234,69 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
 
 
 def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
-    from wear.kinetics import WearParameters, run_kinetics
+    from wear.kinetics import KineticsTooLarge, WearParameters, resolution_check, run_kinetics
 
     w = scene.wear
-    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window,
+    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window_used(),
                             initial_damage=w.initial_damage, path=w.path,
-                            spacing_ratio=scene.asperities.spacing_ratio())
-    result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
+                            spacing_ratio=scene.asperities.spacing_ratio(), resolution=w.resolution,
+                            threshold=w.threshold)
+    try:
+        result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
+    except KineticsTooLarge as exc:  # the path the scene asks for is beyond the kinetics' node budget
+        raise SceneError(f"wear.path = {w.path!r}: {exc}") from None
     check_finite("wear.path", result.path)
     check_finite("wear.wear", result.wear)
     summary = dict(result.to_summary())
+    summary["resolution_check"] = resolution_check(profile["depth"], profile["sigma_tilde"], params, result)
     check_finite("wear", summary)
     return result, summary
 
 
 # -- the run --------------------------------------------------------------------------------------------
-def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool = False,
-              progress: bool = True) -> dict[str, Any]:
-    """Run one scene into ``out_dir`` and return the summary (the content of ``summary.json``).
+@dataclass
+class Computed:
+    """What :func:`compute` produced, in the scene's units (see the module docstring for the arrays).
 
-    ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
-    existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
-    Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
-    :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
-    ``out_dir`` behind (an existing one is untouched).
+    ``summary``: the content of ``summary.json`` (``files`` lists what :func:`write` writes);
+    ``contact``: the :class:`bem.contact.ContactSolution`; ``profile``: the stress-profile columns;
+    ``xz``: ``x``, ``z``, ``stress`` (6, nx, nz), ``von_mises`` (nx, nz); ``wear``: the
+    :class:`wear.kinetics.WearResult`. ``None`` for what the scene did not ask for.
     """
-    if not isinstance(scene, Scene):
-        scene = load_scene(scene)
+
+    scene: Scene
+    stages: list[str]
+    summary: dict[str, Any]
+    contact: Any = None
+    profile: dict[str, np.ndarray] | None = None
+    xz: dict[str, np.ndarray] | None = None
+    wear: Any = None
+
+
+def output_files(stages: list[str], xz: bool) -> list[str]:
+    """The files a run of ``stages`` writes (``xz``: the XZ plane was computed), ``summary.json`` last."""
+    files: list[str] = []
+    if "contact" in stages:
+        files += ["pressure.npz", "pressure.csv"]
+    if "stress_profile" in stages:
+        files.append("stress_profile.csv")
+    if "wear" in stages:
+        files.append("wear_curve.csv")
+    if "vtk" in stages:
+        files += ["pressure.vti"] + (["stress_xz.vti"] if xz else [])
+    if "plots" in stages:
+        files.append("pressure_map.png")
+        files += ["stress_xz.png"] if xz else []
+        files += ["stress_profile.png"] if "stress_profile" in stages else []
+        files += ["wear_curve.png"] if "wear" in stages else []
+    return files + ["summary.json"]
+
+
+def compute(scene: Scene, progress: bool = True) -> Computed:
+    """Compute every stage ``scene.output.want`` needs, in memory (nothing is written).
+
+    Raises :class:`elastowear.output.NumericalError` (solver failure or a non-finite result).
+    """
     t_start = time.perf_counter()
     stages = plan_stages(scene.output.want)
     der = derived(scene)
@@ -233,78 +306,121 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path, force: bool
     summary: dict[str, Any] = {"scene": scene.to_dict(json_safe=True), "derived": der, "contact": None,
                                "stress": None, "stress_xz": None, "wear": None, "timing": timing,
                                "versions": versions(), "files": []}
-    files: list[str] = summary["files"]
+    res = Computed(scene, stages, summary)
 
-    with RunDirectory(out_dir, force) as rd:
-        out = rd.path
-        sol = profile = xz = wear_result = None
+    def timed(name: str, t0: float) -> None:
+        timing[name] = time.perf_counter() - t0
 
-        def timed(name: str, t0: float) -> None:
-            timing[name] = time.perf_counter() - t0
-
-        if "contact" in stages:
-            t0 = time.perf_counter()
-            sol, summary["contact"] = _stage_contact(scene, progress)
-            files += write_pressure(out, sol.patches, scene.asperities.centres())
-            timed("contact", t0)
-        if "stress_profile" in stages:
-            t0 = time.perf_counter()
-            profile, summary["stress"] = _stage_stress_profile(scene, sol, summary["contact"], E_long,
+    if "contact" in stages:
+        t0 = time.perf_counter()
+        res.contact, summary["contact"] = _stage_contact(scene, progress)
+        timed("contact", t0)
+    if "stress_profile" in stages:
+        t0 = time.perf_counter()
+        res.profile, summary["stress"] = _stage_stress_profile(scene, res.contact, summary["contact"], E_long,
                                                                progress)
-            write_csv(out / "stress_profile.csv", {k: profile[k] for k in
-                                                   ("depth", "sigma_tilde", "x_of_max", "sigma_p")})
-            files.append("stress_profile.csv")
-            timed("stress_profile", t0)
-        if "stress_xz" in stages:
-            t0 = time.perf_counter()
-            depth = _xz_depth(scene, summary["contact"])
-            xz, summary["stress_xz"] = _stage_stress_xz(scene, sol, summary["contact"], depth, E_long,
+        timed("stress_profile", t0)
+    if "stress_xz" in stages:
+        t0 = time.perf_counter()
+        depth = _xz_depth(scene, summary["contact"])
+        res.xz, summary["stress_xz"] = _stage_stress_xz(scene, res.contact, summary["contact"], depth, E_long,
                                                         progress)
-            timed("stress_xz", t0)
-        if "wear" in stages:
-            t0 = time.perf_counter()
-            wear_result, summary["wear"] = _stage_wear(scene, profile)
-            write_csv(out / "wear_curve.csv", {"path": wear_result.path, "wear": wear_result.wear})
-            files.append("wear_curve.csv")
-            timed("wear", t0)
-        if "vtk" in stages:
-            from elastowear import vtk
+        timed("stress_xz", t0)
+    if "wear" in stages:
+        t0 = time.perf_counter()
+        res.wear, summary["wear"] = _stage_wear(scene, res.profile)
+        timed("wear", t0)
+    summary["files"] = output_files(stages, res.xz is not None)
+    timing["total"] = time.perf_counter() - t_start
+    return res
 
-            t0 = time.perf_counter()
-            vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
-            files.append("pressure.vti")
-            if xz is not None:
-                vtk.write_stress_xz_vti(out / "stress_xz.vti", xz["x"], xz["z"], xz["stress"],
-                                        xz["von_mises"])
-                files.append("stress_xz.vti")
-            timed("vtk", t0)
-        if "plots" in stages:
-            from elastowear import plots
 
-            t0 = time.perf_counter()
-            asp = summary["contact"]["asperities"]
-            plots.pressure_map(out / "pressure_map.png", sol.patches, asp,
-                               title=_title(scene, "contact pressure"))
-            files.append("pressure_map.png")
-            if xz is not None:
-                plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long, asp,
-                                title=_title(scene, "reduced stress, plane y = 0"))
-                files.append("stress_xz.png")
-            if profile is not None:
-                plots.stress_profile(out / "stress_profile.png", profile["depth"], profile["sigma_tilde"],
-                                     title=_title(scene, "reduced-stress profile"))
-                files.append("stress_profile.png")
-            if wear_result is not None:
-                plots.wear_curve(out / "wear_curve.png", wear_result.path, wear_result.wear,
-                                 summary["wear"].get("events", []), scene.wear.window,
-                                 title=_title(scene, "wear curve"))
-                files.append("wear_curve.png")
-            timed("plots", t0)
-        files.append("summary.json")
-        timing["total"] = time.perf_counter() - t_start
-        write_json(out / "summary.json", summary, "summary")
+def write(res: Computed, out: Path) -> None:
+    """Write the files of ``res.summary["files"]`` into the directory ``out`` (``summary.json`` last);
+    the time taken is added to ``res.summary["timing"]`` (``vtk``, ``plots``, ``total``)."""
+    scene, stages, summary, sol = res.scene, res.stages, res.summary, res.contact
+    timing = summary["timing"]
+    t_start = time.perf_counter()
+    written: list[str] = []
+    if sol is not None:
+        written += write_pressure(out, sol.patches, scene.asperities.centres())
+    if res.profile is not None:
+        write_csv(out / "stress_profile.csv", {k: res.profile[k] for k in PROFILE_COLUMNS})
+        written.append("stress_profile.csv")
+    if res.wear is not None:
+        write_csv(out / "wear_curve.csv", {"path": res.wear.path, "wear": res.wear.wear})
+        written.append("wear_curve.csv")
+    if "vtk" in stages:
+        from elastowear import vtk
+
+        t0 = time.perf_counter()
+        vtk.write_pressure_vti(out / "pressure.vti", sol.patches)
+        written.append("pressure.vti")
+        if res.xz is not None:
+            vtk.write_stress_xz_vti(out / "stress_xz.vti", res.xz["x"], res.xz["z"], res.xz["stress"],
+                                    res.xz["von_mises"])
+            written.append("stress_xz.vti")
+        timing["vtk"] = time.perf_counter() - t0
+    if "plots" in stages:
+        t0 = time.perf_counter()
+        written += _plots(res, out)
+        timing["plots"] = time.perf_counter() - t0
+    written.append("summary.json")
+    if written != summary["files"]:
+        raise RuntimeError(f"internal: wrote {written}, the summary lists {summary['files']}")
+    timing["total"] += time.perf_counter() - t_start
+    write_json(out / "summary.json", summary, "summary")
+
+
+def _plots(res: Computed, out: Path) -> list[str]:
+    from elastowear import plots
+
+    scene, summary, sol = res.scene, res.summary, res.contact
+    xz, profile, wear = res.xz, res.profile, res.wear
+    E_long = float(summary["derived"]["E_long"])
+    asp = summary["contact"]["asperities"]
+    files = ["pressure_map.png"]
+    plots.pressure_map(out / "pressure_map.png", sol.patches, asp, title=_title(scene, "contact pressure"))
+    if xz is not None:
+        plots.stress_xz(out / "stress_xz.png", xz["x"], xz["z"], xz["von_mises"], E_long, asp,
+                        title=_title(scene, "reduced stress, plane y = 0"))
+        files.append("stress_xz.png")
+    if profile is not None:
+        plots.stress_profile(out / "stress_profile.png", profile["depth"], profile["sigma_tilde"],
+                             title=_title(scene, "reduced-stress profile"))
+        files.append("stress_profile.png")
+    if wear is not None:
+        plots.wear_curve(out / "wear_curve.png", wear.path, wear.wear, summary["wear"].get("events", []),
+                         scene.wear.window_used(), title=_title(scene, "wear curve"))
+        files.append("wear_curve.png")
+    return files
+
+
+def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, force: bool = False,
+              progress: bool = True) -> dict[str, Any]:
+    """Run one scene into ``out_dir`` and return the summary (the content of ``summary.json``).
+
+    ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
+    existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
+    Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
+    :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
+    ``out_dir`` behind (an existing one is untouched). The Python API is :func:`elastowear.run`.
+    """
+    return run_computed(scene, out_dir, force, progress).summary
+
+
+def run_computed(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, force: bool = False,
+                 progress: bool = True) -> Computed:
+    """:func:`run_scene` returning everything computed; ``out_dir = None`` writes nothing."""
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    if out_dir is None:
+        return compute(scene, progress)
+    with RunDirectory(out_dir, force) as rd:  # refuses an existing output before any work
+        res = compute(scene, progress)
+        write(res, rd.path)
         rd.commit()
-    return summary
+    return res
 
 
 def _xz_depth(scene: Scene, contact: Mapping[str, Any]) -> float:

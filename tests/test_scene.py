@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bem.material import Material
-from elastowear import presets
+from elastowear import catalog as presets
 from elastowear.scene import (
     CELL_BUDGET,
     OVERLAP_FACTOR,
@@ -41,7 +41,8 @@ def test_defaults_filled_in():
     assert s.mesh.cells == 48
     assert (s.stress.depth, s.stress.points) == (None, None)
     w = s.wear
-    assert (w.g, w.m, w.cycle_time, w.window, w.initial_damage, w.path) == (1.0, 0.3, 1.0, 2.0, 0.0, 10.0)
+    assert (w.g, w.m, w.cycle_time, w.window, w.initial_damage, w.path) == (1.0, 0.3, 1.0, "auto", 0.0, 10.0)
+    assert (w.threshold, w.resolution, w.window_used()) == (0.0, 40, 2.0)
     assert s.output.want == ["contact", "stress_profile", "stress_xz", "wear", "vtk", "plots"]
     np.testing.assert_allclose(s.asperities.centres(), [[-1, 0], [0, 0], [1, 0]])
 
@@ -292,7 +293,8 @@ RANGES = {
 @settings(max_examples=60, deadline=None)
 @given(st.fixed_dictionaries({k: v[0] for k, v in RANGES.items()}), st.sampled_from(sorted(RANGES)))
 def test_property_valid_accepted_invalid_rejected(values, bad_key):
-    data: dict = {"asperities": {"count": 3, "spacing": 10.0}}
+    # contact only: the stress stages' resource limits (scene.check_resources) are tested on their own
+    data: dict = {"asperities": {"count": 3, "spacing": 10.0}, "output": {"want": ["contact"]}}
     for (section, key), v in values.items():
         data.setdefault(section, {})[key] = v
     s = load_scene(data)
