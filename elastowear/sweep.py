@@ -290,14 +290,15 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None
     out = Path(out_dir).absolute()
     cases_dir, created = prepare_out(out)
     try:
-        return _run_prepared(sweep, out, cases_dir, t0, scheduler, workers, threads, serial, progress)
+        return _run_prepared(sweep, out, cases_dir, t0, scheduler, workers, threads, serial, processes,
+                             progress)
     except BaseException:
         _remove_empty(created)  # e.g. an unreachable scheduler: no empty cases/ left behind
         raise
 
 
 def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler: str | None, workers: int,
-                  threads: int, serial: bool, progress: bool) -> SweepReport:
+                  threads: int, serial: bool, processes: bool, progress: bool) -> SweepReport:
     """The body of :func:`run_sweep` once ``OUT/cases`` exists."""
     unique = {c.id: c for c in sweep.cases}
     pending = [c for c in unique.values() if not (cases_dir / c.id / "summary.json").is_file()]
