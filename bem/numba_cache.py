@@ -1,4 +1,5 @@
-"""Where numba caches the compiled kernels of ``bem`` (every kernel is ``cache=True``).
+"""Where numba caches the compiled kernels of ``bem`` and ``wear`` (every kernel is ``cache=True``; ``wear``
+imports ``bem`` first, and both are installed together).
 
 :func:`configure` runs once, from ``bem/__init__.py``, before any kernel is decorated (numba picks a
 function's cache directory when it is decorated). The rule:
