@@ -85,9 +85,10 @@ def merge_patches(patches: Sequence[PressurePatch] | PressurePatch) -> PressureP
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _direct(lo, hi, px, py, pz, cx, cy, w, nu, xc, yc, out):
     """Points ``lo .. hi - 1`` of :func:`_direct_on_lattice` into ``out``."""
+    tmp = np.empty(6)
+    acc = np.empty(6)
     for k in range(lo, hi):
-        tmp = np.empty(6)
-        acc = np.zeros(6)
+        acc[:] = 0.0
         z = pz[k]
         lnref = math.log(math.sqrt((px[k] - xc) ** 2 + (py[k] - yc) ** 2 + z * z) + z + 1e-300)
         for q in range(cx.shape[0]):
@@ -260,6 +261,8 @@ def _line_kernels(lo, hi, X, Y, zs, nu, symx, six, parx, nchunk, out):
     for v in Y:
         big = max(big, abs(v))
     step = (nr + nchunk - 1) // nchunk
+    F = np.empty((2, 6, nxh))  # corner rows r and r + 1 (alternating slots)
+    g = np.empty(nq)
     for m in range(lo, hi):
         b = m // nchunk
         r0 = (m % nchunk) * step
@@ -268,8 +271,6 @@ def _line_kernels(lo, hi, X, Y, zs, nu, symx, six, parx, nchunk, out):
             continue
         z = zs[b]
         lnref = math.log(math.sqrt(2.0 * big * big + z * z) + z + 1e-300)
-        F = np.empty((2, 6, nxh))  # corner rows r and r + 1 (alternating slots)
-        g = np.empty(nq)
         corner_row(X, Y[r0], z, nu, lnref, six, F[0])
         for r in range(r0, r1):
             cu = (r - r0 + 1) % 2
@@ -312,6 +313,8 @@ def _line_kernels_sym(lo, hi, X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, 
     for v in Y:
         big = max(big, abs(v))
     step = (nr + nchunk - 1) // nchunk
+    F = np.empty((2, 6, nxh))
+    x = np.zeros(N + 1)  # the kernel row k(0..N): entries from nxh on are never written, stay zero
     for m in range(lo, hi):
         b = m // nchunk
         r0 = (m % nchunk) * step
@@ -320,8 +323,6 @@ def _line_kernels_sym(lo, hi, X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, 
             continue
         z = zs[b]
         lnref = math.log(math.sqrt(2.0 * big * big + z * z) + z + 1e-300)
-        F = np.empty((2, 6, nxh))
-        x = np.zeros(N + 1)  # the kernel row k(0..N), zero beyond nxh - 1
         corner_row(X, Y[r0], z, nu, lnref, six, F[0])
         for r in range(r0, r1):
             cu = (r - r0 + 1) % 2
@@ -613,12 +614,13 @@ def _direct_rows(k0, k1, px, pz, xc, yoff, w, lo, hi, nu, six, xm, out):
     ymax = 0.0
     for v in yoff:
         ymax = max(ymax, abs(v))
+    X = np.empty(ncx)
+    buf = np.empty((6, ncx))
+    acc = np.empty(6)
     for k in range(k0, k1):
         z = pz[k]
         lnref = math.log(math.sqrt((px[k] - xm) ** 2 + ymax * ymax + z * z) + z + 1e-300)
-        X = np.empty(ncx)
-        buf = np.empty((6, ncx))
-        acc = np.zeros(6)
+        acc[:] = 0.0
         for r in range(yoff.shape[0]):
             a, b = lo[r], hi[r]
             for i in range(a, b):
