@@ -17,16 +17,17 @@ contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft as sfft
 
+from bem import parallel
 from bem.conventions import EXP_TAIL
 from bem.influence import influence_at, influence_table
 from bem.material import Material
-from bem.parallel import FFT_WORKERS
 from bem.precondition import CreepFilter
 from bem.regions import Plan, Region
 
@@ -39,6 +40,7 @@ CHEB_NODES = 10
 #: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
 KERNEL_HAT_CACHE = 64
 _KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_KERNEL_HAT_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
 
 
 def _fft_shape(bx: int, by: int) -> tuple[int, int]:
@@ -50,20 +52,22 @@ def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     itself. Cached per table (tables are themselves cached by :mod:`bem.influence`), so a warm rerun of
     the same problem transforms no kernel again."""
     key = (id(table), bx, by)
-    hit = _KERNEL_HAT.get(key)
-    if hit is not None and hit[0] is table:
-        _KERNEL_HAT.move_to_end(key)
-        return hit[1]
+    with _KERNEL_HAT_LOCK:
+        hit = _KERNEL_HAT.get(key)
+        if hit is not None and hit[0] is table:
+            _KERNEL_HAT.move_to_end(key)
+            return hit[1]
     cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
     sub = table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
     mx, my = _fft_shape(bx, by)
     emb = np.zeros((mx, my))
     emb[: 2 * bx - 1, : 2 * by - 1] = sub
     emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
-    khat = sfft.rfft2(emb, workers=FFT_WORKERS)
-    _KERNEL_HAT[key] = (table, khat)
-    while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
-        _KERNEL_HAT.popitem(last=False)
+    khat = sfft.rfft2(emb, workers=parallel.FFT_WORKERS)
+    with _KERNEL_HAT_LOCK:
+        _KERNEL_HAT[key] = (table, khat)
+        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
+            _KERNEL_HAT.popitem(last=False)
     return khat
 
 
@@ -84,8 +88,8 @@ class Cluster:
         bx, by = p.shape
         khat = _kernel_hat(self.table, bx, by)
         mx, my = _fft_shape(bx, by)
-        ph = sfft.rfft2(p, s=(mx, my), workers=FFT_WORKERS)
-        w = sfft.irfft2(ph * khat, s=(mx, my), workers=FFT_WORKERS)
+        ph = sfft.rfft2(p, s=(mx, my), workers=parallel.FFT_WORKERS)
+        w = sfft.irfft2(ph * khat, s=(mx, my), workers=parallel.FFT_WORKERS)
         return w[:bx, :by]
 
     def deconvolve(self, r: np.ndarray) -> np.ndarray:
@@ -94,8 +98,8 @@ class Cluster:
         bx, by = r.shape
         khat = _kernel_hat(self.prec_table, bx, by)
         mx, my = _fft_shape(bx, by)
-        rh = sfft.rfft2(r, s=(mx, my), workers=FFT_WORKERS)
-        z = sfft.irfft2(rh / khat, s=(mx, my), workers=FFT_WORKERS)
+        rh = sfft.rfft2(r, s=(mx, my), workers=parallel.FFT_WORKERS)
+        z = sfft.irfft2(rh / khat, s=(mx, my), workers=parallel.FFT_WORKERS)
         return z[:bx, :by]
 
 

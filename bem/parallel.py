@@ -1,10 +1,75 @@
-"""The one place for thread counts: FFT worker threads of :mod:`scipy.fft` used by the operators and the
-stress evaluation. ``ELASTOWEAR_THREADS`` (environment) sets them, e.g. to 1 in each worker process of a
-Dask sweep so that processes do not oversubscribe the cores; default: all CPUs. Numba's threads follow
-``NUMBA_NUM_THREADS`` as usual."""
+"""The one place for thread counts: the worker threads of :mod:`scipy.fft` (operators, stress evaluation)
+and the threads that run the compiled kernels (:func:`run_blocks`). ``ELASTOWEAR_THREADS`` (environment)
+sets both, e.g. to 1 in each worker process of a Dask sweep so that processes do not oversubscribe the
+cores; default: all CPUs. :func:`set_threads` changes them at run time (read them as ``parallel.THREADS``,
+not by value).
+
+The kernels are serial numba functions compiled with ``nogil=True``; :func:`run_blocks` runs their blocks on
+a pool of Python threads. This replaces numba's ``parallel=True``/``prange``, whose parfor lowering costs
+about a second of compilation per kernel (issue 10: cold start) for at most the core count in speed."""
 
 from __future__ import annotations
 
 import os
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
-FFT_WORKERS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_count() or 1)
+THREADS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_count() or 1)
+#: ``workers=`` of the scipy.fft calls.
+FFT_WORKERS: int = THREADS
+#: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
+BLOCKS_PER_THREAD = 4
+
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def _executor() -> ThreadPoolExecutor:
+    """The process's kernel thread pool (created on first use, shared by all callers: cases run in threads
+    by a sweep share it, so kernel work never exceeds :data:`THREADS` threads)."""
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="bem-kernel")
+        return _pool
+
+
+def _forget_pool() -> None:
+    """In a forked child the parent's pool threads do not exist: start a new pool on first use."""
+    global _pool, _pool_lock
+    _pool, _pool_lock = None, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
+def set_threads(n: int) -> int:
+    """Set :data:`THREADS` and :data:`FFT_WORKERS` of this process to ``n >= 1`` (e.g. 1 while a sweep runs
+    cases in several threads, each then running its kernels inline); returns the previous value."""
+    global THREADS, FFT_WORKERS, _pool
+    if int(n) < 1:
+        raise ValueError(f"threads = {n!r}: must be an integer >= 1")
+    old = THREADS
+    with _pool_lock:
+        THREADS = FFT_WORKERS = int(n)
+        if _pool is not None and _pool._max_workers < THREADS:
+            _pool.shutdown(wait=False)
+            _pool = None
+    return old
+
+
+def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:
+    """Call ``kernel(lo, hi, *args)`` on consecutive ranges ``[lo, hi)`` covering ``range(n)``, on
+    :data:`THREADS` threads. ``kernel`` must release the GIL (numba ``nogil=True``) and write disjoint parts
+    of its outputs for disjoint ranges. Serial (one call) with one thread or ``n <= 1``; exceptions of any
+    block are raised here."""
+    if THREADS == 1 or n <= 1:
+        kernel(0, n, *args)
+        return
+    nblk = min(n, THREADS * BLOCKS_PER_THREAD)
+    edges = [n * k // nblk for k in range(nblk + 1)]
+    futures = [_executor().submit(kernel, edges[k], edges[k + 1], *args) for k in range(nblk)]
+    for f in futures:
+        f.result()
