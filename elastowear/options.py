@@ -1,6 +1,6 @@
 """Command-line option parsing with the project's one error path: a bad option or argument is one line
-on stderr, ``elastowear: <command>: <problem> (see elastowear <command> --help)``, and exit status 2 (argparse's
-default prints the whole usage block first)."""
+on stderr, ``elastowear: <command>: <problem> (see elastowear <command> --help)``, and exit status 2
+(argparse's default prints the whole usage block first)."""
 
 from __future__ import annotations
 
