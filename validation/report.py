@@ -9,7 +9,6 @@ or an existing output.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -17,8 +16,19 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from elastowear.options import OptionParser
 from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
-from validation import cases, convergence, elastic, figures, multi, stress_test, viscoelastic, wearcheck
+from validation import (
+    cases,
+    convergence,
+    elastic,
+    figures,
+    multi,
+    slowtests,
+    stress_test,
+    viscoelastic,
+    wearcheck,
+)
 from validation.checks import Figure
 
 Builder = Callable[[cases.Mode, Path], list[Figure]]
@@ -39,8 +49,9 @@ BUILDERS: dict[str, Builder] = {
     "paper_fig3_4": figures.fig3_4,
     "paper_fig5_6": figures.fig5_6,
     "stress_test_quick": lambda mode, out: stress_test.stress_test(True, out),
+    "slow_tests": slowtests.slow_tests,
 }
-QUICK = tuple(k for k in BUILDERS if k != "paper_fig5_6")
+QUICK = tuple(k for k in BUILDERS if k not in ("paper_fig5_6", "slow_tests"))
 STRESS = {"stress_test": lambda mode, out: stress_test.stress_test(False, out)}
 
 
@@ -142,7 +153,7 @@ def build(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``elastowear validate``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="elastowear validate", description=__doc__.splitlines()[0])
+    ap = OptionParser(prog="elastowear validate", description=__doc__.splitlines()[0])
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--quick", action="store_true", help="the subset run by the test suite")
     g.add_argument("--stress-test", action="store_true", help="the numerical stress test only")
