@@ -316,7 +316,7 @@ def system_cases(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], di
     def add(name: str, fn_: Callable[..., Callable[[], dict[str, float]]], **kw: Any) -> None:
         out.append((name, kw, fn_(**kw)))
 
-    add("nearly touching contacts (spacing 2.05 a, elastic)", system_case, c=1.0,
+    add("two contacts nearly touching (spacing 2.05 a, elastic)", system_case, c=1.0,
         centres_a=[[-1.025, 0.0], [1.025, 0.0]])
     add("merging contacts (spacing 1.2 a, c = 5, De = 1)", system_case, c=5.0,
         centres_a=[[-0.6, 0.0], [0.6, 0.0]])
