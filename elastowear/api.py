@@ -27,6 +27,8 @@ from elastowear.pipeline import PROFILE_COLUMNS, Computed, run_computed
 from elastowear.scene import Scene, SceneError
 from elastowear.scene import load_scene as _load
 
+#: Largest dense pressure image :attr:`Result.pressure` builds (cells; 8 bytes each).
+PRESSURE_MAX_CELLS = 50_000_000
 #: What ``set=`` accepts: ``{"section.key": value}`` with Python values, or ``"section.key=value"``
 #: strings with TOML literals (the CLI's ``--set``).
 Overrides = Mapping[str, Any] | Sequence[str] | None
@@ -95,12 +97,24 @@ class Result:
     @cached_property
     def _pressure_image(self) -> tuple[float, float, float, np.ndarray] | None:
         sol = self._computed.contact
-        return None if sol is None else assemble_pressure(sol.patches)
+        if sol is None:
+            return None
+        h = sol.patches[0].h
+        nx = round(max(p.x0 / h + p.p.shape[0] for p in sol.patches) - min(p.x0 / h for p in sol.patches))
+        ny = round(max(p.y0 / h + p.p.shape[1] for p in sol.patches) - min(p.y0 / h for p in sol.patches))
+        if nx * ny > PRESSURE_MAX_CELLS:
+            raise MemoryError(
+                f"the pressure image over the bounding box of all contacts would have {nx} x {ny} cells "
+                f"(> {PRESSURE_MAX_CELLS:.0e}): use res.contact.patches (one array per region, at its own "
+                "x0, y0) or elastowear.output.coarse_pressure(res.contact.patches, max_cells)")
+        return assemble_pressure(sol.patches)
 
     @property
     def pressure(self) -> np.ndarray | None:
         """Contact pressure ``P[ix, iy]`` (stress) on the common lattice of all regions, cell centres at
-        :attr:`pressure_x` ``[ix]``, :attr:`pressure_y` ``[iy]``; 0 outside the candidate regions."""
+        :attr:`pressure_x` ``[ix]``, :attr:`pressure_y` ``[iy]``; 0 outside the candidate regions. Dense over
+        the bounding box of all contacts: refused (MemoryError naming the size) above
+        :data:`PRESSURE_MAX_CELLS` cells, e.g. for asperities very far apart."""
         img = self._pressure_image
         return None if img is None else img[3]
 

@@ -129,3 +129,12 @@ def _imported_packages(package: str) -> set[str]:
 ])
 def test_dependencies_flow_one_way(package, forbidden):
     assert not (_imported_packages(package) & forbidden)
+
+
+def test_far_apart_pressure_image_is_refused_not_built():
+    """Guards against building a dense image of the bounding box of far-apart contacts (GBs)."""
+    res = ew.run(set={"asperities.positions": [[0.0, 0.0], [3e4, 0.0]], "output.want": ["contact"],
+                      "mesh.cells": 16}, progress=False)
+    with pytest.raises(MemoryError, match="res.contact.patches"):
+        _ = res.pressure
+    assert len(res.contact.patches) == 2
