@@ -133,8 +133,8 @@ def test_dependencies_flow_one_way(package, forbidden):
 
 def test_far_apart_pressure_image_is_refused_not_built():
     """Guards against building a dense image of the bounding box of far-apart contacts (GBs)."""
-    res = ew.run(set={"asperities.positions": [[0.0, 0.0], [3e4, 0.0]], "output.want": ["contact"],
-                      "mesh.cells": 16}, progress=False)
+    res = ew.run(set={"asperities.positions": [[0.0, 0.0], [3e4, 0.0]], "output.want": ["contact"]},
+                 progress=False)  # 48 cells across a contact: a 3.2e6 x 63 bounding box
     with pytest.raises(MemoryError, match="res.contact.patches"):
         _ = res.pressure
     assert len(res.contact.patches) == 2
