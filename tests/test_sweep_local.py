@@ -10,31 +10,10 @@ import io
 import numba as nb
 import numpy as np
 import pytest
+from test_sweep import TINY_TOML as SCENE
 
 from bem import parallel
 from elastowear import sweep as sweep_mod
-
-SCENE = """title = "tiny"
-[material]
-nu = 0.47
-E_long = 2.94
-c = 5.0
-lambdas = [0.3]
-[asperities]
-radius = 1.0
-count = 1
-[sliding]
-load = 0.04
-velocity = 1.0
-[mesh]
-cells = 8
-[stress]
-points = 16
-[wear]
-path = 4.0
-[output]
-want = ["contact", "stress_profile", "wear"]
-"""
 
 
 def _table(tmp_path, options: list[str]) -> str:
