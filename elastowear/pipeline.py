@@ -453,7 +453,8 @@ def _plots(res: Computed, out: Path) -> list[str]:
         files.append("stress_profile.png")
     if wear is not None:
         plots.wear_curve(out / "wear_curve.png", wear.path, wear.wear, summary["wear"].get("events", []),
-                         scene.wear.window_used(), title=_title(scene, "wear curve"))
+                         scene.wear.window_used(), title=_title(scene, "wear curve"),
+                         threshold=scene.wear.threshold)
         files.append("wear_curve.png")
     return files
 

@@ -25,6 +25,8 @@ TITLE_LINES = 3
 #: Largest pressure-map image (blocks): beyond, k x k lattice cells are averaged (asperities far apart, or
 #: a field of thousands of asperities: about 1000 x 1000 blocks stay readable).
 MAP_MAX_CELLS = 1_000_000
+#: Most delaminations marked on a wear curve; beyond, only their number is given.
+MAX_MARKED_EVENTS = 40
 
 
 def _new(figsize: tuple[float, float] = (7.0, 4.2)) -> tuple[Figure, Any]:
@@ -118,13 +120,16 @@ def stress_profile(path: str | Path, depth: np.ndarray, sigma_tilde: np.ndarray,
 
 
 def wear_curve(path: str | Path, s_path: np.ndarray, wear: np.ndarray, events: Sequence[Mapping[str, Any]],
-               window: float, title: str = "") -> None:
+               window: float, title: str = "", threshold: float = 0.0) -> None:
     """Wear displacement h against the friction path S' = g N dt L' (paper Figs. 5-6 style); delamination
-    events marked."""
+    events marked; the legend names the damage window W (length) and the fatigue threshold (over E_long)."""
     fig, ax = _new((6.5, 4.2))
-    ax.plot(s_path, wear, color="C0", lw=1.8, label=f"h(S'), damage window W = {window:g}")
+    law = f", threshold {threshold:g}" if threshold > 0 else ""
+    ax.plot(s_path, wear, color="C0", lw=1.8, label=f"h(S'), damage window W = {window:g}{law}")
     dl = [e for e in events if e.get("kind") == "delamination"]
-    if dl:
+    if len(dl) > MAX_MARKED_EVENTS:  # a train of thin layers: markers would hide the curve
+        ax.plot([], [], " ", label=f"{len(dl)} delaminations (a train of thin layers, not marked)")
+    elif dl:
         ax.plot([e["path"] for e in dl], np.interp([e["path"] for e in dl], s_path, wear), "v", color="C3",
                 label=f"delamination ({len(dl)})")
     ax.set_xlabel(r"friction path $S' = g N \Delta t L'$")
