@@ -21,6 +21,7 @@ import time
 import tracemalloc
 
 import numpy as np
+from report import emit
 
 from bem import influence
 from bem.contact import solve_contact
@@ -151,11 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         text += [f"### {title}", "", *rows, ""]
     usage = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     text.append(f"Peak resident memory of the benchmark process: {usage:.0f} MB")
-    out = "\n".join(text)
-    print(out)
-    if args.out:
-        with open(args.out, "w") as fh:
-            fh.write(out + "\n")
+    emit("\n".join(text), args.out)
     return 0
 
 

@@ -19,6 +19,7 @@ import time
 import tracemalloc
 
 import numpy as np
+from report import emit
 
 from bem import influence
 from bem.contact import solve_contact
@@ -92,11 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                         f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {fmt(r['err_D'])} | "
                         f"{fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
-    text = "\n".join(rows)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as fh:
-            fh.write(text + "\n")
+    emit("\n".join(rows), args.out)
     return 0
 
 

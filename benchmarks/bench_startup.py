@@ -29,6 +29,8 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+from report import emit
+
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = 2.5
 
@@ -151,10 +153,7 @@ def main() -> None:
              f"{load0[2]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end; {args.repeat} cold/warm "
              "pair(s) per scene, medians (runs in brackets); CPU = user + system of the process. Target "
              f"(issue 10): cold <= {TARGET} x warm for the default scene.", "", *table, *details]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        args.out.write_text(text, encoding="utf-8")
+    emit("\n".join(lines), args.out)
 
 
 if __name__ == "__main__":

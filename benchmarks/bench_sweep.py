@@ -41,6 +41,7 @@ import tomllib
 from pathlib import Path
 
 import tomli_w
+from report import emit
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = 0.7
@@ -205,10 +206,7 @@ def main() -> None:
         f"Before timing, a warm-up run of two cases ({warm:.1f} s) fills the numba cache.", "", EXPLAIN, "",
         *summary, *details,
     ]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        args.out.write_text(text, encoding="utf-8")
+    emit("\n".join(lines), args.out)
 
 
 if __name__ == "__main__":
