@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 
 THREADS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_count() or 1)
 #: ``workers=`` of the scipy.fft calls.
@@ -64,12 +64,19 @@ def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:
     """Call ``kernel(lo, hi, *args)`` on consecutive ranges ``[lo, hi)`` covering ``range(n)``, on
     :data:`THREADS` threads. ``kernel`` must release the GIL (numba ``nogil=True``) and write disjoint parts
     of its outputs for disjoint ranges. Serial (one call) with one thread or ``n <= 1``; exceptions of any
-    block are raised here."""
+    block are raised here. An exception here (Ctrl-C, SIGTERM) waits for the running blocks before it
+    propagates: they write into ``args``, which must outlive them."""
     if THREADS == 1 or n <= 1:
         kernel(0, n, *args)
         return
     nblk = min(n, THREADS * BLOCKS_PER_THREAD)
     edges = [n * k // nblk for k in range(nblk + 1)]
     futures = [_executor().submit(kernel, edges[k], edges[k + 1], *args) for k in range(nblk)]
-    for f in futures:
-        f.result()
+    try:
+        for f in futures:
+            f.result()
+    except BaseException:
+        for f in futures:
+            f.cancel()
+        wait(futures)
+        raise

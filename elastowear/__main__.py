@@ -1,7 +1,5 @@
 """``python -m elastowear``: the ``elastowear`` command line."""
 
-import sys
+from elastowear.cli import console
 
-from elastowear.cli import main
-
-sys.exit(main())
+console()

@@ -209,6 +209,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def console() -> None:
+    """The ``elastowear`` command (console script and ``python -m elastowear``): :func:`main`, then exit.
+
+    Once the work is done its status stands: a Ctrl-C or SIGTERM that arrives while the interpreter shuts
+    down (thread pools, Dask) exits at once with that status instead of a signal death."""
+    code = main()
+
+    def _finished(signum: int, frame: object) -> None:
+        os._exit(code)
+
+    signal.signal(signal.SIGINT, _finished)
+    signal.signal(signal.SIGTERM, _finished)
+    sys.exit(code)
+
+
 def _main(argv: list[str], debug: bool) -> int:
     def trace() -> None:
         if debug:

@@ -380,6 +380,11 @@ def test_force_onto_the_current_directory_is_refused(tmp_path, capsys, monkeypat
     assert os.listdir(tmp_path) == ["keep.txt"]
 
 
+#: A run whose work outlasts any signal latency (the 100-asperity field's contact: about two minutes), so a
+#: signal sent once its partial directory exists always lands mid-run.
+LONG_RUN = ["run", "field", "--out", "run", "--no-progress", "--set", 'output.want=["contact"]']
+
+
 def _spawn(args: list[str], cwd: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen([sys.executable, "-m", "elastowear", *args], cwd=cwd, env=env,
@@ -397,7 +402,7 @@ def _wait_for_partial(parent: Path, proc: subprocess.Popen, timeout: float = 60.
 @pytest.mark.parametrize("sig, rc_expected, text", [(signal.SIGTERM, 143, "terminated by SIGTERM"),
                                                     (signal.SIGINT, 130, "interrupted")])
 def test_sigterm_like_sigint_leaves_nothing(tmp_path, sig, rc_expected, text):
-    proc = _spawn(["run", "--out", "run", "--no-progress"], tmp_path)  # the default scene: seconds of work
+    proc = _spawn(LONG_RUN, tmp_path)
     _wait_for_partial(tmp_path, proc)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
@@ -406,7 +411,7 @@ def test_sigterm_like_sigint_leaves_nothing(tmp_path, sig, rc_expected, text):
 
 
 def test_stale_partial_of_a_killed_run_is_removed_by_the_next_run(tmp_path, capsys):
-    proc = _spawn(["run", "--out", "run", "--no-progress"], tmp_path)
+    proc = _spawn(LONG_RUN, tmp_path)
     _wait_for_partial(tmp_path, proc)
     proc.kill()  # SIGKILL: no chance to clean up
     proc.communicate(timeout=60)

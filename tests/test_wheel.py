@@ -64,4 +64,4 @@ def test_wheel_declares_the_console_script(wheel: Path) -> None:
     with zipfile.ZipFile(wheel) as zf:
         ep = next(n for n in zf.namelist() if n.endswith(".dist-info/entry_points.txt"))
         text = zf.read(ep).decode()
-    assert "elastowear = elastowear.cli:main" in text
+    assert "elastowear = elastowear.cli:console" in text
