@@ -15,10 +15,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
-from scipy.signal import lfilter
 
 from bem.material import Material
+
+
+@nb.njit(cache=True, nogil=True)
+def _apply_filters(q: np.ndarray, mu: np.ndarray, weight: np.ndarray, h: float) -> np.ndarray:
+    """``q + sum_r weight_r (mu_r (1 - e^(-h/2mu_r)) q + e^(-h/2mu_r) t_r)`` with ``t_r`` the causal
+    exponential integral from the right edge of each cell (first-order recursion towards -x, exact for
+    piecewise-constant cells): ``t_i = mu (1 - a) q_{i+1} + a t_{i+1}``, ``a = e^(-h/mu)``, ``t_{nx-1} = 0``.
+    """
+    nx, ny = q.shape
+    out = q.copy()
+    for r in range(mu.size):
+        a = np.exp(-h / mu[r])
+        half = np.exp(-0.5 * h / mu[r])
+        gain = mu[r] * (1.0 - a)
+        local = weight[r] * mu[r] * (1.0 - half)
+        tail = weight[r] * half
+        for j in range(ny):
+            t = 0.0
+            for i in range(nx - 1, -1, -1):
+                out[i, j] += local * q[i, j] + tail * t
+                t = gain * q[i, j] + a * t
+    return out
 
 
 @dataclass(frozen=True)
@@ -58,13 +80,5 @@ class CreepFilter:
         return cls(h=h, mu=mu * scale, weight=beta / (mu * scale))
 
     def apply(self, q: np.ndarray) -> np.ndarray:
-        """``(I + T)^{-1} q`` for a (nx, ny) array of cell values (axis 0 = x)."""
-        out = q.copy()
-        rev = q[::-1]
-        for mu, wgt in zip(self.mu, self.weight, strict=True):
-            a = np.exp(-self.h / mu)
-            half = np.exp(-0.5 * self.h / mu)
-            # t_i = int from the right edge of cell i: t_i = mu (1 - a) q_{i+1} + a t_{i+1}
-            t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], rev, axis=0)[::-1]
-            out += wgt * (q * mu * (1.0 - half) + half * t)
-        return out
+        """``(I + T)^{-1} q`` for a (nx, ny) array of cell values (axis 0 = x); compiled, releases the GIL."""
+        return _apply_filters(np.ascontiguousarray(q, dtype=float), self.mu, self.weight, float(self.h))

@@ -59,7 +59,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from bem.material import CreepTerm, Material
 
@@ -151,6 +150,8 @@ def _one_minus(x: float, log_time: np.ndarray) -> np.ndarray:
 def _roots(func: Callable[[float], float], edges: np.ndarray) -> np.ndarray:
     """The root in each interval ``(edges[i], edges[i + 1])`` (ascending, in ``x = ln r``) of a function of
     ``x`` that is monotone there and changes sign once (the edges are its poles or bounds of the root)."""
+    from scipy.optimize import brentq  # only relaxation series need it: not imported by every command
+
     out = []
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
         a, b = _inside(func, lo, hi)

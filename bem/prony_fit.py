@@ -31,7 +31,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import nnls
 
 from bem.prony import RelaxationSeries, RelaxationTerm
 
@@ -101,6 +100,8 @@ def fit_relaxation(omega: np.ndarray, storage: np.ndarray, loss: np.ndarray,
     a = np.vstack([np.column_stack([np.ones_like(omega), g_store]) / storage[:, None],
                    np.column_stack([np.zeros_like(omega), g_loss]) / loss[:, None]])
     scale = np.linalg.norm(a, axis=0)  # column equilibration (nnls is scale-sensitive in its tolerance)
+    from scipy.optimize import nnls  # only DMA fits need it: not imported by every command
+
     y, _ = nnls(a / scale, np.ones(2 * len(omega)), maxiter=50 * a.shape[1])
     x = y / scale
     lowest = float(storage[np.argmin(omega)])

@@ -33,6 +33,7 @@ Files (in the scene's units):
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata as md
 import platform
 import sys
@@ -94,15 +95,21 @@ def plan_stages(want: list[str]) -> list[str]:
     return [s for s in WANT_NAMES if s in needed]
 
 
-def versions() -> dict[str, str | None]:
-    """Python and package versions (``None`` for a package that is not installed)."""
-    out: dict[str, str | None] = {"python": platform.python_version()}
+@functools.cache
+def _versions() -> tuple[tuple[str, str | None], ...]:
+    out: list[tuple[str, str | None]] = [("python", platform.python_version())]
     for name in PACKAGES:
         try:
-            out[name] = md.version(name)
+            out.append((name, md.version(name)))
         except md.PackageNotFoundError:
-            out[name] = None
-    return out
+            out.append((name, None))
+    return tuple(out)
+
+
+def versions() -> dict[str, str | None]:
+    """Python and package versions (``None`` for a package that is not installed); read once per process
+    (about 20 ms: the metadata of every distribution)."""
+    return dict(_versions())
 
 
 def _bar(progress: bool, desc: str, total: int | None = None) -> tqdm:

@@ -57,7 +57,7 @@ from bem.prony_fit import DEFAULT_PER_DECADE, PronyFit, fit_relaxation
 from bem.regions import MAX_CELLS, REGION_HALF_WIDTH, Plan, plan_regions
 from bem.time_temperature import arrhenius_log10_shift, shift_factor, wlf_log10_shift
 from elastowear.dma import MasterCurve, MasterCurveError, read_master_curve
-from wear.kinetics import DEFAULT_RESOLUTION
+from wear import DEFAULT_RESOLUTION
 
 #: The stage / output names ``[output] want`` accepts.
 WANT_NAMES: tuple[str, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")

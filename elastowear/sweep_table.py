@@ -24,14 +24,15 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from elastowear.output import write_text_atomic
 from elastowear.sweep_spec import Case
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: First columns of the table.
 LEAD = ("case", "id", "status", "error")
@@ -179,6 +180,9 @@ def family_plot(out: Path, results: Sequence[CaseResult], varied: Sequence[str],
         panels.setdefault(panel, []).append((family_value(r.summary, family), *curve))
     if not any(len({v for v, _, _ in curves}) >= 2 for curves in panels.values()):
         return None
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # only when a plot is drawn
+    from matplotlib.figure import Figure
+
     ncols = min(3, len(panels))
     nrows = -(-len(panels) // ncols)
     fig = Figure(figsize=(4.6 * ncols, 3.8 * nrows + 0.4), dpi=DPI, layout="constrained")

@@ -71,13 +71,11 @@ from numbers import Integral
 import numba as nb
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from scipy.signal import fftconvolve
 
+from wear import DEFAULT_RESOLUTION
 from wear.damage import check_parameter, damage_per_path, window_rate
 from wear.profile import DepthProfile, check_threshold
 
-#: Default material-grid cells per half-decay depth of the damage driver (``WearParameters.resolution``).
-DEFAULT_RESOLUTION = 40
 #: Fraction of the path, at its end, over which the late-time rate ``dh/dS'`` is measured.
 LATE_FRACTION = 0.25
 #: Largest material grid (nodes) the kinetics will allocate before giving up.
@@ -293,6 +291,8 @@ class _Run:
         FFT convolution (rounding ~1e-16 of the largest term)."""
         if b <= a:
             return np.zeros(hi - lo)
+        from scipy.signal import fftconvolve  # only long windows fold history (~0.5 s import otherwise)
+
         kernel = self.rate_front[lo - b + 1 : hi - a]  # rate_front[k], k = lo - (b - 1) .. hi - 1 - a
         full = fftconvolve(self.t_front[a:b], kernel)
         return full[b - a - 1 : b - a - 1 + hi - lo]

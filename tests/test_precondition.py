@@ -1,0 +1,45 @@
+"""The inverse creep filter's compiled recursion (bem.precondition) against the same causal exponential
+filter written with scipy.signal.lfilter (the implementation it replaced), and against the definition
+``E_mu q(x) = int_0^inf exp(-s/mu) q(x + s) ds`` for piecewise-constant cells."""
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from bem.precondition import CreepFilter
+
+
+def _reference(f: CreepFilter, q: np.ndarray) -> np.ndarray:
+    out = q.copy()
+    for mu, wgt in zip(f.mu, f.weight, strict=True):
+        a, half = np.exp(-f.h / mu), np.exp(-0.5 * f.h / mu)
+        t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], q[::-1], axis=0)[::-1]
+        out += wgt * (q * mu * (1.0 - half) + half * t)
+    return out
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (64, 48), (300, 3)])
+def test_filter_equals_lfilter(shape: tuple[int, int]) -> None:
+    rng = np.random.default_rng(1)
+    f = CreepFilter(h=0.03, mu=rng.uniform(0.005, 2.0, 3), weight=rng.normal(size=3))
+    q = rng.normal(size=shape)
+    ref = _reference(f, q)
+    # both are the same first-order recursion: agreement to rounding (a few ulp of the result's scale)
+    assert np.abs(f.apply(q) - ref).max() <= 1e-14 * max(1.0, np.abs(ref).max())
+    qt = np.asfortranarray(q)  # a non-contiguous input gives the same result
+    assert np.array_equal(f.apply(qt), f.apply(q))
+
+
+def test_filter_is_the_cell_integral() -> None:
+    # one term, weight 1: out - q = mu (1 - e^{-h/2mu}) q_i + e^{-h/2mu} t_i is the integral of
+    # exp(-s/mu) q(x_i + s) over s >= 0 from the centre of cell i, exact for piecewise-constant q
+    h, mu, nx = 0.1, 0.37, 40
+    q = np.random.default_rng(2).normal(size=(nx, 1))
+    f = CreepFilter(h=h, mu=np.array([mu]), weight=np.array([1.0]))
+    exact = np.empty(nx)
+    for i in range(nx):
+        # cell k >= i covers s in [(k - i - 1/2) h, (k - i + 1/2) h] from the centre (the own cell: [0, h/2])
+        lo = np.maximum((np.arange(i, nx) - i - 0.5) * h, 0.0)
+        hi = (np.arange(i, nx) - i + 0.5) * h
+        exact[i] = np.sum(q[i:, 0] * mu * (np.exp(-lo / mu) - np.exp(-hi / mu)))
+    assert np.allclose(f.apply(q)[:, 0] - q[:, 0], exact, rtol=0, atol=1e-14)
