@@ -53,7 +53,9 @@ import argparse
 import functools
 import importlib
 import math
+import multiprocessing
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -66,6 +68,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from bem import parallel
 from elastowear.options import OptionParser
 from elastowear.output import OutputError, OutputExistsError, remove_stale, write_json
 from elastowear.pipeline import run_scene
@@ -129,9 +132,13 @@ def run_case(case_id: str, scene_data: dict[str, Any], cases_dir: str | Path) ->
     return {"id": case_id, "status": "computed", "error": None, "seconds": time.perf_counter() - t0}
 
 
-def run_cases(cases: Sequence[tuple[str, dict[str, Any]]], cases_dir: str) -> list[dict[str, Any]]:
+def run_cases(cases: Sequence[tuple[str, dict[str, Any]]], cases_dir: str, threads: int | None = None
+              ) -> list[dict[str, Any]]:
     """One task: run the cases in order in this process (they share a contact kernel, which
-    :mod:`bem.influence` then builds once). Returns the :func:`run_case` records."""
+    :mod:`bem.influence` then builds once), with ``threads`` kernel threads if given (a worker forked from
+    the command inherits its thread count: :func:`dask_runner`). Returns the :func:`run_case` records."""
+    if threads is not None and threads != parallel.THREADS:
+        parallel.set_threads(threads)
     return [run_case(cid, data, cases_dir) for cid, data in cases]
 
 
@@ -148,6 +155,7 @@ class SerialRunner:
 
     name = "serial"
     slots = 1
+    threads = None
 
     def as_completed(self, fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]
                      ) -> Iterator[tuple[int, Call]]:
@@ -159,9 +167,10 @@ class SerialRunner:
 class DaskRunner:
     """Runs calls as tasks on a Dask ``distributed`` client."""
 
-    def __init__(self, client: Any, name: str) -> None:
+    def __init__(self, client: Any, name: str, threads: int | None = None) -> None:
         self.client = client
         self.name = name
+        self.threads = threads
 
     @property
     def slots(self) -> int:
@@ -179,12 +188,41 @@ class DaskRunner:
             yield futures[fut], fut.result
 
 
+#: How local worker processes start (``--processes``): forked from the command's process, so that they begin
+#: with its imports (numpy, scipy, pydantic, distributed, elastowear) instead of importing them again.
+WORKER_START_METHOD = "fork"
+_in_forked_cluster = False
+
+
+def _worker_after_fork() -> None:
+    """In a worker forked by :func:`dask_runner`: SIGTERM back to its default (the CLI's handler, which
+    unwinds the command, is not the worker's: a terminated worker dies as a spawned one would)."""
+    if _in_forked_cluster:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_worker_after_fork)
+
+
+@contextmanager
+def _forking_workers() -> Iterator[None]:
+    global _in_forked_cluster
+    _in_forked_cluster = True
+    try:
+        yield
+    finally:
+        _in_forked_cluster = False
+
+
 @contextmanager
 def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bool = False
                 ) -> Iterator[DaskRunner]:
     """A client of ``scheduler``, or of a new LocalCluster: with ``processes``, ``workers`` processes (one
-    task slot each, ``threads`` kernel threads each); else one in-process worker with ``workers`` task
-    threads, this process's kernel threads set to ``threads`` meanwhile. Closed on exit."""
+    task slot each, ``threads`` kernel threads each) forked from this one (:data:`WORKER_START_METHOD`;
+    where fork does not exist, spawned); else one in-process worker with ``workers`` task threads, this
+    process's kernel threads set to ``threads`` meanwhile. Closed on exit."""
+    import dask
     from distributed import Client, LocalCluster
 
     with ExitStack() as stack:
@@ -196,19 +234,24 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
             yield DaskRunner(client, scheduler)
             return
         if processes:
+            method = WORKER_START_METHOD if WORKER_START_METHOD in multiprocessing.get_all_start_methods() \
+                else "spawn"
+            stack.enter_context(dask.config.set({"distributed.worker.multiprocessing-method": method}))
+            stack.enter_context(_forking_workers())
             cluster = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
-            name = f"local cluster, {workers} worker processes x {threads} kernel thread(s)"
-        else:
-            from bem import parallel
-
-            for module in SOLVER_MODULES:
-                importlib.import_module(module)
-            stack.callback(parallel.set_threads, parallel.set_threads(threads))
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
-            name = f"local cluster in this process, {workers} task threads x {threads} kernel thread(s)"
+            how = "forked from this process" if method == "fork" else "spawned"
+            name = f"local cluster, {workers} worker processes x {threads} kernel thread(s), {how}"
+            client = stack.enter_context(Client(cluster))
+            yield DaskRunner(client, name, threads)
+            return
+        for module in SOLVER_MODULES:
+            importlib.import_module(module)
+        stack.callback(parallel.set_threads, parallel.set_threads(threads))
+        cluster = stack.enter_context(LocalCluster(
+            n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
+        name = f"local cluster in this process, {workers} task threads x {threads} kernel thread(s)"
         client = stack.enter_context(Client(cluster))
         yield DaskRunner(client, name)
 
@@ -218,7 +261,8 @@ def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: 
     """Run ``cases`` grouped by kernel (:func:`plan_tasks`); ``done(records)`` after each task. A task that
     raises (a lost worker) fails its unfinished cases."""
     tasks = plan_tasks(cases, runner.slots)
-    for i, get in runner.as_completed(run_cases, [(_payload(t), str(cases_dir)) for t in tasks]):
+    calls = [(_payload(t), str(cases_dir), runner.threads) for t in tasks]
+    for i, get in runner.as_completed(run_cases, calls):
         try:
             records = get()
         except Exception as exc:  # the task itself was lost: record it on each unfinished case
@@ -230,6 +274,12 @@ def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: 
                     records.append({"id": c.id, "status": "failed", "seconds": 0.0,
                                     "error": _record_error(cases_dir / c.id, c.id, exc)})
         done(records)
+
+
+def _output(write: Callable[..., str | list[str] | None], *args: Any) -> list[str]:
+    """One output task: ``write(*args)`` (:func:`write_table` or :func:`family_plot`); the files written."""
+    made = write(*args)
+    return [] if made is None else [made] if isinstance(made, str) else list(made)
 
 
 # -- the sweep ------------------------------------------------------------------------------------------
@@ -328,10 +378,11 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
             _run_tasks(runner, pending, cases_dir, done)
         report.results = [read_result(c, cases_dir) for c in sweep.cases]
         varied = list(sweep.vary)
-        report.files = write_table(out, rows(report.results, varied))
-        calls = [(out, report.results, varied, kind, family, sweep.title) for kind, family in FAMILY_PLOTS]
-        plots = dict(runner.as_completed(family_plot, calls))  # on the cluster: drawn in parallel
-        report.files += [name for _, get in sorted(plots.items()) if (name := get()) is not None]
+        calls: list[tuple[Any, ...]] = [(write_table, out, rows(report.results, varied))]
+        calls += [(family_plot, out, report.results, varied, kind, family, sweep.title)
+                  for kind, family in FAMILY_PLOTS]
+        made = dict(runner.as_completed(_output, calls))  # on the cluster: table and plots in parallel
+        report.files = [name for _, get in sorted(made.items()) for name in get()]
     report.seconds = time.perf_counter() - t0
     manifest = {
         "sweep": _json_safe(sweep.spec()),

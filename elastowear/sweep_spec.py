@@ -282,11 +282,21 @@ def kernel_key(scene: Scene) -> tuple:
     return (float(h), float(mat.E), float(mat.nu), terms, velocity)
 
 
+def estimated_cost(scene: Scene) -> float:
+    """A rough relative run time of a case, used only to order tasks (largest first): the planned contact
+    cells times ``1 + ln c_eff`` (``c_eff = E/E_long``). The active-set and GMRES iterations grow with the
+    viscoelastic contrast; measured on the Fig. 6 example (equal cells), c_eff = 1, 5, 20, 50 take about 1,
+    2.1, 4.1, 4.7 times the elastic case (``1 + ln c_eff``: 1, 2.6, 4.0, 4.9)."""
+    plan = contact_plan(scene)
+    return float(plan.cells) * (1.0 + math.log(max(1.0, scene.material.build().c_eff)))
+
+
 def plan_tasks(cases: list[Case], slots: int) -> list[list[Case]]:
     """Tasks for ``slots`` parallel workers: cases sharing a :func:`kernel_key` go into one task (so one
     worker builds that kernel once and its in-process cache serves the rest); while there are fewer tasks
-    than slots the largest task is halved (a kernel is then built at most once per worker). Largest tasks
-    first (the scheduler starts them in submission order, which balances the end of the sweep)."""
+    than slots the largest task is halved (a kernel is then built at most once per worker). Tasks in order
+    of decreasing :func:`estimated_cost` (the scheduler starts them in submission order: the longest first,
+    so that no long case starts last and leaves the other workers idle at the end)."""
     groups: dict[tuple, list[Case]] = {}
     for case in cases:
         groups.setdefault(kernel_key(case.scene), []).append(case)
@@ -298,4 +308,5 @@ def plan_tasks(cases: list[Case], slots: int) -> list[list[Case]]:
         big = tasks.pop(i)
         half = (len(big) + 1) // 2
         tasks[i:i] = [big[:half], big[half:]]
-    return sorted(tasks, key=len, reverse=True)
+    cost = {c.id: estimated_cost(c.scene) for c in cases}
+    return sorted(tasks, key=lambda t: sum(cost[c.id] for c in t), reverse=True)

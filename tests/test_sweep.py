@@ -14,7 +14,15 @@ import pytest
 import elastowear.sweep as sweep_mod
 from elastowear.output import PARTIAL_MARKER, NumericalError
 from elastowear.scene import SceneError, load_scene
-from elastowear.sweep_spec import case_id, expand_range, kernel_key, load_sweep, plan_tasks, toml_literal
+from elastowear.sweep_spec import (
+    case_id,
+    estimated_cost,
+    expand_range,
+    kernel_key,
+    load_sweep,
+    plan_tasks,
+    toml_literal,
+)
 
 #: A tiny scene: one asperity, 8 cells across the contact, 16 profile depths.
 TINY = {
@@ -164,6 +172,11 @@ def test_kernel_groups():
     z = load_sweep({"base": TINY, "mode": "zip", "vary": {"sliding.velocity": [1.0, 2.0, 2.0, 2.0],
                                                           "wear.m": [0.3, 0.3, 1.0, 3.0]}})
     assert [[c.index for c in t] for t in plan_tasks(z.cases, slots=2)] == [[1, 2, 3], [0]]
+    # the longest expected task first: at equal cells the cost estimate grows with c_eff
+    v = load_sweep({"base": TINY, "vary": {"material.c": [1.0, 50.0, 5.0]}})
+    costs = [estimated_cost(c.scene) for c in v.cases]
+    assert costs[0] < costs[2] < costs[1]
+    assert [[c.index for c in t] for t in plan_tasks(v.cases, slots=2)] == [[1], [2], [0]]
     # an elastic material's kernel does not depend on the velocity; the mesh changes it
     el = load_sweep({"base": TINY, "set": {"material.c": 1.0},
                      "vary": {"sliding.velocity": [1.0, 2.0], "mesh.cells": [8, 10]}})
@@ -278,8 +291,8 @@ def test_existing_scheduler_and_a_lost_task(tmp_path, monkeypatch, capsys):
     path = write_sweep(tmp_path, '"wear.m" = [0.3, 3.0]')  # one kernel: one task of two cases
     real = sweep_mod.run_cases
 
-    def die_after_first(cases, cases_dir):
-        real(cases[:1], cases_dir)
+    def die_after_first(cases, cases_dir, threads=None):
+        real(cases[:1], cases_dir, threads)
         raise RuntimeError("worker lost")
 
     monkeypatch.setattr(sweep_mod, "run_cases", die_after_first)
