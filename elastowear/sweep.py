@@ -81,7 +81,8 @@ MAX_PER_CORE = 4
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
 CONNECT_TIMEOUT = 10
 #: Modules every case imports (lazily, in :mod:`elastowear.pipeline`): imported once before the task
-#: threads start, so that concurrent first cases do not queue on the import lock.
+#: threads start (so that concurrent first cases do not queue on the import lock) or the worker processes
+#: are forked (so that each does not import them again).
 SOLVER_MODULES = ("bem.contact", "bem.stress", "wear.kinetics")
 
 
@@ -233,6 +234,8 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
                 raise SceneError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
             yield DaskRunner(client, scheduler)
             return
+        for module in SOLVER_MODULES:  # before forking workers too: they inherit them
+            importlib.import_module(module)
         if processes:
             method = WORKER_START_METHOD if WORKER_START_METHOD in multiprocessing.get_all_start_methods() \
                 else "spawn"
@@ -246,8 +249,6 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
             client = stack.enter_context(Client(cluster))
             yield DaskRunner(client, name, threads)
             return
-        for module in SOLVER_MODULES:
-            importlib.import_module(module)
         stack.callback(parallel.set_threads, parallel.set_threads(threads))
         cluster = stack.enter_context(LocalCluster(
             n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
