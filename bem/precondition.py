@@ -13,6 +13,7 @@ Frame: :mod:`bem.conventions` (x = sliding direction, wake behind the load at -x
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -22,16 +23,15 @@ from bem.material import Material
 
 
 @nb.njit(cache=True, nogil=True)
-def _apply_filters(q: np.ndarray, mu: np.ndarray, weight: np.ndarray, h: float) -> np.ndarray:
-    """``q + sum_r weight_r (mu_r (1 - e^(-h/2mu_r)) q + e^(-h/2mu_r) t_r)`` with ``t_r`` the causal
+def _add_filters(q: np.ndarray, mu: np.ndarray, weight: np.ndarray, h: float, out: np.ndarray) -> None:
+    """``out += sum_r weight_r (mu_r (1 - e^(-h/2mu_r)) q + e^(-h/2mu_r) t_r)`` with ``t_r`` the causal
     exponential integral from the right edge of each cell (first-order recursion towards -x, exact for
     piecewise-constant cells): ``t_i = mu (1 - a) q_{i+1} + a t_{i+1}``, ``a = e^(-h/mu)``, ``t_{nx-1} = 0``.
     """
     nx, ny = q.shape
-    out = q.copy()
     for r in range(mu.size):
-        a = np.exp(-h / mu[r])
-        half = np.exp(-0.5 * h / mu[r])
+        a = math.exp(-h / mu[r])
+        half = math.exp(-0.5 * h / mu[r])
         gain = mu[r] * (1.0 - a)
         local = weight[r] * mu[r] * (1.0 - half)
         tail = weight[r] * half
@@ -40,7 +40,6 @@ def _apply_filters(q: np.ndarray, mu: np.ndarray, weight: np.ndarray, h: float) 
             for i in range(nx - 1, -1, -1):
                 out[i, j] += local * q[i, j] + tail * t
                 t = gain * q[i, j] + a * t
-    return out
 
 
 @dataclass(frozen=True)
@@ -81,4 +80,7 @@ class CreepFilter:
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """``(I + T)^{-1} q`` for a (nx, ny) array of cell values (axis 0 = x); compiled, releases the GIL."""
-        return _apply_filters(np.ascontiguousarray(q, dtype=float), self.mu, self.weight, float(self.h))
+        q = np.ascontiguousarray(q, dtype=float)
+        out = q.copy()
+        _add_filters(q, self.mu, self.weight, float(self.h), out)
+        return out

@@ -92,7 +92,7 @@ def _warm_up(sweep: Path, tmp: Path) -> float:
     return _run(warm, tmp / "warm-up", ["--serial"])[0]
 
 
-def _on_warm_cluster(sweep: Path, out: Path) -> tuple[float, float]:
+def _on_warm_cluster(sweep: Path, out: Path) -> Run:
     """Time the sweep on an existing cluster (``--scheduler``) whose 2 workers have already run the warm-up
     cases at another resolution (imports and numba loads done; none of the timed kernels cached). CPU: the
     client command only."""
@@ -116,11 +116,12 @@ def _flat_vary(vary: dict, prefix: str = "") -> dict[str, list]:
     return out
 
 
-def _run(sweep: Path, out: Path, extra: list[str]) -> tuple[float, float]:
-    """Wall time and CPU time (user + system, all descendant processes) of one ``elastowear sweep``
-    command with options ``extra`` (it must succeed)."""
+def _run(sweep: Path, out: Path, extra: list[str]) -> tuple[float, float, float]:
+    """Wall time, CPU time (user + system, all descendant processes) and the 1-minute load average at the
+    start of one ``elastowear sweep`` command with options ``extra`` (it must succeed)."""
     cmd = [sys.executable, "-m", "elastowear", "sweep", str(sweep), "--out", str(out), "--no-progress",
            *extra]
+    load = os.getloadavg()[0]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out.parent)
@@ -128,11 +129,14 @@ def _run(sweep: Path, out: Path, extra: list[str]) -> tuple[float, float]:
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
-    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), load
 
 
-def _runs(runs: list[tuple[float, float]]) -> str:
-    return ", ".join(f"{w:.1f} / {c:.1f}" for w, c in runs)
+Run = tuple[float, float, float]
+
+
+def _runs(runs: list[Run]) -> str:
+    return ", ".join(f"{w:.1f} / {c:.1f} @ {ld:.1f}" for w, c, ld in runs)
 
 
 def _case_seconds(out: Path) -> dict[int, tuple[str, float]]:
@@ -142,9 +146,9 @@ def _case_seconds(out: Path) -> dict[int, tuple[str, float]]:
             for c in cases}
 
 
-def _cell(runs: list[tuple[float, float]], serial: float) -> str:
+def _cell(runs: list[Run], serial: float) -> str:
     """``median (runs) | **ratio** PASS/FAIL`` for one Dask mode."""
-    wall = statistics.median(w for w, _ in runs)
+    wall = statistics.median(w for w, _, _ in runs)
     ratio = wall / serial
     return f"{wall:.1f} ({_runs(runs)}) | **{ratio:.2f}** {'PASS' if ratio <= TARGET else 'FAIL'}"
 
@@ -159,8 +163,8 @@ EXPLAIN = (
     "`elastowear sweep FILE --processes` (2 worker processes x 1 kernel thread); both with start-up "
     "and shut-down; running cluster: `elastowear sweep FILE --scheduler ADDR` on 2 worker processes "
     f"that have run two warm-up cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in "
-    "brackets wall / CPU per run (CPU = user + system of the command and its processes; for the running "
-    "cluster the client only).")
+    "brackets wall / CPU @ load per run (CPU = user + system of the command and its processes, for the "
+    "running cluster the client only; load = 1-minute load average when the run started).")
 PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the first cases in a process "
             "pay imports and numba cache loads):")
 
@@ -183,12 +187,12 @@ def main() -> None:
         warm = _warm_up(sweep, Path(tmp))
         for variant, path in variants.items():
             tag = variant.split()[0]
-            runs: dict[str, list[tuple[float, float]]] = {m: [] for m in MODES}
+            runs: dict[str, list[Run]] = {m: [] for m in MODES}
             for i in range(args.repeat):
                 for mode, extra in OPTIONS.items():
                     runs[mode].append(_run(path, Path(tmp) / f"{tag}-{mode}{i}", extra))
                 runs["warm"].append(_on_warm_cluster(path, Path(tmp) / f"{tag}-warm{i}"))
-            serial = statistics.median(w for w, _ in runs["serial"])
+            serial = statistics.median(w for w, _, _ in runs["serial"])
             summary.append(f"| {variant} | {serial:.1f} ({_runs(runs['serial'])}) | "
                            + " | ".join(_cell(runs[m], serial) for m in MODES[1:]) + " |")
             if tag == "8":
