@@ -55,7 +55,6 @@ import importlib
 import math
 import multiprocessing
 import os
-import signal
 import sys
 import tempfile
 import time
@@ -81,8 +80,8 @@ MAX_PER_CORE = 4
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
 CONNECT_TIMEOUT = 10
 #: Modules every case imports (lazily, in :mod:`elastowear.pipeline`): imported once before the task
-#: threads start (so that concurrent first cases do not queue on the import lock) or the worker processes
-#: are forked (so that each does not import them again).
+#: threads start (so that concurrent first cases do not queue on the import lock), or by the fork server
+#: before it starts worker processes (:data:`WORKER_PRELOAD`).
 SOLVER_MODULES = ("bem.contact", "bem.stress", "wear.kinetics")
 
 
@@ -189,40 +188,36 @@ class DaskRunner:
             yield futures[fut], fut.result
 
 
-#: How local worker processes start (``--processes``): forked from the command's process, so that they begin
-#: with its imports (numpy, scipy, pydantic, distributed, elastowear) instead of importing them again.
-WORKER_START_METHOD = "fork"
-_in_forked_cluster = False
+#: How local worker processes start: forked by a fork server (:mod:`multiprocessing.forkserver`), a fresh
+#: single-threaded interpreter that imports :data:`WORKER_PRELOAD` once, in parallel with the command's own
+#: start-up (:func:`start_worker_server`); every worker then begins with those imports done. (Forking the
+#: command itself is not safe: its Dask and progress threads may hold locks at the fork.)
+WORKER_START_METHOD = "forkserver"
+#: What a worker needs before its first case (the rest, e.g. matplotlib for the plots, it imports itself).
+WORKER_PRELOAD = ("distributed", "elastowear.pipeline", "elastowear.sweep", *SOLVER_MODULES)
+#: The default local cluster: worker processes where the fork server exists (POSIX), else threads in
+#: this process (spawned workers would each pay the whole start-up). ``python benchmarks/bench_sweep.py``.
+FORK_WORKERS = WORKER_START_METHOD in multiprocessing.get_all_start_methods()
 
 
-def _worker_after_fork() -> None:
-    """In a worker forked by :func:`dask_runner`: SIGTERM back to its default (the CLI's handler, which
-    unwinds the command, is not the worker's: a terminated worker dies as a spawned one would)."""
-    if _in_forked_cluster:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+def start_worker_server() -> None:
+    """Start the fork server of local worker processes now (it imports :data:`WORKER_PRELOAD` in the
+    background while this process validates the sweep); no-op where there is none or it runs already."""
+    if not FORK_WORKERS:
+        return
+    from multiprocessing import forkserver
 
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_worker_after_fork)
-
-
-@contextmanager
-def _forking_workers() -> Iterator[None]:
-    global _in_forked_cluster
-    _in_forked_cluster = True
-    try:
-        yield
-    finally:
-        _in_forked_cluster = False
+    forkserver.set_forkserver_preload(list(WORKER_PRELOAD))
+    forkserver.ensure_running()
 
 
 @contextmanager
 def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bool = False
                 ) -> Iterator[DaskRunner]:
     """A client of ``scheduler``, or of a new LocalCluster: with ``processes``, ``workers`` processes (one
-    task slot each, ``threads`` kernel threads each) forked from this one (:data:`WORKER_START_METHOD`;
-    where fork does not exist, spawned); else one in-process worker with ``workers`` task threads, this
-    process's kernel threads set to ``threads`` meanwhile. Closed on exit."""
+    task slot each, ``threads`` kernel threads each) started by the fork server (:data:`FORK_WORKERS`;
+    else spawned); else one in-process worker with ``workers`` task threads, this process's kernel threads set
+    to ``threads`` meanwhile. Closed on exit."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -234,21 +229,21 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
                 raise SceneError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
             yield DaskRunner(client, scheduler)
             return
-        for module in SOLVER_MODULES:  # before forking workers too: they inherit them
-            importlib.import_module(module)
         if processes:
-            method = WORKER_START_METHOD if WORKER_START_METHOD in multiprocessing.get_all_start_methods() \
-                else "spawn"
+            method = WORKER_START_METHOD if FORK_WORKERS else "spawn"
+            if FORK_WORKERS:
+                start_worker_server()
             stack.enter_context(dask.config.set({"distributed.worker.multiprocessing-method": method}))
-            stack.enter_context(_forking_workers())
             cluster = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
-            how = "forked from this process" if method == "fork" else "spawned"
+            how = "from a fork server" if FORK_WORKERS else "spawned"
             name = f"local cluster, {workers} worker processes x {threads} kernel thread(s), {how}"
             client = stack.enter_context(Client(cluster))
             yield DaskRunner(client, name, threads)
             return
+        for module in SOLVER_MODULES:
+            importlib.import_module(module)
         stack.callback(parallel.set_threads, parallel.set_threads(threads))
         cluster = stack.enter_context(LocalCluster(
             n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
@@ -330,13 +325,14 @@ def _json_safe(value: Any) -> Any:
 
 
 def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None, workers: int = 2,
-              threads: int = 1, serial: bool = False, processes: bool = False,
+              threads: int = 1, serial: bool = False, processes: bool = FORK_WORKERS,
               progress: bool = True) -> SweepReport:
     """Run the unfinished cases of ``sweep`` into ``out_dir`` and write the table, plots and manifest.
 
     ``serial`` runs in this process; otherwise on Dask (``scheduler`` address, or a local cluster,
-    :func:`dask_runner`: ``workers`` task threads in this process, or with ``processes`` ``workers``
-    processes of ``threads`` kernel threads each). Progress (cases completed) on stderr.
+    :func:`dask_runner`: with ``processes`` (default where fork is available) ``workers`` worker
+    processes of ``threads`` kernel threads each, else ``workers`` task threads in this process).
+    Progress (cases completed) on stderr.
     """
     t0 = time.perf_counter()
     out = Path(out_dir).absolute()
@@ -408,10 +404,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep file name>)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
     p.add_argument("--workers", type=int, default=2, metavar="N",
-                   help="cases at a time on the local cluster: threads, or processes with --processes "
-                   "(default 2)")
-    p.add_argument("--processes", action="store_true",
-                   help="local cluster of worker processes instead of threads in this process")
+                   help="cases at a time on the local cluster: worker processes, or threads with "
+                   "--in-process (default 2)")
+    local = p.add_mutually_exclusive_group()
+    local.add_argument("--processes", dest="processes", action="store_true", default=FORK_WORKERS,
+                       help="local cluster of worker processes started by a fork server (the default on "
+                       "POSIX)")
+    local.add_argument("--in-process", dest="processes", action="store_false",
+                       help="local cluster of threads in this process (the default where there is no fork "
+                       "server)")
     p.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
                    help="kernel threads per case on the local cluster (default 1)")
     p.add_argument("--serial", action="store_true", help="run the cases in this process, without Dask")
@@ -447,6 +448,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 name = opt.replace("_", "-")
                 raise SceneError(f"--{name} = {getattr(args, opt)}: allowed: an integer in [1, {most}] "
                                  f"(at most {MAX_PER_CORE} per core of this machine)")
+        if args.processes and not (args.serial or args.scheduler or args.dry_run):
+            start_worker_server()  # its imports overlap the validation below
         sweep = load_sweep(args.sweep)
         out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
         if args.dry_run:

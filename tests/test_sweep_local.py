@@ -1,6 +1,6 @@
-"""Local sweep executors (issue 10): the default in-process cluster (cases in threads, kernels on the shared
-thread pool) and ``--processes`` give the same table as ``--serial``; the thread pool of
-:mod:`bem.parallel` covers every index once and reports a block's error."""
+"""Local sweep executors (issue 10): the default cluster of worker processes forked from the command and
+``--in-process`` (cases in threads, kernels on the shared thread pool) give the same table as
+``--serial``; the thread pool of :mod:`bem.parallel` covers every index once and reports a block's error."""
 
 from __future__ import annotations
 
@@ -37,13 +37,15 @@ def test_thread_and_process_clusters_match_serial(tmp_path, capsys):
     threads = parallel.THREADS
     text_s, values_s = _numbers(_table(tmp_path, ["--serial"]))
     # with kernel threads as in the serial run: the same operations in the same order, the same bits
-    assert _numbers(_table(tmp_path, ["--threads-per-worker", str(parallel.THREADS)]))[1].tobytes() == \
-        values_s.tobytes()
+    assert _numbers(_table(tmp_path, ["--in-process", "--threads-per-worker", str(parallel.THREADS)]))[1] \
+        .tobytes() == values_s.tobytes()
     capsys.readouterr()
     # one kernel thread per case: FFT and block sums in another order, so equal up to rounding (a few
     # ulps, amplified by the iterative solves that stop at 1e-8: far below 1e-9 relative)
-    for options, name in (([], "local cluster in this process, 2 task threads x 1 kernel thread(s)"),
-                          (["--processes"], "2 worker processes x 1 kernel thread(s)")):
+    forked = "2 worker processes x 1 kernel thread(s), from a fork server"
+    threaded = "local cluster in this process, 2 task threads x 1 kernel thread(s)"
+    for options, name in ((["--in-process"], threaded),
+                          ([], forked), (["--processes"], forked)):
         text, values = _numbers(_table(tmp_path, options))
         assert text == text_s
         np.testing.assert_allclose(values, values_s, rtol=1e-9, atol=1e-12)
