@@ -55,6 +55,7 @@ import importlib
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -200,6 +201,16 @@ WORKER_PRELOAD = ("distributed", "elastowear.pipeline", "elastowear.sweep", *SOL
 FORK_WORKERS = WORKER_START_METHOD in multiprocessing.get_all_start_methods()
 
 
+def dask_setup(worker: Any) -> None:
+    """Dask preload hook of local worker processes (:func:`dask_runner`): a worker ignores SIGINT. Ctrl-C
+    reaches the terminal's whole process group; the command handles it (exit 130) and closes the cluster,
+    which stops the workers, instead of each worker printing its own KeyboardInterrupt."""
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the worker process's main thread: leave it
+        pass
+
+
 def start_worker_server() -> None:
     """Start the fork server of local worker processes now (it imports :data:`WORKER_PRELOAD` in the
     background while this process validates the sweep); no-op where there is none or it runs already."""
@@ -236,6 +247,7 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
             stack.enter_context(dask.config.set({"distributed.worker.multiprocessing-method": method}))
             cluster = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                preload=[__name__],
                 env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
             how = "from a fork server" if FORK_WORKERS else "spawned"
             name = f"local cluster, {workers} worker processes x {threads} kernel thread(s), {how}"
