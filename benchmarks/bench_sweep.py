@@ -1,5 +1,6 @@
 """Sweep benchmark: the 8-case Fig. 6 example and a 32-case extension, run serially, on a fresh local
-cluster (threads, the default, and worker processes) and on an already-running cluster.
+cluster (worker processes from a fork server, the default, and threads in the command's process) and on
+an already-running cluster.
 
 Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--out FILE.md]``
 (default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
@@ -11,10 +12,11 @@ Every mode is the user's command, timed from the outside in a fresh process and 
 (so every case is computed; imports, numba cache loads and kernel builds included):
 
 * serial: ``elastowear sweep FILE --serial`` (one process, kernels on all CPUs);
-* fresh cluster, threads: ``elastowear sweep FILE`` (the default: a LocalCluster inside the command's
+* fresh cluster, processes: ``elastowear sweep FILE`` (the default: 2 worker processes forked by a fork
+  server that imports what a case needs while the command validates the sweep, 1 kernel thread each;
+  start-up and shut-down included);
+* fresh cluster, threads: ``elastowear sweep FILE --in-process`` (a LocalCluster inside the command's
   process, 2 task threads, each case's kernels and FFTs on 1 thread; start-up and shut-down included);
-* fresh cluster, processes: ``elastowear sweep FILE --processes`` (2 worker processes, 1 kernel thread
-  each; start-up and shut-down included);
 * running cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-process LocalCluster the benchmark
   started and warmed with two cases at another resolution (imports and numba loads done, none of the timed
   kernels cached; a fresh cluster per run): what a kept-up cluster costs per sweep.
@@ -153,18 +155,20 @@ def _cell(runs: list[Run], serial: float) -> str:
     return f"{wall:.1f} ({_runs(runs)}) | **{ratio:.2f}** {'PASS' if ratio <= TARGET else 'FAIL'}"
 
 
-MODES = ("serial", "threads", "processes", "warm")
-OPTIONS = {"serial": ["--serial"], "threads": [], "processes": ["--processes"]}
-HEADER = ("| sweep | serial wall (s) | fresh cluster, threads (default) (s) | ratio "
-          "| fresh cluster, processes (s) | ratio | running cluster (s) | ratio |")
+MODES = ("serial", "processes", "threads", "warm")
+OPTIONS = {"serial": ["--serial"], "processes": [], "threads": ["--in-process"]}
+HEADER = ("| sweep | serial wall (s) | fresh cluster, processes (default) (s) | ratio "
+          "| fresh cluster, threads (s) | ratio | running cluster (s) | ratio |")
 EXPLAIN = (
-    "serial: `elastowear sweep FILE --serial`; fresh cluster, threads: `elastowear sweep FILE` (the "
-    "default, 2 task threads x 1 kernel thread in the command's process); fresh cluster, processes: "
-    "`elastowear sweep FILE --processes` (2 worker processes x 1 kernel thread); both with start-up "
-    "and shut-down; running cluster: `elastowear sweep FILE --scheduler ADDR` on 2 worker processes "
+    "serial: `elastowear sweep FILE --serial`; fresh cluster, processes: `elastowear sweep FILE` (the "
+    "default, 2 worker processes from a fork server x 1 kernel thread); fresh cluster, threads: "
+    "`elastowear sweep FILE --in-process` (2 task threads x 1 kernel thread in the command's process); "
+    "both with start-up and shut-down; running cluster: `elastowear sweep FILE --scheduler ADDR` on 2 "
+    "worker processes "
     f"that have run two warm-up cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in "
-    "brackets wall / CPU @ load per run (CPU = user + system of the command and its processes, for the "
-    "running cluster the client only; load = 1-minute load average when the run started).")
+    "brackets wall / CPU @ load per run (CPU = user + system of the command and its child processes: for "
+    "the running cluster the client only, for fresh processes without the fork server and its workers, "
+    "which are not the command's children; load = 1-minute load average when the run started).")
 PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the first cases in a process "
             "pay imports and numba cache loads):")
 
@@ -198,7 +202,7 @@ def main() -> None:
             if tag == "8":
                 cases = {m: _case_seconds(Path(tmp) / f"{tag}-{m}0") for m in MODES}
                 details += ["", PER_CASE.format(variant=variant), "",
-                            "| case | values | serial | threads | processes | running cluster |",
+                            "| case | values | serial | processes | threads | running cluster |",
                             "|---|---|---|---|---|---|"]
                 details += [f"| {c} | {label} | {s:.2f} | " + " | ".join(f"{cases[m][c][1]:.2f}"
                                                                          for m in MODES[1:]) + " |"
