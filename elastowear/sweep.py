@@ -26,20 +26,23 @@ a case is finished iff its ``summary.json`` exists. Finished cases are skipped, 
 again after an interruption (Ctrl-C, a killed job) resumes; stale partial directories of interrupted cases are
 removed first. A case that raises records ``OUT/cases/<id>/error.json`` (type, message, traceback) and
 the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``. By
-default on a ``LocalCluster`` inside this process with ``--workers`` (2) threads, i.e. up to that many cases
-at a time, each running its compiled kernels (which release the GIL) and FFTs on ``--threads-per-worker``
-(1) threads (:func:`bem.parallel.set_threads`), and nothing is imported or loaded twice: worker processes
-each pay the imports and numba cache loads (about 3 s) before their first case
-(``python benchmarks/bench_sweep.py``). ``--processes`` starts ``--workers`` worker processes instead (one
-task slot each, ``--threads-per-worker`` kernel threads each): isolation, and for cases long enough that
-the start-up does not matter. ``--scheduler ADDRESS`` uses an existing cluster (then OUT must
-be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
+default (POSIX) on a ``LocalCluster`` of ``--workers`` (2) worker processes, one case at a time each, its
+kernels and FFTs on ``--threads-per-worker`` (1) threads (:func:`bem.parallel.set_threads`). The workers
+come from multiprocessing's fork server, which the command starts before it validates the sweep: a fresh
+interpreter that imports what a case needs (:data:`WORKER_PRELOAD`) once, in parallel with the command,
+then forks each worker with those imports done (each still loads the numba cache on its first case). The
+workers ignore SIGINT: Ctrl-C stops the command, which closes the cluster (:func:`dask_setup`).
+``--in-process`` runs the cluster's ``--workers`` task threads inside this process instead: nothing is
+loaded twice, but the solver's Python parts (GMRES, active set) and the plots hold the GIL, so threads gain
+less (``python benchmarks/bench_sweep.py``). ``--scheduler ADDRESS`` uses an existing cluster (then OUT
+must be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
 
 Kernels are reused across cases that share them: cases whose contact kernel key
 (:func:`elastowear.sweep_spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
 in-process cache of :mod:`bem.influence` builds that kernel once for all of them; when there are fewer
-tasks than worker slots the largest is split (:func:`elastowear.sweep_spec.plan_tasks`). The family plots are
-drawn on the cluster too, in parallel, before it is shut down.
+tasks than worker slots the largest is split; tasks start longest first by an estimated cost
+(:func:`elastowear.sweep_spec.plan_tasks`). The table and the family plots are written on the cluster too,
+as parallel tasks, before it is shut down.
 
 Outputs in OUT: ``sweep.csv`` (+ ``sweep.parquet`` if pyarrow is importable) and the family plots
 (:mod:`elastowear.sweep_table`), ``sweep.json`` (the sweep; every case's id, values, status and run time; this
@@ -196,6 +199,15 @@ class DaskRunner:
 WORKER_START_METHOD = "forkserver"
 #: What a worker needs before its first case (the rest, e.g. matplotlib for the plots, it imports itself).
 WORKER_PRELOAD = ("distributed", "elastowear.pipeline", "elastowear.sweep", *SOLVER_MODULES)
+#: Environment of the fork server: one BLAS/OpenMP thread per worker, as Dask's nanny sets for the workers
+#: it spawns (``distributed.nanny.pre-spawn-environ``; a forked worker's numpy is already loaded, so the
+#: setting must precede the server's imports). Without it each worker's OpenBLAS runs (and spins) a thread
+#: per core: measured 2.5x slower cases with two workers on 2 cores.
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+#: Dask settings of the local clusters: no statistical profiler (it is for the dashboard, which a local
+#: sweep does not start; it samples every task thread's stack every 10 ms holding the GIL: measured about
+#: half a core per worker, taken from the cases).
+LOCAL_CONFIG = {"distributed.worker.profile.enabled": False}
 #: The default local cluster: worker processes where the fork server exists (POSIX), else threads in
 #: this process (spawned workers would each pay the whole start-up). ``python benchmarks/bench_sweep.py``.
 FORK_WORKERS = WORKER_START_METHOD in multiprocessing.get_all_start_methods()
@@ -211,15 +223,27 @@ def dask_setup(worker: Any) -> None:
         pass
 
 
-def start_worker_server() -> None:
+def start_worker_server(threads: int) -> None:
     """Start the fork server of local worker processes now (it imports :data:`WORKER_PRELOAD` in the
-    background while this process validates the sweep); no-op where there is none or it runs already."""
+    background while this process validates the sweep), with the environment of a worker of ``threads``
+    kernel threads (:data:`WORKER_ENV`: its numpy is imported there, before any worker exists); no-op
+    where there is none or it runs already."""
     if not FORK_WORKERS:
         return
     from multiprocessing import forkserver
 
-    forkserver.set_forkserver_preload(list(WORKER_PRELOAD))
-    forkserver.ensure_running()
+    env = {**WORKER_ENV, "ELASTOWEAR_THREADS": str(threads), "NUMBA_NUM_THREADS": str(threads)}
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        forkserver.set_forkserver_preload(list(WORKER_PRELOAD))
+        forkserver.ensure_running()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 @contextmanager
@@ -243,8 +267,9 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
         if processes:
             method = WORKER_START_METHOD if FORK_WORKERS else "spawn"
             if FORK_WORKERS:
-                start_worker_server()
-            stack.enter_context(dask.config.set({"distributed.worker.multiprocessing-method": method}))
+                start_worker_server(threads)
+            stack.enter_context(dask.config.set({**LOCAL_CONFIG,
+                                                 "distributed.worker.multiprocessing-method": method}))
             cluster = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 preload=[__name__],
@@ -257,6 +282,7 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
         for module in SOLVER_MODULES:
             importlib.import_module(module)
         stack.callback(parallel.set_threads, parallel.set_threads(threads))
+        stack.enter_context(dask.config.set(LOCAL_CONFIG))
         cluster = stack.enter_context(LocalCluster(
             n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
         name = f"local cluster in this process, {workers} task threads x {threads} kernel thread(s)"
@@ -461,7 +487,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise SceneError(f"--{name} = {getattr(args, opt)}: allowed: an integer in [1, {most}] "
                                  f"(at most {MAX_PER_CORE} per core of this machine)")
         if args.processes and not (args.serial or args.scheduler or args.dry_run):
-            start_worker_server()  # its imports overlap the validation below
+            start_worker_server(args.threads_per_worker)  # its imports overlap the validation below
         sweep = load_sweep(args.sweep)
         out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
         if args.dry_run:
