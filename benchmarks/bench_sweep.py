@@ -2,7 +2,7 @@
 cluster (worker processes from a fork server, the default, and threads in the command's process) and on
 an already-running cluster.
 
-Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--out FILE.md]``
+Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--cases 8 32] [--out FILE.md]``
 (default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
 stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {3, 5, 7, 10} x c in
 {1, 2, 5, 10, 15, 20, 35, 50}). Issue 10's target: a fresh cluster, start-up included, <= 0.7 x the
@@ -179,6 +179,8 @@ def main() -> None:
     ap.add_argument("--sweep", type=Path, default=ROOT / "examples" / "sweep_fig6.toml")
     ap.add_argument("--repeat", type=int, default=1, help="runs per sweep and mode (default 1)")
     ap.add_argument("--out", type=Path, help="also write the report to this Markdown file")
+    ap.add_argument("--cases", nargs="+", default=["8", "32"], choices=["8", "32"],
+                    help="which sweeps (default: both)")
     args = ap.parse_args()
     cpus = _pin_two_cpus()
     sweep = args.sweep.resolve()
@@ -191,6 +193,8 @@ def main() -> None:
         warm = _warm_up(sweep, Path(tmp))
         for variant, path in variants.items():
             tag = variant.split()[0]
+            if tag not in args.cases:
+                continue
             runs: dict[str, list[Run]] = {m: [] for m in MODES}
             for i in range(args.repeat):
                 for mode, extra in OPTIONS.items():
