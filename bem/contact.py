@@ -605,5 +605,5 @@ def solve_contact(
     return ContactSolution(
         h=h, radius=float(radii.mean()), patches=patches, asperities=_asperity_results(plan, p, owners),
         approach=D, load=float(load), iterations=its, residual=resid, converged=True, method=method,
-        linear_iterations=lin, far_pairs=len(op.far_pairs), plan=plan, symmetric=symmetric, tol=tol,
+        linear_iterations=lin, far_pairs=op.far_pair_count, plan=plan, symmetric=symmetric, tol=tol,
     )

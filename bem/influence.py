@@ -353,6 +353,47 @@ def delayed_table(h: float, ell: float, mx: int, my: int) -> np.ndarray:
     return h * h * _delayed_table1(ell / h, mx, my)
 
 
+@nb.njit(cache=True, nogil=True)
+def _delayed_row_block_strided(lo: int, hi: int, tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray,
+                               jnear: np.ndarray, R: int, mx: int, stride: int, out: np.ndarray) -> None:
+    """Rows ``n = lo .. hi - 1`` (lattice row ``n stride``) of :func:`_delayed_table1_strided`: the fine
+    recursion of :func:`_delayed_row_block` on row ``y = n stride``, every ``stride``-th value kept."""
+    for n in range(lo, hi):
+        d = tail[n]
+        yn = float(n * stride)
+        ny = n * stride
+        for m in range(mx * stride, -mx * stride - 1, -1):
+            if abs(m) <= R and ny <= R:
+                j = jnear[m + R, ny]
+            else:
+                j = 0.0
+                for k in range(tau.size):
+                    j += w[k] * _cell1(m + tau[k], yn)
+            d = j + q * d
+            if m % stride == 0:
+                out[m // stride + mx, n] = d
+
+
+def _delayed_table1_strided(ell: float, stride: int, mx: int, my: int) -> np.ndarray:
+    """``D(m stride, n stride)`` for ``h = 1``, ``|m| <= mx``, ``|n| <= my``: the same recursion and
+    quadrature as :func:`_delayed_table1` (so equal to its entries), run only on the rows ``n stride``."""
+    tau = _cheb_nodes(_P_FAR)
+    w = _product_weights(1.0, ell, _P_FAR)
+    tail = _delayed_flat(np.full(my + 1, mx * stride + 1.0), stride * np.arange(my + 1.0), ell)
+    jnear = _near_j(ell, _R_NEAR, _P_NEAR, _LEVELS)
+    half = np.empty((2 * mx + 1, my + 1))
+    run_blocks(_delayed_row_block_strided, my + 1, tau, w, math.exp(-1.0 / ell), tail, jnear, _R_NEAR,
+               int(mx), int(stride), half)
+    return half[:, np.abs(np.arange(-my, my + 1))]
+
+
+@nb.njit(cache=True, nogil=True)
+def _elastic_rows_strided(lo: int, hi: int, stride: int, out: np.ndarray) -> None:
+    for m in range(lo, hi):
+        for n in range(out.shape[1]):
+            out[m, n] = _cell1(float(m * stride), float(n * stride))
+
+
 # --------------------------------------------------------------------------------------------------
 # Material-level influence coefficients
 # --------------------------------------------------------------------------------------------------
@@ -444,6 +485,28 @@ def influence_table(material: Material, velocity: float, h: float, mx: int, my: 
     with _CACHE_LOCK:
         tables[(mx, my)] = arr
     return arr
+
+
+def influence_table_strided(material: Material, velocity: float, h: float, stride: int, mx: int,
+                            my: int) -> np.ndarray:
+    """``A(m stride h, n stride h)`` (length^3/force) for ``|m| <= mx``, ``|n| <= my``: every
+    ``stride``-th entry of :func:`influence_table` in each direction (same definition and quadrature,
+    cost O(rows mx stride) instead of O(mx my stride^2)), for coarse far-field lattices. Shape
+    ``(2 mx + 1, 2 my + 1)``, entry ``[m + mx, n + my]``; not cached."""
+    _check_h(h)
+    _check_extent(mx, my)
+    _check_velocity(velocity)
+    if int(stride) != stride or stride < 1:
+        raise ValueError(f"stride = {stride!r}: must be an integer >= 1")
+    mx, my, stride = int(mx), int(my), int(stride)
+
+    def elastic() -> np.ndarray:
+        quarter = np.empty((mx + 1, my + 1))
+        run_blocks(_elastic_rows_strided, mx + 1, stride, quarter)
+        return h * quarter[np.ix_(np.abs(np.arange(-mx, mx + 1)), np.abs(np.arange(-my, my + 1)))]
+
+    return _combine(material, velocity, h, elastic,
+                    lambda ell: h * h * _delayed_table1_strided(ell / h, stride, mx, my))
 
 
 def influence_at(material: Material, velocity: float, h: float, X: np.ndarray, Y: np.ndarray) -> np.ndarray:

@@ -22,17 +22,15 @@ the viscoelastic wake exact (:meth:`ContactOperator._dense_field`).
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft as sfft
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from bem import parallel
+from bem.boxfft import BoxBatch
 from bem.conventions import EXP_TAIL
+from bem.farfield import GRID_SPACING, NEAR_RADIUS, CoarseGrid, GridPlan, wake_reach
 from bem.influence import influence_at, influence_table
 from bem.material import Material
 from bem.precondition import CreepFilter
@@ -44,46 +42,14 @@ FAR_RATIO = 2.0
 WAKE_REACH = EXP_TAIL
 #: Chebyshev nodes per direction for far-pair coupling.
 CHEB_NODES = 10
-#: One FFT over the whole system replaces the far pairs when their node matrix has more entries than this
-#: many times the padded FFT box (:meth:`ContactOperator._dense_field`).
+#: The precorrected-FFT far field (:mod:`bem.farfield`) replaces the far pairs when their node matrix has
+#: more entries than this many times the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`)
 DENSE_FIELD_RATIO = 1.0
 #: ... and more than this many entries (below it both are cheap; the far pairs are then kept). A delayed
 #: (viscoelastic) far entry costs an adaptive quadrature, a table entry of the FFT kernel a recursion step,
 #: so the delayed kernel switches earlier.
 DENSE_FIELD_MIN_ENTRIES = 1_000_000
 DENSE_FIELD_MIN_ENTRIES_DELAYED = 100_000
-#: Kernel FFTs kept (keyed by kernel table and box shape; the table is held so its id stays unique).
-KERNEL_HAT_CACHE = 64
-_KERNEL_HAT: OrderedDict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
-_KERNEL_HAT_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
-
-
-def _fft_shape(bx: int, by: int) -> tuple[int, int]:
-    return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
-
-
-def _kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
-    """FFT of the circulant embedding of a kernel ``table`` (offsets centred) for a (bx, by) box acting on
-    itself. Cached per table (tables are themselves cached by :mod:`bem.influence`), so a warm rerun of
-    the same problem transforms no kernel again."""
-    key = (id(table), bx, by)
-    with _KERNEL_HAT_LOCK:
-        hit = _KERNEL_HAT.get(key)
-        if hit is not None and hit[0] is table:
-            _KERNEL_HAT.move_to_end(key)
-            return hit[1]
-    cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
-    sub = table[cx - (bx - 1) : cx + bx, cy - (by - 1) : cy + by]
-    mx, my = _fft_shape(bx, by)
-    emb = np.zeros((mx, my))
-    emb[: 2 * bx - 1, : 2 * by - 1] = sub
-    emb = np.roll(emb, (-(bx - 1), -(by - 1)), axis=(0, 1))
-    khat = sfft.rfft2(emb, workers=parallel.FFT_WORKERS)
-    with _KERNEL_HAT_LOCK:
-        _KERNEL_HAT[key] = (table, khat)
-        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
-            _KERNEL_HAT.popitem(last=False)
-    return khat
 
 
 @dataclass
@@ -95,27 +61,6 @@ class Cluster:
     J0: int
     Bx: int
     By: int
-    table: np.ndarray
-    prec_table: np.ndarray
-
-    def convolve(self, p: np.ndarray) -> np.ndarray:
-        """``w = A p`` for a box array ``p`` of any shape (bx, by) <= (Bx, By) acting on itself."""
-        bx, by = p.shape
-        khat = _kernel_hat(self.table, bx, by)
-        mx, my = _fft_shape(bx, by)
-        ph = sfft.rfft2(p, s=(mx, my), workers=parallel.FFT_WORKERS)
-        w = sfft.irfft2(ph * khat, s=(mx, my), workers=parallel.FFT_WORKERS)
-        return w[:bx, :by]
-
-    def deconvolve(self, r: np.ndarray) -> np.ndarray:
-        """Circulant inverse of the preconditioner kernel on the same box (the operator's own kernel, or the
-        instantaneous elastic one when a creep filter completes the preconditioner)."""
-        bx, by = r.shape
-        khat = _kernel_hat(self.prec_table, bx, by)
-        mx, my = _fft_shape(bx, by)
-        rh = sfft.rfft2(r, s=(mx, my), workers=parallel.FFT_WORKERS)
-        z = sfft.irfft2(rh / khat, s=(mx, my), workers=parallel.FFT_WORKERS)
-        return z[:bx, :by]
 
 
 def _cheb_nodes(lo: float, hi: float, n: int) -> np.ndarray:
@@ -151,9 +96,14 @@ class ContactOperator:
     """``w = A p`` over all candidate regions of a :class:`~bem.regions.Plan`.
 
     ``long_range=False`` puts every region into one exact cluster (the reference for the long-range error).
+    ``far``: ``"auto"`` (far pairs, or the grid when the far pairs would be many:
+    :meth:`_many_far_pairs`), ``"pairs"`` (Chebyshev far pairs) or ``"grid"`` (precorrected FFT).
     """
 
-    def __init__(self, material: Material, velocity: float, plan: Plan, long_range: bool = True) -> None:
+    def __init__(self, material: Material, velocity: float, plan: Plan, long_range: bool = True,
+                 far: str = "auto") -> None:
+        if far not in ("auto", "pairs", "grid"):
+            raise ValueError(f"far = {far!r}: allowed 'auto', 'pairs' or 'grid'")
         self.material = material
         self.velocity = float(velocity)
         self.plan = plan
@@ -161,25 +111,41 @@ class ContactOperator:
         self.creep_filter = CreepFilter.inverse_of(material, self.velocity, plan.h)
         regions = plan.regions
         n = len(regions)
+        self.grid: CoarseGrid | None = None
         if long_range and n > 1:
             _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
-            if self._dense_field(regions, label):
-                label = np.zeros(n, dtype=int)
+            if far == "grid" or (far == "auto" and self._many_far_pairs(regions, label)):
+                _, label = connected_components(coo_matrix(self._grid_near_matrix(regions)), directed=False)
+                box = (min(r.i0 for r in regions), max(r.i0 + r.nx for r in regions),
+                       min(r.j0 for r in regions), max(r.j0 + r.ny for r in regions))
+                self.grid = CoarseGrid(material, self.velocity, self.h, box)
         else:
             label = np.zeros(n, dtype=int)
         self.clusters = self._build_clusters(regions, label)
         self.cluster_of = np.empty(n, dtype=int)
         for c, cl in enumerate(self.clusters):
             self.cluster_of[cl.members] = c
-        fa, fb = np.nonzero(self.cluster_of[:, None] != self.cluster_of[None, :])
-        self.far_pairs = list(zip(fa.tolist(), fb.tolist(), strict=True))
+        self.far_pairs: list[tuple[int, int]] = []
+        if self.grid is None:
+            fa, fb = np.nonzero(self.cluster_of[:, None] != self.cluster_of[None, :])
+            self.far_pairs = list(zip(fa.tolist(), fb.tolist(), strict=True))
         self._far: dict[int, FarField] = {}
         self._far_slot: dict[int, tuple[int, int]] = {}
         self._far_matrix = np.zeros((0, 0))
         if self.far_pairs:
             self._build_far_field()
+        self._full: ActiveSetOperator | None = None
+
+    @property
+    def far_pair_count(self) -> int:
+        """Ordered region pairs coupled by the far field (Chebyshev pairs or the precorrected grid)."""
+        sizes = np.bincount(self.cluster_of)
+        return int(len(self.cluster_of) ** 2 - (sizes**2).sum())
 
     # -- classification ------------------------------------------------------------------------
+    def _delayed(self) -> bool:
+        return not (self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity))
+
     def _near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
         """Whether target ``a`` and source ``b`` must be coupled exactly (module docstring), symmetric,
         vectorised over all pairs."""
@@ -190,7 +156,7 @@ class ContactOperator:
         half = 0.5 * np.hypot(x1 - x0, y1 - y0)
         dist = np.hypot(cx[:, None] - cx[None, :], cy[:, None] - cy[None, :])
         near = dist < FAR_RATIO * (half[:, None] + half[None, :])
-        if not (self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity)):
+        if self._delayed():
             reach = WAKE_REACH * self.velocity * float(self.material.lam.max())
             # target t behind source s (within the wake reach) and overlapping its y-range
             behind = (x0[:, None] < x1[None, :]) & (x0[None, :] - x1[:, None] < reach)
@@ -198,25 +164,42 @@ class ContactOperator:
             near |= behind & overlap_y
         return near | near.T
 
-    def _dense_field(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
-        """Whether one zero-padded FFT over the bounding box of all regions is cheaper than the far-pair
-        coupling: the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built
-        once with kernel evaluations, then one dense product per matvec) against the padded FFT box of
-        the whole system (its cells times :data:`DENSE_FIELD_RATIO`, and at least
-        :data:`DENSE_FIELD_MIN_ENTRIES`, or ``..._DELAYED`` for a viscoelastic kernel). A dense field of
-        many asperities takes the FFT (memory O(cells), the wake exact); a few far-apart ones keep the far
-        pairs."""
+    def _grid_near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
+        """Pairs the precorrected grid must not couple (:mod:`bem.farfield`): box gap below
+        ``NEAR_RADIUS H``, or the target within :func:`bem.farfield.wake_reach` behind the source and its
+        y-range within ``NEAR_RADIUS H`` of the source's. Symmetric, vectorised over all pairs."""
+        h = self.h
+        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=float)
+        x0, x1, y0, y1 = ((b[:, k] - 0.5) * h for k in range(4))
+        gx = np.maximum(0.0, np.maximum(x0[:, None], x0[None, :]) - np.minimum(x1[:, None], x1[None, :]))
+        gy = np.maximum(0.0, np.maximum(y0[:, None], y0[None, :]) - np.minimum(y1[:, None], y1[None, :]))
+        radius = NEAR_RADIUS * GRID_SPACING * h
+        near = np.hypot(gx, gy) < radius
+        reach = wake_reach(self.material, self.velocity)
+        if reach > 0.0:
+            behind = (x0[:, None] < x1[None, :]) & (x0[None, :] - x1[:, None] < reach)
+            near |= behind & (gy < radius)
+        return near | near.T
+
+    def _many_far_pairs(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
+        """Whether the precorrected-FFT grid (:mod:`bem.farfield`) is cheaper than the far-pair coupling:
+        the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built once with
+        kernel evaluations, then one dense product per matvec) against the padded coarse FFT box (its
+        nodes times :data:`DENSE_FIELD_RATIO`, and at least :data:`DENSE_FIELD_MIN_ENTRIES`, or
+        ``..._DELAYED`` for a viscoelastic kernel). A dense field of many asperities takes the grid
+        (memory O(cells)); a few far-apart ones keep the far pairs."""
         nodes = np.array([min(CHEB_NODES, r.nx) * min(CHEB_NODES, r.ny) for r in regions], dtype=float)
         per_cluster = np.bincount(label, weights=nodes)
         far_entries = nodes.sum() ** 2 - float((per_cluster**2).sum())
         bx = max(r.i0 + r.nx for r in regions) - min(r.i0 for r in regions)
         by = max(r.j0 + r.ny for r in regions) - min(r.j0 for r in regions)
-        mx, my = _fft_shape(bx, by)
-        delayed = not (self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity))
-        floor = DENSE_FIELD_MIN_ENTRIES_DELAYED if delayed else DENSE_FIELD_MIN_ENTRIES
-        return far_entries > max(floor, DENSE_FIELD_RATIO * mx * my)
+        coarse = (2 * bx / GRID_SPACING) * (2 * by / GRID_SPACING)
+        floor = DENSE_FIELD_MIN_ENTRIES_DELAYED if self._delayed() else DENSE_FIELD_MIN_ENTRIES
+        return far_entries > max(floor, DENSE_FIELD_RATIO * coarse)
 
     def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
+        """Clusters (bounding boxes) and the kernel tables shared by all of them: one table of the largest
+        cluster's extent (each cluster's FFT uses its centre), and the preconditioner's."""
         clusters = []
         for c in range(int(label.max()) + 1):
             members = [int(m) for m in np.flatnonzero(label == c)]
@@ -224,12 +207,14 @@ class ContactOperator:
             J0 = min(regions[m].j0 for m in members)
             Bx = max(regions[m].i0 + regions[m].nx for m in members) - I0
             By = max(regions[m].j0 + regions[m].ny for m in members) - J0
-            table = influence_table(self.material, self.velocity, self.h, Bx - 1, By - 1)
-            prec = table
-            if self.creep_filter is not None:
-                elastic = Material(E=self.material.E, nu=self.material.nu)
-                prec = influence_table(elastic, 0.0, self.h, Bx - 1, By - 1)
-            clusters.append(Cluster(members, I0, J0, Bx, By, table, prec))
+            clusters.append(Cluster(members, I0, J0, Bx, By))
+        mx = max(cl.Bx for cl in clusters) - 1
+        my = max(cl.By for cl in clusters) - 1
+        self.table = influence_table(self.material, self.velocity, self.h, mx, my)
+        self.prec_table = self.table
+        if self.creep_filter is not None:
+            elastic = Material(E=self.material.E, nu=self.material.nu)
+            self.prec_table = influence_table(elastic, 0.0, self.h, mx, my)
         return clusters
 
     def _build_far_field(self) -> None:
@@ -292,19 +277,11 @@ class ContactOperator:
     def apply(self, p: list[np.ndarray]) -> list[np.ndarray]:
         """Displacements ``w`` (length) of all regions from their pressures ``p`` (list of (nx, ny))."""
         regions = self.plan.regions
-        w = [np.empty_like(q) for q in p]
-        for cl in self.clusters:
-            box = np.zeros((cl.Bx, cl.By))
-            for m in cl.members:
-                r = regions[m]
-                box[r.i0 - cl.I0 : r.i0 - cl.I0 + r.nx, r.j0 - cl.J0 : r.j0 - cl.J0 + r.ny] = p[m]
-            wb = cl.convolve(box)
-            for m in cl.members:
-                r = regions[m]
-                w[m] = wb[r.i0 - cl.I0 : r.i0 - cl.I0 + r.nx, r.j0 - cl.J0 : r.j0 - cl.J0 + r.ny].copy()
-        if self.far_pairs:
-            self._far_apply(p, w)
-        return w
+        if self._full is None:
+            self._full = ActiveSetOperator(self, [np.ones((r.nx, r.ny), dtype=bool) for r in regions])
+        y = self._full.matvec(np.concatenate([q.ravel() for q in p]))
+        off = self._full.offsets
+        return [y[off[k] : off[k + 1]].reshape(r.nx, r.ny) for k, r in enumerate(regions)]
 
     def dense(self) -> np.ndarray:
         """The assembled matrix over all candidate cells (regions in order, each raveled C-order).
@@ -327,8 +304,10 @@ class ActiveSetOperator:
 
     Vectors are the active cells of the regions in order, each region in C order. Within a cluster the
     product is an FFT convolution on the bounding box of the cluster's active cells only, so a contact
-    much smaller than its candidate region costs accordingly. :meth:`precondition` applies the circulant
-    inverse of the same convolution (far-field coupling is left out of the preconditioner).
+    much smaller than its candidate region costs accordingly; all clusters' boxes are transformed in
+    stacks of equal padded shape (:class:`bem.boxfft.BoxBatch`). Between clusters: the far pairs or the
+    precorrected grid (:mod:`bem.farfield`). :meth:`precondition` applies the circulant inverse of the
+    cluster convolutions (far coupling is left out of the preconditioner).
     """
 
     def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
@@ -336,23 +315,30 @@ class ActiveSetOperator:
         self.masks = masks
         regions = op.plan.regions
         counts = [int(m.sum()) for m in masks]
-        self.offsets = np.concatenate([[0], np.cumsum(counts)])
+        self.offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         self.n = int(self.offsets[-1])
-        self._parts = []
-        for cl in op.clusters:
-            gi, ii, jj = [], [], []
-            for m in cl.members:
-                r = regions[m]
-                ai, aj = np.nonzero(masks[m])
-                gi.append(self.offsets[m] + np.arange(len(ai)))
-                ii.append(ai + r.i0 - cl.I0)
-                jj.append(aj + r.j0 - cl.J0)
-            gi_, ii_, jj_ = np.concatenate(gi), np.concatenate(ii), np.concatenate(jj)
-            if len(gi_) == 0:
-                continue
-            i_lo, j_lo = ii_.min(), jj_.min()
-            shape = (int(ii_.max() - i_lo + 1), int(jj_.max() - j_lo + 1))
-            self._parts.append((cl, gi_, ii_ - i_lo, jj_ - j_lo, shape))
+        I, J = np.empty(self.n, dtype=np.int64), np.empty(self.n, dtype=np.int64)
+        for m, (mask, r) in enumerate(zip(masks, regions, strict=True)):
+            ai, aj = np.nonzero(mask)
+            I[self.offsets[m] : self.offsets[m + 1]] = ai + r.i0
+            J[self.offsets[m] : self.offsets[m + 1]] = aj + r.j0
+        cl = np.repeat(op.cluster_of, counts)
+        nc = len(op.clusters)
+        big = np.iinfo(np.int64).max
+        i_lo, j_lo = np.full(nc, big), np.full(nc, big)
+        i_hi, j_hi = np.full(nc, -big), np.full(nc, -big)
+        np.minimum.at(i_lo, cl, I)
+        np.minimum.at(j_lo, cl, J)
+        np.maximum.at(i_hi, cl, I)
+        np.maximum.at(j_hi, cl, J)
+        empty = np.bincount(cl, minlength=nc) == 0
+        i_lo[empty], j_lo[empty], i_hi[empty], j_hi[empty] = 0, 0, 0, 0
+        self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
+        self.batch = BoxBatch(self.box_shape)
+        self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
+        self.grid: GridPlan | None = None
+        if op.grid is not None and self.n:
+            self.grid = op.grid.plan(I, J, cl, nc)
 
     def _scatter_regions(self, x: np.ndarray) -> list[np.ndarray]:
         out = []
@@ -362,29 +348,30 @@ class ActiveSetOperator:
             out.append(a)
         return out
 
+    def _boxes(self, x: np.ndarray) -> np.ndarray:
+        buf = np.zeros(self.batch.size)
+        buf[self.flat] = x
+        return buf
+
     def matvec(self, x: np.ndarray) -> np.ndarray:
         """``A_SS x`` (length per unit pressure times x)."""
-        y = np.empty(self.n)
-        for cl, gi, si, sj, shape in self._parts:
-            sub = np.zeros(shape)
-            sub[si, sj] = x[gi]
-            y[gi] = cl.convolve(sub)[si, sj]
+        y = self.batch.convolve(self._boxes(x), self.op.table)[self.flat]
         if self.op.far_pairs:
             w = [np.zeros(m.shape) for m in self.masks]
             self.op._far_apply(self._scatter_regions(x), w)
             y += np.concatenate([w[m][mask] for m, mask in enumerate(self.masks)])
+        if self.grid is not None:
+            y += self.grid.far(x)
         return y
 
     def precondition(self, r: np.ndarray) -> np.ndarray:
         """Approximate ``A_SS^{-1} r`` on each cluster's active box: the circulant inverse of the operator,
         or, for a viscoelastic operator, the elastic circulant inverse followed by the inverse creep filter
-        (:mod:`bem.precondition`), which does not wrap the wake around the box."""
-        z = np.empty(self.n)
-        for cl, gi, si, sj, shape in self._parts:
-            sub = np.zeros(shape)
-            sub[si, sj] = r[gi]
-            q = cl.deconvolve(sub)
-            if self.op.creep_filter is not None:
-                q = self.op.creep_filter.apply(q)
-            z[gi] = q[si, sj]
-        return z
+        (:mod:`bem.precondition`) on the box (zero beyond it, so the wake does not wrap around)."""
+        q = self.batch.convolve(self._boxes(r), self.op.prec_table, inverse=True)
+        if self.op.creep_filter is not None:
+            for stack, members in self.batch.views(q):
+                inside = np.arange(stack.shape[1])[None, :] < self.box_shape[members, 0][:, None]
+                stack *= inside[:, :, None]
+                stack[...] = self.op.creep_filter.apply(stack)
+        return q[self.flat]

@@ -58,13 +58,14 @@ class CreepFilter:
         return cls(h=h, mu=mu * scale, weight=beta / (mu * scale))
 
     def apply(self, q: np.ndarray) -> np.ndarray:
-        """``(I + T)^{-1} q`` for a (nx, ny) array of cell values (axis 0 = x)."""
+        """``(I + T)^{-1} q`` for a (..., nx, ny) array of cell values (axis -2 = x; a leading axis stacks
+        independent boxes)."""
         out = q.copy()
-        rev = q[::-1]
+        rev = q[..., ::-1, :]
         for mu, wgt in zip(self.mu, self.weight, strict=True):
             a = np.exp(-self.h / mu)
             half = np.exp(-0.5 * self.h / mu)
             # t_i = int from the right edge of cell i: t_i = mu (1 - a) q_{i+1} + a t_{i+1}
-            t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], rev, axis=0)[::-1]
+            t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], rev, axis=-2)[..., ::-1, :]
             out += wgt * (q * mu * (1.0 - half) + half * t)
         return out
