@@ -3,42 +3,39 @@
 Units: pressures in force/length², displacements in length; frame :mod:`bem.conventions`.
 
 The fine lattice (cell side ``h``, fine index ``(I, J)``, cell centre ``(I h, J h)``) is covered by a coarse
-lattice of spacing ``H = GRID_SPACING h`` whose node ``(K, L)`` sits on fine index ``(K m, L m)``. A cell's
-load is *spread* to the ``q x q`` (``q = GRID_ORDER``) nearest coarse nodes with tensor Lagrange weights of
-its position, the node loads are convolved with the kernel sampled at the coarse node offsets
-(``G(K, L) = A(K H, L H)``, :func:`bem.influence.influence_table_strided`: the same coefficients as the fine
-table, viscoelastic wake included) by one zero-padded FFT of the coarse box, and *gathered* back with the
-same weights. The grid-mediated kernel is the fine kernel interpolated in source and target position; its
-relative error falls like ``(H / d)^(q+1)`` with the separation ``d``. Measured on the lattice (cell
-integrals, random directions, separations d..1.3 d, 300 pairs each; ``python -m bem.farfield``):
-q = 6: 2e-5 at 8 H, 1.6e-6 at 12 H; q = 8: 8e-6 at 8 H, 2.0e-7 at 12 H, 2.3e-8 at 16 H.
+lattice of spacing ``(m_x h, m_y h)`` whose node ``(K, L)`` sits on fine index ``(K m_x, L m_y)``. A cell's
+load is *spread* to the ``q_x x q_y`` nearest coarse nodes with tensor Lagrange weights of its position, the
+node loads are convolved with the kernel sampled at the coarse node offsets (``G(K, L) = A(K m_x h,
+L m_y h)``, :func:`bem.influence.influence_table_strided`: the very coefficients of the fine table, wake
+included) by one zero-padded FFT of the coarse box, and *gathered* back with the same weights. The
+grid-mediated kernel is the fine kernel interpolated in source and target position; its relative error
+falls like ``(H / d)^(q+1)`` with the separation ``d``. Measured on the lattice (cell integrals, random
+directions, separations d..1.3 d, 300 pairs each; ``python -m bem.farfield``): q = 6: 2e-5 at 8 H,
+1.6e-6 at 12 H; q = 8: 8e-6 at 8 H, 2.0e-7 at 12 H, 2.3e-8 at 16 H.
 
-Precorrection. Regions whose boxes come closer than ``NEAR_RADIUS H`` (or that lie in each other's wake,
-below) form clusters (connected components). Within a cluster the exact fine-lattice FFT (the caller's)
-replaces the grid: the grid-mediated interaction of the cluster with itself (spread -> convolution on the
-cluster's own coarse footprint with the same ``G`` -> gather) is subtracted, so only pairs in different
-clusters, separated by at least ``NEAR_RADIUS H``, go through the grid. With ``q = 8`` and
-``NEAR_RADIUS = 12`` the grid's relative error on every such pair is below :data:`FAR_TOL` (2e-7 measured
-at the closest separation, 5x margin).
+Precorrection. Regions whose boxes come closer than ``NEAR_RADIUS`` coarse x-spacings form clusters
+(connected components). Within a cluster the exact fine-lattice FFT (the caller's) replaces the grid: the
+grid-mediated interaction of the cluster with itself (spread -> convolution on the cluster's own coarse
+footprint with the same ``G`` -> gather) is subtracted, so only pairs in different clusters, at least
+``NEAR_RADIUS H`` apart, go through the grid. With ``q = 8`` and ``NEAR_RADIUS = 12`` the grid's relative
+error on every such pair is below :data:`FAR_TOL` (2e-7 measured at the closest separation, 5x margin).
 
-Wake. The delayed kernel ``D = int_0^inf exp(-s/ell) I(x + s, y) ds`` of a source is smooth except on its
-wake line (``y`` within the source's row, behind it), where it keeps the log singularity of ``I`` with
-weight ``exp(-|x|/ell)``: at a distance ``r`` behind, the non-smooth part is ``~ exp(-r/ell) h^2`` against
-the kernel's smooth size ``~ h^2 ell / r`` (times ``k lambda``), so interpolating across the wake line is
-accurate to ``tol`` once ``exp(-r/ell) (r/ell) max(1, k lambda) <= tol``. :func:`wake_reach` solves this for
-the slowest term: about 19 wake lengths at 1e-6 and ``k lambda = 4`` (not :data:`bem.conventions.EXP_TAIL`
-= 40). A target within that reach behind a source and within ``NEAR_RADIUS H`` of its y-range joins the
-source's cluster. Errors of the coarse table's own near entries travel along the wake with the same
-weight, so the same reach covers them.
+Wake. The delayed kernel ``D = int_0^inf exp(-s/ell) I(x + s, y) ds`` keeps the log singularity of ``I``
+on the source's wake line (its row, behind it) with weight ``exp(-|x|/ell)``: across the line (in y) it
+is not smooth, along it (in x, beyond the source) it is ``exp(x/ell)`` times a smooth function. An
+isotropic grid interpolates across the line: measured (source and target off the coarse rows, c = 5,
+ell = 4 H) relative errors on the line 3e-1 at 2 ell, 5e-3 at 8 ell, 6e-7 at 18 ell behind, so the wake
+would have to be coupled exactly for ``ln(1/tol)`` + ``ln ln(1/tol)`` ~ 18 wake lengths within ~8 H of the
+source's rows, and in a dense field those wake pairs chain into one cluster over the whole field (measured:
+1000 asperities at De = 1, all in one cluster). The grid of a delayed kernel therefore samples every fine
+row (``m_y = q_y = 1``: exact in y, :func:`grid_shape`) and interpolates in x only, where the kernel is
+smooth beyond the precorrection radius; the same measurement then gives <= 2e-7 everywhere on and off
+the line (from 2 wake lengths on). No wake rule is needed; the cost is an ``m_y`` times larger coarse box.
 
-Cost per product O(active cells q^2 + coarse box log coarse box); memory O(coarse box). Parameters are
-chosen from :data:`FAR_TOL`; ``GRID_SPACING`` trades the coarse FFT against the cluster size (``H`` sets
-the precorrection radius).
+Cost per product O(active cells q_x q_y + coarse box log coarse box); memory O(coarse box).
 """
 
 from __future__ import annotations
-
-import math
 
 import numba as nb
 import numpy as np
@@ -58,9 +55,9 @@ NEAR_RADIUS = 12.0
 
 
 def lagrange_weights(m: int, q: int) -> np.ndarray:
-    """Weights ``W[r, a]`` of coarse node ``floor(I/m) - q/2 + 1 + a`` for a fine cell with ``I mod m = r``
-    (1-d Lagrange basis on the ``q`` nodes around the cell), shape ``(m, q)``."""
-    nodes = np.arange(-(q // 2) + 1, q // 2 + 1, dtype=float)
+    """Weights ``W[r, a]`` of coarse node ``floor(I/m) - (q - 1)//2 + a`` for a fine cell with
+    ``I mod m = r`` (1-d Lagrange basis on the ``q`` nodes around the cell), shape ``(m, q)``."""
+    nodes = np.arange(q, dtype=float) - (q - 1) // 2
     t = np.arange(m) / m
     w = np.ones((m, q))
     for a in range(q):
@@ -70,86 +67,79 @@ def lagrange_weights(m: int, q: int) -> np.ndarray:
     return w
 
 
-def wake_reach(material: Material, velocity: float, tol: float = FAR_TOL) -> float:
-    """Distance (length) behind a source beyond which the wake line may be interpolated (module
-    docstring): the largest over Prony terms of ``r`` with ``exp(-r/ell) (r/ell) max(1, k lambda) = tol``,
-    ``ell = V lambda``. 0 for an elastic material or ``V`` in {0, inf}."""
+def grid_shape(material: Material, velocity: float) -> tuple[tuple[int, int], tuple[int, int]]:
+    """Coarse spacing ``(m_x, m_y)`` (fine cells) and orders ``(q_x, q_y)``: isotropic for an elastic
+    kernel; every fine row (``m_y = q_y = 1``, interpolation in x only) when the kernel has a wake."""
     if material.is_elastic or not (0.0 < velocity < np.inf):
-        return 0.0
-    reach = 0.0
-    for k, lam in zip(np.asarray(material.k, float), np.asarray(material.lam, float), strict=True):
-        c = math.log(max(1.0, k * lam) / tol)
-        u = c
-        for _ in range(50):  # u = c + ln u, a contraction for c > 1
-            u = c + math.log(u)
-        reach = max(reach, u * velocity * lam)
-    return reach
+        return (GRID_SPACING, GRID_SPACING), (GRID_ORDER, GRID_ORDER)
+    return (GRID_SPACING, 1), (GRID_ORDER, 1)
 
 
 @nb.njit(cache=True, nogil=True)
 def _spread(I: np.ndarray, J: np.ndarray, val: np.ndarray, cell_base: np.ndarray, cell_stride: np.ndarray,
-            k0x: np.ndarray, k0y: np.ndarray, m: int, w: np.ndarray, out: np.ndarray) -> None:
-    """``out[base + (kx - k0x) stride + (ky - k0y)] += W val`` over each cell's q x q stencil."""
-    q = w.shape[1]
-    off = q // 2 - 1
+            k0x: np.ndarray, k0y: np.ndarray, mx: int, my: int, wx: np.ndarray, wy: np.ndarray,
+            out: np.ndarray) -> None:
+    """``out[base + (kx - k0x) stride + (ky - k0y)] += W val`` over each cell's q_x x q_y stencil."""
+    qx, qy = wx.shape[1], wy.shape[1]
+    ox, oy = (qx - 1) // 2, (qy - 1) // 2
     for c in range(I.size):
-        ix = I[c] // m
-        iy = J[c] // m
-        rx = I[c] - ix * m
-        ry = J[c] - iy * m
-        row0 = cell_base[c] + (ix - off - k0x[c]) * cell_stride[c] + (iy - off - k0y[c])
+        ix = I[c] // mx
+        iy = J[c] // my
+        rx = I[c] - ix * mx
+        ry = J[c] - iy * my
+        row0 = cell_base[c] + (ix - ox - k0x[c]) * cell_stride[c] + (iy - oy - k0y[c])
         v = val[c]
-        for a in range(q):
-            wa = w[rx, a] * v
+        for a in range(qx):
+            wa = wx[rx, a] * v
             row = row0 + a * cell_stride[c]
-            for b in range(q):
-                out[row + b] += wa * w[ry, b]
+            for b in range(qy):
+                out[row + b] += wa * wy[ry, b]
 
 
 @nb.njit(cache=True, nogil=True)
 def _gather(lo: int, hi: int, I: np.ndarray, J: np.ndarray, cell_base: np.ndarray, cell_stride: np.ndarray,
-            k0x: np.ndarray, k0y: np.ndarray, m: int, w: np.ndarray, grid: np.ndarray, sign: float,
-            out: np.ndarray) -> None:
+            k0x: np.ndarray, k0y: np.ndarray, mx: int, my: int, wx: np.ndarray, wy: np.ndarray,
+            grid: np.ndarray, sign: float, out: np.ndarray) -> None:
     """``out[c] += sign sum W grid[...]`` for cells ``lo .. hi - 1`` (the transpose of :func:`_spread`)."""
-    q = w.shape[1]
-    off = q // 2 - 1
+    qx, qy = wx.shape[1], wy.shape[1]
+    ox, oy = (qx - 1) // 2, (qy - 1) // 2
     for c in range(lo, hi):
-        ix = I[c] // m
-        iy = J[c] // m
-        rx = I[c] - ix * m
-        ry = J[c] - iy * m
-        row0 = cell_base[c] + (ix - off - k0x[c]) * cell_stride[c] + (iy - off - k0y[c])
+        ix = I[c] // mx
+        iy = J[c] // my
+        rx = I[c] - ix * mx
+        ry = J[c] - iy * my
+        row0 = cell_base[c] + (ix - ox - k0x[c]) * cell_stride[c] + (iy - oy - k0y[c])
         acc = 0.0
-        for a in range(q):
+        for a in range(qx):
             row = row0 + a * cell_stride[c]
-            s = 0.0
-            for b in range(q):
-                s += w[ry, b] * grid[row + b]
-            acc += w[rx, a] * s
+            t = 0.0
+            for b in range(qy):
+                t += wy[ry, b] * grid[row + b]
+            acc += wx[rx, a] * t
         out[c] += sign * acc
 
 
 class CoarseGrid:
     """The grid part of the precorrected far field over the fine index box ``[I0, I1) x [J0, J1)``.
 
-    ``apply(I, J, cluster, x)`` returns, for cells at fine indices ``(I, J)`` with loads ``x`` (pressure)
-    belonging to clusters ``cluster``, the grid-mediated displacements of all cells minus those within each
-    cluster (the precorrection), i.e. the far field between different clusters.
+    ``spacing`` ``(m_x, m_y)`` fine cells and ``order`` ``(q_x, q_y)`` Lagrange nodes per direction
+    (default :func:`grid_shape`). :meth:`plan` prepares a cell set; :meth:`GridPlan.far` returns the
+    grid-mediated displacements of all cells minus those within each cluster (the precorrection), i.e.
+    the far field between different clusters.
     """
 
     def __init__(self, material: Material, velocity: float, h: float, box: tuple[int, int, int, int],
-                 spacing: int = GRID_SPACING, order: int = GRID_ORDER) -> None:
-        if order % 2 or order < 2:
-            raise ValueError(f"order = {order!r}: must be even and >= 2")
-        m, q = int(spacing), int(order)
-        self.m, self.q = m, q
-        self.w = lagrange_weights(m, q)
+                 spacing: tuple[int, int] | None = None, order: tuple[int, int] | None = None) -> None:
+        default = grid_shape(material, velocity)
+        self.m = tuple(int(v) for v in (spacing or default[0]))
+        self.q = tuple(int(v) for v in (order or default[1]))
+        if min(self.m) < 1 or min(self.q) < 1:
+            raise ValueError(f"spacing {self.m}, order {self.q}: must be >= 1")
+        self.wx, self.wy = (lagrange_weights(m, q) for m, q in zip(self.m, self.q, strict=True))
         I0, I1, J0, J1 = box
-        off = q // 2 - 1
-        self.K0, self.L0 = I0 // m - off, J0 // m - off
-        self.nx = (I1 - 1) // m + q // 2 - self.K0 + 1
-        self.ny = (J1 - 1) // m + q // 2 - self.L0 + 1
-        self.table = influence_table_strided(material, velocity, h, m, self.nx - 1, self.ny - 1)
+        self.K0, self.nx, self.L0, self.ny = self.footprint(np.array([I0, I1 - 1]), np.array([J0, J1 - 1]))
+        self.table = influence_table_strided(material, velocity, h, self.m[0], self.m[1], self.nx - 1,
+                                             self.ny - 1)
         self.shape = (sfft.next_fast_len(2 * self.nx - 1, real=True),
                       sfft.next_fast_len(2 * self.ny - 1, real=True))
         cx, cy = self.nx - 1, self.ny - 1
@@ -158,16 +148,16 @@ class CoarseGrid:
         self.hat = sfft.rfft2(np.roll(emb, (-cx, -cy), axis=(0, 1)), workers=parallel.FFT_WORKERS)
 
     @property
-    def cells(self) -> int:
-        """Coarse nodes of the grid box."""
-        return self.nx * self.ny
+    def spacing_x(self) -> int:
+        """Coarse spacing along x (fine cells): the precorrection radius is ``NEAR_RADIUS`` times it."""
+        return self.m[0]
 
     def footprint(self, I: np.ndarray, J: np.ndarray) -> tuple[int, int, int, int]:
         """Coarse index box ``(K0, nx, L0, ny)`` of the stencils of cells ``(I, J)``."""
-        off = self.q // 2 - 1
-        k0, l0 = int(I.min()) // self.m - off, int(J.min()) // self.m - off
-        top = self.q // 2 + 1
-        return k0, int(I.max()) // self.m + top - k0, l0, int(J.max()) // self.m + top - l0
+        (mx, my), (qx, qy) = self.m, self.q
+        ox, oy = (qx - 1) // 2, (qy - 1) // 2
+        k0, l0 = int(I.min()) // mx - ox, int(J.min()) // my - oy
+        return k0, int(I.max()) // mx - ox + qx - k0, l0, int(J.max()) // my - oy + qy - l0
 
     def plan(self, I: np.ndarray, J: np.ndarray, cluster: np.ndarray, n_clusters: int) -> GridPlan:
         """Stencil bookkeeping of one set of cells (reused for every product on that set)."""
@@ -183,9 +173,8 @@ class GridPlan:
         self.I = np.ascontiguousarray(I, dtype=np.int64)
         self.J = np.ascontiguousarray(J, dtype=np.int64)
         n = self.I.size
-        shape = grid.shape
         self.g_base = np.zeros(n, dtype=np.int64)
-        self.g_stride = np.full(n, shape[1], dtype=np.int64)
+        self.g_stride = np.full(n, grid.shape[1], dtype=np.int64)
         self.g_k0 = np.full(n, grid.K0, dtype=np.int64)
         self.g_l0 = np.full(n, grid.L0, dtype=np.int64)
         # per-cluster coarse footprints, batched
@@ -208,18 +197,19 @@ class GridPlan:
         """Grid-mediated displacements between different clusters (length) of loads ``x`` (pressure)."""
         g = self.grid
         n = self.I.size
+        (mx, my) = g.m
         buf = np.zeros(g.shape[0] * g.shape[1])
-        _spread(self.I, self.J, x, self.g_base, self.g_stride, self.g_k0, self.g_l0, g.m, g.w, buf)
+        glob = (self.I, self.J, self.g_base, self.g_stride, self.g_k0, self.g_l0, mx, my, g.wx, g.wy)
+        own = (self.I, self.J, self.c_base, self.c_stride, self.c_k0, self.c_l0, mx, my, g.wx, g.wy)
+        _spread(self.I, self.J, x, *glob[2:], buf)
         w = parallel.FFT_WORKERS
         full = sfft.irfft2(sfft.rfft2(buf.reshape(g.shape), workers=w) * g.hat, s=g.shape, workers=w).ravel()
         y = np.zeros(n)
-        parallel.run_blocks(_gather, n, self.I, self.J, self.g_base, self.g_stride, self.g_k0, self.g_l0, g.m,
-                            g.w, full, 1.0, y)
+        parallel.run_blocks(_gather, n, *glob, full, 1.0, y)
         local = np.zeros(self.batch.size)
-        _spread(self.I, self.J, x, self.c_base, self.c_stride, self.c_k0, self.c_l0, g.m, g.w, local)
+        _spread(self.I, self.J, x, *own[2:], local)
         local = self.batch.convolve(local, g.table)
-        parallel.run_blocks(_gather, n, self.I, self.J, self.c_base, self.c_stride, self.c_k0, self.c_l0, g.m,
-                            g.w, local, -1.0, y)
+        parallel.run_blocks(_gather, n, *own, local, -1.0, y)
         return y
 
 
@@ -231,7 +221,7 @@ def _measure_grid_error() -> None:
     for q in (4, 6, 8):
         m = GRID_SPACING
         w = lagrange_weights(m, q)
-        off = np.arange(-(q // 2) + 1, q // 2 + 1)
+        off = np.arange(q) - (q - 1) // 2
         row = []
         for R in (6, 8, 12, 16):
             worst = 0.0

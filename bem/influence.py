@@ -355,14 +355,14 @@ def delayed_table(h: float, ell: float, mx: int, my: int) -> np.ndarray:
 
 @nb.njit(cache=True, nogil=True)
 def _delayed_row_block_strided(lo: int, hi: int, tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray,
-                               jnear: np.ndarray, R: int, mx: int, stride: int, out: np.ndarray) -> None:
-    """Rows ``n = lo .. hi - 1`` (lattice row ``n stride``) of :func:`_delayed_table1_strided`: the fine
-    recursion of :func:`_delayed_row_block` on row ``y = n stride``, every ``stride``-th value kept."""
+                               jnear: np.ndarray, R: int, mx: int, sx: int, sy: int, out: np.ndarray) -> None:
+    """Rows ``n = lo .. hi - 1`` (lattice row ``n sy``) of :func:`_delayed_table1_strided`: the fine
+    recursion of :func:`_delayed_row_block` on row ``y = n sy``, every ``sx``-th value kept."""
     for n in range(lo, hi):
         d = tail[n]
-        yn = float(n * stride)
-        ny = n * stride
-        for m in range(mx * stride, -mx * stride - 1, -1):
+        ny = n * sy
+        yn = float(ny)
+        for m in range(mx * sx, -mx * sx - 1, -1):
             if abs(m) <= R and ny <= R:
                 j = jnear[m + R, ny]
             else:
@@ -370,28 +370,28 @@ def _delayed_row_block_strided(lo: int, hi: int, tau: np.ndarray, w: np.ndarray,
                 for k in range(tau.size):
                     j += w[k] * _cell1(m + tau[k], yn)
             d = j + q * d
-            if m % stride == 0:
-                out[m // stride + mx, n] = d
+            if m % sx == 0:
+                out[m // sx + mx, n] = d
 
 
-def _delayed_table1_strided(ell: float, stride: int, mx: int, my: int) -> np.ndarray:
-    """``D(m stride, n stride)`` for ``h = 1``, ``|m| <= mx``, ``|n| <= my``: the same recursion and
-    quadrature as :func:`_delayed_table1` (so equal to its entries), run only on the rows ``n stride``."""
+def _delayed_table1_strided(ell: float, sx: int, sy: int, mx: int, my: int) -> np.ndarray:
+    """``D(m sx, n sy)`` for ``h = 1``, ``|m| <= mx``, ``|n| <= my``: the same recursion and quadrature as
+    :func:`_delayed_table1` (so equal to its entries), run only on the rows ``n sy``."""
     tau = _cheb_nodes(_P_FAR)
     w = _product_weights(1.0, ell, _P_FAR)
-    tail = _delayed_flat(np.full(my + 1, mx * stride + 1.0), stride * np.arange(my + 1.0), ell)
+    tail = _delayed_flat(np.full(my + 1, mx * sx + 1.0), sy * np.arange(my + 1.0), ell)
     jnear = _near_j(ell, _R_NEAR, _P_NEAR, _LEVELS)
     half = np.empty((2 * mx + 1, my + 1))
     run_blocks(_delayed_row_block_strided, my + 1, tau, w, math.exp(-1.0 / ell), tail, jnear, _R_NEAR,
-               int(mx), int(stride), half)
+               int(mx), int(sx), int(sy), half)
     return half[:, np.abs(np.arange(-my, my + 1))]
 
 
 @nb.njit(cache=True, nogil=True)
-def _elastic_rows_strided(lo: int, hi: int, stride: int, out: np.ndarray) -> None:
+def _elastic_rows_strided(lo: int, hi: int, sx: int, sy: int, out: np.ndarray) -> None:
     for m in range(lo, hi):
         for n in range(out.shape[1]):
-            out[m, n] = _cell1(float(m * stride), float(n * stride))
+            out[m, n] = _cell1(float(m * sx), float(n * sy))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -487,26 +487,26 @@ def influence_table(material: Material, velocity: float, h: float, mx: int, my: 
     return arr
 
 
-def influence_table_strided(material: Material, velocity: float, h: float, stride: int, mx: int,
+def influence_table_strided(material: Material, velocity: float, h: float, sx: int, sy: int, mx: int,
                             my: int) -> np.ndarray:
-    """``A(m stride h, n stride h)`` (length^3/force) for ``|m| <= mx``, ``|n| <= my``: every
-    ``stride``-th entry of :func:`influence_table` in each direction (same definition and quadrature,
-    cost O(rows mx stride) instead of O(mx my stride^2)), for coarse far-field lattices. Shape
-    ``(2 mx + 1, 2 my + 1)``, entry ``[m + mx, n + my]``; not cached."""
+    """``A(m sx h, n sy h)`` (length^3/force) for ``|m| <= mx``, ``|n| <= my``: every ``sx``-th entry in x
+    and ``sy``-th in y of :func:`influence_table` (same definition and quadrature, cost O(rows x extent)
+    instead of the whole fine table), for coarse far-field lattices. Shape ``(2 mx + 1, 2 my + 1)``,
+    entry ``[m + mx, n + my]``; not cached."""
     _check_h(h)
     _check_extent(mx, my)
     _check_velocity(velocity)
-    if int(stride) != stride or stride < 1:
-        raise ValueError(f"stride = {stride!r}: must be an integer >= 1")
-    mx, my, stride = int(mx), int(my), int(stride)
+    if int(sx) != sx or int(sy) != sy or sx < 1 or sy < 1:
+        raise ValueError(f"(sx, sy) = ({sx!r}, {sy!r}): must be integers >= 1")
+    mx, my, sx, sy = int(mx), int(my), int(sx), int(sy)
 
     def elastic() -> np.ndarray:
         quarter = np.empty((mx + 1, my + 1))
-        run_blocks(_elastic_rows_strided, mx + 1, stride, quarter)
+        run_blocks(_elastic_rows_strided, mx + 1, sx, sy, quarter)
         return h * quarter[np.ix_(np.abs(np.arange(-mx, mx + 1)), np.abs(np.arange(-my, my + 1)))]
 
     return _combine(material, velocity, h, elastic,
-                    lambda ell: h * h * _delayed_table1_strided(ell / h, stride, mx, my))
+                    lambda ell: h * h * _delayed_table1_strided(ell / h, sx, sy, mx, my))
 
 
 def influence_at(material: Material, velocity: float, h: float, X: np.ndarray, Y: np.ndarray) -> np.ndarray:

@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import connected_components
 
 from bem.boxfft import BoxBatch
 from bem.conventions import EXP_TAIL
-from bem.farfield import GRID_SPACING, NEAR_RADIUS, CoarseGrid, GridPlan, wake_reach
+from bem.farfield import GRID_SPACING, NEAR_RADIUS, CoarseGrid, GridPlan
 from bem.influence import influence_at, influence_table
 from bem.material import Material
 from bem.precondition import CreepFilter
@@ -166,20 +166,14 @@ class ContactOperator:
 
     def _grid_near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
         """Pairs the precorrected grid must not couple (:mod:`bem.farfield`): box gap below
-        ``NEAR_RADIUS H``, or the target within :func:`bem.farfield.wake_reach` behind the source and its
-        y-range within ``NEAR_RADIUS H`` of the source's. Symmetric, vectorised over all pairs."""
+        ``NEAR_RADIUS`` coarse x-spacings (the wake needs no rule of its own: the grid of a delayed kernel
+        samples every fine row). Symmetric, vectorised over all pairs."""
         h = self.h
         b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=float)
         x0, x1, y0, y1 = ((b[:, k] - 0.5) * h for k in range(4))
         gx = np.maximum(0.0, np.maximum(x0[:, None], x0[None, :]) - np.minimum(x1[:, None], x1[None, :]))
         gy = np.maximum(0.0, np.maximum(y0[:, None], y0[None, :]) - np.minimum(y1[:, None], y1[None, :]))
-        radius = NEAR_RADIUS * GRID_SPACING * h
-        near = np.hypot(gx, gy) < radius
-        reach = wake_reach(self.material, self.velocity)
-        if reach > 0.0:
-            behind = (x0[:, None] < x1[None, :]) & (x0[None, :] - x1[:, None] < reach)
-            near |= behind & (gy < radius)
-        return near | near.T
+        return np.hypot(gx, gy) < NEAR_RADIUS * GRID_SPACING * h
 
     def _many_far_pairs(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
         """Whether the precorrected-FFT grid (:mod:`bem.farfield`) is cheaper than the far-pair coupling:
