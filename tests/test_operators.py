@@ -15,12 +15,16 @@ import numpy as np
 import pytest
 
 from bem.contact import solve_contact
+from bem.farfield import FAR_TOL, GRID_ORDER, GRID_SPACING, NEAR_RADIUS, CoarseGrid
 from bem.hertz import Hertz
-from bem.operators import CHEB_NODES, WAKE_REACH, ContactOperator
+from bem.influence import influence_at
+from bem.material import Material
+from bem.operators import CHEB_NODES, WAKE_REACH, ActiveSetOperator, ContactOperator
 from bem.regions import plan_regions
 from validation import cases
 
 MAT = cases.one_term(5.0)
+ELASTIC = Material(E=MAT.E, nu=MAT.nu)
 A_LONG = Hertz(cases.LOAD, cases.RADIUS, MAT.E_star_long).a
 BOUND = 4.0**-CHEB_NODES
 #: A source B ahead of A (A lies in B's wake at De >= 1: coupled exactly by the wake rule although the pair
@@ -78,3 +82,112 @@ def test_contact_with_long_range_equals_exact_coupling(deborah):
     err = max(float(np.abs(a.p - e.p).max()) for a, e in zip(approx.patches, exact.patches, strict=True))
     assert err <= BOUND * exact.max_pressure, err / exact.max_pressure
     assert abs(approx.approach / exact.approach - 1) <= BOUND
+
+
+# -- the precorrected-FFT far field (bem.farfield) ----------------------------------------------------------
+#: A jittered 6 x 5 field, spacing 12 a_long (neighbours' boxes 5..13 a_long apart, some closer than the
+#: precorrection radius for some pairs, farther for most): clusters of one to a few regions, and rows along x
+#: so that many targets lie in their neighbours' wakes (ell = De a_long: 18 wake lengths at De = 1 reach two
+#: neighbours behind, at De = 10 the whole row).
+_RNG = np.random.default_rng(7)
+FIELD = (np.stack(np.meshgrid(np.arange(6.0), np.arange(5.0), indexing="ij"), -1).reshape(-1, 2) * 12.0
+         + _RNG.uniform(-2.0, 2.0, (30, 2))) * A_LONG
+
+
+def _field_operators(material, deborah: float, **grid):
+    V = cases.deborah_velocity(MAT, deborah) if deborah else 0.0
+    plan = plan_regions(material, cases.RADIUS, FIELD, len(FIELD) * cases.LOAD, cells=12, velocity=V)
+    op = ContactOperator(material, V, plan, far="grid")
+    if grid:
+        op.grid = CoarseGrid(material, V, plan.h, _box(plan), **grid)
+    return plan, op, ContactOperator(material, V, plan, long_range=False)
+
+
+def _box(plan):
+    r = plan.regions
+    i0, j0 = min(q.i0 for q in r), min(q.j0 for q in r)
+    return i0, max(q.i0 + q.nx for q in r), j0, max(q.j0 + q.ny for q in r)
+
+
+def _grid_errors(plan, op, exact):
+    """Largest error of ``op`` against the exact operator, and the largest far displacement (the part the
+    grid carries: exact minus the clusters' own exact FFTs), for a random pressure on every cell."""
+    rng = np.random.default_rng(3)
+    masks = [np.ones((r.nx, r.ny), dtype=bool) for r in plan.regions]
+    x = rng.uniform(0.0, 1.0, sum(r.size for r in plan.regions))
+    aso = ActiveSetOperator(op, masks)
+    y = aso.matvec(x)
+    aso.grid = None
+    near = aso.matvec(x)
+    ex = ActiveSetOperator(exact, masks).matvec(x)
+    return float(np.abs(y - ex).max()), float(np.abs(ex - near).max())
+
+
+@pytest.mark.parametrize("deborah", [0.0, 1.0, 10.0])
+def test_grid_far_field_against_the_exact_field(deborah):
+    """30 regions, elastic (V = 0) and with wakes at De = 1 and 10: the precorrected grid against one exact
+    FFT over the whole field; error below FAR_TOL of the far contribution (the grid's kernel error bound on
+    every pair it couples). Fails with the grid off (error = the far part), without the precorrection
+    (the clusters' pairs counted twice) and with an isotropic grid for the delayed kernel (next test)."""
+    plan, op, exact = _field_operators(MAT, deborah)
+    assert len(op.clusters) >= 3 and op.grid is not None and op.far_pairs == []
+    err, far = _grid_errors(plan, op, exact)
+    assert far > 1e-3 * float(np.abs(exact.apply([np.ones((r.nx, r.ny)) for r in plan.regions])[0]).max())
+    assert err <= FAR_TOL * far, (err / far, FAR_TOL)
+
+
+@pytest.mark.parametrize("deborah", [1.0, 10.0])
+def test_isotropic_grid_interpolates_across_the_wake_line(deborah):
+    """The reason the delayed kernel's grid samples every fine row: an isotropic grid interpolates across
+    the wake line of every source, whose log singularity decays only like exp(-r/ell); on this field its
+    error exceeds FAR_TOL of the far part by orders of magnitude (bem.farfield docstring: 3e-1 at 2 ell,
+    6e-7 at 18 ell behind)."""
+    plan, op, exact = _field_operators(MAT, deborah, spacing=(GRID_SPACING, GRID_SPACING),
+                                       order=(GRID_ORDER, GRID_ORDER))
+    err, far = _grid_errors(plan, op, exact)
+    assert err > 100.0 * FAR_TOL * far
+
+
+def _pair_errors(q: int, separation: float, pairs: int = 40) -> float:
+    """Largest relative error of the grid-mediated kernel (order q, spacing GRID_SPACING) over random
+    lattice pairs at separations ``separation .. 1.3 separation`` coarse spacings."""
+    m = GRID_SPACING
+    rng = np.random.default_rng(11)
+    grid = CoarseGrid(ELASTIC, 0.0, 1.0, (0, 400, 0, 400), spacing=(m, m), order=(q, q))
+    worst = 0.0
+    for _ in range(pairs):
+        s = rng.integers(150, 250, 2)
+        ang = rng.uniform(0.0, 2.0 * np.pi)
+        d = separation * m * (1.0 + 0.3 * rng.random())
+        t = s + np.rint(d * np.array([np.cos(ang), np.sin(ang)])).astype(int)
+        plan = grid.plan(np.array([s[0], t[0]]), np.array([s[1], t[1]]), np.array([0, 1]), 2)
+        got = plan.far(np.array([1.0, 0.0]))[1]
+        ref = influence_at(ELASTIC, 0.0, 1.0, float(t[0] - s[0]), float(t[1] - s[1]))
+        worst = max(worst, abs(got / ref - 1.0))
+    return worst
+
+
+def test_grid_error_falls_at_the_interpolation_order():
+    """The grid-mediated kernel's error falls like (H/d)^(q+1): from 8 H to 12 H by at least
+    1.5^(q-1) (one order of slack for the max over random pairs) for q = 6 and 8, and the production
+    order meets FAR_TOL at the precorrection radius NEAR_RADIUS H."""
+    for q in (6, 8):
+        e8, e12 = _pair_errors(q, 8.0), _pair_errors(q, 12.0)
+        assert e8 / e12 >= 1.5 ** (q - 1), (q, e8, e12)
+    assert _pair_errors(GRID_ORDER, NEAR_RADIUS) <= FAR_TOL
+    assert _pair_errors(8, 12.0) < _pair_errors(6, 12.0)
+
+
+@pytest.mark.parametrize("deborah", [1.0])
+def test_contact_on_the_grid_equals_exact_coupling(deborah):
+    """The full contact solve of the 30-asperity field takes the grid automatically (many far pairs) and
+    equals the exactly coupled solve to FAR_TOL (pressures relative to the peak, approach)."""
+    V = cases.deborah_velocity(MAT, deborah)
+    kw = dict(cells=12, tol=1e-10)
+    load = len(FIELD) * cases.LOAD
+    approx = solve_contact(MAT, cases.RADIUS, FIELD, load, V, **kw)
+    exact = solve_contact(MAT, cases.RADIUS, FIELD, load, V, long_range=False, **kw)
+    assert approx.far_pairs > 0 and exact.far_pairs == 0
+    err = max(float(np.abs(a.p - e.p).max()) for a, e in zip(approx.patches, exact.patches, strict=True))
+    assert err <= FAR_TOL * exact.max_pressure, err / exact.max_pressure
+    assert abs(approx.approach / exact.approach - 1) <= FAR_TOL
