@@ -58,23 +58,31 @@ def kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
 
 
 class BoxBatch:
-    """Many boxes, grouped by padded shape into stacks that share one flat buffer.
+    """Many boxes, grouped into stacks that share one flat buffer.
 
     ``shapes``: (n, 2) box shapes. Attributes ``base`` and ``stride`` (per box) locate box ``b``'s entry
-    ``(i, j)`` at ``base[b] + i * stride[b] + j`` in a buffer of length ``size``.
+    ``(i, j)`` at ``base[b] + i * stride[b] + j`` in a buffer of length ``size``. ``by_padded``: stack
+    boxes of equal padded shape (fewest stacks; every box's convolution is exact, embedded to the largest
+    member's extent); else boxes of equal shape (each box transformed exactly as alone, which the
+    circulant inverse of :meth:`convolve` ``inverse=True`` needs to stay the per-box preconditioner).
     """
 
-    def __init__(self, shapes: np.ndarray) -> None:
+    def __init__(self, shapes: np.ndarray, by_padded: bool = False) -> None:
         shapes = np.asarray(shapes, dtype=np.int64).reshape(-1, 2)
         self.shapes = shapes
         self.base = np.zeros(len(shapes), dtype=np.int64)
         self.stride = np.zeros(len(shapes), dtype=np.int64)
-        #: (start, count, box shape, padded shape, member boxes) per stack
+        #: (start, count, embedded box shape, padded shape, member boxes) per stack
         self.stacks: list[tuple[int, int, tuple[int, int], tuple[int, int], np.ndarray]] = []
         start = 0
-        keys, inverse = np.unique(shapes, axis=0, return_inverse=True)
-        for k, (bx, by) in enumerate(keys):
+        if by_padded:
+            padded = np.array([fft_shape(int(bx), int(by)) for bx, by in shapes], dtype=np.int64)
+            keys, inverse = np.unique(padded.reshape(-1, 2), axis=0, return_inverse=True)
+        else:
+            keys, inverse = np.unique(shapes, axis=0, return_inverse=True)
+        for k in range(len(keys)):
             members = np.flatnonzero(inverse.ravel() == k)
+            bx, by = shapes[members].max(axis=0)
             mx, my = fft_shape(int(bx), int(by))
             self.base[members] = start + np.arange(len(members)) * (mx * my)
             self.stride[members] = my

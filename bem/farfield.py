@@ -49,7 +49,7 @@ from bem.material import Material
 #: Relative error bound of the grid-mediated kernel on every pair coupled through the grid.
 FAR_TOL = 1e-6
 #: Coarse spacing H in fine cells, Lagrange order (nodes per direction, even), precorrection radius in H.
-GRID_SPACING = 4
+GRID_SPACING = 3
 GRID_ORDER = 8
 NEAR_RADIUS = 12.0
 
@@ -187,7 +187,7 @@ class GridPlan:
             sel = order[bounds[c] : bounds[c + 1]]
             if len(sel):
                 k0[c], shapes[c, 0], l0[c], shapes[c, 1] = grid.footprint(self.I[sel], self.J[sel])
-        self.batch = BoxBatch(shapes)
+        self.batch = BoxBatch(shapes, by_padded=True)
         self.c_base = self.batch.base[cluster]
         self.c_stride = self.batch.stride[cluster]
         self.c_k0 = k0[cluster]

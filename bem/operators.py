@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -329,55 +328,13 @@ class ActiveSetOperator:
         empty = np.bincount(cl, minlength=nc) == 0
         i_lo[empty], j_lo[empty], i_hi[empty], j_hi[empty] = 0, 0, 0, 0
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
-        self.batch = BoxBatch(self.box_shape)
+        self.batch = BoxBatch(self.box_shape, by_padded=True)
         self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
+        self.pbatch = BoxBatch(self.box_shape)
+        self.pflat = self.pbatch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
         self.grid: GridPlan | None = None
-        self._coarse: tuple | None = None
         if op.grid is not None and self.n:
             self.grid = op.grid.plan(I, J, cl, nc)
-            self._coarse = self._coarse_correction(I, J, cl, nc)
-
-    def _coarse_correction(self, I: np.ndarray, J: np.ndarray, cl: np.ndarray, nc: int):
-        """Data of the far-coupling correction of :meth:`precondition`, one unknown per region: the grid's
-        coupling modelled as ``Z F Z^T`` (``Z`` the region indicators, ``F_ab`` the coarse kernel at the
-        offset of the regions' centroids for regions in different clusters, 0 within a cluster) and
-        combined with the block preconditioner ``B`` by the Woodbury identity,
-        ``(B^-1 + Z F Z^T)^-1 = B - B Z F (I + D F)^-1 Z^T B``, ``D = Z^T B Z`` (block diagonal by cluster).
-        ``B Z`` is formed in rounds, one region of every cluster per round (``B`` is block diagonal).
-        Returns the cells' region index, ``F``, the LU factors of ``I + D F``, and per round the cells'
-        column (-1: none) and ``B`` of the round's indicator."""
-        g = self.op.grid
-        counts = np.diff(self.offsets)
-        live = np.flatnonzero(counts > 0)
-        nr = len(live)
-        index = np.full(len(counts), -1)
-        index[live] = np.arange(nr)
-        ra = index[np.repeat(np.arange(len(counts)), counts)]
-        ci = np.bincount(ra, weights=I) / counts[live]
-        cj = np.bincount(ra, weights=J) / counts[live]
-        kx = np.rint((ci[:, None] - ci[None, :]) / g.m[0]).astype(np.int64) + g.nx - 1
-        ky = np.rint((cj[:, None] - cj[None, :]) / g.m[1]).astype(np.int64) + g.ny - 1
-        F = g.table[kx, ky]
-        rc = self.op.cluster_of[live]
-        F[rc[:, None] == rc[None, :]] = 0.0
-        # round k takes the k-th live region of every cluster
-        order = np.argsort(rc, kind="stable")
-        first = np.searchsorted(rc[order], np.arange(nc))
-        rank = np.empty(nr, dtype=np.int64)
-        rank[order] = np.arange(nr) - first[rc[order]]
-        D = np.zeros((nr, nr))
-        rounds = []
-        for k in range(int(rank.max()) + 1):
-            col_of_cluster = np.full(nc, -1)
-            sel = np.flatnonzero(rank == k)
-            col_of_cluster[rc[sel]] = sel
-            col = col_of_cluster[cl]
-            y = self._block_inverse((col == ra).astype(float))
-            has = col >= 0
-            D += np.bincount(ra[has] * nr + col[has], weights=y[has], minlength=nr * nr).reshape(nr, nr)
-            rounds.append((col, y))
-        lu = sla.lu_factor(np.eye(nr) + D @ F)
-        return ra, F, lu, rounds
 
     def _scatter_regions(self, x: np.ndarray) -> list[np.ndarray]:
         out = []
@@ -387,14 +344,15 @@ class ActiveSetOperator:
             out.append(a)
         return out
 
-    def _boxes(self, x: np.ndarray) -> np.ndarray:
-        buf = np.zeros(self.batch.size)
-        buf[self.flat] = x
+    @staticmethod
+    def _boxes(batch: BoxBatch, flat: np.ndarray, x: np.ndarray) -> np.ndarray:
+        buf = np.zeros(batch.size)
+        buf[flat] = x
         return buf
 
     def matvec(self, x: np.ndarray) -> np.ndarray:
         """``A_SS x`` (length per unit pressure times x)."""
-        y = self.batch.convolve(self._boxes(x), self.op.table)[self.flat]
+        y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
         if self.op.far_pairs:
             w = [np.zeros(m.shape) for m in self.masks]
             self.op._far_apply(self._scatter_regions(x), w)
@@ -404,26 +362,14 @@ class ActiveSetOperator:
         return y
 
     def precondition(self, r: np.ndarray) -> np.ndarray:
-        """Approximate ``A_SS^{-1} r``: the block preconditioner ``B`` (:meth:`_block_inverse`); with the
-        precorrected grid also the far coupling between clusters, one unknown per cluster
-        (:meth:`_coarse_correction`). Far pairs are left out of the preconditioner."""
-        z = self._block_inverse(r)
-        if self._coarse is not None:
-            ra, F, lu, rounds = self._coarse
-            v = F @ sla.lu_solve(lu, np.bincount(ra, weights=z, minlength=F.shape[0]))
-            for col, y in rounds:
-                has = col >= 0
-                z[has] -= y[has] * v[col[has]]
-        return z
-
-    def _block_inverse(self, r: np.ndarray) -> np.ndarray:
-        """``B r`` on each cluster's active box: the circulant inverse of the operator, or, for a
-        viscoelastic operator, the elastic circulant inverse followed by the inverse creep filter
-        (:mod:`bem.precondition`) on the box (zero beyond it, so the wake does not wrap around)."""
-        q = self.batch.convolve(self._boxes(r), self.op.prec_table, inverse=True)
+        """Approximate ``A_SS^{-1} r`` on each cluster's active box: the circulant inverse of the operator,
+        or, for a viscoelastic operator, the elastic circulant inverse followed by the inverse creep filter
+        (:mod:`bem.precondition`) on the box (zero beyond it, so the wake does not wrap around). The
+        coupling between clusters (far pairs or grid) is left out."""
+        q = self.pbatch.convolve(self._boxes(self.pbatch, self.pflat, r), self.op.prec_table, inverse=True)
         if self.op.creep_filter is not None:
-            for stack, members in self.batch.views(q):
+            for stack, members in self.pbatch.views(q):
                 inside = np.arange(stack.shape[1])[None, :] < self.box_shape[members, 0][:, None]
                 stack *= inside[:, :, None]
                 stack[...] = self.op.creep_filter.apply(stack)
-        return q[self.flat]
+        return q[self.pflat]

@@ -7,6 +7,7 @@ Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, cen
 load of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and
 viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve (kernel
 build included, cold cache), peak traced memory (tracemalloc: numpy buffers included), candidate cells,
+GMRES iterations (summed over the active sets),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
 change of an asperity's load relative to the mean load. One Markdown table.
 """
@@ -61,7 +62,7 @@ def case(n: int, viscoelastic: bool, fine: bool) -> dict:
     tracemalloc.stop()
     out = {"n": n, "kind": "viscoelastic" if viscoelastic else "elastic", "time": wall, "per": wall / n,
            "peak_mb": peak / 2**20, "cells": sol.plan.cells,
-           "touching": sum(a.load > 0 for a in sol.asperities),
+           "touching": sum(a.load > 0 for a in sol.asperities), "lin": sol.linear_iterations,
            "a_mean": float(np.mean([np.sqrt(a.contact_area / np.pi) for a in sol.asperities if a.load > 0])),
            "err_D": None, "err_P": None}
     if fine:
@@ -84,14 +85,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
     rows = ["| n | material | time (s) | time / n (s) | peak traced memory (MB) | candidate cells | "
-            "touching | mean a | approach error | load error / mean load |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "touching | mean a | GMRES iterations | approach error | load error / mean load |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     for n in args.counts:
         for ve in (False,) if args.elastic_only else (False, True):
             r = case(n, ve, not args.no_fine)
             rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['per']:.4f} | {r['peak_mb']:.0f} | "
-                        f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {fmt(r['err_D'])} | "
-                        f"{fmt(r['err_P'])} |")
+                        f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['lin']} | "
+                        f"{fmt(r['err_D'])} | {fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
     emit("\n".join(rows), args.out)
     return 0
