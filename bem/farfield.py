@@ -49,7 +49,7 @@ from bem.material import Material
 #: Relative error bound of the grid-mediated kernel on every pair coupled through the grid.
 FAR_TOL = 1e-6
 #: Coarse spacing H in fine cells, Lagrange order (nodes per direction, even), precorrection radius in H.
-GRID_SPACING = 3
+GRID_SPACING = 4
 GRID_ORDER = 8
 NEAR_RADIUS = 12.0
 
