@@ -15,9 +15,12 @@ direction on both the source and the target box; for ``FAR_RATIO = 2`` the relat
 contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.py``).
 
 Dense fields. The far node matrix grows like the square of the number of asperities; when it would have
-more entries than the padded FFT box of the whole system, every region goes into one cluster instead:
-one zero-padded FFT over the bounding box (products restricted to the active cells' box), memory O(box),
-the viscoelastic wake exact (:meth:`ContactOperator._dense_field`).
+more entries than the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`), the far pairs give
+way to the precorrected-FFT grid of :mod:`bem.farfield`: clusters by its own near rule (box gap below
+``NEAR_RADIUS`` coarse spacings), exact FFTs within them, the grid between them (relative error below
+:data:`bem.farfield.FAR_TOL` per pair, the wake exact because the grid of a delayed kernel samples every
+fine row), memory O(active cells + coarse box). All clusters' FFTs run in stacks
+(:class:`bem.boxfft.BoxBatch`).
 """
 
 from __future__ import annotations

@@ -140,9 +140,9 @@ def test_grid_far_field_against_the_exact_field(deborah):
 def test_isotropic_grid_interpolates_across_the_wake_line(deborah):
     """The reason the delayed kernel's grid samples every fine row: an isotropic grid interpolates across
     the wake line of every source, whose log singularity decays only like exp(-r/ell); on this field its
-    error exceeds FAR_TOL of the far part more than tenfold (measured 64x at De = 1, where the nearest wake
-    pairs are ~12 wake lengths apart, 1.2e4x at De = 10; bem.farfield docstring: 3e-1 at 2 ell, 6e-7 at
-    18 ell behind)."""
+    error exceeds FAR_TOL of the far part more than tenfold (measured 105x at De = 1, where the nearest
+    wake pairs are ~12 wake lengths apart, 1.8e4x at De = 10; bem.farfield docstring: 3e-1 at 2 ell,
+    6e-7 at 18 ell behind)."""
     plan, op, exact = _field_operators(MAT, deborah, spacing=(GRID_SPACING, GRID_SPACING),
                                        order=(GRID_ORDER, GRID_ORDER))
     err, far = _grid_errors(plan, op, exact)
