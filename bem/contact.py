@@ -44,6 +44,10 @@ MAX_GROWTH = 8
 #: GMRES restart length and iteration cap per linear solve.
 GMRES_RESTART = 30
 GMRES_MAXITER = 40
+#: Restart length on a field coupled through the precorrected grid (bem.farfield): its block preconditioner
+#: leaves a few modes per region (the far field's smooth displacement on each) to GMRES, which a restart
+#: of 30 loses (measured: stagnation at 1e-8..5e-6 on 100-asperity fields); same total iteration cap.
+GMRES_RESTART_FIELD = 300
 #: Damping of the active-set growth: at most max(MIN_JOIN, JOIN_FRACTION * active cells) cells join per
 #: iteration (the most penetrating ones), which keeps strongly non-symmetric (high c) problems from
 #: oscillating between far too large and far too small contact sets.
@@ -221,8 +225,10 @@ class _FastSystem:
             # active set always gets a new solution, never the stale one.
             r0 = np.linalg.norm(precond(rhs - matvec(z0)))
             rtol = max(self.tight, rtol * r0 / np.linalg.norm(precond(rhs)))
+        restart = GMRES_RESTART if self.op.grid is None else GMRES_RESTART_FIELD
+        cycles = max(1, GMRES_MAXITER * GMRES_RESTART // restart)
         z, info = spla.gmres(
-            A, rhs, x0=z0, rtol=rtol, atol=0.0, restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
+            A, rhs, x0=z0, rtol=rtol, atol=0.0, restart=restart, maxiter=cycles,
             M=M, callback=cb, callback_type="pr_norm",
         )
         if info != 0:
