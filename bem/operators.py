@@ -371,8 +371,7 @@ class ActiveSetOperator:
         coupling between clusters (far pairs or grid) is left out."""
         q = self.pbatch.convolve(self._boxes(self.pbatch, self.pflat, r), self.op.prec_table, inverse=True)
         if self.op.creep_filter is not None:
-            for stack, members in self.pbatch.views(q):
-                inside = np.arange(stack.shape[1])[None, :] < self.box_shape[members, 0][:, None]
-                stack *= inside[:, :, None]
-                stack[...] = self.op.creep_filter.apply(stack)
+            for stack, members in self.pbatch.views(q):  # members share one box shape
+                bx, by = self.box_shape[members[0]]
+                stack[:, :bx, :by] = self.op.creep_filter.apply(stack[:, :bx, :by])
         return q[self.pflat]
