@@ -24,22 +24,24 @@ from bem.material import Material
 
 @nb.njit(cache=True, nogil=True)
 def _add_filters(q: np.ndarray, mu: np.ndarray, weight: np.ndarray, h: float, out: np.ndarray) -> None:
-    """``out += sum_r weight_r (mu_r (1 - e^(-h/2mu_r)) q + e^(-h/2mu_r) t_r)`` with ``t_r`` the causal
-    exponential integral from the right edge of each cell (first-order recursion towards -x, exact for
-    piecewise-constant cells): ``t_i = mu (1 - a) q_{i+1} + a t_{i+1}``, ``a = e^(-h/mu)``, ``t_{nx-1} = 0``.
+    """For each box of the (nb, nx, ny) arrays: ``out += sum_r weight_r (mu_r (1 - e^(-h/2mu_r)) q +
+    e^(-h/2mu_r) t_r)`` with ``t_r`` the causal exponential integral from the right edge of each cell
+    (first-order recursion towards -x, exact for piecewise-constant cells):
+    ``t_i = mu (1 - a) q_{i+1} + a t_{i+1}``, ``a = e^(-h/mu)``, ``t_{nx-1} = 0``.
     """
-    nx, ny = q.shape
+    nb, nx, ny = q.shape
     for r in range(mu.size):
         a = math.exp(-h / mu[r])
         half = math.exp(-0.5 * h / mu[r])
         gain = mu[r] * (1.0 - a)
         local = weight[r] * mu[r] * (1.0 - half)
         tail = weight[r] * half
-        for j in range(ny):
-            t = 0.0
-            for i in range(nx - 1, -1, -1):
-                out[i, j] += local * q[i, j] + tail * t
-                t = gain * q[i, j] + a * t
+        for b in range(nb):
+            for j in range(ny):
+                t = 0.0
+                for i in range(nx - 1, -1, -1):
+                    out[b, i, j] += local * q[b, i, j] + tail * t
+                    t = gain * q[b, i, j] + a * t
 
 
 @dataclass(frozen=True)
@@ -79,8 +81,10 @@ class CreepFilter:
         return cls(h=h, mu=mu * scale, weight=beta / (mu * scale))
 
     def apply(self, q: np.ndarray) -> np.ndarray:
-        """``(I + T)^{-1} q`` for a (nx, ny) array of cell values (axis 0 = x); compiled, releases the GIL."""
+        """``(I + T)^{-1} q`` for a (..., nx, ny) array of cell values (axis -2 = x; a leading axis stacks
+        independent boxes); compiled, releases the GIL."""
         q = np.ascontiguousarray(q, dtype=float)
         out = q.copy()
-        _add_filters(q, self.mu, self.weight, float(self.h), out)
+        _add_filters(q.reshape(-1, *q.shape[-2:]), self.mu, self.weight, float(self.h),
+                     out.reshape(-1, *q.shape[-2:]))
         return out

@@ -13,12 +13,12 @@ def _reference(f: CreepFilter, q: np.ndarray) -> np.ndarray:
     out = q.copy()
     for mu, wgt in zip(f.mu, f.weight, strict=True):
         a, half = np.exp(-f.h / mu), np.exp(-0.5 * f.h / mu)
-        t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], q[::-1], axis=0)[::-1]
+        t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], q[..., ::-1, :], axis=-2)[..., ::-1, :]
         out += wgt * (q * mu * (1.0 - half) + half * t)
     return out
 
 
-@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (64, 48), (300, 3)])
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (64, 48), (300, 3), (3, 20, 9)])
 def test_filter_equals_lfilter(shape: tuple[int, int]) -> None:
     rng = np.random.default_rng(1)
     f = CreepFilter(h=0.03, mu=rng.uniform(0.005, 2.0, 3), weight=rng.normal(size=3))
