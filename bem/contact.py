@@ -35,15 +35,23 @@ import scipy.sparse.linalg as spla
 from bem.grid import PressurePatch
 from bem.material import Material
 from bem.operators import ActiveSetOperator, ContactOperator
+from bem.precondition import ComponentPreconditioner
 from bem.regions import Plan, Region, plan_regions, small_region
 
 #: Most active-set iterations per solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
 #: Most region enlargements before giving up.
 MAX_GROWTH = 8
-#: GMRES restart length and iteration cap per linear solve.
+#: GMRES restart length and the number of restart cycles tried with it. A solve not converged by then
+#: continues from its iterate with the longer restart GMRES_LONG_RESTART (capped so that the Krylov basis
+#: stays within GMRES_MEMORY bytes): restarted GMRES(30) stagnates on strongly non-normal operators, e.g.
+#: three contacts in each other's wake at c = 1000, which need 60-200 iterations per solve (measured).
 GMRES_RESTART = 30
-GMRES_MAXITER = 40
+GMRES_SHORT_CYCLES = 4
+GMRES_LONG_RESTART = 200
+GMRES_MEMORY = 2**28
+#: Most GMRES iterations per linear solve, both phases together.
+GMRES_MAX_ITERATIONS = 1200
 #: Damping of the active-set growth: at most max(MIN_JOIN, JOIN_FRACTION * active cells) cells join per
 #: iteration (the most penetrating ones), which keeps strongly non-symmetric (high c) problems from
 #: oscillating between far too large and far too small contact sets.
@@ -209,8 +217,10 @@ class _FastSystem:
             p, d = z[:n], z[n]
             return np.concatenate([aso.matvec(p) - alpha * d, [p.sum() / n]])
 
+        inverse = ComponentPreconditioner(self.op, masks)
+
         def precond(r):
-            return np.concatenate([aso.precondition(r[:n]), [r[n]]])
+            return np.concatenate([inverse(r[:n]), [r[n]]])
 
         A = spla.LinearOperator((n + 1, n + 1), matvec=matvec, dtype=float)
         M = spla.LinearOperator((n + 1, n + 1), matvec=precond, dtype=float)
@@ -221,13 +231,23 @@ class _FastSystem:
             # active set always gets a new solution, never the stale one.
             r0 = np.linalg.norm(precond(rhs - matvec(z0)))
             rtol = max(self.tight, rtol * r0 / np.linalg.norm(precond(rhs)))
-        z, info = spla.gmres(
-            A, rhs, x0=z0, rtol=rtol, atol=0.0, restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
-            M=M, callback=cb, callback_type="pr_norm",
-        )
+        kw = dict(rtol=rtol, atol=0.0, M=M, callback=cb, callback_type="pr_norm")
+        z, info = spla.gmres(A, rhs, x0=z0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
+        long_restart = int(min(GMRES_LONG_RESTART, max(GMRES_RESTART, GMRES_MEMORY // (8 * (n + 1)))))
         if info != 0:
-            res = np.linalg.norm(matvec(z) - rhs) / np.linalg.norm(rhs)
-            raise ContactError("GMRES did not converge on the active set", float(res), count[0])
+            cycles = max(1, (GMRES_MAX_ITERATIONS - count[0]) // long_restart)
+            z, info = spla.gmres(A, rhs, x0=z, restart=long_restart, maxiter=cycles, **kw)
+        if info != 0:
+            az = matvec(z)
+            res = np.linalg.norm(az - rhs) / np.linalg.norm(rhs)
+            # Rounding level of the product: eps sqrt(n) |A z| / |b| (the attainable relative residual).
+            floor = np.finfo(float).eps * np.sqrt(n + 1) * max(np.linalg.norm(az), np.linalg.norm(rhs)) \
+                / np.linalg.norm(rhs)
+            why = (f"tolerance {rtol:.1e} is below the rounding level {floor:.1e} of this operator"
+                   if rtol < 10 * floor else f"the rounding level is {floor:.1e}, far below: the Krylov "
+                   "space is too small for this operator")
+            raise ContactError(f"GMRES did not converge on the active set (restart {GMRES_RESTART}, then "
+                               f"{long_restart}; {why})", float(res), count[0])
         return z[:n], float(alpha * z[n]), count[0]
 
 

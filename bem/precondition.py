@@ -68,3 +68,59 @@ class CreepFilter:
             t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], rev, axis=0)[::-1]
             out += wgt * (q * mu * (1.0 - half) + half * t)
         return out
+
+
+class ComponentPreconditioner:
+    """Approximate ``A_SS^{-1}`` for active cells ``S`` (one boolean mask per region of ``op.plan``): the
+    circulant inverse of each cluster's convolution on the bounding box of each *connected component* of
+    its active cells (8-connected), followed by the inverse creep filter for a viscoelastic operator.
+
+    One box around all active cells of a cluster (:meth:`bem.operators.ActiveSetOperator.precondition`)
+    is a poor inverse when the box is mostly inactive: separate contacts in one merged region, or two
+    lobes divided by the open strip along an envelope ridge. Restarted GMRES then needed up to ~350
+    iterations per solve (two contacts 0.55 apart, 96 cells) or stalled (three contacts at c = 1000); a
+    box per component keeps the preconditioned operator as close to the identity as for an isolated
+    contact. Vectors are ordered as in :class:`bem.operators.ActiveSetOperator` (regions in order, each
+    in C order of its active cells).
+    """
+
+    def __init__(self, op, masks: list[np.ndarray]) -> None:
+        from scipy.ndimage import find_objects, label
+
+        regions = op.plan.regions
+        offsets = np.concatenate([[0], np.cumsum([int(m.sum()) for m in masks])])
+        self.n = int(offsets[-1])
+        self.creep_filter = op.creep_filter
+        self._parts = []
+        for cl in op.clusters:
+            gi, ii, jj = [], [], []
+            for m in cl.members:
+                ai, aj = np.nonzero(masks[m])
+                gi.append(offsets[m] + np.arange(len(ai)))
+                ii.append(ai + regions[m].i0 - cl.I0)
+                jj.append(aj + regions[m].j0 - cl.J0)
+            g, i, j = np.concatenate(gi), np.concatenate(ii), np.concatenate(jj)
+            if len(g) == 0:
+                continue
+            i_lo, j_lo = int(i.min()), int(j.min())
+            i, j = i - i_lo, j - j_lo
+            box = np.zeros((int(i.max()) + 1, int(j.max()) + 1), dtype=bool)
+            box[i, j] = True
+            lab, _ = label(box, structure=np.ones((3, 3), dtype=bool))
+            comp = lab[i, j] - 1
+            for k, sl in enumerate(find_objects(lab)):
+                sel = comp == k
+                self._parts.append((cl, g[sel], i[sel] - sl[0].start, j[sel] - sl[1].start,
+                                    (sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)))
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        """``M r`` (pressure per unit length for a displacement vector ``r``)."""
+        z = np.empty(self.n)
+        for cl, g, si, sj, shape in self._parts:
+            sub = np.zeros(shape)
+            sub[si, sj] = r[g]
+            q = cl.deconvolve(sub)
+            if self.creep_filter is not None:
+                q = self.creep_filter.apply(q)
+            z[g] = q[si, sj]
+        return z

@@ -129,9 +129,9 @@ CONVERGED = Expect()
 #: behaviour is meant to change (e.g. issue 9: merged contacts solved instead of refused by the planner).
 EXPECT: dict[str, Expect] = {
     # issue 9: merged contacts are solved (no planner refusal); a contact beyond its sphere radius is
-    # refused; three merging contacts at c = 1000 stall GMRES (a known limitation, named).
+    # refused. (Three merging contacts at c = 1000 stalled GMRES(30) until the long-restart phase of
+    # bem.contact._FastSystem; they now converge.)
     "contact beyond the sphere radius (clear error)": Expect("ValueError", "sphere radius"),
-    "three merging (spacing 1.5 a, c = 1000, De = 1)": Expect("ContactError", "GMRES did not converge"),
     "below the coarsest mesh (3 cells across)": Expect("ValueError", r"cells = 3"),
 }
 
