@@ -124,21 +124,66 @@ def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(materi
 def test_merged_region_converges_at_the_isolated_orders():
     """Two spheres 0.55 apart under 0.1 (contacts 0.41 wide, 0.17 apart): their candidate regions overlap
     and are merged into one. Approach and maximum pressure, fitted against the 96-cell solution over
-    12, 24, 48 cells, converge at order >= 1.7, as the isolated Hertz contact does (2.08 and 2.0 in
-    test_contact_hertz); loads stay symmetric at every level. (Contacts that join across the ridge of
-    the envelope converge more slowly: the ridge is a notch in the indenter, where the pressure has a
-    logarithmic dip; see the README.)"""
+    12, 24, 48 cells (against the actual cell sizes, 0.275/8, /16, /31: the plan puts the centres on cell
+    centres), converge at order >= 1.7, as the isolated Hertz contact does (2.08 and 2.0 in
+    test_contact_hertz; measured here 2.39 and 2.11); loads stay symmetric at every level. (Contacts that
+    join across the ridge of the envelope: the next test.)"""
     centres = np.array([[-0.275, 0.0], [0.275, 0.0]])
-    rows = []
+    rows, sizes = [], []
     for cells in (12, 24, 48, 96):
         sol = solve_contact(ELASTIC, 1.0, centres, 0.1, 0.0, cells=cells)
         assert len(sol.plan.regions) == 1
         assert sol.asperities[0].load == pytest.approx(sol.asperities[1].load, rel=1e-7)
         assert sol.asperities[1].x_min > 0.05  # the contacts stay apart
         rows.append((sol.approach, sol.max_pressure))
+        sizes.append(sol.h)
     err = np.abs(np.array(rows[:3]) - np.array(rows[3]))
-    orders = [-np.polyfit(np.log([12, 24, 48]), np.log(err[:, k]), 1)[0] for k in range(2)]
+    orders = [np.polyfit(np.log(sizes[:3]), np.log(err[:, k]), 1)[0] for k in range(2)]
     assert min(orders) >= 1.7, orders
+
+
+def test_joined_contacts_open_along_the_ridge_and_converge_at_the_predicted_orders():
+    """Two spheres 0.4 apart under 0.2 (isolated Hertz radius 0.27: the contacts overlap by a third) on
+    grids h = s/k, k = 8..64, sphere centres and the envelope's ridge on cell centres at every level
+    (validation/merged.py has the analysis). The ridge is a notch of the indenter: the contact opens
+    along it in a strip (0.03-0.04 wide here, 3 cells and more from k = 16), so the crease itself costs no
+    accuracy once resolved, but the strip's straight, lattice-parallel edges leave the approach at the
+    square-root edge's order 1.5 (fitted 1.51 over k = 16, 32 against the Richardson extrapolation of
+    32/64; successive-difference orders 2.67, 1.52), below the isolated contact's averaged 2.08; the
+    maximum pressure, inside the lobes, keeps order 2 (fitted 3.1). Each bound is the theoretical order
+    minus ORDER_SLACK; the k = 32 value must lie within SAFETY x its Richardson estimate of the k = 64
+    one; loads symmetric and summing to the load to 100 x the solver tolerance on every grid. Also: at
+    k = 8 the region equals the paper's dense method on one larger region to the solver tolerance."""
+    from validation import merged
+
+    levels = merged.study(False, merged.QUICK_LEVELS)
+    failed = [(c.name, c.error, c.tolerance) for c in merged.checks_for(levels, "joined") if not c.passed]
+    assert not failed, failed
+    assert all(0.0 < lv.strip < 0.05 for lv in levels)  # one strip, far narrower than the contact
+    _, fast = merged.pair(8)
+    centres = fast.plan.system.centres
+    cells = 2.0 * fast.plan.a_ref / fast.h * (1 - 1e-9)  # the same lattice
+    ref = solve_contact(ELASTIC, 1.0, centres, merged.LOAD, 0.0, cells=cells, tol=merged.TOL, method="dense",
+                        half_width=0.4)
+    assert ref.h == pytest.approx(fast.h, rel=1e-12)
+    big, small = ref.patches[0], fast.patches[0]
+    di, dj = int(round((small.x0 - big.x0) / fast.h)), int(round((small.y0 - big.y0) / fast.h))
+    inner = big.p[di : di + small.p.shape[0], dj : dj + small.p.shape[1]]
+    assert inner.shape == small.p.shape
+    assert np.abs(inner - small.p).max() < 1e3 * merged.TOL * small.p.max()  # cond(A_SS) < 1e3
+    assert big.p.sum() == pytest.approx(inner.sum(), rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("viscoelastic", [False, True])
+def test_joined_contacts_full_refinement_study(viscoelastic):
+    """The report's study (validation/merged.py, k = 8..128), elastic along x and viscoelastic (c = 5,
+    De ~ 0.9) side by side across the sliding direction: every check of the report item passes."""
+    from validation import merged
+
+    levels = merged.study(viscoelastic)
+    failed = [(c.name, c.error, c.tolerance) for c in merged.checks_for(levels, "joined") if not c.passed]
+    assert not failed, failed
 
 
 # -- scenes the overlap rule refused ----------------------------------------------------------------------
@@ -252,3 +297,40 @@ def test_region_overlap_sweep_equals_all_pairs(seed):
         ref = {tuple(sorted(p)) for p in zip(*np.nonzero(np.triu(ov, 1)), strict=True)}
         got = {tuple(sorted(p)) for p in zip(*_overlapping_pairs(b), strict=True)}
         assert got == ref
+
+
+# -- the fast solver on merged regions (issue 9's solver failures) -----------------------------------------
+def test_separate_contacts_in_one_region_need_few_gmres_iterations():
+    """Two separate contacts in one merged region (0.55 apart, 96 cells, 13 000 active cells): the
+    preconditioner works per connected component of the active set (bem.precondition.
+    ComponentPreconditioner), so each tight solve needs about as many GMRES iterations as an isolated
+    contact (8-12, bem.precondition); one box around both (the former preconditioner) needed 1722 in 7
+    active-set iterations here, close to the cap of 1200 per solve."""
+    sol = solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=96)
+    assert sol.linear_iterations <= 10 * sol.iterations, (sol.linear_iterations, sol.iterations)
+
+
+def test_three_merging_contacts_at_c1000_converge():
+    """Three contacts 1.5 long-term Hertz radii apart along x at c = 1000, De = 1: each lies in the wake of
+    the one ahead, the operator is far from normal and GMRES(30) stagnated (residual 5e-3 after 1200
+    iterations; the stress test's former expected ContactError). The long-restart phase converges it;
+    checked independently: complementarity and force balance on a fresh operator."""
+    from validation import stress_test
+
+    name = "three merging (spacing 1.5 a, c = 1000, De = 1)"
+    assert stress_test.expected(name).error is None  # the stress test now expects convergence
+    out = next(fn for n, _, fn in stress_test.system_cases(quick=False) if n == name)()
+    assert out["touching"] == 3.0 and out["regions"] == 1.0
+    assert out["force imbalance"] < stress_test.VERIFY and out["penetration/D"] < stress_test.VERIFY
+
+
+def test_gmres_that_does_not_converge_says_why(monkeypatch):
+    """A linear solve capped below what it needs ends in ContactError naming both restart lengths, the
+    residual, the iterations and the rounding level of the operator (the attainable residual)."""
+    import bem.contact as bc
+
+    monkeypatch.setattr(bc, "GMRES_SHORT_CYCLES", 1)
+    monkeypatch.setattr(bc, "GMRES_MAX_ITERATIONS", 35)
+    with pytest.raises(bc.ContactError, match=r"restart 30, then \d+; the rounding level is .* Krylov") as e:
+        solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=96, tol=1e-10)
+    assert e.value.iterations <= 35 and e.value.residual > 1e-10
