@@ -240,8 +240,10 @@ class _FastSystem:
         if info != 0:
             az = matvec(z)
             res = np.linalg.norm(az - rhs) / np.linalg.norm(rhs)
-            # Rounding level of the product: eps sqrt(n) |A z| / |b| (the attainable relative residual).
-            floor = np.finfo(float).eps * np.sqrt(n + 1) * max(np.linalg.norm(az), np.linalg.norm(rhs)) \
+            # Rounding level of the residual, 2 eps max(|A z|, |b|) / |b| (normwise, one product and one
+            # subtraction): the relative residual double precision can attain (measured: 5e-16 reached
+            # where this gives 4e-16).
+            floor = 2.0 * np.finfo(float).eps * max(np.linalg.norm(az), np.linalg.norm(rhs)) \
                 / np.linalg.norm(rhs)
             why = (f"tolerance {rtol:.1e} is below the rounding level {floor:.1e} of this operator"
                    if rtol < 10 * floor else f"the rounding level is {floor:.1e}, far below: the Krylov "

@@ -334,3 +334,12 @@ def test_gmres_that_does_not_converge_says_why(monkeypatch):
     with pytest.raises(bc.ContactError, match=r"restart 30, then \d+; the rounding level is .* Krylov") as e:
         solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=96, tol=1e-10)
     assert e.value.iterations <= 35 and e.value.residual > 1e-10
+
+
+def test_tolerance_below_double_precision_is_named():
+    """tol = 1e-16 is below the rounding level of the residual (2 eps |A z| / |b| ~ 4e-16): the error says
+    so, with the residual GMRES did reach (about 5e-16)."""
+    from bem.contact import ContactError
+
+    with pytest.raises(ContactError, match=r"tolerance 1\.0e-16 is below the rounding level [1-9]\.\de-16"):
+        solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=24, tol=1e-16)

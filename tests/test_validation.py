@@ -45,6 +45,7 @@ def test_validate_quick_passes_and_reports_every_tolerance(tmp_path):
         "mu_deborah",
         "multi_loads",
         "long_range",
+        "merged_elastic",
         "wear_kinetics",
         "paper_fig2",
         "paper_fig3_4",

@@ -5,7 +5,8 @@
   reproduces it) and the Richardson error estimates the tolerances are built from.
 * :mod:`validation.cases` -- the shared problem definitions and the cached solves they need.
 * :mod:`validation.elastic`, :mod:`validation.convergence`, :mod:`validation.viscoelastic`,
-  :mod:`validation.multi`, :mod:`validation.wearcheck`, :mod:`validation.figures` -- the report sections.
+  :mod:`validation.multi`, :mod:`validation.merged`, :mod:`validation.wearcheck`,
+  :mod:`validation.figures` -- the report sections.
 * :mod:`validation.stress_test` -- the numerical stress test over the edges of the parameter space.
 * :mod:`validation.report` -- ``elastowear validate``; :mod:`validation.bench` -- ``elastowear bench``;
   :mod:`validation.measure` -- timing, memory and error measurement shared with ``benchmarks/``.

@@ -40,6 +40,7 @@ import numpy as np
 from bem.contact import ContactSolution, solve_contact
 from bem.material import Material
 from bem.regions import plan_regions
+from validation import cases
 from validation.checks import SAFETY, Check, Figure, fitted_order, holds, order_check, richardson_estimate
 
 SECTION = "Merged contacts"
@@ -124,16 +125,22 @@ def extrapolated(values: list[float], order: float) -> float:
 
 
 def rows(levels: list[Level]) -> list[dict[str, object]]:
-    """The table: figures per grid, differences to the next coarser grid."""
+    """The table: figures per grid (approach and maximum pressure to 10 digits), differences to the next
+    coarser grid, and the successive-difference orders."""
     out = []
+    orders = {q: successive_orders([getattr(lv, q) for lv in levels]) for q in ORDERS}
     for n, lv in enumerate(levels):
         prev = levels[n - 1] if n else None
         out.append({
-            "k (h = s/k)": lv.k, "h": lv.h, "approach D": lv.approach,
-            "dD": lv.approach - prev.approach if prev else math.nan, "p_max": lv.max_pressure,
-            "dp_max": lv.max_pressure - prev.max_pressure if prev else math.nan, "area": lv.contact_area,
-            "ridge p": lv.ridge_pressure, "open strip": lv.strip, "|P1/P2 - 1|": lv.split,
-            "load error": lv.load_error, "residual": lv.residual, "GMRES its": lv.linear_iterations,
+            "k (h = s/k)": lv.k, "h": lv.h, "approach D": f"{lv.approach:.10f}",
+            "dD": lv.approach - prev.approach if prev else math.nan,
+            "order D": orders["approach"][n - 2] if n >= 2 else math.nan,
+            "p_max": f"{lv.max_pressure:.10f}",
+            "dp_max": lv.max_pressure - prev.max_pressure if prev else math.nan,
+            "order p_max": orders["max_pressure"][n - 2] if n >= 2 else math.nan,
+            "area": lv.contact_area, "ridge p": lv.ridge_pressure, "open strip": lv.strip,
+            "|P1/P2 - 1|": lv.split, "load error": lv.load_error, "residual": lv.residual,
+            "GMRES its": lv.linear_iterations,
         })
     return out
 
@@ -168,12 +175,14 @@ def checks_for(levels: list[Level], label: str) -> list[Check]:
     return out
 
 
-def section(mode, out: Path) -> list[Figure]:
-    """The report item: both tables and their checks (``mode.quick``: k up to 64)."""
+def section(mode: cases.Mode, out: Path) -> list[Figure]:
+    """The report items: the elastic and the viscoelastic table with their checks (``mode.quick``: the
+    elastic one, k up to 64)."""
     levels = QUICK_LEVELS if mode.quick else LEVELS
+    kinds = ((False, "merged_elastic", "elastic, along x"),
+             (True, "merged_viscoelastic", "viscoelastic, side by side"))
     figs = []
-    for visc, key, label in ((False, "merged_elastic", "elastic pair along x"),
-                             (True, "merged_viscoelastic", "viscoelastic pair side by side")):
+    for visc, key, label in kinds[:1] if mode.quick else kinds:
         lv = study(visc, levels)
         text = _text(lv, label)
         figs.append(Figure(key, f"Merged contacts under refinement: {label}", SECTION, None,
@@ -181,7 +190,7 @@ def section(mode, out: Path) -> list[Figure]:
     return figs
 
 
-def _text(levels: list[Level], label: str) -> str:
+def _text(levels: list[Level], label: str, s: float = HALF_SPACING) -> str:
     orders = {q: successive_orders([getattr(lv, q) for lv in levels]) for q in ORDERS}
     fit = {q: fitted_order([lv.h for lv in levels[1:-1]],
                            [abs(getattr(lv, q) - extrapolated([getattr(x, q) for x in levels], p))
@@ -189,29 +198,30 @@ def _text(levels: list[Level], label: str) -> str:
     succ = "; ".join(f"{q}: " + ", ".join(f"{o:.2f}" for o in v) for q, v in orders.items())
     fits = ", ".join(f"{q} {v:.2f}" for q, v in fit.items())
     a_lobe = math.sqrt(levels[-1].contact_area / (2.0 * math.pi))
-    de = f" (De = V lambda / a = {1.0 * float(VISCOELASTIC.lam[0]) / a_lobe:.2f}, a = sqrt(area / 2 pi))" \
+    de = f", De = V lambda / a = {1.0 * float(VISCOELASTIC.lam[0]) / a_lobe:.2f} with a = sqrt(area / 2 pi)" \
         if "viscoelastic" in label else ""
-    return (f"Two spheres R = {RADIUS:g} at +-{HALF_SPACING:g} ({label}{de}), load {LOAD:g}, grids "
+    return (f"Two spheres R = {RADIUS:g} at +-{s:g} ({label}{de}), load {LOAD:g}, grids "
             "h = s/k with the centres and the ridge on cell centres. The contact opens along the "
             "envelope's ridge (the crease is a notch: a closed contact would need a logarithmically "
-            "negative pressure there) "
-            "and the open strip is resolved from k = 16. Successive-difference orders: " + succ +
+            "negative pressure there); open strip widths " + ", ".join(f"{lv.strip:.4g}" for lv in levels) +
+            ". Successive-difference orders: " + succ +
             f". Fitted orders against the Richardson extrapolation (k = 16..{levels[-2].k}): {fits}. "
             "Theory (validation/merged.py): approach 1.5 with an oscillating coefficient (straight strip "
             "edges parallel to the lattice), maximum pressure 2, area O(h) of either sign (not fitted).")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the two tables (``--quick``: k up to 64)."""
+    """Print the tables: ``--quick`` k up to 64; ``--s S`` the elastic pair at half spacing ``S`` only."""
     argv = sys.argv[1:] if argv is None else argv
     levels = QUICK_LEVELS if "--quick" in argv else LEVELS
-    for visc in (False, True):
-        lv = study(visc, levels)
-        print(_text(lv, "viscoelastic, side by side" if visc else "elastic, along x"))
+    s = float(argv[argv.index("--s") + 1]) if "--s" in argv else HALF_SPACING
+    for visc in (False,) if "--s" in argv else (False, True):
+        lv = [pair(k, visc, s=s)[0] for k in levels]
+        print(_text(lv, "viscoelastic, side by side" if visc else "elastic, along x", s))
         keys = list(rows(lv)[0])
         print("| " + " | ".join(keys) + " |")
         for r in rows(lv):
-            cells = (f"{v:.6g}" if isinstance(v, float) else str(v) for v in r.values())
+            cells = (f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values())
             print("| " + " | ".join(cells) + " |")
         print()
     return 0
