@@ -16,9 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import label
 from scipy.signal import lfilter
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from bem.material import Material
+from bem.regions import _overlapping_pairs
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,11 @@ class CreepFilter:
         return out
 
 
+#: Components of the active set within this many wake lengths of each other along x, with overlapping
+#: y ranges, share one preconditioner box (their wake coupling, exp(-gap / wake length), is >= 5 %).
+WAKE_REACH = 3.0
+
+
 class ComponentPreconditioner:
     """Approximate ``A_SS^{-1}`` for active cells ``S`` (one boolean mask per region of ``op.plan``): the
     circulant inverse of each cluster's convolution on the bounding box of each *connected component* of
@@ -77,20 +86,24 @@ class ComponentPreconditioner:
 
     One box around all active cells of a cluster (:meth:`bem.operators.ActiveSetOperator.precondition`)
     is a poor inverse when the box is mostly inactive: separate contacts in one merged region, or two
-    lobes divided by the open strip along an envelope ridge. Restarted GMRES then needed up to ~350
-    iterations per solve (two contacts 0.55 apart, 96 cells) or stalled (three contacts at c = 1000); a
-    box per component keeps the preconditioned operator as close to the identity as for an isolated
-    contact. Vectors are ordered as in :class:`bem.operators.ActiveSetOperator` (regions in order, each
-    in C order of its active cells).
+    lobes divided by the open strip along an envelope ridge. GMRES needed 1722 iterations in 7 solves for
+    two contacts 0.55 apart at 96 cells (the cap is 1200 per solve); a box per component needs 32. A
+    viscoelastic operator couples contacts along the sliding direction through the wake, which a shared
+    box's creep filter partly captures: components whose y ranges overlap and whose x gap is within
+    :data:`WAKE_REACH` wake lengths share one box (a row of three contacts 0.24 apart with a wake length
+    0.18: 144 GMRES iterations with the shared box, 312 with one box each; the paper's Fig. 2 row, wake
+    lengths <= 0.006 at spacing 1: 30 with one box each, 57 with one box for the row). Vectors are ordered
+    as in :class:`bem.operators.ActiveSetOperator` (regions in order, each in C order of its active cells).
     """
 
     def __init__(self, op, masks: list[np.ndarray]) -> None:
-        from scipy.ndimage import find_objects, label
-
         regions = op.plan.regions
         offsets = np.concatenate([[0], np.cumsum([int(m.sum()) for m in masks])])
         self.n = int(offsets[-1])
         self.creep_filter = op.creep_filter
+        reach = 0.0
+        if self.creep_filter is not None:
+            reach = WAKE_REACH * float(op.material.wake_lengths(op.velocity).max()) / op.h
         self._parts = []
         for cl in op.clusters:
             gi, ii, jj = [], [], []
@@ -102,16 +115,18 @@ class ComponentPreconditioner:
             g, i, j = np.concatenate(gi), np.concatenate(ii), np.concatenate(jj)
             if len(g) == 0:
                 continue
-            i_lo, j_lo = int(i.min()), int(j.min())
-            i, j = i - i_lo, j - j_lo
+            i, j = i - i.min(), j - j.min()
             box = np.zeros((int(i.max()) + 1, int(j.max()) + 1), dtype=bool)
             box[i, j] = True
-            lab, _ = label(box, structure=np.ones((3, 3), dtype=bool))
+            lab, count = label(box, structure=np.ones((3, 3), dtype=bool))
             comp = lab[i, j] - 1
-            for k, sl in enumerate(find_objects(lab)):
+            if reach > 0 and count > 1:
+                comp = _wake_groups(comp, i, j, count, reach)[comp]
+            for k in np.unique(comp):
                 sel = comp == k
-                self._parts.append((cl, g[sel], i[sel] - sl[0].start, j[sel] - sl[1].start,
-                                    (sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)))
+                si, sj = i[sel], j[sel]
+                shape = (int(si.max() - si.min()) + 1, int(sj.max() - sj.min()) + 1)
+                self._parts.append((cl, g[sel], si - si.min(), sj - sj.min(), shape))
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """``M r`` (pressure per unit length for a displacement vector ``r``)."""
@@ -124,3 +139,21 @@ class ComponentPreconditioner:
                 q = self.creep_filter.apply(q)
             z[g] = q[si, sj]
         return z
+
+
+def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, reach: float) -> np.ndarray:
+    """Group label per component (labels ``comp`` of the cells ``(i, j)``): components whose row ranges
+    overlap and whose column ranges are within ``reach`` cells (one in the other's wake), directly or
+    through others, form one group. The pairs come from the planner's x sweep (no count x count array)."""
+    ext = []
+    for idx in (i, j):
+        lo, hi = np.full(count, np.iinfo(np.int64).max), np.full(count, -1)
+        np.minimum.at(lo, comp, idx)
+        np.maximum.at(hi, comp, idx)
+        ext.append((lo, hi))
+    (xlo, xhi), (ylo, yhi) = ext
+    boxes = np.column_stack([xlo, xhi + 1 + int(np.ceil(reach)), ylo, yhi + 1])
+    a, b = _overlapping_pairs(boxes)
+    _, group = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(count, count)),
+                                    directed=False)
+    return group
