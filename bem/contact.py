@@ -246,8 +246,8 @@ class _FastSystem:
             floor = 2.0 * np.finfo(float).eps * max(np.linalg.norm(az), np.linalg.norm(rhs)) \
                 / np.linalg.norm(rhs)
             why = (f"tolerance {rtol:.1e} is below the rounding level {floor:.1e} of this operator"
-                   if rtol < 10 * floor else f"the rounding level is {floor:.1e}, far below: the Krylov "
-                   "space is too small for this operator")
+                   if rtol < 10 * floor else f"not a rounding limit, which is {floor:.1e}: the restarted "
+                   "iteration stalls on this operator")
             raise ContactError(f"GMRES did not converge on the active set (restart {GMRES_RESTART}, then "
                                f"{long_restart}; {why})", float(res), count[0])
         return z[:n], float(alpha * z[n]), count[0]

@@ -326,12 +326,13 @@ def test_three_merging_contacts_at_c1000_converge():
 
 def test_gmres_that_does_not_converge_says_why(monkeypatch):
     """A linear solve capped below what it needs ends in ContactError naming both restart lengths, the
-    residual, the iterations and the rounding level of the operator (the attainable residual)."""
+    residual, the iterations and the rounding level of the operator (the attainable residual), and that
+    the tolerance is above it."""
     import bem.contact as bc
 
     monkeypatch.setattr(bc, "GMRES_SHORT_CYCLES", 1)
     monkeypatch.setattr(bc, "GMRES_MAX_ITERATIONS", 35)
-    with pytest.raises(bc.ContactError, match=r"restart 30, then \d+; the rounding level is .* Krylov") as e:
+    with pytest.raises(bc.ContactError, match=r"restart 30, then \d+; not a rounding limit") as e:
         solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=96, tol=1e-10)
     assert e.value.iterations <= 35 and e.value.residual > 1e-10
 
