@@ -172,6 +172,38 @@ FAULTS = (
           "pa.Table.from_pylist([dict(r) for r in table][::-1])"),),
         ("tests/test_sweep.py::test_parquet_matches_csv",),
     ),
+    Fault(
+        "ridge_owner_first",
+        "envelope ridge: a cell on the ridge counts wholly for the first sphere (not half each)",
+        "bem/regions.py",
+        (("            tie[same] = q\n", "            tie[same] = -1\n"),),
+        ("tests/test_asperity_systems.py::"
+         "test_merging_contacts_are_symmetric_and_equal_the_dense_single_region",),
+    ),
+    Fault(
+        "one_box_preconditioner",
+        "fast solver: one preconditioner box around all active cells (not one per contact component)",
+        "bem/contact.py",
+        (("        inverse = ComponentPreconditioner(self.op, masks)\n",
+          "        inverse = aso.precondition\n"),),
+        ("tests/test_asperity_systems.py::test_separate_contacts_in_one_region_need_few_gmres_iterations",),
+    ),
+    Fault(
+        "gmres_no_long_restart",
+        "fast solver: a stalled GMRES(30) is not continued with a long restart",
+        "bem/contact.py",
+        (("GMRES_LONG_RESTART = 200\n", "GMRES_LONG_RESTART = 30\n"),),
+        ("tests/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",),
+    ),
+    Fault(
+        "joined_pair_shifted",
+        "merged-contact study: the second sphere 6e-4 (h/5 of the finest quick grid) off its mirror place",
+        "validation/merged.py",
+        (("    centres[:, axis] = [-s, s]\n", "    centres[:, axis] = [-s, s + 6e-4]\n"),
+         ("    if not math.isclose(sol.h, s / k, rel_tol=1e-12):\n", "    if False:\n")),
+        ("tests/test_asperity_systems.py::"
+         "test_joined_contacts_open_along_the_ridge_and_converge_at_the_predicted_orders",),
+    ),
 )
 
 
