@@ -8,22 +8,22 @@ ridge ``x = 0`` where the slope jumps by ``2s/R``. The grids are ``h = s/k`` (``
 sphere centres and the ridge line sit on cell centres on every grid (the ridge cells are split half and
 half between the spheres, :meth:`bem.regions.Plan.surface`) and successive grids halve ``h`` exactly.
 
-**What the analysis predicts.** Seen from the half-space the crease is a notch of the indenter. A
-contact closed across it would need ``p ~ p_s - (E* s / (pi R)) ln(L / |x|)`` near the ridge (the pressure
-of a slope jump ``2s/R`` in the surface displacement; the opposite sign of a wedge indenter's logarithmic
-peak), which is negative near ``x = 0``: the exact contact is **open along the ridge**, in a strip of
-half-width ``delta ~ L exp(-pi p_s R / (E* s))``, and consists of two lobes with straight edges facing
-each other. The kink of ``f`` lies inside the open strip, where only ``g >= 0`` is required, so it costs
-no accuracy once the strip is resolved (``h < delta``). Before that (``h > delta``) the grid can only
-open the one ridge column (width ``h`` instead of ``2 delta``) or none, an O(h) error of the geometry;
-that is the pre-asymptotic regime in which the earlier study (s = 0.15, ``delta`` = 0.006) saw changes of
-2e-5 without a clean order. Resolved, the strip's edges are straight and parallel to the lattice: the
-edge's position inside its cell does not average out along the edge as it does on a circular Hertz edge,
-so the edge term of the approach, ``O(h^1.5)`` (``validation.convergence``: square-root edge), keeps an
-oscillating coefficient; the isolated contact's observed 2.08 is the averaged case. Expected orders:
-approach 1.5 (successive-difference orders scattering about it), maximum pressure 2 (in the lobes'
-interior, as for the isolated contact), contact area 1 with a coefficient of either sign (edge cells);
-loads symmetric to the solver tolerance on every grid (the discretisation has the mirror symmetry).
+**What the analysis predicts.** Seen from the half-space the crease is a notch of the indenter. A contact
+closed across it would need ``p ~ p_s - (E* s / (pi R)) ln(L / |x|)`` near the ridge (the pressure of a
+slope jump ``2s/R`` in the surface displacement; the opposite sign of a wedge indenter's logarithmic peak),
+which is negative near ``x = 0``: the exact contact is **open along the ridge**, in a strip of half-width
+``delta ~ L exp(-pi p_s R / (E* s))``, and consists of two lobes with straight edges facing each other. The
+kink of ``f`` lies inside the open strip, where only ``g >= 0`` is required, so it costs no accuracy once
+the strip is resolved (a few cells wide). Before that the grid opens only the ridge column (width ``h``
+instead of ``2 delta``) or none, an O(h) error of the geometry: the pre-asymptotic regime in which the
+earlier study (s = 0.15, ``2 delta`` = 0.011, one open column up to h = 0.0047) saw changes of 2e-5 without
+a clean order. Resolved, the strip's edges are straight and parallel to the lattice: the edge's position
+inside its cell does not average out along the edge as it does on a circular Hertz edge, so the edge term of
+the approach, ``O(h^1.5)`` (``validation.convergence``: square-root edge), keeps an oscillating coefficient;
+the isolated contact's observed 2.08 is the averaged case. Expected orders: approach 1.5 (successive-
+difference orders scattering about it), maximum pressure 2 (in the lobes' interior, as for the isolated
+contact), contact area 1 with a coefficient of either sign (edge cells); loads symmetric to the solver
+tolerance on every grid (the discretisation has the mirror symmetry).
 
 ``python -m validation.merged`` prints the tables (the README's and the report's numbers).
 """
