@@ -20,10 +20,10 @@ earlier study (s = 0.15, ``2 delta`` = 0.011, one open column up to h = 0.0047) 
 a clean order. Resolved, the strip's edges are straight and parallel to the lattice: the edge's position
 inside its cell does not average out along the edge as it does on a circular Hertz edge, so the edge term of
 the approach, ``O(h^1.5)`` (``validation.convergence``: square-root edge), keeps an oscillating coefficient;
-the isolated contact's observed 2.08 is the averaged case. Expected orders: approach 1.5 (successive-
-difference orders scattering about it), maximum pressure 2 (in the lobes' interior, as for the isolated
-contact), contact area 1 with a coefficient of either sign (edge cells); loads symmetric to the solver
-tolerance on every grid (the discretisation has the mirror symmetry).
+the isolated contact's observed 2.08 is the averaged case. Expected orders: approach 1.5
+(successive-difference orders scattering about it), maximum pressure 2 (in the lobes' interior, as for the
+isolated contact), contact area 1 with a coefficient of either sign (edge cells); loads symmetric to the
+solver tolerance on every grid (the discretisation has the mirror symmetry).
 
 ``python -m validation.merged`` prints the tables (the README's and the report's numbers).
 """
