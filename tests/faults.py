@@ -186,7 +186,8 @@ FAULTS = (
         "bem/contact.py",
         (("        inverse = ComponentPreconditioner(self.op, masks)\n",
           "        inverse = aso.precondition\n"),),
-        ("tests/test_asperity_systems.py::test_separate_contacts_in_one_region_need_few_gmres_iterations",),
+        ("tests/test_asperity_systems.py::test_separate_contacts_in_one_region_need_few_gmres_iterations",
+         "tests/test_asperity_systems.py::test_far_apart_contacts_in_one_fft_cluster_need_few_gmres_iterations"),
     ),
     Fault(
         "gmres_no_long_restart",
