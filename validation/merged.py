@@ -30,6 +30,7 @@ solver tolerance on every grid (the discretisation has the mirror symmetry).
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -108,9 +109,11 @@ def pair(k: int, viscoelastic: bool = False, s: float = HALF_SPACING,
     return lvl, sol
 
 
-def study(viscoelastic: bool, levels: tuple[int, ...] = LEVELS) -> list[Level]:
-    """The refinement sequence (coarsest first)."""
-    return [pair(k, viscoelastic)[0] for k in levels]
+@functools.lru_cache(maxsize=8)
+def study(viscoelastic: bool, levels: tuple[int, ...] = LEVELS) -> tuple[Level, ...]:
+    """The refinement sequence (coarsest first); cached, so the report item and the tests of one process
+    share it."""
+    return tuple(pair(k, viscoelastic)[0] for k in levels)
 
 
 def successive_orders(values: list[float]) -> list[float]:
@@ -124,7 +127,7 @@ def extrapolated(values: list[float], order: float) -> float:
     return values[-1] + (values[-1] - values[-2]) / (2.0**order - 1.0)
 
 
-def rows(levels: list[Level]) -> list[dict[str, object]]:
+def rows(levels: tuple[Level, ...]) -> list[dict[str, object]]:
     """The table: figures per grid (approach and maximum pressure to 10 digits), differences to the next
     coarser grid, and the successive-difference orders."""
     out = []
@@ -145,7 +148,7 @@ def rows(levels: list[Level]) -> list[dict[str, object]]:
     return out
 
 
-def checks_for(levels: list[Level], label: str) -> list[Check]:
+def checks_for(levels: tuple[Level, ...], label: str) -> list[Check]:
     """Symmetry and force balance on every grid, the open ridge, and the orders of module docstring."""
     fine = levels[1:]  # the strip is resolved from k = 16 on (3 cells or more)
     out = [
@@ -190,7 +193,7 @@ def section(mode: cases.Mode, out: Path) -> list[Figure]:
     return figs
 
 
-def _text(levels: list[Level], label: str, s: float = HALF_SPACING) -> str:
+def _text(levels: tuple[Level, ...], label: str, s: float = HALF_SPACING) -> str:
     orders = {q: successive_orders([getattr(lv, q) for lv in levels]) for q in ORDERS}
     fit = {q: fitted_order([lv.h for lv in levels[1:-1]],
                            [abs(getattr(lv, q) - extrapolated([getattr(x, q) for x in levels], p))
@@ -216,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     levels = QUICK_LEVELS if "--quick" in argv else LEVELS
     s = float(argv[argv.index("--s") + 1]) if "--s" in argv else HALF_SPACING
     for visc in (False,) if "--s" in argv else (False, True):
-        lv = [pair(k, visc, s=s)[0] for k in levels]
+        lv = tuple(pair(k, visc, s=s)[0] for k in levels)
         print(_text(lv, "viscoelastic, side by side" if visc else "elastic, along x", s))
         keys = list(rows(lv)[0])
         print("| " + " | ".join(keys) + " |")
