@@ -93,10 +93,12 @@ def test_raising_one_apex_moves_load_to_it_monotonically():
     (Material.from_long_term(2.0 * (1.0 + NU), NU, Material.from_c(1.0, NU, 5.0, [0.2]).terms), 1.0, 1),
 ])
 def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(material, velocity, axis):
-    """Two equal spheres 0.3 apart under 0.2 (isolated Hertz radius 0.27 each: the contacts join across
+    """Two equal spheres 0.3 apart under 0.2 (isolated Hertz radius 0.27 each: the contacts overlap across
     the ridge of the envelope) along x (elastic) or side by side in y (viscoelastic, mirror-symmetric
-    about y = 0): one region, equal loads, pressure > 0 all the way between the centres, and the pressure
-    equals the paper's dense method on one large region covering both, to the solver tolerance."""
+    about y = 0): one region, equal loads, and the pressure equals the paper's dense method on one large
+    region covering both, to the solver tolerance. On this coarse grid (h = 0.0375, three times the
+    width of the strip in which the exact contact opens along the ridge; next test) the ridge cells carry
+    load, so their half-and-half ownership is exercised: pressure > 0 all the way between the centres."""
     centres = np.zeros((2, 2))
     centres[:, axis] = [-0.15, 0.15]
     sol = solve_contact(material, 1.0, centres, 0.2, velocity, cells=12, tol=1e-10)
@@ -108,7 +110,7 @@ def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(materi
     between = np.abs(pt.x if axis == 0 else pt.y) <= 0.15 + 1e-9
     centre_line = np.argmin(np.abs(pt.y if axis == 0 else pt.x))
     segment = pt.p[between, centre_line] if axis == 0 else pt.p[centre_line, between]
-    assert segment.min() > 0  # one joined contact
+    assert segment.min() > 0  # the ridge column is loaded on this grid
     ref = solve_contact(material, 1.0, centres, 0.2, velocity, cells=12, tol=1e-10, method="dense",
                         half_width=0.75)
     assert ref.plan.h == sol.plan.h
