@@ -147,7 +147,7 @@ def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, rea
     through others, form one group. The pairs come from the planner's x sweep (no count x count array)."""
     ext = []
     for idx in (i, j):
-        lo, hi = np.full(count, np.iinfo(np.int64).max), np.full(count, -1)
+        lo, hi = np.full(count, np.iinfo(np.int64).max), np.full(count, np.iinfo(np.int64).min)
         np.minimum.at(lo, comp, idx)
         np.maximum.at(hi, comp, idx)
         ext.append((lo, hi))
