@@ -313,16 +313,17 @@ def test_separate_contacts_in_one_region_need_few_gmres_iterations():
 
 
 def test_far_apart_contacts_in_one_fft_cluster_need_few_gmres_iterations():
-    """Ten viscoelastic contacts (c = 5, wake length 1e-3) 8 Hertz radii apart in a row, coupled by one FFT
-    over the whole system (no far pairs): one preconditioner box around all ten needed 742 GMRES
-    iterations in 6 active-set iterations, and at 30 contacts GMRES did not converge (residual 2.7e-6
-    after 1200; benchmarks/bench_contact.py's n-table); a box per component (the wakes are far shorter
-    than the gaps) needs about as many as one isolated contact."""
+    """Ten viscoelastic contacts (c = 5, wake length 1e-3) 8 Hertz radii apart in a row (the operator
+    couples them by one FFT over the whole system or by its far field): one preconditioner box around
+    all ten (a single FFT cluster) needed 742 GMRES iterations in 6 active-set iterations, and at 30
+    contacts GMRES did not converge (residual 2.7e-6 after 1200; benchmarks/bench_contact.py's n-table);
+    a box per component (the wakes are far shorter than the gaps) needs about as many as one isolated
+    contact."""
     mat = Material.from_c(E=5.0 * 2.0 * (1.0 + NU), nu=NU, c=5.0, lambdas=[1e-3])
     a = Hertz(0.04, 1.0, mat.E_star_long).a
     centres = np.column_stack([8.0 * a * (np.arange(10) - 4.5), np.zeros(10)])
     sol = solve_contact(mat, 1.0, centres, 0.4, 1.0, cells=24)
-    assert sol.far_pairs == 0 and len(sol.plan.regions) == 10
+    assert len(sol.plan.regions) == 10
     assert sol.linear_iterations <= 10 * sol.iterations, (sol.linear_iterations, sol.iterations)
 
 
