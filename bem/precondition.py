@@ -14,6 +14,7 @@ Frame: :mod:`bem.conventions` (x = sliding direction, wake behind the load at -x
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.signal import lfilter
@@ -22,6 +23,9 @@ from scipy.sparse.csgraph import connected_components
 
 from bem.material import Material
 from bem.regions import _overlapping_pairs
+
+if TYPE_CHECKING:  # operators imports this module
+    from bem.operators import ContactOperator
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,7 @@ class ComponentPreconditioner:
     as in :class:`bem.operators.ActiveSetOperator` (regions in order, each in C order of its active cells).
     """
 
-    def __init__(self, op, masks: list[np.ndarray]) -> None:
+    def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
         from scipy.ndimage import label  # here, not at import: 47 ms of start-up for the CLI
 
         regions = op.plan.regions
