@@ -50,6 +50,10 @@ GMRES_RESTART = 30
 GMRES_SHORT_CYCLES = 4
 GMRES_LONG_RESTART = 200
 GMRES_MEMORY = 2**28
+#: Restart length on a field coupled through the precorrected grid (bem.farfield), used from the start:
+#: its block preconditioner leaves a few modes per region (the far field's smooth displacement on each)
+#: to GMRES, which a restart of 30 loses (measured: stagnation at 1e-8..5e-6 on 100-asperity fields).
+GMRES_RESTART_FIELD = 300
 #: Most GMRES iterations per linear solve, both phases together.
 GMRES_MAX_ITERATIONS = 1200
 #: Damping of the active-set growth: at most max(MIN_JOIN, JOIN_FRACTION * active cells) cells join per
@@ -232,8 +236,13 @@ class _FastSystem:
             r0 = np.linalg.norm(precond(rhs - matvec(z0)))
             rtol = max(self.tight, rtol * r0 / np.linalg.norm(precond(rhs)))
         kw = dict(rtol=rtol, atol=0.0, M=M, callback=cb, callback_type="pr_norm")
-        z, info = spla.gmres(A, rhs, x0=z0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
-        long_restart = int(min(GMRES_LONG_RESTART, max(GMRES_RESTART, GMRES_MEMORY // (8 * (n + 1)))))
+        if self.op.grid is None:
+            z, info = spla.gmres(A, rhs, x0=z0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
+            long_restart = int(min(GMRES_LONG_RESTART, max(GMRES_RESTART, GMRES_MEMORY // (8 * (n + 1)))))
+            restarts = f"restart {GMRES_RESTART}, then {long_restart}"
+        else:
+            z, info, long_restart = z0, 1, GMRES_RESTART_FIELD
+            restarts = f"restart {long_restart}"
         if info != 0:
             cycles = max(1, (GMRES_MAX_ITERATIONS - count[0]) // long_restart)
             z, info = spla.gmres(A, rhs, x0=z, restart=long_restart, maxiter=cycles, **kw)
@@ -248,8 +257,8 @@ class _FastSystem:
             why = (f"tolerance {rtol:.1e} is below the rounding level {floor:.1e} of this operator"
                    if rtol < 10 * floor else f"not a rounding limit, which is {floor:.1e}: the restarted "
                    "iteration stalls on this operator")
-            raise ContactError(f"GMRES did not converge on the active set (restart {GMRES_RESTART}, then "
-                               f"{long_restart}; {why})", float(res), count[0])
+            raise ContactError(f"GMRES did not converge on the active set ({restarts}; {why})", float(res),
+                               count[0])
         return z[:n], float(alpha * z[n]), count[0]
 
 
@@ -627,5 +636,5 @@ def solve_contact(
     return ContactSolution(
         h=h, radius=float(radii.mean()), patches=patches, asperities=_asperity_results(plan, p, owners),
         approach=D, load=float(load), iterations=its, residual=resid, converged=True, method=method,
-        linear_iterations=lin, far_pairs=len(op.far_pairs), plan=plan, symmetric=symmetric, tol=tol,
+        linear_iterations=lin, far_pairs=op.far_pair_count, plan=plan, symmetric=symmetric, tol=tol,
     )

@@ -21,6 +21,7 @@ from scipy.signal import lfilter
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from bem.boxfft import BoxBatch
 from bem.material import Material
 from bem.regions import _overlapping_pairs
 
@@ -65,14 +66,15 @@ class CreepFilter:
         return cls(h=h, mu=mu * scale, weight=beta / (mu * scale))
 
     def apply(self, q: np.ndarray) -> np.ndarray:
-        """``(I + T)^{-1} q`` for a (nx, ny) array of cell values (axis 0 = x)."""
+        """``(I + T)^{-1} q`` for a (..., nx, ny) array of cell values (axis -2 = x; a leading axis stacks
+        independent boxes)."""
         out = q.copy()
-        rev = q[::-1]
+        rev = q[..., ::-1, :]
         for mu, wgt in zip(self.mu, self.weight, strict=True):
             a = np.exp(-self.h / mu)
             half = np.exp(-0.5 * self.h / mu)
             # t_i = int from the right edge of cell i: t_i = mu (1 - a) q_{i+1} + a t_{i+1}
-            t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], rev, axis=0)[::-1]
+            t = lfilter([0.0, mu * (1.0 - a)], [1.0, -a], rev, axis=-2)[..., ::-1, :]
             out += wgt * (q * mu * (1.0 - half) + half * t)
         return out
 
@@ -84,72 +86,83 @@ WAKE_REACH = 3.0
 
 class ComponentPreconditioner:
     """Approximate ``A_SS^{-1}`` for active cells ``S`` (one boolean mask per region of ``op.plan``): the
-    circulant inverse of each cluster's convolution on the bounding box of each *connected component* of
-    its active cells (8-connected), followed by the inverse creep filter for a viscoelastic operator.
+    circulant inverse of the preconditioner kernel (``op.prec_table``) on the bounding box of each
+    *connected component* of the active cells (8-connected, within a region), followed by the inverse
+    creep filter for a viscoelastic operator (on each box, not its FFT padding); all boxes transformed in
+    stacks (:class:`bem.boxfft.BoxBatch`).
 
     One box around all active cells of a cluster (:meth:`bem.operators.ActiveSetOperator.precondition`)
     is a poor inverse when the box is mostly inactive: separate contacts in one merged region, or two
     lobes divided by the open strip along an envelope ridge. GMRES needed 1722 iterations in 7 solves for
     two contacts 0.55 apart at 96 cells (the cap is 1200 per solve); a box per component needs 32. A
     viscoelastic operator couples contacts along the sliding direction through the wake, which a shared
-    box's creep filter partly captures: components whose y ranges overlap and whose x gap is within
-    :data:`WAKE_REACH` wake lengths share one box (a row of three contacts 0.24 apart with a wake length
-    0.18: 144 GMRES iterations with the shared box, 312 with one box each; the paper's Fig. 2 row, wake
-    lengths <= 0.006 at spacing 1: 30 with one box each, 57 with one box for the row). Vectors are ordered
-    as in :class:`bem.operators.ActiveSetOperator` (regions in order, each in C order of its active cells).
+    box's creep filter partly captures: components of one cluster whose y ranges overlap and whose x gap
+    is within :data:`WAKE_REACH` wake lengths share one box (a row of three contacts 0.24 apart with a
+    wake length 0.18: 144 GMRES iterations with the shared box, 312 with one box each; the paper's Fig. 2
+    row, wake lengths <= 0.006 at spacing 1: 30 with one box each, 57 with one box for the row). Vectors
+    are ordered as in :class:`bem.operators.ActiveSetOperator` (regions in order, each in C order of its
+    active cells).
     """
 
     def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
         from scipy.ndimage import label  # here, not at import: 47 ms of start-up for the CLI
 
         regions = op.plan.regions
-        offsets = np.concatenate([[0], np.cumsum([int(m.sum()) for m in masks])])
-        self.n = int(offsets[-1])
+        counts = np.array([int(m.sum()) for m in masks], dtype=np.int64)
+        self.n = int(counts.sum())
         self.creep_filter = op.creep_filter
-        reach = 0.0
-        if self.creep_filter is not None:
+        self.table = op.prec_table
+        if self.n == 0:
+            self.batch, self.flat, self.box_shape = None, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+            return
+        # one labelling for all regions: their masks stacked along x, an empty row between two
+        starts = np.concatenate([[0], np.cumsum([m.shape[0] + 1 for m in masks])[:-1]])
+        strip = np.zeros((int(starts[-1]) + masks[-1].shape[0], max(m.shape[1] for m in masks)), dtype=bool)
+        for s0, mask in zip(starts, masks, strict=True):
+            strip[s0 : s0 + mask.shape[0], : mask.shape[1]] = mask
+        lab, count = label(strip, structure=np.ones((3, 3), dtype=bool))
+        cells = [np.nonzero(mask) for mask in masks]
+        comp = np.concatenate([lab[s0 + ai, aj] for s0, (ai, aj) in zip(starts, cells, strict=True)]) - 1
+        I = np.concatenate([ai + r.i0 for (ai, _), r in zip(cells, regions, strict=True)])
+        J = np.concatenate([aj + r.j0 for (_, aj), r in zip(cells, regions, strict=True)])
+        if self.creep_filter is not None and count > 1:
             reach = WAKE_REACH * float(op.material.wake_lengths(op.velocity).max()) / op.h
-        self._parts = []
-        for cl in op.clusters:
-            gi, ii, jj = [], [], []
-            for m in cl.members:
-                ai, aj = np.nonzero(masks[m])
-                gi.append(offsets[m] + np.arange(len(ai)))
-                ii.append(ai + regions[m].i0 - cl.I0)
-                jj.append(aj + regions[m].j0 - cl.J0)
-            g, i, j = np.concatenate(gi), np.concatenate(ii), np.concatenate(jj)
-            if len(g) == 0:
-                continue
-            i, j = i - i.min(), j - j.min()
-            box = np.zeros((int(i.max()) + 1, int(j.max()) + 1), dtype=bool)
-            box[i, j] = True
-            lab, count = label(box, structure=np.ones((3, 3), dtype=bool))
-            comp = lab[i, j] - 1
-            if reach > 0 and count > 1:
-                comp = _wake_groups(comp, i, j, count, reach)[comp]
-            for k in np.unique(comp):
-                sel = comp == k
-                si, sj = i[sel], j[sel]
-                shape = (int(si.max() - si.min()) + 1, int(sj.max() - sj.min()) + 1)
-                self._parts.append((cl, g[sel], si - si.min(), sj - sj.min(), shape))
+            cluster = np.zeros(count, dtype=np.int64)
+            cluster[comp] = np.repeat(op.cluster_of, counts)
+            comp = _wake_groups(comp, I, J, count, reach, cluster)[comp]
+        _, box = np.unique(comp, return_inverse=True)
+        box = box.ravel()
+        nb = int(box.max()) + 1
+        big = np.iinfo(np.int64).max
+        i_lo, j_lo, i_hi, j_hi = np.full(nb, big), np.full(nb, big), np.full(nb, -big), np.full(nb, -big)
+        np.minimum.at(i_lo, box, I)
+        np.minimum.at(j_lo, box, J)
+        np.maximum.at(i_hi, box, I)
+        np.maximum.at(j_hi, box, J)
+        self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
+        self.batch = BoxBatch(self.box_shape)
+        self.flat = self.batch.flat_index(box, I - i_lo[box], J - j_lo[box])
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """``M r`` (pressure per unit length for a displacement vector ``r``)."""
-        z = np.empty(self.n)
-        for cl, g, si, sj, shape in self._parts:
-            sub = np.zeros(shape)
-            sub[si, sj] = r[g]
-            q = cl.deconvolve(sub)
-            if self.creep_filter is not None:
-                q = self.creep_filter.apply(q)
-            z[g] = q[si, sj]
-        return z
+        if self.batch is None:
+            return np.zeros(0)
+        buf = np.zeros(self.batch.size)
+        buf[self.flat] = r
+        q = self.batch.convolve(buf, self.table, inverse=True)
+        if self.creep_filter is not None:
+            for stack, members in self.batch.views(q):  # members share one box shape
+                bx, by = self.box_shape[members[0]]
+                stack[:, :bx, :by] = self.creep_filter.apply(stack[:, :bx, :by])
+        return q[self.flat]
 
 
-def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, reach: float) -> np.ndarray:
-    """Group label per component (labels ``comp`` of the cells ``(i, j)``): components whose row ranges
-    overlap and whose column ranges are within ``reach`` cells (one in the other's wake), directly or
-    through others, form one group. The pairs come from the planner's x sweep (no count x count array)."""
+def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, reach: float,
+                 cluster: np.ndarray) -> np.ndarray:
+    """Group label per component (labels ``comp`` of the cells ``(i, j)``, ``cluster`` per component):
+    components of one cluster whose row ranges overlap and whose column ranges are within ``reach`` cells
+    (one in the other's wake), directly or through others, form one group. The pairs come from the
+    planner's x sweep (no count x count array)."""
     ext = []
     for idx in (i, j):
         lo, hi = np.full(count, np.iinfo(np.int64).max), np.full(count, np.iinfo(np.int64).min)
@@ -159,6 +172,8 @@ def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, rea
     (xlo, xhi), (ylo, yhi) = ext
     boxes = np.column_stack([xlo, xhi + 1 + int(np.ceil(reach)), ylo, yhi + 1])
     a, b = _overlapping_pairs(boxes)
+    keep = cluster[a] == cluster[b]
+    a, b = a[keep], b[keep]
     _, group = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(count, count)),
                                     directed=False)
     return group
