@@ -35,19 +35,27 @@ import scipy.sparse.linalg as spla
 from bem.grid import PressurePatch
 from bem.material import Material
 from bem.operators import ActiveSetOperator, ContactOperator
+from bem.precondition import ComponentPreconditioner
 from bem.regions import Plan, Region, plan_regions, small_region
 
 #: Most active-set iterations per solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
 #: Most region enlargements before giving up.
 MAX_GROWTH = 8
-#: GMRES restart length and iteration cap per linear solve.
+#: GMRES restart length and the number of restart cycles tried with it. A solve not converged by then
+#: continues from its iterate with the longer restart GMRES_LONG_RESTART (capped so that the Krylov basis
+#: stays within GMRES_MEMORY bytes): restarted GMRES(30) stagnates on strongly non-normal operators, e.g.
+#: three contacts in each other's wake at c = 1000, which need 60-200 iterations per solve (measured).
 GMRES_RESTART = 30
-GMRES_MAXITER = 40
-#: Restart length on a field coupled through the precorrected grid (bem.farfield): its block preconditioner
-#: leaves a few modes per region (the far field's smooth displacement on each) to GMRES, which a restart
-#: of 30 loses (measured: stagnation at 1e-8..5e-6 on 100-asperity fields); same total iteration cap.
+GMRES_SHORT_CYCLES = 4
+GMRES_LONG_RESTART = 200
+GMRES_MEMORY = 2**28
+#: Restart length on a field coupled through the precorrected grid (bem.farfield), used from the start:
+#: its block preconditioner leaves a few modes per region (the far field's smooth displacement on each)
+#: to GMRES, which a restart of 30 loses (measured: stagnation at 1e-8..5e-6 on 100-asperity fields).
 GMRES_RESTART_FIELD = 300
+#: Most GMRES iterations per linear solve, both phases together.
+GMRES_MAX_ITERATIONS = 1200
 #: Damping of the active-set growth: at most max(MIN_JOIN, JOIN_FRACTION * active cells) cells join per
 #: iteration (the most penetrating ones), which keeps strongly non-symmetric (high c) problems from
 #: oscillating between far too large and far too small contact sets.
@@ -213,8 +221,10 @@ class _FastSystem:
             p, d = z[:n], z[n]
             return np.concatenate([aso.matvec(p) - alpha * d, [p.sum() / n]])
 
+        inverse = ComponentPreconditioner(self.op, masks)
+
         def precond(r):
-            return np.concatenate([aso.precondition(r[:n]), [r[n]]])
+            return np.concatenate([inverse(r[:n]), [r[n]]])
 
         A = spla.LinearOperator((n + 1, n + 1), matvec=matvec, dtype=float)
         M = spla.LinearOperator((n + 1, n + 1), matvec=precond, dtype=float)
@@ -225,15 +235,30 @@ class _FastSystem:
             # active set always gets a new solution, never the stale one.
             r0 = np.linalg.norm(precond(rhs - matvec(z0)))
             rtol = max(self.tight, rtol * r0 / np.linalg.norm(precond(rhs)))
-        restart = GMRES_RESTART if self.op.grid is None else GMRES_RESTART_FIELD
-        cycles = max(1, GMRES_MAXITER * GMRES_RESTART // restart)
-        z, info = spla.gmres(
-            A, rhs, x0=z0, rtol=rtol, atol=0.0, restart=restart, maxiter=cycles,
-            M=M, callback=cb, callback_type="pr_norm",
-        )
+        kw = dict(rtol=rtol, atol=0.0, M=M, callback=cb, callback_type="pr_norm")
+        if self.op.grid is None:
+            z, info = spla.gmres(A, rhs, x0=z0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
+            long_restart = int(min(GMRES_LONG_RESTART, max(GMRES_RESTART, GMRES_MEMORY // (8 * (n + 1)))))
+            restarts = f"restart {GMRES_RESTART}, then {long_restart}"
+        else:
+            z, info, long_restart = z0, 1, GMRES_RESTART_FIELD
+            restarts = f"restart {long_restart}"
         if info != 0:
-            res = np.linalg.norm(matvec(z) - rhs) / np.linalg.norm(rhs)
-            raise ContactError("GMRES did not converge on the active set", float(res), count[0])
+            cycles = max(1, (GMRES_MAX_ITERATIONS - count[0]) // long_restart)
+            z, info = spla.gmres(A, rhs, x0=z, restart=long_restart, maxiter=cycles, **kw)
+        if info != 0:
+            az = matvec(z)
+            res = np.linalg.norm(az - rhs) / np.linalg.norm(rhs)
+            # Rounding level of the residual, 2 eps max(|A z|, |b|) / |b| (normwise, one product and one
+            # subtraction): the relative residual double precision can attain (measured: 5e-16 reached
+            # where this gives 4e-16).
+            floor = 2.0 * np.finfo(float).eps * max(np.linalg.norm(az), np.linalg.norm(rhs)) \
+                / np.linalg.norm(rhs)
+            why = (f"tolerance {rtol:.1e} is below the rounding level {floor:.1e} of this operator"
+                   if rtol < 10 * floor else f"not a rounding limit, which is {floor:.1e}: the restarted "
+                   "iteration stalls on this operator")
+            raise ContactError(f"GMRES did not converge on the active set ({restarts}; {why})", float(res),
+                               count[0])
         return z[:n], float(alpha * z[n]), count[0]
 
 
