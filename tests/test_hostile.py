@@ -385,6 +385,11 @@ def test_force_onto_the_current_directory_is_refused(tmp_path, capsys, monkeypat
 LONG_RUN = ["run", "field", "--out", "run", "--no-progress", "--set", 'output.want=["contact"]']
 
 
+#: Seconds a signalled run may take to stop. Numba cannot be interrupted while it compiles, and in a fresh
+#: checkout this run is the first to compile the field's grid kernels (tens of seconds on a loaded machine).
+SIGNAL_LATENCY = 300
+
+
 def _spawn(args: list[str], cwd: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen([sys.executable, "-m", "elastowear", *args], cwd=cwd, env=env,
@@ -405,7 +410,7 @@ def test_sigterm_like_sigint_leaves_nothing(tmp_path, sig, rc_expected, text):
     proc = _spawn(LONG_RUN, tmp_path)
     _wait_for_partial(tmp_path, proc)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=SIGNAL_LATENCY)
     assert proc.returncode == rc_expected and text in err and "Traceback" not in err
     assert os.listdir(tmp_path) == []
 
