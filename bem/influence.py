@@ -299,26 +299,8 @@ def _delayed_rows(
     """Recursion ``D(m) = J(m) + q D(m+1)`` from ``m = mx`` down to ``-mx``, rows ``n`` on the kernel
     threads; far ``J`` by the one-panel product rule on the shifted lattice ``m + tau_k``."""
     out = np.empty((2 * mx + 1, my + 1))
-    run_blocks(_delayed_row_block, my + 1, tau, w, float(q), tail, jnear, int(R), int(mx), out)
+    run_blocks(_delayed_row_block, my + 1, tau, w, float(q), tail, jnear, int(R), int(mx), 1, 1, out)
     return out
-
-
-@nb.njit(cache=True, nogil=True)
-def _delayed_row_block(lo: int, hi: int, tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray,
-                       jnear: np.ndarray, R: int, mx: int, out: np.ndarray) -> None:
-    """Rows ``n = lo .. hi - 1`` of :func:`_delayed_rows` into ``out``."""
-    for n in range(lo, hi):
-        d = tail[n]
-        yn = float(n)
-        for m in range(mx, -mx - 1, -1):
-            if abs(m) <= R and n <= R:
-                j = jnear[m + R, n]
-            else:
-                j = 0.0
-                for k in range(tau.size):
-                    j += w[k] * _cell1(m + tau[k], yn)
-            d = j + q * d
-            out[m + mx, n] = d
 
 
 def _delayed_table1(
@@ -354,10 +336,11 @@ def delayed_table(h: float, ell: float, mx: int, my: int) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def _delayed_row_block_strided(lo: int, hi: int, tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray,
-                               jnear: np.ndarray, R: int, mx: int, sx: int, sy: int, out: np.ndarray) -> None:
-    """Rows ``n = lo .. hi - 1`` (lattice row ``n sy``) of :func:`_delayed_table1_strided`: the fine
-    recursion of :func:`_delayed_row_block` on row ``y = n sy``, every ``sx``-th value kept."""
+def _delayed_row_block(lo: int, hi: int, tau: np.ndarray, w: np.ndarray, q: float, tail: np.ndarray,
+                       jnear: np.ndarray, R: int, mx: int, sx: int, sy: int, out: np.ndarray) -> None:
+    """Rows ``n = lo .. hi - 1`` of :func:`_delayed_rows` (``sx = sy = 1``) or, for the coarse lattice, of
+    :func:`_delayed_table1_strided`: the fine recursion on lattice row ``y = n sy``, every ``sx``-th value
+    kept."""
     for n in range(lo, hi):
         d = tail[n]
         ny = n * sy
@@ -382,7 +365,7 @@ def _delayed_table1_strided(ell: float, sx: int, sy: int, mx: int, my: int) -> n
     tail = _delayed_flat(np.full(my + 1, mx * sx + 1.0), sy * np.arange(my + 1.0), ell)
     jnear = _near_j(ell, _R_NEAR, _P_NEAR, _LEVELS)
     half = np.empty((2 * mx + 1, my + 1))
-    run_blocks(_delayed_row_block_strided, my + 1, tau, w, math.exp(-1.0 / ell), tail, jnear, _R_NEAR,
+    run_blocks(_delayed_row_block, my + 1, tau, w, math.exp(-1.0 / ell), tail, jnear, _R_NEAR,
                int(mx), int(sx), int(sy), half)
     return half[:, np.abs(np.arange(-my, my + 1))]
 
