@@ -392,8 +392,11 @@ SIGNAL_LATENCY = 300
 
 def _spawn(args: list[str], cwd: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    # SIGINT at its default disposition, as under a terminal: a shell without job control starts
+    # background jobs (e.g. a CI step sent to the background) with SIGINT ignored, which Python keeps.
     return subprocess.Popen([sys.executable, "-m", "elastowear", *args], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_partial(parent: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
