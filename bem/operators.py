@@ -333,8 +333,8 @@ class ActiveSetOperator:
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
         self.batch = BoxBatch(self.box_shape, by_padded=True)
         self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
-        self.pbatch = BoxBatch(self.box_shape)
-        self.pflat = self.pbatch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
+        self._box_index = (cl, I - i_lo[cl], J - j_lo[cl])  # for precondition's boxes, built on first use
+        self._pbatch: tuple[BoxBatch, np.ndarray] | None = None
         self.grid: GridPlan | None = None
         if op.grid is not None and self.n:
             self.grid = op.grid.plan(I, J, cl, nc)
@@ -369,9 +369,13 @@ class ActiveSetOperator:
         or, for a viscoelastic operator, the elastic circulant inverse followed by the inverse creep filter
         (:mod:`bem.precondition`) on the box (zero beyond it, so the wake does not wrap around). The
         coupling between clusters (far pairs or grid) is left out."""
-        q = self.pbatch.convolve(self._boxes(self.pbatch, self.pflat, r), self.op.prec_table, inverse=True)
+        if self._pbatch is None:
+            pbatch = BoxBatch(self.box_shape)
+            self._pbatch = pbatch, pbatch.flat_index(*self._box_index)
+        pbatch, pflat = self._pbatch
+        q = pbatch.convolve(self._boxes(pbatch, pflat, r), self.op.prec_table, inverse=True)
         if self.op.creep_filter is not None:
-            for stack, members in self.pbatch.views(q):  # members share one box shape
+            for stack, members in pbatch.views(q):  # members share one box shape
                 bx, by = self.box_shape[members[0]]
                 stack[:, :bx, :by] = self.op.creep_filter.apply(stack[:, :bx, :by])
-        return q[self.pflat]
+        return q[pflat]
