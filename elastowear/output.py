@@ -416,9 +416,11 @@ class RunDirectory:
             mark = {"writer": "elastowear", "pid": os.getpid(), "host": socket.gethostname(),
                     "started": _process_start(os.getpid())}
             (self.path / PARTIAL_MARKER).write_text(json.dumps(mark), encoding="utf-8")
-        except OSError as exc:
+        except BaseException as exc:  # also a signal that lands before the caller's ``with`` body
             shutil.rmtree(self.path, ignore_errors=True)
-            raise OutputError(f"--out {self.shown!r}: cannot write ({_os_reason(exc)})") from None
+            if isinstance(exc, OSError):
+                raise OutputError(f"--out {self.shown!r}: cannot write ({_os_reason(exc)})") from None
+            raise
         return self
 
     def commit(self) -> Path:
