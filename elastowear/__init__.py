@@ -7,10 +7,37 @@ command line and Dask sweeps — and its Python API (docs/scene-format.md "Pytho
     res.summary["contact"]["max_pressure"], res.profile["depth"], res.pressure
 
 Units are the scene's (the presets: asperity radius r = 1, long-term shear modulus G_long = 1).
+
+The API names are imported on first use (PEP 562), so that ``import elastowear.cli`` (every command)
+imports only the standard library before the command itself needs more (``elastowear sweep`` starts its
+worker processes first: :func:`elastowear.sweep_start.prestart`).
 """
 
-from elastowear.api import Result, load_scene, presets, run
-from elastowear.output import NumericalError
-from elastowear.scene import Scene, SceneError
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from elastowear.api import Result, load_scene, presets, run
+    from elastowear.output import NumericalError
+    from elastowear.scene import Scene, SceneError
+
+#: Public name -> the module that defines it.
+_HOME = {"Result": "elastowear.api", "load_scene": "elastowear.api", "presets": "elastowear.api",
+         "run": "elastowear.api", "NumericalError": "elastowear.output", "Scene": "elastowear.scene",
+         "SceneError": "elastowear.scene"}
 
 __all__ = ["NumericalError", "Result", "Scene", "SceneError", "load_scene", "presets", "run"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_HOME[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *__all__])

@@ -17,14 +17,16 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from elastowear import catalog as presets
-from elastowear.api import resolve
 from elastowear.options import OptionParser
-from elastowear.output import NumericalError
-from elastowear.scene import Scene, SceneError
+
+if TYPE_CHECKING:
+    from elastowear.scene import Scene
+
+# This module imports only the standard library at first: ``elastowear sweep`` starts its worker
+# processes' fork server before anything heavy is imported (:func:`elastowear.sweep_start.prestart`); the
+# commands import the rest (numpy, the scene's pydantic models) when they run.
 
 #: Subcommands implemented elsewhere: name -> (module, function, one-line help). Called as ``fn(argv)``.
 DISPATCH: dict[str, tuple[str, str, str]] = {
@@ -57,14 +59,18 @@ def _lines(prefix: str, exc: BaseException) -> None:
         _err(f"{prefix}{line}")
 
 
-def resolve_scene(source: str | None, overrides: Sequence[str], default: str = presets.DEFAULT
+def resolve_scene(source: str | None, overrides: Sequence[str], default: str | None = None
                   ) -> tuple[Scene, str]:
     """The scene named on the command line and a short name for it (file stem or preset name).
 
-    ``source``: a TOML file, a built-in preset name, or ``None`` for the preset ``default``; resolved
-    as the Python API's :func:`elastowear.load_scene` resolves it.
+    ``source``: a TOML file, a built-in preset name, or ``None`` for the preset ``default`` (default: the
+    default preset, :data:`elastowear.catalog.DEFAULT`); resolved as the Python API's
+    :func:`elastowear.load_scene` resolves it.
     """
-    return resolve(source, list(overrides), default)
+    from elastowear import catalog
+    from elastowear.api import resolve
+
+    return resolve(source, list(overrides), catalog.DEFAULT if default is None else default)
 
 
 # -- commands -------------------------------------------------------------------------------------------
@@ -91,6 +97,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_presets(args: argparse.Namespace) -> int:
     """``presets``: names and titles."""
+    from elastowear import catalog as presets
+
     names = presets.names()
     width = max(len(n) for n in names)
     for n in names:
@@ -101,6 +109,8 @@ def cmd_presets(args: argparse.Namespace) -> int:
 
 def cmd_show_preset(args: argparse.Namespace) -> int:
     """``show-preset NAME``: the resolved preset as TOML."""
+    from elastowear import catalog as presets
+
     scene = presets.load(args.name)
     header = (f"elastowear preset {args.name!r} (all defaults filled in; stress.depth/points absent = "
               f"automatic)\nrun it: elastowear run {args.name}   or save this text and run the file")
@@ -110,7 +120,8 @@ def cmd_show_preset(args: argparse.Namespace) -> int:
 
 def cmd_fem(args: argparse.Namespace) -> int:
     """``fem``: the scikit-fem reference for a scene's single elastic asperity."""
-    from elastowear.output import RunDirectory
+    from elastowear.output import NumericalError, RunDirectory
+    from elastowear.scene import SceneError
 
     # the FEM needs only material, asperity and load: the BEM stress/wear stages' limits do not apply
     scene, name = resolve_scene(args.scene, [*args.set, "output.want=[]"], default="single")
@@ -155,6 +166,8 @@ def _dispatch(name: str, argv: list[str]) -> int:
 # -- parser ---------------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser (``validate``/``bench``/``sweep`` are listed; their options belong to them)."""
+    from elastowear import catalog as presets
+
     p = OptionParser(prog="elastowear", description="Fatigue wear of elastomers in sliding "
                                 "contact: viscoelastic BEM, subsurface stress, damage kinetics.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
@@ -228,6 +241,15 @@ def _main(argv: list[str], debug: bool) -> int:
     def trace() -> None:
         if debug:
             traceback.print_exc(file=sys.stderr)
+
+    if argv and argv[0] == "sweep":
+        from elastowear.sweep_start import prestart
+
+        prestart(argv[1:])  # the fork server's imports and warm-up overlap this process's imports
+    import numpy as np
+
+    from elastowear.output import NumericalError
+    from elastowear.scene import SceneError
 
     try:
         if argv and argv[0] in DISPATCH:

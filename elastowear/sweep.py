@@ -28,10 +28,11 @@ removed first. A case that raises records ``OUT/cases/<id>/error.json`` (type, m
 the others go on; failed cases are tried again on the next run. The cases run on Dask ``distributed``. By
 default (POSIX) on a ``LocalCluster`` of ``--workers`` (2) worker processes, one case at a time each, its
 kernels and FFTs on ``--threads-per-worker`` (1) threads (:func:`bem.parallel.set_threads`). The workers
-come from multiprocessing's fork server, which the command starts before it validates the sweep: a fresh
-interpreter that imports what a case needs (:data:`WORKER_PRELOAD`) once, in parallel with the command,
-then forks each worker with those imports done (each still loads the numba cache on its first case). The
-workers ignore SIGINT: Ctrl-C stops the command, which closes the cluster (:func:`dask_setup`).
+come from multiprocessing's fork server, which the command line starts first, before its own imports
+(:func:`elastowear.sweep_start.prestart`): a fresh interpreter that imports what a case needs and computes
+one small case, loading the compiled kernels (:mod:`elastowear.sweep_warm`), once and in parallel with the
+command, then forks each worker with all that done. The workers ignore SIGINT: Ctrl-C stops the command,
+which closes the cluster (:func:`dask_setup`).
 ``--in-process`` runs the cluster's ``--workers`` task threads inside this process instead: nothing is
 loaded twice, but the solver's Python parts (GMRES, active set) and the plots hold the GIL, so threads gain
 less (``python benchmarks/bench_sweep.py``). ``--scheduler ADDRESS`` uses an existing cluster (then OUT
@@ -52,11 +53,9 @@ run's counts and time), and ``cases/<id>/``. Exit status 0 when every case finis
 
 from __future__ import annotations
 
-import argparse
 import functools
 import importlib
 import math
-import multiprocessing
 import os
 import signal
 import sys
@@ -72,21 +71,23 @@ from typing import Any
 from tqdm import tqdm
 
 from bem import parallel
-from elastowear.options import OptionParser
 from elastowear.output import OutputError, OutputExistsError, remove_stale, write_json
 from elastowear.pipeline import run_scene
 from elastowear.scene import SceneError, load_scene
 from elastowear.sweep_spec import Case, Sweep, describe, load_sweep, plan_tasks
+from elastowear.sweep_start import (
+    FORK_WORKERS,
+    WORKER_START_METHOD,
+    build_parser,
+    count_error,
+    start_worker_server,
+    uses_worker_server,
+)
 from elastowear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_result, rows, write_table
+from elastowear.sweep_warm import SOLVER_MODULES
 
-#: Most local workers (and numba threads per worker) per core: beyond, a LocalCluster only thrashes.
-MAX_PER_CORE = 4
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
 CONNECT_TIMEOUT = 10
-#: Modules every case imports (lazily, in :mod:`elastowear.pipeline`): imported once before the task
-#: threads start (so that concurrent first cases do not queue on the import lock), or by the fork server
-#: before it starts worker processes (:data:`WORKER_PRELOAD`).
-SOLVER_MODULES = ("bem.contact", "bem.stress", "wear.kinetics")
 
 
 @dataclass
@@ -192,26 +193,10 @@ class DaskRunner:
             yield futures[fut], fut.result
 
 
-#: How local worker processes start: forked by a fork server (:mod:`multiprocessing.forkserver`), a fresh
-#: single-threaded interpreter that imports :data:`WORKER_PRELOAD` once, in parallel with the command's own
-#: start-up (:func:`start_worker_server`); every worker then begins with those imports done. (Forking the
-#: command itself is not safe: its Dask and progress threads may hold locks at the fork.)
-WORKER_START_METHOD = "forkserver"
-#: What a worker needs before its first case (the rest, e.g. matplotlib for the plots, it imports itself).
-WORKER_PRELOAD = ("distributed", "elastowear.pipeline", "elastowear.sweep", *SOLVER_MODULES)
-#: Environment of the fork server: one BLAS/OpenMP thread per worker, as Dask's nanny sets for the workers
-#: it spawns (``distributed.nanny.pre-spawn-environ``; a forked worker's numpy is already loaded, so the
-#: setting must precede the server's imports). Without it each worker's OpenBLAS runs (and spins) a thread
-#: per core: measured 2.5x slower cases with two workers on 2 cores.
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 #: Dask settings of the local clusters: no statistical profiler (it is for the dashboard, which a local
 #: sweep does not start; it samples every task thread's stack every 10 ms holding the GIL: measured about
 #: half a core per worker, taken from the cases).
 LOCAL_CONFIG = {"distributed.worker.profile.enabled": False}
-#: The default local cluster: worker processes where the fork server exists (POSIX), else threads in
-#: this process (spawned workers would each pay the whole start-up). ``python benchmarks/bench_sweep.py``.
-FORK_WORKERS = WORKER_START_METHOD in multiprocessing.get_all_start_methods()
-
 
 def dask_setup(worker: Any) -> None:
     """Dask preload hook of local worker processes (:func:`dask_runner`): a worker ignores SIGINT. Ctrl-C
@@ -221,29 +206,6 @@ def dask_setup(worker: Any) -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the worker process's main thread: leave it
         pass
-
-
-def start_worker_server(threads: int) -> None:
-    """Start the fork server of local worker processes now (it imports :data:`WORKER_PRELOAD` in the
-    background while this process validates the sweep), with the environment of a worker of ``threads``
-    kernel threads (:data:`WORKER_ENV`: its numpy is imported there, before any worker exists); no-op
-    where there is none or it runs already."""
-    if not FORK_WORKERS:
-        return
-    from multiprocessing import forkserver
-
-    env = {**WORKER_ENV, "ELASTOWEAR_THREADS": str(threads), "NUMBA_NUM_THREADS": str(threads)}
-    saved = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)
-    try:
-        forkserver.set_forkserver_preload(list(WORKER_PRELOAD))
-        forkserver.ensure_running()
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 @contextmanager
@@ -434,31 +396,6 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
 
 
 # -- command line ---------------------------------------------------------------------------------------
-def build_parser() -> argparse.ArgumentParser:
-    """Options of ``elastowear sweep``."""
-    p = OptionParser(prog="elastowear sweep", description="Run a parameter study on Dask "
-                                "(resumable: finished cases are not recomputed).")
-    p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
-    p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep file name>)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
-    p.add_argument("--workers", type=int, default=2, metavar="N",
-                   help="cases at a time on the local cluster: worker processes, or threads with "
-                   "--in-process (default 2)")
-    local = p.add_mutually_exclusive_group()
-    local.add_argument("--processes", dest="processes", action="store_true", default=FORK_WORKERS,
-                       help="local cluster of worker processes started by a fork server (the default on "
-                       "POSIX)")
-    local.add_argument("--in-process", dest="processes", action="store_false",
-                       help="local cluster of threads in this process (the default where there is no fork "
-                       "server)")
-    p.add_argument("--threads-per-worker", type=int, default=1, metavar="N",
-                   help="kernel threads per case on the local cluster (default 1)")
-    p.add_argument("--serial", action="store_true", help="run the cases in this process, without Dask")
-    p.add_argument("--dry-run", action="store_true", help="validate and list the cases; compute nothing")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p
-
-
 def _err(msg: str) -> None:
     print(f"elastowear sweep: {msg}", file=sys.stderr)
 
@@ -480,13 +417,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:
         return 0 if exc.code in (0, None) else 2
     try:
-        most = MAX_PER_CORE * (os.cpu_count() or 1)
-        for opt in ("workers", "threads_per_worker"):
-            if not 1 <= getattr(args, opt) <= most:
-                name = opt.replace("_", "-")
-                raise SceneError(f"--{name} = {getattr(args, opt)}: allowed: an integer in [1, {most}] "
-                                 f"(at most {MAX_PER_CORE} per core of this machine)")
-        if args.processes and not (args.serial or args.scheduler or args.dry_run):
+        bad = count_error(args)
+        if bad:
+            raise SceneError(bad)
+        if uses_worker_server(args):  # (started already by the command line: elastowear.cli)
             start_worker_server(args.threads_per_worker)  # its imports overlap the validation below
         sweep = load_sweep(args.sweep)
         out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem

@@ -1,11 +1,16 @@
 """Local sweep executors (issue 10): the default cluster of worker processes forked from the command and
 ``--in-process`` (cases in threads, kernels on the shared thread pool) give the same table as
-``--serial``; the thread pool of :mod:`bem.parallel` covers every index once and reports a block's error."""
+``--serial``; the thread pool of :mod:`bem.parallel` covers every index once and reports a block's error;
+the workers' fork server is started first and warmed up once (:mod:`elastowear.sweep_warm`)."""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
+import os
+import subprocess
+import sys
 
 import numba as nb
 import numpy as np
@@ -14,6 +19,8 @@ from test_sweep import TINY_TOML as SCENE
 
 from bem import parallel
 from elastowear import sweep as sweep_mod
+from elastowear import sweep_start
+from elastowear.sweep_warm import WARM_ENV
 
 
 def _table(tmp_path, options: list[str]) -> str:
@@ -76,3 +83,72 @@ def test_run_blocks_covers_each_index_once(n):
 def test_run_blocks_raises_a_block_error():
     with pytest.raises(ValueError, match="bad index"):
         parallel.run_blocks(_fail_at, 100, 77)
+
+
+# -- the fork server: started first, warmed up once ------------------------------------------------------
+def _python(code: str, env: dict[str, str] | None = None) -> str:
+    """Run ``code`` in a fresh interpreter (this test process's modules and fork server stay untouched);
+    its last stdout line."""
+    run_env = {k: v for k, v in os.environ.items() if k != WARM_ENV}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**run_env, **(env or {})}).stdout
+    return out.splitlines()[-1]
+
+
+#: The dispatchers of the compiled kernels that hold at least one compiled (or cache-loaded) signature.
+_LOADED = ("from numba.core.registry import CPUDispatcher\n"
+           "def loaded():\n"
+           "    return sorted(f'{n}.{k}' for n, m in list(sys.modules.items()) if n.split('.')[0] in "
+           "('bem', 'wear') for k, v in vars(m).items() if isinstance(v, CPUDispatcher) and v.overloads)\n")
+
+
+def test_warm_up_loads_every_kernel_of_the_example_and_leaves_no_thread():
+    """The fork server's warm-up (:mod:`elastowear.sweep_warm`) leaves the process with its main thread only
+    (it forks the workers: a thread there could hold a lock in every worker) and with every kernel that
+    the Fig. 6 example's cases call loaded: computing one of them afterwards loads nothing more (fails if
+    the warm-up scene misses a kernel, or if the warm-up did not run)."""
+    code = ("import sys, json, threading\nimport elastowear.sweep_warm\n" + _LOADED +
+            "warm = loaded(); threads = [t.name for t in threading.enumerate()]\n"
+            "from elastowear.sweep_spec import load_sweep\nfrom elastowear.pipeline import compute\n"
+            "from elastowear.scene import load_scene\n"
+            "sw = load_sweep('examples/sweep_fig6.toml')\n"
+            "for c in (sw.cases[0], sw.cases[-1]):\n"
+            "    d = c.scene.to_dict(json_safe=True); d['mesh']['cells'] = 16\n"
+            "    compute(load_scene(d), progress=False)\n"
+            "print(json.dumps([warm, loaded(), threads]))")
+    warm, after, threads = json.loads(_python(code, {WARM_ENV: "1", "ELASTOWEAR_THREADS": "2"}))
+    assert threads == ["MainThread"]
+    assert len(warm) >= 9 and after == warm, sorted(set(after) - set(warm))
+
+
+def test_warm_up_module_is_inert_elsewhere():
+    """Imported without :data:`WARM_ENV` (anywhere but the fork server) it imports nothing heavy."""
+    code = ("import sys, elastowear.sweep_warm\n"
+            "print(sorted(m for m in ('numba', 'distributed') if m in sys.modules))")
+    assert _python(code) == "[]"
+
+
+@pytest.mark.parametrize("argv, starts", [
+    (["s.toml"], True),
+    (["s.toml", "--threads-per-worker", "2"], True),
+    (["s.toml", "--serial"], False),
+    (["s.toml", "--in-process"], False),
+    (["s.toml", "--dry-run"], False),
+    (["s.toml", "--scheduler", "tcp://127.0.0.1:9"], False),
+    (["s.toml", "--workers", "0"], False),
+    (["--help"], False),
+    (["--bogus"], False),
+])
+def test_command_line_starts_the_fork_server_only_for_local_worker_processes(argv, starts):
+    """:func:`elastowear.sweep_start.prestart` (called by ``elastowear sweep`` before its imports) starts the
+    fork server for the options that use it, silently does nothing otherwise (the sweep's own parser
+    reports bad options once), and imports nothing heavy itself."""
+    if starts and not sweep_start.FORK_WORKERS:
+        pytest.skip("no fork server on this platform")
+    code = ("import sys, io, contextlib\nfrom multiprocessing import forkserver\n"
+            "from elastowear.sweep_start import prestart\nout = io.StringIO()\n"
+            "with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):\n"
+            f"    prestart({argv!r})\n"
+            "heavy = [m for m in ('numpy', 'pydantic', 'numba', 'distributed') if m in sys.modules]\n"
+            "print(repr((forkserver._forkserver._forkserver_pid is not None, out.getvalue(), heavy)))")
+    assert _python(code) == repr((starts, "", []))
