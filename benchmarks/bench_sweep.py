@@ -13,10 +13,13 @@ Every mode is the user's command, timed from the outside in a fresh process and 
 
 * serial: ``elastowear sweep FILE --serial`` (one process, kernels on all CPUs);
 * fresh cluster, processes: ``elastowear sweep FILE`` (the default: 2 worker processes forked by a fork
-  server that imports what a case needs while the command validates the sweep, 1 kernel thread each;
-  start-up and shut-down included);
+  server that the command starts first and that imports what a case needs and loads its compiled
+  kernels while the command imports and validates the sweep, 1 kernel thread each; start-up and
+  shut-down included);
 * fresh cluster, threads: ``elastowear sweep FILE --in-process`` (a LocalCluster inside the command's
   process, 2 task threads, each case's kernels and FFTs on 1 thread; start-up and shut-down included);
+* serial, 1 kernel thread: ``ELASTOWEAR_THREADS=1 elastowear sweep FILE --serial`` (a reference: how much
+  the serial command's second kernel thread gains on these small cases);
 * running cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-process LocalCluster the benchmark
   started and warmed with two cases at another resolution (imports and numba loads done, none of the timed
   kernels cached; a fresh cluster per run): what a kept-up cluster costs per sweep.
@@ -118,15 +121,18 @@ def _flat_vary(vary: dict, prefix: str = "") -> dict[str, list]:
     return out
 
 
-def _run(sweep: Path, out: Path, extra: list[str]) -> tuple[float, float, float]:
+def _run(sweep: Path, out: Path, extra: list[str], env: dict[str, str] | None = None
+         ) -> tuple[float, float, float]:
     """Wall time, CPU time (user + system, all descendant processes) and the 1-minute load average at the
-    start of one ``elastowear sweep`` command with options ``extra`` (it must succeed)."""
+    start of one ``elastowear sweep`` command with options ``extra`` and environment variables ``env``
+    (it must succeed)."""
     cmd = [sys.executable, "-m", "elastowear", "sweep", str(sweep), "--out", str(out), "--no-progress",
            *extra]
     load = os.getloadavg()[0]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out.parent)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out.parent,
+                          env={**os.environ, **(env or {})})
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
@@ -148,17 +154,24 @@ def _case_seconds(out: Path) -> dict[int, tuple[str, float]]:
             for c in cases}
 
 
-def _cell(runs: list[Run], serial: float) -> str:
-    """``median (runs) | **ratio** PASS/FAIL`` for one Dask mode."""
+def _cell(runs: list[Run], serial: float, target: bool = True) -> str:
+    """``median (runs) | **ratio** PASS/FAIL`` for one Dask mode (``target``), else ``median (runs) |
+    ratio``."""
     wall = statistics.median(w for w, _, _ in runs)
     ratio = wall / serial
+    if not target:
+        return f"{wall:.1f} ({_runs(runs)}) | {ratio:.2f}"
     return f"{wall:.1f} ({_runs(runs)}) | **{ratio:.2f}** {'PASS' if ratio <= TARGET else 'FAIL'}"
 
 
-MODES = ("serial", "processes", "threads", "warm")
-OPTIONS = {"serial": ["--serial"], "processes": [], "threads": ["--in-process"]}
+MODES = ("serial", "processes", "threads", "warm", "serial1")
+OPTIONS = {"serial": ["--serial"], "processes": [], "threads": ["--in-process"], "serial1": ["--serial"]}
+#: Environment of a mode: ``serial1`` is the serial command with one kernel thread (a reference: the
+#: kernels and FFTs of these small cases gain little from a second thread).
+ENV = {"serial1": {"ELASTOWEAR_THREADS": "1"}}
 HEADER = ("| sweep | serial wall (s) | fresh cluster, processes (default) (s) | ratio "
-          "| fresh cluster, threads (s) | ratio | running cluster (s) | ratio |")
+          "| fresh cluster, threads (s) | ratio | running cluster (s) | ratio "
+          "| serial, 1 kernel thread (s) | ratio |")
 EXPLAIN = (
     "serial: `elastowear sweep FILE --serial`; fresh cluster, processes: `elastowear sweep FILE` (the "
     "default, 2 worker processes from a fork server x 1 kernel thread); fresh cluster, threads: "
@@ -168,7 +181,9 @@ EXPLAIN = (
     f"that have run two warm-up cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in "
     "brackets wall / CPU @ load per run (CPU = user + system of the command and its child processes: for "
     "the running cluster the client only, for fresh processes without the fork server and its workers, "
-    "which are not the command's children; load = 1-minute load average when the run started).")
+    "which are not the command's children; load = 1-minute load average when the run started). "
+    "serial, 1 kernel thread: `ELASTOWEAR_THREADS=1 elastowear sweep FILE --serial`, a reference for the "
+    "serial time (ratio to the serial column; no target).")
 PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the first cases in a process "
             "pay imports and numba cache loads):")
 
@@ -186,7 +201,7 @@ def main() -> None:
     sweep = args.sweep.resolve()
     name = sweep.relative_to(ROOT) if sweep.is_relative_to(ROOT) else sweep
     load0 = os.getloadavg()
-    summary = [HEADER, "|---|---|---|---|---|---|---|---|"]
+    summary = [HEADER, "|---|---|---|---|---|---|---|---|---|---|"]
     details: list[str] = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep-") as tmp:
         variants = _variants(sweep, Path(tmp))
@@ -198,16 +213,17 @@ def main() -> None:
             runs: dict[str, list[Run]] = {m: [] for m in MODES}
             for i in range(args.repeat):
                 for mode, extra in OPTIONS.items():
-                    runs[mode].append(_run(path, Path(tmp) / f"{tag}-{mode}{i}", extra))
-                runs["warm"].append(_on_warm_cluster(path, Path(tmp) / f"{tag}-warm{i}"))
+                    if mode == "serial1":
+                        runs["warm"].append(_on_warm_cluster(path, Path(tmp) / f"{tag}-warm{i}"))
+                    runs[mode].append(_run(path, Path(tmp) / f"{tag}-{mode}{i}", extra, ENV.get(mode)))
             serial = statistics.median(w for w, _, _ in runs["serial"])
             summary.append(f"| {variant} | {serial:.1f} ({_runs(runs['serial'])}) | "
-                           + " | ".join(_cell(runs[m], serial) for m in MODES[1:]) + " |")
+                           + " | ".join(_cell(runs[m], serial, m != "serial1") for m in MODES[1:]) + " |")
             if tag == "8":
                 cases = {m: _case_seconds(Path(tmp) / f"{tag}-{m}0") for m in MODES}
                 details += ["", PER_CASE.format(variant=variant), "",
-                            "| case | values | serial | processes | threads | running cluster |",
-                            "|---|---|---|---|---|---|"]
+                            "| case | values | serial | processes | threads | running cluster "
+                            "| serial, 1 kernel thread |", "|---|---|---|---|---|---|---|"]
                 details += [f"| {c} | {label} | {s:.2f} | " + " | ".join(f"{cases[m][c][1]:.2f}"
                                                                          for m in MODES[1:]) + " |"
                             for c, (label, s) in cases["serial"].items()]
