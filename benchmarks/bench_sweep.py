@@ -41,6 +41,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import tomllib
 from pathlib import Path
@@ -52,6 +53,10 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET = 0.7
 #: Resolution of the warm-up cases on the existing cluster (other kernels than the timed cases).
 WARM_CELLS = 40
+#: Seconds between two samples of the other processes' CPU time (:func:`_others_cpu`).
+SAMPLE = 0.5
+#: One run: wall (s), CPU (s), 1-minute load average at the start, cores used by other processes.
+Run = tuple[float, float, float, float]
 
 
 def _pin_two_cpus() -> str:
@@ -121,30 +126,51 @@ def _flat_vary(vary: dict, prefix: str = "") -> dict[str, list]:
     return out
 
 
-def _run(sweep: Path, out: Path, extra: list[str], env: dict[str, str] | None = None
-         ) -> tuple[float, float, float]:
-    """Wall time, CPU time (user + system, all descendant processes) and the 1-minute load average at the
-    start of one ``elastowear sweep`` command with options ``extra`` and environment variables ``env``
-    (it must succeed)."""
+def _others_cpu(stop: threading.Event, total: list[float]) -> None:
+    """Until ``stop``: add to ``total[0]`` the CPU seconds (user + system) that processes outside this
+    benchmark's process tree use, sampled every :data:`SAMPLE` s (other users of the shared cores)."""
+    import psutil
+
+    me, last = psutil.Process(), {}
+    while True:
+        ours = {me.pid, *(c.pid for c in me.children(recursive=True))}
+        for p in psutil.process_iter(["cpu_times"]):
+            times = p.info["cpu_times"]
+            if p.pid in ours or times is None:
+                continue
+            used = times.user + times.system
+            total[0] += max(0.0, used - last.get(p.pid, used))
+            last[p.pid] = used
+        if stop.wait(SAMPLE):
+            return
+
+
+def _run(sweep: Path, out: Path, extra: list[str], env: dict[str, str] | None = None) -> Run:
+    """Wall time, CPU time (user + system, all descendant processes), the 1-minute load average at the
+    start and the CPU cores other processes used meanwhile (:func:`_others_cpu`, averaged over the run) of
+    one ``elastowear sweep`` command with options ``extra`` and environment variables ``env`` (it must
+    succeed)."""
     cmd = [sys.executable, "-m", "elastowear", "sweep", str(sweep), "--out", str(out), "--no-progress",
            *extra]
     load = os.getloadavg()[0]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    stop, others = threading.Event(), [0.0]
+    sampler = threading.Thread(target=_others_cpu, args=(stop, others), daemon=True)
+    sampler.start()
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=out.parent,
                           env={**os.environ, **(env or {})})
     wall = time.perf_counter() - t0
+    stop.set()
+    sampler.join()
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
-    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), load
-
-
-Run = tuple[float, float, float]
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), load, others[0] / wall
 
 
 def _runs(runs: list[Run]) -> str:
-    return ", ".join(f"{w:.1f} / {c:.1f} @ {ld:.1f}" for w, c, ld in runs)
+    return ", ".join(f"{w:.1f} / {c:.1f} @ {ld:.1f}, {o:.2f}" for w, c, ld, o in runs)
 
 
 def _case_seconds(out: Path) -> dict[int, tuple[str, float]]:
@@ -157,7 +183,7 @@ def _case_seconds(out: Path) -> dict[int, tuple[str, float]]:
 def _cell(runs: list[Run], serial: float, target: bool = True) -> str:
     """``median (runs) | **ratio** PASS/FAIL`` for one Dask mode (``target``), else ``median (runs) |
     ratio``."""
-    wall = statistics.median(w for w, _, _ in runs)
+    wall = statistics.median(r[0] for r in runs)
     ratio = wall / serial
     if not target:
         return f"{wall:.1f} ({_runs(runs)}) | {ratio:.2f}"
@@ -179,9 +205,11 @@ EXPLAIN = (
     "both with start-up and shut-down; running cluster: `elastowear sweep FILE --scheduler ADDR` on 2 "
     "worker processes "
     f"that have run two warm-up cases at mesh.cells = {WARM_CELLS}. Wall times of the whole commands; in "
-    "brackets wall / CPU @ load per run (CPU = user + system of the command and its child processes: for "
-    "the running cluster the client only, for fresh processes without the fork server and its workers, "
-    "which are not the command's children; load = 1-minute load average when the run started). "
+    "brackets wall / CPU @ load, others per run (CPU = user + system of the command and its child "
+    "processes: for the running cluster the client only, for fresh processes without the fork server and "
+    "its workers, which are not the command's children; load = 1-minute load average when the run "
+    "started; others = CPU cores that processes outside the benchmark used during the run, averaged: "
+    "a run with others well above 0 was measured on a shared machine). "
     "serial, 1 kernel thread: `ELASTOWEAR_THREADS=1 elastowear sweep FILE --serial`, a reference for the "
     "serial time (ratio to the serial column; no target).")
 PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the first cases in a process "
@@ -216,7 +244,7 @@ def main() -> None:
                     if mode == "serial1":
                         runs["warm"].append(_on_warm_cluster(path, Path(tmp) / f"{tag}-warm{i}"))
                     runs[mode].append(_run(path, Path(tmp) / f"{tag}-{mode}{i}", extra, ENV.get(mode)))
-            serial = statistics.median(w for w, _, _ in runs["serial"])
+            serial = statistics.median(r[0] for r in runs["serial"])
             summary.append(f"| {variant} | {serial:.1f} ({_runs(runs['serial'])}) | "
                            + " | ".join(_cell(runs[m], serial, m != "serial1") for m in MODES[1:]) + " |")
             if tag == "8":
