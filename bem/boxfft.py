@@ -21,10 +21,12 @@ import scipy.fft as sfft
 
 from bem import parallel
 
-#: Kernel FFTs kept (keyed by kernel table, embedded extent and padded shape; the table is held so its id
-#: stays unique).
-KERNEL_HAT_CACHE = 64
+#: Bytes of kernel FFTs kept across batches (keyed by kernel table, embedded extent and padded shape; the
+#: table is held so its id stays unique). A dense field has a few hundred stack shapes per product (active
+#: boxes, grid footprints, preconditioner boxes): a count limit of 64 made every product re-transform them.
+KERNEL_HAT_BYTES = 256 * 2**20
 _KERNEL_HAT: OrderedDict[tuple[int, int, int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_KERNEL_HAT_SIZE = 0
 _KERNEL_HAT_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
 
 
@@ -51,9 +53,11 @@ def kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     emb = np.roll(emb, (-ex, -ey), axis=(0, 1))
     khat = sfft.rfft2(emb, workers=parallel.FFT_WORKERS)
     with _KERNEL_HAT_LOCK:
+        global _KERNEL_HAT_SIZE
         _KERNEL_HAT[key] = (table, khat)
-        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
-            _KERNEL_HAT.popitem(last=False)
+        _KERNEL_HAT_SIZE += khat.nbytes
+        while _KERNEL_HAT_SIZE > KERNEL_HAT_BYTES and len(_KERNEL_HAT) > 1:
+            _KERNEL_HAT_SIZE -= _KERNEL_HAT.popitem(last=False)[1][1].nbytes
     return khat
 
 
@@ -89,6 +93,7 @@ class BoxBatch:
             self.stacks.append((start, len(members), (int(bx), int(by)), (mx, my), members))
             start += len(members) * mx * my
         self.size = start
+        self._hats: dict[int, tuple[np.ndarray, list[np.ndarray]]] = {}
 
     def flat_index(self, box: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Buffer positions of entries ``(i, j)`` of boxes ``box`` (arrays of equal length)."""
@@ -104,8 +109,12 @@ class BoxBatch:
         padded shape), as a new buffer; each box's result is valid on its own ``(bx, by)`` part."""
         out = np.empty_like(buf)
         w = parallel.FFT_WORKERS
-        for (stack, _), (start, count, (bx, by), shape, _m) in zip(self.views(buf), self.stacks, strict=True):
-            khat = kernel_hat(table, bx, by)
+        memo = self._hats.get(id(table))
+        if memo is None or memo[0] is not table:
+            memo = (table, [kernel_hat(table, bx, by) for _s, _c, (bx, by), _p, _m in self.stacks])
+            self._hats[id(table)] = memo
+        for (stack, _), (start, count, _b, shape, _m), khat in zip(self.views(buf), self.stacks, memo[1],
+                                                                   strict=True):
             sh = sfft.rfft2(stack, workers=w)
             sh = sh / khat if inverse else sh * khat
             out[start : start + count * shape[0] * shape[1]] = sfft.irfft2(sh, s=shape, workers=w).ravel()

@@ -13,12 +13,14 @@ falls like ``(H / d)^(q+1)`` with the separation ``d``. Measured on the lattice 
 directions, separations d..1.3 d, 300 pairs each; ``python -m bem.farfield``): q = 6: 2e-5 at 8 H,
 1.6e-6 at 12 H; q = 8: 8e-6 at 8 H, 2.0e-7 at 12 H, 2.3e-8 at 16 H.
 
-Precorrection. Regions whose boxes come closer than ``NEAR_RADIUS`` coarse x-spacings form clusters
-(connected components). Within a cluster the exact fine-lattice FFT (the caller's) replaces the grid: the
-grid-mediated interaction of the cluster with itself (spread -> convolution on the cluster's own coarse
-footprint with the same ``G`` -> gather) is subtracted, so only pairs in different clusters, at least
-``NEAR_RADIUS H`` apart, go through the grid. With ``q = 8`` and ``NEAR_RADIUS = 12`` the grid's relative
-error on every such pair is below :data:`FAR_TOL` (2e-7 measured at the closest separation, 5x margin).
+Precorrection. Regions whose boxes come closer than ``NEAR_RADIUS`` coarse x-spacings are *near*; for
+every near pair (and every region with itself) the exact fine-lattice coupling (the caller's,
+:mod:`bem.nearfield`) replaces the grid: the grid-mediated interaction of the pair (spread -> convolution
+with the same ``G`` between the two regions' coarse footprints -> gather, pair by pair in small blocks) is
+subtracted, so only pairs at least ``NEAR_RADIUS H`` apart go through the grid. Pair by pair, the near
+pairs never chain: a dense field costs O(near pairs), not the area of connected components. With
+``q = 8`` and ``NEAR_RADIUS = 12`` the grid's relative error on every such pair is below :data:`FAR_TOL`
+(2e-7 measured at the closest separation, 5x margin).
 
 Wake. The delayed kernel ``D = int_0^inf exp(-s/ell) I(x + s, y) ds`` keeps the log singularity of ``I``
 on the source's wake line (its row, behind it) with weight ``exp(-|x|/ell)``: across the line (in y) it
@@ -42,9 +44,9 @@ import numpy as np
 import scipy.fft as sfft
 
 from bem import parallel
-from bem.boxfft import BoxBatch
 from bem.influence import influence_table_strided
 from bem.material import Material
+from bem.nearfield import BlockSet, NearField, block_shape
 
 #: Relative error bound of the grid-mediated kernel on every pair coupled through the grid.
 FAR_TOL = 1e-6
@@ -119,13 +121,84 @@ def _gather(lo: int, hi: int, I: np.ndarray, J: np.ndarray, cell_base: np.ndarra
         out[c] += sign * acc
 
 
+@nb.njit(cache=True, nogil=True)
+def _spread_blocks(I: np.ndarray, J: np.ndarray, val: np.ndarray, box: np.ndarray, K0: np.ndarray,
+                   L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int, mx: int, my: int,
+                   wx: np.ndarray, wy: np.ndarray, out: np.ndarray) -> None:
+    """:func:`_spread` into the blocks of each cell's own footprint (:class:`bem.nearfield.BlockSet`
+    layout: footprint ``box[c]`` with coarse origin ``(K0, L0)``, blocks ``Bx x By`` padded to double)."""
+    qx, qy = wx.shape[1], wy.shape[1]
+    ox, oy = (qx - 1) // 2, (qy - 1) // 2
+    bsz, sy = 4 * Bx * By, 2 * By
+    for c in range(I.size):
+        r = box[c]
+        ix = I[c] // mx
+        iy = J[c] // my
+        rx = I[c] - ix * mx
+        ry = J[c] - iy * my
+        v = val[c]
+        ka0 = ix - ox - K0[r]
+        kb0 = iy - oy - L0[r]
+        ba, ra = ka0 // Bx, ka0 % Bx  # block and offset, stepped without division
+        bb0, rb0 = kb0 // By, kb0 % By
+        for a in range(qx):
+            row = (first[r] + ba * nby[r]) * bsz + ra * sy
+            wa = wx[rx, a] * v
+            bb, rb = bb0, rb0
+            for b in range(qy):
+                out[row + bb * bsz + rb] += wa * wy[ry, b]
+                rb += 1
+                if rb == By:
+                    rb, bb = 0, bb + 1
+            ra += 1
+            if ra == Bx:
+                ra, ba = 0, ba + 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _gather_blocks(lo: int, hi: int, I: np.ndarray, J: np.ndarray, box: np.ndarray, K0: np.ndarray,
+                   L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int, mx: int, my: int,
+                   wx: np.ndarray, wy: np.ndarray, grid: np.ndarray, sign: float, out: np.ndarray) -> None:
+    """``out[c] += sign sum W grid[...]`` for cells ``lo .. hi - 1`` (the transpose of
+    :func:`_spread_blocks`)."""
+    qx, qy = wx.shape[1], wy.shape[1]
+    ox, oy = (qx - 1) // 2, (qy - 1) // 2
+    bsz, sy = 4 * Bx * By, 2 * By
+    for c in range(lo, hi):
+        r = box[c]
+        ix = I[c] // mx
+        iy = J[c] // my
+        rx = I[c] - ix * mx
+        ry = J[c] - iy * my
+        acc = 0.0
+        ka0 = ix - ox - K0[r]
+        kb0 = iy - oy - L0[r]
+        ba, ra = ka0 // Bx, ka0 % Bx
+        bb0, rb0 = kb0 // By, kb0 % By
+        for a in range(qx):
+            row = (first[r] + ba * nby[r]) * bsz + ra * sy
+            t = 0.0
+            bb, rb = bb0, rb0
+            for b in range(qy):
+                t += wy[ry, b] * grid[row + bb * bsz + rb]
+                rb += 1
+                if rb == By:
+                    rb, bb = 0, bb + 1
+            acc += wx[rx, a] * t
+            ra += 1
+            if ra == Bx:
+                ra, ba = 0, ba + 1
+        out[c] += sign * acc
+
+
 class CoarseGrid:
     """The grid part of the precorrected far field over the fine index box ``[I0, I1) x [J0, J1)``.
 
     ``spacing`` ``(m_x, m_y)`` fine cells and ``order`` ``(q_x, q_y)`` Lagrange nodes per direction
-    (default :func:`grid_shape`). :meth:`plan` prepares a cell set; :meth:`GridPlan.far` returns the
-    grid-mediated displacements of all cells minus those within each cluster (the precorrection), i.e.
-    the far field between different clusters.
+    (default :func:`grid_shape`). :meth:`precorrection` prepares the near pairs of a set of boxes (the
+    candidate regions), :meth:`plan` a cell set in those boxes; :meth:`GridPlan.far` returns the
+    grid-mediated displacements of all cells minus the grid's share of the near pairs, i.e. the far field
+    between boxes that are not near.
     """
 
     def __init__(self, material: Material, velocity: float, h: float, box: tuple[int, int, int, int],
@@ -159,57 +232,69 @@ class CoarseGrid:
         k0, l0 = int(I.min()) // mx - ox, int(J.min()) // my - oy
         return k0, int(I.max()) // mx - ox + qx - k0, l0, int(J.max()) // my - oy + qy - l0
 
-    def plan(self, I: np.ndarray, J: np.ndarray, cluster: np.ndarray, n_clusters: int) -> GridPlan:
-        """Stencil bookkeeping of one set of cells (reused for every product on that set)."""
-        return GridPlan(self, I, J, cluster, n_clusters)
+    def precorrection(self, boxes: np.ndarray, pairs: np.ndarray) -> Precorrection:
+        """The grid's share of the near pairs ``pairs`` ((m, 2) ``(target, source)`` indices, each once,
+        including every ``(r, r)``) of the fine boxes ``boxes`` ((n, 4) ``(i0, j0, nx, ny)``), to subtract."""
+        return Precorrection(self, boxes, pairs)
+
+    def plan(self, I: np.ndarray, J: np.ndarray, box: np.ndarray, pre: Precorrection) -> GridPlan:
+        """Stencil bookkeeping of one set of cells ``(I, J)`` lying in boxes ``box`` of ``pre`` (reused for
+        every product on that set)."""
+        return GridPlan(self, I, J, box, pre)
+
+
+class Precorrection:
+    """Coarse footprints of the boxes of a :class:`CoarseGrid` (the stencils of all their cells), in blocks,
+    and the grid kernel coupling the near pairs between them (:class:`bem.nearfield.NearField` on the
+    coarse lattice: spread -> convolution with the grid kernel -> gather, restricted to the near pairs,
+    is exactly what the grid adds for them)."""
+
+    def __init__(self, grid: CoarseGrid, boxes: np.ndarray, pairs: np.ndarray) -> None:
+        b = np.asarray(boxes, dtype=np.int64).reshape(-1, 4)
+        (mx, my), (qx, qy) = grid.m, grid.q
+        ox, oy = (qx - 1) // 2, (qy - 1) // 2
+        self.K0 = b[:, 0] // mx - ox
+        self.L0 = b[:, 1] // my - oy
+        nx = (b[:, 0] + b[:, 2] - 1) // mx - ox + qx - self.K0
+        ny = (b[:, 1] + b[:, 3] - 1) // my - oy + qy - self.L0
+        foot = np.column_stack([self.K0, self.L0, nx, ny])
+        self.blocks = BlockSet(foot, block_shape(foot[:, 2:]))
+        self.near = NearField(self.blocks, grid.table, pairs)
 
 
 class GridPlan:
-    """Spread/gather data of one cell set on a :class:`CoarseGrid` (global box and per-cluster footprints)."""
+    """Spread/gather data of one cell set on a :class:`CoarseGrid` (global box and the footprint blocks)."""
 
-    def __init__(self, grid: CoarseGrid, I: np.ndarray, J: np.ndarray, cluster: np.ndarray,
-                 n_clusters: int) -> None:
+    def __init__(self, grid: CoarseGrid, I: np.ndarray, J: np.ndarray, box: np.ndarray,
+                 pre: Precorrection) -> None:
         self.grid = grid
+        self.pre = pre
         self.I = np.ascontiguousarray(I, dtype=np.int64)
         self.J = np.ascontiguousarray(J, dtype=np.int64)
+        self.box = np.ascontiguousarray(box, dtype=np.int64)
         n = self.I.size
         self.g_base = np.zeros(n, dtype=np.int64)
         self.g_stride = np.full(n, grid.shape[1], dtype=np.int64)
         self.g_k0 = np.full(n, grid.K0, dtype=np.int64)
         self.g_l0 = np.full(n, grid.L0, dtype=np.int64)
-        # per-cluster coarse footprints, batched
-        order = np.argsort(cluster, kind="stable")
-        bounds = np.searchsorted(cluster[order], np.arange(n_clusters + 1))
-        k0 = np.zeros(n_clusters, dtype=np.int64)
-        l0 = np.zeros(n_clusters, dtype=np.int64)
-        shapes = np.ones((n_clusters, 2), dtype=np.int64)
-        for c in range(n_clusters):
-            sel = order[bounds[c] : bounds[c + 1]]
-            if len(sel):
-                k0[c], shapes[c, 0], l0[c], shapes[c, 1] = grid.footprint(self.I[sel], self.J[sel])
-        self.batch = BoxBatch(shapes, by_padded=True)
-        self.c_base = self.batch.base[cluster]
-        self.c_stride = self.batch.stride[cluster]
-        self.c_k0 = k0[cluster]
-        self.c_l0 = l0[cluster]
 
     def far(self, x: np.ndarray) -> np.ndarray:
-        """Grid-mediated displacements between different clusters (length) of loads ``x`` (pressure)."""
-        g = self.grid
+        """Grid-mediated displacements between boxes that are not near (length) of loads ``x`` (pressure)."""
+        g, pre = self.grid, self.pre
         n = self.I.size
         (mx, my) = g.m
         buf = np.zeros(g.shape[0] * g.shape[1])
         glob = (self.I, self.J, self.g_base, self.g_stride, self.g_k0, self.g_l0, mx, my, g.wx, g.wy)
-        own = (self.I, self.J, self.c_base, self.c_stride, self.c_k0, self.c_l0, mx, my, g.wx, g.wy)
+        bl = pre.blocks
+        own = (self.I, self.J, self.box, pre.K0, pre.L0, bl.first, bl.nby, bl.Bx, bl.By, mx, my, g.wx, g.wy)
         _spread(self.I, self.J, x, *glob[2:], buf)
         w = parallel.FFT_WORKERS
         full = sfft.irfft2(sfft.rfft2(buf.reshape(g.shape), workers=w) * g.hat, s=g.shape, workers=w).ravel()
         y = np.zeros(n)
         parallel.run_blocks(_gather, n, *glob, full, 1.0, y)
-        local = np.zeros(self.batch.size)
-        _spread(self.I, self.J, x, *own[2:], local)
-        local = self.batch.convolve(local, g.table)
-        parallel.run_blocks(_gather, n, *own, local, -1.0, y)
+        local = np.zeros(bl.size)
+        _spread_blocks(self.I, self.J, x, *own[2:], local)
+        parallel.run_blocks(_gather_blocks, n, *own, pre.near.apply(local), -1.0, y)
         return y
 
 

@@ -36,8 +36,9 @@ from bem.conventions import EXP_TAIL
 from bem.farfield import GRID_SPACING, NEAR_RADIUS, CoarseGrid, GridPlan
 from bem.influence import influence_at, influence_table
 from bem.material import Material
+from bem.nearfield import BlockSet, NearField, block_shape
 from bem.precondition import CreepFilter
-from bem.regions import Plan, Region
+from bem.regions import Plan, Region, _overlapping_pairs
 
 #: Far pairs: centre distance >= FAR_RATIO * (half-diagonal_a + half-diagonal_b).
 FAR_RATIO = 2.0
@@ -115,16 +116,24 @@ class ContactOperator:
         regions = plan.regions
         n = len(regions)
         self.grid: CoarseGrid | None = None
+        #: grid path: the near pairs ((m, 2) target, source) and the kernel table covering them
+        self.near_pairs: np.ndarray | None = None
+        self.near_table: np.ndarray | None = None
+        pairs = None
         if long_range and n > 1:
             _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
             if far == "grid" or (far == "auto" and self._many_far_pairs(regions, label)):
-                _, label = connected_components(coo_matrix(self._grid_near_matrix(regions)), directed=False)
+                pairs = self._grid_near_pairs(regions)
+                graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+                _, label = connected_components(graph, directed=False)
                 box = (min(r.i0 for r in regions), max(r.i0 + r.nx for r in regions),
                        min(r.j0 for r in regions), max(r.j0 + r.ny for r in regions))
                 self.grid = CoarseGrid(material, self.velocity, self.h, box)
         else:
             label = np.zeros(n, dtype=int)
         self.clusters = self._build_clusters(regions, label)
+        if self.grid is not None:
+            self._build_near_field(regions, pairs)
         self.cluster_of = np.empty(n, dtype=int)
         for c, cl in enumerate(self.clusters):
             self.cluster_of[cl.members] = c
@@ -167,16 +176,31 @@ class ContactOperator:
             near |= behind & overlap_y
         return near | near.T
 
-    def _grid_near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
-        """Pairs the precorrected grid must not couple (:mod:`bem.farfield`): box gap below
-        ``NEAR_RADIUS`` coarse x-spacings (the wake needs no rule of its own: the grid of a delayed kernel
-        samples every fine row). Symmetric, vectorised over all pairs."""
-        h = self.h
-        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=float)
-        x0, x1, y0, y1 = ((b[:, k] - 0.5) * h for k in range(4))
-        gx = np.maximum(0.0, np.maximum(x0[:, None], x0[None, :]) - np.minimum(x1[:, None], x1[None, :]))
-        gy = np.maximum(0.0, np.maximum(y0[:, None], y0[None, :]) - np.minimum(y1[:, None], y1[None, :]))
-        return np.hypot(gx, gy) < NEAR_RADIUS * GRID_SPACING * h
+    def _grid_near_pairs(self, regions: tuple[Region, ...]) -> np.ndarray:
+        """The pairs the precorrected grid must not couple (:mod:`bem.farfield`), ``(target, source)`` in
+        both orders and every ``(r, r)``, (m, 2): box gap below ``NEAR_RADIUS`` coarse x-spacings (the wake
+        needs no rule of its own: the grid of a delayed kernel samples every fine row). Candidates from the
+        planner's sweep over boxes widened by half the radius (no n x n array), then the Euclidean gap."""
+        reach = NEAR_RADIUS * GRID_SPACING
+        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=np.int64)
+        wide = b + np.array([-1, 1, -1, 1]) * int(np.ceil(reach / 2 + 1))
+        a, c = _overlapping_pairs(wide)
+        gx = np.maximum(0, np.maximum(b[a, 0], b[c, 0]) - np.minimum(b[a, 1], b[c, 1]))
+        gy = np.maximum(0, np.maximum(b[a, 2], b[c, 2]) - np.minimum(b[a, 3], b[c, 3]))
+        keep = np.hypot(gx, gy) < reach
+        a, c = a[keep], c[keep]
+        own = np.arange(len(regions))
+        return np.column_stack([np.concatenate([own, a, c]), np.concatenate([own, c, a])])
+
+    def _build_near_field(self, regions: tuple[Region, ...], pairs: np.ndarray) -> None:
+        """The near pairs of the grid path and the kernel table covering every offset between their cells
+        (each active set couples them exactly: :class:`bem.nearfield.NearField`)."""
+        b = np.array([(r.i0, r.j0, r.nx, r.ny) for r in regions], dtype=np.int64)
+        t, s_ = b[pairs[:, 0]], b[pairs[:, 1]]
+        ex = int(np.max(np.maximum(t[:, 0] + t[:, 2] - s_[:, 0], s_[:, 0] + s_[:, 2] - t[:, 0]))) - 1
+        ey = int(np.max(np.maximum(t[:, 1] + t[:, 3] - s_[:, 1], s_[:, 1] + s_[:, 3] - t[:, 1]))) - 1
+        self.near_table = influence_table(self.material, self.velocity, self.h, ex, ey)
+        self.near_pairs = pairs
 
     def _many_far_pairs(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
         """Whether the precorrected-FFT grid (:mod:`bem.farfield`) is cheaper than the far-pair coupling:
@@ -331,13 +355,39 @@ class ActiveSetOperator:
         empty = np.bincount(cl, minlength=nc) == 0
         i_lo[empty], j_lo[empty], i_hi[empty], j_hi[empty] = 0, 0, 0, 0
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
-        self.batch = BoxBatch(self.box_shape, by_padded=True)
-        self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
         self._box_index = (cl, I - i_lo[cl], J - j_lo[cl])  # for precondition's boxes, built on first use
         self._pbatch: tuple[BoxBatch, np.ndarray] | None = None
         self.grid: GridPlan | None = None
-        if op.grid is not None and self.n:
-            self.grid = op.grid.plan(I, J, cl, nc)
+        self.near: NearField | None = None
+        if op.grid is None:
+            self.batch = BoxBatch(self.box_shape, by_padded=True)
+            self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
+        elif self.n:
+            self._near_field(op, I, J, np.repeat(np.arange(len(regions)), counts))
+
+    def _near_field(self, op: ContactOperator, I: np.ndarray, J: np.ndarray, region: np.ndarray) -> None:
+        """Grid path: the near pairs coupled exactly on the bounding boxes of each region's active cells
+        (:class:`bem.nearfield.NearField`, blocks sized to the active contacts) and the grid's share of the
+        same pairs to subtract (:meth:`bem.farfield.CoarseGrid.precorrection`)."""
+        n_reg = len(op.plan.regions)
+        big = np.iinfo(np.int64).max
+        lo_i, lo_j = np.full(n_reg, big), np.full(n_reg, big)
+        hi_i, hi_j = np.full(n_reg, -big), np.full(n_reg, -big)
+        np.minimum.at(lo_i, region, I)
+        np.minimum.at(lo_j, region, J)
+        np.maximum.at(hi_i, region, I)
+        np.maximum.at(hi_j, region, J)
+        used = np.flatnonzero(np.bincount(region, minlength=n_reg) > 0)
+        index = np.full(n_reg, -1)
+        index[used] = np.arange(len(used))
+        boxes = np.column_stack([lo_i[used], lo_j[used], hi_i[used] - lo_i[used] + 1,
+                                 hi_j[used] - lo_j[used] + 1])
+        pairs = index[op.near_pairs]
+        pairs = pairs[(pairs >= 0).all(axis=1)]
+        box = index[region]
+        self.near = NearField(BlockSet(boxes, block_shape(boxes[:, 2:])), op.near_table, pairs)
+        self.flat = self.near.blocks.locate(box, I - boxes[box, 0], J - boxes[box, 1])
+        self.grid = op.grid.plan(I, J, box, op.grid.precorrection(boxes, pairs))
 
     def _scatter_regions(self, x: np.ndarray) -> list[np.ndarray]:
         out = []
@@ -355,7 +405,14 @@ class ActiveSetOperator:
 
     def matvec(self, x: np.ndarray) -> np.ndarray:
         """``A_SS x`` (length per unit pressure times x)."""
-        y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
+        if self.n == 0:
+            return np.zeros(0)
+        if self.near is None:
+            y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
+        else:
+            buf = np.zeros(self.near.blocks.size)
+            buf[self.flat] = x
+            y = self.near.apply(buf)[self.flat]
         if self.op.far_pairs:
             w = [np.zeros(m.shape) for m in self.masks]
             self.op._far_apply(self._scatter_regions(x), w)
