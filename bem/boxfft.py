@@ -35,13 +35,24 @@ def fft_shape(bx: int, by: int) -> tuple[int, int]:
     return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
 
 
-def kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
+def ladder_length(n: int) -> int:
+    """Smallest ``2^k`` or ``3 2^k`` >= ``n``: padded lengths on a ladder of ratio <= 1.5, so that boxes of
+    many sizes share few stacks (at most 50 % more padding per direction, 20 % on average)."""
+    k = max(0, int(n - 1).bit_length() - 2)
+    for m in sorted((1 << k, 3 << max(0, k - 1), 2 << k, 3 << k, 4 << k)):
+        if m >= n:
+            return m
+    raise AssertionError(n)
+
+
+def kernel_hat(table: np.ndarray, bx: int, by: int, shape: tuple[int, int] | None = None) -> np.ndarray:
     """rFFT of the circulant embedding of ``table`` (offsets centred, extent at least ``(bx - 1, by - 1)``)
-    for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on :func:`fft_shape`.
+    for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on ``shape`` (default
+    :func:`fft_shape`, which it must not undercut).
     Cached per table (tables are themselves cached upstream), so a warm rerun transforms no kernel."""
     cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
     ex, ey = bx - 1, by - 1
-    shape = fft_shape(bx, by)
+    shape = shape or fft_shape(bx, by)
     key = (id(table), ex, ey, shape[0], shape[1])
     with _KERNEL_HAT_LOCK:
         hit = _KERNEL_HAT.get(key)
@@ -67,11 +78,13 @@ class BoxBatch:
     ``shapes``: (n, 2) box shapes. Attributes ``base`` and ``stride`` (per box) locate box ``b``'s entry
     ``(i, j)`` at ``base[b] + i * stride[b] + j`` in a buffer of length ``size``. ``by_padded``: stack
     boxes of equal padded shape (fewest stacks; every box's convolution is exact, embedded to the largest
-    member's extent); else boxes of equal shape (each box transformed exactly as alone, which the
-    circulant inverse of :meth:`convolve` ``inverse=True`` needs to stay the per-box preconditioner).
+    member's extent); else boxes of equal shape (each box transformed exactly as alone). ``ladder``: with
+    ``by_padded``, padded lengths from :func:`ladder_length` instead of the next fast length (fewer stacks
+    still; for the circulant inverse of :meth:`convolve` ``inverse=True`` each box then gets the inverse of
+    the kernel embedded to its stack's extent, an equally good preconditioner).
     """
 
-    def __init__(self, shapes: np.ndarray, by_padded: bool = False) -> None:
+    def __init__(self, shapes: np.ndarray, by_padded: bool = False, ladder: bool = False) -> None:
         shapes = np.asarray(shapes, dtype=np.int64).reshape(-1, 2)
         self.shapes = shapes
         self.base = np.zeros(len(shapes), dtype=np.int64)
@@ -80,14 +93,15 @@ class BoxBatch:
         self.stacks: list[tuple[int, int, tuple[int, int], tuple[int, int], np.ndarray]] = []
         start = 0
         if by_padded:
-            padded = np.array([fft_shape(int(bx), int(by)) for bx, by in shapes], dtype=np.int64)
+            pad = (lambda b: ladder_length(2 * b - 1)) if ladder else (lambda b: fft_shape(b, b)[0])
+            padded = np.array([(pad(int(bx)), pad(int(by))) for bx, by in shapes], dtype=np.int64)
             keys, inverse = np.unique(padded.reshape(-1, 2), axis=0, return_inverse=True)
         else:
             keys, inverse = np.unique(shapes, axis=0, return_inverse=True)
         for k in range(len(keys)):
             members = np.flatnonzero(inverse.ravel() == k)
             bx, by = shapes[members].max(axis=0)
-            mx, my = fft_shape(int(bx), int(by))
+            mx, my = keys[k] if by_padded else fft_shape(int(bx), int(by))
             self.base[members] = start + np.arange(len(members)) * (mx * my)
             self.stride[members] = my
             self.stacks.append((start, len(members), (int(bx), int(by)), (mx, my), members))
@@ -111,7 +125,7 @@ class BoxBatch:
         w = parallel.FFT_WORKERS
         memo = self._hats.get(id(table))
         if memo is None or memo[0] is not table:
-            memo = (table, [kernel_hat(table, bx, by) for _s, _c, (bx, by), _p, _m in self.stacks])
+            memo = (table, [kernel_hat(table, bx, by, pad) for _s, _c, (bx, by), pad, _m in self.stacks])
             self._hats[id(table)] = memo
         for (stack, _), (start, count, _b, shape, _m), khat in zip(self.views(buf), self.stacks, memo[1],
                                                                    strict=True):

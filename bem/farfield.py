@@ -78,117 +78,106 @@ def grid_shape(material: Material, velocity: float) -> tuple[tuple[int, int], tu
 
 
 @nb.njit(cache=True, nogil=True)
-def _spread(I: np.ndarray, J: np.ndarray, val: np.ndarray, cell_base: np.ndarray, cell_stride: np.ndarray,
-            k0x: np.ndarray, k0y: np.ndarray, mx: int, my: int, wx: np.ndarray, wy: np.ndarray,
-            out: np.ndarray) -> None:
-    """``out[base + (kx - k0x) stride + (ky - k0y)] += W val`` over each cell's q_x x q_y stencil."""
-    qx, qy = wx.shape[1], wy.shape[1]
-    ox, oy = (qx - 1) // 2, (qy - 1) // 2
-    for c in range(I.size):
-        ix = I[c] // mx
-        iy = J[c] // my
-        rx = I[c] - ix * mx
-        ry = J[c] - iy * my
-        row0 = cell_base[c] + (ix - ox - k0x[c]) * cell_stride[c] + (iy - oy - k0y[c])
-        v = val[c]
-        for a in range(qx):
-            wa = wx[rx, a] * v
-            row = row0 + a * cell_stride[c]
-            for b in range(qy):
-                out[row + b] += wa * wy[ry, b]
-
-
-@nb.njit(cache=True, nogil=True)
-def _gather(lo: int, hi: int, I: np.ndarray, J: np.ndarray, cell_base: np.ndarray, cell_stride: np.ndarray,
-            k0x: np.ndarray, k0y: np.ndarray, mx: int, my: int, wx: np.ndarray, wy: np.ndarray,
-            grid: np.ndarray, sign: float, out: np.ndarray) -> None:
-    """``out[c] += sign sum W grid[...]`` for cells ``lo .. hi - 1`` (the transpose of :func:`_spread`)."""
-    qx, qy = wx.shape[1], wy.shape[1]
-    ox, oy = (qx - 1) // 2, (qy - 1) // 2
-    for c in range(lo, hi):
-        ix = I[c] // mx
-        iy = J[c] // my
-        rx = I[c] - ix * mx
-        ry = J[c] - iy * my
-        row0 = cell_base[c] + (ix - ox - k0x[c]) * cell_stride[c] + (iy - oy - k0y[c])
-        acc = 0.0
-        for a in range(qx):
-            row = row0 + a * cell_stride[c]
-            t = 0.0
-            for b in range(qy):
-                t += wy[ry, b] * grid[row + b]
-            acc += wx[rx, a] * t
-        out[c] += sign * acc
-
-
-@nb.njit(cache=True, nogil=True)
-def _spread_blocks(I: np.ndarray, J: np.ndarray, val: np.ndarray, box: np.ndarray, K0: np.ndarray,
-                   L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int, mx: int, my: int,
-                   wx: np.ndarray, wy: np.ndarray, out: np.ndarray) -> None:
-    """:func:`_spread` into the blocks of each cell's own footprint (:class:`bem.nearfield.BlockSet`
-    layout: footprint ``box[c]`` with coarse origin ``(K0, L0)``, blocks ``Bx x By`` padded to double)."""
+def _spread_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.ndarray, val: np.ndarray,
+                   K0: np.ndarray, L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int,
+                   mx: int, my: int, wx: np.ndarray, wy: np.ndarray, out: np.ndarray) -> None:
+    """Spread the loads ``val`` of the cells ``start[r] .. start[r+1]`` of boxes ``r = lo .. hi-1`` to the
+    ``q_x x q_y`` nearest coarse nodes with tensor Lagrange weights, into the blocks of each box's own
+    footprint (:class:`bem.nearfield.BlockSet` layout: coarse origin ``(K0, L0)``, blocks ``Bx x By``
+    padded to double). Boxes write disjoint blocks, so ranges of boxes may run in parallel."""
     qx, qy = wx.shape[1], wy.shape[1]
     ox, oy = (qx - 1) // 2, (qy - 1) // 2
     bsz, sy = 4 * Bx * By, 2 * By
-    for c in range(I.size):
-        r = box[c]
-        ix = I[c] // mx
-        iy = J[c] // my
-        rx = I[c] - ix * mx
-        ry = J[c] - iy * my
-        v = val[c]
-        ka0 = ix - ox - K0[r]
-        kb0 = iy - oy - L0[r]
-        ba, ra = ka0 // Bx, ka0 % Bx  # block and offset, stepped without division
-        bb0, rb0 = kb0 // By, kb0 % By
-        for a in range(qx):
-            row = (first[r] + ba * nby[r]) * bsz + ra * sy
-            wa = wx[rx, a] * v
-            bb, rb = bb0, rb0
-            for b in range(qy):
-                out[row + bb * bsz + rb] += wa * wy[ry, b]
-                rb += 1
-                if rb == By:
-                    rb, bb = 0, bb + 1
-            ra += 1
-            if ra == Bx:
-                ra, ba = 0, ba + 1
+    for r in range(lo, hi):
+        for c in range(start[r], start[r + 1]):
+            ix = I[c] // mx
+            iy = J[c] // my
+            rx = I[c] - ix * mx
+            ry = J[c] - iy * my
+            v = val[c]
+            ka0 = ix - ox - K0[r]
+            kb0 = iy - oy - L0[r]
+            ba, ra = ka0 // Bx, ka0 % Bx  # block and offset, stepped without division
+            bb0, rb0 = kb0 // By, kb0 % By
+            for a in range(qx):
+                row = (first[r] + ba * nby[r]) * bsz + ra * sy
+                wa = wx[rx, a] * v
+                bb, rb = bb0, rb0
+                for b in range(qy):
+                    out[row + bb * bsz + rb] += wa * wy[ry, b]
+                    rb += 1
+                    if rb == By:
+                        rb, bb = 0, bb + 1
+                ra += 1
+                if ra == Bx:
+                    ra, ba = 0, ba + 1
 
 
 @nb.njit(cache=True, nogil=True)
-def _gather_blocks(lo: int, hi: int, I: np.ndarray, J: np.ndarray, box: np.ndarray, K0: np.ndarray,
+def _gather_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.ndarray, K0: np.ndarray,
                    L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int, mx: int, my: int,
-                   wx: np.ndarray, wy: np.ndarray, grid: np.ndarray, sign: float, out: np.ndarray) -> None:
-    """``out[c] += sign sum W grid[...]`` for cells ``lo .. hi - 1`` (the transpose of
+                   wx: np.ndarray, wy: np.ndarray, grid: np.ndarray, out: np.ndarray) -> None:
+    """``out[c] = sum W grid[...]`` for the cells of boxes ``lo .. hi-1`` (the transpose of
     :func:`_spread_blocks`)."""
     qx, qy = wx.shape[1], wy.shape[1]
     ox, oy = (qx - 1) // 2, (qy - 1) // 2
     bsz, sy = 4 * Bx * By, 2 * By
-    for c in range(lo, hi):
-        r = box[c]
-        ix = I[c] // mx
-        iy = J[c] // my
-        rx = I[c] - ix * mx
-        ry = J[c] - iy * my
-        acc = 0.0
-        ka0 = ix - ox - K0[r]
-        kb0 = iy - oy - L0[r]
-        ba, ra = ka0 // Bx, ka0 % Bx
-        bb0, rb0 = kb0 // By, kb0 % By
-        for a in range(qx):
-            row = (first[r] + ba * nby[r]) * bsz + ra * sy
-            t = 0.0
-            bb, rb = bb0, rb0
-            for b in range(qy):
-                t += wy[ry, b] * grid[row + bb * bsz + rb]
-                rb += 1
-                if rb == By:
-                    rb, bb = 0, bb + 1
-            acc += wx[rx, a] * t
-            ra += 1
-            if ra == Bx:
-                ra, ba = 0, ba + 1
-        out[c] += sign * acc
+    for r in range(lo, hi):
+        for c in range(start[r], start[r + 1]):
+            ix = I[c] // mx
+            iy = J[c] // my
+            rx = I[c] - ix * mx
+            ry = J[c] - iy * my
+            acc = 0.0
+            ka0 = ix - ox - K0[r]
+            kb0 = iy - oy - L0[r]
+            ba, ra = ka0 // Bx, ka0 % Bx
+            bb0, rb0 = kb0 // By, kb0 % By
+            for a in range(qx):
+                row = (first[r] + ba * nby[r]) * bsz + ra * sy
+                t = 0.0
+                bb, rb = bb0, rb0
+                for b in range(qy):
+                    t += wy[ry, b] * grid[row + bb * bsz + rb]
+                    rb += 1
+                    if rb == By:
+                        rb, bb = 0, bb + 1
+                acc += wx[rx, a] * t
+                ra += 1
+                if ra == Bx:
+                    ra, ba = 0, ba + 1
+            out[c] = acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _blocks_to_grid(foot: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int,
+                    blocks: np.ndarray, K0: int, L0: int, stride: int, grid: np.ndarray) -> None:
+    """Add every footprint ``foot[r] = (K0_r, L0_r, nx_r, ny_r)`` (block layout) into the global coarse
+    grid (origin ``(K0, L0)``, row stride ``stride``). Serial: footprints of near boxes overlap."""
+    bsz, sy = 4 * Bx * By, 2 * By
+    for r in range(foot.shape[0]):
+        for a in range(foot[r, 2]):
+            ba, ra = a // Bx, a % Bx
+            src = (first[r] + ba * nby[r]) * bsz + ra * sy
+            dst = (foot[r, 0] + a - K0) * stride + foot[r, 1] - L0
+            for b in range(foot[r, 3]):
+                grid[dst + b] += blocks[src + (b // By) * bsz + b % By]
+
+
+@nb.njit(cache=True, nogil=True)
+def _grid_minus_blocks(lo: int, hi: int, foot: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int,
+                       By: int, grid: np.ndarray, K0: int, L0: int, stride: int, blocks: np.ndarray) -> None:
+    """``blocks = grid - blocks`` on the footprints of boxes ``lo .. hi-1`` (block layout; the global grid
+    at origin ``(K0, L0)`` with row stride ``stride``)."""
+    bsz, sy = 4 * Bx * By, 2 * By
+    for r in range(lo, hi):
+        for a in range(foot[r, 2]):
+            ba, ra = a // Bx, a % Bx
+            dst = (first[r] + ba * nby[r]) * bsz + ra * sy
+            src = (foot[r, 0] + a - K0) * stride + foot[r, 1] - L0
+            for b in range(foot[r, 3]):
+                k = dst + (b // By) * bsz + b % By
+                blocks[k] = grid[src + b] - blocks[k]
 
 
 class CoarseGrid:
@@ -253,48 +242,50 @@ class Precorrection:
         b = np.asarray(boxes, dtype=np.int64).reshape(-1, 4)
         (mx, my), (qx, qy) = grid.m, grid.q
         ox, oy = (qx - 1) // 2, (qy - 1) // 2
-        self.K0 = b[:, 0] // mx - ox
-        self.L0 = b[:, 1] // my - oy
-        nx = (b[:, 0] + b[:, 2] - 1) // mx - ox + qx - self.K0
-        ny = (b[:, 1] + b[:, 3] - 1) // my - oy + qy - self.L0
-        foot = np.column_stack([self.K0, self.L0, nx, ny])
-        self.blocks = BlockSet(foot, block_shape(foot[:, 2:]))
+        K0, L0 = b[:, 0] // mx - ox, b[:, 1] // my - oy
+        nx = (b[:, 0] + b[:, 2] - 1) // mx - ox + qx - K0
+        ny = (b[:, 1] + b[:, 3] - 1) // my - oy + qy - L0
+        #: (boxes, 4) footprints (K0, L0, nx, ny), coarse indices
+        self.foot = np.ascontiguousarray(np.column_stack([K0, L0, nx, ny]))
+        self.blocks = BlockSet(self.foot, block_shape(self.foot[:, 2:]))
         self.near = NearField(self.blocks, grid.table, pairs)
 
 
 class GridPlan:
-    """Spread/gather data of one cell set on a :class:`CoarseGrid` (global box and the footprint blocks)."""
+    """Spread/gather data of one cell set on a :class:`CoarseGrid`: cells ``(I, J)`` ordered by their box
+    of the :class:`Precorrection` (``box`` non-decreasing)."""
 
     def __init__(self, grid: CoarseGrid, I: np.ndarray, J: np.ndarray, box: np.ndarray,
                  pre: Precorrection) -> None:
+        box = np.asarray(box, dtype=np.int64)
+        if np.any(np.diff(box) < 0):
+            raise ValueError("GridPlan: cells must be ordered by box")
         self.grid = grid
         self.pre = pre
         self.I = np.ascontiguousarray(I, dtype=np.int64)
         self.J = np.ascontiguousarray(J, dtype=np.int64)
-        self.box = np.ascontiguousarray(box, dtype=np.int64)
-        n = self.I.size
-        self.g_base = np.zeros(n, dtype=np.int64)
-        self.g_stride = np.full(n, grid.shape[1], dtype=np.int64)
-        self.g_k0 = np.full(n, grid.K0, dtype=np.int64)
-        self.g_l0 = np.full(n, grid.L0, dtype=np.int64)
+        self.start = np.searchsorted(box, np.arange(len(pre.foot) + 1)).astype(np.int64)
 
     def far(self, x: np.ndarray) -> np.ndarray:
-        """Grid-mediated displacements between boxes that are not near (length) of loads ``x`` (pressure)."""
+        """Grid-mediated displacements between boxes that are not near (length) of loads ``x`` (pressure):
+        spread to the footprints, add them into the global grid, convolve it, subtract the near pairs'
+        share (:class:`Precorrection`) on the footprints, gather."""
         g, pre = self.grid, self.pre
-        n = self.I.size
+        bl, nb_ = pre.blocks, len(pre.foot)
         (mx, my) = g.m
+        cells = (self.start, self.I, self.J)
+        lay = (pre.foot[:, 0], pre.foot[:, 1], bl.first, bl.nby, bl.Bx, bl.By)
+        local = np.zeros(bl.size)
+        parallel.run_blocks(_spread_blocks, nb_, *cells, x, *lay, mx, my, g.wx, g.wy, local)
         buf = np.zeros(g.shape[0] * g.shape[1])
-        glob = (self.I, self.J, self.g_base, self.g_stride, self.g_k0, self.g_l0, mx, my, g.wx, g.wy)
-        bl = pre.blocks
-        own = (self.I, self.J, self.box, pre.K0, pre.L0, bl.first, bl.nby, bl.Bx, bl.By, mx, my, g.wx, g.wy)
-        _spread(self.I, self.J, x, *glob[2:], buf)
+        _blocks_to_grid(pre.foot, bl.first, bl.nby, bl.Bx, bl.By, local, g.K0, g.L0, g.shape[1], buf)
         w = parallel.FFT_WORKERS
         full = sfft.irfft2(sfft.rfft2(buf.reshape(g.shape), workers=w) * g.hat, s=g.shape, workers=w).ravel()
-        y = np.zeros(n)
-        parallel.run_blocks(_gather, n, *glob, full, 1.0, y)
-        local = np.zeros(bl.size)
-        _spread_blocks(self.I, self.J, x, *own[2:], local)
-        parallel.run_blocks(_gather_blocks, n, *own, pre.near.apply(local), -1.0, y)
+        vals = pre.near.apply(local)
+        parallel.run_blocks(_grid_minus_blocks, nb_, pre.foot, bl.first, bl.nby, bl.Bx, bl.By, full, g.K0,
+                            g.L0, g.shape[1], vals)
+        y = np.empty(self.I.size)
+        parallel.run_blocks(_gather_blocks, nb_, *cells, *lay, mx, my, g.wx, g.wy, vals, y)
         return y
 
 
