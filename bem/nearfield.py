@@ -89,6 +89,29 @@ def _accumulate(lo: int, hi: int, X: np.ndarray, H: np.ndarray, ptr: np.ndarray,
                     Y[t, a, b] += H[k, a, b] * X[s, a, b]
 
 
+@nb.njit(cache=True, nogil=True)
+def _embed(table: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> None:
+    """``out[k]``: the circulant embedding (shape ``(2Bx, 2By)``) of ``table`` around ``offsets[k]``:
+    entry ``(u mod 2Bx, v mod 2By)`` = kernel at ``offsets[k] + (u, v)``, ``|u| < Bx``, ``|v| < By``; zero
+    where that lies beyond the table and on the unused middle row and column."""
+    cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
+    px, py = out.shape[1], out.shape[2]
+    Bx, By = px // 2, py // 2
+    for k in range(offsets.shape[0]):
+        ox, oy = offsets[k, 0], offsets[k, 1]
+        for a in range(px):
+            u = a if a < Bx else a - px
+            ix = ox + u + cx
+            inx = a != Bx and 0 <= ix <= 2 * cx
+            for b in range(py):
+                v = b if b < By else b - py
+                iy = oy + v + cy
+                if inx and b != By and 0 <= iy <= 2 * cy:
+                    out[k, a, b] = table[ix, iy]
+                else:
+                    out[k, a, b] = 0.0
+
+
 class NearField:
     """Exact coupling of the listed box pairs of a :class:`BlockSet` through a kernel ``table`` (offsets
     centred: entry ``[cx + di, cy + dj]`` is the response at lattice offset ``(di, dj)``, target minus
@@ -101,15 +124,14 @@ class NearField:
     def __init__(self, blocks: BlockSet, table: np.ndarray, pairs: np.ndarray) -> None:
         self.blocks = blocks
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-        # block pairs: every block of the target box with every block of the source box
-        tb, sb = [], []
-        for t, s in pairs:
-            bt = blocks.first[t] + np.arange(blocks.nbx[t] * blocks.nby[t])
-            bs = blocks.first[s] + np.arange(blocks.nbx[s] * blocks.nby[s])
-            tb.append(np.repeat(bt, len(bs)))
-            sb.append(np.tile(bs, len(bt)))
-        tgt = np.concatenate(tb) if tb else np.zeros(0, dtype=np.int64)
-        src = np.concatenate(sb) if sb else np.zeros(0, dtype=np.int64)
+        # block pairs: every block of the target box with every block of the source box (vectorised)
+        nt = (blocks.nbx * blocks.nby)[pairs[:, 0]]
+        ns = (blocks.nbx * blocks.nby)[pairs[:, 1]]
+        per = nt * ns
+        pair = np.repeat(np.arange(len(pairs)), per)
+        k = np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)
+        tgt = blocks.first[pairs[pair, 0]] + k // ns[pair]
+        src = blocks.first[pairs[pair, 1]] + k % ns[pair]
         order = np.lexsort((src, tgt))
         tgt, src = tgt[order], src[order]
         off = blocks.origin[tgt] - blocks.origin[src]
@@ -124,20 +146,13 @@ class NearField:
     def _kernel_hats(table: np.ndarray, offsets: np.ndarray, Bx: int, By: int) -> np.ndarray:
         """rFFTs (offsets, 2Bx, By + 1) of the circulant embeddings of the kernel around each offset
         (offsets beyond the table, which only overhanging block entries would use, embedded as zero)."""
-        cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
-        ux, uy = np.arange(-(Bx - 1), Bx), np.arange(-(By - 1), By)
-        px, py = ux % (2 * Bx), uy % (2 * By)
         out = np.empty((len(offsets), 2 * Bx, By + 1), dtype=complex)
         chunk = max(1, 2**22 // (4 * Bx * By))
-        emb = np.zeros((min(chunk, max(1, len(offsets))), 2 * Bx, 2 * By))
+        emb = np.empty((min(chunk, max(1, len(offsets))), 2 * Bx, 2 * By))
         for k0 in range(0, len(offsets), chunk):
-            part = offsets[k0 : k0 + chunk]
-            ix = part[:, 0, None] + ux[None, :]
-            iy = part[:, 1, None] + uy[None, :]
-            inside = (np.abs(ix) <= cx)[:, :, None] & (np.abs(iy) <= cy)[:, None, :]
-            vals = table[np.clip(ix + cx, 0, 2 * cx)[:, :, None], np.clip(iy + cy, 0, 2 * cy)[:, None, :]]
+            part = np.ascontiguousarray(offsets[k0 : k0 + chunk], dtype=np.int64)
             e = emb[: len(part)]
-            e[:, px[:, None], py[None, :]] = np.where(inside, vals, 0.0)
+            _embed(table, part, e)
             out[k0 : k0 + len(part)] = sfft.rfft2(e, workers=parallel.FFT_WORKERS)
         return out
 
