@@ -25,14 +25,17 @@ pairs never chain: a dense field costs O(near pairs), not the area of connected 
 Wake. The delayed kernel ``D = int_0^inf exp(-s/ell) I(x + s, y) ds`` keeps the log singularity of ``I``
 on the source's wake line (its row, behind it) with weight ``exp(-|x|/ell)``: across the line (in y) it
 is not smooth, along it (in x, beyond the source) it is ``exp(x/ell)`` times a smooth function. An
-isotropic grid interpolates across the line: measured (source and target off the coarse rows, c = 5,
-ell = 4 H) relative errors on the line 3e-1 at 2 ell, 5e-3 at 8 ell, 6e-7 at 18 ell behind, so the wake
-would have to be coupled exactly for ``ln(1/tol)`` + ``ln ln(1/tol)`` ~ 18 wake lengths within ~8 H of the
-source's rows, and in a dense field those wake pairs chain into one cluster over the whole field (measured:
-1000 asperities at De = 1, all in one cluster). The grid of a delayed kernel therefore samples every fine
-row (``m_y = q_y = 1``: exact in y, :func:`grid_shape`) and interpolates in x only, where the kernel is
-smooth beyond the precorrection radius; the same measurement then gives <= 2e-7 everywhere on and off
-the line (from 2 wake lengths on). No wake rule is needed; the cost is an ``m_y`` times larger coarse box.
+isotropic grid interpolates across the line. Measured (``python -m bem.farfield --wake``; q = 8,
+H = 4 h, one-term c = 5, ell = 0.5, 2, 4, 16 H; worst of 12 cell pairs each), relative errors on the line
+(y offset 0): 2e-1 at 2 ell, 2e-2 at 6 ell, 9e-4 at 10 ell, 2e-5 at 14 ell, 6e-7 at 18 ell behind; 6 H off
+the line below 1e-6 from 10 ell on; 10 H off it below 5e-8 at any distance; everywhere, for ell = 0.5 H,
+below 2e-7. So an isotropic grid is within :data:`FAR_TOL` when, besides the near pairs, every *wake
+pair* (target within :data:`GRID_WAKE_REACH` wake lengths behind the source and closer than
+``NEAR_RADIUS H`` in y) is coupled exactly; pair by pair that costs a few pairs per region at De ~ 1 and
+about ``18 ell`` times the field density at large De. Beyond :data:`GRID_WAKE_PAIRS` per region the grid
+of a delayed kernel samples every fine row instead (``m_y = q_y = 1``: exact in y, :func:`grid_shape`)
+and interpolates in x only, where the kernel is smooth beyond the precorrection radius (<= 2e-7
+everywhere on and off the line from 2 wake lengths on; no wake pairs), at ``m_y`` times the coarse box.
 
 Cost per product O(active cells q_x q_y + coarse box log coarse box); memory O(coarse box).
 """
@@ -54,6 +57,13 @@ FAR_TOL = 1e-6
 GRID_SPACING = 4
 GRID_ORDER = 8
 NEAR_RADIUS = 12.0
+#: Isotropic grid of a delayed kernel: a target behind a source (-x) within this many wake lengths
+#: ``V lambda_max`` and closer than ``NEAR_RADIUS`` H in y is coupled exactly (a *wake pair*; module
+#: docstring: <= 6e-7 on the wake line at 18 wake lengths, <= 5e-8 from 10 H off it).
+GRID_WAKE_REACH = 18.0
+#: ... used while the wake pairs are at most this many per region (long wakes, De >> 1, in a dense field
+#: take the row-sampled grid instead, which needs no wake pairs).
+GRID_WAKE_PAIRS = 16
 
 
 def lagrange_weights(m: int, q: int) -> np.ndarray:
@@ -69,10 +79,12 @@ def lagrange_weights(m: int, q: int) -> np.ndarray:
     return w
 
 
-def grid_shape(material: Material, velocity: float) -> tuple[tuple[int, int], tuple[int, int]]:
+def grid_shape(material: Material, velocity: float, wake_pairs: bool = False
+               ) -> tuple[tuple[int, int], tuple[int, int]]:
     """Coarse spacing ``(m_x, m_y)`` (fine cells) and orders ``(q_x, q_y)``: isotropic for an elastic
-    kernel; every fine row (``m_y = q_y = 1``, interpolation in x only) when the kernel has a wake."""
-    if material.is_elastic or not (0.0 < velocity < np.inf):
+    kernel, and for a delayed one whose wake pairs the caller couples exactly (``wake_pairs``, module
+    docstring); else every fine row (``m_y = q_y = 1``, interpolation in x only)."""
+    if wake_pairs or material.is_elastic or not (0.0 < velocity < np.inf):
         return (GRID_SPACING, GRID_SPACING), (GRID_ORDER, GRID_ORDER)
     return (GRID_SPACING, 1), (GRID_ORDER, 1)
 
@@ -316,5 +328,38 @@ def _measure_grid_error() -> None:
         print(f"q = {q}: " + ", ".join(row))
 
 
+def _measure_wake_error() -> None:
+    """Print the isotropic grid's relative error for a delayed kernel behind a source, by distance behind
+    (wake lengths) and offset from the wake line (H) (module docstring, "Wake")."""
+    from bem.influence import influence_at
+
+    nu = 0.47
+    material = Material.from_long_term(2.0 * (1.0 + nu), nu, Material.from_c(1.0, nu, 5.0, [1.0]).terms)
+    m, q = GRID_SPACING, GRID_ORDER
+    rng = np.random.default_rng(5)
+    for ell_h in (0.5, 2.0, 4.0, 16.0):
+        velocity = ell_h * m  # h = 1, lambda = 1: wake length ell = ell_h H
+        grid = CoarseGrid(material, velocity, 1.0, (0, 3000, 0, 600), spacing=(m, m), order=(q, q))
+        row = []
+        for behind in (2, 6, 10, 14, 18):
+            for dy in (0, 6, 10):
+                worst = 0.0
+                for _ in range(12):
+                    s = np.array([2900 - rng.integers(0, 8), 300 + rng.integers(0, 8)])
+                    back = int(round(behind * ell_h * m))
+                    t = s + np.array([-back - (NEAR_RADIUS * m if back < NEAR_RADIUS * m else 0),
+                                      dy * m + rng.integers(-2, 3)]).astype(int)
+                    boxes = np.array([[s[0], s[1], 1, 1], [t[0], t[1], 1, 1]])
+                    pre = grid.precorrection(boxes, np.array([[0, 0], [1, 1]]))
+                    plan = grid.plan(np.array([s[0], t[0]]), np.array([s[1], t[1]]), np.array([0, 1]), pre)
+                    got = plan.far(np.array([1.0, 0.0]))[1]
+                    ref = influence_at(material, velocity, 1.0, float(t[0] - s[0]), float(t[1] - s[1]))
+                    worst = max(worst, abs(got / ref - 1.0))
+                row.append(f"{behind} ell/{dy} H: {worst:.0e}")
+        print(f"ell = {ell_h} H: " + ", ".join(row))
+
+
 if __name__ == "__main__":
-    _measure_grid_error()
+    import sys
+
+    _measure_wake_error() if "--wake" in sys.argv[1:] else _measure_grid_error()

@@ -33,7 +33,15 @@ from scipy.sparse.csgraph import connected_components
 
 from bem.boxfft import BoxBatch
 from bem.conventions import EXP_TAIL
-from bem.farfield import GRID_SPACING, NEAR_RADIUS, CoarseGrid, GridPlan
+from bem.farfield import (
+    GRID_SPACING,
+    GRID_WAKE_PAIRS,
+    GRID_WAKE_REACH,
+    NEAR_RADIUS,
+    CoarseGrid,
+    GridPlan,
+    grid_shape,
+)
 from bem.influence import influence_at, influence_table
 from bem.material import Material
 from bem.nearfield import BlockSet, NearField, block_shape
@@ -102,12 +110,17 @@ class ContactOperator:
     ``long_range=False`` puts every region into one exact cluster (the reference for the long-range error).
     ``far``: ``"auto"`` (far pairs, or the grid when the far pairs would be many:
     :meth:`_many_far_pairs`), ``"pairs"`` (Chebyshev far pairs) or ``"grid"`` (precorrected FFT).
+    ``wake`` (grid of a delayed kernel): ``"auto"`` (an isotropic grid with the wake pairs coupled exactly
+    while they are at most :data:`bem.farfield.GRID_WAKE_PAIRS` per region, else the row-sampled grid),
+    ``"pairs"`` or ``"rows"`` (force one).
     """
 
     def __init__(self, material: Material, velocity: float, plan: Plan, long_range: bool = True,
-                 far: str = "auto") -> None:
+                 far: str = "auto", wake: str = "auto") -> None:
         if far not in ("auto", "pairs", "grid"):
             raise ValueError(f"far = {far!r}: allowed 'auto', 'pairs' or 'grid'")
+        if wake not in ("auto", "pairs", "rows"):
+            raise ValueError(f"wake = {wake!r}: allowed 'auto', 'pairs' or 'rows'")
         self.material = material
         self.velocity = float(velocity)
         self.plan = plan
@@ -123,12 +136,18 @@ class ContactOperator:
         if long_range and n > 1:
             _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
             if far == "grid" or (far == "auto" and self._many_far_pairs(regions, label)):
-                pairs = self._grid_near_pairs(regions)
+                pairs = self._grid_near_pairs(regions, wake=False)
+                with_wake = self._delayed() and wake != "rows"
+                if with_wake:
+                    both = self._grid_near_pairs(regions, wake=True)
+                    with_wake = wake == "pairs" or len(both) - len(pairs) <= GRID_WAKE_PAIRS * n
+                    pairs = both if with_wake else pairs
                 graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
                 _, label = connected_components(graph, directed=False)
                 box = (min(r.i0 for r in regions), max(r.i0 + r.nx for r in regions),
                        min(r.j0 for r in regions), max(r.j0 + r.ny for r in regions))
-                self.grid = CoarseGrid(material, self.velocity, self.h, box)
+                spacing, order = grid_shape(material, self.velocity, wake_pairs=with_wake)
+                self.grid = CoarseGrid(material, self.velocity, self.h, box, spacing, order)
         else:
             label = np.zeros(n, dtype=int)
         self.clusters = self._build_clusters(regions, label)
@@ -176,21 +195,39 @@ class ContactOperator:
             near |= behind & overlap_y
         return near | near.T
 
-    def _grid_near_pairs(self, regions: tuple[Region, ...]) -> np.ndarray:
-        """The pairs the precorrected grid must not couple (:mod:`bem.farfield`), ``(target, source)`` in
-        both orders and every ``(r, r)``, (m, 2): box gap below ``NEAR_RADIUS`` coarse x-spacings (the wake
-        needs no rule of its own: the grid of a delayed kernel samples every fine row). Candidates from the
-        planner's sweep over boxes widened by half the radius (no n x n array), then the Euclidean gap."""
+    def _grid_near_pairs(self, regions: tuple[Region, ...], wake: bool) -> np.ndarray:
+        """The pairs the precorrected grid must not couple (:mod:`bem.farfield`), ``(target, source)``,
+        (m, 2), each once: every ``(r, r)``, both orders of every pair whose box gap is below ``NEAR_RADIUS``
+        coarse x-spacings, and with ``wake`` the *wake pairs* of an isotropic grid (target behind the source
+        within ``GRID_WAKE_REACH`` wake lengths, y gap below ``NEAR_RADIUS`` spacings). Candidates from the
+        planner's sweep over widened boxes (no n x n array), then the exact gaps."""
         reach = NEAR_RADIUS * GRID_SPACING
         b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=np.int64)
+        n = len(b)
         wide = b + np.array([-1, 1, -1, 1]) * int(np.ceil(reach / 2 + 1))
         a, c = _overlapping_pairs(wide)
         gx = np.maximum(0, np.maximum(b[a, 0], b[c, 0]) - np.minimum(b[a, 1], b[c, 1]))
         gy = np.maximum(0, np.maximum(b[a, 2], b[c, 2]) - np.minimum(b[a, 3], b[c, 3]))
         keep = np.hypot(gx, gy) < reach
         a, c = a[keep], c[keep]
-        own = np.arange(len(regions))
-        return np.column_stack([np.concatenate([own, a, c]), np.concatenate([own, c, a])])
+        own = np.arange(n)
+        tgt, src = [own, a, c], [own, c, a]
+        if wake:
+            back = int(np.ceil(GRID_WAKE_REACH * self.velocity * float(self.material.lam.max()) / self.h))
+            y = int(np.ceil(reach))
+            # sources widened behind (-x) and in y, against the targets as they are
+            both = np.concatenate([b + np.array([-back, 0, -y, y]), b])
+            u, v = _overlapping_pairs(both)
+            s_, t_ = np.minimum(u, v), np.maximum(u, v)
+            cross = (s_ < n) & (t_ >= n)
+            s_, t_ = s_[cross], t_[cross] - n
+            behind = (b[t_, 0] < b[s_, 1]) & (b[s_, 0] - b[t_, 1] < back)
+            close = np.maximum(b[t_, 2], b[s_, 2]) - np.minimum(b[t_, 3], b[s_, 3]) < y
+            keep = behind & close & (s_ != t_)
+            tgt.append(t_[keep])
+            src.append(s_[keep])
+        pairs = np.column_stack([np.concatenate(tgt), np.concatenate(src)])
+        return np.unique(pairs, axis=0)
 
     def _build_near_field(self, regions: tuple[Region, ...], pairs: np.ndarray) -> None:
         """The near pairs of the grid path and the kernel table covering every offset between their cells

@@ -94,12 +94,10 @@ FIELD = (np.stack(np.meshgrid(np.arange(6.0), np.arange(5.0), indexing="ij"), -1
          + _RNG.uniform(-2.0, 2.0, (30, 2))) * A_LONG
 
 
-def _field_operators(material, deborah: float, **grid):
+def _field_operators(material, deborah: float, wake: str = "auto"):
     V = cases.deborah_velocity(MAT, deborah) if deborah else 0.0
     plan = plan_regions(material, cases.RADIUS, FIELD, len(FIELD) * cases.LOAD, cells=12, velocity=V)
-    op = ContactOperator(material, V, plan, far="grid")
-    if grid:
-        op.grid = CoarseGrid(material, V, plan.h, _box(plan), **grid)
+    op = ContactOperator(material, V, plan, far="grid", wake=wake)
     return plan, op, ContactOperator(material, V, plan, long_range=False)
 
 
@@ -123,30 +121,48 @@ def _grid_errors(plan, op, exact):
     return float(np.abs(y - ex).max()), float(np.abs(ex - near).max())
 
 
-@pytest.mark.parametrize("deborah", [0.0, 1.0, 10.0])
-def test_grid_far_field_against_the_exact_field(deborah):
-    """30 regions, elastic (V = 0) and with wakes at De = 1 and 10: the precorrected grid against one exact
-    FFT over the whole field; error below FAR_TOL of the far contribution (the grid's kernel error bound on
-    every pair it couples). Fails with the grid off (error = the far part), without the precorrection
-    (the clusters' pairs counted twice) and with an isotropic grid for the delayed kernel (next test)."""
-    plan, op, exact = _field_operators(MAT, deborah)
-    assert len(op.clusters) >= 3 and op.grid is not None and op.far_pairs == []
+@pytest.mark.parametrize(("deborah", "wake"), [(0.0, "auto"), (1.0, "pairs"), (10.0, "pairs"), (1.0, "rows"),
+                                             (10.0, "rows")])
+def test_grid_far_field_against_the_exact_field(deborah, wake):
+    """30 regions, elastic (V = 0) and with wakes at De = 1 and 10, both grids of a delayed kernel (isotropic
+    with the wake pairs exact, and row-sampled): the precorrected grid against one exact FFT over the whole
+    field; error below FAR_TOL of the far contribution (the grid's kernel error bound on every pair it
+    couples). Fails with the grid off (error = the far part), without the precorrection (the near pairs
+    counted twice) and with an isotropic grid that leaves the wake pairs to the grid (next test)."""
+    plan, op, exact = _field_operators(MAT, deborah, wake)
+    assert op.grid is not None and op.far_pairs == []
+    assert op.grid.m == ((4, 1) if (deborah and wake == "rows") else (4, 4))
+    n = len(plan.regions)
+    assert len(op.near_pairs) < n * n / 4  # most pairs coupled by the grid
+    if deborah and wake == "pairs":
+        assert len(op.near_pairs) > n  # wake pairs exist
     err, far = _grid_errors(plan, op, exact)
     assert far > 1e-3 * float(np.abs(exact.apply([np.ones((r.nx, r.ny)) for r in plan.regions])[0]).max())
     assert err <= FAR_TOL * far, (err / far, FAR_TOL)
 
 
 @pytest.mark.parametrize("deborah", [1.0, 10.0])
-def test_isotropic_grid_interpolates_across_the_wake_line(deborah):
-    """The reason the delayed kernel's grid samples every fine row: an isotropic grid interpolates across
-    the wake line of every source, whose log singularity decays only like exp(-r/ell); on this field its
-    error exceeds FAR_TOL of the far part more than tenfold (measured 105x at De = 1, where the nearest
-    wake pairs are ~12 wake lengths apart, 1.8e4x at De = 10; bem.farfield docstring: 3e-1 at 2 ell,
-    6e-7 at 18 ell behind)."""
-    plan, op, exact = _field_operators(MAT, deborah, spacing=(GRID_SPACING, GRID_SPACING),
-                                       order=(GRID_ORDER, GRID_ORDER))
+def test_isotropic_grid_without_wake_pairs_fails(deborah):
+    """Why the isotropic grid of a delayed kernel couples the wake pairs exactly: left to the grid, the log
+    singularity on each source's wake line (decaying only like exp(-r/ell)) is interpolated across; on this
+    field the error then exceeds FAR_TOL of the far part more than tenfold (bem.farfield docstring: 2e-1
+    at 2 ell, 6e-7 at 18 ell behind, on the line)."""
+    plan, op, exact = _field_operators(MAT, deborah, "pairs")
+    with_wake = len(op.near_pairs)
+    op.near_pairs = op._grid_near_pairs(plan.regions, wake=False)
+    assert len(op.near_pairs) < with_wake
     err, far = _grid_errors(plan, op, exact)
     assert err > 10.0 * FAR_TOL * far
+
+
+def test_auto_wake_choice_follows_the_wake_pair_count(monkeypatch):
+    """``wake="auto"``: the isotropic grid while the wake pairs are few per region, the row-sampled grid
+    beyond :data:`GRID_WAKE_PAIRS` per region."""
+    import bem.operators as operators
+
+    assert _field_operators(MAT, 1.0)[1].grid.m == (4, 4)
+    monkeypatch.setattr(operators, "GRID_WAKE_PAIRS", 0)
+    assert _field_operators(MAT, 1.0)[1].grid.m == (4, 1)
 
 
 def _pair_errors(q: int, separation: float, pairs: int = 40) -> float:
