@@ -80,8 +80,10 @@ class BoxBatch:
     boxes of equal padded shape (fewest stacks; every box's convolution is exact, embedded to the largest
     member's extent); else boxes of equal shape (each box transformed exactly as alone). ``ladder``: with
     ``by_padded``, padded lengths from :func:`ladder_length` instead of the next fast length (fewer stacks
-    still; for the circulant inverse of :meth:`convolve` ``inverse=True`` each box then gets the inverse of
-    the kernel embedded to its stack's extent, an equally good preconditioner).
+    still), and the kernel embedded over the whole period (still exact for every member; for the circulant
+    inverse of :meth:`convolve` ``inverse=True`` the natural circulant of the kernel on the period: a
+    kernel truncated at the member's extent inside a longer period has a symbol that nearly vanishes,
+    measured: c = 1000 at De = 1, 103 active-set iterations instead of 17).
     """
 
     def __init__(self, shapes: np.ndarray, by_padded: bool = False, ladder: bool = False) -> None:
@@ -102,11 +104,16 @@ class BoxBatch:
             members = np.flatnonzero(inverse.ravel() == k)
             bx, by = shapes[members].max(axis=0)
             mx, my = keys[k] if by_padded else fft_shape(int(bx), int(by))
+            if ladder:  # the kernel fills the whole period (exact for the members, and the natural circulant)
+                bx, by = (mx + 1) // 2, (my + 1) // 2
             self.base[members] = start + np.arange(len(members)) * (mx * my)
             self.stride[members] = my
             self.stacks.append((start, len(members), (int(bx), int(by)), (mx, my), members))
             start += len(members) * mx * my
         self.size = start
+        #: largest embedded box of the stacks: the kernel table must cover offsets up to it minus one
+        self.extent = tuple(int(v) for v in np.max([st[2] for st in self.stacks], axis=0)) if self.stacks \
+            else (1, 1)
         self._hats: dict[int, tuple[np.ndarray, list[np.ndarray]]] = {}
 
     def flat_index(self, box: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:

@@ -256,8 +256,9 @@ class ContactOperator:
         return far_entries > max(floor, DENSE_FIELD_RATIO * coarse)
 
     def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
-        """Clusters (bounding boxes) and the kernel tables shared by all of them: one table of the largest
-        cluster's extent (each cluster's FFT uses its centre), and the preconditioner's."""
+        """Clusters (bounding boxes) and, without the grid, the kernel table they share: one table of the
+        largest cluster's extent (each cluster's FFT uses its centre). The grid path couples near pairs
+        only (:attr:`near_table`), so its clusters, which may chain over the whole field, need no table."""
         clusters = []
         for c in range(int(label.max()) + 1):
             members = [int(m) for m in np.flatnonzero(label == c)]
@@ -266,14 +267,22 @@ class ContactOperator:
             Bx = max(regions[m].i0 + regions[m].nx for m in members) - I0
             By = max(regions[m].j0 + regions[m].ny for m in members) - J0
             clusters.append(Cluster(members, I0, J0, Bx, By))
-        mx = max(cl.Bx for cl in clusters) - 1
-        my = max(cl.By for cl in clusters) - 1
-        self.table = influence_table(self.material, self.velocity, self.h, mx, my)
-        self.prec_table = self.table
-        if self.creep_filter is not None:
-            elastic = Material(E=self.material.E, nu=self.material.nu)
-            self.prec_table = influence_table(elastic, 0.0, self.h, mx, my)
+        self.table: np.ndarray | None = None
+        if self.grid is None:
+            mx = max(cl.Bx for cl in clusters) - 1
+            my = max(cl.By for cl in clusters) - 1
+            self.table = influence_table(self.material, self.velocity, self.h, mx, my)
         return clusters
+
+    def preconditioner_table(self, bx: int, by: int) -> np.ndarray:
+        """Kernel table (length per unit pressure, offsets centred, extent ``(bx - 1, by - 1)``) of the
+        circulant preconditioner on boxes up to ``(bx, by)`` cells: the operator's own kernel, or for a
+        viscoelastic one with a creep filter the instantaneous elastic kernel (the filter does the rest,
+        :mod:`bem.precondition`). Cached upstream (:func:`bem.influence.influence_table`)."""
+        ex, ey = max(int(bx) - 1, 0), max(int(by) - 1, 0)
+        if self.creep_filter is not None:
+            return influence_table(Material(E=self.material.E, nu=self.material.nu), 0.0, self.h, ex, ey)
+        return influence_table(self.material, self.velocity, self.h, ex, ey)
 
     def _build_far_field(self) -> None:
         """Chebyshev data per region and one block matrix of node-to-node kernels for all far pairs.
@@ -467,7 +476,8 @@ class ActiveSetOperator:
             pbatch = BoxBatch(self.box_shape)
             self._pbatch = pbatch, pbatch.flat_index(*self._box_index)
         pbatch, pflat = self._pbatch
-        q = pbatch.convolve(self._boxes(pbatch, pflat, r), self.op.prec_table, inverse=True)
+        table = self.op.preconditioner_table(*self.box_shape.max(axis=0))
+        q = pbatch.convolve(self._boxes(pbatch, pflat, r), table, inverse=True)
         if self.op.creep_filter is not None:
             for stack, members in pbatch.views(q):  # members share one box shape
                 bx, by = self.box_shape[members[0]]

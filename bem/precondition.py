@@ -105,7 +105,7 @@ WAKE_REACH = 3.0
 
 class ComponentPreconditioner:
     """Approximate ``A_SS^{-1}`` for active cells ``S`` (one boolean mask per region of ``op.plan``): the
-    circulant inverse of the preconditioner kernel (``op.prec_table``) on the bounding box of each
+    circulant inverse of the preconditioner kernel (``op.preconditioner_table``) on the bounding box of each
     *connected component* of the active cells (8-connected, within a region), followed by the inverse
     creep filter for a viscoelastic operator (on each box, not its FFT padding); all boxes transformed in
     stacks (:class:`bem.boxfft.BoxBatch`).
@@ -130,7 +130,6 @@ class ComponentPreconditioner:
         counts = np.array([int(m.sum()) for m in masks], dtype=np.int64)
         self.n = int(counts.sum())
         self.creep_filter = op.creep_filter
-        self.table = op.prec_table
         if self.n == 0:
             self.batch, self.flat, self.box_shape = None, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
             return
@@ -160,6 +159,7 @@ class ComponentPreconditioner:
         np.maximum.at(j_hi, box, J)
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
         self.batch = BoxBatch(self.box_shape, by_padded=True, ladder=True)
+        self.table = op.preconditioner_table(*self.batch.extent)
         self.flat = self.batch.flat_index(box, I - i_lo[box], J - j_lo[box])
         if self.creep_filter is not None:
             # every entry of every box (the creep filter runs on the boxes, not on their FFT padding)
