@@ -54,8 +54,22 @@ FAULTS = (
         "wake_rule_off",
         "long range: the wake rule disabled (wake pairs coupled by Chebyshev)",
         "bem/operators.py",
-        (("        return wake(a, b) or wake(b, a)", "        return False"),),
+        (("            near |= behind & overlap_y\n", "            near |= behind & overlap_y & False\n"),),
         ("tests/test_operators.py",),
+    ),
+    Fault(
+        "grid_wake_pairs_off",
+        "precorrected grid: the isotropic grid of a delayed kernel without its wake pairs (left to the grid)",
+        "bem/operators.py",
+        (("        if wake:\n", "        if False:\n"),),
+        ("tests/test_operators.py::test_grid_far_field_against_the_exact_field",),
+    ),
+    Fault(
+        "near_pairs_one_way",
+        "precorrected grid: near pairs coupled exactly in one direction only (the other left to the grid)",
+        "bem/operators.py",
+        (("        tgt, src = [own, a, c], [own, c, a]\n", "        tgt, src = [own, a], [own, c]\n"),),
+        ("tests/test_operators.py::test_grid_far_field_against_the_exact_field",),
     ),
     Fault(
         "multi_solve_crash",
