@@ -35,16 +35,6 @@ def fft_shape(bx: int, by: int) -> tuple[int, int]:
     return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
 
 
-def ladder_length(n: int) -> int:
-    """Smallest ``2^k`` or ``3 2^k`` >= ``n``: padded lengths on a ladder of ratio <= 1.5, so that boxes of
-    many sizes share few stacks (at most 50 % more padding per direction, 20 % on average)."""
-    k = max(0, int(n - 1).bit_length() - 2)
-    for m in sorted((1 << k, 3 << max(0, k - 1), 2 << k, 3 << k, 4 << k)):
-        if m >= n:
-            return m
-    raise AssertionError(n)
-
-
 def kernel_hat(table: np.ndarray, bx: int, by: int, shape: tuple[int, int] | None = None) -> np.ndarray:
     """rFFT of the circulant embedding of ``table`` (offsets centred, extent at least ``(bx - 1, by - 1)``)
     for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on ``shape`` (default
@@ -78,15 +68,14 @@ class BoxBatch:
     ``shapes``: (n, 2) box shapes. Attributes ``base`` and ``stride`` (per box) locate box ``b``'s entry
     ``(i, j)`` at ``base[b] + i * stride[b] + j`` in a buffer of length ``size``. ``by_padded``: stack
     boxes of equal padded shape (fewest stacks; every box's convolution is exact, embedded to the largest
-    member's extent); else boxes of equal shape (each box transformed exactly as alone). ``ladder``: with
-    ``by_padded``, padded lengths from :func:`ladder_length` instead of the next fast length (fewer stacks
-    still), and the kernel embedded over the whole period (still exact for every member; for the circulant
-    inverse of :meth:`convolve` ``inverse=True`` the natural circulant of the kernel on the period: a
-    kernel truncated at the member's extent inside a longer period has a symbol that nearly vanishes,
-    measured: c = 1000 at De = 1, 103 active-set iterations instead of 17).
+    member's extent); else boxes of equal shape (each box transformed exactly as alone, which the
+    circulant inverse of :meth:`convolve` ``inverse=True`` needs to stay the per-box preconditioner:
+    measured, padding boxes to longer periods turned c = 1000 at De = 1 from 17 into 103 active-set
+    iterations, and embedding the kernel over the whole longer period a viscoelastic 30-asperity field
+    from 220 into 1038 GMRES iterations).
     """
 
-    def __init__(self, shapes: np.ndarray, by_padded: bool = False, ladder: bool = False) -> None:
+    def __init__(self, shapes: np.ndarray, by_padded: bool = False) -> None:
         shapes = np.asarray(shapes, dtype=np.int64).reshape(-1, 2)
         self.shapes = shapes
         self.base = np.zeros(len(shapes), dtype=np.int64)
@@ -95,25 +84,19 @@ class BoxBatch:
         self.stacks: list[tuple[int, int, tuple[int, int], tuple[int, int], np.ndarray]] = []
         start = 0
         if by_padded:
-            pad = (lambda b: ladder_length(2 * b - 1)) if ladder else (lambda b: fft_shape(b, b)[0])
-            padded = np.array([(pad(int(bx)), pad(int(by))) for bx, by in shapes], dtype=np.int64)
+            padded = np.array([fft_shape(int(bx), int(by)) for bx, by in shapes], dtype=np.int64)
             keys, inverse = np.unique(padded.reshape(-1, 2), axis=0, return_inverse=True)
         else:
             keys, inverse = np.unique(shapes, axis=0, return_inverse=True)
         for k in range(len(keys)):
             members = np.flatnonzero(inverse.ravel() == k)
             bx, by = shapes[members].max(axis=0)
-            mx, my = keys[k] if by_padded else fft_shape(int(bx), int(by))
-            if ladder:  # the kernel fills the whole period (exact for the members, and the natural circulant)
-                bx, by = (mx + 1) // 2, (my + 1) // 2
+            mx, my = fft_shape(int(bx), int(by))
             self.base[members] = start + np.arange(len(members)) * (mx * my)
             self.stride[members] = my
             self.stacks.append((start, len(members), (int(bx), int(by)), (mx, my), members))
             start += len(members) * mx * my
         self.size = start
-        #: largest embedded box of the stacks: the kernel table must cover offsets up to it minus one
-        self.extent = tuple(int(v) for v in np.max([st[2] for st in self.stacks], axis=0)) if self.stacks \
-            else (1, 1)
         self._hats: dict[int, tuple[np.ndarray, list[np.ndarray]]] = {}
 
     def flat_index(self, box: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:

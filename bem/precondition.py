@@ -158,16 +158,9 @@ class ComponentPreconditioner:
         np.maximum.at(i_hi, box, I)
         np.maximum.at(j_hi, box, J)
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
-        self.batch = BoxBatch(self.box_shape, by_padded=True, ladder=True)
-        self.table = op.preconditioner_table(*self.batch.extent)
+        self.table = op.preconditioner_table(*self.box_shape.max(axis=0))
+        self.batch = BoxBatch(self.box_shape)
         self.flat = self.batch.flat_index(box, I - i_lo[box], J - j_lo[box])
-        if self.creep_filter is not None:
-            # every entry of every box (the creep filter runs on the boxes, not on their FFT padding)
-            sizes = self.box_shape[:, 0] * self.box_shape[:, 1]
-            which = np.repeat(np.arange(nb), sizes)
-            k = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-            by_ = self.box_shape[which, 1]
-            self.inside = self.batch.flat_index(which, k // by_, k % by_)
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
         """``M r`` (pressure per unit length for a displacement vector ``r``)."""
@@ -177,13 +170,8 @@ class ComponentPreconditioner:
         buf[self.flat] = r
         q = self.batch.convolve(buf, self.table, inverse=True)
         if self.creep_filter is not None:
-            # zero beyond each box, so that filtering a stack on its largest member's extent filters each
-            # box exactly as alone (the causal recursion starts from zero at the box's leading edge)
-            inside = q[self.inside]
-            q = np.zeros_like(q)
-            q[self.inside] = inside
-            for (stack, _m), (_s, _c, (bx, by), _p, _mm) in zip(self.batch.views(q), self.batch.stacks,
-                                                                 strict=True):
+            for stack, members in self.batch.views(q):  # members share one box shape
+                bx, by = self.box_shape[members[0]]
                 stack[:, :bx, :by] = self.creep_filter.apply(stack[:, :bx, :by])
         return q[self.flat]
 
