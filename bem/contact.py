@@ -206,12 +206,16 @@ class _FastSystem:
         self.op = op
         self.h2 = op.h**2
         self.tight = tight
+        self.alpha: float | None = None
 
     def solve(self, masks, f_act, p0, d0, rtol, load):
         aso = ActiveSetOperator(self.op, masks)
         n = aso.n
-        # Scale the border so that its row and column are commensurate with A_SS.
-        alpha = float(np.mean(aso.matvec(np.ones(n))))
+        # Scale the border so that its row and column are commensurate with A_SS (any positive scale gives
+        # the same solution; the first active set's is kept for the plan: one product less per solve).
+        if self.alpha is None:
+            self.alpha = float(np.mean(aso.matvec(np.ones(n))))
+        alpha = self.alpha
         count = [0]
 
         def cb(_):
@@ -230,22 +234,34 @@ class _FastSystem:
         M = spla.LinearOperator((n + 1, n + 1), matvec=precond, dtype=float)
         rhs = np.concatenate([-f_act, [load / (self.h2 * n)]])
         z0 = np.concatenate([p0, [d0 / alpha]])
-        if rtol > self.tight:
-            # Inexact step: reduce the warm start's (preconditioned) residual by rtol, so that a changed
-            # active set always gets a new solution, never the stale one.
-            r0 = np.linalg.norm(precond(rhs - matvec(z0)))
-            rtol = max(self.tight, rtol * r0 / np.linalg.norm(precond(rhs)))
-        kw = dict(rtol=rtol, atol=0.0, M=M, callback=cb, callback_type="pr_norm")
+        # An inexact step (rtol > tight) runs GMRES on the correction, A dz = r0 = b - A z0 from dz = 0 (the
+        # warm start's residual is formed once, not again inside GMRES), to reduce the preconditioned
+        # residual by rtol (a changed active set always gets a new solution, never the stale one) or to
+        # tight |M b|. A tight solve runs on the whole system from z0, so that its stopping test and any
+        # failure refer to |M b| (a tolerance below the rounding level must fail, not pass on a correction).
+        inexact = rtol > self.tight
+        if inexact:
+            b = rhs - matvec(z0)
+            m0, mb = np.linalg.norm(precond(b)), np.linalg.norm(precond(rhs))
+            rtol_b = max(self.tight * mb / m0, rtol) if m0 > 0.0 else 1.0
+            if rtol_b >= 1.0:  # the warm start already solves this active set to the tolerance
+                return z0[:n], float(alpha * z0[n]), 0
+            x0, scale = None, m0 / mb
+        else:
+            b, x0, rtol_b, scale = rhs, z0, rtol, 1.0
+        kw = dict(rtol=rtol_b, atol=0.0, M=M, callback=cb, callback_type="pr_norm")
         if self.op.grid is None:
-            z, info = spla.gmres(A, rhs, x0=z0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
+            dz, info = spla.gmres(A, b, x0=x0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
             long_restart = int(min(GMRES_LONG_RESTART, max(GMRES_RESTART, GMRES_MEMORY // (8 * (n + 1)))))
             restarts = f"restart {GMRES_RESTART}, then {long_restart}"
         else:
-            z, info, long_restart = z0, 1, GMRES_RESTART_FIELD
+            dz, info, long_restart = (np.zeros(n + 1) if inexact else z0), 1, GMRES_RESTART_FIELD
             restarts = f"restart {long_restart}"
         if info != 0:
             cycles = max(1, (GMRES_MAX_ITERATIONS - count[0]) // long_restart)
-            z, info = spla.gmres(A, rhs, x0=z, restart=long_restart, maxiter=cycles, **kw)
+            dz, info = spla.gmres(A, b, x0=dz if dz.any() else None, restart=long_restart, maxiter=cycles,
+                                  **kw)
+        z = z0 + dz if inexact else dz
         if info != 0:
             az = matvec(z)
             res = np.linalg.norm(az - rhs) / np.linalg.norm(rhs)
@@ -254,8 +270,9 @@ class _FastSystem:
             # where this gives 4e-16).
             floor = 2.0 * np.finfo(float).eps * max(np.linalg.norm(az), np.linalg.norm(rhs)) \
                 / np.linalg.norm(rhs)
-            why = (f"tolerance {rtol:.1e} is below the rounding level {floor:.1e} of this operator"
-                   if rtol < 10 * floor else f"not a rounding limit, which is {floor:.1e}: the restarted "
+            goal = rtol_b * scale  # the tolerance relative to the whole right-hand side
+            why = (f"tolerance {goal:.1e} is below the rounding level {floor:.1e} of this operator"
+                   if goal < 10 * floor else f"not a rounding limit, which is {floor:.1e}: the restarted "
                    "iteration stalls on this operator")
             raise ContactError(f"GMRES did not converge on the active set ({restarts}; {why})", float(res),
                                count[0])
