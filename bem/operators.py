@@ -57,11 +57,10 @@ CHEB_NODES = 10
 #: The precorrected-FFT far field (:mod:`bem.farfield`) replaces the far pairs when their node matrix has
 #: more entries than this many times the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`)
 DENSE_FIELD_RATIO = 1.0
-#: ... and more than this many entries (below it both are cheap; the far pairs are then kept). A delayed
-#: (viscoelastic) far entry costs an adaptive quadrature, a table entry of the FFT kernel a recursion step,
-#: so the delayed kernel switches earlier.
-DENSE_FIELD_MIN_ENTRIES = 1_000_000
-DENSE_FIELD_MIN_ENTRIES_DELAYED = 100_000
+#: ... and more than this many entries (below it both are cheap; the far pairs are then kept). Measured on
+#: the 10-asperity field of benchmarks/bench_field.py (0.9 M far entries): far pairs 0.8 s, grid 0.4 s
+#: elastic; no preset scene changes path at this floor (their far matrices are smaller).
+DENSE_FIELD_MIN_ENTRIES = 100_000
 
 
 @dataclass
@@ -243,17 +242,16 @@ class ContactOperator:
         """Whether the precorrected-FFT grid (:mod:`bem.farfield`) is cheaper than the far-pair coupling:
         the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built once with
         kernel evaluations, then one dense product per matvec) against the padded coarse FFT box (its
-        nodes times :data:`DENSE_FIELD_RATIO`, and at least :data:`DENSE_FIELD_MIN_ENTRIES`, or
-        ``..._DELAYED`` for a viscoelastic kernel). A dense field of many asperities takes the grid
-        (memory O(cells)); a few far-apart ones keep the far pairs."""
+        nodes times :data:`DENSE_FIELD_RATIO`, and at least :data:`DENSE_FIELD_MIN_ENTRIES`). A dense
+        field of many asperities takes the grid (memory O(cells)); a few far-apart ones keep the far
+        pairs."""
         nodes = np.array([min(CHEB_NODES, r.nx) * min(CHEB_NODES, r.ny) for r in regions], dtype=float)
         per_cluster = np.bincount(label, weights=nodes)
         far_entries = nodes.sum() ** 2 - float((per_cluster**2).sum())
         bx = max(r.i0 + r.nx for r in regions) - min(r.i0 for r in regions)
         by = max(r.j0 + r.ny for r in regions) - min(r.j0 for r in regions)
         coarse = (2 * bx / GRID_SPACING) * (2 * by / GRID_SPACING)
-        floor = DENSE_FIELD_MIN_ENTRIES_DELAYED if self._delayed() else DENSE_FIELD_MIN_ENTRIES
-        return far_entries > max(floor, DENSE_FIELD_RATIO * coarse)
+        return far_entries > max(DENSE_FIELD_MIN_ENTRIES, DENSE_FIELD_RATIO * coarse)
 
     def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
         """Clusters (bounding boxes) and, without the grid, the kernel table they share: one table of the
