@@ -69,7 +69,7 @@ FAULTS = (
         "precorrected grid: near pairs coupled exactly in one direction only (the other left to the grid)",
         "bem/operators.py",
         (("        tgt, src = [own, a, c], [own, c, a]\n", "        tgt, src = [own, a], [own, c]\n"),),
-        ("tests/test_operators.py::test_grid_far_field_against_the_exact_field",),
+        ("tests/test_operators.py::test_close_regions_are_coupled_exactly_both_ways",),
     ),
     Fault(
         "multi_solve_crash",

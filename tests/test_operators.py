@@ -141,6 +141,25 @@ def test_grid_far_field_against_the_exact_field(deborah, wake):
     assert err <= FAR_TOL * far, (err / far, FAR_TOL)
 
 
+@pytest.mark.parametrize("deborah", [0.0, 1.0])
+def test_close_regions_are_coupled_exactly_both_ways(deborah):
+    """Two regions a fraction of a coarse spacing apart (the grid's stencils overlap: its error there is
+    ~1e-2) and a third far away: the two close ones are a near pair, coupled exactly in both directions,
+    so the operator equals the exact one to rounding on them (and to FAR_TOL of the far part overall)."""
+    V = cases.deborah_velocity(MAT, deborah) if deborah else 0.0
+    centres = np.array([[0.0, 0.0], [3.4, 0.5], [40.0, 25.0]]) * A_LONG
+    plan = plan_regions(MAT, cases.RADIUS, centres, 3 * cases.LOAD, cells=12, velocity=V)
+    op = ContactOperator(MAT, V, plan, far="grid")
+    exact = ContactOperator(MAT, V, plan, long_range=False)
+    assert {(0, 1), (1, 0)} <= {tuple(p) for p in op.near_pairs.tolist()}
+    rng = np.random.default_rng(2)
+    p = [rng.uniform(0.0, 1.0, (r.nx, r.ny)) for r in plan.regions]
+    p[2][:] = 0.0  # the far one unloaded: the close pair alone
+    got, ref = op.apply(p), exact.apply(p)
+    scale = max(float(np.abs(r).max()) for r in ref)
+    assert max(float(np.abs(a - b).max()) for a, b in zip(got[:2], ref[:2], strict=True)) <= 1e-12 * scale
+
+
 @pytest.mark.parametrize("deborah", [1.0, 10.0])
 def test_isotropic_grid_without_wake_pairs_fails(deborah):
     """Why the isotropic grid of a delayed kernel couples the wake pairs exactly: left to the grid, the log
