@@ -16,11 +16,11 @@ contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.
 
 Dense fields. The far node matrix grows like the square of the number of asperities; when it would have
 more entries than the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`), the far pairs give
-way to the precorrected-FFT grid of :mod:`bem.farfield`: clusters by its own near rule (box gap below
-``NEAR_RADIUS`` coarse spacings), exact FFTs within them, the grid between them (relative error below
-:data:`bem.farfield.FAR_TOL` per pair, the wake exact because the grid of a delayed kernel samples every
-fine row), memory O(active cells + coarse box). All clusters' FFTs run in stacks
-(:class:`bem.boxfft.BoxBatch`).
+way to the precorrected-FFT grid of :mod:`bem.farfield`: every region pair nearer than ``NEAR_RADIUS``
+coarse spacings (and, for the isotropic grid of a delayed kernel, every wake pair) is coupled exactly, pair
+by pair in small FFT blocks on the bounding boxes of the active cells (:mod:`bem.nearfield`: near pairs
+may chain through a dense field, their cost does not), the grid couples the rest (relative error below
+:data:`bem.farfield.FAR_TOL` per pair), memory O(active cells + coarse box + near pairs).
 """
 
 from __future__ import annotations
@@ -370,9 +370,11 @@ class ActiveSetOperator:
     Vectors are the active cells of the regions in order, each region in C order. Within a cluster the
     product is an FFT convolution on the bounding box of the cluster's active cells only, so a contact
     much smaller than its candidate region costs accordingly; all clusters' boxes are transformed in
-    stacks of equal padded shape (:class:`bem.boxfft.BoxBatch`). Between clusters: the far pairs or the
-    precorrected grid (:mod:`bem.farfield`). :meth:`precondition` applies the circulant inverse of the
-    cluster convolutions (far coupling is left out of the preconditioner).
+    stacks of equal padded shape (:class:`bem.boxfft.BoxBatch`); between clusters the far pairs. On the
+    grid path the near pairs are coupled on the bounding boxes of each region's active cells
+    (:class:`bem.nearfield.NearField`) and the rest by the precorrected grid (:mod:`bem.farfield`).
+    :meth:`precondition` (one circulant inverse per cluster box, far coupling left out) is the reference
+    the fault harness swaps in for :class:`bem.precondition.ComponentPreconditioner`.
     """
 
     def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
