@@ -21,10 +21,12 @@ import scipy.fft as sfft
 
 from bem import parallel
 
-#: Kernel FFTs kept (keyed by kernel table, embedded extent and padded shape; the table is held so its id
-#: stays unique).
-KERNEL_HAT_CACHE = 64
+#: Bytes of kernel FFTs kept across batches (keyed by kernel table, embedded extent and padded shape; the
+#: table is held so its id stays unique). A dense field has a few hundred stack shapes per product (active
+#: boxes, grid footprints, preconditioner boxes): a count limit of 64 made every product re-transform them.
+KERNEL_HAT_BYTES = 256 * 2**20
 _KERNEL_HAT: OrderedDict[tuple[int, int, int, int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+_KERNEL_HAT_SIZE = 0
 _KERNEL_HAT_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
 
 
@@ -33,13 +35,14 @@ def fft_shape(bx: int, by: int) -> tuple[int, int]:
     return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
 
 
-def kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
+def kernel_hat(table: np.ndarray, bx: int, by: int, shape: tuple[int, int] | None = None) -> np.ndarray:
     """rFFT of the circulant embedding of ``table`` (offsets centred, extent at least ``(bx - 1, by - 1)``)
-    for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on :func:`fft_shape`.
+    for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on ``shape`` (default
+    :func:`fft_shape`, which it must not undercut).
     Cached per table (tables are themselves cached upstream), so a warm rerun transforms no kernel."""
     cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
     ex, ey = bx - 1, by - 1
-    shape = fft_shape(bx, by)
+    shape = shape or fft_shape(bx, by)
     key = (id(table), ex, ey, shape[0], shape[1])
     with _KERNEL_HAT_LOCK:
         hit = _KERNEL_HAT.get(key)
@@ -51,9 +54,11 @@ def kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     emb = np.roll(emb, (-ex, -ey), axis=(0, 1))
     khat = sfft.rfft2(emb, workers=parallel.FFT_WORKERS)
     with _KERNEL_HAT_LOCK:
+        global _KERNEL_HAT_SIZE
         _KERNEL_HAT[key] = (table, khat)
-        while len(_KERNEL_HAT) > KERNEL_HAT_CACHE:
-            _KERNEL_HAT.popitem(last=False)
+        _KERNEL_HAT_SIZE += khat.nbytes
+        while _KERNEL_HAT_SIZE > KERNEL_HAT_BYTES and len(_KERNEL_HAT) > 1:
+            _KERNEL_HAT_SIZE -= _KERNEL_HAT.popitem(last=False)[1][1].nbytes
     return khat
 
 
@@ -64,7 +69,10 @@ class BoxBatch:
     ``(i, j)`` at ``base[b] + i * stride[b] + j`` in a buffer of length ``size``. ``by_padded``: stack
     boxes of equal padded shape (fewest stacks; every box's convolution is exact, embedded to the largest
     member's extent); else boxes of equal shape (each box transformed exactly as alone, which the
-    circulant inverse of :meth:`convolve` ``inverse=True`` needs to stay the per-box preconditioner).
+    circulant inverse of :meth:`convolve` ``inverse=True`` needs to stay the per-box preconditioner:
+    measured, padding boxes to longer periods turned c = 1000 at De = 1 from 17 into 103 active-set
+    iterations, and embedding the kernel over the whole longer period a viscoelastic 30-asperity field
+    from 220 into 1038 GMRES iterations).
     """
 
     def __init__(self, shapes: np.ndarray, by_padded: bool = False) -> None:
@@ -89,6 +97,7 @@ class BoxBatch:
             self.stacks.append((start, len(members), (int(bx), int(by)), (mx, my), members))
             start += len(members) * mx * my
         self.size = start
+        self._hats: dict[int, tuple[np.ndarray, list[np.ndarray]]] = {}
 
     def flat_index(self, box: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Buffer positions of entries ``(i, j)`` of boxes ``box`` (arrays of equal length)."""
@@ -104,8 +113,12 @@ class BoxBatch:
         padded shape), as a new buffer; each box's result is valid on its own ``(bx, by)`` part."""
         out = np.empty_like(buf)
         w = parallel.FFT_WORKERS
-        for (stack, _), (start, count, (bx, by), shape, _m) in zip(self.views(buf), self.stacks, strict=True):
-            khat = kernel_hat(table, bx, by)
+        memo = self._hats.get(id(table))
+        if memo is None or memo[0] is not table:
+            memo = (table, [kernel_hat(table, bx, by, pad) for _s, _c, (bx, by), pad, _m in self.stacks])
+            self._hats[id(table)] = memo
+        for (stack, _), (start, count, _b, shape, _m), khat in zip(self.views(buf), self.stacks, memo[1],
+                                                                   strict=True):
             sh = sfft.rfft2(stack, workers=w)
             sh = sh / khat if inverse else sh * khat
             out[start : start + count * shape[0] * shape[1]] = sfft.irfft2(sh, s=shape, workers=w).ravel()
