@@ -26,7 +26,7 @@ All end by checking complementarity on the full candidate set; a solve that does
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -40,7 +40,8 @@ from bem.regions import Plan, Region, plan_regions, small_region
 
 #: Most active-set iterations per solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
-#: Most region enlargements before giving up.
+#: Most region enlargements after a converged active-set iteration before giving up (an iterate that
+#: reaches a region side grows it at once; those growths are bounded by MAX_ACTIVE_SET_ITERATIONS).
 MAX_GROWTH = 8
 #: GMRES restart length and the number of restart cycles tried with it. A solve not converged by then
 #: continues from its iterate with the longer restart GMRES_LONG_RESTART (capped so that the Krylov basis
@@ -277,37 +278,70 @@ def _scatter(v: np.ndarray, masks: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+@dataclass
+class _Iterate:
+    """State of the active-set iteration, carried across region growth: the active cells and pressures
+    (force/length²) of each region, the approach ``D`` (length), the tolerance of the next linear solve,
+    the iterations so far, and whether ``p``, ``D`` already solve the system on ``masks`` (then the next
+    iteration checks complementarity before it solves)."""
+
+    masks: list[np.ndarray]
+    p: list[np.ndarray]
+    D: float
+    rtol: float = LOOSE_RTOL
+    iterations: int = 0
+    linear: int = 0
+    solved: bool = False
+
+    @classmethod
+    def start(cls, f: list[np.ndarray], p_init: list[np.ndarray] | None, d_ref: float) -> _Iterate:
+        """Hertz (the contact where the height is below half the approach ``d_ref``) or a predicted
+        pressure ``p_init`` (its loaded cells)."""
+        if p_init is None:
+            masks = [fi < 0.5 * d_ref for fi in f]
+        else:
+            masks = [pi > 0 for pi in p_init]
+        if not any(m.any() for m in masks):
+            masks = [fi <= min(g.min() for g in f) for fi in f]
+        p = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
+        return cls(masks=masks, p=p, D=d_ref)
+
+    def moved(self, old: tuple[Region, ...], new: tuple[Region, ...]) -> _Iterate:
+        """The same state on grown (and merged) regions; the new cells are inactive."""
+        masks = [m > 0.5 for m in _transfer([m.astype(float) for m in self.masks], old, new)]
+        return replace(self, masks=masks, p=_transfer(self.p, old, new))
+
+
 def _active_set_solve(
     op: ContactOperator,
     system,
     f: list[np.ndarray],
     load: float,
-    p_init: list[np.ndarray] | None,
+    state: _Iterate,
     d_ref: float,
     tol: float,
     progress: Callable[[int, float, int], None] | None,
-):
-    """Active-set iteration on a fixed plan; returns pressures, approach, iterations, linear iterations,
-    residual."""
+) -> tuple[_Iterate, float, list[tuple[bool, bool, bool, bool]] | None]:
+    """Active-set iteration on a fixed plan from ``state``; returns the state, the complementarity
+    residual and ``None`` when it converged, or the sides (-x, +x, -y, +y) of each region that the solved
+    pressure reaches as soon as one does: the region must grow, and growing it at once, not after
+    converging on a region that is known to be too small, costs no extra solves (the state continues on
+    the grown plan). The iterations count on from ``state``; at most :data:`MAX_ACTIVE_SET_ITERATIONS` in
+    all."""
     h2 = op.h**2
-    if p_init is None:
-        # Hertz: the contact is where the height is below half the approach.
-        masks = [fi < 0.5 * d_ref for fi in f]
-    else:
-        masks = [pi > 0 for pi in p_init]
-    if not any(m.any() for m in masks):
-        masks = [fi <= min(g.min() for g in f) for fi in f]
-    p_full = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
-    D = d_ref
+    masks, p_full, D, rtol = state.masks, state.p, state.D, state.rtol
     seen: set[bytes] = set()
-    lin_total = 0
+    lin_total = state.linear
     gap_tol = 10.0 * tol * d_ref
-    rtol = LOOSE_RTOL
-    for it in range(1, MAX_ACTIVE_SET_ITERATIONS + 1):
-        f_act = _gather(f, masks)
-        p_act, D, lin = system.solve(masks, f_act, _gather(p_full, masks), D, rtol, load)
-        lin_total += lin
-        p = p_full = _scatter(p_act, masks)
+    solved = state.solved
+    for it in range(state.iterations + 1, MAX_ACTIVE_SET_ITERATIONS + 1):
+        if solved:
+            p, solved = p_full, False
+        else:
+            f_act = _gather(f, masks)
+            p_act, D, lin = system.solve(masks, f_act, _gather(p_full, masks), D, rtol, load)
+            lin_total += lin
+            p = p_full = _scatter(p_act, masks)
         w = op.apply(p)
         g = [wi + fi - D for wi, fi in zip(w, f, strict=True)]
         neg = [(pi < 0) & m for pi, m in zip(p, masks, strict=True)]
@@ -317,9 +351,11 @@ def _active_set_solve(
         resid = _residual(p, g, masks, D, load, h2)
         if progress is not None:
             progress(it, resid, sum(int(m.sum()) for m in masks))
+        sides = [_edges_touched(pi) for pi in p]
+        grow = sides if any(any(sd) for sd in sides) else None
         if n_neg == 0 and n_pen == 0:
-            if rtol <= tol:
-                return p, float(D), it, lin_total, resid
+            if rtol <= tol or grow is not None:
+                return _Iterate(masks, p, float(D), rtol, it, lin_total, solved=True), resid, grow
             rtol = tol
             continue
         n_act = sum(int(m.sum()) for m in masks)
@@ -338,6 +374,8 @@ def _active_set_solve(
             masks = [m | b for m, b in zip(masks, pen, strict=True)]
         if not any(m.any() for m in masks):
             raise ContactError("the active set became empty", resid, it)
+        if grow is not None:
+            return _Iterate(masks, p, float(D), rtol, it, lin_total), resid, grow
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
 
 
@@ -592,43 +630,63 @@ def solve_contact(
         p_init = _prolong(coarse.patches, plan)
     its = lin = 0
     radii = plan.system.radii
-    for _growth in range(MAX_GROWTH + 1):
+    state: _Iterate | None = None
+    growth = 0
+    while True:
         op = ContactOperator(material, velocity, plan, long_range=long_range)
         surf = [plan.surface(r) for r in plan.regions]
         f = [sf[0] for sf in surf]
         owners = [(sf[1], sf[2]) for sf in surf]
+        early = None
         if method == "pk":
             p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, d_ref, tol, progress)
+            its += it
+            lin += li
         else:
             system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
-            p, D, it, li, resid = _active_set_solve(op, system, f, load, p_init, d_ref, tol, progress)
-        its += it
-        lin += li
-        reach = _contact_reach(plan, p, owners)
-        over = np.flatnonzero(reach >= radii)
-        if len(over):
-            k = int(over[np.argmax(reach[over] / radii[over])])
-            raise ContactModelError(k, float(reach[k]), float(radii[k]))
+            if state is None:
+                state = _Iterate.start(f, p_init, d_ref)
+            state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
+            p, D, its, lin = state.p, state.D, state.iterations, state.linear
         new_regions, changed = [], False
-        for r, pr in zip(plan.regions, p, strict=True):
-            sides = _edges_touched(pr)
-            if any(sides):
-                r = r.grown(sides)
-                changed = True
-            new_regions.append(r)
-        # A recessed asperity without a region carries nothing while its apex stays above the approach
-        # (the surface only deflects into the body, w >= 0); otherwise it gets a region and is solved.
-        for k in plan.unplanned:
-            if plan.system.recess[k] <= D:
-                new_regions.append(small_region(plan, int(k)))
-                changed = True
-        if not changed:
-            break
+        if early is not None:
+            # the iterate reaches a region side: grow it now and iterate on (bounded by the iteration cap)
+            for r, sides in zip(plan.regions, early, strict=True):
+                new_regions.append(r.grown(sides) if any(sides) else r)
+            changed = True
+        else:
+            reach = _contact_reach(plan, p, owners)
+            over = np.flatnonzero(reach >= radii)
+            if len(over):
+                k = int(over[np.argmax(reach[over] / radii[over])])
+                raise ContactModelError(k, float(reach[k]), float(radii[k]))
+            for r, pr in zip(plan.regions, p, strict=True):
+                sides = _edges_touched(pr)
+                if any(sides):
+                    r = r.grown(sides)
+                    changed = True
+                new_regions.append(r)
+            # A recessed asperity without a region carries nothing while its apex stays above the approach
+            # (the surface only deflects into the body, w >= 0); otherwise it gets a region and is solved.
+            for k in plan.unplanned:
+                if plan.system.recess[k] <= D:
+                    new_regions.append(small_region(plan, int(k)))
+                    changed = True
+            if not changed:
+                break
+            growth += 1
+            if growth > MAX_GROWTH:
+                raise ContactError("the candidate regions kept growing", resid, its)
         old = plan.regions
         plan = plan.with_regions(new_regions)
-        p_init = _transfer(p, old, plan.regions)
-    else:
-        raise ContactError("the candidate regions kept growing", resid, its)
+        if state is None:
+            p_init = _transfer(p, old, plan.regions)
+        else:
+            # A converged state is checked on the grown plan before the next solve (new cells may
+            # penetrate), at the loose tolerance while its active set changes.
+            state = state.moved(old, plan.regions)
+            if early is None:
+                state.rtol = LOOSE_RTOL
     if not (resid <= max(100.0 * tol, 1e-9) and np.isfinite(D)):
         raise ContactError("complementarity check failed", resid, its)
     h = plan.h
