@@ -294,11 +294,15 @@ class _Iterate:
     solved: bool = False
 
     @classmethod
-    def start(cls, f: list[np.ndarray], p_init: list[np.ndarray] | None, d_ref: float) -> _Iterate:
-        """Hertz (the contact where the height is below half the approach ``d_ref``) or a predicted
-        pressure ``p_init`` (its loaded cells)."""
+    def start(cls, f: list[np.ndarray], recess: list[np.ndarray], p_init: list[np.ndarray] | None,
+              d_ref: float) -> _Iterate:
+        """Each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the recess of the
+        cell's owner, ``recess``): the cells whose height above the owner's apex, ``f - d_i``, is below
+        half of it; or the loaded cells of a predicted pressure ``p_init``. (Measured on the 100-asperity
+        field of benchmarks/bench_field.py, height_std 0.01: 20475 cells against the solved 20860; the
+        rule ``f < d_ref / 2``, which ignores the recess, gave 2473 and three more iterations.)"""
         if p_init is None:
-            masks = [fi < 0.5 * d_ref for fi in f]
+            masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]
         else:
             masks = [pi > 0 for pi in p_init]
         if not any(m.any() for m in masks):
@@ -645,7 +649,7 @@ def solve_contact(
         else:
             system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
             if state is None:
-                state = _Iterate.start(f, p_init, d_ref)
+                state = _Iterate.start(f, [plan.system.recess[ow] for ow, _ in owners], p_init, d_ref)
             state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
             p, D, its, lin = state.p, state.D, state.iterations, state.linear
         new_regions, changed = [], False
