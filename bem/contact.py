@@ -75,8 +75,13 @@ PREDICTOR_MIN_COARSE = 8
 CHECK_RADIUS_RATIO = 0.7
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000
-#: Relative tolerance of the linear solves while the active set is still changing (inexact Newton).
-LOOSE_RTOL = 1e-2
+#: Relative tolerance of the linear solves while the active set is still changing (inexact Newton: the
+#: first solve, then at most this and at least the fraction of cells that changed; the usual upper bound
+#: of Eisenstat-Walker forcing terms). Measured against 1e-2 (iterations: active-set / GMRES): the
+#: viscoelastic 100-asperity field of benchmarks/bench_field.py 10/125 -> 10/76, its elastic twin 6/25 ->
+#: 7/27; the presets' contact solves (all but field and the _th twins) 227/1716 -> 241/1687 in total, at
+#: most 2 active-set and 6 GMRES iterations more each (preset single 3/15 -> 5/18, fig2_de 6/41 -> 6/46).
+LOOSE_RTOL = 1e-1
 
 
 class ContactError(RuntimeError):
