@@ -197,6 +197,23 @@ FAULTS = (
         ("tests/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",),
     ),
     Fault(
+        "growth_after_convergence_only",
+        "active-set iteration: a region the iterate reaches is grown only after converging on it",
+        "bem/contact.py",
+        (("        grow = sides if any(any(sd) for sd in sides) else None\n", "        grow = None\n"),),
+        ("tests/test_asperity_systems.py::"
+         "test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solves",),
+    ),
+    Fault(
+        "hertz_start_ignores_recess",
+        "initial active set: heights counted from the tallest apex (f < D/2), not each asperity's own",
+        "bem/contact.py",
+        (("            masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]\n",
+          "            masks = [fi < 0.5 * d_ref for fi in f]\n"),),
+        ("tests/test_asperity_systems.py::"
+         "test_initial_active_set_is_each_asperitys_hertz_contact_from_its_own_apex",),
+    ),
+    Fault(
         "joined_pair_shifted",
         "merged-contact study: the second sphere 6e-4 (h/5 of the finest quick grid) off its mirror place",
         "validation/merged.py",

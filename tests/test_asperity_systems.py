@@ -10,6 +10,7 @@ from bem.contact import ContactModelError, solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
 from bem.operators import ContactOperator
+from bem.regions import plan_regions
 from elastowear.scene import load_scene
 
 NU = 0.47
@@ -325,6 +326,41 @@ def test_far_apart_contacts_in_one_fft_cluster_need_few_gmres_iterations():
     sol = solve_contact(mat, 1.0, centres, 0.4, 1.0, cells=24)
     assert len(sol.plan.regions) == 10
     assert sol.linear_iterations <= 10 * sol.iterations, (sol.linear_iterations, sol.iterations)
+
+
+def test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solves():
+    """A viscoelastic sphere (c = 5, De ~ 1, 24 cells) started from a region far too small (half-width
+    0.05, the contact radius is ~0.3) grows as soon as a solved pressure reaches a side and iterates on,
+    instead of converging on each too-small region first: the same solution as a region large enough from
+    the start (to the solver tolerance), with at most 3 more active-set iterations and 30 % more GMRES
+    iterations (measured 12/47 against 10/42; growing only after convergence took 23/111)."""
+    mat = Material.from_c(1.0, NU, 5.0, [0.15])
+    small = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1.0, cells=24, half_width=0.05, tol=1e-10)
+    big = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1.0, cells=24, half_width=0.6, tol=1e-10)
+    assert big.plan.cells == plan_regions(mat, 1.0, np.zeros((1, 2)), 0.04, cells=24, half_width=0.6,
+                                          velocity=1.0).cells  # the large region never grew
+    assert small.plan.cells > 10 * plan_regions(mat, 1.0, np.zeros((1, 2)), 0.04, cells=24, half_width=0.05,
+                                                 velocity=1.0).cells
+    assert small.approach == pytest.approx(big.approach, rel=1e-8)
+    assert small.max_pressure == pytest.approx(big.max_pressure, rel=1e-7)
+    assert small.iterations <= big.iterations + 3, (small.iterations, big.iterations)
+    assert small.linear_iterations <= 1.3 * big.linear_iterations, (small.linear_iterations,
+                                                                     big.linear_iterations)
+
+
+def test_initial_active_set_is_each_asperitys_hertz_contact_from_its_own_apex():
+    """The first active set of a field with unequal apex heights (height_std 0.05, about the approach)
+    is each asperity's Hertz contact at its own approach D - d_i: within 10 % of the solved contact area
+    (measured 674 of 677 cells). Counting the height from the tallest apex instead (f < D/2) started
+    with 432 and took 7 active-set iterations instead of 5."""
+    scene = load_scene(FIELD)
+    asp = scene.asperities
+    active = []
+    sol = solve_contact(scene.material.build(), asp.radii_array(), asp.centres(), scene.sliding.load, 0.0,
+                        cells=scene.mesh.cells, heights=asp.heights_array(),
+                        progress=lambda it, res, n: active.append(n))
+    final = sum(int((pt.p > 0).sum()) for pt in sol.patches)
+    assert abs(active[0] / final - 1) <= 0.1, (active[0], final)
 
 
 def test_three_merging_contacts_at_c1000_converge():
