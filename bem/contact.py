@@ -691,10 +691,10 @@ def solve_contact(
         if state is None:
             p_init = _transfer(p, old, plan.regions)
         else:
-            # A converged state is checked on the grown plan before the next solve (new cells may
-            # penetrate), at the loose tolerance while its active set changes.
             state = state.moved(old, plan.regions)
-            if early is None:
+            if state.solved:
+                # Solved on the old plan: checked on the grown one first (new cells may penetrate), and
+                # solved again to the tolerance on the new operator before the iteration can end.
                 state.rtol = LOOSE_RTOL
     if not (resid <= max(100.0 * tol, 1e-9) and np.isfinite(D)):
         raise ContactError("complementarity check failed", resid, its)
