@@ -194,7 +194,9 @@ FAULTS = (
         "fast solver: a stalled GMRES(30) is not continued with a long restart",
         "bem/contact.py",
         (("GMRES_LONG_RESTART = 200\n", "GMRES_LONG_RESTART = 30\n"),),
-        ("tests/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",),
+        ("tests/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",
+         "tests/test_asperity_systems.py::"
+         "test_long_restart_converges_the_non_normal_c1000_system_in_fewer_iterations"),
     ),
     Fault(
         "growth_after_convergence_only",

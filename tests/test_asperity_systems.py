@@ -377,6 +377,30 @@ def test_three_merging_contacts_at_c1000_converge():
     assert out["force imbalance"] < stress_test.VERIFY and out["penetration/D"] < stress_test.VERIFY
 
 
+def test_long_restart_converges_the_non_normal_c1000_system_in_fewer_iterations():
+    """The three merging contacts at c = 1000 above, one linear solve on their converged active set from
+    zero to 1e-8: restarted GMRES(30) needs 389 iterations, continuing with the long restart after four
+    short cycles 249 (measured). Bound 300: the long restart must cut them by more than 20 %. (Since the
+    active-set iteration grows regions within the iteration and starts from each asperity's own Hertz
+    contact, the full solve no longer stalls with GMRES(30) alone, as it did with a 1200-iteration cap.)"""
+    from bem.contact import _FastSystem, _gather
+    from validation import cases
+
+    mat = cases.one_term(1000.0, cases.NU)
+    hz = Hertz(cases.LOAD, cases.RADIUS, mat.E_star_long)
+    centres = hz.a * np.array([[-1.5, 0.0], [0.0, 0.0], [1.5, 0.0]])
+    V = hz.a / float(mat.lam[0])
+    sol = solve_contact(mat, cases.RADIUS, centres, 3 * cases.LOAD, V, cells=16, tol=1e-8)
+    op = ContactOperator(mat, V, sol.plan)
+    masks = [pt.p > 0 for pt in sol.patches]
+    f = [sol.plan.surface(r)[0] for r in sol.plan.regions]
+    n = sum(int(m.sum()) for m in masks)
+    p, D, its = _FastSystem(op, 1e-8).solve(masks, _gather(f, masks), np.zeros(n), sol.approach, 1e-8,
+                                             3 * cases.LOAD)
+    assert its <= 300, its
+    assert D == pytest.approx(sol.approach, rel=1e-6)
+
+
 def test_gmres_that_does_not_converge_says_why(monkeypatch):
     """A linear solve capped below what it needs ends in ContactError naming both restart lengths, the
     residual, the iterations and the rounding level of the operator (the attainable residual), and that
