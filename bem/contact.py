@@ -76,12 +76,16 @@ CHECK_RADIUS_RATIO = 0.7
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000
 #: Relative tolerance of the linear solves while the active set is still changing (inexact Newton: the
-#: first solve, then at most this and at least the fraction of cells that changed; the usual upper bound
-#: of Eisenstat-Walker forcing terms). Measured against 1e-2 (iterations: active-set / GMRES): the
-#: viscoelastic 100-asperity field of benchmarks/bench_field.py 10/125 -> 10/76, its elastic twin 6/25 ->
-#: 7/27; the presets' contact solves (all but field and the _th twins) 227/1716 -> 241/1687 in total, at
-#: most 2 active-set and 6 GMRES iterations more each (preset single 3/15 -> 5/18, fig2_de 6/41 -> 6/46).
-LOOSE_RTOL = 1e-1
+#: first solve, then at most this and at least the fraction of cells that changed), for a symmetric
+#: (elastic) operator, whose GMRES converges fast, so that a tighter inexact solve costs little and
+#: saves active-set iterations.
+LOOSE_RTOL = 1e-2
+#: The same for the non-normal viscoelastic operator, whose GMRES needs 2-3x the iterations per decade:
+#: there loose solves pay (0.1, the usual upper bound of Eisenstat-Walker forcing terms). Measured against
+#: 1e-2 (iterations: active-set / GMRES): the viscoelastic 100-asperity field of benchmarks/bench_field.py
+#: 10/125 -> 10/76 (its elastic twin 6/25 at 1e-2, 7/27 at 1e-1; the 128-cell Hertz sphere of
+#: bench_contact.py 3/15 at 1e-2, 5/18 at 1e-1: hence two values).
+LOOSE_RTOL_DELAYED = 1e-1
 
 
 class ContactError(RuntimeError):
@@ -294,13 +298,15 @@ class _Iterate:
     p: list[np.ndarray]
     D: float
     rtol: float = LOOSE_RTOL
+    #: the loose tolerance of this problem (LOOSE_RTOL or LOOSE_RTOL_DELAYED)
+    loose: float = LOOSE_RTOL
     iterations: int = 0
     linear: int = 0
     solved: bool = False
 
     @classmethod
     def start(cls, f: list[np.ndarray], recess: list[np.ndarray], p_init: list[np.ndarray] | None,
-              d_ref: float) -> _Iterate:
+              d_ref: float, loose: float) -> _Iterate:
         """Each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the recess of the
         cell's owner, ``recess``): the cells whose height above the owner's apex, ``f - d_i``, is below
         half of it; or the loaded cells of a predicted pressure ``p_init``. (Measured on the 100-asperity
@@ -313,7 +319,7 @@ class _Iterate:
         if not any(m.any() for m in masks):
             masks = [fi <= min(g.min() for g in f) for fi in f]
         p = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
-        return cls(masks=masks, p=p, D=d_ref)
+        return cls(masks=masks, p=p, D=d_ref, rtol=loose, loose=loose)
 
     def moved(self, old: tuple[Region, ...], new: tuple[Region, ...]) -> _Iterate:
         """The same state on grown (and merged) regions; the new cells are inactive."""
@@ -364,11 +370,12 @@ def _active_set_solve(
         grow = sides if any(any(sd) for sd in sides) else None
         if n_neg == 0 and n_pen == 0:
             if rtol <= tol or grow is not None:
-                return _Iterate(masks, p, float(D), rtol, it, lin_total, solved=True), resid, grow
+                done = _Iterate(masks, p, float(D), rtol, state.loose, it, lin_total, solved=True)
+                return done, resid, grow
             rtol = tol
             continue
         n_act = sum(int(m.sum()) for m in masks)
-        rtol = max(tol, min(LOOSE_RTOL, (n_neg + n_pen) / max(n_act, 1)))
+        rtol = max(tol, min(state.loose, (n_neg + n_pen) / max(n_act, 1)))
         key = b"".join(np.packbits(m).tobytes() for m in masks)
         cycling = key in seen
         seen.add(key)
@@ -384,7 +391,7 @@ def _active_set_solve(
         if not any(m.any() for m in masks):
             raise ContactError("the active set became empty", resid, it)
         if grow is not None:
-            return _Iterate(masks, p, float(D), rtol, it, lin_total), resid, grow
+            return _Iterate(masks, p, float(D), rtol, state.loose, it, lin_total), resid, grow
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
 
 
@@ -654,7 +661,8 @@ def solve_contact(
         else:
             system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
             if state is None:
-                state = _Iterate.start(f, [plan.system.recess[ow] for ow, _ in owners], p_init, d_ref)
+                state = _Iterate.start(f, [plan.system.recess[ow] for ow, _ in owners], p_init, d_ref,
+                                       LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED)
             state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
             p, D, its, lin = state.p, state.D, state.iterations, state.linear
         new_regions, changed = [], False
@@ -695,7 +703,7 @@ def solve_contact(
             if state.solved:
                 # Solved on the old plan: checked on the grown one first (new cells may penetrate), and
                 # solved again to the tolerance on the new operator before the iteration can end.
-                state.rtol = LOOSE_RTOL
+                state.rtol = state.loose
     if not (resid <= max(100.0 * tol, 1e-9) and np.isfinite(D)):
         raise ContactError("complementarity check failed", resid, its)
     h = plan.h
