@@ -13,24 +13,29 @@ falls like ``(H / d)^(q+1)`` with the separation ``d``. Measured on the lattice 
 directions, separations d..1.3 d, 300 pairs each; ``python -m bem.farfield``): q = 6: 2e-5 at 8 H,
 1.6e-6 at 12 H; q = 8: 8e-6 at 8 H, 2.0e-7 at 12 H, 2.3e-8 at 16 H.
 
-Precorrection. Regions whose boxes come closer than ``NEAR_RADIUS`` coarse x-spacings form clusters
-(connected components). Within a cluster the exact fine-lattice FFT (the caller's) replaces the grid: the
-grid-mediated interaction of the cluster with itself (spread -> convolution on the cluster's own coarse
-footprint with the same ``G`` -> gather) is subtracted, so only pairs in different clusters, at least
-``NEAR_RADIUS H`` apart, go through the grid. With ``q = 8`` and ``NEAR_RADIUS = 12`` the grid's relative
-error on every such pair is below :data:`FAR_TOL` (2e-7 measured at the closest separation, 5x margin).
+Precorrection. Regions whose boxes come closer than ``NEAR_RADIUS`` coarse x-spacings are *near*; for
+every near pair (and every region with itself) the exact fine-lattice coupling (the caller's,
+:mod:`bem.nearfield`) replaces the grid: the grid-mediated interaction of the pair (spread -> convolution
+with the same ``G`` between the two regions' coarse footprints -> gather, pair by pair in small blocks) is
+subtracted, so only pairs at least ``NEAR_RADIUS H`` apart go through the grid. Pair by pair, the near
+pairs never chain: a dense field costs O(near pairs), not the area of connected components. With
+``q = 8`` and ``NEAR_RADIUS = 12`` the grid's relative error on every such pair is below :data:`FAR_TOL`
+(2e-7 measured at the closest separation, 5x margin).
 
 Wake. The delayed kernel ``D = int_0^inf exp(-s/ell) I(x + s, y) ds`` keeps the log singularity of ``I``
 on the source's wake line (its row, behind it) with weight ``exp(-|x|/ell)``: across the line (in y) it
 is not smooth, along it (in x, beyond the source) it is ``exp(x/ell)`` times a smooth function. An
-isotropic grid interpolates across the line: measured (source and target off the coarse rows, c = 5,
-ell = 4 H) relative errors on the line 3e-1 at 2 ell, 5e-3 at 8 ell, 6e-7 at 18 ell behind, so the wake
-would have to be coupled exactly for ``ln(1/tol)`` + ``ln ln(1/tol)`` ~ 18 wake lengths within ~8 H of the
-source's rows, and in a dense field those wake pairs chain into one cluster over the whole field (measured:
-1000 asperities at De = 1, all in one cluster). The grid of a delayed kernel therefore samples every fine
-row (``m_y = q_y = 1``: exact in y, :func:`grid_shape`) and interpolates in x only, where the kernel is
-smooth beyond the precorrection radius; the same measurement then gives <= 2e-7 everywhere on and off
-the line (from 2 wake lengths on). No wake rule is needed; the cost is an ``m_y`` times larger coarse box.
+isotropic grid interpolates across the line. Measured (``python -m bem.farfield --wake``; q = 8,
+H = 4 h, one-term c = 5, ell = 0.5, 2, 4, 16 H; worst of 12 cell pairs each), relative errors on the line
+(y offset 0): 2e-1 at 2 ell, 2e-2 at 6 ell, 9e-4 at 10 ell, 2e-5 at 14 ell, 6e-7 at 18 ell behind; 6 H off
+the line below 1e-6 from 10 ell on; 10 H off it below 5e-8 at any distance; everywhere, for ell = 0.5 H,
+below 2e-7. So an isotropic grid is within :data:`FAR_TOL` when, besides the near pairs, every *wake
+pair* (target within :data:`GRID_WAKE_REACH` wake lengths behind the source and closer than
+``NEAR_RADIUS H`` in y) is coupled exactly; pair by pair that costs a few pairs per region at De ~ 1 and
+about ``18 ell`` times the field density at large De. Beyond :data:`GRID_WAKE_PAIRS` per region the grid
+of a delayed kernel samples every fine row instead (``m_y = q_y = 1``: exact in y, :func:`grid_shape`)
+and interpolates in x only, where the kernel is smooth beyond the precorrection radius (<= 2e-7
+everywhere on and off the line from 2 wake lengths on; no wake pairs), at ``m_y`` times the coarse box.
 
 Cost per product O(active cells q_x q_y + coarse box log coarse box); memory O(coarse box).
 """
@@ -42,9 +47,9 @@ import numpy as np
 import scipy.fft as sfft
 
 from bem import parallel
-from bem.boxfft import BoxBatch
 from bem.influence import influence_table_strided
 from bem.material import Material
+from bem.nearfield import BlockSet, NearField, block_shape
 
 #: Relative error bound of the grid-mediated kernel on every pair coupled through the grid.
 FAR_TOL = 1e-6
@@ -52,6 +57,13 @@ FAR_TOL = 1e-6
 GRID_SPACING = 4
 GRID_ORDER = 8
 NEAR_RADIUS = 12.0
+#: Isotropic grid of a delayed kernel: a target behind a source (-x) within this many wake lengths
+#: ``V lambda_max`` and closer than ``NEAR_RADIUS`` H in y is coupled exactly (a *wake pair*; module
+#: docstring: <= 6e-7 on the wake line at 18 wake lengths, <= 5e-8 from 10 H off it).
+GRID_WAKE_REACH = 18.0
+#: ... used while the wake pairs are at most this many per region (long wakes, De >> 1, in a dense field
+#: take the row-sampled grid instead, which needs no wake pairs).
+GRID_WAKE_PAIRS = 16
 
 
 def lagrange_weights(m: int, q: int) -> np.ndarray:
@@ -67,65 +79,127 @@ def lagrange_weights(m: int, q: int) -> np.ndarray:
     return w
 
 
-def grid_shape(material: Material, velocity: float) -> tuple[tuple[int, int], tuple[int, int]]:
+def grid_shape(material: Material, velocity: float, wake_pairs: bool = False
+               ) -> tuple[tuple[int, int], tuple[int, int]]:
     """Coarse spacing ``(m_x, m_y)`` (fine cells) and orders ``(q_x, q_y)``: isotropic for an elastic
-    kernel; every fine row (``m_y = q_y = 1``, interpolation in x only) when the kernel has a wake."""
-    if material.is_elastic or not (0.0 < velocity < np.inf):
+    kernel, and for a delayed one whose wake pairs the caller couples exactly (``wake_pairs``, module
+    docstring); else every fine row (``m_y = q_y = 1``, interpolation in x only)."""
+    if wake_pairs or material.is_elastic or not (0.0 < velocity < np.inf):
         return (GRID_SPACING, GRID_SPACING), (GRID_ORDER, GRID_ORDER)
     return (GRID_SPACING, 1), (GRID_ORDER, 1)
 
 
 @nb.njit(cache=True, nogil=True)
-def _spread(I: np.ndarray, J: np.ndarray, val: np.ndarray, cell_base: np.ndarray, cell_stride: np.ndarray,
-            k0x: np.ndarray, k0y: np.ndarray, mx: int, my: int, wx: np.ndarray, wy: np.ndarray,
-            out: np.ndarray) -> None:
-    """``out[base + (kx - k0x) stride + (ky - k0y)] += W val`` over each cell's q_x x q_y stencil."""
+def _spread_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.ndarray, val: np.ndarray,
+                   K0: np.ndarray, L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int,
+                   mx: int, my: int, wx: np.ndarray, wy: np.ndarray, out: np.ndarray) -> None:
+    """Spread the loads ``val`` of the cells ``start[r] .. start[r+1]`` of boxes ``r = lo .. hi-1`` to the
+    ``q_x x q_y`` nearest coarse nodes with tensor Lagrange weights, into the blocks of each box's own
+    footprint (:class:`bem.nearfield.BlockSet` layout: coarse origin ``(K0, L0)``, blocks ``Bx x By``
+    padded to double). Boxes write disjoint blocks, so ranges of boxes may run in parallel."""
     qx, qy = wx.shape[1], wy.shape[1]
     ox, oy = (qx - 1) // 2, (qy - 1) // 2
-    for c in range(I.size):
-        ix = I[c] // mx
-        iy = J[c] // my
-        rx = I[c] - ix * mx
-        ry = J[c] - iy * my
-        row0 = cell_base[c] + (ix - ox - k0x[c]) * cell_stride[c] + (iy - oy - k0y[c])
-        v = val[c]
-        for a in range(qx):
-            wa = wx[rx, a] * v
-            row = row0 + a * cell_stride[c]
-            for b in range(qy):
-                out[row + b] += wa * wy[ry, b]
+    bsz, sy = 4 * Bx * By, 2 * By
+    for r in range(lo, hi):
+        for c in range(start[r], start[r + 1]):
+            ix = I[c] // mx
+            iy = J[c] // my
+            rx = I[c] - ix * mx
+            ry = J[c] - iy * my
+            v = val[c]
+            ka0 = ix - ox - K0[r]
+            kb0 = iy - oy - L0[r]
+            ba, ra = ka0 // Bx, ka0 % Bx  # block and offset, stepped without division
+            bb0, rb0 = kb0 // By, kb0 % By
+            for a in range(qx):
+                row = (first[r] + ba * nby[r]) * bsz + ra * sy
+                wa = wx[rx, a] * v
+                bb, rb = bb0, rb0
+                for b in range(qy):
+                    out[row + bb * bsz + rb] += wa * wy[ry, b]
+                    rb += 1
+                    if rb == By:
+                        rb, bb = 0, bb + 1
+                ra += 1
+                if ra == Bx:
+                    ra, ba = 0, ba + 1
 
 
 @nb.njit(cache=True, nogil=True)
-def _gather(lo: int, hi: int, I: np.ndarray, J: np.ndarray, cell_base: np.ndarray, cell_stride: np.ndarray,
-            k0x: np.ndarray, k0y: np.ndarray, mx: int, my: int, wx: np.ndarray, wy: np.ndarray,
-            grid: np.ndarray, sign: float, out: np.ndarray) -> None:
-    """``out[c] += sign sum W grid[...]`` for cells ``lo .. hi - 1`` (the transpose of :func:`_spread`)."""
+def _gather_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.ndarray, K0: np.ndarray,
+                   L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int, mx: int, my: int,
+                   wx: np.ndarray, wy: np.ndarray, grid: np.ndarray, out: np.ndarray) -> None:
+    """``out[c] = sum W grid[...]`` for the cells of boxes ``lo .. hi-1`` (the transpose of
+    :func:`_spread_blocks`)."""
     qx, qy = wx.shape[1], wy.shape[1]
     ox, oy = (qx - 1) // 2, (qy - 1) // 2
-    for c in range(lo, hi):
-        ix = I[c] // mx
-        iy = J[c] // my
-        rx = I[c] - ix * mx
-        ry = J[c] - iy * my
-        row0 = cell_base[c] + (ix - ox - k0x[c]) * cell_stride[c] + (iy - oy - k0y[c])
-        acc = 0.0
-        for a in range(qx):
-            row = row0 + a * cell_stride[c]
-            t = 0.0
-            for b in range(qy):
-                t += wy[ry, b] * grid[row + b]
-            acc += wx[rx, a] * t
-        out[c] += sign * acc
+    bsz, sy = 4 * Bx * By, 2 * By
+    for r in range(lo, hi):
+        for c in range(start[r], start[r + 1]):
+            ix = I[c] // mx
+            iy = J[c] // my
+            rx = I[c] - ix * mx
+            ry = J[c] - iy * my
+            acc = 0.0
+            ka0 = ix - ox - K0[r]
+            kb0 = iy - oy - L0[r]
+            ba, ra = ka0 // Bx, ka0 % Bx
+            bb0, rb0 = kb0 // By, kb0 % By
+            for a in range(qx):
+                row = (first[r] + ba * nby[r]) * bsz + ra * sy
+                t = 0.0
+                bb, rb = bb0, rb0
+                for b in range(qy):
+                    t += wy[ry, b] * grid[row + bb * bsz + rb]
+                    rb += 1
+                    if rb == By:
+                        rb, bb = 0, bb + 1
+                acc += wx[rx, a] * t
+                ra += 1
+                if ra == Bx:
+                    ra, ba = 0, ba + 1
+            out[c] = acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _blocks_to_grid(foot: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int,
+                    blocks: np.ndarray, K0: int, L0: int, stride: int, grid: np.ndarray) -> None:
+    """Add every footprint ``foot[r] = (K0_r, L0_r, nx_r, ny_r)`` (block layout) into the global coarse
+    grid (origin ``(K0, L0)``, row stride ``stride``). Serial: footprints of near boxes overlap."""
+    bsz, sy = 4 * Bx * By, 2 * By
+    for r in range(foot.shape[0]):
+        for a in range(foot[r, 2]):
+            ba, ra = a // Bx, a % Bx
+            src = (first[r] + ba * nby[r]) * bsz + ra * sy
+            dst = (foot[r, 0] + a - K0) * stride + foot[r, 1] - L0
+            for b in range(foot[r, 3]):
+                grid[dst + b] += blocks[src + (b // By) * bsz + b % By]
+
+
+@nb.njit(cache=True, nogil=True)
+def _grid_minus_blocks(lo: int, hi: int, foot: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int,
+                       By: int, grid: np.ndarray, K0: int, L0: int, stride: int, blocks: np.ndarray) -> None:
+    """``blocks = grid - blocks`` on the footprints of boxes ``lo .. hi-1`` (block layout; the global grid
+    at origin ``(K0, L0)`` with row stride ``stride``)."""
+    bsz, sy = 4 * Bx * By, 2 * By
+    for r in range(lo, hi):
+        for a in range(foot[r, 2]):
+            ba, ra = a // Bx, a % Bx
+            dst = (first[r] + ba * nby[r]) * bsz + ra * sy
+            src = (foot[r, 0] + a - K0) * stride + foot[r, 1] - L0
+            for b in range(foot[r, 3]):
+                k = dst + (b // By) * bsz + b % By
+                blocks[k] = grid[src + b] - blocks[k]
 
 
 class CoarseGrid:
     """The grid part of the precorrected far field over the fine index box ``[I0, I1) x [J0, J1)``.
 
     ``spacing`` ``(m_x, m_y)`` fine cells and ``order`` ``(q_x, q_y)`` Lagrange nodes per direction
-    (default :func:`grid_shape`). :meth:`plan` prepares a cell set; :meth:`GridPlan.far` returns the
-    grid-mediated displacements of all cells minus those within each cluster (the precorrection), i.e.
-    the far field between different clusters.
+    (default :func:`grid_shape`). :meth:`precorrection` prepares the near pairs of a set of boxes (the
+    candidate regions), :meth:`plan` a cell set in those boxes; :meth:`GridPlan.far` returns the
+    grid-mediated displacements of all cells minus the grid's share of the near pairs, i.e. the far field
+    between boxes that are not near.
     """
 
     def __init__(self, material: Material, velocity: float, h: float, box: tuple[int, int, int, int],
@@ -159,57 +233,71 @@ class CoarseGrid:
         k0, l0 = int(I.min()) // mx - ox, int(J.min()) // my - oy
         return k0, int(I.max()) // mx - ox + qx - k0, l0, int(J.max()) // my - oy + qy - l0
 
-    def plan(self, I: np.ndarray, J: np.ndarray, cluster: np.ndarray, n_clusters: int) -> GridPlan:
-        """Stencil bookkeeping of one set of cells (reused for every product on that set)."""
-        return GridPlan(self, I, J, cluster, n_clusters)
+    def precorrection(self, boxes: np.ndarray, pairs: np.ndarray) -> Precorrection:
+        """The grid's share of the near pairs ``pairs`` ((m, 2) ``(target, source)`` indices, each once,
+        including every ``(r, r)``) of the fine boxes ``boxes`` ((n, 4) ``(i0, j0, nx, ny)``), to subtract."""
+        return Precorrection(self, boxes, pairs)
+
+    def plan(self, I: np.ndarray, J: np.ndarray, box: np.ndarray, pre: Precorrection) -> GridPlan:
+        """Stencil bookkeeping of one set of cells ``(I, J)`` lying in boxes ``box`` of ``pre`` (reused for
+        every product on that set)."""
+        return GridPlan(self, I, J, box, pre)
+
+
+class Precorrection:
+    """Coarse footprints of the boxes of a :class:`CoarseGrid` (the stencils of all their cells), in blocks,
+    and the grid kernel coupling the near pairs between them (:class:`bem.nearfield.NearField` on the
+    coarse lattice: spread -> convolution with the grid kernel -> gather, restricted to the near pairs,
+    is exactly what the grid adds for them)."""
+
+    def __init__(self, grid: CoarseGrid, boxes: np.ndarray, pairs: np.ndarray) -> None:
+        b = np.asarray(boxes, dtype=np.int64).reshape(-1, 4)
+        (mx, my), (qx, qy) = grid.m, grid.q
+        ox, oy = (qx - 1) // 2, (qy - 1) // 2
+        K0, L0 = b[:, 0] // mx - ox, b[:, 1] // my - oy
+        nx = (b[:, 0] + b[:, 2] - 1) // mx - ox + qx - K0
+        ny = (b[:, 1] + b[:, 3] - 1) // my - oy + qy - L0
+        #: (boxes, 4) footprints (K0, L0, nx, ny), coarse indices
+        self.foot = np.ascontiguousarray(np.column_stack([K0, L0, nx, ny]))
+        self.blocks = BlockSet(self.foot, block_shape(self.foot[:, 2:]))
+        self.near = NearField(self.blocks, grid.table, pairs)
 
 
 class GridPlan:
-    """Spread/gather data of one cell set on a :class:`CoarseGrid` (global box and per-cluster footprints)."""
+    """Spread/gather data of one cell set on a :class:`CoarseGrid`: cells ``(I, J)`` ordered by their box
+    of the :class:`Precorrection` (``box`` non-decreasing)."""
 
-    def __init__(self, grid: CoarseGrid, I: np.ndarray, J: np.ndarray, cluster: np.ndarray,
-                 n_clusters: int) -> None:
+    def __init__(self, grid: CoarseGrid, I: np.ndarray, J: np.ndarray, box: np.ndarray,
+                 pre: Precorrection) -> None:
+        box = np.asarray(box, dtype=np.int64)
+        if np.any(np.diff(box) < 0):
+            raise ValueError("GridPlan: cells must be ordered by box")
         self.grid = grid
+        self.pre = pre
         self.I = np.ascontiguousarray(I, dtype=np.int64)
         self.J = np.ascontiguousarray(J, dtype=np.int64)
-        n = self.I.size
-        self.g_base = np.zeros(n, dtype=np.int64)
-        self.g_stride = np.full(n, grid.shape[1], dtype=np.int64)
-        self.g_k0 = np.full(n, grid.K0, dtype=np.int64)
-        self.g_l0 = np.full(n, grid.L0, dtype=np.int64)
-        # per-cluster coarse footprints, batched
-        order = np.argsort(cluster, kind="stable")
-        bounds = np.searchsorted(cluster[order], np.arange(n_clusters + 1))
-        k0 = np.zeros(n_clusters, dtype=np.int64)
-        l0 = np.zeros(n_clusters, dtype=np.int64)
-        shapes = np.ones((n_clusters, 2), dtype=np.int64)
-        for c in range(n_clusters):
-            sel = order[bounds[c] : bounds[c + 1]]
-            if len(sel):
-                k0[c], shapes[c, 0], l0[c], shapes[c, 1] = grid.footprint(self.I[sel], self.J[sel])
-        self.batch = BoxBatch(shapes, by_padded=True)
-        self.c_base = self.batch.base[cluster]
-        self.c_stride = self.batch.stride[cluster]
-        self.c_k0 = k0[cluster]
-        self.c_l0 = l0[cluster]
+        self.start = np.searchsorted(box, np.arange(len(pre.foot) + 1)).astype(np.int64)
 
     def far(self, x: np.ndarray) -> np.ndarray:
-        """Grid-mediated displacements between different clusters (length) of loads ``x`` (pressure)."""
-        g = self.grid
-        n = self.I.size
+        """Grid-mediated displacements between boxes that are not near (length) of loads ``x`` (pressure):
+        spread to the footprints, add them into the global grid, convolve it, subtract the near pairs'
+        share (:class:`Precorrection`) on the footprints, gather."""
+        g, pre = self.grid, self.pre
+        bl, nb_ = pre.blocks, len(pre.foot)
         (mx, my) = g.m
+        cells = (self.start, self.I, self.J)
+        lay = (pre.foot[:, 0], pre.foot[:, 1], bl.first, bl.nby, bl.Bx, bl.By)
+        local = np.zeros(bl.size)
+        parallel.run_blocks(_spread_blocks, nb_, *cells, x, *lay, mx, my, g.wx, g.wy, local)
         buf = np.zeros(g.shape[0] * g.shape[1])
-        glob = (self.I, self.J, self.g_base, self.g_stride, self.g_k0, self.g_l0, mx, my, g.wx, g.wy)
-        own = (self.I, self.J, self.c_base, self.c_stride, self.c_k0, self.c_l0, mx, my, g.wx, g.wy)
-        _spread(self.I, self.J, x, *glob[2:], buf)
+        _blocks_to_grid(pre.foot, bl.first, bl.nby, bl.Bx, bl.By, local, g.K0, g.L0, g.shape[1], buf)
         w = parallel.FFT_WORKERS
         full = sfft.irfft2(sfft.rfft2(buf.reshape(g.shape), workers=w) * g.hat, s=g.shape, workers=w).ravel()
-        y = np.zeros(n)
-        parallel.run_blocks(_gather, n, *glob, full, 1.0, y)
-        local = np.zeros(self.batch.size)
-        _spread(self.I, self.J, x, *own[2:], local)
-        local = self.batch.convolve(local, g.table)
-        parallel.run_blocks(_gather, n, *own, local, -1.0, y)
+        vals = pre.near.apply(local)
+        parallel.run_blocks(_grid_minus_blocks, nb_, pre.foot, bl.first, bl.nby, bl.Bx, bl.By, full, g.K0,
+                            g.L0, g.shape[1], vals)
+        y = np.empty(self.I.size)
+        parallel.run_blocks(_gather_blocks, nb_, *cells, *lay, mx, my, g.wx, g.wy, vals, y)
         return y
 
 
@@ -240,5 +328,38 @@ def _measure_grid_error() -> None:
         print(f"q = {q}: " + ", ".join(row))
 
 
+def _measure_wake_error() -> None:
+    """Print the isotropic grid's relative error for a delayed kernel behind a source, by distance behind
+    (wake lengths) and offset from the wake line (H) (module docstring, "Wake")."""
+    from bem.influence import influence_at
+
+    nu = 0.47
+    material = Material.from_long_term(2.0 * (1.0 + nu), nu, Material.from_c(1.0, nu, 5.0, [1.0]).terms)
+    m, q = GRID_SPACING, GRID_ORDER
+    rng = np.random.default_rng(5)
+    for ell_h in (0.5, 2.0, 4.0, 16.0):
+        velocity = ell_h * m  # h = 1, lambda = 1: wake length ell = ell_h H
+        grid = CoarseGrid(material, velocity, 1.0, (0, 3000, 0, 600), spacing=(m, m), order=(q, q))
+        row = []
+        for behind in (2, 6, 10, 14, 18):
+            for dy in (0, 6, 10):
+                worst = 0.0
+                for _ in range(12):
+                    s = np.array([2900 - rng.integers(0, 8), 300 + rng.integers(0, 8)])
+                    back = int(round(behind * ell_h * m))
+                    t = s + np.array([-back - (NEAR_RADIUS * m if back < NEAR_RADIUS * m else 0),
+                                      dy * m + rng.integers(-2, 3)]).astype(int)
+                    boxes = np.array([[s[0], s[1], 1, 1], [t[0], t[1], 1, 1]])
+                    pre = grid.precorrection(boxes, np.array([[0, 0], [1, 1]]))
+                    plan = grid.plan(np.array([s[0], t[0]]), np.array([s[1], t[1]]), np.array([0, 1]), pre)
+                    got = plan.far(np.array([1.0, 0.0]))[1]
+                    ref = influence_at(material, velocity, 1.0, float(t[0] - s[0]), float(t[1] - s[1]))
+                    worst = max(worst, abs(got / ref - 1.0))
+                row.append(f"{behind} ell/{dy} H: {worst:.0e}")
+        print(f"ell = {ell_h} H: " + ", ".join(row))
+
+
 if __name__ == "__main__":
-    _measure_grid_error()
+    import sys
+
+    _measure_wake_error() if "--wake" in sys.argv[1:] else _measure_grid_error()

@@ -16,11 +16,11 @@ contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.
 
 Dense fields. The far node matrix grows like the square of the number of asperities; when it would have
 more entries than the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`), the far pairs give
-way to the precorrected-FFT grid of :mod:`bem.farfield`: clusters by its own near rule (box gap below
-``NEAR_RADIUS`` coarse spacings), exact FFTs within them, the grid between them (relative error below
-:data:`bem.farfield.FAR_TOL` per pair, the wake exact because the grid of a delayed kernel samples every
-fine row), memory O(active cells + coarse box). All clusters' FFTs run in stacks
-(:class:`bem.boxfft.BoxBatch`).
+way to the precorrected-FFT grid of :mod:`bem.farfield`: every region pair nearer than ``NEAR_RADIUS``
+coarse spacings (and, for the isotropic grid of a delayed kernel, every wake pair) is coupled exactly, pair
+by pair in small FFT blocks on the bounding boxes of the active cells (:mod:`bem.nearfield`: near pairs
+may chain through a dense field, their cost does not), the grid couples the rest (relative error below
+:data:`bem.farfield.FAR_TOL` per pair), memory O(active cells + coarse box + near pairs).
 """
 
 from __future__ import annotations
@@ -33,11 +33,20 @@ from scipy.sparse.csgraph import connected_components
 
 from bem.boxfft import BoxBatch
 from bem.conventions import EXP_TAIL
-from bem.farfield import GRID_SPACING, NEAR_RADIUS, CoarseGrid, GridPlan
+from bem.farfield import (
+    GRID_SPACING,
+    GRID_WAKE_PAIRS,
+    GRID_WAKE_REACH,
+    NEAR_RADIUS,
+    CoarseGrid,
+    GridPlan,
+    grid_shape,
+)
 from bem.influence import influence_at, influence_table
 from bem.material import Material
+from bem.nearfield import BlockSet, NearField, block_shape
 from bem.precondition import CreepFilter
-from bem.regions import Plan, Region
+from bem.regions import Plan, Region, _overlapping_pairs
 
 #: Far pairs: centre distance >= FAR_RATIO * (half-diagonal_a + half-diagonal_b).
 FAR_RATIO = 2.0
@@ -48,11 +57,10 @@ CHEB_NODES = 10
 #: The precorrected-FFT far field (:mod:`bem.farfield`) replaces the far pairs when their node matrix has
 #: more entries than this many times the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`)
 DENSE_FIELD_RATIO = 1.0
-#: ... and more than this many entries (below it both are cheap; the far pairs are then kept). A delayed
-#: (viscoelastic) far entry costs an adaptive quadrature, a table entry of the FFT kernel a recursion step,
-#: so the delayed kernel switches earlier.
-DENSE_FIELD_MIN_ENTRIES = 1_000_000
-DENSE_FIELD_MIN_ENTRIES_DELAYED = 100_000
+#: ... and more than this many entries (below it both are cheap; the far pairs are then kept). Measured on
+#: the 10-asperity field of benchmarks/bench_field.py (0.9 M far entries): far pairs 0.8 s, grid 0.4 s
+#: elastic; no preset scene changes path at this floor (their far matrices are smaller).
+DENSE_FIELD_MIN_ENTRIES = 100_000
 
 
 @dataclass
@@ -101,12 +109,17 @@ class ContactOperator:
     ``long_range=False`` puts every region into one exact cluster (the reference for the long-range error).
     ``far``: ``"auto"`` (far pairs, or the grid when the far pairs would be many:
     :meth:`_many_far_pairs`), ``"pairs"`` (Chebyshev far pairs) or ``"grid"`` (precorrected FFT).
+    ``wake`` (grid of a delayed kernel): ``"auto"`` (an isotropic grid with the wake pairs coupled exactly
+    while they are at most :data:`bem.farfield.GRID_WAKE_PAIRS` per region, else the row-sampled grid),
+    ``"pairs"`` or ``"rows"`` (force one).
     """
 
     def __init__(self, material: Material, velocity: float, plan: Plan, long_range: bool = True,
-                 far: str = "auto") -> None:
+                 far: str = "auto", wake: str = "auto") -> None:
         if far not in ("auto", "pairs", "grid"):
             raise ValueError(f"far = {far!r}: allowed 'auto', 'pairs' or 'grid'")
+        if wake not in ("auto", "pairs", "rows"):
+            raise ValueError(f"wake = {wake!r}: allowed 'auto', 'pairs' or 'rows'")
         self.material = material
         self.velocity = float(velocity)
         self.plan = plan
@@ -115,16 +128,30 @@ class ContactOperator:
         regions = plan.regions
         n = len(regions)
         self.grid: CoarseGrid | None = None
+        #: grid path: the near pairs ((m, 2) target, source) and the kernel table covering them
+        self.near_pairs: np.ndarray | None = None
+        self.near_table: np.ndarray | None = None
+        pairs = None
         if long_range and n > 1:
             _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
             if far == "grid" or (far == "auto" and self._many_far_pairs(regions, label)):
-                _, label = connected_components(coo_matrix(self._grid_near_matrix(regions)), directed=False)
+                pairs = self._grid_near_pairs(regions, wake=False)
+                with_wake = self._delayed() and wake != "rows"
+                if with_wake:
+                    both = self._grid_near_pairs(regions, wake=True)
+                    with_wake = wake == "pairs" or len(both) - len(pairs) <= GRID_WAKE_PAIRS * n
+                    pairs = both if with_wake else pairs
+                graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+                _, label = connected_components(graph, directed=False)
                 box = (min(r.i0 for r in regions), max(r.i0 + r.nx for r in regions),
                        min(r.j0 for r in regions), max(r.j0 + r.ny for r in regions))
-                self.grid = CoarseGrid(material, self.velocity, self.h, box)
+                spacing, order = grid_shape(material, self.velocity, wake_pairs=with_wake)
+                self.grid = CoarseGrid(material, self.velocity, self.h, box, spacing, order)
         else:
             label = np.zeros(n, dtype=int)
         self.clusters = self._build_clusters(regions, label)
+        if self.grid is not None:
+            self._build_near_field(regions, pairs)
         self.cluster_of = np.empty(n, dtype=int)
         for c, cl in enumerate(self.clusters):
             self.cluster_of[cl.members] = c
@@ -167,36 +194,69 @@ class ContactOperator:
             near |= behind & overlap_y
         return near | near.T
 
-    def _grid_near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
-        """Pairs the precorrected grid must not couple (:mod:`bem.farfield`): box gap below
-        ``NEAR_RADIUS`` coarse x-spacings (the wake needs no rule of its own: the grid of a delayed kernel
-        samples every fine row). Symmetric, vectorised over all pairs."""
-        h = self.h
-        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=float)
-        x0, x1, y0, y1 = ((b[:, k] - 0.5) * h for k in range(4))
-        gx = np.maximum(0.0, np.maximum(x0[:, None], x0[None, :]) - np.minimum(x1[:, None], x1[None, :]))
-        gy = np.maximum(0.0, np.maximum(y0[:, None], y0[None, :]) - np.minimum(y1[:, None], y1[None, :]))
-        return np.hypot(gx, gy) < NEAR_RADIUS * GRID_SPACING * h
+    def _grid_near_pairs(self, regions: tuple[Region, ...], wake: bool) -> np.ndarray:
+        """The pairs the precorrected grid must not couple (:mod:`bem.farfield`), ``(target, source)``,
+        (m, 2), each once: every ``(r, r)``, both orders of every pair whose box gap is below ``NEAR_RADIUS``
+        coarse x-spacings, and with ``wake`` the *wake pairs* of an isotropic grid (target behind the source
+        within ``GRID_WAKE_REACH`` wake lengths, y gap below ``NEAR_RADIUS`` spacings). Candidates from the
+        planner's sweep over widened boxes (no n x n array), then the exact gaps."""
+        reach = NEAR_RADIUS * GRID_SPACING
+        b = np.array([(r.i0, r.i0 + r.nx, r.j0, r.j0 + r.ny) for r in regions], dtype=np.int64)
+        n = len(b)
+        wide = b + np.array([-1, 1, -1, 1]) * int(np.ceil(reach / 2 + 1))
+        a, c = _overlapping_pairs(wide)
+        gx = np.maximum(0, np.maximum(b[a, 0], b[c, 0]) - np.minimum(b[a, 1], b[c, 1]))
+        gy = np.maximum(0, np.maximum(b[a, 2], b[c, 2]) - np.minimum(b[a, 3], b[c, 3]))
+        keep = np.hypot(gx, gy) < reach
+        a, c = a[keep], c[keep]
+        own = np.arange(n)
+        tgt, src = [own, a, c], [own, c, a]
+        if wake:
+            back = int(np.ceil(GRID_WAKE_REACH * self.velocity * float(self.material.lam.max()) / self.h))
+            y = int(np.ceil(reach))
+            # sources widened behind (-x) and in y, against the targets as they are
+            both = np.concatenate([b + np.array([-back, 0, -y, y]), b])
+            u, v = _overlapping_pairs(both)
+            s_, t_ = np.minimum(u, v), np.maximum(u, v)
+            cross = (s_ < n) & (t_ >= n)
+            s_, t_ = s_[cross], t_[cross] - n
+            behind = (b[t_, 0] < b[s_, 1]) & (b[s_, 0] - b[t_, 1] < back)
+            close = np.maximum(b[t_, 2], b[s_, 2]) - np.minimum(b[t_, 3], b[s_, 3]) < y
+            keep = behind & close & (s_ != t_)
+            tgt.append(t_[keep])
+            src.append(s_[keep])
+        pairs = np.column_stack([np.concatenate(tgt), np.concatenate(src)])
+        return np.unique(pairs, axis=0)
+
+    def _build_near_field(self, regions: tuple[Region, ...], pairs: np.ndarray) -> None:
+        """The near pairs of the grid path and the kernel table covering every offset between their cells
+        (each active set couples them exactly: :class:`bem.nearfield.NearField`)."""
+        b = np.array([(r.i0, r.j0, r.nx, r.ny) for r in regions], dtype=np.int64)
+        t, s_ = b[pairs[:, 0]], b[pairs[:, 1]]
+        ex = int(np.max(np.maximum(t[:, 0] + t[:, 2] - s_[:, 0], s_[:, 0] + s_[:, 2] - t[:, 0]))) - 1
+        ey = int(np.max(np.maximum(t[:, 1] + t[:, 3] - s_[:, 1], s_[:, 1] + s_[:, 3] - t[:, 1]))) - 1
+        self.near_table = influence_table(self.material, self.velocity, self.h, ex, ey)
+        self.near_pairs = pairs
 
     def _many_far_pairs(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
         """Whether the precorrected-FFT grid (:mod:`bem.farfield`) is cheaper than the far-pair coupling:
         the far node-to-node matrix (entries ``(sum nodes)^2 - sum_clusters (nodes)^2``, built once with
         kernel evaluations, then one dense product per matvec) against the padded coarse FFT box (its
-        nodes times :data:`DENSE_FIELD_RATIO`, and at least :data:`DENSE_FIELD_MIN_ENTRIES`, or
-        ``..._DELAYED`` for a viscoelastic kernel). A dense field of many asperities takes the grid
-        (memory O(cells)); a few far-apart ones keep the far pairs."""
+        nodes times :data:`DENSE_FIELD_RATIO`, and at least :data:`DENSE_FIELD_MIN_ENTRIES`). A dense
+        field of many asperities takes the grid (memory O(cells)); a few far-apart ones keep the far
+        pairs."""
         nodes = np.array([min(CHEB_NODES, r.nx) * min(CHEB_NODES, r.ny) for r in regions], dtype=float)
         per_cluster = np.bincount(label, weights=nodes)
         far_entries = nodes.sum() ** 2 - float((per_cluster**2).sum())
         bx = max(r.i0 + r.nx for r in regions) - min(r.i0 for r in regions)
         by = max(r.j0 + r.ny for r in regions) - min(r.j0 for r in regions)
         coarse = (2 * bx / GRID_SPACING) * (2 * by / GRID_SPACING)
-        floor = DENSE_FIELD_MIN_ENTRIES_DELAYED if self._delayed() else DENSE_FIELD_MIN_ENTRIES
-        return far_entries > max(floor, DENSE_FIELD_RATIO * coarse)
+        return far_entries > max(DENSE_FIELD_MIN_ENTRIES, DENSE_FIELD_RATIO * coarse)
 
     def _build_clusters(self, regions: tuple[Region, ...], label: np.ndarray) -> list[Cluster]:
-        """Clusters (bounding boxes) and the kernel tables shared by all of them: one table of the largest
-        cluster's extent (each cluster's FFT uses its centre), and the preconditioner's."""
+        """Clusters (bounding boxes) and, without the grid, the kernel table they share: one table of the
+        largest cluster's extent (each cluster's FFT uses its centre). The grid path couples near pairs
+        only (:attr:`near_table`), so its clusters, which may chain over the whole field, need no table."""
         clusters = []
         for c in range(int(label.max()) + 1):
             members = [int(m) for m in np.flatnonzero(label == c)]
@@ -205,14 +265,22 @@ class ContactOperator:
             Bx = max(regions[m].i0 + regions[m].nx for m in members) - I0
             By = max(regions[m].j0 + regions[m].ny for m in members) - J0
             clusters.append(Cluster(members, I0, J0, Bx, By))
-        mx = max(cl.Bx for cl in clusters) - 1
-        my = max(cl.By for cl in clusters) - 1
-        self.table = influence_table(self.material, self.velocity, self.h, mx, my)
-        self.prec_table = self.table
-        if self.creep_filter is not None:
-            elastic = Material(E=self.material.E, nu=self.material.nu)
-            self.prec_table = influence_table(elastic, 0.0, self.h, mx, my)
+        self.table: np.ndarray | None = None
+        if self.grid is None:
+            mx = max(cl.Bx for cl in clusters) - 1
+            my = max(cl.By for cl in clusters) - 1
+            self.table = influence_table(self.material, self.velocity, self.h, mx, my)
         return clusters
+
+    def preconditioner_table(self, bx: int, by: int) -> np.ndarray:
+        """Kernel table (length per unit pressure, offsets centred, extent ``(bx - 1, by - 1)``) of the
+        circulant preconditioner on boxes up to ``(bx, by)`` cells: the operator's own kernel, or for a
+        viscoelastic one with a creep filter the instantaneous elastic kernel (the filter does the rest,
+        :mod:`bem.precondition`). Cached upstream (:func:`bem.influence.influence_table`)."""
+        ex, ey = max(int(bx) - 1, 0), max(int(by) - 1, 0)
+        if self.creep_filter is not None:
+            return influence_table(Material(E=self.material.E, nu=self.material.nu), 0.0, self.h, ex, ey)
+        return influence_table(self.material, self.velocity, self.h, ex, ey)
 
     def _build_far_field(self) -> None:
         """Chebyshev data per region and one block matrix of node-to-node kernels for all far pairs.
@@ -302,9 +370,11 @@ class ActiveSetOperator:
     Vectors are the active cells of the regions in order, each region in C order. Within a cluster the
     product is an FFT convolution on the bounding box of the cluster's active cells only, so a contact
     much smaller than its candidate region costs accordingly; all clusters' boxes are transformed in
-    stacks of equal padded shape (:class:`bem.boxfft.BoxBatch`). Between clusters: the far pairs or the
-    precorrected grid (:mod:`bem.farfield`). :meth:`precondition` applies the circulant inverse of the
-    cluster convolutions (far coupling is left out of the preconditioner).
+    stacks of equal padded shape (:class:`bem.boxfft.BoxBatch`); between clusters the far pairs. On the
+    grid path the near pairs are coupled on the bounding boxes of each region's active cells
+    (:class:`bem.nearfield.NearField`) and the rest by the precorrected grid (:mod:`bem.farfield`).
+    :meth:`precondition` (one circulant inverse per cluster box, far coupling left out) is the reference
+    the fault harness swaps in for :class:`bem.precondition.ComponentPreconditioner`.
     """
 
     def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
@@ -331,13 +401,39 @@ class ActiveSetOperator:
         empty = np.bincount(cl, minlength=nc) == 0
         i_lo[empty], j_lo[empty], i_hi[empty], j_hi[empty] = 0, 0, 0, 0
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
-        self.batch = BoxBatch(self.box_shape, by_padded=True)
-        self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
         self._box_index = (cl, I - i_lo[cl], J - j_lo[cl])  # for precondition's boxes, built on first use
         self._pbatch: tuple[BoxBatch, np.ndarray] | None = None
         self.grid: GridPlan | None = None
-        if op.grid is not None and self.n:
-            self.grid = op.grid.plan(I, J, cl, nc)
+        self.near: NearField | None = None
+        if op.grid is None:
+            self.batch = BoxBatch(self.box_shape, by_padded=True)
+            self.flat = self.batch.flat_index(cl, I - i_lo[cl], J - j_lo[cl])
+        elif self.n:
+            self._near_field(op, I, J, np.repeat(np.arange(len(regions)), counts))
+
+    def _near_field(self, op: ContactOperator, I: np.ndarray, J: np.ndarray, region: np.ndarray) -> None:
+        """Grid path: the near pairs coupled exactly on the bounding boxes of each region's active cells
+        (:class:`bem.nearfield.NearField`, blocks sized to the active contacts) and the grid's share of the
+        same pairs to subtract (:meth:`bem.farfield.CoarseGrid.precorrection`)."""
+        n_reg = len(op.plan.regions)
+        big = np.iinfo(np.int64).max
+        lo_i, lo_j = np.full(n_reg, big), np.full(n_reg, big)
+        hi_i, hi_j = np.full(n_reg, -big), np.full(n_reg, -big)
+        np.minimum.at(lo_i, region, I)
+        np.minimum.at(lo_j, region, J)
+        np.maximum.at(hi_i, region, I)
+        np.maximum.at(hi_j, region, J)
+        used = np.flatnonzero(np.bincount(region, minlength=n_reg) > 0)
+        index = np.full(n_reg, -1)
+        index[used] = np.arange(len(used))
+        boxes = np.column_stack([lo_i[used], lo_j[used], hi_i[used] - lo_i[used] + 1,
+                                 hi_j[used] - lo_j[used] + 1])
+        pairs = index[op.near_pairs]
+        pairs = pairs[(pairs >= 0).all(axis=1)]
+        box = index[region]
+        self.near = NearField(BlockSet(boxes, block_shape(boxes[:, 2:])), op.near_table, pairs)
+        self.flat = self.near.blocks.locate(box, I - boxes[box, 0], J - boxes[box, 1])
+        self.grid = op.grid.plan(I, J, box, op.grid.precorrection(boxes, pairs))
 
     def _scatter_regions(self, x: np.ndarray) -> list[np.ndarray]:
         out = []
@@ -355,7 +451,14 @@ class ActiveSetOperator:
 
     def matvec(self, x: np.ndarray) -> np.ndarray:
         """``A_SS x`` (length per unit pressure times x)."""
-        y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
+        if self.n == 0:
+            return np.zeros(0)
+        if self.near is None:
+            y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
+        else:
+            buf = np.zeros(self.near.blocks.size)
+            buf[self.flat] = x
+            y = self.near.apply(buf)[self.flat]
         if self.op.far_pairs:
             w = [np.zeros(m.shape) for m in self.masks]
             self.op._far_apply(self._scatter_regions(x), w)
@@ -373,7 +476,8 @@ class ActiveSetOperator:
             pbatch = BoxBatch(self.box_shape)
             self._pbatch = pbatch, pbatch.flat_index(*self._box_index)
         pbatch, pflat = self._pbatch
-        q = pbatch.convolve(self._boxes(pbatch, pflat, r), self.op.prec_table, inverse=True)
+        table = self.op.preconditioner_table(*self.box_shape.max(axis=0))
+        q = pbatch.convolve(self._boxes(pbatch, pflat, r), table, inverse=True)
         if self.op.creep_filter is not None:
             for stack, members in pbatch.views(q):  # members share one box shape
                 bx, by = self.box_shape[members[0]]
