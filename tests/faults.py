@@ -208,7 +208,26 @@ FAULTS = (
         "fast solver: a stalled GMRES(30) is not continued with a long restart",
         "bem/contact.py",
         (("GMRES_LONG_RESTART = 200\n", "GMRES_LONG_RESTART = 30\n"),),
-        ("tests/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",),
+        ("tests/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",
+         "tests/test_asperity_systems.py::"
+         "test_long_restart_converges_the_non_normal_c1000_system_in_fewer_iterations"),
+    ),
+    Fault(
+        "growth_after_convergence_only",
+        "active-set iteration: a region the iterate reaches is grown only after converging on it",
+        "bem/contact.py",
+        (("        grow = sides if any(any(sd) for sd in sides) else None\n", "        grow = None\n"),),
+        ("tests/test_asperity_systems.py::"
+         "test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solves",),
+    ),
+    Fault(
+        "hertz_start_ignores_recess",
+        "initial active set: heights counted from the tallest apex (f < D/2), not each asperity's own",
+        "bem/contact.py",
+        (("            masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]\n",
+          "            masks = [fi < 0.5 * d_ref for fi in f]\n"),),
+        ("tests/test_asperity_systems.py::"
+         "test_initial_active_set_is_each_asperitys_hertz_contact_from_its_own_apex",),
     ),
     Fault(
         "joined_pair_shifted",
