@@ -6,7 +6,9 @@ Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, cen
 ``SIDE_FACTOR sqrt(n)`` (area fraction 0.40 of disks of diameter 1), load ``n P1`` with ``P1`` the Hertz
 load of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and
 viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve (kernel
-build included, cold cache), peak traced memory (tracemalloc: numpy buffers included), candidate cells,
+tables built, cold cache; the process itself warmed by an untimed 3-asperity solve of each material, so
+that no row pays the one-off loading of the compiled kernels), peak traced memory (tracemalloc: numpy
+buffers included), candidate cells,
 GMRES iterations (summed over the active sets),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
 change of an asperity's load relative to the mean load. One Markdown table.
@@ -84,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--elastic-only", action="store_true")
     ap.add_argument("--out", help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
+    for ve in (False,) if args.elastic_only else (False, True):
+        solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
     rows = ["| n | material | time (s) | time / n (s) | peak traced memory (MB) | candidate cells | "
             "touching | mean a | GMRES iterations | approach error | load error / mean load |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
