@@ -52,7 +52,7 @@ def kernel_hat(table: np.ndarray, bx: int, by: int, shape: tuple[int, int] | Non
     emb = np.zeros(shape)
     emb[: 2 * ex + 1, : 2 * ey + 1] = table[cx - ex : cx + ex + 1, cy - ey : cy + ey + 1]
     emb = np.roll(emb, (-ex, -ey), axis=(0, 1))
-    khat = sfft.rfft2(emb, workers=parallel.FFT_WORKERS)
+    khat = sfft.rfft2(emb, workers=parallel.fft_workers(emb.size))
     with _KERNEL_HAT_LOCK:
         global _KERNEL_HAT_SIZE
         _KERNEL_HAT[key] = (table, khat)
@@ -112,13 +112,13 @@ class BoxBatch:
         """Every box convolved with ``table`` (or, ``inverse``, deconvolved by its circulant symbol on the
         padded shape), as a new buffer; each box's result is valid on its own ``(bx, by)`` part."""
         out = np.empty_like(buf)
-        w = parallel.FFT_WORKERS
         memo = self._hats.get(id(table))
         if memo is None or memo[0] is not table:
             memo = (table, [kernel_hat(table, bx, by, pad) for _s, _c, (bx, by), pad, _m in self.stacks])
             self._hats[id(table)] = memo
         for (stack, _), (start, count, _b, shape, _m), khat in zip(self.views(buf), self.stacks, memo[1],
                                                                    strict=True):
+            w = parallel.fft_workers(stack.size)
             sh = sfft.rfft2(stack, workers=w)
             sh = sh / khat if inverse else sh * khat
             out[start : start + count * shape[0] * shape[1]] = sfft.irfft2(sh, s=shape, workers=w).ravel()

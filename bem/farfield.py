@@ -219,7 +219,7 @@ class CoarseGrid:
         cx, cy = self.nx - 1, self.ny - 1
         emb = np.zeros(self.shape)
         emb[: 2 * cx + 1, : 2 * cy + 1] = self.table
-        self.hat = sfft.rfft2(np.roll(emb, (-cx, -cy), axis=(0, 1)), workers=parallel.FFT_WORKERS)
+        self.hat = sfft.rfft2(np.roll(emb, (-cx, -cy), axis=(0, 1)), workers=parallel.fft_workers(emb.size))
 
     @property
     def spacing_x(self) -> int:
@@ -291,7 +291,7 @@ class GridPlan:
         parallel.run_blocks(_spread_blocks, nb_, *cells, x, *lay, mx, my, g.wx, g.wy, local)
         buf = np.zeros(g.shape[0] * g.shape[1])
         _blocks_to_grid(pre.foot, bl.first, bl.nby, bl.Bx, bl.By, local, g.K0, g.L0, g.shape[1], buf)
-        w = parallel.FFT_WORKERS
+        w = parallel.fft_workers(buf.size)
         full = sfft.irfft2(sfft.rfft2(buf.reshape(g.shape), workers=w) * g.hat, s=g.shape, workers=w).ravel()
         vals = pre.near.apply(local)
         parallel.run_blocks(_grid_minus_blocks, nb_, pre.foot, bl.first, bl.nby, bl.Bx, bl.By, full, g.K0,

@@ -153,7 +153,7 @@ class NearField:
             part = np.ascontiguousarray(offsets[k0 : k0 + chunk], dtype=np.int64)
             e = emb[: len(part)]
             _embed(table, part, e)
-            out[k0 : k0 + len(part)] = sfft.rfft2(e, workers=parallel.FFT_WORKERS)
+            out[k0 : k0 + len(part)] = sfft.rfft2(e, workers=parallel.fft_workers(e.size))
         return out
 
     @property
@@ -165,7 +165,7 @@ class NearField:
         """Target values (flat padded buffer, valid at the boxes' entries) of source values ``buf`` (same
         layout, zero outside the boxes' entries)."""
         shape = self.blocks.padded
-        w = parallel.FFT_WORKERS
+        w = parallel.fft_workers(buf.size)
         X = sfft.rfft2(buf.reshape(self.blocks.count, *shape), workers=w)
         Y = np.empty_like(X)
         parallel.run_blocks(_accumulate, self.blocks.count, X, self.hats, self.ptr, self.src, self.hat, Y)

@@ -16,8 +16,13 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor, wait
 
 THREADS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_count() or 1)
-#: ``workers=`` of the scipy.fft calls.
+#: ``workers=`` of the scipy.fft calls (large transforms only: :func:`fft_workers`).
 FFT_WORKERS: int = THREADS
+#: Transforms with fewer elements than this run on one thread: pocketfft starts its worker threads per
+#: call, about 0.5 ms, and splits a stack of small boxes no faster than one thread does. Measured (quiet
+#: machine, rfft2 + irfft2, 2 workers against 1): 32x32 15x slower, 200 x 30x30 1.7x, 1000 x 36x36 1.5x,
+#: 512x512 1.3x slower; 2560x2560 1.6x faster.
+FFT_PARALLEL_MIN = 2**21
 #: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
 BLOCKS_PER_THREAD = 4
 
@@ -58,6 +63,12 @@ def set_threads(n: int) -> int:
             _pool.shutdown(wait=False)
             _pool = None
     return old
+
+
+def fft_workers(size: int) -> int:
+    """``workers=`` for a scipy.fft transform of ``size`` elements: :data:`FFT_WORKERS` from
+    :data:`FFT_PARALLEL_MIN` on, else 1."""
+    return FFT_WORKERS if size >= FFT_PARALLEL_MIN else 1
 
 
 def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:
