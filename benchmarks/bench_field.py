@@ -7,8 +7,9 @@ Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, cen
 load of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and
 viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve (kernel
 tables built, cold cache; the process itself warmed by an untimed 3-asperity solve of each material, so
-that no row pays the one-off loading of the compiled kernels), peak traced memory (tracemalloc: numpy
-buffers included), candidate cells,
+that no row pays the one-off loading of the compiled kernels; no tracing, which slowed the small solves
+up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
+increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
 GMRES iterations (summed over the active sets),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
 change of an asperity's load relative to the mean load. One Markdown table.
@@ -17,9 +18,9 @@ change of an asperity's load relative to the mean load. One Markdown table.
 from __future__ import annotations
 
 import argparse
+import resource
 import sys
 import time
-import tracemalloc
 
 import numpy as np
 from report import emit
@@ -56,12 +57,10 @@ def solve(sc, cells: int):
 def case(n: int, viscoelastic: bool, fine: bool) -> dict:
     sc = scene(n, viscoelastic)
     influence.clear_cache()
-    tracemalloc.start()
     t = time.perf_counter()
     sol = solve(sc, CELLS)
     wall = time.perf_counter() - t
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: kilobytes
     out = {"n": n, "kind": "viscoelastic" if viscoelastic else "elastic", "time": wall, "per": wall / n,
            "peak_mb": peak / 2**20, "cells": sol.plan.cells,
            "touching": sum(a.load > 0 for a in sol.asperities), "lin": sol.linear_iterations,
@@ -88,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     for ve in (False,) if args.elastic_only else (False, True):
         solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
-    rows = ["| n | material | time (s) | time / n (s) | peak traced memory (MB) | candidate cells | "
+    rows = ["| n | material | time (s) | time / n (s) | peak RSS so far (MB) | candidate cells | "
             "touching | mean a | GMRES iterations | approach error | load error / mean load |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for n in args.counts:
