@@ -364,6 +364,20 @@ class ContactOperator:
         return table[ii[:, None] - ii[None, :] + Bx - 1, jj[:, None] - jj[None, :] + By - 1]
 
 
+def _group_bounds(group: np.ndarray, count: int, I: np.ndarray, J: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Lowest and highest lattice indices ``(i_lo, j_lo, i_hi, j_hi)`` of the cells ``(I, J)`` of each of
+    ``count`` groups (``group`` per cell); a group without cells gets the int64 extremes."""
+    big = np.iinfo(np.int64).max
+    i_lo, j_lo = np.full(count, big), np.full(count, big)
+    i_hi, j_hi = np.full(count, -big), np.full(count, -big)
+    np.minimum.at(i_lo, group, I)
+    np.minimum.at(j_lo, group, J)
+    np.maximum.at(i_hi, group, I)
+    np.maximum.at(j_hi, group, J)
+    return i_lo, j_lo, i_hi, j_hi
+
+
 class ActiveSetOperator:
     """``A_SS`` restricted to the active cells ``S`` (one boolean mask per region), matrix-free.
 
@@ -391,13 +405,7 @@ class ActiveSetOperator:
             J[self.offsets[m] : self.offsets[m + 1]] = aj + r.j0
         cl = np.repeat(op.cluster_of, counts)
         nc = len(op.clusters)
-        big = np.iinfo(np.int64).max
-        i_lo, j_lo = np.full(nc, big), np.full(nc, big)
-        i_hi, j_hi = np.full(nc, -big), np.full(nc, -big)
-        np.minimum.at(i_lo, cl, I)
-        np.minimum.at(j_lo, cl, J)
-        np.maximum.at(i_hi, cl, I)
-        np.maximum.at(j_hi, cl, J)
+        i_lo, j_lo, i_hi, j_hi = _group_bounds(cl, nc, I, J)
         empty = np.bincount(cl, minlength=nc) == 0
         i_lo[empty], j_lo[empty], i_hi[empty], j_hi[empty] = 0, 0, 0, 0
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
@@ -416,13 +424,7 @@ class ActiveSetOperator:
         (:class:`bem.nearfield.NearField`, blocks sized to the active contacts) and the grid's share of the
         same pairs to subtract (:meth:`bem.farfield.CoarseGrid.precorrection`)."""
         n_reg = len(op.plan.regions)
-        big = np.iinfo(np.int64).max
-        lo_i, lo_j = np.full(n_reg, big), np.full(n_reg, big)
-        hi_i, hi_j = np.full(n_reg, -big), np.full(n_reg, -big)
-        np.minimum.at(lo_i, region, I)
-        np.minimum.at(lo_j, region, J)
-        np.maximum.at(hi_i, region, I)
-        np.maximum.at(hi_j, region, J)
+        lo_i, lo_j, hi_i, hi_j = _group_bounds(region, n_reg, I, J)
         used = np.flatnonzero(np.bincount(region, minlength=n_reg) > 0)
         index = np.full(n_reg, -1)
         index[used] = np.arange(len(used))
