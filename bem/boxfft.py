@@ -35,14 +35,13 @@ def fft_shape(bx: int, by: int) -> tuple[int, int]:
     return sfft.next_fast_len(2 * bx - 1, real=True), sfft.next_fast_len(2 * by - 1, real=True)
 
 
-def kernel_hat(table: np.ndarray, bx: int, by: int, shape: tuple[int, int] | None = None) -> np.ndarray:
+def kernel_hat(table: np.ndarray, bx: int, by: int) -> np.ndarray:
     """rFFT of the circulant embedding of ``table`` (offsets centred, extent at least ``(bx - 1, by - 1)``)
-    for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on ``shape`` (default
-    :func:`fft_shape`, which it must not undercut).
+    for a ``(bx, by)`` box acting on itself: offsets up to ``(bx - 1, by - 1)`` on :func:`fft_shape`.
     Cached per table (tables are themselves cached upstream), so a warm rerun transforms no kernel."""
     cx, cy = (table.shape[0] - 1) // 2, (table.shape[1] - 1) // 2
     ex, ey = bx - 1, by - 1
-    shape = shape or fft_shape(bx, by)
+    shape = fft_shape(bx, by)
     key = (id(table), ex, ey, shape[0], shape[1])
     with _KERNEL_HAT_LOCK:
         hit = _KERNEL_HAT.get(key)
@@ -114,7 +113,7 @@ class BoxBatch:
         out = np.empty_like(buf)
         memo = self._hats.get(id(table))
         if memo is None or memo[0] is not table:
-            memo = (table, [kernel_hat(table, bx, by, pad) for _s, _c, (bx, by), pad, _m in self.stacks])
+            memo = (table, [kernel_hat(table, bx, by) for _s, _c, (bx, by), _p, _m in self.stacks])
             self._hats[id(table)] = memo
         for (stack, _), (start, count, _b, shape, _m), khat in zip(self.views(buf), self.stacks, memo[1],
                                                                    strict=True):

@@ -90,6 +90,17 @@ def grid_shape(material: Material, velocity: float, wake_pairs: bool = False
 
 
 @nb.njit(cache=True, nogil=True)
+def _stencil_origin(i: int, j: int, k0: int, l0: int, mx: int, my: int, ox: int, oy: int, Bx: int,
+                    By: int) -> tuple[int, int, int, int, int, int]:
+    """For fine cell ``(i, j)`` in a footprint at coarse origin ``(k0, l0)``: its offsets ``(rx, ry)`` in
+    its coarse cell, and the block and in-block offset of its stencil's first node in x and in y (stepped
+    from there without division by :func:`_spread_blocks` and :func:`_gather_blocks`)."""
+    ix, iy = i // mx, j // my
+    ka0, kb0 = ix - ox - k0, iy - oy - l0
+    return i - ix * mx, j - iy * my, ka0 // Bx, ka0 % Bx, kb0 // By, kb0 % By
+
+
+@nb.njit(cache=True, nogil=True)
 def _spread_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.ndarray, val: np.ndarray,
                    K0: np.ndarray, L0: np.ndarray, first: np.ndarray, nby: np.ndarray, Bx: int, By: int,
                    mx: int, my: int, wx: np.ndarray, wy: np.ndarray, out: np.ndarray) -> None:
@@ -102,15 +113,8 @@ def _spread_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.nda
     bsz, sy = 4 * Bx * By, 2 * By
     for r in range(lo, hi):
         for c in range(start[r], start[r + 1]):
-            ix = I[c] // mx
-            iy = J[c] // my
-            rx = I[c] - ix * mx
-            ry = J[c] - iy * my
+            rx, ry, ba, ra, bb0, rb0 = _stencil_origin(I[c], J[c], K0[r], L0[r], mx, my, ox, oy, Bx, By)
             v = val[c]
-            ka0 = ix - ox - K0[r]
-            kb0 = iy - oy - L0[r]
-            ba, ra = ka0 // Bx, ka0 % Bx  # block and offset, stepped without division
-            bb0, rb0 = kb0 // By, kb0 % By
             for a in range(qx):
                 row = (first[r] + ba * nby[r]) * bsz + ra * sy
                 wa = wx[rx, a] * v
@@ -136,15 +140,8 @@ def _gather_blocks(lo: int, hi: int, start: np.ndarray, I: np.ndarray, J: np.nda
     bsz, sy = 4 * Bx * By, 2 * By
     for r in range(lo, hi):
         for c in range(start[r], start[r + 1]):
-            ix = I[c] // mx
-            iy = J[c] // my
-            rx = I[c] - ix * mx
-            ry = J[c] - iy * my
+            rx, ry, ba, ra, bb0, rb0 = _stencil_origin(I[c], J[c], K0[r], L0[r], mx, my, ox, oy, Bx, By)
             acc = 0.0
-            ka0 = ix - ox - K0[r]
-            kb0 = iy - oy - L0[r]
-            ba, ra = ka0 // Bx, ka0 % Bx
-            bb0, rb0 = kb0 // By, kb0 % By
             for a in range(qx):
                 row = (first[r] + ba * nby[r]) * bsz + ra * sy
                 t = 0.0
@@ -211,7 +208,7 @@ class CoarseGrid:
             raise ValueError(f"spacing {self.m}, order {self.q}: must be >= 1")
         self.wx, self.wy = (lagrange_weights(m, q) for m, q in zip(self.m, self.q, strict=True))
         I0, I1, J0, J1 = box
-        self.K0, self.nx, self.L0, self.ny = self.footprint(np.array([I0, I1 - 1]), np.array([J0, J1 - 1]))
+        self.K0, self.L0, self.nx, self.ny = (int(v) for v in self.footprint([I0, J0, I1 - I0, J1 - J0])[0])
         self.table = influence_table_strided(material, velocity, h, self.m[0], self.m[1], self.nx - 1,
                                              self.ny - 1)
         self.shape = (sfft.next_fast_len(2 * self.nx - 1, real=True),
@@ -221,17 +218,16 @@ class CoarseGrid:
         emb[: 2 * cx + 1, : 2 * cy + 1] = self.table
         self.hat = sfft.rfft2(np.roll(emb, (-cx, -cy), axis=(0, 1)), workers=parallel.fft_workers(emb.size))
 
-    @property
-    def spacing_x(self) -> int:
-        """Coarse spacing along x (fine cells): the precorrection radius is ``NEAR_RADIUS`` times it."""
-        return self.m[0]
-
-    def footprint(self, I: np.ndarray, J: np.ndarray) -> tuple[int, int, int, int]:
-        """Coarse index box ``(K0, nx, L0, ny)`` of the stencils of cells ``(I, J)``."""
+    def footprint(self, boxes: np.ndarray) -> np.ndarray:
+        """Coarse index boxes ``(K0, L0, nx, ny)`` ((n, 4)) of the stencils of all cells of the fine boxes
+        ``boxes`` ((n, 4) ``(i0, j0, nx, ny)``)."""
+        b = np.asarray(boxes, dtype=np.int64).reshape(-1, 4)
         (mx, my), (qx, qy) = self.m, self.q
         ox, oy = (qx - 1) // 2, (qy - 1) // 2
-        k0, l0 = int(I.min()) // mx - ox, int(J.min()) // my - oy
-        return k0, int(I.max()) // mx - ox + qx - k0, l0, int(J.max()) // my - oy + qy - l0
+        K0, L0 = b[:, 0] // mx - ox, b[:, 1] // my - oy
+        nx = (b[:, 0] + b[:, 2] - 1) // mx - ox + qx - K0
+        ny = (b[:, 1] + b[:, 3] - 1) // my - oy + qy - L0
+        return np.ascontiguousarray(np.column_stack([K0, L0, nx, ny]))
 
     def precorrection(self, boxes: np.ndarray, pairs: np.ndarray) -> Precorrection:
         """The grid's share of the near pairs ``pairs`` ((m, 2) ``(target, source)`` indices, each once,
@@ -251,14 +247,8 @@ class Precorrection:
     is exactly what the grid adds for them)."""
 
     def __init__(self, grid: CoarseGrid, boxes: np.ndarray, pairs: np.ndarray) -> None:
-        b = np.asarray(boxes, dtype=np.int64).reshape(-1, 4)
-        (mx, my), (qx, qy) = grid.m, grid.q
-        ox, oy = (qx - 1) // 2, (qy - 1) // 2
-        K0, L0 = b[:, 0] // mx - ox, b[:, 1] // my - oy
-        nx = (b[:, 0] + b[:, 2] - 1) // mx - ox + qx - K0
-        ny = (b[:, 1] + b[:, 3] - 1) // my - oy + qy - L0
         #: (boxes, 4) footprints (K0, L0, nx, ny), coarse indices
-        self.foot = np.ascontiguousarray(np.column_stack([K0, L0, nx, ny]))
+        self.foot = grid.footprint(boxes)
         self.blocks = BlockSet(self.foot, block_shape(self.foot[:, 2:]))
         self.near = NearField(self.blocks, grid.table, pairs)
 
