@@ -42,13 +42,17 @@ Kernels are reused across cases that share them: cases whose contact kernel key
 (:func:`elastowear.sweep_spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
 in-process cache of :mod:`bem.influence` builds that kernel once for all of them; when there are fewer
 tasks than worker slots the largest is split; tasks start longest first by an estimated cost
-(:func:`elastowear.sweep_spec.plan_tasks`). The table and the family plots are written on the cluster too,
-as parallel tasks, before it is shut down.
+(:func:`elastowear.sweep_spec.plan_tasks`). The table and the family plots are written by this process
+after the cluster is closed; while the cases run on worker processes (local or ``--scheduler``), a
+background thread here warms matplotlib up (:func:`elastowear.sweep_table.warm_plots`), so the plots do not
+pay its start-up. A plot that fails is reported (``sweep.json``: ``run.plot_errors``; stderr; exit status
+1) and the other outputs are still written.
 
 Outputs in OUT: ``sweep.csv`` (+ ``sweep.parquet`` if pyarrow is importable) and the family plots
 (:mod:`elastowear.sweep_table`), ``sweep.json`` (the sweep; every case's id, values, status and run time; this
-run's counts and time), and ``cases/<id>/``. Exit status 0 when every case finished, 1 when any case failed
-(the table is still written), 2 on bad input, 130 on interruption.
+run's counts, time and failed plots), and ``cases/<id>/``. Exit status 0 when every case finished and every
+plot was drawn, 1 when any case or plot failed (the table is still written), 2 on bad input, 130 on
+interruption.
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ import os
 import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -83,7 +88,7 @@ from elastowear.sweep_start import (
     start_worker_server,
     uses_worker_server,
 )
-from elastowear.sweep_table import FAMILY_PLOTS, CaseResult, family_plot, read_result, rows, write_table
+from elastowear.sweep_table import CaseResult, read_result, warm_plots, write_outputs
 from elastowear.sweep_warm import SOLVER_MODULES
 
 #: Seconds to wait for ``--scheduler ADDRESS`` to answer.
@@ -93,13 +98,15 @@ CONNECT_TIMEOUT = 10
 @dataclass
 class SweepReport:
     """The outcome of :func:`run_sweep`: every case's result (sweep order), the ids computed by this run,
-    the ids found finished, the output files, the run time and where the cases ran."""
+    the ids found finished, the output files, the plots that failed (``"<file>: <Type>: <message>"``),
+    the run time and where the cases ran."""
 
     out: Path
     results: list[CaseResult]
     computed: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     files: list[str] = field(default_factory=list)
+    plot_errors: list[str] = field(default_factory=list)
     seconds: float = 0.0
     executor: str = ""
 
@@ -272,10 +279,19 @@ def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: 
         done(records)
 
 
-def _output(write: Callable[..., str | list[str] | None], *args: Any) -> list[str]:
-    """One output task: ``write(*args)`` (:func:`write_table` or :func:`family_plot`); the files written."""
-    made = write(*args)
-    return [] if made is None else [made] if isinstance(made, str) else list(made)
+def _start_warm_plots() -> threading.Thread:
+    """:func:`elastowear.sweep_table.warm_plots` in a daemon thread, started now (an optimisation only: an
+    error there is ignored, the plots are then drawn cold). Not for a process that forks while it runs: the
+    local workers come from the fork server, a separate process (:mod:`elastowear.sweep_start`)."""
+    def warm() -> None:
+        try:
+            warm_plots()
+        except Exception:
+            pass
+
+    thread = threading.Thread(target=warm, name="elastowear-warm-plots", daemon=True)
+    thread.start()
+    return thread
 
 
 # -- the sweep ------------------------------------------------------------------------------------------
@@ -365,21 +381,22 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
         bar.set_postfix(failed=failed, refresh=False)
         bar.update(len(records))
 
+    warming = None
     with ExitStack() as stack:
         runner: SerialRunner | DaskRunner = SerialRunner()
         if pending and not serial:
+            if processes or scheduler:  # this process only waits for the workers: warm matplotlib meanwhile
+                warming = _start_warm_plots()
             runner = stack.enter_context(dask_runner(scheduler, workers, threads, processes))
         report.executor = runner.name if pending else "nothing to compute"
         with tqdm(total=len(pending), desc="sweep cases", unit="case", file=sys.stderr,
                   disable=not progress or not pending) as bar:
             _run_tasks(runner, pending, cases_dir, done)
-        report.results = [read_result(c, cases_dir) for c in sweep.cases]
-        varied = list(sweep.vary)
-        calls: list[tuple[Any, ...]] = [(write_table, out, rows(report.results, varied))]
-        calls += [(family_plot, out, report.results, varied, kind, family, sweep.title)
-                  for kind, family in FAMILY_PLOTS]
-        made = dict(runner.as_completed(_output, calls))  # on the cluster: table and plots in parallel
-        report.files = [name for _, get in sorted(made.items()) for name in get()]
+    # the cluster is closed (its processes end meanwhile); the outputs are drawn here, matplotlib warm
+    if warming is not None:
+        warming.join()
+    report.results = [read_result(c, cases_dir) for c in sweep.cases]
+    report.files, report.plot_errors = write_outputs(out, report.results, list(sweep.vary), sweep.title)
     report.seconds = time.perf_counter() - t0
     manifest = {
         "sweep": _json_safe(sweep.spec()),
@@ -387,7 +404,7 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
                    "status": r.status, "error": r.error,
                    "seconds": (r.summary or {}).get("timing", {}).get("total")} for r in report.results],
         "run": {"executor": report.executor, "computed": len(report.computed), "skipped": len(report.skipped),
-                "failed": len(report.failed), "seconds": report.seconds},
+                "failed": len(report.failed), "seconds": report.seconds, "plot_errors": report.plot_errors},
         "files": [*report.files, "sweep.json"],
     }
     write_json(out / "sweep.json", manifest, "sweep")
@@ -442,4 +459,6 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{len(report.failed)} failed; {report.seconds:.1f} s ({report.executor})")
     for r in report.failed:
         _err(f"{r.case.label} [{r.case.id}] {r.status}: {r.error} (see {r.path}/error.json)")
-    return 1 if report.failed else 0
+    for line in report.plot_errors:
+        _err(f"plot not written: {line}")
+    return 1 if report.failed or report.plot_errors else 0

@@ -61,6 +61,27 @@ CURVES: dict[str, tuple[str, str, str]] = {
 #: The family plots: (curve kind, family), each drawn by :func:`family_plot`.
 FAMILY_PLOTS: tuple[tuple[str, str], ...] = tuple((kind, family) for kind in CURVES for family in FAMILIES)
 DPI = 130
+#: Width and height (inches) of one panel of a family plot, its labels included.
+PANEL_SIZE = (4.6, 3.8)
+#: Margins of a family plot (inches): left of each panel (tick labels of up to about seven characters at
+#: 10 pt and the y label), right of the last column, below each panel (tick labels and a two-line x label:
+#: mathtext with a limit under max), above the panels (the figure's title) and above each panel (its
+#: title, when there are panels). A fixed layout: matplotlib's constrained layout measured every text's
+#: extent in an extra draw, about half of each plot's time (cProfile of :func:`family_plot`).
+MARGINS = {"left": 0.78, "right": 0.18, "bottom": 0.62, "top": 0.42, "title": 0.28}
+
+
+def panel_grid(fig: Figure, nrows: int, ncols: int, titled: bool) -> dict[str, float]:
+    """The ``gridspec_kw`` (figure fractions) that place ``nrows`` x ``ncols`` panels in ``fig`` with
+    :data:`MARGINS` (inches) around each; ``titled``: room for a title above each panel."""
+    width, height = fig.get_size_inches()
+    m = MARGINS
+    above = m["title"] if titled else 0.0
+    wgap, hgap = m["left"] + m["right"], m["bottom"] + above
+    ax_w = (width - m["left"] - m["right"] - (ncols - 1) * wgap) / ncols
+    ax_h = (height - m["top"] - above - m["bottom"] - (nrows - 1) * hgap) / nrows
+    return {"left": m["left"] / width, "right": 1.0 - m["right"] / width, "bottom": m["bottom"] / height,
+            "top": 1.0 - (m["top"] + above) / height, "wspace": wgap / ax_w, "hspace": hgap / ax_h}
 
 
 @dataclass(frozen=True)
@@ -165,13 +186,17 @@ def _save(fig: Figure, path: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
+#: Curves of one family plot: panel title -> [(family value, x, y)] (:func:`family_plot`).
+Panels = dict[str, list[tuple[float, np.ndarray, np.ndarray]]]
+
+
 def family_plot(out: Path, results: Sequence[CaseResult], varied: Sequence[str], kind: str,
                 family: str, title: str) -> str | None:
     """Draw ``<kind>_by_<family>.png`` (see the module doc); the file name, or None if not drawn."""
     fname, xcol, ycol = CURVES[kind]
-    keys, symbol = FAMILIES[family]
+    keys, _ = FAMILIES[family]
     others = [k for k in varied if k not in keys]
-    panels: dict[str, list[tuple[float, np.ndarray, np.ndarray]]] = {}
+    panels: Panels = {}
     for r in results:
         curve = _read_curve(r.path / fname, xcol, ycol) if r.summary is not None else None
         if curve is None:
@@ -180,14 +205,23 @@ def family_plot(out: Path, results: Sequence[CaseResult], varied: Sequence[str],
         panels.setdefault(panel, []).append((family_value(r.summary, family), *curve))
     if not any(len({v for v, _, _ in curves}) >= 2 for curves in panels.values()):
         return None
+    name = f"{kind}_by_{family}.png"
+    _save(_figure(panels, kind, family, title), out / name)
+    return name
+
+
+def _figure(panels: Panels, kind: str, family: str, title: str) -> Figure:
+    """The figure of one family plot: a panel per entry of ``panels`` (three to a row)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # only when a plot is drawn
     from matplotlib.figure import Figure
 
+    symbol = FAMILIES[family][1]
     ncols = min(3, len(panels))
     nrows = -(-len(panels) // ncols)
-    fig = Figure(figsize=(4.6 * ncols, 3.8 * nrows + 0.4), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(PANEL_SIZE[0] * ncols, PANEL_SIZE[1] * nrows + 0.4), dpi=DPI)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    grid = panel_grid(fig, nrows, ncols, titled=any(panels))
+    axes = fig.subplots(nrows, ncols, squeeze=False, gridspec_kw=grid).ravel()
     for ax, (panel, curves) in zip(axes, panels.items(), strict=False):
         values = sorted({v for v, _, _ in curves})
         colours = dict(zip(values, _colours(len(values)), strict=True))
@@ -208,10 +242,39 @@ def family_plot(out: Path, results: Sequence[CaseResult], varied: Sequence[str],
     for ax in axes[len(panels):]:
         ax.set_visible(False)
     what = "reduced-stress profile" if kind == "stress_profile" else "wear curve"
-    fig.suptitle(f"{title}: {what} by {'velocity' if family == 'velocity' else 'c = E/E_long'}")
-    name = f"{kind}_by_{family}.png"
-    _save(fig, out / name)
-    return name
+    fig.suptitle(f"{title}: {what} by {'velocity' if family == 'velocity' else 'c = E/E_long'}",
+                 y=1.0 - 0.08 / fig.get_size_inches()[1])
+    return fig
+
+
+def warm_plots() -> None:
+    """Draw every kind of family plot once on made-up curves, into memory: imports matplotlib and loads
+    what the first real plot of a process would (fonts, the mathtext parser of the axis labels, the PNG
+    writer). :func:`elastowear.sweep.run_sweep` calls it in a background thread while the cases run on
+    worker processes, so that the command draws the plots afterwards without that start-up (measured
+    about 0.6-1.2 s of the first plot in a process)."""
+    x = np.linspace(0.0, 1.0, 5)
+    for kind in CURVES:  # the families differ only in their legend symbols
+        panels: Panels = {"key = 1": [(v, x, v * x) for v in (1.0, 2.0)]}
+        _figure(panels, kind, next(iter(FAMILIES)), "warm-up").savefig(io.BytesIO(), format="png")
+
+
+def write_outputs(out: Path, results: Sequence[CaseResult], varied: Sequence[str], title: str
+                  ) -> tuple[list[str], list[str]]:
+    """The table (:func:`write_table`), then every family plot (:data:`FAMILY_PLOTS`). A plot that fails
+    is reported and the others are still drawn (the table, written first, and the manifest do not depend
+    on them). Returns the file names written and one ``"<file>: <Type>: <message>"`` per failed plot."""
+    files = write_table(out, rows(results, varied))
+    errors: list[str] = []
+    for kind, family in FAMILY_PLOTS:
+        try:
+            made = family_plot(out, results, varied, kind, family, title)
+        except Exception as exc:  # a figure is a view of the table: its failure must not lose the rest
+            errors.append(f"{kind}_by_{family}.png: {type(exc).__name__}: {exc}")
+            continue
+        if made is not None:
+            files.append(made)
+    return files, errors
 
 
 def _colours(n: int) -> list[tuple[float, ...]]:
