@@ -12,6 +12,7 @@ import sys
 import pytest
 
 import elastowear.sweep as sweep_mod
+import elastowear.sweep_table as sweep_table
 from elastowear.output import PARTIAL_MARKER, NumericalError
 from elastowear.scene import SceneError, load_scene
 from elastowear.sweep_spec import (
@@ -366,3 +367,35 @@ def test_parquet_matches_csv(tmp_path):
     table = pq.read_table(out / "sweep.parquet").to_pylist()
     assert [r["id"] for r in table] == [r["id"] for r in read_table(out)]
     assert [r["max_pressure"] for r in table] == [float(r["max_pressure"]) for r in read_table(out)]
+
+
+def test_a_failing_plot_leaves_the_table_the_other_plots_and_the_manifest(tmp_path, monkeypatch, capsys):
+    """A plot that raises is reported (stderr, ``sweep.json`` ``run.plot_errors``, exit status 1); the table,
+    the other plots and the manifest are written all the same, and no temporary file is left. The next run
+    (nothing to compute) draws it."""
+    path = write_sweep(tmp_path, '"sliding.velocity" = [1.0, 3.0]\n"material.c" = [2.0, 5.0]')
+    real = sweep_table._figure
+
+    def fail_one(panels, kind, family, title):
+        if (kind, family) == ("stress_profile", "c"):
+            raise ValueError("no room for the legend")
+        return real(panels, kind, family, title)
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(sweep_table, "_figure", fail_one)
+    assert sweep_mod.main([path, "--out", str(out), "--serial", "--no-progress"]) == 1
+    captured = capsys.readouterr()
+    problem = "stress_profile_by_c.png: ValueError: no room for the legend"
+    assert f"plot not written: {problem}" in captured.err and "4 computed" in captured.out
+    assert [r["status"] for r in read_table(out)] == ["ok"] * 4
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["run"]["plot_errors"] == [problem]
+    drawn = ["stress_profile_by_velocity.png", "wear_curve_by_velocity.png", "wear_curve_by_c.png"]
+    assert manifest["files"] == ["sweep.csv", "sweep.parquet", *drawn, "sweep.json"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(["cases", *manifest["files"]])
+
+    monkeypatch.setattr(sweep_table, "_figure", real)
+    assert sweep_mod.main([path, "--out", str(out), "--serial", "--no-progress"]) == 0
+    assert (out / "stress_profile_by_c.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((out / "sweep.json").read_text())["run"]["plot_errors"] == []
+

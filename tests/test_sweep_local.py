@@ -11,6 +11,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 
 import numba as nb
 import numpy as np
@@ -19,7 +20,7 @@ from test_sweep import TINY_TOML as SCENE
 
 from bem import parallel
 from elastowear import sweep as sweep_mod
-from elastowear import sweep_start
+from elastowear import sweep_start, sweep_table
 from elastowear.sweep_warm import WARM_ENV
 
 
@@ -58,6 +59,73 @@ def test_thread_and_process_clusters_match_serial(tmp_path, capsys):
         np.testing.assert_allclose(values, values_s, rtol=1e-9, atol=1e-12)
         assert name in capsys.readouterr().out
     assert parallel.THREADS == parallel.FFT_WORKERS == threads  # restored after the in-process cluster
+
+
+def _outputs(out) -> dict[str, bytes]:
+    """Every file a sweep wrote in ``out`` (not in ``cases/``) but its manifest: name -> content."""
+    return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and p.name != "sweep.json"}
+
+
+def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm(tmp_path, monkeypatch):
+    """On worker processes the command writes the table and the plots itself, after the cases (before, they
+    were tasks on the workers), having warmed matplotlib up in a background thread meanwhile: the same
+    files, byte for byte, as a serial run with the same kernel threads (so the same arithmetic), and the
+    same manifest file list; the serial run warms nothing up (its process computes the cases)."""
+    pytest.importorskip("multiprocessing.forkserver")
+    if not sweep_start.FORK_WORKERS:
+        pytest.skip("no fork server on this platform")
+    saved: list[tuple[int, str]] = []
+    warmed: list[str] = []
+    real_save, real_warm = sweep_table._save, sweep_mod.warm_plots
+
+    def save(fig, path):
+        saved.append((os.getpid(), path.name))
+        real_save(fig, path)
+
+    def warm():
+        warmed.append(threading.current_thread().name)
+        real_warm()
+
+    monkeypatch.setattr(sweep_table, "_save", save)
+    monkeypatch.setattr(sweep_mod, "warm_plots", warm)
+    (tmp_path / "tiny.toml").write_text(SCENE)
+    path = tmp_path / "sweep.toml"
+    path.write_text('title = "t"\nbase = "tiny.toml"\n[vary]\n"material.c" = [1.0, 5.0]\n'
+                    '"sliding.velocity" = [1.0, 2.0]\n')
+    runs = {}
+    for name, options in (("serial", ["--serial"]),
+                          ("processes", ["--processes", "--threads-per-worker", str(parallel.THREADS)])):
+        out = tmp_path / name
+        assert sweep_mod.main([str(path), "--out", str(out), "--no-progress", *options]) == 0
+        runs[name] = (_outputs(out), json.loads((out / "sweep.json").read_text()))
+        if name == "serial":
+            assert warmed == []
+    plots = [f"{k}_by_{f}.png" for k, f in sweep_table.FAMILY_PLOTS]
+    assert saved == [(os.getpid(), p) for p in plots] * 2
+    assert warmed == ["elastowear-warm-plots"]
+    (files_s, manifest_s), (files_p, manifest_p) = runs["serial"], runs["processes"]
+    assert "worker processes" in manifest_p["run"]["executor"]
+    assert manifest_p["files"] == manifest_s["files"] == ["sweep.csv", "sweep.parquet", *plots, "sweep.json"]
+    assert files_p == files_s
+
+
+def test_the_command_does_not_fork_while_it_warms_matplotlib(tmp_path):
+    """The warm-up thread runs in the command's process while the local workers start: they must come from
+    the fork server (a separate, single-threaded process), never from a fork of the command, whose child
+    would inherit a thread's locks held mid-import. Records every ``os.fork`` of the command."""
+    if not sweep_start.FORK_WORKERS:
+        pytest.skip("no fork server on this platform")
+    (tmp_path / "tiny.toml").write_text(SCENE)
+    path = tmp_path / "sweep.toml"
+    path.write_text('title = "t"\nbase = "tiny.toml"\n[vary]\n"material.c" = [1.0, 5.0]\n')
+    code = ("import json, os, threading\nforks = []\n"
+            "os.register_at_fork(before=lambda: forks.append([t.name for t in threading.enumerate()]))\n"
+            "from elastowear import sweep\n"
+            f"rc = sweep.main([{str(path)!r}, '--out', {str(tmp_path / 'out')!r}, '--no-progress'])\n"
+            "print(json.dumps([rc, forks]))")
+    rc, forks = json.loads(_python(code))
+    assert rc == 0 and forks == []
+    assert len(list((tmp_path / "out").glob("*.png"))) == 2
 
 
 @nb.njit(nogil=True)
