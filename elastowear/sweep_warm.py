@@ -16,10 +16,17 @@ worker that needs it, as before. The server must hold no thread when it forks, s
 one kernel thread (no pool) and one BLAS thread (:data:`elastowear.sweep_start.WORKER_ENV`). SIGINT is
 ignored from the start (the server ignores it afterwards anyway): Ctrl-C during the warm-up is the
 command's to handle. A failing warm-up is not an error (the workers then load what they need).
+
+Afterwards every object is moved to the garbage collector's permanent generation (:func:`gc.freeze`, as
+the Python documentation advises before forking without exec): the workers' collections then skip the
+inherited modules (no copy-on-write of their pages from updating GC counts), and the server's own exit at
+the end of the sweep skips collecting them (measured 0.29 s -> 0.035 s for this process; the command's
+output pipes stay open until the server has exited).
 """
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import signal
@@ -68,3 +75,4 @@ if os.environ.get(WARM_ENV) == "1":
         warm_up()
     except Exception:  # an optimisation only: each worker then loads what it needs on its first case
         pass
+    gc.freeze()
