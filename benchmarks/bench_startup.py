@@ -11,7 +11,8 @@ to a directory of this benchmark (empty for a cold run, filled by the previous c
 The cold/warm pairs alternate (cold, warm, cold in a new cache, warm, ...), so a change in the machine's
 load hits both. The process runs through a small wrapper (``--child``) that records numba's
 ``numba:compile`` events: the time of each compilation, *inclusive* of the functions it compiles on the
-way (a kernel's callees) and *exclusive* (the time only this function's own compilation took). The
+way (a kernel's callees) and *exclusive* (the time only this function's own compilation took), around the
+console script's entry point (:func:`elastowear.cli.console`, so the process exits as the command does). The
 machine may be shared: compare ratios from one run and look at the load (printed at start and end).
 """
 
@@ -62,11 +63,16 @@ def _child(stats_file: str, argv: list[str]) -> int:
             records.append({"name": f"{fn.__module__}.{fn.__qualname__}", "inclusive": dt,
                             "exclusive": dt - children, "top": not local.stack})
 
-    from elastowear.cli import main
+    from elastowear.cli import console
 
     t0 = time.perf_counter()
-    with event.install_listener("numba:compile", Recorder()):
-        rc = main(argv)
+    sys.argv = ["elastowear", *argv]
+    try:  # the console script itself, its way out included (it exits with SystemExit)
+        with event.install_listener("numba:compile", Recorder()):
+            console()
+        rc = 0
+    except SystemExit as exc:
+        rc = exc.code
     Path(stats_file).write_text(json.dumps({"compile": records, "main": time.perf_counter() - t0}))
     return int(rc or 0)
 

@@ -202,8 +202,11 @@ class DaskRunner:
 
 #: Dask settings of the local clusters: no statistical profiler (it is for the dashboard, which a local
 #: sweep does not start; it samples every task thread's stack every 10 ms holding the GIL: measured about
-#: half a core per worker, taken from the cases).
-LOCAL_CONFIG = {"distributed.worker.profile.enabled": False}
+#: half a core per worker, taken from the cases); a worker is sent a task only when it has a free thread
+#: (worker saturation 1.0; Dask's default 1.1 sends a one-thread worker two, and the second then waits
+#: there for the first to end while another worker may already be idle), so the tasks start in
+#: submission order (longest first, :func:`elastowear.sweep_spec.plan_tasks`) on whichever worker is free.
+LOCAL_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.scheduler.worker-saturation": 1.0}
 
 def dask_setup(worker: Any) -> None:
     """Dask preload hook of local worker processes (:func:`dask_runner`): a worker ignores SIGINT. Ctrl-C
