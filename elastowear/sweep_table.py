@@ -247,12 +247,21 @@ def _figure(panels: Panels, kind: str, family: str, title: str) -> Figure:
     return fig
 
 
-def warm_plots() -> None:
-    """Draw every kind of family plot once on made-up curves, into memory: imports matplotlib and loads
-    what the first real plot of a process would (fonts, the mathtext parser of the axis labels, the PNG
-    writer). :func:`elastowear.sweep.run_sweep` calls it in a background thread while the cases run on
-    worker processes, so that the command draws the plots afterwards without that start-up (measured
-    about 0.6-1.2 s of the first plot in a process)."""
+def warm_outputs() -> None:
+    """Write a one-row table to Parquet and draw every kind of family plot on made-up curves, all in
+    memory: imports pyarrow (if importable) and matplotlib, and loads what the first real plot of a process
+    would (fonts, the mathtext parser of the axis labels, the PNG writer). :func:`elastowear.sweep.run_sweep`
+    calls it in a background thread while the cases run on worker processes, so that the command writes
+    the outputs afterwards without that start-up (measured: the first plot in a process 1.0-1.8 s, later
+    ones 0.15-0.45 s; pyarrow's import 0.07-0.12 s)."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        pass
+    else:
+        pq.write_table(pa.Table.from_pylist([{"case": 0, "approach": 1.0, "error": None}]),
+                       pa.BufferOutputStream())
     x = np.linspace(0.0, 1.0, 5)
     for kind in CURVES:  # the families differ only in their legend symbols
         panels: Panels = {"key = 1": [(v, x, v * x) for v in (1.0, 2.0)]}

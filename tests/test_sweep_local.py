@@ -76,7 +76,7 @@ def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm
         pytest.skip("no fork server on this platform")
     saved: list[tuple[int, str]] = []
     warmed: list[str] = []
-    real_save, real_warm = sweep_table._save, sweep_mod.warm_plots
+    real_save, real_warm = sweep_table._save, sweep_mod.warm_outputs
 
     def save(fig, path):
         saved.append((os.getpid(), path.name))
@@ -87,7 +87,7 @@ def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm
         real_warm()
 
     monkeypatch.setattr(sweep_table, "_save", save)
-    monkeypatch.setattr(sweep_mod, "warm_plots", warm)
+    monkeypatch.setattr(sweep_mod, "warm_outputs", warm)
     (tmp_path / "tiny.toml").write_text(SCENE)
     path = tmp_path / "sweep.toml"
     path.write_text('title = "t"\nbase = "tiny.toml"\n[vary]\n"material.c" = [1.0, 5.0]\n'
@@ -102,7 +102,7 @@ def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm
             assert warmed == []
     plots = [f"{k}_by_{f}.png" for k, f in sweep_table.FAMILY_PLOTS]
     assert saved == [(os.getpid(), p) for p in plots] * 2
-    assert warmed == ["elastowear-warm-plots"]
+    assert warmed == ["elastowear-warm-outputs"]
     (files_s, manifest_s), (files_p, manifest_p) = runs["serial"], runs["processes"]
     assert "worker processes" in manifest_p["run"]["executor"]
     assert manifest_p["files"] == manifest_s["files"] == ["sweep.csv", "sweep.parquet", *plots, "sweep.json"]
