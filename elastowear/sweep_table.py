@@ -220,9 +220,9 @@ def _figure(panels: Panels, kind: str, family: str, title: str) -> Figure:
     nrows = -(-len(panels) // ncols)
     fig = Figure(figsize=(PANEL_SIZE[0] * ncols, PANEL_SIZE[1] * nrows + 0.4), dpi=DPI)
     FigureCanvasAgg(fig)
-    grid = panel_grid(fig, nrows, ncols, titled=any(panels))
-    axes = fig.subplots(nrows, ncols, squeeze=False, gridspec_kw=grid).ravel()
-    for ax, (panel, curves) in zip(axes, panels.items(), strict=False):
+    spec = fig.add_gridspec(nrows, ncols, **panel_grid(fig, nrows, ncols, titled=any(panels)))
+    for i, (panel, curves) in enumerate(panels.items()):
+        ax = fig.add_subplot(spec[i // ncols, i % ncols])
         values = sorted({v for v, _, _ in curves})
         colours = dict(zip(values, _colours(len(values)), strict=True))
         for v, x, y in sorted(curves, key=lambda c: c[0]):
@@ -237,10 +237,8 @@ def _figure(panels: Panels, kind: str, family: str, title: str) -> Figure:
             ax.set_ylabel("wear displacement h")
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small")
-        if panel:
-            ax.set_title(panel, fontsize="medium")
-    for ax in axes[len(panels):]:
-        ax.set_visible(False)
+        if panel:  # at a fixed height (y): its automatic placement measured the tick labels at every draw
+            ax.set_title(panel, fontsize="medium", y=1.0)
     what = "reduced-stress profile" if kind == "stress_profile" else "wear curve"
     fig.suptitle(f"{title}: {what} by {'velocity' if family == 'velocity' else 'c = E/E_long'}",
                  y=1.0 - 0.08 / fig.get_size_inches()[1])
