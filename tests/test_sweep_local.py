@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 
 import numba as nb
 import numpy as np
@@ -64,6 +65,26 @@ def test_thread_and_process_clusters_match_serial(tmp_path, capsys):
 def _outputs(out) -> dict[str, bytes]:
     """Every file a sweep wrote in ``out`` (not in ``cases/``) but its manifest: name -> content."""
     return {p.name: p.read_bytes() for p in out.iterdir() if p.is_file() and p.name != "sweep.json"}
+
+
+def _nap(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def test_a_local_worker_holds_no_more_tasks_than_threads():
+    """The local clusters' worker saturation 1.0: the scheduler hands a worker a task only for a free
+    thread, so the tasks start in submission order (longest first) on whichever thread is free; Dask's
+    default 1.1 gives a two-thread worker a third task to hold while it is busy (and a one-thread worker a
+    second). Watched from the client while eight tasks run on the in-process cluster's two threads."""
+    most = 0
+    with sweep_mod.dask_runner(None, workers=2, threads=1) as runner:
+        pending = runner.client.map(_nap, [0.15] * 8, pure=False)
+        while not all(f.done() for f in pending):
+            most = max(most, *(len(keys) for keys in runner.client.processing().values()))
+            time.sleep(0.005)
+        assert sum(f.result() for f in pending) == pytest.approx(1.2)
+    assert most == 2
 
 
 def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm(tmp_path, monkeypatch):
