@@ -278,16 +278,17 @@ class GridPlan:
         cells = (self.start, self.I, self.J)
         lay = (pre.foot[:, 0], pre.foot[:, 1], bl.first, bl.nby, bl.Bx, bl.By)
         local = np.zeros(bl.size)
-        parallel.run_blocks(_spread_blocks, nb_, *cells, x, *lay, mx, my, g.wx, g.wy, local)
+        stencil = x.size * g.wx.shape[1] * g.wy.shape[1]  # operations of a spread or a gather
+        parallel.run_blocks(_spread_blocks, nb_, *cells, x, *lay, mx, my, g.wx, g.wy, local, cost=stencil)
         buf = np.zeros(g.shape[0] * g.shape[1])
         _blocks_to_grid(pre.foot, bl.first, bl.nby, bl.Bx, bl.By, local, g.K0, g.L0, g.shape[1], buf)
         w = parallel.fft_workers(buf.size)
         full = sfft.irfft2(sfft.rfft2(buf.reshape(g.shape), workers=w) * g.hat, s=g.shape, workers=w).ravel()
         vals = pre.near.apply(local)
         parallel.run_blocks(_grid_minus_blocks, nb_, pre.foot, bl.first, bl.nby, bl.Bx, bl.By, full, g.K0,
-                            g.L0, g.shape[1], vals)
+                            g.L0, g.shape[1], vals, cost=bl.size)
         y = np.empty(self.I.size)
-        parallel.run_blocks(_gather_blocks, nb_, *cells, *lay, mx, my, g.wx, g.wy, vals, y)
+        parallel.run_blocks(_gather_blocks, nb_, *cells, *lay, mx, my, g.wx, g.wy, vals, y, cost=stencil)
         return y
 
 

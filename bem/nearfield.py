@@ -168,5 +168,6 @@ class NearField:
         w = parallel.fft_workers(buf.size)
         X = sfft.rfft2(buf.reshape(self.blocks.count, *shape), workers=w)
         Y = np.empty_like(X)
-        parallel.run_blocks(_accumulate, self.blocks.count, X, self.hats, self.ptr, self.src, self.hat, Y)
+        parallel.run_blocks(_accumulate, self.blocks.count, X, self.hats, self.ptr, self.src, self.hat, Y,
+                            cost=self.pair_count * X.shape[1] * X.shape[2])
         return sfft.irfft2(Y, s=shape, workers=w).ravel()

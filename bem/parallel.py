@@ -25,6 +25,11 @@ FFT_WORKERS: int = THREADS
 FFT_PARALLEL_MIN = 2**21
 #: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
 BLOCKS_PER_THREAD = 4
+#: Kernel calls of fewer element operations than this (the caller's ``cost``) run inline: handing blocks to
+#: the pool and waiting for them costs about as much as 3e5 operations. Measured (``_accumulate`` of
+#: bem.nearfield, 2 threads against 1): 3e4 and 2e5 operations 1.6x slower, 6e5 1.7x faster; on the
+#: 10-asperity field of benchmarks/bench_field.py the pool made the whole solve 2.7x slower.
+PARALLEL_MIN_COST = 500_000
 
 _pool: ThreadPoolExecutor | None = None
 _pool_lock = threading.Lock()
@@ -71,13 +76,14 @@ def fft_workers(size: int) -> int:
     return FFT_WORKERS if size >= FFT_PARALLEL_MIN else 1
 
 
-def run_blocks(kernel: Callable[..., None], n: int, *args: object) -> None:
+def run_blocks(kernel: Callable[..., None], n: int, *args: object, cost: int | None = None) -> None:
     """Call ``kernel(lo, hi, *args)`` on consecutive ranges ``[lo, hi)`` covering ``range(n)``, on
     :data:`THREADS` threads. ``kernel`` must release the GIL (numba ``nogil=True``) and write disjoint parts
-    of its outputs for disjoint ranges. Serial (one call) with one thread or ``n <= 1``; exceptions of any
+    of its outputs for disjoint ranges. Serial (one call) with one thread, ``n <= 1`` or an estimated
+    ``cost`` (element operations of the whole call) below :data:`PARALLEL_MIN_COST`; exceptions of any
     block are raised here. An exception here (Ctrl-C, SIGTERM) waits for the running blocks before it
     propagates: they write into ``args``, which must outlive them."""
-    if THREADS == 1 or n <= 1:
+    if THREADS == 1 or n <= 1 or (cost is not None and cost < PARALLEL_MIN_COST):
         kernel(0, n, *args)
         return
     nblk = min(n, THREADS * BLOCKS_PER_THREAD)
