@@ -10,7 +10,7 @@ tables built, cold cache; the process itself warmed by an untimed 3-asperity sol
 that no row pays the one-off loading of the compiled kernels; no tracing, which slowed the small solves
 up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
 increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
-GMRES iterations (summed over the active sets),
+active-set iterations, GMRES iterations (summed over the active sets),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
 change of an asperity's load relative to the mean load. One Markdown table.
 """
@@ -64,6 +64,7 @@ def case(n: int, viscoelastic: bool, fine: bool) -> dict:
     out = {"n": n, "kind": "viscoelastic" if viscoelastic else "elastic", "time": wall, "per": wall / n,
            "peak_mb": peak / 2**20, "cells": sol.plan.cells,
            "touching": sum(a.load > 0 for a in sol.asperities), "lin": sol.linear_iterations,
+           "rounds": sol.iterations,
            "a_mean": float(np.mean([np.sqrt(a.contact_area / np.pi) for a in sol.asperities if a.load > 0])),
            "err_D": None, "err_P": None}
     if fine:
@@ -88,13 +89,14 @@ def main(argv: list[str] | None = None) -> int:
     for ve in (False,) if args.elastic_only else (False, True):
         solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
     rows = ["| n | material | time (s) | time / n (s) | peak RSS so far (MB) | candidate cells | "
-            "touching | mean a | GMRES iterations | approach error | load error / mean load |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "touching | mean a | active-set iterations | GMRES iterations | approach error | "
+            "load error / mean load |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for n in args.counts:
         for ve in (False,) if args.elastic_only else (False, True):
             r = case(n, ve, not args.no_fine)
             rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['per']:.4f} | {r['peak_mb']:.0f} | "
-                        f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['lin']} | "
+                        f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['rounds']} | {r['lin']} | "
                         f"{fmt(r['err_D'])} | {fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
     emit("\n".join(rows), args.out)
