@@ -1,6 +1,7 @@
 """Random-field benchmark (issue 9): cost per asperity, memory and error for n = 10, 100, 1000 asperities.
 
-Usage: ``python benchmarks/bench_field.py [--counts 10 100 1000] [--no-fine] [--out FILE.md]``.
+Usage: ``python benchmarks/bench_field.py [--counts 10 100 1000] [--no-fine] [--elastic-only] [--breakdown]
+[--out FILE.md]``.
 
 Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, centres in a square of side
 ``SIDE_FACTOR sqrt(n)`` (area fraction 0.40 of disks of diameter 1), load ``n P1`` with ``P1`` the Hertz
@@ -12,7 +13,9 @@ up to 2x), the process's peak resident memory so far (``getrusage`` high-water m
 increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
 active-set iterations, GMRES iterations (summed over the active sets),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
-change of an asperity's load relative to the mean load. One Markdown table.
+change of an asperity's load relative to the mean load. One Markdown table; ``--breakdown`` adds a second:
+the operator product on each solved active set per active cell (best of 3), its near-field and grid parts
+and its set-up, which shows whether the cost per cell of a product stays flat as the field grows.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from report import emit
 
 from bem import influence
 from bem.contact import solve_contact
+from bem.operators import ActiveSetOperator, ContactOperator
 from elastowear.scene import load_scene
 
 SIDE_FACTOR = 1.4
@@ -75,6 +79,37 @@ def case(n: int, viscoelastic: bool, fine: bool) -> dict:
     return out
 
 
+def _best(fn, repeat: int = 3) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def breakdown(n: int, viscoelastic: bool) -> str:
+    """One row of the operator-product table: the solved field's active set, its product and its parts
+    (best of 3, after the solve; kernels built), per active cell."""
+    sc = scene(n, viscoelastic)
+    sol = solve(sc, CELLS)
+    op = ContactOperator(sc.material.build(), sc.sliding.velocity, sol.plan)
+    aso = ActiveSetOperator(op, [pt.p > 0 for pt in sol.patches])
+    x = np.random.default_rng(0).random(aso.n)
+    ns = 1e9 / aso.n
+    t_mv = _best(lambda: aso.matvec(x))
+    parts = "- | - | -"
+    if aso.near is not None:
+        buf = np.zeros(aso.near.blocks.size)
+        buf[aso.flat] = x
+        t_near = _best(lambda: aso.near.apply(buf))
+        t_far = _best(lambda: aso.grid.far(x))
+        parts = f"{aso.near.pair_count / n:.1f} | {t_near * ns:.0f} | {t_far * ns:.0f}"
+    kind = "viscoelastic" if viscoelastic else "elastic"
+    setup = _best(lambda: ActiveSetOperator(op, aso.masks)) * ns
+    return f"| {n} | {kind} | {aso.n} | {t_mv * ns:.0f} | {parts} | {setup:.0f} |"
+
+
 def fmt(v: float | None) -> str:
     return "-" if v is None else f"{v:.2e}"
 
@@ -84,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--counts", type=int, nargs="+", default=[10, 100, 1000])
     ap.add_argument("--no-fine", action="store_true", help="skip the finer-grid error estimate")
     ap.add_argument("--elastic-only", action="store_true")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also time the operator product on each solved field per active cell, and its parts")
     ap.add_argument("--out", help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
     for ve in (False,) if args.elastic_only else (False, True):
@@ -99,6 +136,16 @@ def main(argv: list[str] | None = None) -> int:
                         f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['rounds']} | {r['lin']} | "
                         f"{fmt(r['err_D'])} | {fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
+    if args.breakdown:
+        rows += ["", "Operator product on the solved active set (ns per active cell; near-field block pairs "
+                 "per asperity):", "",
+                 "| n | material | active cells | product | near block pairs / n | near field "
+                 "| grid far field "
+                 "| set-up of the product |", "|---|---|---|---|---|---|---|---|"]
+        for n in args.counts:
+            for ve in (False,) if args.elastic_only else (False, True):
+                rows.append(breakdown(n, ve))
+                print(rows[-1], flush=True)
     emit("\n".join(rows), args.out)
     return 0
 
