@@ -304,6 +304,12 @@ def _scatter(v: np.ndarray, masks: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
+def _hertz_start(f: list[np.ndarray], recess: list[np.ndarray], d_ref: float) -> list[np.ndarray]:
+    """Each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the recess of each
+    cell's owner): the cells whose height above the owner's apex, ``f - d_i``, is below half of it."""
+    return [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]
+
+
 @dataclass
 class _Iterate:
     """State of the active-set iteration, carried across region growth: the active cells and pressures
@@ -329,10 +335,7 @@ class _Iterate:
         half of it; or the loaded cells of a predicted pressure ``p_init``. (Measured on the 100-asperity
         field of benchmarks/bench_field.py, height_std 0.01: 20475 cells against the solved 20860; the
         rule ``f < d_ref / 2``, which ignores the recess, gave 2473 and three more iterations.)"""
-        if p_init is None:
-            masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]
-        else:
-            masks = [pi > 0 for pi in p_init]
+        masks = _hertz_start(f, recess, d_ref) if p_init is None else [pi > 0 for pi in p_init]
         if not any(m.any() for m in masks):
             masks = [fi <= min(g.min() for g in f) for fi in f]
         p = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
@@ -424,15 +427,19 @@ def _polonsky_keer(
     f: list[np.ndarray],
     load: float,
     p_init: list[np.ndarray] | None,
+    recess: list[np.ndarray],
     d_ref: float,
     tol: float,
     progress: Callable[[int, float, int], None] | None,
 ):
     """Polonsky & Keer (1999) projected conjugate gradients with load control, for symmetric (elastic)
-    operators: the standard baseline the fast solver is benchmarked against."""
+    operators: the standard baseline the fast solver is benchmarked against. Starts from a uniform
+    pressure on each asperity's Hertz contact (:func:`_hertz_start`) or from ``p_init``."""
     h2 = op.h**2
     if p_init is None:
-        p = [np.where(fi < 0.5 * d_ref, 1.0, 0.0) for fi in f]
+        p = [m.astype(float) for m in _hertz_start(f, recess, d_ref)]
+        if not any(pi.any() for pi in p):
+            p = [(fi <= min(g.min() for g in f)).astype(float) for fi in f]
     else:
         p = [pi.copy() for pi in p_init]
     scale = load / (h2 * sum(float(pi.sum()) for pi in p))
@@ -672,7 +679,8 @@ def solve_contact(
         owners = [(sf[1], sf[2]) for sf in surf]
         early = None
         if method == "pk":
-            p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, d_ref, tol, progress)
+            recess = [plan.system.recess[ow] for ow, _ in owners]
+            p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, recess, d_ref, tol, progress)
             its += it
             lin += li
         else:

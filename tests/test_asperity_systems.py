@@ -363,6 +363,22 @@ def test_initial_active_set_is_each_asperitys_hertz_contact_from_its_own_apex():
     assert abs(active[0] / final - 1) <= 0.1, (active[0], final)
 
 
+def test_polonsky_keer_on_unequal_heights_agrees_with_the_active_set_solver():
+    """The Polonsky-Keer baseline starts from the same per-asperity Hertz contacts (its start had counted
+    heights from the tallest apex) and converges on the unequal-height field to the fast solver's
+    solution: approach and loads within 1e-6 (both converge to tol 1e-8 on the same operator; the CG's
+    stopping test is on the pressure change, so the solutions agree to about its tolerance)."""
+    scene = load_scene(FIELD)
+    asp = scene.asperities
+    args = (scene.material.build(), asp.radii_array(), asp.centres(), scene.sliding.load, 0.0)
+    kw = dict(cells=scene.mesh.cells, heights=asp.heights_array())
+    fast = solve_contact(*args, **kw)
+    pk = solve_contact(*args, method="pk", **kw)
+    assert abs(pk.approach / fast.approach - 1) < 1e-6
+    loads = np.array([a.load for a in fast.asperities])
+    assert np.abs(np.array([a.load for a in pk.asperities]) - loads).max() < 1e-6 * loads.sum()
+
+
 def test_three_merging_contacts_at_c1000_converge():
     """Three contacts 1.5 long-term Hertz radii apart along x at c = 1000, De = 1: each lies in the wake of
     the one ahead, the operator is far from normal and GMRES(30) stagnated (residual 5e-3 after 1200
