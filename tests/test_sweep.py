@@ -399,3 +399,9 @@ def test_a_failing_plot_leaves_the_table_the_other_plots_and_the_manifest(tmp_pa
     assert (out / "stress_profile_by_c.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((out / "sweep.json").read_text())["run"]["plot_errors"] == []
 
+
+def test_warm_outputs_runs_clean():
+    """The warm-up of the outputs (run in a background thread that ignores its errors, so a failure there
+    would only show as slower plots) writes its Parquet table and draws its figures without an error."""
+    sweep_table.warm_outputs()
+
