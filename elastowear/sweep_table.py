@@ -12,7 +12,11 @@ sweep gives the same table as an uninterrupted one.
 * Family plots (PNG): ``stress_profile_by_velocity.png``, ``stress_profile_by_c.png``,
   ``wear_curve_by_velocity.png``, ``wear_curve_by_c.png``: curves labelled by the sliding velocity
   (``sliding.velocity``) or the effective ratio c = E/E_long (``derived.c_eff``); one panel per combination
-  of the other varied keys, in sweep order. A family is drawn when at least two of its values have the curve.
+  of the other varied keys, in sweep order (three to a row, a fixed layout: :data:`MARGINS`). A family is
+  drawn when at least two of its values have the curve.
+
+:func:`write_outputs` writes the table, then each plot (a failed plot is reported, the rest written);
+:func:`warm_outputs` loads what the first table and plot of a process need, in advance.
 """
 
 from __future__ import annotations
