@@ -403,6 +403,7 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
         runner: SerialRunner | DaskRunner = SerialRunner()
         if pending and not serial:
             if processes or scheduler:  # this process only waits for the workers: warm the outputs meanwhile
+                importlib.import_module("distributed")  # first, so that no two threads import at once
                 warming = _start_warm_outputs()
             runner = stack.enter_context(dask_runner(scheduler, workers, threads, processes))
         report.executor = runner.name if pending else "nothing to compute"
