@@ -195,18 +195,21 @@ def test_warm_up_loads_every_kernel_of_the_example_and_leaves_no_thread():
     """The fork server's warm-up (:mod:`elastowear.sweep_warm`) leaves the process with its main thread only
     (it forks the workers: a thread there could hold a lock in every worker) and with every kernel that
     the Fig. 6 example's cases call loaded: computing one of them afterwards loads nothing more (fails if
-    the warm-up scene misses a kernel, or if the warm-up did not run)."""
-    code = ("import sys, json, threading\nimport elastowear.sweep_warm\n" + _LOADED +
+    the warm-up scene misses a kernel, or if the warm-up did not run); its objects are frozen for the
+    collector (the workers' collections and the server's exit skip them)."""
+    code = ("import gc, sys, json, threading\nimport elastowear.sweep_warm\n" + _LOADED +
             "warm = loaded(); threads = [t.name for t in threading.enumerate()]\n"
+            "frozen = gc.get_freeze_count()\n"
             "from elastowear.sweep_spec import load_sweep\nfrom elastowear.pipeline import compute\n"
             "from elastowear.scene import load_scene\n"
             "sw = load_sweep('examples/sweep_fig6.toml')\n"
             "for c in (sw.cases[0], sw.cases[-1]):\n"
             "    d = c.scene.to_dict(json_safe=True); d['mesh']['cells'] = 16\n"
             "    compute(load_scene(d), progress=False)\n"
-            "print(json.dumps([warm, loaded(), threads]))")
-    warm, after, threads = json.loads(_python(code, {WARM_ENV: "1", "ELASTOWEAR_THREADS": "2"}))
+            "print(json.dumps([warm, loaded(), threads, frozen]))")
+    warm, after, threads, frozen = json.loads(_python(code, {WARM_ENV: "1", "ELASTOWEAR_THREADS": "2"}))
     assert threads == ["MainThread"]
+    assert frozen > 10000  # the modules' objects are frozen for the forks (gc.freeze)
     assert len(warm) >= 9 and after == warm, sorted(set(after) - set(warm))
 
 
