@@ -151,3 +151,15 @@ def test_fem_single_sphere(tmp_path, capsys):
     assert (out / "fem.vtu").exists()
     rc, _, err = run_main(capsys, "fem", "single", "--out", str(out))
     assert rc == 2 and "--force" in err
+
+
+def test_console_freezes_the_objects_before_exiting():
+    """``elastowear.cli.console`` hands every object to the collector's permanent generation before the
+    interpreter exits (its final collections then skip them: the exit after ``run`` 0.6-1.0 s -> 0.06 s)."""
+    code = ("import atexit, gc, sys\n"
+            "atexit.register(lambda: print('frozen', gc.get_freeze_count()))\n"
+            "from elastowear.cli import console\n"
+            "sys.argv = ['elastowear', 'presets']\nconsole()\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout.split()[-1]) > 10000
