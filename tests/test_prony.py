@@ -152,7 +152,9 @@ def test_invalid_series():
 def test_property_random_series(pairs):
     # Any series (times 1e-8..1e4, amplitudes 1e-3..1e4 x E_inf, at least 0.01 decade apart): the
     # compliances agree to rounding, and each term's round trip is accurate to ~eps |ln tau| / d, d the log
-    # distance of its relaxation time from the nearest retardation time (module docstring, Conditioning).
+    # distance of its relaxation time from the nearest retardation time (module docstring, Conditioning),
+    # down to a rounding floor of a few hundred eps that no distance removes (hypothesis found
+    # err = 2.6e-14 at d = 9.2): err * min(d, 1) < 1e-13.
     lt = sorted({round(t, 2) for t, _ in pairs})
     amp = {round(t, 2): a for t, a in pairs}
     series = RelaxationSeries(1.0, tuple(RelaxationTerm(10.0 ** amp[t], 10.0**t) for t in lt))
@@ -162,5 +164,5 @@ def test_property_random_series(pairs):
     order = np.argsort(series.tau)[::-1]
     d = np.min(np.abs(np.log(m.lam[None, :] / series.tau[order][:, None])), axis=1)
     err = np.abs(back.E / series.E[order] - 1.0)
-    assert np.all(err * d < 1e-13), (err, d)
+    assert np.all(err * np.minimum(d, 1.0) < 1e-13), (err, d)
     assert np.all(np.abs(back.tau / series.tau[order] - 1.0) < 1e-12)
