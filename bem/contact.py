@@ -304,10 +304,21 @@ def _scatter(v: np.ndarray, masks: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
-def _hertz_start(f: list[np.ndarray], recess: list[np.ndarray], d_ref: float) -> list[np.ndarray]:
-    """Each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the recess of each
-    cell's owner): the cells whose height above the owner's apex, ``f - d_i``, is below half of it."""
-    return [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]
+def _start_masks(f: list[np.ndarray], recess: list[np.ndarray], d_ref: float,
+                 p_init: list[np.ndarray] | None) -> list[np.ndarray]:
+    """The first active set: each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the
+    recess of each cell's owner: the cells whose height above the owner's apex, ``f - d_i``, is below half
+    of it), or the loaded cells of a predicted pressure ``p_init``; the lowest cells if that is empty.
+    (Measured on the 100-asperity field of benchmarks/bench_field.py, height_std 0.01: 20475 cells against
+    the solved 20860; the rule ``f < d_ref / 2``, which ignores the recess, gave 2473 and three more
+    iterations.)"""
+    if p_init is None:
+        masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]
+    else:
+        masks = [pi > 0 for pi in p_init]
+    if not any(m.any() for m in masks):
+        masks = [fi <= min(g.min() for g in f) for fi in f]
+    return masks
 
 
 @dataclass
@@ -330,14 +341,8 @@ class _Iterate:
     @classmethod
     def start(cls, f: list[np.ndarray], recess: list[np.ndarray], p_init: list[np.ndarray] | None,
               d_ref: float, loose: float) -> _Iterate:
-        """Each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the recess of the
-        cell's owner, ``recess``): the cells whose height above the owner's apex, ``f - d_i``, is below
-        half of it; or the loaded cells of a predicted pressure ``p_init``. (Measured on the 100-asperity
-        field of benchmarks/bench_field.py, height_std 0.01: 20475 cells against the solved 20860; the
-        rule ``f < d_ref / 2``, which ignores the recess, gave 2473 and three more iterations.)"""
-        masks = _hertz_start(f, recess, d_ref) if p_init is None else [pi > 0 for pi in p_init]
-        if not any(m.any() for m in masks):
-            masks = [fi <= min(g.min() for g in f) for fi in f]
+        """The first active set (:func:`_start_masks`), its pressure zero or ``p_init``."""
+        masks = _start_masks(f, recess, d_ref, p_init)
         p = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
         return cls(masks=masks, p=p, D=d_ref, rtol=loose, loose=loose)
 
@@ -434,12 +439,10 @@ def _polonsky_keer(
 ):
     """Polonsky & Keer (1999) projected conjugate gradients with load control, for symmetric (elastic)
     operators: the standard baseline the fast solver is benchmarked against. Starts from a uniform
-    pressure on each asperity's Hertz contact (:func:`_hertz_start`) or from ``p_init``."""
+    pressure on the first active set of the active-set solver (:func:`_start_masks`) or from ``p_init``."""
     h2 = op.h**2
     if p_init is None:
-        p = [m.astype(float) for m in _hertz_start(f, recess, d_ref)]
-        if not any(pi.any() for pi in p):
-            p = [(fi <= min(g.min() for g in f)).astype(float) for fi in f]
+        p = [m.astype(float) for m in _start_masks(f, recess, d_ref, None)]
     else:
         p = [pi.copy() for pi in p_init]
     scale = load / (h2 * sum(float(pi.sum()) for pi in p))
@@ -677,37 +680,31 @@ def solve_contact(
         surf = [plan.surface(r) for r in plan.regions]
         f = [sf[0] for sf in surf]
         owners = [(sf[1], sf[2]) for sf in surf]
+        recess = [plan.system.recess[ow] for ow, _ in owners]
         early = None
         if method == "pk":
-            recess = [plan.system.recess[ow] for ow, _ in owners]
             p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, recess, d_ref, tol, progress)
             its += it
             lin += li
         else:
             system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
             if state is None:
-                state = _Iterate.start(f, [plan.system.recess[ow] for ow, _ in owners], p_init, d_ref,
-                                       LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED)
+                loose = LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED
+                state = _Iterate.start(f, recess, p_init, d_ref, loose)
             state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
             p, D, its, lin = state.p, state.D, state.iterations, state.linear
-        new_regions, changed = [], False
-        if early is not None:
-            # the iterate reaches a region side: grow it now and iterate on (bounded by the iteration cap)
-            for r, sides in zip(plan.regions, early, strict=True):
-                new_regions.append(r.grown(sides) if any(sides) else r)
-            changed = True
-        else:
+        if early is None:
             reach = _contact_reach(plan, p, owners)
             over = np.flatnonzero(reach >= radii)
             if len(over):
                 k = int(over[np.argmax(reach[over] / radii[over])])
                 raise ContactModelError(k, float(reach[k]), float(radii[k]))
-            for r, pr in zip(plan.regions, p, strict=True):
-                sides = _edges_touched(pr)
-                if any(sides):
-                    r = r.grown(sides)
-                    changed = True
-                new_regions.append(r)
+        # grow every region the pressure reaches a side of (early: as soon as an iterate does, and iterate on,
+        # bounded by the iteration cap)
+        touched = early if early is not None else [_edges_touched(pr) for pr in p]
+        new_regions = [r.grown(sd) if any(sd) else r for r, sd in zip(plan.regions, touched, strict=True)]
+        changed = any(any(sides) for sides in touched)
+        if early is None:
             # A recessed asperity without a region carries nothing while its apex stays above the approach
             # (the surface only deflects into the body, w >= 0); otherwise it gets a region and is solved.
             for k in plan.unplanned:

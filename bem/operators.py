@@ -46,7 +46,7 @@ from bem.influence import influence_at, influence_table
 from bem.material import Material
 from bem.nearfield import BlockSet, NearField, block_shape
 from bem.precondition import CreepFilter
-from bem.regions import Plan, Region, _overlapping_pairs
+from bem.regions import Plan, Region, _overlapping_pairs, index_bounds
 
 #: Far pairs: centre distance >= FAR_RATIO * (half-diagonal_a + half-diagonal_b).
 FAR_RATIO = 2.0
@@ -364,20 +364,6 @@ class ContactOperator:
         return table[ii[:, None] - ii[None, :] + Bx - 1, jj[:, None] - jj[None, :] + By - 1]
 
 
-def _group_bounds(group: np.ndarray, count: int, I: np.ndarray, J: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Lowest and highest lattice indices ``(i_lo, j_lo, i_hi, j_hi)`` of the cells ``(I, J)`` of each of
-    ``count`` groups (``group`` per cell); a group without cells gets the int64 extremes."""
-    big = np.iinfo(np.int64).max
-    i_lo, j_lo = np.full(count, big), np.full(count, big)
-    i_hi, j_hi = np.full(count, -big), np.full(count, -big)
-    np.minimum.at(i_lo, group, I)
-    np.minimum.at(j_lo, group, J)
-    np.maximum.at(i_hi, group, I)
-    np.maximum.at(j_hi, group, J)
-    return i_lo, j_lo, i_hi, j_hi
-
-
 class ActiveSetOperator:
     """``A_SS`` restricted to the active cells ``S`` (one boolean mask per region), matrix-free.
 
@@ -405,7 +391,7 @@ class ActiveSetOperator:
             J[self.offsets[m] : self.offsets[m + 1]] = aj + r.j0
         cl = np.repeat(op.cluster_of, counts)
         nc = len(op.clusters)
-        i_lo, j_lo, i_hi, j_hi = _group_bounds(cl, nc, I, J)
+        i_lo, j_lo, i_hi, j_hi = index_bounds(cl, nc, I, J)
         empty = np.bincount(cl, minlength=nc) == 0
         i_lo[empty], j_lo[empty], i_hi[empty], j_hi[empty] = 0, 0, 0, 0
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
@@ -424,7 +410,7 @@ class ActiveSetOperator:
         (:class:`bem.nearfield.NearField`, blocks sized to the active contacts) and the grid's share of the
         same pairs to subtract (:meth:`bem.farfield.CoarseGrid.precorrection`)."""
         n_reg = len(op.plan.regions)
-        lo_i, lo_j, hi_i, hi_j = _group_bounds(region, n_reg, I, J)
+        lo_i, lo_j, hi_i, hi_j = index_bounds(region, n_reg, I, J)
         used = np.flatnonzero(np.bincount(region, minlength=n_reg) > 0)
         index = np.full(n_reg, -1)
         index[used] = np.arange(len(used))

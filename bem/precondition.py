@@ -24,7 +24,7 @@ from scipy.sparse.csgraph import connected_components
 
 from bem.boxfft import BoxBatch
 from bem.material import Material
-from bem.regions import _overlapping_pairs
+from bem.regions import _overlapping_pairs, index_bounds
 
 if TYPE_CHECKING:  # operators imports this module
     from bem.operators import ContactOperator
@@ -151,12 +151,7 @@ class ComponentPreconditioner:
         _, box = np.unique(comp, return_inverse=True)
         box = box.ravel()
         nb = int(box.max()) + 1
-        big = np.iinfo(np.int64).max
-        i_lo, j_lo, i_hi, j_hi = np.full(nb, big), np.full(nb, big), np.full(nb, -big), np.full(nb, -big)
-        np.minimum.at(i_lo, box, I)
-        np.minimum.at(j_lo, box, J)
-        np.maximum.at(i_hi, box, I)
-        np.maximum.at(j_hi, box, J)
+        i_lo, j_lo, i_hi, j_hi = index_bounds(box, nb, I, J)
         self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
         self.table = op.preconditioner_table(*self.box_shape.max(axis=0))
         self.batch = BoxBatch(self.box_shape)
@@ -182,13 +177,7 @@ def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, rea
     components of one cluster whose row ranges overlap and whose column ranges are within ``reach`` cells
     (one in the other's wake), directly or through others, form one group. The pairs come from the
     planner's x sweep (no count x count array)."""
-    ext = []
-    for idx in (i, j):
-        lo, hi = np.full(count, np.iinfo(np.int64).max), np.full(count, np.iinfo(np.int64).min)
-        np.minimum.at(lo, comp, idx)
-        np.maximum.at(hi, comp, idx)
-        ext.append((lo, hi))
-    (xlo, xhi), (ylo, yhi) = ext
+    xlo, ylo, xhi, yhi = index_bounds(comp, count, i, j)
     boxes = np.column_stack([xlo, xhi + 1 + int(np.ceil(reach)), ylo, yhi + 1])
     a, b = _overlapping_pairs(boxes)
     keep = cluster[a] == cluster[b]

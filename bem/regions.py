@@ -152,6 +152,20 @@ class Region:
                 and self.j0 <= other.j0 and other.j0 + other.ny <= self.j0 + self.ny)
 
 
+def index_bounds(group: np.ndarray, count: int, I: np.ndarray, J: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Lowest and highest lattice indices ``(i_lo, j_lo, i_hi, j_hi)`` of the cells ``(I, J)`` of each of
+    ``count`` groups (``group`` per cell); a group without cells gets the int64 extremes."""
+    big = np.iinfo(np.int64).max
+    i_lo, j_lo = np.full(count, big), np.full(count, big)
+    i_hi, j_hi = np.full(count, -big), np.full(count, -big)
+    np.minimum.at(i_lo, group, I)
+    np.minimum.at(j_lo, group, J)
+    np.maximum.at(i_hi, group, I)
+    np.maximum.at(j_hi, group, J)
+    return i_lo, j_lo, i_hi, j_hi
+
+
 def _overlapping_pairs(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs of overlapping boxes ``b`` (m, 4) = ``(i0, i1, j0, j1)`` (half-open cell ranges), by a
     sweep along x: sorted by ``i0``, the candidates of box k are the boxes starting before ``i1_k`` (a

@@ -29,9 +29,9 @@ import numpy as np
 from report import emit
 
 from bem import influence
-from bem.contact import solve_contact
+from bem.contact import ContactSolution, solve_contact
 from bem.operators import ActiveSetOperator, ContactOperator
-from elastowear.scene import load_scene
+from elastowear.scene import Scene, load_scene
 
 SIDE_FACTOR = 1.4
 A_TARGET = 0.15
@@ -58,7 +58,8 @@ def solve(sc, cells: int):
                          sc.sliding.velocity, cells=cells, heights=asp.heights_array())
 
 
-def case(n: int, viscoelastic: bool, fine: bool) -> dict:
+def case(n: int, viscoelastic: bool, fine: bool) -> tuple[dict, Scene, ContactSolution]:
+    """One row of the main table, with the scene and its 16-cell solution."""
     sc = scene(n, viscoelastic)
     influence.clear_cache()
     t = time.perf_counter()
@@ -76,7 +77,7 @@ def case(n: int, viscoelastic: bool, fine: bool) -> dict:
         loads = np.array([a.load for a in sol.asperities])
         out["err_D"] = abs(sol.approach / ref.approach - 1)
         out["err_P"] = float(np.abs(loads - [a.load for a in ref.asperities]).max() / loads.mean())
-    return out
+    return out, sc, sol
 
 
 def _best(fn, repeat: int = 3) -> float:
@@ -88,11 +89,9 @@ def _best(fn, repeat: int = 3) -> float:
     return best
 
 
-def breakdown(n: int, viscoelastic: bool) -> str:
-    """One row of the operator-product table: the solved field's active set, its product and its parts
-    (best of 3, after the solve; kernels built), per active cell."""
-    sc = scene(n, viscoelastic)
-    sol = solve(sc, CELLS)
+def breakdown(n: int, viscoelastic: bool, sc: Scene, sol: ContactSolution) -> str:
+    """One row of the operator-product table: the active set of the solution ``sol`` of scene ``sc``, its
+    product and its parts (best of 3, after the solve; kernels built), per active cell."""
     op = ContactOperator(sc.material.build(), sc.sliding.velocity, sol.plan)
     aso = ActiveSetOperator(op, [pt.p > 0 for pt in sol.patches])
     x = np.random.default_rng(0).random(aso.n)
@@ -129,23 +128,22 @@ def main(argv: list[str] | None = None) -> int:
             "touching | mean a | active-set iterations | GMRES iterations | approach error | "
             "load error / mean load |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    parts = ["", "Operator product on the solved active set (ns per active cell; near-field block pairs "
+             "per asperity):", "",
+             "| n | material | active cells | product | near block pairs / n | near field | grid far field "
+             "| set-up of the product |", "|---|---|---|---|---|---|---|---|"]
     for n in args.counts:
         for ve in (False,) if args.elastic_only else (False, True):
-            r = case(n, ve, not args.no_fine)
+            r, sc, sol = case(n, ve, not args.no_fine)
             rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['per']:.4f} | {r['peak_mb']:.0f} | "
                         f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['rounds']} | {r['lin']} | "
                         f"{fmt(r['err_D'])} | {fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
+            if args.breakdown:
+                parts.append(breakdown(n, ve, sc, sol))
+                print(parts[-1], flush=True)
     if args.breakdown:
-        rows += ["", "Operator product on the solved active set (ns per active cell; near-field block pairs "
-                 "per asperity):", "",
-                 "| n | material | active cells | product | near block pairs / n | near field "
-                 "| grid far field "
-                 "| set-up of the product |", "|---|---|---|---|---|---|---|---|"]
-        for n in args.counts:
-            for ve in (False,) if args.elastic_only else (False, True):
-                rows.append(breakdown(n, ve))
-                print(rows[-1], flush=True)
+        rows += parts
     emit("\n".join(rows), args.out)
     return 0
 
