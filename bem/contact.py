@@ -30,8 +30,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse.linalg as spla
 
+from bem.gmres import gmres
 from bem.grid import PressurePatch
 from bem.material import Material
 from bem.operators import ActiveSetOperator, ContactOperator
@@ -141,6 +141,8 @@ class ContactSolution:
     linear_iterations: int
     far_pairs: int
     plan: Plan = field(repr=False)
+    #: operator products of the solve (on the active cells or all candidates; without a coarse predictor's)
+    products: int = 0
     #: The operator is symmetric (elastic material or velocity 0): no dissipation, so mu = 0 exactly.
     symmetric: bool = False
     #: Relative tolerance the solve was converged to.
@@ -199,18 +201,19 @@ class _DenseSystem:
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self.h2 = op.h**2
 
-    def solve(self, masks, f_act, p0, d0, rtol, load):
+    def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
         idx = np.concatenate([self.offsets[m] + np.flatnonzero(mask.ravel()) for m, mask in enumerate(masks)])
         lu = sla.lu_factor(self.A[np.ix_(idx, idx)])
         x = sla.lu_solve(lu, np.ones(len(idx)))
         y = sla.lu_solve(lu, -f_act)
         d = (load / self.h2 - y.sum()) / x.sum()
-        return y + d * x, float(d), 0
+        return y + d * x, float(d), 0, None
 
 
 class _FastSystem:
-    """Matrix-free: GMRES on the bordered system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``,
-    preconditioned by the circulant inverse of ``A_SS`` (a rank-two change for the border)."""
+    """Matrix-free: GMRES (:func:`bem.gmres.gmres`) on the bordered system
+    ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``, preconditioned by the circulant inverse of ``A_SS`` (a
+    rank-two change for the border)."""
 
     def __init__(self, op: ContactOperator, tight: float) -> None:
         self.op = op
@@ -218,7 +221,11 @@ class _FastSystem:
         self.tight = tight
         self.alpha: float | None = None
 
-    def solve(self, masks, f_act, p0, d0, rtol, load):
+    def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
+        """``(p, D, GMRES iterations, w)`` on the active set ``masks`` from ``p0``, ``d0``; ``w0``:
+        ``A_SS p0`` (length) if the caller has it (then the start's residual costs no product); ``w``: the
+        displacements of all candidate cells under ``p`` (:meth:`ContactOperator.apply`, which the last
+        true-residual check computed), or None."""
         aso = ActiveSetOperator(self.op, masks)
         n = aso.n
         # Scale the border so that its row and column are commensurate with A_SS (any positive scale gives
@@ -226,10 +233,6 @@ class _FastSystem:
         if self.alpha is None:
             self.alpha = float(np.mean(aso.matvec(np.ones(n))))
         alpha = self.alpha
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
 
         def matvec(z):
             p, d = z[:n], z[n]
@@ -240,38 +243,47 @@ class _FastSystem:
         def precond(r):
             return np.concatenate([inverse(r[:n]), [r[n]]])
 
-        A = spla.LinearOperator((n + 1, n + 1), matvec=matvec, dtype=float)
-        M = spla.LinearOperator((n + 1, n + 1), matvec=precond, dtype=float)
         rhs = np.concatenate([-f_act, [load / (self.h2 * n)]])
         z0 = np.concatenate([p0, [d0 / alpha]])
-        # An inexact step (rtol > tight) runs GMRES on the correction, A dz = r0 = b - A z0 from dz = 0 (the
-        # warm start's residual is formed once, not again inside GMRES), to reduce the preconditioned
+        r0 = rhs - (matvec(z0) if w0 is None else np.concatenate([w0 - d0, [p0.sum() / n]]))
+        # An inexact step (rtol > tight) runs GMRES on the correction, A dz = r0 from dz = 0, to reduce the
         # residual by rtol (a changed active set always gets a new solution, never the stale one) or to
         # tight |M b|. A tight solve runs on the whole system from z0, so that its stopping test and any
-        # failure refer to |M b| (a tolerance below the rounding level must fail, not pass on a correction).
+        # failure refer to |b| (a tolerance below the rounding level must fail, not pass on a correction).
+        # Both check the true residual at the end, as scipy's GMRES does (the preconditioned one alone let
+        # the viscoelastic active-set iteration of tests/test_contact_viscoelastic.py's predictor test take
+        # 11 rounds instead of 6-8: measured).
         inexact = rtol > self.tight
         if inexact:
-            b = rhs - matvec(z0)
-            m0, mb = np.linalg.norm(precond(b)), np.linalg.norm(precond(rhs))
+            m0, mb = np.linalg.norm(precond(r0)), np.linalg.norm(precond(rhs))
             rtol_b = max(self.tight * mb / m0, rtol) if m0 > 0.0 else 1.0
             if rtol_b >= 1.0:  # the warm start already solves this active set to the tolerance
-                return z0[:n], float(alpha * z0[n]), 0
-            x0, scale = None, m0 / mb
+                return z0[:n], float(alpha * z0[n]), 0, None
+            b, x0, scale = r0, None, m0 / mb
         else:
             b, x0, rtol_b, scale = rhs, z0, rtol, 1.0
-        kw = dict(rtol=rtol_b, atol=0.0, M=M, callback=cb, callback_type="pr_norm")
         if self.op.grid is None:
-            dz, info = spla.gmres(A, b, x0=x0, restart=GMRES_RESTART, maxiter=GMRES_SHORT_CYCLES, **kw)
             long_restart = int(min(GMRES_LONG_RESTART, max(GMRES_RESTART, GMRES_MEMORY // (8 * (n + 1)))))
+            phases = [(GMRES_RESTART, GMRES_SHORT_CYCLES)]
             restarts = f"restart {GMRES_RESTART}, then {long_restart}"
         else:
-            dz, info, long_restart = (np.zeros(n + 1) if inexact else z0), 1, GMRES_RESTART_FIELD
+            phases, long_restart = [], GMRES_RESTART_FIELD
             restarts = f"restart {long_restart}"
-        if info != 0:
-            cycles = max(1, (GMRES_MAX_ITERATIONS - count[0]) // long_restart)
-            dz, info = spla.gmres(A, b, x0=dz if dz.any() else None, restart=long_restart, maxiter=cycles,
-                                  **kw)
+        phases.append((long_restart, GMRES_MAX_ITERATIONS))  # until the iteration cap
+        az0 = rhs - r0  # A z0
+        full: list = [None, None]  # the last checked iterate and its displacements on all candidate cells
+
+        def check(x):
+            z = z0 + x if inexact else x
+            w = self.op.apply(_scatter(z[:n], masks))
+            full[:] = [x.copy(), w]
+            az = np.concatenate([_gather(w, masks) - alpha * z[n], [z[:n].sum() / n]])
+            return az - az0 if inexact else az
+
+        dz, info, its = gmres(matvec, precond, b, rtol_b, phases, GMRES_MAX_ITERATIONS, x0=x0,
+                              r0=None if inexact else r0, check=check)
         z = z0 + dz if inexact else dz
+        w_all = full[1] if full[0] is not None and np.array_equal(full[0], dz) else None
         if info != 0:
             az = matvec(z)
             res = np.linalg.norm(az - rhs) / np.linalg.norm(rhs)
@@ -285,8 +297,8 @@ class _FastSystem:
                    if goal < 10 * floor else f"not a rounding limit, which is {floor:.1e}: the restarted "
                    "iteration stalls on this operator")
             raise ContactError(f"GMRES did not converge on the active set ({restarts}; {why})", float(res),
-                               count[0])
-        return z[:n], float(alpha * z[n]), count[0]
+                               its)
+        return z[:n], float(alpha * z[n]), its, w_all
 
 
 def _gather(arrs: list[np.ndarray], masks: list[np.ndarray]) -> np.ndarray:
@@ -374,15 +386,19 @@ def _active_set_solve(
     lin_total = state.linear
     gap_tol = 10.0 * tol * d_ref
     solved = state.solved
+    # A_SS p_full on the active set of the next solve, when the complementarity check's product gives it
+    # (no cell left the set, so p_full is zero outside it): that solve's start then costs no product.
+    w_next = w = None
     for it in range(state.iterations + 1, MAX_ACTIVE_SET_ITERATIONS + 1):
         if solved:
-            p, solved = p_full, False
+            p, solved, w = p_full, False, None
         else:
             f_act = _gather(f, masks)
-            p_act, D, lin = system.solve(masks, f_act, _gather(p_full, masks), D, rtol, load)
+            p_act, D, lin, w = system.solve(masks, f_act, _gather(p_full, masks), D, rtol, load, w_next)
             lin_total += lin
             p = p_full = _scatter(p_act, masks)
-        w = op.apply(p)
+        if w is None:
+            w = op.apply(p)
         g = [wi + fi - D for wi, fi in zip(w, f, strict=True)]
         neg = [(pi < 0) & m for pi, m in zip(p, masks, strict=True)]
         pen = [(gi < -gap_tol) & ~m for gi, m in zip(g, masks, strict=True)]
@@ -397,7 +413,7 @@ def _active_set_solve(
             if rtol <= tol or grow is not None:
                 done = _Iterate(masks, p, float(D), rtol, state.loose, it, lin_total, solved=True)
                 return done, resid, grow
-            rtol = tol
+            rtol, w_next = tol, _gather(w, masks)
             continue
         n_act = sum(int(m.sum()) for m in masks)
         rtol = max(tol, min(state.loose, (n_neg + n_pen) / max(n_act, 1)))
@@ -415,6 +431,7 @@ def _active_set_solve(
             masks = [m | b for m, b in zip(masks, pen, strict=True)]
         if not any(m.any() for m in masks):
             raise ContactError("the active set became empty", resid, it)
+        w_next = _gather(w, masks) if n_neg == 0 else None
         if grow is not None:
             return _Iterate(masks, p, float(D), rtol, state.loose, it, lin_total), resid, grow
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
@@ -671,7 +688,7 @@ def solve_contact(
             tol=max(tol, 1e-6), long_range=long_range, heights=heights,
         )
         p_init = _prolong(coarse.patches, plan)
-    its = lin = 0
+    its = lin = products = 0
     radii = plan.system.radii
     state: _Iterate | None = None
     growth = 0
@@ -693,6 +710,7 @@ def solve_contact(
                 state = _Iterate.start(f, recess, p_init, d_ref, loose)
             state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
             p, D, its, lin = state.p, state.D, state.iterations, state.linear
+        products += op.products
         if early is None:
             reach = _contact_reach(plan, p, owners)
             over = np.flatnonzero(reach >= radii)
@@ -734,4 +752,5 @@ def solve_contact(
         h=h, radius=float(radii.mean()), patches=patches, asperities=_asperity_results(plan, p, owners),
         approach=D, load=float(load), iterations=its, residual=resid, converged=True, method=method,
         linear_iterations=lin, far_pairs=op.far_pair_count, plan=plan, symmetric=symmetric, tol=tol,
+        products=products,
     )

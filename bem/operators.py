@@ -165,6 +165,8 @@ class ContactOperator:
         if self.far_pairs:
             self._build_far_field()
         self._full: ActiveSetOperator | None = None
+        #: operator products so far (:meth:`ActiveSetOperator.matvec`, on the active cells or all candidates)
+        self.products = 0
 
     @property
     def far_pair_count(self) -> int:
@@ -441,6 +443,7 @@ class ActiveSetOperator:
         """``A_SS x`` (length per unit pressure times x)."""
         if self.n == 0:
             return np.zeros(0)
+        self.op.products += 1
         if self.near is None:
             y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
         else:

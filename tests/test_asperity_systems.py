@@ -411,7 +411,7 @@ def test_long_restart_converges_the_non_normal_c1000_system_in_fewer_iterations(
     masks = [pt.p > 0 for pt in sol.patches]
     f = [sol.plan.surface(r)[0] for r in sol.plan.regions]
     n = sum(int(m.sum()) for m in masks)
-    p, D, its = _FastSystem(op, 1e-8).solve(masks, _gather(f, masks), np.zeros(n), sol.approach, 1e-8,
+    p, D, its, _ = _FastSystem(op, 1e-8).solve(masks, _gather(f, masks), np.zeros(n), sol.approach, 1e-8,
                                              3 * cases.LOAD)
     assert its <= 300, its
     assert D == pytest.approx(sol.approach, rel=1e-6)
@@ -420,14 +420,16 @@ def test_long_restart_converges_the_non_normal_c1000_system_in_fewer_iterations(
 def test_gmres_that_does_not_converge_says_why(monkeypatch):
     """A linear solve capped below what it needs ends in ContactError naming both restart lengths, the
     residual, the iterations and the rounding level of the operator (the attainable residual), and that
-    the tolerance is above it."""
+    the tolerance is above it. (The first solve needs 4 iterations, measured; the cap is 3. A cap of 35 no
+    longer binds: with scipy's GMRES it had failed because a second call for the long phase reset the inner
+    target that the first had adapted; bem.gmres continues it, and the solve converges in 4.)"""
     import bem.contact as bc
 
     monkeypatch.setattr(bc, "GMRES_SHORT_CYCLES", 1)
-    monkeypatch.setattr(bc, "GMRES_MAX_ITERATIONS", 35)
+    monkeypatch.setattr(bc, "GMRES_MAX_ITERATIONS", 3)
     with pytest.raises(bc.ContactError, match=r"restart 30, then \d+; not a rounding limit") as e:
         solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=96, tol=1e-10)
-    assert e.value.iterations <= 35 and e.value.residual > 1e-10
+    assert e.value.iterations <= 3 and e.value.residual > 1e-10
 
 
 def test_tolerance_below_double_precision_is_named():
