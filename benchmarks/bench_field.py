@@ -11,7 +11,10 @@ tables built, cold cache; the process itself warmed by an untimed 3-asperity sol
 that no row pays the one-off loading of the compiled kernels; no tracing, which slowed the small solves
 up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
 increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
-active-set iterations, GMRES iterations (summed over the active sets),
+active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
+or once per active-set iteration on all candidate cells to check complementarity; the coarse predictor's,
+which runs at n = 1000 and for the viscoelastic n = 100, not counted: ``ContactSolution.products``; unlike the
+times, these do not depend on the machine's load),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
 change of an asperity's load relative to the mean load. One Markdown table; ``--breakdown`` adds a second:
 the operator product on each solved active set per active cell (best of 3), its near-field and grid parts
@@ -69,7 +72,7 @@ def case(n: int, viscoelastic: bool, fine: bool) -> tuple[dict, Scene, ContactSo
     out = {"n": n, "kind": "viscoelastic" if viscoelastic else "elastic", "time": wall, "per": wall / n,
            "peak_mb": peak / 2**20, "cells": sol.plan.cells,
            "touching": sum(a.load > 0 for a in sol.asperities), "lin": sol.linear_iterations,
-           "rounds": sol.iterations,
+           "rounds": sol.iterations, "products": sol.products,
            "a_mean": float(np.mean([np.sqrt(a.contact_area / np.pi) for a in sol.asperities if a.load > 0])),
            "err_D": None, "err_P": None}
     if fine:
@@ -125,9 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     for ve in (False,) if args.elastic_only else (False, True):
         solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
     rows = ["| n | material | time (s) | time / n (s) | peak RSS so far (MB) | candidate cells | "
-            "touching | mean a | active-set iterations | GMRES iterations | approach error | "
-            "load error / mean load |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "touching | mean a | active-set iterations | GMRES iterations | operator products | "
+            "approach error | load error / mean load |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     parts = ["", "Operator product on the solved active set (ns per active cell; near-field block pairs "
              "per asperity):", "",
              "| n | material | active cells | product | near block pairs / n | near field | grid far field "
@@ -137,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
             r, sc, sol = case(n, ve, not args.no_fine)
             rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['per']:.4f} | {r['peak_mb']:.0f} | "
                         f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['rounds']} | {r['lin']} | "
-                        f"{fmt(r['err_D'])} | {fmt(r['err_P'])} |")
+                        f"{r['products']} | {fmt(r['err_D'])} | {fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
             if args.breakdown:
                 parts.append(breakdown(n, ve, sc, sol))

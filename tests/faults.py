@@ -72,6 +72,26 @@ FAULTS = (
         ("tests/test_operators.py::test_close_regions_are_coupled_exactly_both_ways",),
     ),
     Fault(
+        "stale_start_residual",
+        "fast solver: the complementarity check's product reused as the next start's residual after cells "
+        "left the active set (their pressure is then missing from it)",
+        "bem/contact.py",
+        (("        w_next = _gather(w, masks) if n_neg == 0 else None\n",
+          "        w_next = _gather(w, masks)\n"),),
+        ("tests/test_asperity_systems.py::test_products_per_active_set_iteration_and_the_same_solution_without"
+         "_their_reuse",),
+    ),
+    Fault(
+        "check_product_not_reused",
+        "GMRES: the true-residual check of a converged cycle by its own product, not the caller's",
+        "bem/gmres.py",
+        (("            r = b - (check if check is not None and presid <= ptol else matvec)(x)\n",
+          "            r = b - matvec(x)\n"),),
+        ("tests/test_gmres.py",
+         "tests/test_asperity_systems.py::test_products_per_active_set_iteration_and_the_same_solution_without"
+         "_their_reuse"),
+    ),
+    Fault(
         "multi_solve_crash",
         "every viscoelastic multi-asperity solve crashes with a shape error",
         "bem/contact.py",

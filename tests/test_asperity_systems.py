@@ -439,3 +439,32 @@ def test_tolerance_below_double_precision_is_named():
 
     with pytest.raises(ContactError, match=r"tolerance 1\.0e-16 is below the rounding level [1-9]\.\de-16"):
         solve_contact(ELASTIC, 1.0, np.array([[-0.275, 0.0], [0.275, 0.0]]), 0.1, 0.0, cells=24, tol=1e-16)
+
+
+@pytest.mark.parametrize("velocity", [0.0, 1.0])
+def test_products_per_active_set_iteration_and_the_same_solution_without_their_reuse(velocity, monkeypatch):
+    """Operator products of a fast solve on the 12-asperity field (elastic, and viscoelastic at c = 5): at
+    most GMRES iterations + 2 per active-set iteration + 1 (the border scale): each iteration forms its
+    start's residual with at most one product (none when the complementarity check's product gives it:
+    no cell left the set) and checks complementarity with one product on all candidate cells, which is
+    also the solve's true-residual check (bem.gmres ``check``). scipy's GMRES formed both residuals itself:
+    one product more per iteration (measured on bench_field.py's fields: 44 -> 38 at n = 100). Reusing
+    the products changes no iterate beyond rounding: the same solve with every start residual formed by
+    its own product gives the same iterations and pressures to 1e-12 of p_max (the solves are the same
+    arithmetic but for the rounding of two ways of forming one product)."""
+    import bem.contact as bc
+
+    data = {**FIELD, "sliding": {**FIELD["sliding"], "velocity": velocity}}
+    if velocity:
+        data["material"] = {"E_long": 2.0 * (1.0 + NU), "nu": NU, "c": 5.0, "lambdas": [0.2]}
+    scene = load_scene(data)
+    sol = _solve(scene)
+    assert sol.products <= sol.linear_iterations + 2 * sol.iterations + 1, (sol.products, sol.iterations,
+                                                                             sol.linear_iterations)
+    real = bc._FastSystem.solve
+    monkeypatch.setattr(bc._FastSystem, "solve", lambda self, *a: real(self, *a[:6]))  # never w0
+    ref = _solve(scene)
+    assert (sol.iterations, sol.linear_iterations) == (ref.iterations, ref.linear_iterations)
+    assert ref.products > sol.products
+    for a, b in zip(sol.patches, ref.patches, strict=True):
+        assert np.abs(a.p - b.p).max() <= 1e-12 * ref.max_pressure
