@@ -75,16 +75,25 @@ PREDICTOR_MIN_COARSE = 8
 CHECK_RADIUS_RATIO = 0.7
 #: Iteration cap of the Polonsky-Keer baseline.
 MAX_PK_ITERATIONS = 2000
-#: Relative tolerance of the linear solves while the active set is still changing (inexact Newton: the
-#: first solve, then at most this and at least the fraction of cells that changed), for a symmetric
-#: (elastic) operator, whose GMRES converges fast, so that a tighter inexact solve costs little and
-#: saves active-set iterations.
+#: Relative tolerance of the linear solves while the active set is still changing (inexact Newton), for a
+#: symmetric (elastic) operator, whose GMRES converges fast, so that a tighter inexact solve costs little
+#: and saves active-set iterations. It is relative to the residual of the correction each solve computes
+#: (bem.contact._FastSystem), which is itself as small as the change of the active set, so the absolute
+#: tolerance follows the size of the change. (Also shrinking it with the fraction of cells that changed,
+#: as for the viscoelastic operator below, made the late iterations of large fields, which change a
+#: handful of cells each, solve to nearly the final tolerance each time: on the 1000-asperity field of
+#: benchmarks/bench_field.py 9 / 69 / 92 active-set iterations / GMRES iterations / operator products
+#: against 9 / 59 / 82 with this rule; n = 100: 6 / 25 / 38 both; n = 10: 5 / 21 / 32 against 5 / 22 / 33;
+#: the Hertz rows of bench_contact.py unchanged.)
 LOOSE_RTOL = 1e-2
 #: The same for the non-normal viscoelastic operator, whose GMRES needs 2-3x the iterations per decade:
 #: there loose solves pay (0.1, the usual upper bound of Eisenstat-Walker forcing terms). Measured against
 #: 1e-2 (iterations: active-set / GMRES): the viscoelastic 100-asperity field of benchmarks/bench_field.py
 #: 10/125 -> 10/76 (its elastic twin 6/25 at 1e-2, 7/27 at 1e-1; the 128-cell Hertz sphere of
-#: bench_contact.py 3/15 at 1e-2, 5/18 at 1e-1: hence two values).
+#: bench_contact.py 3/15 at 1e-2, 5/18 at 1e-1: hence two values). Here the tolerance is at most this and
+#: at least the fraction of cells that changed (a constant one, as for the elastic operator, measured:
+#: the viscoelastic field of benchmarks/bench_field.py at n = 10 8 -> 9 active-set iterations, n = 100
+#: 10 -> 11, the paper's Fig. 2 scene of bench_contact.py 7 -> 8, with as many or more products).
 LOOSE_RTOL_DELAYED = 1e-1
 
 
@@ -349,14 +358,16 @@ class _Iterate:
     iterations: int = 0
     linear: int = 0
     solved: bool = False
+    #: whether the inexact tolerance also shrinks with the fraction of cells changed (LOOSE_RTOL_DELAYED)
+    graded: bool = False
 
     @classmethod
     def start(cls, f: list[np.ndarray], recess: list[np.ndarray], p_init: list[np.ndarray] | None,
-              d_ref: float, loose: float) -> _Iterate:
+              d_ref: float, loose: float, graded: bool) -> _Iterate:
         """The first active set (:func:`_start_masks`), its pressure zero or ``p_init``."""
         masks = _start_masks(f, recess, d_ref, p_init)
         p = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
-        return cls(masks=masks, p=p, D=d_ref, rtol=loose, loose=loose)
+        return cls(masks=masks, p=p, D=d_ref, rtol=loose, loose=loose, graded=graded)
 
     def moved(self, old: tuple[Region, ...], new: tuple[Region, ...]) -> _Iterate:
         """The same state on grown (and merged) regions; the new cells are inactive."""
@@ -411,12 +422,13 @@ def _active_set_solve(
         grow = sides if any(any(sd) for sd in sides) else None
         if n_neg == 0 and n_pen == 0:
             if rtol <= tol or grow is not None:
-                done = _Iterate(masks, p, float(D), rtol, state.loose, it, lin_total, solved=True)
+                done = replace(state, masks=masks, p=p, D=float(D), rtol=rtol, iterations=it,
+                               linear=lin_total, solved=True)
                 return done, resid, grow
             rtol, w_next = tol, _gather(w, masks)
             continue
         n_act = sum(int(m.sum()) for m in masks)
-        rtol = max(tol, min(state.loose, (n_neg + n_pen) / max(n_act, 1)))
+        rtol = max(tol, min(state.loose, (n_neg + n_pen) / max(n_act, 1))) if state.graded else state.loose
         key = b"".join(np.packbits(m).tobytes() for m in masks)
         cycling = key in seen
         seen.add(key)
@@ -433,7 +445,9 @@ def _active_set_solve(
             raise ContactError("the active set became empty", resid, it)
         w_next = _gather(w, masks) if n_neg == 0 else None
         if grow is not None:
-            return _Iterate(masks, p, float(D), rtol, state.loose, it, lin_total), resid, grow
+            moved = replace(state, masks=masks, p=p, D=float(D), rtol=rtol, iterations=it, linear=lin_total,
+                            solved=False)
+            return moved, resid, grow
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
 
 
@@ -707,7 +721,7 @@ def solve_contact(
             system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
             if state is None:
                 loose = LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED
-                state = _Iterate.start(f, recess, p_init, d_ref, loose)
+                state = _Iterate.start(f, recess, p_init, d_ref, loose, graded=not symmetric)
             state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
             p, D, its, lin = state.p, state.D, state.iterations, state.linear
         products += op.products
