@@ -254,7 +254,9 @@ class _FastSystem:
 
         rhs = np.concatenate([-f_act, [load / (self.h2 * n)]])
         z0 = np.concatenate([p0, [d0 / alpha]])
-        r0 = rhs - (matvec(z0) if w0 is None else np.concatenate([w0 - d0, [p0.sum() / n]]))
+        if w0 is None:  # A_SS p0 by a product, unless p0 = 0 (a cold start)
+            w0 = aso.matvec(p0) if p0.any() else np.zeros(n)
+        r0 = rhs - np.concatenate([w0 - d0, [p0.sum() / n]])
         # An inexact step (rtol > tight) runs GMRES on the correction, A dz = r0 from dz = 0, to reduce the
         # residual by rtol (a changed active set always gets a new solution, never the stale one) or to
         # tight |M b|. A tight solve runs on the whole system from z0, so that its stopping test and any
