@@ -101,7 +101,8 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
                 if y[k] != 0.0:
                     y[k] /= h[k, k]
                     y[:k] -= y[k] * h[k, :k]
-            x += y @ np.array(v[: col + 1])
+            for k in range(col + 1):  # no stacked copy of the basis
+                x += y[k] * v[k]
             r = b - (check if check is not None and presid <= ptol else matvec)(x)
             rnorm = float(np.linalg.norm(r))
             if rnorm <= atol:
