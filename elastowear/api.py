@@ -170,12 +170,13 @@ def run(scene: str | Path | Mapping[str, Any] | Scene | None = None, want: Seque
     directory exactly as ``elastowear run --out`` does (all-or-nothing; an existing non-empty directory
     is refused unless ``force``); without it nothing is written (``vtk`` and ``plots`` then produce no
     files). ``progress``: tqdm bars on stderr when it is a terminal. ``set``: overrides as in
-    :func:`load_scene`.
+    :func:`load_scene`. With an empty numba cache the later stages' kernels are compiled in a second
+    process during the contact stage, as for ``elastowear run`` (:mod:`elastowear.precompile`).
     """
     overrides = _overrides(set)
     if want is not None:
         overrides.append(("output.want", list(want)))
     sc = load_scene(scene, overrides)
-    computed = run_computed(sc, out, force=force, progress=progress)
+    computed = run_computed(sc, out, force=force, progress=progress, precompile=True)
     summary = json.loads(dumps_json(computed.summary))
     return Result(sc, summary, None if out is None else Path(out), computed)

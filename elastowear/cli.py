@@ -77,11 +77,16 @@ def resolve_scene(source: str | None, overrides: Sequence[str], default: str | N
 # -- commands -------------------------------------------------------------------------------------------
 def cmd_run(args: argparse.Namespace) -> int:
     """``run``: one scene into ``--out``."""
-    from elastowear.pipeline import run_scene
+    from elastowear import precompile
 
-    scene, name = resolve_scene(args.scene, args.set)
-    out = Path(args.out) if args.out else Path("runs") / name
-    summary = run_scene(scene, out, force=args.force, progress=not args.no_progress)
+    # started before the scene is read (the import of the scene model takes most of a second), so offered
+    # every stage it prepares: a stage the scene does not ask for costs the other core a little work
+    with precompile.Precompiler(precompile.offered_stages(precompile.CHILD_ORDER)) as pre:
+        from elastowear.pipeline import run_scene
+
+        scene, name = resolve_scene(args.scene, args.set)
+        out = Path(args.out) if args.out else Path("runs") / name
+        summary = run_scene(scene, out, force=args.force, progress=not args.no_progress, precompile=pre)
     c, s, w = summary["contact"], summary["stress"], summary["wear"]
     print(f"wrote {out}/ ({', '.join(summary['files'])})")
     if c is not None:

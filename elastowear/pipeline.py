@@ -54,6 +54,7 @@ from elastowear.output import (
     write_json,
     write_pressure,
 )
+from elastowear.precompile import Precompiler, offered_stages
 from elastowear.scene import WANT_NAMES, Scene, SceneError, derived, load_scene
 
 #: Which computed stages each wanted item needs.
@@ -352,13 +353,24 @@ def output_files(stages: list[str], xz: bool, n: int = 1) -> list[str]:
     return files + ["summary.json"]
 
 
-def compute(scene: Scene, progress: bool = True) -> Computed:
+def compute(scene: Scene, progress: bool = True, precompile: bool | Precompiler = False) -> Computed:
     """Compute every stage ``scene.output.want`` needs, in memory (nothing is written).
+
+    ``precompile``: ``True`` compiles the kernels of the later stages in a second process during the
+    contact stage if numba's cache lacks them (:mod:`elastowear.precompile`); or such a child, started
+    earlier by the caller. The child is stopped when the stages are done.
 
     Raises :class:`elastowear.output.NumericalError` (solver failure or a non-finite result).
     """
     t_start = time.perf_counter()
     stages = plan_stages(scene.output.want)
+    if not isinstance(precompile, Precompiler):
+        precompile = Precompiler(offered_stages(stages) if precompile else [])
+    with precompile as pre:
+        return _compute(scene, progress, stages, pre, t_start)
+
+
+def _compute(scene: Scene, progress: bool, stages: list[str], pre: Precompiler, t_start: float) -> Computed:
     der = derived(scene)
     check_finite("derived", der)
     E_long = float(der["E_long"])
@@ -377,6 +389,7 @@ def compute(scene: Scene, progress: bool = True) -> Computed:
         timed("contact", t0)
     if "stress_profile" in stages:
         t0 = time.perf_counter()
+        pre.wait("stress_profile")
         res.profile, summary["stress"] = _stage_stress_profile(scene, res.contact, summary["contact"], E_long,
                                                                progress)
         timed("stress_profile", t0)
@@ -388,6 +401,7 @@ def compute(scene: Scene, progress: bool = True) -> Computed:
         timed("stress_xz", t0)
     if "wear" in stages:
         t0 = time.perf_counter()
+        pre.wait("wear")
         res.wear, summary["wear"] = _stage_wear(scene, res.profile)
         timed("wear", t0)
     summary["files"] = output_files(stages, res.xz is not None, scene.asperities.n)
@@ -467,27 +481,28 @@ def _plots(res: Computed, out: Path) -> list[str]:
 
 
 def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, force: bool = False,
-              progress: bool = True) -> dict[str, Any]:
+              progress: bool = True, precompile: bool | Precompiler = False) -> dict[str, Any]:
     """Run one scene into ``out_dir`` and return the summary (the content of ``summary.json``).
 
     ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
     existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
     Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
     :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
-    ``out_dir`` behind (an existing one is untouched). The Python API is :func:`elastowear.run`.
+    ``out_dir`` behind (an existing one is untouched). ``precompile``: as :func:`compute`. The Python API
+    is :func:`elastowear.run`.
     """
-    return run_computed(scene, out_dir, force, progress).summary
+    return run_computed(scene, out_dir, force, progress, precompile).summary
 
 
 def run_computed(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, force: bool = False,
-                 progress: bool = True) -> Computed:
+                 progress: bool = True, precompile: bool | Precompiler = False) -> Computed:
     """:func:`run_scene` returning everything computed; ``out_dir = None`` writes nothing."""
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
     if out_dir is None:
-        return compute(scene, progress)
+        return compute(scene, progress, precompile)
     with RunDirectory(out_dir, force) as rd:  # refuses an existing output before any work
-        res = compute(scene, progress)
+        res = compute(scene, progress, precompile)
         write(res, rd.path)
         rd.commit()
     return res

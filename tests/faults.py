@@ -238,6 +238,21 @@ FAULTS = (
         ("tests/test_asperity_systems.py::"
          "test_joined_contacts_open_along_the_ridge_and_converge_at_the_predicted_orders",),
     ),
+    Fault(
+        "precompile_misses_a_kernel",
+        "cold-start child: its wear input ends before the first failure (the front kernel is not compiled)",
+        "elastowear/precompile.py",
+        (("WearParameters(path=10.0)", "WearParameters(path=1.0)"),),
+        ("tests/test_precompile.py::test_child_fills_an_empty_cache_stage_by_stage",
+         "tests/test_precompile.py::test_cold_run_compiles_no_waited_kernel_and_gives_the_same_result"),
+    ),
+    Fault(
+        "precompile_not_waited_for",
+        "cold-start child started but the stress stage does not wait for it (compiles its kernels itself)",
+        "elastowear/pipeline.py",
+        (("        pre.wait(\"stress_profile\")\n", ""),),
+        ("tests/test_precompile.py::test_cold_run_compiles_no_waited_kernel_and_gives_the_same_result",),
+    ),
 )
 
 
