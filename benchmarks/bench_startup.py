@@ -14,6 +14,11 @@ load hits both. The process runs through a small wrapper (``--child``) that reco
 way (a kernel's callees) and *exclusive* (the time only this function's own compilation took), around the
 console script's entry point (:func:`elastowear.cli.console`, so the process exits as the command does). The
 machine may be shared: compare ratios from one run and look at the load (printed at start and end).
+
+The compile times are those of the command's own process. A cold run also starts the cold-start child
+(:mod:`elastowear.precompile`), which compiles the stress and wear kernels on the other core during the
+contact stage: its time is in the CPU column (the command waits for it), not in the compile column.
+``--no-precompile`` runs with ``ELASTOWEAR_PRECOMPILE=0`` (everything compiled in the command's process).
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ from collections import defaultdict
 from pathlib import Path
 
 from report import emit
+
+from elastowear.precompile import ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = 2.5
@@ -78,12 +85,12 @@ def _child(stats_file: str, argv: list[str]) -> int:
 
 
 # -- the parent ------------------------------------------------------------------------------------------
-def _run(scene: str, cache: Path, out: Path) -> dict:
+def _run(scene: str, cache: Path, out: Path, env_extra: dict[str, str]) -> dict:
     """One ``elastowear run`` in a fresh process with numba's cache in ``cache``: wall and CPU time, the
     compile records."""
     stats = out.with_suffix(".json")
     argv = ["run", *([scene] if scene != "default" else []), "--out", str(out), "--no-progress"]
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), **env_extra)
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(stats), "--", *argv]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -122,7 +129,10 @@ def main() -> None:
                     help="scenes (preset names; 'default' = no scene argument)")
     ap.add_argument("--repeat", type=int, default=2, help="cold/warm pairs per scene (default 2)")
     ap.add_argument("--out", type=Path, help="also write the report to this Markdown file")
+    ap.add_argument("--no-precompile", action="store_true",
+                    help="ELASTOWEAR_PRECOMPILE=0: no cold-start child, all compilation in the command")
     args = ap.parse_args()
+    env_extra = {ENV: "0"} if args.no_precompile else {}
     load0 = os.getloadavg()
     table = ["| scene | cold wall (s) | warm wall (s) | cold / warm | cold CPU (s) | warm CPU (s) "
              "| numba compile, cold (s) |", "|---|---|---|---|---|---|---|"]
@@ -132,8 +142,8 @@ def main() -> None:
             cold, warm = [], []
             for i in range(args.repeat):
                 cache = Path(tmp) / f"{scene}-cache{i}"
-                cold.append(_run(scene, cache, Path(tmp) / f"{scene}-cold{i}"))
-                warm.append(_run(scene, cache, Path(tmp) / f"{scene}-warm{i}"))
+                cold.append(_run(scene, cache, Path(tmp) / f"{scene}-cold{i}", env_extra))
+                warm.append(_run(scene, cache, Path(tmp) / f"{scene}-warm{i}", env_extra))
             cw = statistics.median(r["wall"] for r in cold)
             ww = statistics.median(r["wall"] for r in warm)
             ratio = cw / ww
@@ -157,7 +167,10 @@ def main() -> None:
     lines = ["# Start-up benchmark: `elastowear run`, empty vs filled numba cache", "",
              f"{os.cpu_count()} CPUs; load average (1, 5, 15 min) {load0[0]:.1f}, {load0[1]:.1f}, "
              f"{load0[2]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end; {args.repeat} cold/warm "
-             "pair(s) per scene, medians (runs in brackets); CPU = user + system of the process. Target "
+             "pair(s) per scene, medians (runs in brackets); CPU = user + system of the process and its "
+             "children; compile = the command's own process"
+             f"{f' ({ENV}=0)' if args.no_precompile else ' (the cold-start child compiles the rest)'}. "
+             "Target "
              f"(issue 10): cold <= {TARGET} x warm for the default scene.", "", *table, *details]
     emit("\n".join(lines), args.out)
 
