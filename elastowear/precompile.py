@@ -114,7 +114,8 @@ class Precompiler:
             return
         env = dict(os.environ, **CHILD_ENV)
         try:
-            self.proc = subprocess.Popen([sys.executable, "-m", "elastowear.precompile", *self.stages],
+            # -P: not the working directory first on sys.path (the child imports the installed package)
+            self.proc = subprocess.Popen([sys.executable, "-P", "-m", "elastowear.precompile", *self.stages],
                                          stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                          stderr=subprocess.DEVNULL, env=env, text=True)
         except OSError:
