@@ -21,10 +21,11 @@ instead of compiling them.
 
 It is an optimisation only: a child that fails or is slow costs nothing but the wait, and the stage then
 compiles what it needs itself, as without it. The child is stopped when the stages are done. With a warm
-cache it only reads the cache and exits (about 0.5 s of CPU on the other core while this process imports).
-Set ``ELASTOWEAR_PRECOMPILE=0`` to never start it (e.g. on a single core, where it cannot overlap
-anything). The CPU time of a cold run is unchanged; its wall time drops by the part of the stress
-compilation that overlaps the contact stage (``benchmarks/bench_startup.py``).
+cache it only reads the cache and exits (0.5-0.7 s of CPU on the other core while this process imports;
+the warm run's wall time is unchanged within the noise). It is not started on a single CPU, where it
+cannot overlap anything, nor with ``ELASTOWEAR_PRECOMPILE=0``. The CPU time of a cold run is unchanged;
+its wall time drops by the part of the stress compilation that overlaps the contact stage
+(``benchmarks/bench_startup.py``).
 """
 
 from __future__ import annotations
@@ -59,9 +60,15 @@ CHILD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREA
              "NUMBA_NUM_THREADS": "1", ENV: "0"}
 
 
+def _cpus() -> int:
+    """CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def enabled() -> bool:
-    """Whether :data:`ENV` allows the child process (anything but "0")."""
-    return os.environ.get(ENV, "1") != "0"
+    """Whether the child may run: :data:`ENV` is not "0" and this process may use at least two CPUs (on
+    one, the child cannot overlap anything and only delays the run)."""
+    return os.environ.get(ENV, "1") != "0" and _cpus() >= 2
 
 
 def _cached(module: str, name: str) -> bool:

@@ -107,11 +107,15 @@ def test_child_that_cannot_start_or_fails_is_not_waited_for(monkeypatch):
     assert pre.proc.returncode == 1
 
 
-def test_no_child_when_disabled_or_nothing_is_cold(monkeypatch):
+def test_no_child_when_disabled_on_one_cpu_or_nothing_is_offered(monkeypatch):
     monkeypatch.setenv(precompile.ENV, "0")
     with precompile.Precompiler(["stress_profile"]) as pre:
         assert pre.proc is None
     monkeypatch.delenv(precompile.ENV)
+    monkeypatch.setattr(precompile, "_cpus", lambda: 1)
+    with precompile.Precompiler(["stress_profile"]) as pre:
+        assert pre.proc is None
+    monkeypatch.setattr(precompile, "_cpus", lambda: 2)
     with precompile.Precompiler([]) as pre:
         assert pre.proc is None and not pre.wait("stress_profile")
 
