@@ -84,7 +84,7 @@ MAX_PK_ITERATIONS = 2000
 #: handful of cells each, solve to nearly the final tolerance each time: on the 1000-asperity field of
 #: benchmarks/bench_field.py 9 / 69 / 92 active-set iterations / GMRES iterations / operator products
 #: against 9 / 59 / 82 with this rule; n = 100: 6 / 25 / 38 both; n = 10: 5 / 21 / 32 against 5 / 22 / 33;
-#: the Hertz rows of bench_contact.py unchanged.)
+#: the Hertz rows of bench_contact.py unchanged; measured before a cold start's residual became free.)
 LOOSE_RTOL = 1e-2
 #: The same for the non-normal viscoelastic operator, whose GMRES needs 2-3x the iterations per decade:
 #: there loose solves pay (0.1, the usual upper bound of Eisenstat-Walker forcing terms). Measured against
