@@ -37,8 +37,6 @@ import sys
 import threading
 from collections.abc import Iterable, Sequence
 
-import numpy as np
-
 #: Environment variable: "0" disables the child process.
 ENV = "ELASTOWEAR_PRECOMPILE"
 #: The stages the child prepares, in the order it prepares them (the order the run waits for them: the
@@ -169,7 +167,8 @@ class Precompiler:
         self.close()
 
 
-# -- the child: each stage on a tiny input ---------------------------------------------------------------
+# -- the child: each stage on a tiny input (numpy imported here: the parent starts the child before it
+# imports anything but the standard library) ------------------------------------------------------------
 #: Poisson's ratio of the tiny inputs (any value in range: the kernels' types do not depend on it).
 _NU = 0.4
 
@@ -177,6 +176,8 @@ _NU = 0.4
 def _tiny_patch():
     """A 7 x 6 patch of a smooth pressure, skewed in x so that the profile's maximum falls between columns
     (the refinement by direct summation runs) and not symmetric in y (all six components)."""
+    import numpy as np
+
     from bem.grid import PressurePatch
 
     x = np.linspace(-1.0, 1.0, 7)[:, None]
@@ -186,12 +187,16 @@ def _tiny_patch():
 
 
 def _stress_profile() -> None:
+    import numpy as np
+
     from bem.stress import reduced_stress_profile
 
     reduced_stress_profile(_tiny_patch(), _NU, np.linspace(0.0, 0.5, 6), y=0.0)
 
 
 def _stress_xz() -> None:
+    import numpy as np
+
     from bem.stress import stress_on_xz_plane
 
     patch = _tiny_patch()
@@ -202,6 +207,8 @@ def _stress_xz() -> None:
 
 
 def _wear() -> None:
+    import numpy as np
+
     from wear.kinetics import WearParameters, run_kinetics
 
     depth = np.linspace(0.0, 2.0, 21)
