@@ -534,15 +534,19 @@ def _edges_touched(p: np.ndarray) -> tuple[bool, bool, bool, bool]:
 
 
 def _transfer(p_old: list[np.ndarray], old: tuple[Region, ...], new: tuple[Region, ...]) -> list[np.ndarray]:
-    """Pressures of the old regions placed into the new ones (each old region lies inside one new region
-    after growth and merging); a new region without an old one (a recessed asperity) starts at zero."""
+    """Pressures of the old regions placed into the new ones; a new region without an old one (a recessed
+    asperity) starts at zero. After growth and merging each old region lies inside the one new region that
+    holds its members (found through a member, O(regions): a search over all pairs cost 1.9 s of a 1000-
+    asperity solve)."""
+    home = {m: q for q, rn in enumerate(new) for m in rn.members}
     out = [np.zeros((r.nx, r.ny)) for r in new]
     for pr, ro in zip(p_old, old, strict=True):
-        for q, rn in enumerate(new):
-            if rn.contains(ro):
-                di, dj = ro.i0 - rn.i0, ro.j0 - rn.j0
-                out[q][di : di + ro.nx, dj : dj + ro.ny] += pr
-                break
+        q = home[ro.members[0]]
+        rn = new[q]
+        if not rn.contains(ro):
+            raise RuntimeError(f"region of asperities {ro.members} is not inside its grown region {rn}")
+        di, dj = ro.i0 - rn.i0, ro.j0 - rn.j0
+        out[q][di : di + ro.nx, dj : dj + ro.ny] += pr
     return out
 
 

@@ -45,7 +45,9 @@ tasks than worker slots the largest is split; tasks start longest first by an es
 (:func:`elastowear.sweep_spec.plan_tasks`). The table and the family plots are written by this process
 after the cluster is closed; while the cases run on worker processes (local or ``--scheduler``), a
 background thread here warms pyarrow and matplotlib up (:func:`elastowear.sweep_table.warm_outputs`), so
-the outputs do not pay their start-up. A plot that fails is reported (``sweep.json``: ``run.plot_errors``;
+the outputs do not pay their start-up, and the family plots are then shared with forked copies of this
+process, one per CPU (:mod:`elastowear.forked`; ``--serial`` draws them here, one after another). A
+plot that fails is reported (``sweep.json``: ``run.plot_errors``;
 stderr; exit status 1) and the other outputs are still written.
 
 Outputs in OUT: ``sweep.csv`` (+ ``sweep.parquet`` if pyarrow is importable) and the family plots
@@ -378,6 +380,11 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None
         raise
 
 
+def _cpus() -> int:
+    """CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler: str | None, workers: int,
                   threads: int, serial: bool, processes: bool, progress: bool) -> SweepReport:
     """The body of :func:`run_sweep` once ``OUT/cases`` exists."""
@@ -415,7 +422,8 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
         warming.join()
     report.results = [read_result(c, cases_dir) for c in sweep.cases]
     with _old_objects_frozen():
-        report.files, report.plot_errors = write_outputs(out, report.results, list(sweep.vary), sweep.title)
+        report.files, report.plot_errors = write_outputs(out, report.results, list(sweep.vary), sweep.title,
+                                                         processes=1 if serial else _cpus())
     report.seconds = time.perf_counter() - t0
     manifest = {
         "sweep": _json_safe(sweep.spec()),

@@ -15,7 +15,8 @@ sweep gives the same table as an uninterrupted one.
   of the other varied keys, in sweep order (three to a row, a fixed layout: :data:`MARGINS`). A family is
   drawn when at least two of its values have the curve.
 
-:func:`write_outputs` writes the table, then each plot (a failed plot is reported, the rest written);
+:func:`write_outputs` writes the table, then each plot (a failed plot is reported, the rest written; the
+plots may be shared with forked copies of the process, :mod:`elastowear.forked`);
 :func:`warm_outputs` loads what the first table and plot of a process need, in advance.
 """
 
@@ -32,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from elastowear.forked import map_forked
 from elastowear.output import write_text_atomic
 from elastowear.sweep_spec import Case
 
@@ -270,22 +272,36 @@ def warm_outputs() -> None:
         _figure(panels, kind, next(iter(FAMILIES)), "warm-up").savefig(io.BytesIO(), format="png")
 
 
-def write_outputs(out: Path, results: Sequence[CaseResult], varied: Sequence[str], title: str
-                  ) -> tuple[list[str], list[str]]:
-    """The table (:func:`write_table`), then every family plot (:data:`FAMILY_PLOTS`). A plot that fails
-    is reported and the others are still drawn (the table, written first, and the manifest do not depend
-    on them). Returns the file names written and one ``"<file>: <Type>: <message>"`` per failed plot."""
+def write_outputs(out: Path, results: Sequence[CaseResult], varied: Sequence[str], title: str,
+                  processes: int = 1) -> tuple[list[str], list[str]]:
+    """The table (:func:`write_table`), then every family plot (:data:`FAMILY_PLOTS`), the plots shared
+    with up to ``processes`` - 1 forked copies of this process (:func:`elastowear.forked.map_forked`, by
+    their panel counts). A plot that fails is reported and the others are still drawn (the table, written
+    first, and the manifest do not depend on them). Returns the file names written (plots in
+    :data:`FAMILY_PLOTS` order) and one ``"<file>: <Type>: <message>"`` per failed plot."""
     files = write_table(out, rows(results, varied))
-    errors: list[str] = []
-    for kind, family in FAMILY_PLOTS:
+
+    def draw(plot: tuple[str, str]) -> tuple[str | None, str | None]:
+        kind, family = plot
         try:
-            made = family_plot(out, results, varied, kind, family, title)
+            return family_plot(out, results, varied, kind, family, title), None
         except Exception as exc:  # a figure is a view of the table: its failure must not lose the rest
-            errors.append(f"{kind}_by_{family}.png: {type(exc).__name__}: {exc}")
-            continue
-        if made is not None:
-            files.append(made)
-    return files, errors
+            return None, f"{kind}_by_{family}.png: {type(exc).__name__}: {exc}"
+
+    def lost(pid: int) -> None:  # a killed child's temporary files (:func:`_save`)
+        for tmp in out.glob(f".*.{pid}.tmp.png"):
+            tmp.unlink(missing_ok=True)
+
+    weights = [_panel_count(results, varied, family) for _, family in FAMILY_PLOTS]
+    drawn = map_forked(draw, FAMILY_PLOTS, processes, weights, lost)
+    files += [name for name, _ in drawn if name is not None]
+    return files, [err for _, err in drawn if err is not None]
+
+
+def _panel_count(results: Sequence[CaseResult], varied: Sequence[str], family: str) -> int:
+    """Panels of a family plot (:func:`family_plot`): the combinations of the other varied keys."""
+    others = [k for k in varied if k not in FAMILIES[family][0]]
+    return len({tuple(_cell(r.case.values[k]) for k in others) for r in results})
 
 
 def _colours(n: int) -> list[tuple[float, ...]]:

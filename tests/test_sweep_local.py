@@ -89,18 +89,21 @@ def test_a_local_worker_holds_no_more_tasks_than_threads():
 
 def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm(tmp_path, monkeypatch):
     """On worker processes the command writes the table and the plots itself, after the cases (before, they
-    were tasks on the workers), having warmed matplotlib up in a background thread meanwhile: the same
+    were tasks on the workers), having warmed matplotlib up in a background thread meanwhile, and shares
+    the plots with a forked copy of itself when it has two CPUs (:mod:`elastowear.forked`): the same
     files, byte for byte, as a serial run with the same kernel threads (so the same arithmetic), and the
-    same manifest file list; the serial run warms nothing up (its process computes the cases)."""
+    same manifest file list; the serial run warms nothing up (its process computes the cases) and draws
+    every plot itself."""
     pytest.importorskip("multiprocessing.forkserver")
     if not sweep_start.FORK_WORKERS:
         pytest.skip("no fork server on this platform")
-    saved: list[tuple[int, str]] = []
+    log = tmp_path / "saved.txt"  # a file: a forked child's records reach it too
     warmed: list[str] = []
     real_save, real_warm = sweep_table._save, sweep_mod.warm_outputs
 
     def save(fig, path):
-        saved.append((os.getpid(), path.name))
+        with log.open("a") as fh:
+            fh.write(f"{os.getpid()} {path.name}\n")
         real_save(fig, path)
 
     def warm():
@@ -113,16 +116,21 @@ def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm
     path = tmp_path / "sweep.toml"
     path.write_text('title = "t"\nbase = "tiny.toml"\n[vary]\n"material.c" = [1.0, 5.0]\n'
                     '"sliding.velocity" = [1.0, 2.0]\n')
-    runs = {}
+    runs, saved = {}, {}
     for name, options in (("serial", ["--serial"]),
                           ("processes", ["--processes", "--threads-per-worker", str(parallel.THREADS)])):
         out = tmp_path / name
+        log.unlink(missing_ok=True)
         assert sweep_mod.main([str(path), "--out", str(out), "--no-progress", *options]) == 0
         runs[name] = (_outputs(out), json.loads((out / "sweep.json").read_text()))
+        saved[name] = [line.split() for line in log.read_text().splitlines()]
         if name == "serial":
             assert warmed == []
     plots = [f"{k}_by_{f}.png" for k, f in sweep_table.FAMILY_PLOTS]
-    assert saved == [(os.getpid(), p) for p in plots] * 2
+    assert saved["serial"] == [[str(os.getpid()), p] for p in plots]
+    assert sorted(p for _, p in saved["processes"]) == sorted(plots)
+    pids = {pid for pid, _ in saved["processes"]}
+    assert str(os.getpid()) in pids and len(pids) == min(2, sweep_mod._cpus())
     assert warmed == ["elastowear-warm-outputs"]
     (files_s, manifest_s), (files_p, manifest_p) = runs["serial"], runs["processes"]
     assert "worker processes" in manifest_p["run"]["executor"]
@@ -133,7 +141,9 @@ def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm
 def test_the_command_does_not_fork_while_it_warms_matplotlib(tmp_path):
     """The warm-up thread runs in the command's process while the local workers start: they must come from
     the fork server (a separate, single-threaded process), never from a fork of the command, whose child
-    would inherit a thread's locks held mid-import. Records every ``os.fork`` of the command."""
+    would inherit a thread's locks held mid-import. The command forks only to share the plots
+    (:mod:`elastowear.forked`), after the cluster has closed and the warm-up thread has ended. Records every
+    ``os.fork`` of the command with the threads alive then."""
     if not sweep_start.FORK_WORKERS:
         pytest.skip("no fork server on this platform")
     (tmp_path / "tiny.toml").write_text(SCENE)
@@ -145,7 +155,8 @@ def test_the_command_does_not_fork_while_it_warms_matplotlib(tmp_path):
             f"rc = sweep.main([{str(path)!r}, '--out', {str(tmp_path / 'out')!r}, '--no-progress'])\n"
             "print(json.dumps([rc, forks]))")
     rc, forks = json.loads(_python(code))
-    assert rc == 0 and forks == []
+    assert rc == 0 and len(forks) <= 1  # two plots: at most one child
+    assert all("elastowear-warm-outputs" not in threads for threads in forks)
     assert len(list((tmp_path / "out").glob("*.png"))) == 2
 
 
