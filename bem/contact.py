@@ -85,6 +85,12 @@ MAX_PK_ITERATIONS = 2000
 #: benchmarks/bench_field.py 9 / 69 / 92 active-set iterations / GMRES iterations / operator products
 #: against 9 / 59 / 82 with this rule; n = 100: 6 / 25 / 38 both; n = 10: 5 / 21 / 32 against 5 / 22 / 33;
 #: the Hertz rows of bench_contact.py unchanged; measured before a cold start's residual became free.)
+#: While more than this fraction of the cells changed in the last iteration, the tolerance is that fraction
+#: (at most LOOSE_RTOL_DELAYED): the set is still far from settled and its next solve need not be tight.
+#: Measured (active-set / GMRES iterations / operator products, the field of benchmarks/bench_field.py):
+#: n = 1000 9 / 59 / 81 -> 9 / 51 / 73, n = 100 6 / 25 / 37 -> 6 / 23 / 35, n = 10 5 / 22 / 32 ->
+#: 5 / 21 / 31; all solves of bench_contact.py --quick 162 / 570 / 802 -> 162 / 566 / 798 (a looser first
+#: solve too, on the guessed set: n = 100 7 / 29 / 45, not kept).
 LOOSE_RTOL = 1e-2
 #: The same for the non-normal viscoelastic operator, whose GMRES needs 2-3x the iterations per decade:
 #: there loose solves pay (0.1, the usual upper bound of Eisenstat-Walker forcing terms). Measured against
@@ -430,7 +436,11 @@ def _active_set_solve(
             rtol, w_next = tol, _gather(w, masks)
             continue
         n_act = sum(int(m.sum()) for m in masks)
-        rtol = max(tol, min(state.loose, (n_neg + n_pen) / max(n_act, 1))) if state.graded else state.loose
+        changed = (n_neg + n_pen) / max(n_act, 1)
+        if state.graded:  # viscoelastic: tighter as the set settles (LOOSE_RTOL_DELAYED)
+            rtol = max(tol, min(state.loose, changed))
+        else:  # elastic: looser while many cells change (LOOSE_RTOL)
+            rtol = min(LOOSE_RTOL_DELAYED, max(state.loose, changed))
         key = b"".join(np.packbits(m).tobytes() for m in masks)
         cycling = key in seen
         seen.add(key)

@@ -12,9 +12,9 @@ that no row pays the one-off loading of the compiled kernels; no tracing, which 
 up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
 increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
 active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
-or once per active-set iteration on all candidate cells to check complementarity; the coarse predictor's,
-which runs at n = 1000 and for the viscoelastic n = 100, not counted: ``ContactSolution.products``; unlike the
-times, these do not depend on the machine's load),
+or once per active-set iteration on all candidate cells to check complementarity:
+``ContactSolution.products``; no coarse predictor runs at ``mesh.cells = 16``, whose quarter is below
+``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
 change of an asperity's load relative to the mean load. One Markdown table; ``--breakdown`` adds a second:
 the operator product on each solved active set per active cell (best of 3), its near-field and grid parts

@@ -180,14 +180,17 @@ def _case_seconds(out: Path) -> dict[int, tuple[str, float]]:
             for c in cases}
 
 
-def _cell(runs: list[Run], serial: float, target: bool = True) -> str:
-    """``median (runs) | **ratio** PASS/FAIL`` for one Dask mode (``target``), else ``median (runs) |
-    ratio``."""
+def _cell(runs: list[Run], serial: list[Run], target: bool = True) -> str:
+    """``median (runs) | **ratio** PASS/FAIL, pairs ...`` for one Dask mode (``target``), else ``median
+    (runs) | ratio``: the ratio of the medians to the serial median, then each run's ratio to the serial
+    run of the same repeat (measured minutes apart, the pairs share the machine's state)."""
     wall = statistics.median(r[0] for r in runs)
-    ratio = wall / serial
+    ratio = wall / statistics.median(r[0] for r in serial)
+    pairs = ", ".join(f"{r[0] / s[0]:.2f}" for r, s in zip(runs, serial, strict=True))
     if not target:
         return f"{wall:.1f} ({_runs(runs)}) | {ratio:.2f}"
-    return f"{wall:.1f} ({_runs(runs)}) | **{ratio:.2f}** {'PASS' if ratio <= TARGET else 'FAIL'}"
+    verdict = "PASS" if ratio <= TARGET else "FAIL"
+    return f"{wall:.1f} ({_runs(runs)}) | **{ratio:.2f}** {verdict}, pairs {pairs}"
 
 
 MODES = ("serial", "processes", "threads", "warm", "serial1")
@@ -246,7 +249,8 @@ def main() -> None:
                     runs[mode].append(_run(path, Path(tmp) / f"{tag}-{mode}{i}", extra, ENV.get(mode)))
             serial = statistics.median(r[0] for r in runs["serial"])
             summary.append(f"| {variant} | {serial:.1f} ({_runs(runs['serial'])}) | "
-                           + " | ".join(_cell(runs[m], serial, m != "serial1") for m in MODES[1:]) + " |")
+                           + " | ".join(_cell(runs[m], runs["serial"], m != "serial1") for m in MODES[1:])
+                           + " |")
             if tag == "8":
                 cases = {m: _case_seconds(Path(tmp) / f"{tag}-{m}0") for m in MODES}
                 details += ["", PER_CASE.format(variant=variant), "",
