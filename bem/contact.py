@@ -226,15 +226,23 @@ class _DenseSystem:
 
 
 class _FastSystem:
-    """Matrix-free: GMRES (:func:`bem.gmres.gmres`) on the bordered system
-    ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``, preconditioned by the circulant inverse of ``A_SS`` (a
-    rank-two change for the border)."""
+    """Matrix-free: GMRES (:func:`bem.gmres.gmres`, right-preconditioned) on the bordered system
+    ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``, preconditioned by the circulant inverse of ``A_SS`` on each
+    contact component (:class:`bem.precondition.ComponentPreconditioner`). For a symmetric operator the
+    components' coupling is added (:class:`bem.precondition.Coupling`) and the border is then
+    preconditioned by its Schur complement (with the identity there instead, the coupling gave n = 100 field
+    31 GMRES iterations against 23 without it; with it 20). Right preconditioning alone, measured against
+    left (active-set / GMRES iterations / operator products, ``benchmarks/bench_field.py``): viscoelastic
+    n = 1000 13 / 253 / 285 -> 15 / 192 / 228, n = 100 10 / 81 / 104 -> 11 / 62 / 86, n = 10 8 / 52 / 70 ->
+    9 / 44 / 62; elastic n = 1000 9 / 51 / 73 -> 9 / 44 / 65, n = 100 unchanged."""
 
     def __init__(self, op: ContactOperator, tight: float) -> None:
         self.op = op
         self.h2 = op.h**2
         self.tight = tight
         self.alpha: float | None = None
+        velocity = op.velocity
+        self.symmetric = op.material.is_elastic or velocity == 0.0 or not np.isfinite(velocity)
 
     def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
         """``(p, D, GMRES iterations, w)`` on the active set ``masks`` from ``p0``, ``d0``; ``w0``:
@@ -244,35 +252,47 @@ class _FastSystem:
         aso = ActiveSetOperator(self.op, masks)
         n = aso.n
         # Scale the border so that its row and column are commensurate with A_SS (any positive scale gives
-        # the same solution; the first active set's is kept for the plan: one product less per solve).
+        # the same solution; the first active set's is kept for the plan: one product less per solve). The
+        # load row is scaled by alpha too, so that its residual is a displacement like the others: GMRES's
+        # residual norm is the true one (right preconditioning), and with the row in pressure units a
+        # load mismatch of 1e-4 passed a 1e-8 tolerance (c = 1000, De = 1e4: validation/stress_test.py).
         if self.alpha is None:
             self.alpha = float(np.mean(aso.matvec(np.ones(n))))
         alpha = self.alpha
 
         def matvec(z):
             p, d = z[:n], z[n]
-            return np.concatenate([aso.matvec(p) - alpha * d, [p.sum() / n]])
+            return np.concatenate([aso.matvec(p) - alpha * d, [alpha * p.sum() / n]])
 
-        inverse = ComponentPreconditioner(self.op, masks)
+        inverse = ComponentPreconditioner(self.op, masks, coupled=self.symmetric)
+        if isinstance(inverse, ComponentPreconditioner) and inverse.coupling is not None:
+            # the border's Schur complement: d from the load row given q = M r_p, then p = q + alpha d M 1
+            m1 = inverse(np.ones(n))
+            s1 = float(m1.sum())
 
-        def precond(r):
-            return np.concatenate([inverse(r[:n]), [r[n]]])
+            def precond(r):
+                q = inverse(r[:n])
+                d = (n * r[n] / alpha - q.sum()) / (alpha * s1)
+                return np.concatenate([q + alpha * d * m1, [d]])
+        else:
+            def precond(r):
+                return np.concatenate([inverse(r[:n]), [r[n] / alpha]])
 
-        rhs = np.concatenate([-f_act, [load / (self.h2 * n)]])
+        rhs = np.concatenate([-f_act, [alpha * load / (self.h2 * n)]])
         z0 = np.concatenate([p0, [d0 / alpha]])
         if w0 is None:  # A_SS p0 by a product, unless p0 = 0 (a cold start)
             w0 = aso.matvec(p0) if p0.any() else np.zeros(n)
-        r0 = rhs - np.concatenate([w0 - d0, [p0.sum() / n]])
+        r0 = rhs - np.concatenate([w0 - d0, [alpha * p0.sum() / n]])
         # An inexact step (rtol > tight) runs GMRES on the correction, A dz = r0 from dz = 0, to reduce the
         # residual by rtol (a changed active set always gets a new solution, never the stale one) or to
-        # tight |M b|. A tight solve runs on the whole system from z0, so that its stopping test and any
+        # tight |b|. A tight solve runs on the whole system from z0, so that its stopping test and any
         # failure refer to |b| (a tolerance below the rounding level must fail, not pass on a correction).
         # Both check the true residual at the end, as scipy's GMRES does (the preconditioned one alone let
         # the viscoelastic active-set iteration of tests/test_contact_viscoelastic.py's predictor test take
         # 11 rounds instead of 6-8: measured).
         inexact = rtol > self.tight
         if inexact:
-            m0, mb = np.linalg.norm(precond(r0)), np.linalg.norm(precond(rhs))
+            m0, mb = np.linalg.norm(r0), np.linalg.norm(rhs)
             rtol_b = max(self.tight * mb / m0, rtol) if m0 > 0.0 else 1.0
             if rtol_b >= 1.0:  # the warm start already solves this active set to the tolerance
                 return z0[:n], float(alpha * z0[n]), 0, None
@@ -294,11 +314,11 @@ class _FastSystem:
             z = z0 + x if inexact else x
             w = self.op.apply(_scatter(z[:n], masks))
             full[:] = [x.copy(), w]
-            az = np.concatenate([_gather(w, masks) - alpha * z[n], [z[:n].sum() / n]])
+            az = np.concatenate([_gather(w, masks) - alpha * z[n], [alpha * z[:n].sum() / n]])
             return az - az0 if inexact else az
 
         dz, info, its = gmres(matvec, precond, b, rtol_b, phases, GMRES_MAX_ITERATIONS, x0=x0,
-                              r0=None if inexact else r0, check=check)
+                              r0=None if inexact else r0, check=check, right=True)
         z = z0 + dz if inexact else dz
         w_all = full[1] if full[0] is not None and np.array_equal(full[0], dz) else None
         if info != 0:

@@ -1,4 +1,4 @@
-"""Restarted, left-preconditioned GMRES for the contact solver's bordered systems (:mod:`bem.contact`).
+"""Restarted, preconditioned GMRES for the contact solver's bordered systems (:mod:`bem.contact`).
 
 The iteration is that of :func:`scipy.sparse.linalg.gmres` (modified Gram-Schmidt Arnoldi on ``M A``,
 Givens rotations; a cycle stops when the preconditioned residual ``|M (b - A x)|`` drops to ``rtol |M b|``,
@@ -12,7 +12,13 @@ costs:
   iteration multiplies the solution on all candidate cells to check complementarity, and its active part
   is ``A x``;
 * the phases (a short restart, then a long one) continue one iteration: the residual and the adapted
-  inner target carry over, where a second scipy call forms ``b - A x`` and resets the target.
+  inner target carry over, where a second scipy call forms ``b - A x`` and resets the target;
+* ``right``: right preconditioning (Arnoldi on ``A M``, the iterate ``x0 + M (V y)``), where the residual
+  GMRES minimises is the true one, ``|b - A x|``, and its stopping test is on it. The contact solver uses
+  it: a preconditioner that damps smooth residuals (the coupling of :class:`bem.precondition.Coupling`)
+  then no longer stops a cycle whose true residual has not converged (measured, left-preconditioned
+  with the coupling: n = 100 field 23 -> 36 GMRES iterations, most cycles failing their true-residual
+  check).
 """
 
 from __future__ import annotations
@@ -28,9 +34,10 @@ _LARTG = get_lapack_funcs("lartg", dtype=np.float64)
 def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarray], np.ndarray],
           b: np.ndarray, rtol: float, phases: Sequence[tuple[int, int]], maxiter: int,
           x0: np.ndarray | None = None, r0: np.ndarray | None = None,
-          check: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[np.ndarray, int, int]:
+          check: Callable[[np.ndarray], np.ndarray] | None = None, right: bool = False
+          ) -> tuple[np.ndarray, int, int]:
     """Solve ``A x = b`` (``matvec`` = ``A``, ``psolve`` = the preconditioner ``M ~ A^-1``) to
-    ``|b - A x| <= rtol |b|``.
+    ``|b - A x| <= rtol |b|``, left-preconditioned (scipy's iteration) or, ``right``, right-preconditioned.
 
     ``phases``: ``(restart, cycles)`` pairs run in order (GMRES(30) for a few cycles, then a longer
     restart), at most ``maxiter`` iterations in all; ``x0`` the start (default 0) and ``r0`` its residual
@@ -53,13 +60,13 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
         return x, 0, 0
     eps = np.finfo(float).eps
     ptol_factor = 1.0
-    ptol = float(np.linalg.norm(psolve(b))) * min(1.0, rtol)
+    ptol = (bnrm if right else float(np.linalg.norm(psolve(b)))) * min(1.0, rtol)
     its = cycles = 0
     for restart, count in phases:
         restart = min(restart, n)
         for _ in range(count):
             cycles += 1
-            v = [psolve(r)]
+            v = [r.copy() if right else psolve(r)]
             beta = float(np.linalg.norm(v[0]))
             v[0] = v[0] / beta
             h = np.zeros((restart, restart + 1))
@@ -69,7 +76,7 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
             breakdown = False
             presid = beta
             for col in range(restart):
-                w = psolve(matvec(v[col]))
+                w = matvec(psolve(v[col])) if right else psolve(matvec(v[col]))
                 h0 = float(np.linalg.norm(w))
                 for k in range(col + 1):
                     h[col, k] = float(np.dot(v[k], w))
@@ -101,8 +108,10 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
                 if y[k] != 0.0:
                     y[k] /= h[k, k]
                     y[:k] -= y[k] * h[k, :k]
+            u = np.zeros(n)
             for k in range(col + 1):  # no stacked copy of the basis
-                x += y[k] * v[k]
+                u += y[k] * v[k]
+            x += psolve(u) if right else u
             r = b - (check if check is not None and presid <= ptol else matvec)(x)
             rnorm = float(np.linalg.norm(r))
             if rnorm <= atol:

@@ -9,6 +9,10 @@ physics.md §3). The inverse of ``I + T`` is again a sum of causal exponential f
 Each ``E_mu`` is applied exactly for piecewise-constant cells by a first-order recursion along x, so the
 preconditioner ``(I + T)^{-1} C_el^{-1}`` costs one elastic circulant solve plus O(cells) per term.
 Frame: :mod:`bem.conventions` (x = sliding direction, wake behind the load at -x).
+
+The preconditioner of an active set (:class:`ComponentPreconditioner`) inverts each contact component on its
+own box; for a symmetric operator it then adds the components' coupling as point loads
+(:class:`Coupling`), the mean-field model of a field of contacts.
 """
 
 from __future__ import annotations
@@ -19,12 +23,13 @@ from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
+import scipy.linalg as sla
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from bem.boxfft import BoxBatch
 from bem.material import Material
-from bem.regions import _overlapping_pairs, index_bounds
+from bem.regions import _overlapping_pairs, engaged_compliance, index_bounds
 
 if TYPE_CHECKING:  # operators imports this module
     from bem.operators import ContactOperator
@@ -103,6 +108,56 @@ class CreepFilter:
 WAKE_REACH = 3.0
 
 
+#: Most components for which :class:`Coupling` is formed (a dense matrix and its LU factors per active set:
+#: 2000 components, 32 MB and about 0.3 s).
+COUPLING_MAX_COMPONENTS = 2000
+
+
+class Coupling:
+    """The coupling between the components of a :class:`ComponentPreconditioner`, added to its local
+    inverse ``M`` (Woodbury): component ``b`` (cells ``S_b``, centre ``c_b``) of total load
+    ``L_b = h^2 sum_{S_b} p`` raises the surface under component ``a`` uniformly by ``C_ab L_b``,
+    ``C_ab = F(r_ab) / (pi E* r_ab)`` (a point load; ``F`` the engaged compliance of
+    :func:`bem.regions.engaged_compliance`, constant for the symmetric operators this is used for; ``C_aa =
+    0``, the local inverse holds a component's own response). With ``A ~ M^-1 + E C L^T`` (``E`` spreads a
+    value uniformly over a component) the inverse is ``M - V (I + C S)^-1 C L^T M``, ``V = M E`` (the local
+    response to a uniform unit displacement: one application of ``M`` to ones gives it for all components,
+    their boxes being disjoint) and ``S = L^T V`` (each component's stiffness). Cost per application:
+    O(cells) and one solve with the LU factors of ``I + C S``.
+
+    Measured (``benchmarks/bench_field.py``'s elastic fields, :func:`bem.gmres.gmres` right-preconditioned,
+    the border by its Schur complement, :class:`bem.contact._FastSystem`): active-set / GMRES iterations /
+    operator products n = 1000 9 / 44 / 65 without, 10 / 30 / 54 with; n = 100 6 / 23 / 35 and 6 / 20 / 32;
+    GMRES to 1e-6 on the solved n = 1000 active set without the border: 19 iterations without, 14 with.
+    The isotropic point load is no model of the viscoelastic operator's directional wake coupling: measured
+    worse there (n = 100 86 -> 144 products), so it is not used for it.
+    """
+
+    def __init__(self, op: ContactOperator, local: ComponentPreconditioner, box: np.ndarray, I: np.ndarray,
+                 J: np.ndarray) -> None:
+        nb = int(box.max()) + 1
+        h = op.h
+        self.box, self.h2 = box, h * h
+        self.response = local.local(np.ones(local.n))  # V on each component's cells
+        stiffness = self.h2 * np.bincount(box, weights=self.response, minlength=nb)
+        count = np.bincount(box, minlength=nb)
+        x = np.bincount(box, weights=I, minlength=nb) * h / count
+        y = np.bincount(box, weights=J, minlength=nb) * h / count
+        r = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
+        np.fill_diagonal(r, np.inf)
+        self.C = engaged_compliance(op.material, op.velocity, r) / (np.pi * op.material.E_star * r)
+        np.fill_diagonal(self.C, 0.0)
+        K = self.C * stiffness[None, :]
+        K[np.diag_indices(nb)] += 1.0
+        self.lu = sla.lu_factor(K)
+
+    def correct(self, z: np.ndarray) -> np.ndarray:
+        """``z - V (I + C S)^-1 C L^T z`` for the local inverse ``z = M r``."""
+        loads = self.h2 * np.bincount(self.box, weights=z, minlength=len(self.C))
+        y = sla.lu_solve(self.lu, self.C @ loads)
+        return z - self.response * y[self.box]
+
+
 class ComponentPreconditioner:
     """Approximate ``A_SS^{-1}`` for active cells ``S`` (one boolean mask per region of ``op.plan``): the
     circulant inverse of the preconditioner kernel (``op.preconditioner_table``) on the bounding box of each
@@ -121,15 +176,19 @@ class ComponentPreconditioner:
     row, wake lengths <= 0.006 at spacing 1: 30 with one box each, 57 with one box for the row). Vectors
     are ordered as in :class:`bem.operators.ActiveSetOperator` (regions in order, each in C order of its
     active cells).
+
+    ``coupled``: add the components' coupling (:class:`Coupling`; for symmetric operators, and only with
+    2 to :data:`COUPLING_MAX_COMPONENTS` components): :attr:`coupling` is then set.
     """
 
-    def __init__(self, op: ContactOperator, masks: list[np.ndarray]) -> None:
+    def __init__(self, op: ContactOperator, masks: list[np.ndarray], coupled: bool = False) -> None:
         from scipy.ndimage import label  # here, not at import: 47 ms of start-up for the CLI
 
         regions = op.plan.regions
         counts = np.array([int(m.sum()) for m in masks], dtype=np.int64)
         self.n = int(counts.sum())
         self.creep_filter = op.creep_filter
+        self.coupling: Coupling | None = None
         if self.n == 0:
             self.batch, self.flat, self.box_shape = None, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
             return
@@ -156,9 +215,16 @@ class ComponentPreconditioner:
         self.table = op.preconditioner_table(*self.box_shape.max(axis=0))
         self.batch = BoxBatch(self.box_shape)
         self.flat = self.batch.flat_index(box, I - i_lo[box], J - j_lo[box])
+        if coupled and 1 < nb <= COUPLING_MAX_COMPONENTS:
+            self.coupling = Coupling(op, self, box, I, J)
 
     def __call__(self, r: np.ndarray) -> np.ndarray:
-        """``M r`` (pressure per unit length for a displacement vector ``r``)."""
+        """``M r`` (pressure per unit length for a displacement vector ``r``), the coupling included."""
+        z = self.local(r)
+        return z if self.coupling is None else self.coupling.correct(z)
+
+    def local(self, r: np.ndarray) -> np.ndarray:
+        """Each component's own inverse applied to ``r`` (no coupling)."""
         if self.batch is None:
             return np.zeros(0)
         buf = np.zeros(self.batch.size)

@@ -71,3 +71,17 @@ def test_the_iteration_cap_is_honoured_and_reported():
     x, info, its = gmres(lambda v: A @ v, M, b, 1e-14, [(30, 4), (200, 10)], maxiter=7)
     assert its == 7 and info != 0
     assert np.linalg.norm(b - A @ x) > 1e-14 * np.linalg.norm(b)
+
+
+def test_right_preconditioning_meets_the_true_tolerance_and_an_exact_inverse_takes_one_iteration():
+    """``right``: GMRES on ``A M``; the stopping test is on the true residual, which the solution meets; the
+    solution is the left-preconditioned one to the tolerance; with ``M = A^-1`` one iteration solves."""
+    A, M, b = _system()
+    x, info, its = gmres(lambda v: A @ v, M, b, 1e-10, [(50, 10)], 500, right=True)
+    assert info == 0 and np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
+    x_left, _, _ = gmres(lambda v: A @ v, M, b, 1e-10, [(50, 10)], 500)
+    np.testing.assert_allclose(x, x_left, rtol=0, atol=1e-8 * np.abs(x_left).max())
+    Ainv = np.linalg.inv(A)
+    x1, info1, its1 = gmres(lambda v: A @ v, lambda r: Ainv @ r, b, 1e-10, [(50, 10)], 500, right=True)
+    assert (info1, its1) == (0, 1)
+    np.testing.assert_allclose(A @ x1, b, rtol=0, atol=1e-10 * np.abs(b).max())

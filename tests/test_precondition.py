@@ -43,3 +43,49 @@ def test_filter_is_the_cell_integral() -> None:
         hi = (np.arange(i, nx) - i + 0.5) * h
         exact[i] = np.sum(q[i:, 0] * mu * (np.exp(-lo / mu) - np.exp(-hi / mu)))
     assert np.allclose(f.apply(q)[:, 0] - q[:, 0], exact, rtol=0, atol=1e-14)
+
+
+def _field(n: int, seed: int = 3):
+    """A solved elastic random field: its operator, the active set of the solution and the operator on it."""
+    from bem.contact import solve_contact
+    from bem.material import Material
+    from bem.operators import ActiveSetOperator, ContactOperator
+
+    rng = np.random.default_rng(seed)
+    side = 1.4 * np.sqrt(n)
+    centres = [rng.uniform(0, side, 2)]
+    while len(centres) < n:  # min distance 1
+        c = rng.uniform(0, side, 2)
+        if np.min(np.hypot(*(np.array(centres) - c).T)) >= 1.0:
+            centres.append(c)
+    centres = np.array(centres)
+    mat = Material.from_c(2.94, 0.47, 1.0, [])
+    load = n * 4.0 / 3.0 * mat.E_star * 0.15**3  # Hertz contacts of radius ~0.15
+    sol = solve_contact(mat, 1.0, centres, load, 1.0, cells=12)
+    op = ContactOperator(mat, 1.0, sol.plan)
+    masks = [pt.p > 0 for pt in sol.patches]
+    return op, masks, ActiveSetOperator(op, masks)
+
+
+def test_the_coupling_of_the_components_captures_the_field_s_collective_settlement():
+    """In a dense field every contact sinks under its neighbours' loads (the mean field, the more the larger
+    the field): a uniform displacement is the mode the components' own inverses miss most. With the
+    point-load coupling (:class:`bem.precondition.Coupling`) the preconditioned operator is much closer
+    to the identity on it and on smooth modes, and unchanged on rough ones; one component gets none."""
+    from bem.precondition import ComponentPreconditioner
+
+    op, masks, aso = _field(40)
+    local = ComponentPreconditioner(op, masks)
+    coupled = ComponentPreconditioner(op, masks, coupled=True)
+    assert local.coupling is None and coupled.coupling is not None
+    x = np.concatenate([np.nonzero(m)[0] + r.i0 for m, r in zip(masks, op.plan.regions, strict=True)]) * op.h
+
+    def error(P, r):
+        return np.linalg.norm(aso.matvec(P(r)) - r) / np.linalg.norm(r)
+
+    rough = np.random.default_rng(0).standard_normal(aso.n)
+    for r in (np.ones(aso.n), np.sin(x / 3.0)):
+        assert error(coupled, r) < 0.3 * error(local, r), (error(coupled, r), error(local, r))
+    assert error(coupled, rough) == pytest.approx(error(local, rough), rel=0.2)
+    one = [m if k == 0 else np.zeros_like(m) for k, m in enumerate(masks)]
+    assert ComponentPreconditioner(op, one, coupled=True).coupling is None
