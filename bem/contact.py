@@ -92,6 +92,14 @@ MAX_PK_ITERATIONS = 2000
 #: 5 / 21 / 31; all solves of bench_contact.py --quick 162 / 570 / 802 -> 162 / 566 / 798 (a looser first
 #: solve too, on the guessed set: n = 100 7 / 29 / 45, not kept).
 LOOSE_RTOL = 1e-2
+#: A settled active set whose tight solve leaves a complementarity residual above REFINE_ABOVE x tol (half
+#: the acceptance of solve_contact, 100 tol) is solved again with the linear tolerance tightened in
+#: proportion, down to REFINE_FLOOR: GMRES's test is on the 2-norm of the whole residual, the
+#: complementarity residual on its largest gap and on the force balance (measured: the viscoelastic
+#: 1000-asperity field of benchmarks/bench_field.py ended at 1.06e-6 with tol 1e-8, beyond the acceptance
+#: of 100 tol, without it).
+REFINE_ABOVE = 50.0
+REFINE_FLOOR = 1e-12
 #: The same for the non-normal viscoelastic operator, whose GMRES needs 2-3x the iterations per decade:
 #: there loose solves pay (0.1, the usual upper bound of Eisenstat-Walker forcing terms). Measured against
 #: 1e-2 (iterations: active-set / GMRES): the viscoelastic 100-asperity field of benchmarks/bench_field.py
@@ -226,15 +234,14 @@ class _DenseSystem:
 
 
 class _FastSystem:
-    """Matrix-free: GMRES (:func:`bem.gmres.gmres`, right-preconditioned) on the bordered system
+    """Matrix-free: GMRES (:func:`bem.gmres.gmres`) on the bordered system
     ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/h^2]``, preconditioned by the circulant inverse of ``A_SS`` on each
-    contact component (:class:`bem.precondition.ComponentPreconditioner`). For a symmetric operator the
-    components' coupling is added (:class:`bem.precondition.Coupling`) and the border is then
-    preconditioned by its Schur complement (with the identity there instead, the coupling gave n = 100 field
-    31 GMRES iterations against 23 without it; with it 20). Right preconditioning alone, measured against
-    left (active-set / GMRES iterations / operator products, ``benchmarks/bench_field.py``): viscoelastic
-    n = 1000 13 / 253 / 285 -> 15 / 192 / 228, n = 100 10 / 81 / 104 -> 11 / 62 / 86, n = 10 8 / 52 / 70 ->
-    9 / 44 / 62; elastic n = 1000 9 / 51 / 73 -> 9 / 44 / 65, n = 100 unchanged."""
+    contact component (:class:`bem.precondition.ComponentPreconditioner`; a rank-two change for the
+    border). For a symmetric operator with several components their coupling is added
+    (:class:`bem.precondition.Coupling`), GMRES is then right-preconditioned and the border preconditioned
+    by its Schur complement (left-preconditioned, or with the identity on the border, the coupling cost
+    iterations: n = 100 field 23 -> 36 and 31 GMRES iterations; right-preconditioned with the Schur border
+    20)."""
 
     def __init__(self, op: ContactOperator, tight: float) -> None:
         self.op = op
@@ -252,47 +259,55 @@ class _FastSystem:
         aso = ActiveSetOperator(self.op, masks)
         n = aso.n
         # Scale the border so that its row and column are commensurate with A_SS (any positive scale gives
-        # the same solution; the first active set's is kept for the plan: one product less per solve). The
-        # load row is scaled by alpha too, so that its residual is a displacement like the others: GMRES's
-        # residual norm is the true one (right preconditioning), and with the row in pressure units a
-        # load mismatch of 1e-4 passed a 1e-8 tolerance (c = 1000, De = 1e4: validation/stress_test.py).
+        # the same solution; the first active set's is kept for the plan: one product less per solve).
         if self.alpha is None:
             self.alpha = float(np.mean(aso.matvec(np.ones(n))))
         alpha = self.alpha
+        inverse = ComponentPreconditioner(self.op, masks, coupled=self.symmetric)
+        # With the components' coupling GMRES is right-preconditioned (bem.gmres: its test is then on the
+        # true residual) and the load row scaled by alpha, so that its residual is a displacement like the
+        # others (in pressure units a load mismatch of 1e-4 passed a 1e-8 tolerance, c = 1000, De = 1e4).
+        # Otherwise left-preconditioned, the load row in pressure units like the preconditioned residual:
+        # right preconditioning everywhere, measured, changed the viscoelastic field n = 1000 285 -> 256
+        # products with its load row scaled, but 333 with it scaled by alpha sqrt(n), and grew the regions of
+        # validation/stress_test.py's nearly touching pair beyond the direct re-check.
+        coupled = isinstance(inverse, ComponentPreconditioner) and inverse.coupling is not None
+        row = alpha / n if coupled else 1.0 / n  # the load row: row * sum(p)
 
         def matvec(z):
             p, d = z[:n], z[n]
-            return np.concatenate([aso.matvec(p) - alpha * d, [alpha * p.sum() / n]])
+            return np.concatenate([aso.matvec(p) - alpha * d, [row * p.sum()]])
 
-        inverse = ComponentPreconditioner(self.op, masks, coupled=self.symmetric)
-        if isinstance(inverse, ComponentPreconditioner) and inverse.coupling is not None:
+        if coupled:
             # the border's Schur complement: d from the load row given q = M r_p, then p = q + alpha d M 1
             m1 = inverse(np.ones(n))
             s1 = float(m1.sum())
 
             def precond(r):
                 q = inverse(r[:n])
-                d = (n * r[n] / alpha - q.sum()) / (alpha * s1)
+                d = (r[n] / row - q.sum()) / (alpha * s1)
                 return np.concatenate([q + alpha * d * m1, [d]])
         else:
             def precond(r):
-                return np.concatenate([inverse(r[:n]), [r[n] / alpha]])
+                return np.concatenate([inverse(r[:n]), [r[n]]])
 
-        rhs = np.concatenate([-f_act, [alpha * load / (self.h2 * n)]])
+        rhs = np.concatenate([-f_act, [row * load / self.h2]])
         z0 = np.concatenate([p0, [d0 / alpha]])
         if w0 is None:  # A_SS p0 by a product, unless p0 = 0 (a cold start)
             w0 = aso.matvec(p0) if p0.any() else np.zeros(n)
-        r0 = rhs - np.concatenate([w0 - d0, [alpha * p0.sum() / n]])
+        r0 = rhs - np.concatenate([w0 - d0, [row * p0.sum()]])
         # An inexact step (rtol > tight) runs GMRES on the correction, A dz = r0 from dz = 0, to reduce the
         # residual by rtol (a changed active set always gets a new solution, never the stale one) or to
-        # tight |b|. A tight solve runs on the whole system from z0, so that its stopping test and any
-        # failure refer to |b| (a tolerance below the rounding level must fail, not pass on a correction).
+        # tight |M b| (|b| right-preconditioned). A tight solve runs on the whole system from z0, so that
+        # its stopping test and any failure refer to |b| (a tolerance below the rounding level must fail,
+        # not pass on a correction).
         # Both check the true residual at the end, as scipy's GMRES does (the preconditioned one alone let
         # the viscoelastic active-set iteration of tests/test_contact_viscoelastic.py's predictor test take
         # 11 rounds instead of 6-8: measured).
         inexact = rtol > self.tight
         if inexact:
-            m0, mb = np.linalg.norm(r0), np.linalg.norm(rhs)
+            norm = np.linalg.norm if coupled else (lambda v: np.linalg.norm(precond(v)))
+            m0, mb = norm(r0), norm(rhs)
             rtol_b = max(self.tight * mb / m0, rtol) if m0 > 0.0 else 1.0
             if rtol_b >= 1.0:  # the warm start already solves this active set to the tolerance
                 return z0[:n], float(alpha * z0[n]), 0, None
@@ -314,11 +329,11 @@ class _FastSystem:
             z = z0 + x if inexact else x
             w = self.op.apply(_scatter(z[:n], masks))
             full[:] = [x.copy(), w]
-            az = np.concatenate([_gather(w, masks) - alpha * z[n], [alpha * z[:n].sum() / n]])
+            az = np.concatenate([_gather(w, masks) - alpha * z[n], [row * z[:n].sum()]])
             return az - az0 if inexact else az
 
         dz, info, its = gmres(matvec, precond, b, rtol_b, phases, GMRES_MAX_ITERATIONS, x0=x0,
-                              r0=None if inexact else r0, check=check, right=True)
+                              r0=None if inexact else r0, check=check, right=coupled)
         z = z0 + dz if inexact else dz
         w_all = full[1] if full[0] is not None and np.array_equal(full[0], dz) else None
         if info != 0:
@@ -449,11 +464,15 @@ def _active_set_solve(
         sides = [_edges_touched(pi) for pi in p]
         grow = sides if any(any(sd) for sd in sides) else None
         if n_neg == 0 and n_pen == 0:
-            if rtol <= tol or grow is not None:
+            settled = rtol <= tol and (resid <= REFINE_ABOVE * tol or rtol <= REFINE_FLOOR)
+            if settled or grow is not None:
                 done = replace(state, masks=masks, p=p, D=float(D), rtol=rtol, iterations=it,
                                linear=lin_total, solved=True)
                 return done, resid, grow
-            rtol, w_next = tol, _gather(w, masks)
+            # the set holds: solve it to tol, then tighter in proportion while the complementarity residual
+            # (largest gap, force balance) stays above REFINE_ABOVE tol, which GMRES's test does not bound
+            rtol = tol if rtol > tol else max(REFINE_FLOOR, rtol * max(1e-2, tol / resid))
+            w_next = _gather(w, masks)
             continue
         n_act = sum(int(m.sum()) for m in masks)
         changed = (n_neg + n_pen) / max(n_act, 1)

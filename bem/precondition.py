@@ -125,12 +125,14 @@ class Coupling:
     their boxes being disjoint) and ``S = L^T V`` (each component's stiffness). Cost per application:
     O(cells) and one solve with the LU factors of ``I + C S``.
 
-    Measured (``benchmarks/bench_field.py``'s elastic fields, :func:`bem.gmres.gmres` right-preconditioned,
-    the border by its Schur complement, :class:`bem.contact._FastSystem`): active-set / GMRES iterations /
-    operator products n = 1000 9 / 44 / 65 without, 10 / 30 / 54 with; n = 100 6 / 23 / 35 and 6 / 20 / 32;
-    GMRES to 1e-6 on the solved n = 1000 active set without the border: 19 iterations without, 14 with.
-    The isotropic point load is no model of the viscoelastic operator's directional wake coupling: measured
-    worse there (n = 100 86 -> 144 products), so it is not used for it.
+    Measured (``benchmarks/bench_field.py``'s elastic fields; with it :func:`bem.gmres.gmres` is
+    right-preconditioned and the border preconditioned by its Schur complement,
+    :class:`bem.contact._FastSystem`): active-set / GMRES iterations / operator products n = 1000
+    9 / 51 / 73 without, 10 / 30 / 54 with; n = 100 6 / 23 / 35 and 6 / 20 / 32; GMRES to 1e-6 on the
+    solved n = 1000 active set without the border: 19 iterations without, 14 with. The isotropic point load
+    is no model of the viscoelastic operator's directional wake coupling: measured worse there (n = 100
+    96 -> 104 products, n = 10 72 -> 87, n = 1000 256 -> 353, all right-preconditioned), so it is not used
+    for it.
     """
 
     def __init__(self, op: ContactOperator, local: ComponentPreconditioner, box: np.ndarray, I: np.ndarray,

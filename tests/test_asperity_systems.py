@@ -332,11 +332,8 @@ def test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solve
     """A viscoelastic sphere (c = 5, De ~ 1, 24 cells) started from a region far too small (half-width
     0.05, the contact radius is ~0.3) grows as soon as a solved pressure reaches a side and iterates on,
     instead of converging on each too-small region first: the same solution as a region large enough from
-    the start (to the solver tolerance). The extra active-set iterations are the growth rounds on the small
-    sets (measured, right-preconditioned GMRES: 13 / 47 active-set / GMRES iterations against 6 / 25 for
-    the large region, which then needs fewer than the 10 / 42 of left preconditioning, while the small
-    start's 47 did not change; growing only after convergence took 23 / 111), so the bound is on the small
-    start's GMRES iterations themselves: at most 55."""
+    the start (to the solver tolerance), with at most 3 more active-set iterations and 30 % more GMRES
+    iterations (measured 12/47 against 10/42; growing only after convergence took 23/111)."""
     mat = Material.from_c(1.0, NU, 5.0, [0.15])
     small = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1.0, cells=24, half_width=0.05, tol=1e-10)
     big = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1.0, cells=24, half_width=0.6, tol=1e-10)
@@ -346,8 +343,9 @@ def test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solve
                                                  velocity=1.0).cells
     assert small.approach == pytest.approx(big.approach, rel=1e-8)
     assert small.max_pressure == pytest.approx(big.max_pressure, rel=1e-7)
-    assert small.iterations <= big.iterations + 8, (small.iterations, big.iterations)
-    assert small.linear_iterations <= 55, (small.linear_iterations, big.linear_iterations)
+    assert small.iterations <= big.iterations + 3, (small.iterations, big.iterations)
+    assert small.linear_iterations <= 1.3 * big.linear_iterations, (small.linear_iterations,
+                                                                     big.linear_iterations)
 
 
 def test_initial_active_set_is_each_asperitys_hertz_contact_from_its_own_apex():
