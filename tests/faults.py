@@ -224,6 +224,25 @@ FAULTS = (
          "tests/test_asperity_systems.py::test_far_apart_contacts_in_one_fft_cluster_need_few_gmres_iterations"),
     ),
     Fault(
+        "coupling_sign",
+        "preconditioner: the components' coupling added with the wrong sign (their settlement doubled)",
+        "bem/precondition.py",
+        (("        return z - self.response * y[self.box]\n",
+          "        return z + self.response * y[self.box]\n"),),
+        ("tests/test_precondition.py::"
+         "test_the_coupling_of_the_components_captures_the_field_s_collective_settlement",
+         "tests/test_asperity_systems.py::test_the_components_coupling_saves_products_on_a_100_asperity_field"),
+    ),
+    Fault(
+        "coupling_border_identity",
+        "fast solver: with the components' coupling, the border preconditioned by the identity, not its "
+        "Schur complement",
+        "bem/contact.py",
+        (("        if coupled:\n            # the border's Schur complement",
+          "        if False:\n            # the border's Schur complement"),),
+        ("tests/test_asperity_systems.py::test_the_components_coupling_saves_products_on_a_100_asperity_field",),
+    ),
+    Fault(
         "gmres_no_long_restart",
         "fast solver: a stalled GMRES(30) is not continued with a long restart",
         "bem/contact.py",

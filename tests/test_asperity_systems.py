@@ -468,3 +468,36 @@ def test_products_per_active_set_iteration_and_the_same_solution_without_their_r
     assert ref.products > sol.products
     for a, b in zip(sol.patches, ref.patches, strict=True):
         assert np.abs(a.p - b.p).max() <= 1e-12 * ref.max_pressure
+
+
+def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypatch):
+    """The elastic random field of benchmarks/bench_field.py at n = 100: with the components' coupling in
+    the preconditioner (:class:`bem.precondition.Coupling`, right-preconditioned GMRES, the border by its
+    Schur complement) fewer GMRES iterations and operator products than without (measured 20 / 32 against
+    23 / 35), and the same solution to the solver tolerance."""
+    import bem.precondition as precondition
+    from elastowear.scene import load_scene
+
+    n, e_long, nu, a = 100, 2.94, 0.47, 0.15
+    sc = load_scene({
+        "material": {"E_long": e_long, "nu": nu},
+        "asperities": {"random": {"count": n, "side": 1.4 * np.sqrt(n), "min_distance": 1.0,
+                                  "height_std": 0.01, "seed": 1}},
+        "sliding": {"load": n * 4.0 / 3.0 * e_long / (1 - nu**2) * a**3, "velocity": 1.0},
+        "mesh": {"cells": 16},
+    })
+    asp = sc.asperities
+
+    def solve():
+        return solve_contact(sc.material.build(), asp.radii_array(), asp.centres(), sc.sliding.load,
+                             sc.sliding.velocity, cells=16, heights=asp.heights_array())
+
+    coupled = solve()
+    monkeypatch.setattr(precondition, "COUPLING_MAX_COMPONENTS", 1)  # never formed
+    local = solve()
+    assert coupled.linear_iterations < local.linear_iterations, (coupled.linear_iterations,
+                                                                  local.linear_iterations)
+    assert coupled.products < local.products, (coupled.products, local.products)
+    assert coupled.approach == pytest.approx(local.approach, rel=1e-7)
+    loads = np.array([x.load for x in local.asperities])
+    assert np.abs(np.array([x.load for x in coupled.asperities]) - loads).max() < 1e-6 * loads.mean()
