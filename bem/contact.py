@@ -248,8 +248,6 @@ class _FastSystem:
         self.h2 = op.h**2
         self.tight = tight
         self.alpha: float | None = None
-        velocity = op.velocity
-        self.symmetric = op.material.is_elastic or velocity == 0.0 or not np.isfinite(velocity)
 
     def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
         """``(p, D, GMRES iterations, w)`` on the active set ``masks`` from ``p0``, ``d0``; ``w0``:
@@ -263,7 +261,7 @@ class _FastSystem:
         if self.alpha is None:
             self.alpha = float(np.mean(aso.matvec(np.ones(n))))
         alpha = self.alpha
-        inverse = ComponentPreconditioner(self.op, masks, coupled=self.symmetric)
+        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric)
         # With the components' coupling GMRES is right-preconditioned (bem.gmres: its test is then on the
         # true residual) and the load row scaled by alpha, so that its residual is a displacement like the
         # others (in pressure units a load mismatch of 1e-4 passed a 1e-8 tolerance, c = 1000, De = 1e4).
@@ -280,7 +278,8 @@ class _FastSystem:
 
         if coupled:
             # the border's Schur complement: d from the load row given q = M r_p, then p = q + alpha d M 1
-            m1 = inverse(np.ones(n))
+            # (M 1: the coupling's correction of the local response to ones it already holds)
+            m1 = inverse.coupling.correct(inverse.coupling.response)
             s1 = float(m1.sum())
 
             def precond(r):

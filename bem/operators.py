@@ -136,7 +136,7 @@ class ContactOperator:
             _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
             if far == "grid" or (far == "auto" and self._many_far_pairs(regions, label)):
                 pairs = self._grid_near_pairs(regions, wake=False)
-                with_wake = self._delayed() and wake != "rows"
+                with_wake = not self.symmetric and wake != "rows"
                 if with_wake:
                     both = self._grid_near_pairs(regions, wake=True)
                     with_wake = wake == "pairs" or len(both) - len(pairs) <= GRID_WAKE_PAIRS * n
@@ -175,8 +175,11 @@ class ContactOperator:
         return int(len(self.cluster_of) ** 2 - (sizes**2).sum())
 
     # -- classification ------------------------------------------------------------------------
-    def _delayed(self) -> bool:
-        return not (self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity))
+    @property
+    def symmetric(self) -> bool:
+        """Whether the operator is symmetric: elastic, fully relaxed (velocity 0) or instantaneous (velocity
+        inf); otherwise it has a delayed (wake) part."""
+        return self.material.is_elastic or self.velocity == 0.0 or not np.isfinite(self.velocity)
 
     def _near_matrix(self, regions: tuple[Region, ...]) -> np.ndarray:
         """Whether target ``a`` and source ``b`` must be coupled exactly (module docstring), symmetric,
@@ -188,7 +191,7 @@ class ContactOperator:
         half = 0.5 * np.hypot(x1 - x0, y1 - y0)
         dist = np.hypot(cx[:, None] - cx[None, :], cy[:, None] - cy[None, :])
         near = dist < FAR_RATIO * (half[:, None] + half[None, :])
-        if self._delayed():
+        if not self.symmetric:
             reach = WAKE_REACH * self.velocity * float(self.material.lam.max())
             # target t behind source s (within the wake reach) and overlapping its y-range
             behind = (x0[:, None] < x1[None, :]) & (x0[None, :] - x1[:, None] < reach)

@@ -47,6 +47,11 @@ def can_fork() -> bool:
     return hasattr(os, "fork")
 
 
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity where the platform has one)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def map_forked(fn: Callable[[Any], Any], items: Sequence[Any], processes: int,
                weights: Sequence[float] | None = None, lost: Callable[[int], None] | None = None
                ) -> list[Any]:

@@ -37,6 +37,8 @@ import sys
 import threading
 from collections.abc import Iterable, Sequence
 
+from elastowear.forked import usable_cpus
+
 #: Environment variable: "0" disables the child process.
 ENV = "ELASTOWEAR_PRECOMPILE"
 #: The stages the child prepares, in the order it prepares them (the order the run waits for them: the
@@ -58,15 +60,10 @@ CHILD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREA
              "NUMBA_NUM_THREADS": "1", ENV: "0"}
 
 
-def _cpus() -> int:
-    """CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
 def enabled() -> bool:
     """Whether the child may run: :data:`ENV` is not "0" and this process may use at least two CPUs (on
     one, the child cannot overlap anything and only delays the run)."""
-    return os.environ.get(ENV, "1") != "0" and _cpus() >= 2
+    return os.environ.get(ENV, "1") != "0" and usable_cpus() >= 2
 
 
 def _cached(module: str, name: str) -> bool:

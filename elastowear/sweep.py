@@ -79,6 +79,7 @@ from typing import Any
 from tqdm import tqdm
 
 from bem import parallel
+from elastowear.forked import usable_cpus
 from elastowear.output import OutputError, OutputExistsError, remove_stale, write_json
 from elastowear.pipeline import run_scene
 from elastowear.scene import SceneError, load_scene
@@ -380,11 +381,6 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None
         raise
 
 
-def _cpus() -> int:
-    """CPUs this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
 def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler: str | None, workers: int,
                   threads: int, serial: bool, processes: bool, progress: bool) -> SweepReport:
     """The body of :func:`run_sweep` once ``OUT/cases`` exists."""
@@ -423,7 +419,7 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
     report.results = [read_result(c, cases_dir) for c in sweep.cases]
     with _old_objects_frozen():
         report.files, report.plot_errors = write_outputs(out, report.results, list(sweep.vary), sweep.title,
-                                                         processes=1 if serial else _cpus())
+                                                         processes=1 if serial else usable_cpus())
     report.seconds = time.perf_counter() - t0
     manifest = {
         "sweep": _json_safe(sweep.spec()),

@@ -83,7 +83,7 @@ def test_child_fills_an_empty_cache_stage_by_stage(tmp_path):
     assert again.returncode == 0 and again.stdout.split() == ["stress_profile", "wear"]  # nothing to do
 
 
-@pytest.mark.skipif(precompile._cpus() < 2, reason="the child is not started on a single CPU")
+@pytest.mark.skipif(precompile.usable_cpus() < 2, reason="the child is not started on a single CPU")
 def test_cold_run_compiles_no_waited_kernel_and_gives_the_same_result(tmp_path):
     runs = {}
     for name, extra in (("with", {}), ("without", {precompile.ENV: "0"})):
@@ -99,7 +99,7 @@ def test_cold_run_compiles_no_waited_kernel_and_gives_the_same_result(tmp_path):
 
 
 def test_child_that_cannot_start_or_fails_is_not_waited_for(monkeypatch):
-    monkeypatch.setattr(precompile, "_cpus", lambda: 2)
+    monkeypatch.setattr(precompile, "usable_cpus", lambda: 2)
     monkeypatch.setattr(sys, "executable", "/nonexistent/python")
     with precompile.Precompiler(["stress_profile"]) as pre:
         assert pre.proc is None and not pre.wait("stress_profile")
@@ -116,16 +116,16 @@ def test_no_child_when_disabled_on_one_cpu_or_nothing_is_offered(monkeypatch):
     with precompile.Precompiler(["stress_profile"]) as pre:
         assert pre.proc is None
     monkeypatch.delenv(precompile.ENV)
-    monkeypatch.setattr(precompile, "_cpus", lambda: 1)
+    monkeypatch.setattr(precompile, "usable_cpus", lambda: 1)
     with precompile.Precompiler(["stress_profile"]) as pre:
         assert pre.proc is None
-    monkeypatch.setattr(precompile, "_cpus", lambda: 2)
+    monkeypatch.setattr(precompile, "usable_cpus", lambda: 2)
     with precompile.Precompiler([]) as pre:
         assert pre.proc is None and not pre.wait("stress_profile")
 
 
 def test_close_stops_a_running_child(monkeypatch, tmp_path):
-    monkeypatch.setattr(precompile, "_cpus", lambda: 2)
+    monkeypatch.setattr(precompile, "usable_cpus", lambda: 2)
     slow = tmp_path / "slow"
     slow.write_text("#!/bin/sh\nexec sleep 60\n")
     slow.chmod(0o755)

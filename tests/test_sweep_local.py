@@ -22,6 +22,7 @@ from test_sweep import TINY_TOML as SCENE
 from bem import parallel
 from elastowear import sweep as sweep_mod
 from elastowear import sweep_start, sweep_table
+from elastowear.forked import usable_cpus
 from elastowear.sweep_warm import WARM_ENV
 
 
@@ -130,7 +131,7 @@ def test_outputs_are_drawn_by_the_command_after_the_workers_with_matplotlib_warm
     assert saved["serial"] == [[str(os.getpid()), p] for p in plots]
     assert sorted(p for _, p in saved["processes"]) == sorted(plots)
     pids = {pid for pid, _ in saved["processes"]}
-    assert str(os.getpid()) in pids and len(pids) == min(2, sweep_mod._cpus())
+    assert str(os.getpid()) in pids and len(pids) == min(2, usable_cpus())
     assert warmed == ["elastowear-warm-outputs"]
     (files_s, manifest_s), (files_p, manifest_p) = runs["serial"], runs["processes"]
     assert "worker processes" in manifest_p["run"]["executor"]
