@@ -248,6 +248,7 @@ class _FastSystem:
         self.h2 = op.h**2
         self.tight = tight
         self.alpha: float | None = None
+        self.inverse: ComponentPreconditioner | None = None  # the last active set's (its factors reused)
 
     def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
         """``(p, D, GMRES iterations, w)`` on the active set ``masks`` from ``p0``, ``d0``; ``w0``:
@@ -261,7 +262,8 @@ class _FastSystem:
         if self.alpha is None:
             self.alpha = float(np.mean(aso.matvec(np.ones(n))))
         alpha = self.alpha
-        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric)
+        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric, previous=self.inverse)
+        self.inverse = inverse
         # With the components' coupling GMRES is right-preconditioned (bem.gmres: its test is then on the
         # true residual) and the load row scaled by alpha, so that its residual is a displacement like the
         # others (in pressure units a load mismatch of 1e-4 passed a 1e-8 tolerance, c = 1000, De = 1e4).
@@ -270,16 +272,17 @@ class _FastSystem:
         # products with its load row scaled, but 333 with it scaled by alpha sqrt(n), and grew the regions of
         # validation/stress_test.py's nearly touching pair beyond the direct re-check.
         coupled = isinstance(inverse, ComponentPreconditioner) and inverse.coupling is not None
-        row = alpha / n if coupled else 1.0 / n  # the load row: row * sum(p)
+        right = coupled or inverse.exact is not None
+        row = alpha / n if right else 1.0 / n  # the load row: row * sum(p)
 
         def matvec(z):
             p, d = z[:n], z[n]
             return np.concatenate([aso.matvec(p) - alpha * d, [row * p.sum()]])
 
-        if coupled:
+        if right:
             # the border's Schur complement: d from the load row given q = M r_p, then p = q + alpha d M 1
             # (M 1: the coupling's correction of the local response to ones it already holds)
-            m1 = inverse.coupling.correct(inverse.coupling.response)
+            m1 = inverse.coupling.correct(inverse.coupling.response) if coupled else inverse(np.ones(n))
             s1 = float(m1.sum())
 
             def precond(r):
@@ -305,7 +308,7 @@ class _FastSystem:
         # 11 rounds instead of 6-8: measured).
         inexact = rtol > self.tight
         if inexact:
-            norm = np.linalg.norm if coupled else (lambda v: np.linalg.norm(precond(v)))
+            norm = np.linalg.norm if right else (lambda v: np.linalg.norm(precond(v)))
             m0, mb = norm(r0), norm(rhs)
             rtol_b = max(self.tight * mb / m0, rtol) if m0 > 0.0 else 1.0
             if rtol_b >= 1.0:  # the warm start already solves this active set to the tolerance
@@ -332,7 +335,7 @@ class _FastSystem:
             return az - az0 if inexact else az
 
         dz, info, its = gmres(matvec, precond, b, rtol_b, phases, GMRES_MAX_ITERATIONS, x0=x0,
-                              r0=None if inexact else r0, check=check, right=coupled)
+                              r0=None if inexact else r0, check=check, right=right)
         z = z0 + dz if inexact else dz
         w_all = full[1] if full[0] is not None and np.array_equal(full[0], dz) else None
         if info != 0:

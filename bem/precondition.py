@@ -24,10 +24,12 @@ from typing import TYPE_CHECKING
 import numba as nb
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from bem.boxfft import BoxBatch
+from bem.influence import influence_table
 from bem.material import Material
 from bem.regions import _overlapping_pairs, engaged_compliance, index_bounds
 
@@ -160,6 +162,53 @@ class Coupling:
         return z - self.response * y[self.box]
 
 
+#: Preconditioner boxes of a delayed (viscoelastic) operator with at most this many active cells are
+#: inverted exactly (:class:`ExactBlocks`), within EXACT_BLOCK_MEMORY bytes of factors in all.
+EXACT_BLOCK_CELLS = 1024
+EXACT_BLOCK_MEMORY = 2**28
+
+
+class ExactBlocks:
+    """The exact inverse of a delayed operator's own block ``A_bb`` on each of several small preconditioner
+    boxes ``b`` (LU factors in single precision, enough for a preconditioner: 4 bytes per entry).
+
+    ``cells``: for each box the indices of its cells in the active-set vector, at lattice positions
+    ``I``, ``J``; ``previous``: the blocks of the last active set of the same operator, whose factors are
+    reused for boxes with the same cells (late active sets change few contacts).
+    """
+
+    def __init__(self, op: ContactOperator, cells: list[np.ndarray], I: np.ndarray, J: np.ndarray,
+                 previous: ExactBlocks | None = None) -> None:
+        ex = max(int(np.ptp(I[c])) for c in cells)
+        ey = max(int(np.ptp(J[c])) for c in cells)
+        # entry (di, dj) of the table at di * width + dj + centre: a block is one difference of cell keys
+        width = 2 * ey + 1
+        table = influence_table(op.material, op.velocity, op.h, ex, ey).ravel()
+        centre = ex * width + ey
+        known = {} if previous is None else previous.factors
+        self.cells = cells
+        self.factors: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # by the shape of a box's cells
+        self.lu = []
+        for c in cells:
+            key = (I[c] * width + J[c]).astype(np.int32)
+            name = (key - key[0]).tobytes() + width.to_bytes(4, "little")  # the block is shift-invariant
+            lu = known.get(name)
+            if lu is None:
+                block = table.take(key[:, None] - key[None, :] + centre)
+                lu_, piv, info = lapack.dgetrf(block, overwrite_a=1)
+                if info != 0:
+                    raise np.linalg.LinAlgError(f"singular block of the operator ({len(c)} cells)")
+                lu = (lu_, piv)
+            self.factors[name] = lu
+            self.lu.append(lu)
+
+    def solve(self, r: np.ndarray, out: np.ndarray) -> None:
+        """``out[c] = A_bb^-1 r[c]`` on every box's cells ``c``."""
+        r32 = r.astype(np.float32)
+        for c, (lu, piv) in zip(self.cells, self.lu, strict=True):
+            out[c] = lapack.dgetrs(lu, piv, r[c])[0]
+
+
 class ComponentPreconditioner:
     """Approximate ``A_SS^{-1}`` for active cells ``S`` (one boolean mask per region of ``op.plan``): the
     circulant inverse of the preconditioner kernel (``op.preconditioner_table``) on the bounding box of each
@@ -183,7 +232,8 @@ class ComponentPreconditioner:
     2 to :data:`COUPLING_MAX_COMPONENTS` components): :attr:`coupling` is then set.
     """
 
-    def __init__(self, op: ContactOperator, masks: list[np.ndarray], coupled: bool = False) -> None:
+    def __init__(self, op: ContactOperator, masks: list[np.ndarray], coupled: bool = False,
+                 previous: ComponentPreconditioner | None = None) -> None:
         from scipy.ndimage import label  # here, not at import: 47 ms of start-up for the CLI
 
         regions = op.plan.regions
@@ -191,8 +241,10 @@ class ComponentPreconditioner:
         self.n = int(counts.sum())
         self.creep_filter = op.creep_filter
         self.coupling: Coupling | None = None
+        self.exact: ExactBlocks | None = None
+        self.batch, self.flat, self.box_shape = None, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
+        self.fft_cells = np.zeros(0, dtype=np.int64)
         if self.n == 0:
-            self.batch, self.flat, self.box_shape = None, np.zeros(0, dtype=np.int64), np.zeros((0, 2))
             return
         # one labelling for all regions: their masks stacked along x, an empty row between two
         starts = np.concatenate([[0], np.cumsum([m.shape[0] + 1 for m in masks])[:-1]])
@@ -212,11 +264,22 @@ class ComponentPreconditioner:
         _, box = np.unique(comp, return_inverse=True)
         box = box.ravel()
         nb = int(box.max()) + 1
-        i_lo, j_lo, i_hi, j_hi = index_bounds(box, nb, I, J)
-        self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
-        self.table = op.preconditioner_table(*self.box_shape.max(axis=0))
-        self.batch = BoxBatch(self.box_shape)
-        self.flat = self.batch.flat_index(box, I - i_lo[box], J - j_lo[box])
+        exact = _exact_boxes(op, np.bincount(box, minlength=nb))
+        if exact.any():
+            order = np.argsort(box, kind="stable")
+            split = np.split(order, np.cumsum(np.bincount(box, minlength=nb))[:-1])
+            self.exact = ExactBlocks(op, [split[b] for b in np.flatnonzero(exact)], I, J,
+                                     None if previous is None else previous.exact)
+        self.fft_cells = np.flatnonzero(~exact[box])
+        if len(self.fft_cells):
+            fft_box = (np.cumsum(~exact) - 1)[box[self.fft_cells]]
+            fi, fj = I[self.fft_cells], J[self.fft_cells]
+            nf = int(fft_box.max()) + 1
+            i_lo, j_lo, i_hi, j_hi = index_bounds(fft_box, nf, fi, fj)
+            self.box_shape = np.stack([i_hi - i_lo + 1, j_hi - j_lo + 1], axis=1)
+            self.table = op.preconditioner_table(*self.box_shape.max(axis=0))
+            self.batch = BoxBatch(self.box_shape)
+            self.flat = self.batch.flat_index(fft_box, fi - i_lo[fft_box], fj - j_lo[fft_box])
         if coupled and 1 < nb <= COUPLING_MAX_COMPONENTS:
             self.coupling = Coupling(op, self, box, I, J)
 
@@ -227,16 +290,33 @@ class ComponentPreconditioner:
 
     def local(self, r: np.ndarray) -> np.ndarray:
         """Each component's own inverse applied to ``r`` (no coupling)."""
-        if self.batch is None:
-            return np.zeros(0)
-        buf = np.zeros(self.batch.size)
-        buf[self.flat] = r
-        q = self.batch.convolve(buf, self.table, inverse=True)
-        if self.creep_filter is not None:
-            for stack, members in self.batch.views(q):  # members share one box shape
-                bx, by = self.box_shape[members[0]]
-                stack[:, :bx, :by] = self.creep_filter.apply(stack[:, :bx, :by])
-        return q[self.flat]
+        z = np.zeros(self.n)
+        if self.exact is not None:
+            self.exact.solve(r, z)
+        if self.batch is not None:
+            buf = np.zeros(self.batch.size)
+            buf[self.flat] = r[self.fft_cells]
+            q = self.batch.convolve(buf, self.table, inverse=True)
+            if self.creep_filter is not None:
+                for stack, members in self.batch.views(q):  # members share one box shape
+                    bx, by = self.box_shape[members[0]]
+                    stack[:, :bx, :by] = self.creep_filter.apply(stack[:, :bx, :by])
+            z[self.fft_cells] = q[self.flat]
+        return z
+
+
+def _exact_boxes(op: ContactOperator, cells: np.ndarray) -> np.ndarray:
+    """Which preconditioner boxes (``cells`` active cells each) get :class:`ExactBlocks`: for a delayed
+    operator, those with at most :data:`EXACT_BLOCK_CELLS` cells, smallest first while their factors fit
+    in :data:`EXACT_BLOCK_MEMORY`."""
+    exact = np.zeros(len(cells), dtype=bool)
+    if op.symmetric or len(cells) < 2 or float(op.material.wake_lengths(op.velocity).max()) < op.h:
+        return exact
+    small = np.flatnonzero(cells <= EXACT_BLOCK_CELLS)
+    small = small[np.argsort(cells[small], kind="stable")]
+    fits = np.cumsum(4.0 * cells[small].astype(float) ** 2) <= EXACT_BLOCK_MEMORY
+    exact[small[fits]] = True
+    return exact
 
 
 def _wake_groups(comp: np.ndarray, i: np.ndarray, j: np.ndarray, count: int, reach: float,
