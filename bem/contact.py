@@ -241,7 +241,11 @@ class _FastSystem:
     (:class:`bem.precondition.Coupling`), GMRES is then right-preconditioned and the border preconditioned
     by its Schur complement (left-preconditioned, or with the identity on the border, the coupling cost
     iterations: n = 100 field 23 -> 36 and 31 GMRES iterations; right-preconditioned with the Schur border
-    20)."""
+    20). The same when a viscoelastic field's components are inverted exactly
+    (:class:`bem.precondition.ExactBlocks`): left-preconditioned, cycles whose preconditioned residual
+    had converged failed their true-residual check (benchmarks/bench_field.py's viscoelastic fields
+    n = 10 / 100 / 1000: 58 / 56 / 79 operator products left-, 33 / 45 / 81 right-preconditioned, against
+    70 / 104 / 285 without the exact blocks)."""
 
     def __init__(self, op: ContactOperator, tight: float) -> None:
         self.op = op
@@ -264,15 +268,16 @@ class _FastSystem:
         alpha = self.alpha
         inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric, previous=self.inverse)
         self.inverse = inverse
-        # With the components' coupling GMRES is right-preconditioned (bem.gmres: its test is then on the
-        # true residual) and the load row scaled by alpha, so that its residual is a displacement like the
-        # others (in pressure units a load mismatch of 1e-4 passed a 1e-8 tolerance, c = 1000, De = 1e4).
-        # Otherwise left-preconditioned, the load row in pressure units like the preconditioned residual:
-        # right preconditioning everywhere, measured, changed the viscoelastic field n = 1000 285 -> 256
-        # products with its load row scaled, but 333 with it scaled by alpha sqrt(n), and grew the regions of
-        # validation/stress_test.py's nearly touching pair beyond the direct re-check.
-        coupled = isinstance(inverse, ComponentPreconditioner) and inverse.coupling is not None
-        right = coupled or inverse.exact is not None
+        # With the components' coupling or exact blocks GMRES is right-preconditioned (bem.gmres: its test
+        # is then on the true residual) and the load row scaled by alpha, so that its residual is a
+        # displacement like the others (in pressure units a load mismatch of 1e-4 passed a 1e-8 tolerance,
+        # c = 1000, De = 1e4). Otherwise left-preconditioned, the load row in pressure units like the
+        # preconditioned residual: right preconditioning everywhere, measured, changed the viscoelastic field
+        # n = 1000 285 -> 256 products with its load row scaled, but 333 with it scaled by alpha sqrt(n), and
+        # grew the regions of validation/stress_test.py's nearly touching pair beyond the direct re-check.
+        components = isinstance(inverse, ComponentPreconditioner)  # (tests/faults.py swaps in one box)
+        coupled = components and inverse.coupling is not None
+        right = coupled or (components and inverse.exact is not None)
         row = alpha / n if right else 1.0 / n  # the load row: row * sum(p)
 
         def matvec(z):

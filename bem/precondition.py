@@ -12,7 +12,9 @@ Frame: :mod:`bem.conventions` (x = sliding direction, wake behind the load at -x
 
 The preconditioner of an active set (:class:`ComponentPreconditioner`) inverts each contact component on its
 own box; for a symmetric operator it then adds the components' coupling as point loads
-(:class:`Coupling`), the mean-field model of a field of contacts.
+(:class:`Coupling`), the mean-field model of a field of contacts. For a viscoelastic field the small
+components' boxes are inverted exactly instead (:class:`ExactBlocks`, the LU factors of each box's own block
+of the operator), whose filtered circulant inverses differ too much from contact to contact.
 """
 
 from __future__ import annotations
@@ -163,50 +165,69 @@ class Coupling:
 
 
 #: Preconditioner boxes of a delayed (viscoelastic) operator with at most this many active cells are
-#: inverted exactly (:class:`ExactBlocks`), within EXACT_BLOCK_MEMORY bytes of factors in all.
+#: inverted exactly (:class:`ExactBlocks`) when the active set has two or more boxes, smallest first while
+#: their factors fit in EXACT_BLOCK_MEMORY bytes (double precision). An LU of 1024 cells is 0.7 GFlop; the
+#: 1000-asperity field of benchmarks/bench_field.py (945 boxes of 198 cells on average, at most 551) needs
+#: 370 MB and 0.8 s per active set, less where factors are reused. Measured there (active-set / GMRES
+#: iterations / operator products): n = 1000 13 / 253 / 285 -> 14 / 49 / 81, n = 100 10 / 81 / 104 ->
+#: 10 / 23 / 45, n = 10 8 / 52 / 70 -> 8 / 16 / 33.
 EXACT_BLOCK_CELLS = 1024
-EXACT_BLOCK_MEMORY = 2**28
+EXACT_BLOCK_MEMORY = 2**29
 
 
 class ExactBlocks:
     """The exact inverse of a delayed operator's own block ``A_bb`` on each of several small preconditioner
-    boxes ``b`` (LU factors in single precision, enough for a preconditioner: 4 bytes per entry).
+    boxes ``b``: the LU factors of the block, its entries taken from the operator's kernel table
+    (:func:`bem.influence.influence_table`, the same discretisation as the operator), in double precision
+    (right-preconditioned GMRES forms its iterate through the preconditioner, so a rounded one would cap the
+    attainable residual).
+
+    Why: each component's circulant inverse followed by the inverse creep filter is a good inverse of
+    that component alone (a single viscoelastic contact at c = 5, De = 1: 9 GMRES iterations to 1e-6),
+    but its error depends on the contact's size and shape relative to the wake length, so the preconditioned
+    spectra of many unequal contacts differ and GMRES has to resolve all of them at once. On the solved
+    active sets of benchmarks/bench_field.py's viscoelastic fields it took 19 / 27 / 87 iterations to 1e-6
+    at n = 10 / 100 / 1000 (elastic 11 / 12 / 17). With each component's exact block inverse: 5 (n = 10) and
+    7 (n = 100). The components' coupling does not account for the difference: an exact coarse space of
+    1, 3 or 6 modes per component (uniform, tilts, curvatures) left n = 100 at 27-29 iterations.
 
     ``cells``: for each box the indices of its cells in the active-set vector, at lattice positions
     ``I``, ``J``; ``previous``: the blocks of the last active set of the same operator, whose factors are
-    reused for boxes with the same cells (late active sets change few contacts).
+    reused for boxes of the same shape (the block depends only on the cells' relative positions; late
+    active sets change few contacts).
     """
 
     def __init__(self, op: ContactOperator, cells: list[np.ndarray], I: np.ndarray, J: np.ndarray,
                  previous: ExactBlocks | None = None) -> None:
         ex = max(int(np.ptp(I[c])) for c in cells)
         ey = max(int(np.ptp(J[c])) for c in cells)
-        # entry (di, dj) of the table at di * width + dj + centre: a block is one difference of cell keys
+        # offset (di, dj) is entry di * width + dj + centre of the flat table, so a block is one difference
+        # of the cells' keys i * width + j
         width = 2 * ey + 1
         table = influence_table(op.material, op.velocity, op.h, ex, ey).ravel()
         centre = ex * width + ey
         known = {} if previous is None else previous.factors
         self.cells = cells
         self.factors: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # by the shape of a box's cells
-        self.lu = []
+        self.lu: list[tuple[np.ndarray, np.ndarray]] = []
         for c in cells:
-            key = (I[c] * width + J[c]).astype(np.int32)
-            name = (key - key[0]).tobytes() + width.to_bytes(4, "little")  # the block is shift-invariant
+            key = I[c].astype(np.int64) * width + J[c]
+            name = (key - key[0]).tobytes() + width.to_bytes(8, "little")
             lu = known.get(name)
             if lu is None:
-                block = table.take(key[:, None] - key[None, :] + centre)
-                lu_, piv, info = lapack.dgetrf(block, overwrite_a=1)
+                factors, piv, info = lapack.dgetrf(table.take(key[:, None] - key[None, :] + centre),
+                                                   overwrite_a=1)
                 if info != 0:
-                    raise np.linalg.LinAlgError(f"singular block of the operator ({len(c)} cells)")
-                lu = (lu_, piv)
+                    raise np.linalg.LinAlgError(f"a singular block of the operator ({len(c)} cells)")
+                lu = (factors, piv)
             self.factors[name] = lu
             self.lu.append(lu)
 
     def solve(self, r: np.ndarray, out: np.ndarray) -> None:
-        """``out[c] = A_bb^-1 r[c]`` on every box's cells ``c``."""
-        r32 = r.astype(np.float32)
-        for c, (lu, piv) in zip(self.cells, self.lu, strict=True):
-            out[c] = lapack.dgetrs(lu, piv, r[c])[0]
+        """``out[c] = A_bb^-1 r[c]`` (pressure, force/length^2, for displacements ``r``, length) on every
+        box's cells ``c``."""
+        for c, (factors, piv) in zip(self.cells, self.lu, strict=True):
+            out[c] = lapack.dgetrs(factors, piv, r[c])[0]
 
 
 class ComponentPreconditioner:
@@ -229,7 +250,10 @@ class ComponentPreconditioner:
     active cells).
 
     ``coupled``: add the components' coupling (:class:`Coupling`; for symmetric operators, and only with
-    2 to :data:`COUPLING_MAX_COMPONENTS` components): :attr:`coupling` is then set.
+    2 to :data:`COUPLING_MAX_COMPONENTS` components): :attr:`coupling` is then set. The boxes chosen by
+    :func:`_exact_boxes` (viscoelastic fields) are inverted exactly instead: :attr:`exact`
+    (:class:`ExactBlocks`; ``previous``, the preconditioner of the last active set on the same operator,
+    lends its factors).
     """
 
     def __init__(self, op: ContactOperator, masks: list[np.ndarray], coupled: bool = False,
@@ -307,14 +331,23 @@ class ComponentPreconditioner:
 
 def _exact_boxes(op: ContactOperator, cells: np.ndarray) -> np.ndarray:
     """Which preconditioner boxes (``cells`` active cells each) get :class:`ExactBlocks`: for a delayed
-    operator, those with at most :data:`EXACT_BLOCK_CELLS` cells, smallest first while their factors fit
-    in :data:`EXACT_BLOCK_MEMORY`."""
+    operator whose longest wake spans at least one cell, with two or more boxes, those with at most
+    :data:`EXACT_BLOCK_CELLS` cells, smallest first while their factors fit in :data:`EXACT_BLOCK_MEMORY`.
+
+    A single box keeps the circulant inverse and creep filter, which converge well alone; with exact
+    blocks on every active set the sphere at c = 1000, De = 1 of tests/test_contact_viscoelastic.py no
+    longer settled within 200 active-set iterations (nu = 0.4999 left-preconditioned; both nu
+    right-preconditioned); with this rule it settles in 29 and 28 (46 and 31 before). A wake shorter than
+    a cell leaves the filter nearly a scalar, the circulant inverse then as good as an elastic one
+    (bench_contact.py's row of asperities at De = 0.005: with exact blocks 32 -> 41 products at n = 10,
+    from a changed active-set path).
+    """
     exact = np.zeros(len(cells), dtype=bool)
     if op.symmetric or len(cells) < 2 or float(op.material.wake_lengths(op.velocity).max()) < op.h:
         return exact
     small = np.flatnonzero(cells <= EXACT_BLOCK_CELLS)
     small = small[np.argsort(cells[small], kind="stable")]
-    fits = np.cumsum(4.0 * cells[small].astype(float) ** 2) <= EXACT_BLOCK_MEMORY
+    fits = np.cumsum(8.0 * cells[small].astype(float) ** 2) <= EXACT_BLOCK_MEMORY
     exact[small[fits]] = True
     return exact
 

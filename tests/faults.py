@@ -218,7 +218,8 @@ FAULTS = (
         "one_box_preconditioner",
         "fast solver: one preconditioner box around all active cells (not one per contact component)",
         "bem/contact.py",
-        (("        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric)\n",
+        (("        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric, "
+          "previous=self.inverse)\n",
           "        inverse = aso.precondition\n"),),
         ("tests/test_asperity_systems.py::test_separate_contacts_in_one_region_need_few_gmres_iterations",
          "tests/test_asperity_systems.py::test_far_apart_contacts_in_one_fft_cluster_need_few_gmres_iterations"),
@@ -238,9 +239,34 @@ FAULTS = (
         "fast solver: with the components' coupling, the border preconditioned by the identity, not its "
         "Schur complement",
         "bem/contact.py",
-        (("        if coupled:\n            # the border's Schur complement",
+        (("        if right:\n            # the border's Schur complement",
           "        if False:\n            # the border's Schur complement"),),
         ("tests/test_asperity_systems.py::test_the_components_coupling_saves_products_on_a_100_asperity_field",),
+    ),
+    Fault(
+        "exact_block_transposed",
+        "exact blocks: each block built transposed (the adjoint's block of the non-symmetric operator)",
+        "bem/precondition.py",
+        (("table.take(key[:, None] - key[None, :] + centre)",
+          "table.take(key[None, :] - key[:, None] + centre)"),),
+        ("tests/test_precondition.py::"
+         "test_exact_blocks_invert_each_component_s_own_block_of_the_viscoelastic_operator",),
+    ),
+    Fault(
+        "exact_blocks_never_reused",
+        "exact blocks: every active set factors all its blocks anew",
+        "bem/precondition.py",
+        (("            lu = known.get(name)\n", "            lu = None\n"),),
+        ("tests/test_precondition.py::test_exact_block_factors_are_reused_for_unchanged_components_only",),
+    ),
+    Fault(
+        "exact_blocks_left_preconditioned",
+        "fast solver: with exact blocks GMRES stays left-preconditioned",
+        "bem/contact.py",
+        (("        right = coupled or (components and inverse.exact is not None)\n",
+          "        right = coupled\n"),),
+        ("tests/test_asperity_systems.py::"
+         "test_exact_component_blocks_halve_the_products_of_a_viscoelastic_100_asperity_field",),
     ),
     Fault(
         "gmres_no_long_restart",

@@ -470,17 +470,17 @@ def test_products_per_active_set_iteration_and_the_same_solution_without_their_r
         assert np.abs(a.p - b.p).max() <= 1e-12 * ref.max_pressure
 
 
-def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypatch):
-    """The elastic random field of benchmarks/bench_field.py at n = 100: with the components' coupling in
-    the preconditioner (:class:`bem.precondition.Coupling`, right-preconditioned GMRES, the border by its
-    Schur complement) fewer GMRES iterations and operator products than without (measured 20 / 32 against
-    23 / 35), and the same solution to the solver tolerance."""
-    import bem.precondition as precondition
+def _bench_field(n: int, viscoelastic: bool):
+    """benchmarks/bench_field.py's random field of n asperities (contacts of radius ~0.15, 16 cells), elastic
+    or viscoelastic (c = 5, De = 1), and a function that solves it."""
     from elastowear.scene import load_scene
 
-    n, e_long, nu, a = 100, 2.94, 0.47, 0.15
+    e_long, nu, a = 2.94, 0.47, 0.15
+    material = {"E_long": e_long, "nu": nu}
+    if viscoelastic:
+        material.update(c=5.0, lambdas=[a])
     sc = load_scene({
-        "material": {"E_long": e_long, "nu": nu},
+        "material": material,
         "asperities": {"random": {"count": n, "side": 1.4 * np.sqrt(n), "min_distance": 1.0,
                                   "height_std": 0.01, "seed": 1}},
         "sliding": {"load": n * 4.0 / 3.0 * e_long / (1 - nu**2) * a**3, "velocity": 1.0},
@@ -492,12 +492,42 @@ def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypa
         return solve_contact(sc.material.build(), asp.radii_array(), asp.centres(), sc.sliding.load,
                              sc.sliding.velocity, cells=16, heights=asp.heights_array())
 
+    return sc, solve
+
+
+def _same_solution(a, b) -> None:
+    assert a.approach == pytest.approx(b.approach, rel=1e-7)
+    loads = np.array([x.load for x in b.asperities])
+    assert np.abs(np.array([x.load for x in a.asperities]) - loads).max() < 1e-6 * loads.mean()
+
+
+def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypatch):
+    """The elastic random field of benchmarks/bench_field.py at n = 100: with the components' coupling in
+    the preconditioner (:class:`bem.precondition.Coupling`, right-preconditioned GMRES, the border by its
+    Schur complement) fewer GMRES iterations and operator products than without (measured 20 / 32 against
+    23 / 35), and the same solution to the solver tolerance."""
+    import bem.precondition as precondition
+
+    _, solve = _bench_field(100, viscoelastic=False)
     coupled = solve()
     monkeypatch.setattr(precondition, "COUPLING_MAX_COMPONENTS", 1)  # never formed
     local = solve()
     assert coupled.linear_iterations < local.linear_iterations, (coupled.linear_iterations,
                                                                   local.linear_iterations)
     assert coupled.products < local.products, (coupled.products, local.products)
-    assert coupled.approach == pytest.approx(local.approach, rel=1e-7)
-    loads = np.array([x.load for x in local.asperities])
-    assert np.abs(np.array([x.load for x in coupled.asperities]) - loads).max() < 1e-6 * loads.mean()
+    _same_solution(coupled, local)
+
+
+def test_exact_component_blocks_halve_the_products_of_a_viscoelastic_100_asperity_field(monkeypatch):
+    """The viscoelastic random field of benchmarks/bench_field.py at n = 100 (c = 5, De = 1): with each
+    component's block inverted exactly (:class:`bem.precondition.ExactBlocks`, right-preconditioned GMRES)
+    at most half the operator products of the filtered circulant inverses (measured 10 / 23 / 45 against
+    10 / 81 / 104 active-set / GMRES iterations / products), and the same solution to the solver tolerance."""
+    import bem.precondition as precondition
+
+    _, solve = _bench_field(100, viscoelastic=True)
+    exact = solve()
+    monkeypatch.setattr(precondition, "EXACT_BLOCK_CELLS", 0)  # no box gets exact blocks
+    local = solve()
+    assert exact.products <= 0.5 * local.products, (exact.products, local.products)
+    _same_solution(exact, local)

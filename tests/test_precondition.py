@@ -45,8 +45,9 @@ def test_filter_is_the_cell_integral() -> None:
     assert np.allclose(f.apply(q)[:, 0] - q[:, 0], exact, rtol=0, atol=1e-14)
 
 
-def _field(n: int, seed: int = 3):
-    """A solved elastic random field: its operator, the active set of the solution and the operator on it."""
+def _field(n: int, seed: int = 3, lambdas: tuple[float, ...] = ()):
+    """A solved random field, elastic or (``lambdas``: c = 5 at V = 1) viscoelastic: its operator, the
+    active set of the solution and the operator on it."""
     from bem.contact import solve_contact
     from bem.material import Material
     from bem.operators import ActiveSetOperator, ContactOperator
@@ -59,7 +60,7 @@ def _field(n: int, seed: int = 3):
         if np.min(np.hypot(*(np.array(centres) - c).T)) >= 1.0:
             centres.append(c)
     centres = np.array(centres)
-    mat = Material.from_c(2.94, 0.47, 1.0, [])
+    mat = Material.from_c(2.94, 0.47, 5.0 if lambdas else 1.0, list(lambdas))
     load = n * 4.0 / 3.0 * mat.E_star * 0.15**3  # Hertz contacts of radius ~0.15
     sol = solve_contact(mat, 1.0, centres, load, 1.0, cells=12)
     op = ContactOperator(mat, 1.0, sol.plan)
@@ -89,3 +90,65 @@ def test_the_coupling_of_the_components_captures_the_field_s_collective_settleme
     assert error(coupled, rough) == pytest.approx(error(local, rough), rel=0.2)
     one = [m if k == 0 else np.zeros_like(m) for k, m in enumerate(masks)]
     assert ComponentPreconditioner(op, one, coupled=True).coupling is None
+
+
+def test_exact_blocks_invert_each_component_s_own_block_of_the_viscoelastic_operator():
+    """On a viscoelastic field (c = 5, wake length 0.15 = the contact radius) every component's box is
+    inverted exactly (:class:`bem.precondition.ExactBlocks`): the operator's own product of each
+    component's preconditioned pressure, alone, gives back the displacement on that component to rounding
+    (the blocks come from the kernel table, the product from FFTs of the same kernel)."""
+    from bem.precondition import ComponentPreconditioner
+
+    op, masks, aso = _field(10, lambdas=(0.15,))
+    M = ComponentPreconditioner(op, masks)
+    assert M.exact is not None and len(M.fft_cells) == 0 and len(M.exact.cells) >= 10
+    r = np.random.default_rng(4).standard_normal(aso.n)
+    z = M(r)
+    for c in M.exact.cells:
+        alone = np.zeros(aso.n)
+        alone[c] = z[c]
+        assert np.abs(aso.matvec(alone)[c] - r[c]).max() <= 1e-10 * np.abs(r[c]).max()
+
+
+def test_exact_block_factors_are_reused_for_unchanged_components_only():
+    """The next active set's preconditioner reuses the factors of every component whose cells did not
+    change (the same objects) and factors a changed one anew: the same result as a fresh build."""
+    from bem.precondition import ComponentPreconditioner
+
+    op, masks, aso = _field(10, lambdas=(0.15,))
+    first = ComponentPreconditioner(op, masks)
+    same = ComponentPreconditioner(op, masks, previous=first)
+    assert all(a is b for a, b in zip(first.exact.lu, same.exact.lu, strict=True))
+    k = next(k for k, m in enumerate(masks) if m.sum() > 20)
+    changed = [m.copy() for m in masks]
+    i, j = np.argwhere(changed[k])[0]  # one cell of one component leaves the set
+    changed[k][i, j] = False
+    reused = ComponentPreconditioner(op, changed, previous=first)
+    fresh = ComponentPreconditioner(op, changed)
+    kept = sum(any(a is b for b in first.exact.lu) for a in reused.exact.lu)
+    assert kept == len(reused.exact.lu) - 1
+    r = np.random.default_rng(5).standard_normal(reused.n)
+    assert np.abs(reused(r) - fresh(r)).max() <= 1e-12 * np.abs(fresh(r)).max()
+
+
+def test_exact_blocks_only_for_viscoelastic_fields_with_a_resolved_wake_within_memory(monkeypatch):
+    """Not for an elastic operator, nor for a single component, nor when the longest wake is shorter than a
+    cell (the creep filter is then nearly a scalar); the smallest boxes first within EXACT_BLOCK_MEMORY."""
+    import bem.precondition as precondition
+    from bem.precondition import ComponentPreconditioner
+
+    op, masks, _ = _field(10)
+    assert ComponentPreconditioner(op, masks).exact is None
+    op, masks, _ = _field(10, lambdas=(1e-4,))
+    assert op.material.wake_lengths(op.velocity).max() < op.h
+    assert ComponentPreconditioner(op, masks).exact is None
+    op, masks, _ = _field(10, lambdas=(0.15,))
+    one = [m if k == 0 else np.zeros_like(m) for k, m in enumerate(masks)]
+    assert ComponentPreconditioner(op, one).exact is None
+    sizes = np.sort([len(c) for c in ComponentPreconditioner(op, masks).exact.cells])
+    monkeypatch.setattr(precondition, "EXACT_BLOCK_MEMORY", 8.0 * float(np.sum(sizes[:3].astype(float) ** 2)))
+    part = ComponentPreconditioner(op, masks)
+    assert sorted(len(c) for c in part.exact.cells) == list(sizes[:3])
+    assert len(part.fft_cells) == sizes.sum() - sizes[:3].sum()
+    r = np.random.default_rng(6).standard_normal(part.n)
+    assert np.isfinite(part(r)).all()
