@@ -1,12 +1,13 @@
 """Random-field benchmark (issue 9): cost per asperity, memory and error for n = 10, 100, 1000 asperities.
 
 Usage: ``python benchmarks/bench_field.py [--counts 10 100 1000] [--no-fine] [--elastic-only] [--breakdown]
-[--out FILE.md]``.
+[--repeat N] [--out FILE.md]``.
 
 Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, centres in a square of side
 ``SIDE_FACTOR sqrt(n)`` (area fraction 0.40 of disks of diameter 1), load ``n P1`` with ``P1`` the Hertz
 load of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and
-viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve (kernel
+viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve, the
+median of ``--repeat`` solves and their range (kernel
 tables built, cold cache; the process itself warmed by an untimed 3-asperity solve of each material, so
 that no row pays the one-off loading of the compiled kernels; no tracing, which slowed the small solves
 up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
@@ -16,7 +17,9 @@ or once per active-set iteration on all candidate cells to check complementarity
 ``ContactSolution.products``; no coarse predictor runs at ``mesh.cells = 16``, whose quarter is below
 ``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load),
 and the error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest
-change of an asperity's load relative to the mean load. One Markdown table; ``--breakdown`` adds a second:
+change of an asperity's load relative to the mean load. One Markdown table, and below it issue 9's two
+ratios from the rows' times per asperity (the elastic cost per asperity, largest over smallest n, and
+viscoelastic over elastic per n); ``--breakdown`` adds a second table:
 the operator product on each solved active set per active cell (best of 3), its near-field and grid parts
 and its set-up, which shows whether the cost per cell of a product stays flat as the field grows.
 """
@@ -61,15 +64,20 @@ def solve(sc, cells: int):
                          sc.sliding.velocity, cells=cells, heights=asp.heights_array())
 
 
-def case(n: int, viscoelastic: bool, fine: bool) -> tuple[dict, Scene, ContactSolution]:
-    """One row of the main table, with the scene and its 16-cell solution."""
+def case(n: int, viscoelastic: bool, fine: bool, repeat: int = 1) -> tuple[dict, Scene, ContactSolution]:
+    """One row of the main table, with the scene and its 16-cell solution: the median wall time of
+    ``repeat`` solves (each from a cold kernel cache) and their range."""
     sc = scene(n, viscoelastic)
-    influence.clear_cache()
-    t = time.perf_counter()
-    sol = solve(sc, CELLS)
-    wall = time.perf_counter() - t
+    walls = []
+    for _ in range(repeat):
+        influence.clear_cache()
+        t = time.perf_counter()
+        sol = solve(sc, CELLS)
+        walls.append(time.perf_counter() - t)
+    wall = float(np.median(walls))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: kilobytes
     out = {"n": n, "kind": "viscoelastic" if viscoelastic else "elastic", "time": wall, "per": wall / n,
+           "range": f"{min(walls):.2f}-{max(walls):.2f}",
            "peak_mb": peak / 2**20, "cells": sol.plan.cells,
            "touching": sum(a.load > 0 for a in sol.asperities), "lin": sol.linear_iterations,
            "rounds": sol.iterations, "products": sol.products,
@@ -112,6 +120,17 @@ def breakdown(n: int, viscoelastic: bool, sc: Scene, sol: ContactSolution) -> st
     return f"| {n} | {kind} | {aso.n} | {t_mv * ns:.0f} | {parts} | {setup:.0f} |"
 
 
+def _targets(per: dict[tuple[int, str], float]) -> str:
+    """The issue's two ratios from the rows' times per asperity: the spread of the elastic cost per
+    asperity over n (largest / smallest) and viscoelastic / elastic per n."""
+    el = {n: v for (n, kind), v in per.items() if kind == "elastic"}
+    spread = max(el.values()) / min(el.values())
+    text = f"Cost per asperity (elastic), largest / smallest over n: {spread:.2f}x"
+    ratios = [f"n = {n}: {per[n, 'viscoelastic'] / v:.2f}x" for n, v in el.items()
+              if (n, "viscoelastic") in per]
+    return text + ("; viscoelastic / elastic " + ", ".join(ratios) if ratios else "") + "."
+
+
 def fmt(v: float | None) -> str:
     return "-" if v is None else f"{v:.2e}"
 
@@ -123,28 +142,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--elastic-only", action="store_true")
     ap.add_argument("--breakdown", action="store_true",
                     help="also time the operator product on each solved field per active cell, and its parts")
+    ap.add_argument("--repeat", type=int, default=1, help="solves per row (the time is their median)")
     ap.add_argument("--out", help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
     for ve in (False,) if args.elastic_only else (False, True):
         solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
-    rows = ["| n | material | time (s) | time / n (s) | peak RSS so far (MB) | candidate cells | "
+    if args.repeat < 1:
+        ap.error(f"--repeat {args.repeat}: must be >= 1")
+    rows = ["| n | material | time (s) | range (s) | time / n (s) | peak RSS so far (MB) | candidate cells | "
             "touching | mean a | active-set iterations | GMRES iterations | operator products | "
             "approach error | load error / mean load |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    per: dict[tuple[int, str], float] = {}
     parts = ["", "Operator product on the solved active set (ns per active cell; near-field block pairs "
              "per asperity):", "",
              "| n | material | active cells | product | near block pairs / n | near field | grid far field "
              "| set-up of the product |", "|---|---|---|---|---|---|---|---|"]
     for n in args.counts:
         for ve in (False,) if args.elastic_only else (False, True):
-            r, sc, sol = case(n, ve, not args.no_fine)
-            rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['per']:.4f} | {r['peak_mb']:.0f} | "
+            r, sc, sol = case(n, ve, not args.no_fine, args.repeat)
+            per[n, r["kind"]] = r["per"]
+            rows.append(f"| {r['n']} | {r['kind']} | {r['time']:.2f} | {r['range']} | {r['per']:.4f} | "
+                        f"{r['peak_mb']:.0f} | "
                         f"{r['cells']} | {r['touching']} | {r['a_mean']:.4f} | {r['rounds']} | {r['lin']} | "
                         f"{r['products']} | {fmt(r['err_D'])} | {fmt(r['err_P'])} |")
             print(rows[-1], flush=True)
             if args.breakdown:
                 parts.append(breakdown(n, ve, sc, sol))
                 print(parts[-1], flush=True)
+    rows += ["", _targets(per)]
     if args.breakdown:
         rows += parts
     emit("\n".join(rows), args.out)
