@@ -68,8 +68,9 @@ def case(n: int, viscoelastic: bool, fine: bool, repeat: int = 1) -> tuple[dict,
     """One row of the main table, with the scene and its 16-cell solution: the median wall time of
     ``repeat`` solves (each from a cold kernel cache) and their range."""
     sc = scene(n, viscoelastic)
-    walls = []
+    walls, sol = [], None
     for _ in range(repeat):
+        sol = None  # the last solution's memory is not part of the next solve's peak
         influence.clear_cache()
         t = time.perf_counter()
         sol = solve(sc, CELLS)
