@@ -95,19 +95,20 @@ FAULTS = (
         "multi_solve_crash",
         "every viscoelastic multi-asperity solve crashes with a shape error",
         "bem/contact.py",
-        (("    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width)\n",
+        (("    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width,\n",
           "    if len(np.atleast_2d(centres)) > 1 and velocity > 0 and not material.is_elastic:\n"
           "        raise ValueError('operands could not be broadcast together with shapes (3,) (4,)')\n"
-          "    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width)\n"),),
+          "    plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width,\n"),),
         ("tests/test_validation.py::test_multi_asperity_force_balance",
          "tests/test_validation.py::test_hard_cases_reach_the_solver_and_converge"),
     ),
     Fault(
-        "hard_cases_refused",
-        "stress test: the two hard cases back at 16 cells (refused by the planner, never solved)",
+        "hard_cases_not_summed_directly",
+        "stress test: the hard cases re-checked by a rebuilt operator, not by direct summation of the kernel "
+        "(the fault 'hard cases back at 16 cells' it replaces no longer applies: since issue 9 the planner "
+        "refuses no scene a priori)",
         "validation/stress_test.py",
-        (("cells=40, spacing_a=2.2", "cells=16, spacing_a=2.2"),
-         ("cells=20, spacing_a=2.6", "cells=16, spacing_a=2.6")),
+        (("DIRECT_LIMIT = 40_000_000\n", "DIRECT_LIMIT = 0\n"),),
         ("tests/test_validation.py::test_hard_cases_reach_the_solver_and_converge",),
     ),
     Fault(
@@ -154,8 +155,8 @@ FAULTS = (
         "pipeline_nu",
         "pipeline: the stress profile evaluated with nu = 0.5 instead of the scene's (-2.3 % on Hertz)",
         "elastowear/pipeline.py",
-        (("reduced_stress_profile(sol.patches, scene.material.nu, chunk)",
-          "reduced_stress_profile(sol.patches, 0.5, chunk)"),),
+        (("reduced_stress_profile(sol.patches, scene.material.nu, chunk, y=track)",
+          "reduced_stress_profile(sol.patches, 0.5, chunk, y=track)"),),
         ("tests/test_pipeline.py::test_end_to_end_single_sphere",),
     ),
     Fault(
