@@ -288,10 +288,10 @@ class ComponentPreconditioner:
         _, box = np.unique(comp, return_inverse=True)
         box = box.ravel()
         nb = int(box.max()) + 1
-        exact = _exact_boxes(op, np.bincount(box, minlength=nb))
+        sizes = np.bincount(box, minlength=nb)
+        exact = _exact_boxes(op, sizes)
         if exact.any():
-            order = np.argsort(box, kind="stable")
-            split = np.split(order, np.cumsum(np.bincount(box, minlength=nb))[:-1])
+            split = np.split(np.argsort(box, kind="stable"), np.cumsum(sizes)[:-1])
             self.exact = ExactBlocks(op, [split[b] for b in np.flatnonzero(exact)], I, J,
                                      None if previous is None else previous.exact)
         self.fft_cells = np.flatnonzero(~exact[box])

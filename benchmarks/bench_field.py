@@ -7,12 +7,11 @@ Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, cen
 ``SIDE_FACTOR sqrt(n)`` (area fraction 0.40 of disks of diameter 1), load ``n P1`` with ``P1`` the Hertz
 load of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and
 viscoelastic (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve, the
-median of ``--repeat`` solves and their range (kernel
-tables built, cold cache; the process itself warmed by an untimed 3-asperity solve of each material, so
-that no row pays the one-off loading of the compiled kernels; no tracing, which slowed the small solves
-up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
-increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
-active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
+median of ``--repeat`` solves and their range (kernel tables built, cold cache; the process itself warmed
+by an untimed 3-asperity solve of each material, so that no row pays the one-off loading of the compiled
+kernels; no tracing, which slowed the small solves up to 2x), the process's peak resident memory so far
+(``getrusage`` high-water mark: cases run in increasing n, so a row's value is its own peak unless an
+earlier, smaller case's was higher), candidate cells, active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
 or once per active-set iteration on all candidate cells to check complementarity:
 ``ContactSolution.products``; no coarse predictor runs at ``mesh.cells = 16``, whose quarter is below
 ``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load),
@@ -68,7 +67,7 @@ def case(n: int, viscoelastic: bool, fine: bool, repeat: int = 1) -> tuple[dict,
     """One row of the main table, with the scene and its 16-cell solution: the median wall time of
     ``repeat`` solves (each from a cold kernel cache) and their range."""
     sc = scene(n, viscoelastic)
-    walls, sol = [], None
+    walls: list[float] = []
     for _ in range(repeat):
         sol = None  # the last solution's memory is not part of the next solve's peak
         influence.clear_cache()
@@ -146,10 +145,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="solves per row (the time is their median)")
     ap.add_argument("--out", help="also write the table to this Markdown file")
     args = ap.parse_args(argv)
-    for ve in (False,) if args.elastic_only else (False, True):
-        solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
     if args.repeat < 1:
         ap.error(f"--repeat {args.repeat}: must be >= 1")
+    for ve in (False,) if args.elastic_only else (False, True):
+        solve(scene(3, ve), CELLS)  # untimed: load the compiled kernels once per process
     rows = ["| n | material | time (s) | range (s) | time / n (s) | peak RSS so far (MB) | candidate cells | "
             "touching | mean a | active-set iterations | GMRES iterations | operator products | "
             "approach error | load error / mean load |",
