@@ -375,16 +375,18 @@ def _scatter(v: np.ndarray, masks: list[np.ndarray]) -> list[np.ndarray]:
     return out
 
 
-def _start_masks(f: list[np.ndarray], recess: list[np.ndarray], d_ref: float,
+def _start_masks(f: list[np.ndarray], recess: list[np.ndarray], local: list[np.ndarray],
                  p_init: list[np.ndarray] | None) -> list[np.ndarray]:
-    """The first active set: each asperity's Hertz contact at its own approach ``d_ref - d_i`` (``d_i`` the
-    recess of each cell's owner: the cells whose height above the owner's apex, ``f - d_i``, is below half
-    of it), or the loaded cells of a predicted pressure ``p_init``; the lowest cells if that is empty.
-    (Measured on the 100-asperity field of benchmarks/bench_field.py, height_std 0.01: 20475 cells against
-    the solved 20860; the rule ``f < d_ref / 2``, which ignores the recess, gave 2473 and three more
-    iterations.)"""
+    """The first active set: each asperity's Hertz contact at its expected local approach ``delta_i``
+    (:attr:`bem.regions.Plan.start_approach`; ``recess`` and ``local`` hold ``d_i`` and ``delta_i`` of each
+    cell's owner: the cells whose height above the owner's apex, ``f - d_i``, is below ``delta_i / 2``), or
+    the loaded cells of a predicted pressure ``p_init``; the lowest cells if that is empty.
+    (Measured on benchmarks/bench_field.py's elastic fields, active-set iterations / operator products:
+    with the expected contacts coupled through point loads, n = 1000 6 / 33, n = 100 5 / 29, n = 10 5 / 31;
+    from independent Hertz contacts at the common approach, which miss the field's collective settlement
+    (the expected approach 0.048 at n = 1000 against the solved 0.135), 10 / 54, 6 / 32, 5 / 29.)"""
     if p_init is None:
-        masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]
+        masks = [fi - di < 0.5 * li for fi, di, li in zip(f, recess, local, strict=True)]
     else:
         masks = [pi > 0 for pi in p_init]
     if not any(m.any() for m in masks):
@@ -412,10 +414,11 @@ class _Iterate:
     graded: bool = False
 
     @classmethod
-    def start(cls, f: list[np.ndarray], recess: list[np.ndarray], p_init: list[np.ndarray] | None,
-              d_ref: float, loose: float, graded: bool) -> _Iterate:
-        """The first active set (:func:`_start_masks`), its pressure zero or ``p_init``."""
-        masks = _start_masks(f, recess, d_ref, p_init)
+    def start(cls, f: list[np.ndarray], recess: list[np.ndarray], local: list[np.ndarray],
+              p_init: list[np.ndarray] | None, d_ref: float, loose: float, graded: bool) -> _Iterate:
+        """The first active set (:func:`_start_masks`), its pressure zero or ``p_init``, from the approach
+        ``d_ref``."""
+        masks = _start_masks(f, recess, local, p_init)
         p = [np.zeros(m.shape) if p_init is None else p_init[k] for k, m in enumerate(masks)]
         return cls(masks=masks, p=p, D=d_ref, rtol=loose, loose=loose, graded=graded)
 
@@ -522,7 +525,7 @@ def _polonsky_keer(
     load: float,
     p_init: list[np.ndarray] | None,
     recess: list[np.ndarray],
-    d_ref: float,
+    local: list[np.ndarray],
     tol: float,
     progress: Callable[[int, float, int], None] | None,
 ):
@@ -531,7 +534,7 @@ def _polonsky_keer(
     pressure on the first active set of the active-set solver (:func:`_start_masks`) or from ``p_init``."""
     h2 = op.h**2
     if p_init is None:
-        p = [m.astype(float) for m in _start_masks(f, recess, d_ref, None)]
+        p = [m.astype(float) for m in _start_masks(f, recess, local, None)]
     else:
         p = [pi.copy() for pi in p_init]
     scale = load / (h2 * sum(float(pi.sum()) for pi in p))
@@ -747,9 +750,11 @@ def solve_contact(
         raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
     plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width,
                         velocity=velocity, heights=heights)
-    # Initial active set (f < d_ref / 2) and approach: between the expected and the instantaneous approach
-    # for a viscoelastic operator, whose contact is smaller at its leading edge than the estimate.
+    # Initial approach (and, per asperity, the first active set: Plan.start_approach): between the expected
+    # and the instantaneous one for a viscoelastic operator, whose contact is smaller at its leading edge
+    # than the estimate.
     d_ref = float(np.sqrt(plan.expected_approach * plan.instantaneous_approach))
+    start_approach = plan.start_approach
     p_init = None
     symmetric = material.is_elastic or velocity == 0.0 or not np.isfinite(velocity)
     threshold = PREDICTOR_MIN_CELLS * (PREDICTOR_SYMMETRIC_FACTOR if symmetric else 1)
@@ -774,16 +779,18 @@ def solve_contact(
         f = [sf[0] for sf in surf]
         owners = [(sf[1], sf[2]) for sf in surf]
         recess = [plan.system.recess[ow] for ow, _ in owners]
+        local = [start_approach[ow] for ow, _ in owners]
         early = None
         if method == "pk":
-            p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, recess, d_ref, tol, progress)
+            p, D, it, li, resid = _polonsky_keer(op, f, load, p_init, recess, local, tol, progress)
             its += it
             lin += li
         else:
             system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
             if state is None:
                 loose = LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED
-                state = _Iterate.start(f, recess, p_init, d_ref, loose, graded=not symmetric)
+                state = _Iterate.start(f, recess, local, p_init, d_ref, loose,
+                                       graded=not symmetric)
             state, resid, early = _active_set_solve(op, system, f, load, state, d_ref, tol, progress)
             p, D, its, lin = state.p, state.D, state.iterations, state.linear
         products += op.products

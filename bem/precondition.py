@@ -33,7 +33,7 @@ from scipy.sparse.csgraph import connected_components
 from bem.boxfft import BoxBatch
 from bem.influence import influence_table
 from bem.material import Material
-from bem.regions import _overlapping_pairs, engaged_compliance, index_bounds
+from bem.regions import _overlapping_pairs, index_bounds, point_compliance
 
 if TYPE_CHECKING:  # operators imports this module
     from bem.operators import ContactOperator
@@ -151,7 +151,7 @@ class Coupling:
         y = np.bincount(box, weights=J, minlength=nb) * h / count
         r = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
         np.fill_diagonal(r, np.inf)
-        self.C = engaged_compliance(op.material, op.velocity, r) / (np.pi * op.material.E_star * r)
+        self.C = point_compliance(op.material, op.velocity, r)
         np.fill_diagonal(self.C, 0.0)
         K = self.C * stiffness[None, :]
         K[np.diag_indices(nb)] += 1.0

@@ -44,6 +44,10 @@ from bem.material import Material
 
 #: Initial half-width of a candidate region, in expected contact radii of its asperity.
 REGION_HALF_WIDTH = 1.3
+#: ... and at least this many cells beyond it: the solved contact of a small one reaches up to 1.3 cells
+#: beyond its expected radius (the discrete edge; benchmarks/bench_field.py's field, n = 1000), which
+#: REGION_HALF_WIDTH alone does not cover below 4 cells of radius.
+REGION_MARGIN_CELLS = 2.0
 #: Smallest initial half-width of a region, in cells.
 MIN_HALF_CELLS = 2
 #: Factor by which a region side grows when the contact reaches it.
@@ -54,6 +58,14 @@ RECESS_MARGIN = 2.0
 MAX_CELLS = 4_000_000
 #: Bisection steps for the expected approach (relative precision 2^-BISECTION).
 BISECTION = 60
+#: The expected contacts are coupled through point loads (mean field, :func:`expected_contacts`) for 2 to
+#: this many asperities (dense (n + 1)^2 Newton systems: n = 1000 0.1 s); beyond, independent contacts.
+MEAN_FIELD_MAX = 2000
+#: Newton iterations, tolerance (largest imbalance of an asperity, in mean loads per asperity) and relative
+#: finite-difference step of the local Hertz stiffness.
+MEAN_FIELD_ITERATIONS = 30
+MEAN_FIELD_TOL = 1e-9
+MEAN_FIELD_STEP = 1e-7
 
 
 def engaged_compliance(material: Material, velocity: float, a: np.ndarray | float) -> np.ndarray:
@@ -213,7 +225,8 @@ class Plan:
     """Cell size ``h`` (length), regions, the asperity system, the expected shares and the Hertz references.
 
     ``shares`` (force), ``expected_radius`` (length) and ``expected_approach`` (length) are the estimates of
-    step 1 (``instantaneous_approach`` the same at the instantaneous modulus); ``a_ref`` the radius ``h``
+    step 1 (``instantaneous_approach`` the same at the instantaneous modulus); :attr:`start_approach` the
+    local approach of each asperity's first active set; ``a_ref`` the radius ``h``
     was sized from; :attr:`unplanned` the asperities without a region.
     ``hertz_long`` / ``hertz_instantaneous``: Hertz for the mean load per asperity on the mean radius.
     """
@@ -232,6 +245,12 @@ class Plan:
     @property
     def cells(self) -> int:
         return sum(r.size for r in self.regions)
+
+    @property
+    def start_approach(self) -> np.ndarray:
+        """Expected local approach ``a_i^2 / R_i`` (length) of each asperity: its Hertz contact's, at the
+        modulus the sliding engages and under the others' loads; 0 for one expected not to touch."""
+        return self.expected_radius**2 / self.system.radii
 
     @property
     def unplanned(self) -> np.ndarray:
@@ -299,28 +318,96 @@ def _align(h: float, centres: np.ndarray) -> float:
     return h_new if np.allclose(ratio, np.rint(ratio), rtol=0.0, atol=1e-9) else h
 
 
-def expected_contacts(material: Material, velocity: float, system: AsperitySystem,
-                      load: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Step 1 of the plan: expected loads ``P_i`` (force), contact radii ``a_i`` (length) and the common
-    approach ``D`` (length) of independent Hertz contacts at the engaged modulus with ``sum P_i = load``."""
-    E_star = material.E_star
-    R, d = system.radii, system.recess
+def point_compliance(material: Material, velocity: float, r: np.ndarray) -> np.ndarray:
+    """Displacement per unit force (length/force) at distance ``r`` (length) from a point load,
+    ``F(r) / (pi E* r)``, with the compliance factor the sliding engages at that distance
+    (:func:`engaged_compliance`): how one contact, seen from another, deflects the surface there
+    (isotropic: the wake's direction is left out)."""
+    r = np.asarray(r, dtype=float)
+    return engaged_compliance(material, velocity, r) / (np.pi * material.E_star * r)
 
-    def loads(D: float) -> tuple[np.ndarray, np.ndarray]:
-        a = np.sqrt(R * np.clip(D - d, 0.0, None))
-        return 4.0 / 3.0 * E_star / engaged_compliance(material, velocity, a) * a**3 / R, a
 
-    first = int(np.argmin(d))
-    hi = float(d[first] + Hertz(load, R[first], material.E_star_long).approach)
+def _hertz_loads(material: Material, velocity: float, system: AsperitySystem, delta: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Loads (force) and radii (length) of Hertz contacts at the local approaches ``delta`` (length; none
+    where it is not positive) and the modulus the sliding engages under each."""
+    R = system.radii
+    a = np.sqrt(R * np.clip(delta, 0.0, None))
+    return 4.0 / 3.0 * material.E_star / engaged_compliance(material, velocity, a) * a**3 / R, a
+
+
+def _independent_contacts(material: Material, velocity: float, system: AsperitySystem, load: float,
+                          background: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Independent Hertz contacts at the common approach ``D`` less each apex's recess and ``background``
+    (length, the deflection the others cause there), ``D`` by bisection for ``sum P_i = load``."""
+    lowest = system.recess + background
+    first = int(np.argmin(lowest))
+    hi = float(lowest[first] + Hertz(load, system.radii[first], material.E_star_long).approach)
     lo = 0.0
     for _ in range(BISECTION):
         mid = 0.5 * (lo + hi)
-        if loads(mid)[0].sum() < load:
+        if _hertz_loads(material, velocity, system, mid - lowest)[0].sum() < load:
             lo = mid
         else:
             hi = mid
-    P, a = loads(hi)
+    P, a = _hertz_loads(material, velocity, system, hi - lowest)
     return P * (load / P.sum()), a, hi
+
+
+def expected_contacts(material: Material, velocity: float, system: AsperitySystem,
+                      load: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Step 1 of the plan: expected loads ``P_i`` (force), contact radii ``a_i`` (length) and the common
+    approach ``D`` (length) with ``sum P_i = load`` (module docstring): Hertz contacts at the engaged
+    modulus, each at the approach ``D - d_i - sum_j C_ij P_j`` that the others' loads leave it (point
+    loads, :func:`point_compliance`), solved by Newton's method from the independent contacts; for one
+    asperity, more than :data:`MEAN_FIELD_MAX`, or a Newton iteration that does not converge, the
+    independent contacts (``C = 0``)."""
+    n = system.n
+    independent = _independent_contacts(material, velocity, system, load, np.zeros(n))
+    if n < 2 or n > MEAN_FIELD_MAX:
+        return independent
+    c = system.centres
+    r = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+    np.fill_diagonal(r, np.inf)
+    C = point_compliance(material, velocity, r)
+    unit = load / n
+
+    def residual(P: np.ndarray, D: float) -> np.ndarray:  # per asperity and the total, in mean loads
+        own = _hertz_loads(material, velocity, system, D - system.recess - C @ P)[0]
+        return np.concatenate([P - own, [P.sum() - load]]) / unit
+
+    P = independent[0]
+    D = _independent_contacts(material, velocity, system, load, C @ P)[2]  # under the others' loads
+    res = residual(P, D)
+    for _ in range(MEAN_FIELD_ITERATIONS):
+        delta = D - system.recess - C @ P
+        if float(np.abs(res).max()) <= MEAN_FIELD_TOL:
+            return P, _hertz_loads(material, velocity, system, delta)[1], D
+        step = MEAN_FIELD_STEP * max(float(np.abs(delta).max()), 1e-300)
+        slope = (_hertz_loads(material, velocity, system, delta + step)[0]
+                 - _hertz_loads(material, velocity, system, delta)[0]) / step  # dP_i / d delta_i
+        J = np.empty((n + 1, n + 1))
+        J[:n, :n] = slope[:, None] * C
+        J[np.diag_indices(n)] = 1.0
+        J[:n, n] = -slope
+        J[n, :n], J[n, n] = 1.0, 0.0
+        try:
+            dx = np.linalg.solve(J, -res * unit)
+        except np.linalg.LinAlgError:
+            break
+        # backtracking on the 2-norm of the residual (on its largest entry Newton stalled: the viscoelastic
+        # field of benchmarks/bench_field.py, n = 1000, whose low asperities leave and join the contact)
+        norm, t = float(np.linalg.norm(res)), 1.0
+        while t >= 1e-3:
+            P_t, D_t = np.clip(P + t * dx[:n], 0.0, None), D + t * dx[n]
+            res_t = residual(P_t, D_t)
+            if float(np.linalg.norm(res_t)) < norm:
+                break
+            t *= 0.5
+        else:
+            break
+        P, D, res = P_t, D_t, res_t
+    return independent
 
 
 def _check_budget(plan: Plan) -> None:
@@ -376,7 +463,8 @@ def plan_regions(
     for k in np.flatnonzero(touching | (system.recess < RECESS_MARGIN * D)):
         cx, cy = system.centres[k]
         if touching[k]:
-            hw = REGION_HALF_WIDTH * a_exp[k] if half_width is None else float(half_width)
+            hw = max(REGION_HALF_WIDTH * a_exp[k], a_exp[k] + REGION_MARGIN_CELLS * h) if half_width is None \
+                else float(half_width)
         else:
             hw = 0.0
         hw = max(hw, MIN_HALF_CELLS * h)
@@ -386,7 +474,8 @@ def plan_regions(
     mean_r = float(system.radii.mean())
     plan = Plan(
         h=h, regions=(), system=system, shares=shares, expected_radius=a_exp, expected_approach=D,
-        instantaneous_approach=D_inst, a_ref=a_ref, hertz_long=Hertz(load / n, mean_r, material.E_star_long),
+        instantaneous_approach=D_inst, a_ref=a_ref,
+        hertz_long=Hertz(load / n, mean_r, material.E_star_long),
         hertz_instantaneous=Hertz(load / n, mean_r, material.E_star),
     )
     return plan.with_regions(regions)

@@ -290,8 +290,8 @@ FAULTS = (
         "hertz_start_ignores_recess",
         "initial active set: heights counted from the tallest apex (f < D/2), not each asperity's own",
         "bem/contact.py",
-        (("        masks = [fi < 0.5 * (d_ref + di) for fi, di in zip(f, recess, strict=True)]\n",
-          "        masks = [fi < 0.5 * d_ref for fi in f]\n"),),
+        (("        masks = [fi - di < 0.5 * li for fi, di, li in zip(f, recess, local, strict=True)]\n",
+          "        masks = [fi < 0.5 * li for fi, li in zip(f, local, strict=True)]\n"),),
         ("tests/test_asperity_systems.py::"
          "test_initial_active_set_is_each_asperitys_hertz_contact_from_its_own_apex",),
     ),

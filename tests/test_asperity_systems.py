@@ -332,8 +332,12 @@ def test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solve
     """A viscoelastic sphere (c = 5, De ~ 1, 24 cells) started from a region far too small (half-width
     0.05, the contact radius is ~0.3) grows as soon as a solved pressure reaches a side and iterates on,
     instead of converging on each too-small region first: the same solution as a region large enough from
-    the start (to the solver tolerance), with at most 3 more active-set iterations and 30 % more GMRES
-    iterations (measured 12/47 against 10/42; growing only after convergence took 23/111)."""
+    the start (to the solver tolerance), with at most 4 more active-set iterations and 30 % more GMRES
+    iterations (measured 12/48 against 8/37; growing only after convergence took 23/111). The large region
+    starts from each contact's engaged Hertz approach (bem.regions.Plan.start_approach), the small one from
+    the part of it inside the region: the 4 are the growth steps (1.5x per side each, from 0.05 to 0.45)
+    that a contact starting in 5 x 5 cells needs before its set can settle (10/42 for the large region when
+    it started between the engaged and the instantaneous approach, with at most 3 more then)."""
     mat = Material.from_c(1.0, NU, 5.0, [0.15])
     small = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1.0, cells=24, half_width=0.05, tol=1e-10)
     big = solve_contact(mat, 1.0, np.zeros((1, 2)), 0.04, 1.0, cells=24, half_width=0.6, tol=1e-10)
@@ -343,7 +347,7 @@ def test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solve
                                                  velocity=1.0).cells
     assert small.approach == pytest.approx(big.approach, rel=1e-8)
     assert small.max_pressure == pytest.approx(big.max_pressure, rel=1e-7)
-    assert small.iterations <= big.iterations + 3, (small.iterations, big.iterations)
+    assert small.iterations <= big.iterations + 4, (small.iterations, big.iterations)
     assert small.linear_iterations <= 1.3 * big.linear_iterations, (small.linear_iterations,
                                                                      big.linear_iterations)
 
@@ -501,11 +505,42 @@ def _same_solution(a, b) -> None:
     assert np.abs(np.array([x.load for x in a.asperities]) - loads).max() < 1e-6 * loads.mean()
 
 
+def test_expected_contacts_include_the_field_s_collective_settlement(monkeypatch):
+    """The plan's estimate (bem.regions.expected_contacts) of benchmarks/bench_field.py's elastic field at
+    n = 100 couples the expected Hertz contacts through point loads: every contact also sinks under the
+    others' loads, which lifts the approach far above that of independent contacts. Against the solve:
+    approach within 1e-4 (measured 2.8e-5) and every asperity's load within 1 % of the mean load (measured
+    0.09 %); the first active set within 5 % of the solved one (measured 2.5 %). Independent contacts
+    (the mean field off) miss the approach by 32 % and a load by 63 % of the mean."""
+    import bem.regions as regions
+
+    sc, _ = _bench_field(100, viscoelastic=False)
+    asp = sc.asperities
+    args = (sc.material.build(), asp.radii_array(), asp.centres(), sc.sliding.load)
+    first: list[int] = []
+    sol = solve_contact(*args, sc.sliding.velocity, cells=16, heights=asp.heights_array(),
+                        progress=lambda it, res, n: first.append(n) if it == 1 else None)
+    loads = np.array([a.load for a in sol.asperities])
+
+    def errors():
+        plan = plan_regions(*args, cells=16, velocity=sc.sliding.velocity, heights=asp.heights_array())
+        return (abs(plan.expected_approach / sol.approach - 1.0),
+                float(np.abs(plan.shares - loads).max() / loads.mean()))
+
+    approach, load = errors()
+    assert approach <= 1e-4 and load <= 1e-2, (approach, load)
+    final = sum(int((pt.p > 0).sum()) for pt in sol.patches)
+    assert abs(first[0] / final - 1.0) <= 0.05, (first[0], final)
+    monkeypatch.setattr(regions, "MEAN_FIELD_MAX", 1)  # independent contacts
+    approach, load = errors()
+    assert approach > 0.2 and load > 0.3, (approach, load)
+
+
 def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypatch):
     """The elastic random field of benchmarks/bench_field.py at n = 100: with the components' coupling in
     the preconditioner (:class:`bem.precondition.Coupling`, right-preconditioned GMRES, the border by its
-    Schur complement) fewer GMRES iterations and operator products than without (measured 20 / 32 against
-    23 / 35), and the same solution to the solver tolerance."""
+    Schur complement) fewer GMRES iterations and operator products than without (measured 20 / 29 against
+    21 / 30; at n = 1000 22 / 33 against 38 / 53), and the same solution to the solver tolerance."""
     import bem.precondition as precondition
 
     _, solve = _bench_field(100, viscoelastic=False)
@@ -521,8 +556,8 @@ def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypa
 def test_exact_component_blocks_halve_the_products_of_a_viscoelastic_100_asperity_field(monkeypatch):
     """The viscoelastic random field of benchmarks/bench_field.py at n = 100 (c = 5, De = 1): with each
     component's block inverted exactly (:class:`bem.precondition.ExactBlocks`, right-preconditioned GMRES)
-    at most half the operator products of the filtered circulant inverses (measured 10 / 23 / 45 against
-    10 / 81 / 104 active-set / GMRES iterations / products), and the same solution to the solver tolerance."""
+    at most half the operator products of the filtered circulant inverses (measured 8 / 18 / 36 against
+    9 / 76 / 97 active-set / GMRES iterations / products), and the same solution to the solver tolerance."""
     import bem.precondition as precondition
 
     _, solve = _bench_field(100, viscoelastic=True)

@@ -13,6 +13,7 @@ import pytest
 
 from bem.contact import solve_contact
 from bem.hertz import Hertz
+from bem.regions import plan_regions
 from bem.stress import default_depths, reduced_stress_profile, stress_at_points, von_mises
 from validation import cases
 from validation.checks import ORDER_SLACK, SAFETY, richardson_estimate
@@ -29,7 +30,7 @@ EPS = np.finfo(float).eps
 PEAK_ORDER = 1.5
 
 
-def _row(cells: int, centres: np.ndarray = ROW):
+def _row(cells: float, centres: np.ndarray = ROW):
     return solve_contact(MAT, cases.RADIUS, centres, len(centres) * cases.LOAD, V, cells=cells)
 
 
@@ -85,8 +86,9 @@ def test_profile_equals_brute_force_maximum_over_all_patches():
 
 
 def test_far_apart_asperities_reproduce_the_single_sphere_profile():
-    """Three spheres 20 a_long and 50 a_long apart on the lattice of one sphere (spacing a multiple of h, so
-    the cell size is the same to 1e-12) against one sphere with the load per asperity.
+    """Three spheres 20 a_long and 50 a_long apart on the lattice of one sphere (spacing a multiple of h, and
+    the cells across the row's expected contact chosen so that the cell size is the same to 1e-12) against
+    one sphere with the load per asperity.
 
     Interaction to first order in a/L: the neighbours' relaxed displacement at distance L,
     P(1 - nu^2)/(pi E_long L) = (4/(3 pi)) (a/L) D_long per neighbour (<= 2 neighbours), shifts the load
@@ -101,7 +103,11 @@ def test_far_apart_asperities_reproduce_the_single_sphere_profile():
     diffs = {}
     for spacing in (20.0, 50.0):
         L = round(spacing * A_LONG / one.h) * one.h * (1.0 - 1e-12)
-        sol = _row(cells, np.column_stack([L * (np.arange(3) - 1.0), np.zeros(3)]))
+        centres = np.column_stack([L * (np.arange(3) - 1.0), np.zeros(3)])
+        # the row's expected contacts include the neighbours' deflection (bem.regions.expected_contacts),
+        # so its cell size is set to the single sphere's through the cells across its mean contact
+        a_ref = plan_regions(MAT, cases.RADIUS, centres, 3 * cases.LOAD, cells=cells, velocity=V).a_ref
+        sol = _row(2.0 * a_ref / one.h, centres)
         assert abs(sol.h / one.h - 1.0) < 1e-11
         group = reduced_stress_profile(sol.patches, NU, z)
         bound = 4.0 / (3.0 * np.pi) * MAT.c_eff ** (2.0 / 3.0) * A_LONG / L
