@@ -9,18 +9,24 @@ The asperity system (:class:`AsperitySystem`): spheres (paraboloids) of radii ``
 apex i), so the approach ``D`` counts from the first touch of the tallest apex. A cell belongs to the
 asperity whose surface is lowest there, half to each of two equally low ones (:meth:`Plan.surface`).
 
-Planning (:func:`plan_regions`), all closed form, O(n) per asperity (no solve):
+Planning (:func:`plan_regions`), no contact solve:
 
-1. **Expected load shares.** Each asperity as an independent Hertz contact at a common approach ``D``:
-   ``a_i = sqrt(R_i (D - d_i)_+)``, ``P_i = (4/3) E*/F(a_i) a_i^3 / R_i``, with ``F`` the creep compliance
-   the velocity engages (:func:`engaged_compliance`: ``F = c_eff`` at De -> 0, 1 at De -> inf); ``D`` from
-   ``sum P_i = P`` by bisection. Interaction through the half-space is left to the solver.
+1. **Expected load shares.** Each asperity as a Hertz contact at the approach the others leave it:
+   ``a_i = sqrt(R_i (D - d_i - sum_j C_ij P_j)_+)``, ``P_i = (4/3) E*/F(a_i) a_i^3 / R_i``, with ``F`` the
+   creep compliance the velocity engages (:func:`engaged_compliance`: ``F = c_eff`` at De -> 0, 1 at
+   De -> inf) and ``C_ij`` the deflection at asperity i per unit load at j (:func:`point_compliance`: the
+   mean field of the others' contacts); ``D`` and the ``P_i`` from ``sum P_i = P`` by Newton's method
+   (:func:`expected_contacts`; independent contacts, ``C = 0``, beyond :data:`MEAN_FIELD_MAX`
+   asperities). In a dense field every contact also sinks under all the others' loads: on the
+   1000-asperity field of benchmarks/bench_field.py the independent contacts give an approach of 0.048,
+   the mean field 0.13528, the solve 0.13529.
 2. **Cell size** ``h = 2 a_ref / cells``, ``a_ref`` the mean expected contact radius of the asperities
-   expected to touch (for equal asperities: the Hertz radius of ``P/n`` at the engaged modulus; at
-   velocity 0 the long-term one).
-3. **Regions.** A square of half-width ``REGION_HALF_WIDTH a_i`` (at least ``MIN_HALF_CELLS`` cells) per
-   touching asperity; a small square for one that may touch (``d_i < RECESS_MARGIN D``); none for lower
-   ones (the solver checks after the solve that their apex gap is open, :attr:`Plan.unplanned`).
+   expected to touch (for one asperity: the Hertz radius of ``P`` at the engaged modulus; at velocity 0
+   the long-term one).
+3. **Regions.** A square of half-width ``max(REGION_HALF_WIDTH a_i, a_i + REGION_MARGIN_CELLS h)`` (at
+   least ``MIN_HALF_CELLS`` cells) per touching asperity; a small square for one that may touch
+   (``d_i < RECESS_MARGIN D``); none for lower ones (the solver checks after the solve that their apex
+   gap is open, :attr:`Plan.unplanned`).
 4. **Merging.** Regions whose boxes overlap are replaced by their bounding box (repeated to a fixed
    point), which then belongs to all its asperities: contacts that approach or join are solved as one
    contact, exactly like an isolated one. The solver grows a region on a side its contact reaches, and
