@@ -247,27 +247,41 @@ class _FastSystem:
     n = 10 / 100 / 1000: 58 / 56 / 79 operator products left-, 33 / 45 / 81 right-preconditioned, against
     70 / 104 / 285 without the exact blocks)."""
 
-    def __init__(self, op: ContactOperator, tight: float) -> None:
+    def __init__(self, op: ContactOperator, tight: float, previous: _FastSystem | None = None) -> None:
         self.op = op
         self.h2 = op.h**2
         self.tight = tight
+        # kept from the system of the plan before growth (the same kernel on other regions): the last active
+        # set's preconditioner, whose exact blocks lend their factors (not the border's scale, which is
+        # that of the first active set on the plan: a small region's, kept after it grew, took a sphere
+        # from 12 / 48 to 13 / 64 active-set / GMRES iterations)
         self.alpha: float | None = None
-        self.inverse: ComponentPreconditioner | None = None  # the last active set's (its factors reused)
+        self.inverse: ComponentPreconditioner | None = None if previous is None else previous.inverse
+        self._last: tuple[bytes, ActiveSetOperator, ComponentPreconditioner] | None = None
 
     def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
         """``(p, D, GMRES iterations, w)`` on the active set ``masks`` from ``p0``, ``d0``; ``w0``:
         ``A_SS p0`` (length) if the caller has it (then the start's residual costs no product); ``w``: the
         displacements of all candidate cells under ``p`` (:meth:`ContactOperator.apply`, which the last
         true-residual check computed), or None."""
-        aso = ActiveSetOperator(self.op, masks)
+        # The operator and preconditioner of the last active set are reused when the set is the same (a
+        # settled set solved again to the tolerance); otherwise dropped before the new ones are built.
+        key = b"".join(np.packbits(m).tobytes() for m in masks)
+        if self._last is not None and self._last[0] == key:
+            aso, inverse = self._last[1:]
+        else:
+            self._last = None
+            aso = ActiveSetOperator(self.op, masks)
+            inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric,
+                                              previous=self.inverse)
+            self._last = key, aso, inverse
+        self.inverse = inverse
         n = aso.n
         # Scale the border so that its row and column are commensurate with A_SS (any positive scale gives
         # the same solution; the first active set's is kept for the plan: one product less per solve).
         if self.alpha is None:
             self.alpha = float(np.mean(aso.matvec(np.ones(n))))
         alpha = self.alpha
-        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric, previous=self.inverse)
-        self.inverse = inverse
         # With the components' coupling or exact blocks GMRES is right-preconditioned (bem.gmres: its test
         # is then on the true residual) and the load row scaled by alpha, so that its residual is a
         # displacement like the others (in pressure units a load mismatch of 1e-4 passed a 1e-8 tolerance,
@@ -772,6 +786,7 @@ def solve_contact(
     its = lin = products = 0
     radii = plan.system.radii
     state: _Iterate | None = None
+    system = None
     growth = 0
     while True:
         op = ContactOperator(material, velocity, plan, long_range=long_range)
@@ -786,7 +801,7 @@ def solve_contact(
             its += it
             lin += li
         else:
-            system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol)
+            system = _DenseSystem(op) if method == "dense" else _FastSystem(op, tol, previous=system)
             if state is None:
                 loose = LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED
                 state = _Iterate.start(f, recess, local, p_init, d_ref, loose,

@@ -212,7 +212,7 @@ class ExactBlocks:
         self.lu: list[tuple[np.ndarray, np.ndarray]] = []
         for c in cells:
             key = I[c].astype(np.int64) * width + J[c]
-            name = (key - key[0]).tobytes() + width.to_bytes(8, "little")
+            name = np.stack([I[c] - I[c[0]], J[c] - J[c[0]]]).astype(np.int64).tobytes()
             lu = known.get(name)
             if lu is None:
                 factors, piv, info = lapack.dgetrf(table.take(key[:, None] - key[None, :] + centre),

@@ -68,3 +68,41 @@ def test_unlisted_pairs_are_not_coupled():
     i, j = np.meshgrid(np.arange(BOXES[0, 2]), np.arange(BOXES[0, 3]), indexing="ij")
     assert np.abs(near.apply(buf)[blocks.locate(np.zeros(i.size, dtype=int), i.ravel(), j.ravel())]).max() \
         < 1e-13
+
+
+def test_kept_kernel_transforms_give_the_fresh_near_field_and_transform_only_new_offsets(monkeypatch):
+    """A :class:`bem.nearfield.KernelHats` shared by successive near fields (the active sets of one
+    operator): each equals a near field built afresh (the same transforms, looked up: to the last bit), the
+    second, with one box moved, transforms only the offsets it has not seen, and a budget too small for
+    both starts afresh and still gives the same product."""
+    import bem.nearfield as nearfield
+
+    rng = np.random.default_rng(2)
+    moved = BOXES.copy()
+    moved[1, :2] += (3, -2)
+    ex, ey = (max(a, b) for a, b in zip(_span(BOXES, PAIRS), _span(moved, PAIRS), strict=True))
+    table = rng.standard_normal((2 * ex + 1, 2 * ey + 1))
+    counted = []
+    real = NearField._kernel_hats
+
+    def count(table, offsets, Bx, By, out=None):
+        counted.append(len(offsets))
+        return real(table, offsets, Bx, By, out)
+
+    monkeypatch.setattr(NearField, "_kernel_hats", staticmethod(count))
+    for budget in (nearfield.KERNEL_HATS_BYTES, 1):
+        monkeypatch.setattr(nearfield, "KERNEL_HATS_BYTES", budget)
+        hats, counted[:] = nearfield.KernelHats(table), []
+        for boxes in (BOXES, moved):
+            blocks = BlockSet(boxes, (6, 7))
+            kept, fresh = NearField(blocks, table, PAIRS, hats), NearField(blocks, table, PAIRS)
+            buf = rng.standard_normal(blocks.size)
+            assert np.array_equal(kept.apply(buf), fresh.apply(buf))
+        first, second, fresh_second = counted[0], counted[2], counted[3]
+        if budget > 1:
+            assert second < fresh_second, (second, fresh_second)  # only the moved box's offsets are new
+        else:
+            assert second == fresh_second  # started afresh
+        assert first == counted[1]
+    with pytest.raises(ValueError, match="another table"):
+        NearField(BlockSet(BOXES, (6, 7)), table.copy(), PAIRS, nearfield.KernelHats(table))
