@@ -49,7 +49,7 @@ import scipy.fft as sfft
 from bem import parallel
 from bem.influence import influence_table_strided
 from bem.material import Material
-from bem.nearfield import BlockSet, KernelHats, NearField, block_shape
+from bem.nearfield import BlockSet, NearField, block_shape
 
 #: Relative error bound of the grid-mediated kernel on every pair coupled through the grid.
 FAR_TOL = 1e-6
@@ -211,7 +211,6 @@ class CoarseGrid:
         self.K0, self.L0, self.nx, self.ny = (int(v) for v in self.footprint([I0, J0, I1 - I0, J1 - J0])[0])
         self.table = influence_table_strided(material, velocity, h, self.m[0], self.m[1], self.nx - 1,
                                              self.ny - 1)
-        self.hats = KernelHats(self.table)  # the precorrections' near fields, kept across active sets
         self.shape = (sfft.next_fast_len(2 * self.nx - 1, real=True),
                       sfft.next_fast_len(2 * self.ny - 1, real=True))
         cx, cy = self.nx - 1, self.ny - 1
@@ -251,7 +250,7 @@ class Precorrection:
         #: (boxes, 4) footprints (K0, L0, nx, ny), coarse indices
         self.foot = grid.footprint(boxes)
         self.blocks = BlockSet(self.foot, block_shape(self.foot[:, 2:]))
-        self.near = NearField(self.blocks, grid.table, pairs, grid.hats)
+        self.near = NearField(self.blocks, grid.table, pairs)
 
 
 class GridPlan:

@@ -112,60 +112,6 @@ def _embed(table: np.ndarray, offsets: np.ndarray, out: np.ndarray) -> None:
                     out[k, a, b] = 0.0
 
 
-#: Bytes of kernel transforms one :class:`KernelHats` keeps (beyond, it starts afresh).
-KERNEL_HATS_BYTES = 2**28
-
-
-class KernelHats:
-    """The kernel transforms of the near fields (:class:`NearField`) of one kernel ``table``, by block shape
-    and offset, kept from one near field to the next: the active sets of one operator change few boxes,
-    so most block pairs keep their offsets (benchmarks/bench_field.py's 1000-asperity elastic field: from
-    the third active set on more than 90 % of them). Per block shape one store, grown by doubling, whose
-    rows the near fields index; at most :data:`KERNEL_HATS_BYTES` in all (beyond, a shape starts afresh)."""
-
-    def __init__(self, table: np.ndarray) -> None:
-        self.table = table
-        #: per block shape: the known offsets' keys (sorted), their rows, the store, the rows in use
-        self._known: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] = {}
-
-    @property
-    def nbytes(self) -> int:
-        return sum(store.nbytes for _, _, store, _ in self._known.values())
-
-    def get(self, offsets: np.ndarray, Bx: int, By: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(store, rows)``: ``store[rows[k]]`` is the rFFT (2Bx, By + 1) of :meth:`NearField._kernel_hats`
-        for ``offsets[k]``; only the offsets not known yet are transformed."""
-        keys = offsets[:, 0].astype(np.int64) * 2**32 + offsets[:, 1]  # |offset| << 2^31
-        row_shape = (2 * Bx, By + 1)
-        known, rows = self._known.get((Bx, By)), np.full(len(keys), -1, dtype=np.int64)
-        if known is not None and len(known[0]):
-            pos = np.minimum(np.searchsorted(known[0], keys), len(known[0]) - 1)
-            hit = known[0][pos] == keys
-            rows[hit] = known[1][pos[hit]]
-        missing = np.flatnonzero(rows < 0)
-        if not len(missing):
-            return known[2], rows
-        row_bytes = 16 * row_shape[0] * row_shape[1]
-        if known is not None and self.nbytes + len(missing) * row_bytes > KERNEL_HATS_BYTES:
-            self._known.clear()  # start afresh: every offset is transformed again
-            known, rows, missing = None, np.full(len(keys), -1, dtype=np.int64), np.arange(len(keys))
-        if known is None:
-            known = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
-                     np.empty((len(missing), *row_shape), dtype=complex), 0)
-        sorted_keys, sorted_rows, store, used = known
-        need = used + len(missing)
-        if need > len(store):
-            grown = np.empty((max(need, 2 * len(store)), *row_shape), dtype=complex)
-            grown[:used] = store[:used]
-            store = grown
-        NearField._kernel_hats(self.table, offsets[missing], Bx, By, out=store[used:need])
-        rows[missing] = used + np.arange(len(missing))
-        k = np.concatenate([sorted_keys, keys[missing]])
-        order = np.argsort(k, kind="stable")
-        self._known[(Bx, By)] = (k[order], np.concatenate([sorted_rows, rows[missing]])[order], store, need)
-        return store, rows
-
-
 class NearField:
     """Exact coupling of the listed box pairs of a :class:`BlockSet` through a kernel ``table`` (offsets
     centred: entry ``[cx + di, cy + dj]`` is the response at lattice offset ``(di, dj)``, target minus
@@ -173,11 +119,9 @@ class NearField:
 
     ``pairs``: (m, 2) int array of ``(target box, source box)``, each pair once (include ``(r, r)`` for a
     box's own coupling). :meth:`apply` maps a padded buffer of source values to one of target values.
-    ``hats``: the kernel transforms of ``table`` kept across near fields (:class:`KernelHats`), or None.
     """
 
-    def __init__(self, blocks: BlockSet, table: np.ndarray, pairs: np.ndarray,
-                 hats: KernelHats | None = None) -> None:
+    def __init__(self, blocks: BlockSet, table: np.ndarray, pairs: np.ndarray) -> None:
         self.blocks = blocks
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         # block pairs: every block of the target box with every block of the source box (vectorised)
@@ -196,22 +140,13 @@ class NearField:
         self.src = src.astype(np.int64)
         self.hat = hat.ravel().astype(np.int64)
         self.pair_count = len(tgt)
-        if hats is None:
-            self.hats = self._kernel_hats(table, uniq, blocks.Bx, blocks.By)
-        elif hats.table is not table:
-            raise ValueError("NearField: the kernel transforms kept are of another table")
-        else:  # the pairs index the rows of the kept store
-            self.hats, rows = hats.get(uniq, blocks.Bx, blocks.By)
-            self.hat = rows[self.hat]
+        self.hats = self._kernel_hats(table, uniq, blocks.Bx, blocks.By)
 
     @staticmethod
-    def _kernel_hats(table: np.ndarray, offsets: np.ndarray, Bx: int, By: int,
-                     out: np.ndarray | None = None) -> np.ndarray:
+    def _kernel_hats(table: np.ndarray, offsets: np.ndarray, Bx: int, By: int) -> np.ndarray:
         """rFFTs (offsets, 2Bx, By + 1) of the circulant embeddings of the kernel around each offset
-        (offsets beyond the table, which only overhanging block entries would use, embedded as zero), into
-        ``out`` if given."""
-        if out is None:
-            out = np.empty((len(offsets), 2 * Bx, By + 1), dtype=complex)
+        (offsets beyond the table, which only overhanging block entries would use, embedded as zero)."""
+        out = np.empty((len(offsets), 2 * Bx, By + 1), dtype=complex)
         chunk = max(1, 2**22 // (4 * Bx * By))
         emb = np.empty((min(chunk, max(1, len(offsets))), 2 * Bx, 2 * By))
         for k0 in range(0, len(offsets), chunk):

@@ -44,7 +44,7 @@ from bem.farfield import (
 )
 from bem.influence import influence_at, influence_table
 from bem.material import Material
-from bem.nearfield import BlockSet, KernelHats, NearField, block_shape
+from bem.nearfield import BlockSet, NearField, block_shape
 from bem.precondition import CreepFilter
 from bem.regions import Plan, Region, _overlapping_pairs, index_bounds
 
@@ -131,7 +131,6 @@ class ContactOperator:
         #: grid path: the near pairs ((m, 2) target, source) and the kernel table covering them
         self.near_pairs: np.ndarray | None = None
         self.near_table: np.ndarray | None = None
-        self.near_hats: KernelHats | None = None
         pairs = None
         if long_range and n > 1:
             _, label = connected_components(coo_matrix(self._near_matrix(regions)), directed=False)
@@ -242,7 +241,6 @@ class ContactOperator:
         ex = int(np.max(np.maximum(t[:, 0] + t[:, 2] - s_[:, 0], s_[:, 0] + s_[:, 2] - t[:, 0]))) - 1
         ey = int(np.max(np.maximum(t[:, 1] + t[:, 3] - s_[:, 1], s_[:, 1] + s_[:, 3] - t[:, 1]))) - 1
         self.near_table = influence_table(self.material, self.velocity, self.h, ex, ey)
-        self.near_hats = KernelHats(self.near_table)
         self.near_pairs = pairs
 
     def _many_far_pairs(self, regions: tuple[Region, ...], label: np.ndarray) -> bool:
@@ -426,7 +424,7 @@ class ActiveSetOperator:
         pairs = index[op.near_pairs]
         pairs = pairs[(pairs >= 0).all(axis=1)]
         box = index[region]
-        self.near = NearField(BlockSet(boxes, block_shape(boxes[:, 2:])), op.near_table, pairs, op.near_hats)
+        self.near = NearField(BlockSet(boxes, block_shape(boxes[:, 2:])), op.near_table, pairs)
         self.flat = self.near.blocks.locate(box, I - boxes[box, 0], J - boxes[box, 1])
         self.grid = op.grid.plan(I, J, box, op.grid.precorrection(boxes, pairs))
 
