@@ -219,9 +219,9 @@ FAULTS = (
         "one_box_preconditioner",
         "fast solver: one preconditioner box around all active cells (not one per contact component)",
         "bem/contact.py",
-        (("        inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric, "
-          "previous=self.inverse)\n",
-          "        inverse = aso.precondition\n"),),
+        (("            inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric,\n"
+          "                                              previous=self.inverse)\n",
+          "            inverse = aso.precondition\n"),),
         ("tests/test_asperity_systems.py::test_separate_contacts_in_one_region_need_few_gmres_iterations",
          "tests/test_asperity_systems.py::test_far_apart_contacts_in_one_fft_cluster_need_few_gmres_iterations"),
     ),

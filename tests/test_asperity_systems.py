@@ -556,13 +556,14 @@ def test_the_components_coupling_saves_products_on_a_100_asperity_field(monkeypa
 def test_exact_component_blocks_halve_the_products_of_a_viscoelastic_100_asperity_field(monkeypatch):
     """The viscoelastic random field of benchmarks/bench_field.py at n = 100 (c = 5, De = 1): with each
     component's block inverted exactly (:class:`bem.precondition.ExactBlocks`, right-preconditioned GMRES)
-    at most half the operator products of the filtered circulant inverses (measured 8 / 18 / 36 against
-    9 / 76 / 97 active-set / GMRES iterations / products), and the same solution to the solver tolerance."""
+    at most half the operator products of the filtered circulant inverses, and at most 0.4 of them
+    right-preconditioned (measured 8 / 18 / 36 against 9 / 76 / 97 active-set / GMRES iterations / products;
+    the exact blocks left-preconditioned 8 / 27 / 45), and the same solution to the solver tolerance."""
     import bem.precondition as precondition
 
     _, solve = _bench_field(100, viscoelastic=True)
     exact = solve()
     monkeypatch.setattr(precondition, "EXACT_BLOCK_CELLS", 0)  # no box gets exact blocks
     local = solve()
-    assert exact.products <= 0.5 * local.products, (exact.products, local.products)
+    assert exact.products <= 0.4 * local.products, (exact.products, local.products)
     _same_solution(exact, local)
