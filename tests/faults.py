@@ -287,6 +287,20 @@ FAULTS = (
          "test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solves",),
     ),
     Fault(
+        "mean_field_off",
+        "plan: the expected contacts independent (no point-load coupling between asperities)",
+        "bem/regions.py",
+        (("MEAN_FIELD_MAX = 2000\n", "MEAN_FIELD_MAX = 1\n"),),
+        ("tests/test_asperity_systems.py::test_expected_contacts_include_the_field_s_collective_settlement",),
+    ),
+    Fault(
+        "region_margin_off",
+        "plan: regions only REGION_HALF_WIDTH expected radii wide (no margin of cells for small contacts)",
+        "bem/regions.py",
+        (("REGION_MARGIN_CELLS = 2.0\n", "REGION_MARGIN_CELLS = 0.0\n"),),
+        ("tests/test_asperity_systems.py::test_expected_contacts_include_the_field_s_collective_settlement",),
+    ),
+    Fault(
         "hertz_start_ignores_recess",
         "initial active set: heights counted from the tallest apex (f < D/2), not each asperity's own",
         "bem/contact.py",

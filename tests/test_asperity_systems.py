@@ -510,8 +510,9 @@ def test_expected_contacts_include_the_field_s_collective_settlement(monkeypatch
     n = 100 couples the expected Hertz contacts through point loads: every contact also sinks under the
     others' loads, which lifts the approach far above that of independent contacts. Against the solve:
     approach within 1e-4 (measured 2.8e-5) and every asperity's load within 1 % of the mean load (measured
-    0.09 %); the first active set within 5 % of the solved one (measured 2.5 %). Independent contacts
-    (the mean field off) miss the approach by 32 % and a load by 63 % of the mean."""
+    0.09 %); the first active set within 5 % of the solved one (measured 2.5 %); no region grows (each
+    is at least REGION_MARGIN_CELLS beyond its expected contact: without, two small contacts reach a side).
+    Independent contacts (the mean field off) miss the approach by 32 % and a load by 63 % of the mean."""
     import bem.regions as regions
 
     sc, _ = _bench_field(100, viscoelastic=False)
@@ -529,6 +530,8 @@ def test_expected_contacts_include_the_field_s_collective_settlement(monkeypatch
 
     approach, load = errors()
     assert approach <= 1e-4 and load <= 1e-2, (approach, load)
+    planned = plan_regions(*args, cells=16, velocity=sc.sliding.velocity, heights=asp.heights_array())
+    assert sol.plan.regions == planned.regions  # none grew
     final = sum(int((pt.p > 0).sum()) for pt in sol.patches)
     assert abs(first[0] / final - 1.0) <= 0.05, (first[0], final)
     monkeypatch.setattr(regions, "MEAN_FIELD_MAX", 1)  # independent contacts
