@@ -764,9 +764,9 @@ def solve_contact(
         raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
     plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width,
                         velocity=velocity, heights=heights)
-    # Initial approach (and, per asperity, the first active set: Plan.start_approach): between the expected
-    # and the instantaneous one for a viscoelastic operator, whose contact is smaller at its leading edge
-    # than the estimate.
+    # Initial approach: between the expected and the instantaneous one for a viscoelastic operator, whose
+    # contact is smaller at its leading edge than the estimate. The first active set: each asperity's Hertz
+    # contact at its own expected local approach (Plan.start_approach).
     d_ref = float(np.sqrt(plan.expected_approach * plan.instantaneous_approach))
     start_approach = plan.start_approach
     p_init = None

@@ -65,7 +65,8 @@ MAX_CELLS = 4_000_000
 #: Bisection steps for the expected approach (relative precision 2^-BISECTION).
 BISECTION = 60
 #: The expected contacts are coupled through point loads (mean field, :func:`expected_contacts`) for 2 to
-#: this many asperities (dense (n + 1)^2 Newton systems: n = 1000 0.1 s); beyond, independent contacts.
+#: this many asperities (dense (n + 1)^2 Newton systems, 2-5 iterations: 0.15-0.3 s at n = 1000); beyond,
+#: independent contacts.
 MEAN_FIELD_MAX = 2000
 #: Newton iterations, tolerance (largest imbalance of an asperity, in mean loads per asperity) and relative
 #: finite-difference step of the local Hertz stiffness.
