@@ -39,6 +39,7 @@ cells (memory/time guard, O(cells) memory).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -368,7 +369,29 @@ def expected_contacts(material: Material, velocity: float, system: AsperitySyste
     modulus, each at the approach ``D - d_i - sum_j C_ij P_j`` that the others' loads leave it (point
     loads, :func:`point_compliance`), solved by Newton's method from the independent contacts; for one
     asperity, more than :data:`MEAN_FIELD_MAX`, or a Newton iteration that does not converge, the
-    independent contacts (``C = 0``)."""
+    independent contacts (``C = 0``).
+
+    Kept for the last few systems (read-only arrays): a run plans its scene several times (validation,
+    resource check, derived keys, the solve), and the Newton solve costs 0.15-0.3 s at n = 1000."""
+    s = system
+    return _expected_contacts(material, float(velocity), float(load), s.centres.tobytes(), s.radii.tobytes(),
+                              s.recess.tobytes())
+
+
+@functools.lru_cache(maxsize=8)
+def _expected_contacts(material: Material, velocity: float, load: float, centres: bytes, radii: bytes,
+                       recess: bytes) -> tuple[np.ndarray, np.ndarray, float]:
+    system = AsperitySystem(np.frombuffer(centres).reshape(-1, 2), np.frombuffer(radii),
+                            np.frombuffer(recess))
+    P, a, D = _mean_field(material, velocity, system, load)
+    P.setflags(write=False)
+    a.setflags(write=False)
+    return P, a, D
+
+
+def _mean_field(material: Material, velocity: float, system: AsperitySystem,
+                load: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`expected_contacts`, computed."""
     n = system.n
     independent = _independent_contacts(material, velocity, system, load, np.zeros(n))
     if n < 2 or n > MEAN_FIELD_MAX:

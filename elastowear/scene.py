@@ -637,8 +637,8 @@ class Scene(_Section):
 
 
 def contact_plan(scene: Scene) -> Plan:
-    """The contact solver's initial plan of the scene (:func:`bem.regions.plan_regions`; closed form,
-    cheap: scene validation and resource checks call it)."""
+    """The contact solver's initial plan of the scene (:func:`bem.regions.plan_regions`; no contact solve,
+    and its expected contacts are kept per asperity system: scene validation and resource checks call it)."""
     asp = scene.asperities
     return plan_regions(scene.material.build(), asp.radii_array(), asp.centres(), scene.sliding.load,
                         cells=scene.mesh.cells, velocity=scene.sliding.velocity, heights=asp.heights_array())

@@ -535,6 +535,7 @@ def test_expected_contacts_include_the_field_s_collective_settlement(monkeypatch
     final = sum(int((pt.p > 0).sum()) for pt in sol.patches)
     assert abs(first[0] / final - 1.0) <= 0.05, (first[0], final)
     monkeypatch.setattr(regions, "MEAN_FIELD_MAX", 1)  # independent contacts
+    monkeypatch.setattr(regions, "_expected_contacts", regions._expected_contacts.__wrapped__)  # not kept
     approach, load = errors()
     assert approach > 0.2 and load > 0.3, (approach, load)
 
