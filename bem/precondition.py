@@ -192,9 +192,9 @@ class ExactBlocks:
     1, 3 or 6 modes per component (uniform, tilts, curvatures) left n = 100 at 27-29 iterations.
 
     ``cells``: for each box the indices of its cells in the active-set vector, at lattice positions
-    ``I``, ``J``; ``previous``: the blocks of the last active set of the same operator, whose factors are
-    reused for boxes of the same shape (the block depends only on the cells' relative positions; late
-    active sets change few contacts).
+    ``I``, ``J``; ``previous``: the blocks of the last active set, whose factors are reused for boxes of the
+    same shape if they are of the same kernel (material, velocity and cell size; the block depends only on
+    the cells' relative positions; late active sets change few contacts, and a grown plan keeps most).
     """
 
     def __init__(self, op: ContactOperator, cells: list[np.ndarray], I: np.ndarray, J: np.ndarray,
@@ -206,15 +206,18 @@ class ExactBlocks:
         width = 2 * ey + 1
         table = influence_table(op.material, op.velocity, op.h, ex, ey).ravel()
         centre = ex * width + ey
-        known = {} if previous is None else previous.factors
+        self.kernel = (op.material, float(op.velocity), float(op.h))
+        same = previous is not None and previous.kernel[0] is op.material and previous.kernel[1:] == \
+            self.kernel[1:]
+        known = previous.factors if same else {}
         self.cells = cells
         self.factors: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # by the shape of a box's cells
         self.lu: list[tuple[np.ndarray, np.ndarray]] = []
         for c in cells:
-            key = I[c].astype(np.int64) * width + J[c]
             name = np.stack([I[c] - I[c[0]], J[c] - J[c[0]]]).astype(np.int64).tobytes()
             lu = known.get(name)
             if lu is None:
+                key = I[c].astype(np.int64) * width + J[c]
                 factors, piv, info = lapack.dgetrf(table.take(key[:, None] - key[None, :] + centre),
                                                    overwrite_a=1)
                 if info != 0:
@@ -252,8 +255,7 @@ class ComponentPreconditioner:
     ``coupled``: add the components' coupling (:class:`Coupling`; for symmetric operators, and only with
     2 to :data:`COUPLING_MAX_COMPONENTS` components): :attr:`coupling` is then set. The boxes chosen by
     :func:`_exact_boxes` (viscoelastic fields) are inverted exactly instead: :attr:`exact`
-    (:class:`ExactBlocks`; ``previous``, the preconditioner of the last active set on the same operator,
-    lends its factors).
+    (:class:`ExactBlocks`; ``previous``, the preconditioner of the last active set, lends its factors).
     """
 
     def __init__(self, op: ContactOperator, masks: list[np.ndarray], coupled: bool = False,
