@@ -245,7 +245,8 @@ class _FastSystem:
     (:class:`bem.precondition.ExactBlocks`): left-preconditioned, cycles whose preconditioned residual
     had converged failed their true-residual check (benchmarks/bench_field.py's viscoelastic fields
     n = 10 / 100 / 1000: 58 / 56 / 79 operator products left-, 33 / 45 / 81 right-preconditioned, against
-    70 / 104 / 285 without the exact blocks)."""
+    70 / 104 / 285 without the exact blocks; from the plan's mean-field start, n = 10 / 100: 48 / 45 left-,
+    31 / 36 right-preconditioned, n = 100 97 without)."""
 
     def __init__(self, op: ContactOperator, tight: float, previous: _FastSystem | None = None) -> None:
         self.op = op
