@@ -389,6 +389,11 @@ def _expected_contacts(material: Material, velocity: float, load: float, centres
     return P, a, D
 
 
+def clear_cache() -> None:
+    """Drop the expected contacts kept by :func:`expected_contacts` (for timing)."""
+    _expected_contacts.cache_clear()
+
+
 def _mean_field(material: Material, velocity: float, system: AsperitySystem,
                 load: float) -> tuple[np.ndarray, np.ndarray, float]:
     """:func:`expected_contacts`, computed."""

@@ -7,21 +7,22 @@ Fields: ``[asperities.random]`` with min_distance 1, height_std 0.01, r = 1, cen
 ``SIDE_FACTOR sqrt(n)`` (area fraction 0.40 of disks of diameter 1), load ``n P1`` with ``P1`` the Hertz load
 of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elastic (G = 1) and viscoelastic
 (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve, the median of
-``--repeat`` solves and their range (kernel tables built, cold cache; the process itself warmed by an untimed
-solve of the 10-asperity field of each material, so that no row pays the one-off loading of the compiled
-kernels: a 3-asperity field, used before, takes no precorrected grid, whose loading the first timed row then
-paid, 0.06 s of n = 10's 0.16-0.22 s; no tracing, which slowed the small solves up to 2x), the process's peak
-resident memory so far (``getrusage`` high-water mark: cases run in increasing n, so a row's value is its own
-peak unless an earlier, smaller case's was higher), candidate cells, active-set iterations, GMRES iterations
-(summed over the active sets), operator products (on the active cells, or once per active-set iteration on all
-candidate cells to check complementarity: ``ContactSolution.products``; no coarse predictor runs at
-``mesh.cells = 16``, whose quarter is below ``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do
-not depend on the machine's load), and the error against a finer grid (``mesh.cells = 24``): relative change
-of the approach and the largest change of an asperity's load relative to the mean load. One Markdown table,
-and below it issue 9's two ratios from the rows' times per asperity (the elastic cost per asperity, largest
-over smallest n, and viscoelastic over elastic per n); ``--breakdown`` adds a second table: the operator
-product on each solved active set per active cell (best of 3), its near-field and grid parts and its set-up,
-which shows whether the cost per cell of a product stays flat as the field grows."""
+``--repeat`` solves and their range (kernel tables and the plan's expected contacts built, cold cache; the
+process itself warmed by an untimed solve of the 10-asperity field of each material, so that no row pays the
+one-off loading of the compiled kernels: a 3-asperity field, used before, takes no precorrected grid, whose
+loading the first timed row then paid, 0.06 s of n = 10's 0.16-0.22 s; no tracing, which slowed the small
+solves up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
+increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
+active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
+or once per active-set iteration on all candidate cells to check complementarity:
+``ContactSolution.products``; no coarse predictor runs at ``mesh.cells = 16``, whose quarter is below
+``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load), and the
+error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest change of an
+asperity's load relative to the mean load. One Markdown table, and below it issue 9's two ratios from the
+rows' times per asperity (the elastic cost per asperity, largest over smallest n, and viscoelastic over
+elastic per n); ``--breakdown`` adds a second table: the operator product on each solved active set per active
+cell (best of 3), its near-field and grid parts and its set-up, which shows whether the cost per cell of a
+product stays flat as the field grows."""
 
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ import time
 import numpy as np
 from report import emit
 
-from bem import influence
+from bem import influence, regions
 from bem.contact import ContactSolution, solve_contact
 from bem.operators import ActiveSetOperator, ContactOperator
 from elastowear.scene import Scene, load_scene
@@ -72,6 +73,7 @@ def case(n: int, viscoelastic: bool, fine: bool, repeat: int = 1) -> tuple[dict,
     for _ in range(repeat):
         sol = None  # the last solution's memory is not part of the next solve's peak
         influence.clear_cache()
+        regions.clear_cache()  # the plan's expected contacts, which the scene's validation computed
         t = time.perf_counter()
         sol = solve(sc, CELLS)
         walls.append(time.perf_counter() - t)
