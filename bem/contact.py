@@ -92,6 +92,8 @@ MAX_PK_ITERATIONS = 2000
 #: 5 / 21 / 31; all solves of bench_contact.py --quick 162 / 570 / 802 -> 162 / 566 / 798 (a looser first
 #: solve too, on the guessed set: n = 100 7 / 29 / 45, not kept).
 LOOSE_RTOL = 1e-2
+#: The final complementarity residual a solve accepts, in units of its tolerance ``tol``.
+ACCEPTANCE = 100.0
 #: A settled active set whose tight solve leaves a complementarity residual above REFINE_ABOVE x tol (half
 #: the acceptance of solve_contact, 100 tol) is solved again with the linear tolerance tightened in
 #: proportion, down to REFINE_FLOOR: GMRES's test is on the 2-norm of the whole residual, the
@@ -843,7 +845,7 @@ def solve_contact(
                 # Solved on the old plan: checked on the grown one first (new cells may penetrate), and
                 # solved again to the tolerance on the new operator before the iteration can end.
                 state.rtol = state.loose
-    if not (resid <= max(100.0 * tol, 1e-9) and np.isfinite(D)):
+    if not (resid <= max(ACCEPTANCE * tol, 1e-9) and np.isfinite(D)):
         raise ContactError("complementarity check failed", resid, its)
     h = plan.h
     patches = [PressurePatch(r.i0 * h, r.j0 * h, h, pr) for r, pr in zip(plan.regions, p, strict=True)]

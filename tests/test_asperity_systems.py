@@ -120,7 +120,9 @@ def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(materi
     dj = int(round((small.y0 - big.y0) / sol.h))
     inner = big.p[di : di + small.p.shape[0], dj : dj + small.p.shape[1]]
     assert np.abs(inner - small.p).max() < 1e-7 * small.p.max()
-    assert big.p.sum() - inner.sum() == 0.0  # nothing outside the fast solver's region
+    outside = np.ones(big.p.shape, dtype=bool)
+    outside[di : di + small.p.shape[0], dj : dj + small.p.shape[1]] = False
+    assert not np.any(big.p[outside])  # nothing outside the fast solver's region: zero, not small
     assert sol.approach == pytest.approx(ref.approach, rel=1e-8)
 
 

@@ -197,3 +197,41 @@ def order_check(name: str, sizes: list[float], errors: list[float], expected: fl
         unit="order",
         kind="min",
     )
+
+
+def resolved_trend(values: list[float] | np.ndarray, direction: int, noise: float) -> tuple[bool, float]:
+    """Whether ``values`` follow ``direction`` (+1 rising, -1 falling) as far as ``noise`` resolves them.
+
+    A step against the direction is a violation only when it exceeds ``noise`` (a plateau within the
+    solver tolerance is flat, not reversed), and the whole sequence must move by more than ``noise`` in the
+    direction (a flat sequence shows no trend). Returns (holds, largest step against the direction), both
+    in the unit of the values.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.size < 2 or not np.all(np.isfinite(v)) or not (noise >= 0 and math.isfinite(noise)):
+        return False, math.inf
+    steps = direction * np.diff(v)
+    against = float(max(0.0, -steps.min()))
+    return bool(against <= noise and direction * (v[-1] - v[0]) > noise), against
+
+
+def trend_check(
+    name: str, values: list[float] | np.ndarray, direction: int, noise: float, detail: str, basis: str
+) -> Check:
+    """:func:`resolved_trend` as a property check; the basis states the noise level it resolves."""
+    ok, against = resolved_trend(values, direction, noise)
+    word = "rising" if direction > 0 else "falling"
+    return holds(
+        name,
+        ok,
+        f"{detail}; largest step against the trend {against:.2g}",
+        f"{basis}; {word} by more than the noise {noise:.2g} overall, no step against it above the noise",
+    )
+
+
+def turning_points(values: list[float] | np.ndarray, noise: float) -> int:
+    """Number of changes of direction of ``values`` counted over steps larger than ``noise`` only (steps
+    within the noise, as on a plateau near zero, neither start nor end a run)."""
+    d = np.diff(np.asarray(values, dtype=float))
+    signs = np.sign(d[np.abs(d) > noise])
+    return int(np.count_nonzero(np.diff(signs) != 0))

@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from bem.contact import ContactError, ContactSolution, solve_contact
+from bem.contact import ACCEPTANCE, ContactError, ContactSolution, solve_contact
 from bem.hertz import Hertz
 from bem.influence import influence_at
 from bem.material import Material
 from bem.operators import ContactOperator
 from validation import cases
-from validation.checks import Check, Figure, holds
+from validation.checks import Check, Figure, holds, trend_check
 from wear.kinetics import WearParameters, run_kinetics
 
 SECTION = "Numerical stress test"
@@ -45,7 +45,7 @@ SECTION = "Numerical stress test"
 TIMEOUT = 120.0
 #: Solver tolerance and the verification tolerance derived from it.
 TOL = 1e-8
-VERIFY = 100 * TOL
+VERIFY = ACCEPTANCE * TOL
 #: Largest (candidate cells x loaded cells) for which :func:`verify` sums the pointwise kernel directly.
 DIRECT_LIMIT = 40_000_000
 
@@ -400,11 +400,13 @@ def monotone(quick: bool) -> list[Check]:
     for c, de in families:
         D = [contact_case(c, de, load=f * cases.LOAD, cells=12)()["approach"] for f in (0.1, 1.0, 10.0)]
         checks.append(
-            holds(
+            trend_check(
                 f"approach grows with load (c = {c:g}, De = {de:g})",
-                bool(np.all(np.diff(D) > 0)),
+                D,
+                +1,
+                VERIFY * max(D),
                 "D = " + ", ".join(f"{x:.4g}" for x in D) + " for P x 0.1, 1, 10",
-                "monotone physics",
+                "monotone physics; noise: the solve's acceptance (100 x its tolerance 1e-8) x D",
             )
         )
     for c in (1000.0,) if quick else (1.5, 5.0, 1000.0):

@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bem.contact import solve_contact
+from bem.contact import ACCEPTANCE, solve_contact
 from bem.hertz import Hertz
 from bem.material import Material
 from validation import cases
-from validation.checks import SAFETY, Check, Figure, holds, richardson_estimate
+from validation.checks import SAFETY, Check, Figure, holds, richardson_estimate, trend_check, turning_points
 from validation.plotting import save, subplots
 
 SECTION = "Viscoelastic limits and friction"
@@ -138,11 +138,14 @@ def asymptotes(mode: cases.Mode, out: Path) -> list[Figure]:
             )
         )
         checks.append(
-            holds(
+            trend_check(
                 f"{label} friction error falls under refinement",
-                bool(np.all(np.diff(np.abs(np.array(mu) / asym - 1)) < 0)),
+                np.abs(np.array(mu) / asym - 1),
+                -1,
+                expansion + ACCEPTANCE * 1e-8,
                 "errors " + ", ".join(f"{abs(m / asym - 1):.3g}" for m in mu),
-                "monotone convergence toward the asymptote",
+                "monotone convergence toward the asymptote; noise: the first neglected term of the "
+                "asymptote plus the solve's acceptance (100 x its tolerance 1e-8)",
             )
         )
         ax[0, 0].loglog(
@@ -188,13 +191,16 @@ def mu_deborah(mode: cases.Mode, out: Path) -> list[Figure]:
         mu = np.array([s.friction_coefficient for s in sols])
         D = np.array([s.approach for s in sols])
         k = int(np.argmax(mu))
-        turns = np.count_nonzero(np.diff(np.sign(np.diff(mu))) != 0)
+        # Noise: the solve's acceptance, 100 tol relative (solve_contact), of the largest value.
+        accept = ACCEPTANCE * max(s.tol for s in sols)
+        turns = turning_points(mu, accept * float(np.max(np.abs(mu))))
         checks.append(
             holds(
                 f"c = {c:g}: mu has one maximum",
                 turns == 1 and 0 < k < len(mu) - 1,
                 f"{turns} change(s) of direction, max {mu[k]:.4g} at De = {deb[k]:.3g}",
-                "physics.md §4: a single maximum",
+                f"physics.md §4: a single maximum; steps within the solve's acceptance {accept:.0e} x max mu "
+                "count as flat",
             )
         )
         checks.append(
@@ -217,11 +223,14 @@ def mu_deborah(mode: cases.Mode, out: Path) -> list[Figure]:
             )
         )
         checks.append(
-            holds(
+            trend_check(
                 f"c = {c:g}: approach falls monotonically with De",
-                bool(np.all(np.diff(D) < 0)),
+                D,
+                -1,
+                accept * float(np.max(D)),
                 f"D from {D[0]:.5g} to {D[-1]:.5g}",
-                "physics.md §4",
+                f"physics.md §4; noise: the solve's acceptance {accept:.0e} x D (flat on the long-term and "
+                "instantaneous plateaus)",
             )
         )
         s = sols[k]

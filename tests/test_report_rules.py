@@ -1,0 +1,73 @@
+"""The report's own rules: trends judged against the noise they can resolve, turning points, Richardson."""
+
+import math
+
+import numpy as np
+import pytest
+
+from validation.checks import (
+    SAFETY,
+    Check,
+    Figure,
+    resolved_trend,
+    richardson,
+    richardson_estimate,
+    trend_check,
+    turning_points,
+)
+
+# The approach of the c = 3 sphere on 32 cells at De = 0.001, 0.00178, 0.00316 (a plateau: steps of
+# +5.8e-9 and -2.5e-8, inside the solve's acceptance 1e-6 x D), then falling toward the fast limit.
+PLATEAU = [0.0398298648, 0.0398298706, 0.0398298460, 0.0391, 0.035, 0.030]
+NOISE = 1e-6 * max(PLATEAU)
+
+
+def test_a_plateau_within_the_noise_does_not_break_a_falling_trend():
+    ok, against = resolved_trend(PLATEAU, -1, NOISE)
+    assert ok and against == pytest.approx(5.8e-9, rel=1e-3)
+    assert not np.all(np.diff(PLATEAU) < 0)  # the strict rule this replaces fails on it
+
+
+def test_a_wrong_trend_fails():
+    rising = list(PLATEAU)
+    rising[4] = rising[3] * 1.01  # D up 1 % over a step of De
+    assert not resolved_trend(rising, -1, NOISE)[0]
+    assert not resolved_trend(PLATEAU, +1, NOISE)[0]  # the opposite direction
+    flat = [1.0, 1.0 + 1e-9, 1.0 - 1e-9, 1.0]
+    assert not resolved_trend(flat, -1, 1e-6)[0]  # within the noise everywhere: no trend shown
+    assert not resolved_trend([1.0, math.nan, 0.5], -1, 1e-6)[0]
+    assert not resolved_trend([1.0], -1, 1e-6)[0]
+    check = trend_check("D falls", rising, -1, NOISE, "D", "test")
+    assert not check.passed and check.error == 1.0
+
+
+def test_turning_points_ignore_noise_but_count_real_turns():
+    mu = np.array([1e-9, 3e-9, 2e-9, 0.01, 0.05, 0.02, 0.001, 1.5e-9, 2.5e-9])
+    assert turning_points(mu, 1e-8) == 1
+    assert turning_points(mu, 0.0) == 4
+    assert turning_points([0.0, 1.0, 0.0, 1.0], 1e-3) == 2
+
+
+def test_richardson_recovers_the_error_of_a_sequence_of_known_order():
+    exact, c = 2.0, 0.7
+    for order in (1.0, 2.0):
+        q = [exact + c * h**order for h in (0.4, 0.2, 0.1)]
+        assert richardson(q[-1], q[-2], order) == pytest.approx(abs(q[-1] - exact), rel=1e-12)
+        assert richardson_estimate(q, order) == pytest.approx(abs(q[-1] - exact), rel=1e-12)
+    # a coincidentally small finest difference does not shrink the estimate: the coarser pair carries it
+    q = [2.0 + 0.16, 2.0 + 0.04, 2.0 + 0.04 + 1e-12]
+    assert richardson_estimate(q, 2.0) == pytest.approx(0.12 / 3 / 4, rel=1e-9)
+    with pytest.raises(ValueError):
+        richardson_estimate([1.0], 2.0)
+    assert SAFETY >= 1.0
+
+
+def test_one_failed_check_fails_its_figure():
+    good = Check("a", 1.0, 1.0, 0.0, 1e-3, "exact")
+    bad = Check("b", 1.0, 1.0, 2e-3, 1e-3, "exact")
+    nan = Check("c", 1.0, 1.0, math.nan, 1e-3, "exact")
+    lower = Check("d", 1.5, 2.0, 1.5, 1.7, "order", kind="min")
+    assert Figure("f", "t", "s", checks=[good]).passed
+    assert not Figure("f", "t", "s", checks=[good] * 20 + [bad]).passed
+    assert not nan.passed and not lower.passed
+    assert Figure("f", "t", "s", checks=[good, bad]).to_json()["passed"] is False
