@@ -75,6 +75,7 @@ def test_full_validate_runs_the_slow_tests():
 
 def test_a_failing_check_gives_exit_1_and_a_complete_report(tmp_path, monkeypatch):
     import validation.checks as checks
+    import validation.report  # noqa: F401  (imported first: a builder importing SAFETY now would keep 1e-12)
 
     monkeypatch.setattr(checks, "SAFETY", 1e-12)  # every Richardson tolerance collapses
     out = tmp_path / "r"
