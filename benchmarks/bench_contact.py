@@ -23,11 +23,11 @@ import tracemalloc
 import numpy as np
 from report import emit
 
-from bem import influence
-from bem.contact import solve_contact
-from bem.hertz import Hertz
-from bem.material import Material
-from bem.regions import plan_regions
+from bem.material.viscoelastic import Material
+from bem.operator import influence
+from bem.plan.regions import plan_regions
+from bem.reference.hertz import Hertz
+from bem.solver.contact import solve_contact
 
 NU = 0.47
 LOAD = 0.04

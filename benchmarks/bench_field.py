@@ -16,7 +16,8 @@ increasing n, so a row's value is its own peak unless an earlier, smaller case's
 active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
 or once per active-set iteration on all candidate cells to check complementarity:
 ``ContactSolution.products``; no coarse predictor runs at ``mesh.cells = 16``, whose quarter is below
-``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load), and the
+``bem.solver.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load),
+and the
 error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest change of an
 asperity's load relative to the mean load. One Markdown table, and below it issue 9's two ratios from the
 rows' times per asperity (the elastic cost per asperity, largest over smallest n, and viscoelastic over
@@ -35,8 +36,8 @@ import numpy as np
 from report import emit
 
 from bem import influence, regions
-from bem.contact import ContactSolution, solve_contact
-from bem.operators import ActiveSetOperator, ContactOperator
+from bem.operator.contact_operator import ActiveSetOperator, ContactOperator
+from bem.solver.contact import ContactSolution, solve_contact
 from elastowear.scene import Scene, load_scene
 
 SIDE_FACTOR = 1.4

@@ -1,4 +1,4 @@
-"""Build time and accuracy of the influence tables (bem.influence).
+"""Build time and accuracy of the influence tables (bem.operator.influence).
 
 Run: ``python benchmarks/bench_influence.py [--cold] [--sizes 64 256 512]``. ``--cold`` points numba's
 cache at a fresh directory, so the first-call line is the full JIT compile time.
@@ -34,8 +34,8 @@ def main() -> None:
     import numba
     import numpy as np
 
-    from bem import influence as inf
-    from bem.material import Material
+    from bem.material.viscoelastic import Material
+    from bem.operator import influence as inf
 
     t_import = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -13,8 +13,8 @@ Run: ``python benchmarks/bench_materials.py`` from the repository root. Prints
    (``mesh.cells = 16``);
 4. time-temperature superposition: the contact at T with WLF a_T = 0.1 against T_ref at V x 0.1.
 
-The same cases, with their bounds, are asserted in tests/test_prony.py, tests/test_prony_fit.py and
-tests/test_time_temperature.py.
+The same cases, with their bounds, are asserted in tests/bem/test_prony.py, tests/bem/test_prony_fit.py and
+tests/bem/test_time_temperature.py.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from bem.contact import solve_contact
-from bem.hertz import Hertz
-from bem.prony import RelaxationSeries, RelaxationTerm, creep_to_relaxation, relaxation_to_creep
-from bem.prony_fit import fit_relaxation
-from bem.time_temperature import wlf_log10_shift
+from bem.material.prony import RelaxationSeries, RelaxationTerm, creep_to_relaxation, relaxation_to_creep
+from bem.material.prony_fit import fit_relaxation
+from bem.material.time_temperature import wlf_log10_shift
+from bem.reference.hertz import Hertz
+from bem.solver.contact import solve_contact
 
 NU = 0.47
 E_INF = 2.0 * (1.0 + NU)

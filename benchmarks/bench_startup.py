@@ -16,7 +16,8 @@ console script's entry point (:func:`elastowear.cli.console`, so the process exi
 machine may be shared: compare ratios from one run and look at the load (printed at start and end).
 
 The compile times are those of the command's own process. A cold run also starts the cold-start child
-(:mod:`elastowear.precompile`), which compiles the stress and wear kernels on the other core during the
+(:mod:`elastowear.runtime.precompile`), which compiles the stress and wear kernels on the other core during
+the
 contact stage: its time is in the CPU column (the command waits for it), not in the compile column.
 ``--no-precompile`` runs with ``ELASTOWEAR_PRECOMPILE=0`` (everything compiled in the command's process).
 """
@@ -37,7 +38,7 @@ from pathlib import Path
 
 from report import emit
 
-from elastowear.precompile import ENV
+from elastowear.runtime.precompile import ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = 2.5

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_stress.py [--quick]
 
-Hertz pressure (exact cell averages, :func:`bem.hertz_stress.hertz_patch`) on n x n cells over
+Hertz pressure (exact cell averages, :func:`bem.reference.hertz_stress.hertz_patch`) on n x n cells over
 [-1.2 a, 1.2 a]^2, a = p0 = 1, nu = 0.47; errors against the closed-form Hertz field. Times are wall-clock
 seconds after JIT warm-up (numba threads and scipy.fft workers = all cores), CPU seconds in brackets;
 memory is the tracemalloc peak of the call (numpy buffers included).
@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from bem.grid import PressurePatch
-from bem.hertz_stress import hertz_patch, hertz_stress
+from bem.reference.hertz_stress import hertz_patch, hertz_stress
 from bem.stress import (
     default_depths,
     reduced_stress_profile,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from elastowear.output import write_text_atomic
+from elastowear.output.files import write_text_atomic
 
 
 def emit(text: str, out: str | Path | None) -> None:

@@ -10,7 +10,7 @@ Units are the scene's (the presets: asperity radius r = 1, long-term shear modul
 
 The API names are imported on first use (PEP 562), so that ``import elastowear.cli`` (every command)
 imports only the standard library before the command itself needs more (``elastowear sweep`` starts its
-worker processes first: :func:`elastowear.sweep_start.prestart`).
+worker processes first: :func:`elastowear.sweep.start.prestart`).
 """
 
 from __future__ import annotations
@@ -20,12 +20,12 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from elastowear.api import Result, load_scene, presets, run
-    from elastowear.output import NumericalError
+    from elastowear.output.files import NumericalError
     from elastowear.scene import Scene, SceneError
 
 #: Public name -> the module that defines it.
 _HOME = {"Result": "elastowear.api", "load_scene": "elastowear.api", "presets": "elastowear.api",
-         "run": "elastowear.api", "NumericalError": "elastowear.output", "Scene": "elastowear.scene",
+         "run": "elastowear.api", "NumericalError": "elastowear.output.files", "Scene": "elastowear.scene",
          "SceneError": "elastowear.scene"}
 
 __all__ = ["NumericalError", "Result", "Scene", "SceneError", "load_scene", "presets", "run"]

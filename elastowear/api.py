@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from elastowear import catalog as _presets
-from elastowear.output import assemble_pressure, dumps_json
+from elastowear.output.files import assemble_pressure, dumps_json
 from elastowear.pipeline import PROFILE_COLUMNS, Computed, run_computed
 from elastowear.scene import Scene, SceneError
 from elastowear.scene import load_scene as _load
@@ -91,7 +91,8 @@ class Result:
 
     @property
     def contact(self) -> Any:
-        """The :class:`bem.contact.ContactSolution` (pressure patches, per-asperity results), or ``None``."""
+        """The :class:`bem.solver.contact.ContactSolution` (pressure patches, per-asperity results), or
+        ``None``."""
         return self._computed.contact
 
     @cached_property
@@ -106,7 +107,7 @@ class Result:
             raise MemoryError(
                 f"the pressure image over the bounding box of all contacts would have {nx} x {ny} cells "
                 f"(> {PRESSURE_MAX_CELLS:.0e}): use res.contact.patches (one array per region, at its own "
-                "x0, y0) or elastowear.output.coarse_pressure(res.contact.patches, max_cells)")
+                "x0, y0) or elastowear.output.files.coarse_pressure(res.contact.patches, max_cells)")
         return assemble_pressure(sol.patches)
 
     @property
@@ -171,7 +172,7 @@ def run(scene: str | Path | Mapping[str, Any] | Scene | None = None, want: Seque
     is refused unless ``force``); without it nothing is written (``vtk`` and ``plots`` then produce no
     files). ``progress``: tqdm bars on stderr when it is a terminal. ``set``: overrides as in
     :func:`load_scene`. With an empty numba cache the later stages' kernels are compiled in a second
-    process during the contact stage, as for ``elastowear run`` (:mod:`elastowear.precompile`).
+    process during the contact stage, as for ``elastowear run`` (:mod:`elastowear.runtime.precompile`).
     """
     overrides = _overrides(set)
     if want is not None:

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from elastowear.scene import Scene
 
 # This module imports only the standard library at first: ``elastowear sweep`` starts its worker
-# processes' fork server before anything heavy is imported (:func:`elastowear.sweep_start.prestart`); the
+# processes' fork server before anything heavy is imported (:func:`elastowear.sweep.start.prestart`); the
 # commands import the rest (numpy, the scene's pydantic models) when they run.
 
 #: Subcommands implemented elsewhere: name -> (module, function, one-line help). Called as ``fn(argv)``.
@@ -34,7 +34,7 @@ DISPATCH: dict[str, tuple[str, str, str]] = {
     "validate": ("validation.report", "main",
                  "validation report: BEM vs Hertz vs FEM vs limits (--quick, --stress-test, --out DIR)"),
     "bench": ("validation.bench", "main", "run time against error tables (--out DIR)"),
-    "sweep": ("elastowear.sweep", "main",
+    "sweep": ("elastowear.sweep.run", "main",
               "parameter studies on Dask: sweep SWEEP.toml [--scheduler ADDR] [--out DIR]"),
 }
 
@@ -77,7 +77,7 @@ def resolve_scene(source: str | None, overrides: Sequence[str], default: str | N
 # -- commands -------------------------------------------------------------------------------------------
 def cmd_run(args: argparse.Namespace) -> int:
     """``run``: one scene into ``--out``."""
-    from elastowear import precompile
+    from elastowear.runtime import precompile
 
     # started before the scene is read (the import of the scene model takes most of a second), so offered
     # every stage it prepares: a stage the scene does not ask for costs the other core a little work
@@ -126,7 +126,7 @@ def cmd_show_preset(args: argparse.Namespace) -> int:
 
 def cmd_fem(args: argparse.Namespace) -> int:
     """``fem``: the scikit-fem reference for a scene's single elastic asperity."""
-    from elastowear.output import NumericalError, RunDirectory
+    from elastowear.output.files import NumericalError, RunDirectory
     from elastowear.scene import SceneError
 
     # the FEM needs only material, asperity and load: the BEM stress/wear stages' limits do not apply
@@ -253,12 +253,12 @@ def _main(argv: list[str], debug: bool) -> int:
             traceback.print_exc(file=sys.stderr)
 
     if argv and argv[0] == "sweep":
-        from elastowear.sweep_start import prestart
+        from elastowear.sweep.start import prestart
 
         prestart(argv[1:])  # the fork server's imports and warm-up overlap this process's imports
     import numpy as np
 
-    from elastowear.output import NumericalError
+    from elastowear.output.files import NumericalError
     from elastowear.scene import SceneError
 
     try:

@@ -2,8 +2,9 @@
 
 Only the stages ``[output] want`` needs are computed (:func:`plan_stages`): ``stress_profile``,
 ``stress_xz``, ``vtk`` and ``plots`` need ``contact``; ``wear`` needs ``stress_profile``. Outputs go
-through :class:`elastowear.output.RunDirectory` (all-or-nothing, ``summary.json`` written last) and every
-number and array is checked finite before it is written (:class:`elastowear.output.NumericalError`).
+through :class:`elastowear.output.files.RunDirectory` (all-or-nothing, ``summary.json`` written last) and
+every
+number and array is checked finite before it is written (:class:`elastowear.output.files.NumericalError`).
 
 Files (in the scene's units):
 
@@ -11,7 +12,7 @@ Files (in the scene's units):
   values used are ``stress.depth_range``/``stress.points``),
   ``derived``, ``contact``, ``stress``, ``stress_xz``, ``wear`` (``null`` when not computed), ``timing``
   (seconds per stage), ``versions``, ``files``.
-* contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.write_pressure`).
+* contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.files.write_pressure`).
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
   ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
 * wear: ``wear_curve.csv`` (``path`` S', ``wear`` h). The summary's ``wear`` block adds ``threshold``,
@@ -26,9 +27,9 @@ Files (in the scene's units):
   ``HISTOGRAM_MIN_ASPERITIES`` or more asperities.
 * stress_xz: the stresses on a uniform grid of the plane y = track (:func:`xz_grid`), to ``stress.depth``
   or, by default, 4 equivalent contact radii deep (written by vtk and plots).
-* vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`elastowear.vtk`).
+* vtk: ``pressure.vti``, and ``stress_xz.vti`` if stress_xz was computed (:mod:`elastowear.output.vtk`).
 * plots: ``pressure_map.png``, ``stress_xz.png``, ``stress_profile.png``, ``wear_curve.png`` for the
-  stages computed (:mod:`elastowear.plots`).
+  stages computed (:mod:`elastowear.output.plots`).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from elastowear.output import (
+from elastowear.output.files import (
     NumericalError,
     RunDirectory,
     check_finite,
@@ -54,7 +55,7 @@ from elastowear.output import (
     write_json,
     write_pressure,
 )
-from elastowear.precompile import Precompiler, offered_stages
+from elastowear.runtime.precompile import Precompiler, offered_stages
 from elastowear.scene import WANT_NAMES, Scene, SceneError, derived, load_scene
 
 #: Which computed stages each wanted item needs.
@@ -130,7 +131,7 @@ def _contact_radius(contact: Mapping[str, Any]) -> float:
 
 # -- stages ---------------------------------------------------------------------------------------------
 def _stage_contact(scene: Scene, progress: bool) -> tuple[Any, dict[str, Any]]:
-    from bem.contact import ContactError, ContactModelError, solve_contact
+    from bem.solver.contact import ContactError, ContactModelError, solve_contact
 
     asp, sl = scene.asperities, scene.sliding
     with _bar(progress, "contact (active-set iterations)") as bar:
@@ -318,7 +319,7 @@ class Computed:
     """What :func:`compute` produced, in the scene's units (see the module docstring for the arrays).
 
     ``summary``: the content of ``summary.json`` (``files`` lists what :func:`write` writes);
-    ``contact``: the :class:`bem.contact.ContactSolution`; ``profile``: the stress-profile columns;
+    ``contact``: the :class:`bem.solver.contact.ContactSolution`; ``profile``: the stress-profile columns;
     ``xz``: ``x``, ``z``, ``stress`` (6, nx, nz), ``von_mises`` (nx, nz); ``wear``: the
     :class:`wear.kinetics.WearResult`. ``None`` for what the scene did not ask for.
     """
@@ -357,10 +358,10 @@ def compute(scene: Scene, progress: bool = True, precompile: bool | Precompiler 
     """Compute every stage ``scene.output.want`` needs, in memory (nothing is written).
 
     ``precompile``: ``True`` compiles the kernels of the later stages in a second process during the
-    contact stage if numba's cache lacks them (:mod:`elastowear.precompile`); or such a child, started
+    contact stage if numba's cache lacks them (:mod:`elastowear.runtime.precompile`); or such a child, started
     earlier by the caller. The child is stopped when the stages are done.
 
-    Raises :class:`elastowear.output.NumericalError` (solver failure or a non-finite result).
+    Raises :class:`elastowear.output.files.NumericalError` (solver failure or a non-finite result).
     """
     t_start = time.perf_counter()
     stages = plan_stages(scene.output.want)
@@ -428,7 +429,7 @@ def write(res: Computed, out: Path) -> None:
         write_csv(out / "wear_curve.csv", {"path": res.wear.path, "wear": res.wear.wear})
         written.append("wear_curve.csv")
     if "vtk" in stages:
-        from elastowear import vtk
+        from elastowear.output import vtk
 
         t0 = time.perf_counter()
         vtk.write_pressure_vti(out / "pressure.vti", sol.patches, sol.owners())
@@ -450,7 +451,7 @@ def write(res: Computed, out: Path) -> None:
 
 
 def _plots(res: Computed, out: Path) -> list[str]:
-    from elastowear import plots
+    from elastowear.output import plots
 
     scene, summary, sol = res.scene, res.summary, res.contact
     xz, profile, wear = res.xz, res.profile, res.wear
@@ -487,7 +488,7 @@ def run_scene(scene: Scene | Mapping[str, Any], out_dir: str | Path | None, forc
     ``scene``: a validated :class:`Scene` or a dict (validated here first). ``force`` replaces an
     existing non-empty ``out_dir``. ``progress`` shows tqdm bars on stderr (only on a terminal).
     Raises :class:`elastowear.scene.SceneError` (bad input, incl. an existing output without ``force``) or
-    :class:`elastowear.output.NumericalError` (solver failure or a non-finite result) and then leaves no
+    :class:`elastowear.output.files.NumericalError` (solver failure or a non-finite result) and then leaves no
     ``out_dir`` behind (an existing one is untouched). ``precompile``: as :func:`compute`. The Python API
     is :func:`elastowear.run`.
     """

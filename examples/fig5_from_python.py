@@ -23,7 +23,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 import elastowear as ew
-from elastowear.output import RunDirectory, write_csv
+from elastowear.output.files import RunDirectory, write_csv
 
 PRESETS = {0.5: "fig5_v0.5_de", 1.25: "fig5_v1.25_de", 3.0: "fig5_v3_de"}
 SUFFIX = {"window": "", "threshold": "_th"}

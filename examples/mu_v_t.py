@@ -28,7 +28,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 import elastowear as ew
-from elastowear.output import RunDirectory, write_csv
+from elastowear.output.files import RunDirectory, write_csv
 
 NU = 0.47
 #: The rubber: relaxation Prony series at T_ref (E in units of G_long, tau in s).

@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from bem import influence
-from bem.contact import solve_contact
-from bem.hertz import Hertz
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.operator import influence
+from bem.reference.hertz import Hertz
+from bem.solver.contact import solve_contact
 from bem.stress import stress_at_points, stress_on_xz_plane, von_mises
 from elastowear.options import OptionParser
-from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
+from elastowear.output.files import OutputError, OutputExistsError, RunDirectory, write_text_atomic
 from validation import cases
 from validation.checks import _json_tree
 from validation.measure import hertz_grid, pressure_l2, timed

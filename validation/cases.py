@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bem.contact import ContactSolution, solve_contact
 from bem.grid import PressurePatch
-from bem.hertz import Hertz
-from bem.hertz_stress import hertz_cylindrical
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.reference.hertz import Hertz
+from bem.reference.hertz_stress import hertz_cylindrical
+from bem.solver.contact import ContactSolution, solve_contact
 from bem.stress import reduced_stress_profile, stress_at_points, von_mises
 
 #: Radius of every sphere (length) and the single-sphere load (force), as in the ``single`` preset.

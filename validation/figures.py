@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bem.contact import solve_contact
+from bem.solver.contact import solve_contact
 from elastowear import catalog as presets
 from validation import cases
 from validation.checks import Check, Figure, holds

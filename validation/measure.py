@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from bem.grid import PressurePatch
-from bem.hertz import Hertz
+from bem.reference.hertz import Hertz
 
 
 def timed(fn: Callable[[], Any], repeat: int = 3, memory: bool = True) -> tuple[float, float, Any]:

@@ -6,7 +6,7 @@ side by side across the sliding direction, so that the loads are mirror-symmetri
 The rigid surface is the envelope of the spheres, ``f = ((|x| - s)^2 + y^2) / (2R)``: a crease along the
 ridge ``x = 0`` where the slope jumps by ``2s/R``. The grids are ``h = s/k`` (``k`` = :data:`LEVELS`), so the
 sphere centres and the ridge line sit on cell centres on every grid (the ridge cells are split half and
-half between the spheres, :meth:`bem.regions.Plan.surface`) and successive grids halve ``h`` exactly.
+half between the spheres, :meth:`bem.plan.regions.Plan.surface`) and successive grids halve ``h`` exactly.
 
 **What the analysis predicts.** Seen from the half-space the crease is a notch of the indenter. A contact
 closed across it would need ``p ~ p_s - (E* s / (pi R)) ln(L / |x|)`` near the ridge (the pressure of a
@@ -38,9 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bem.contact import ContactSolution, solve_contact
-from bem.material import Material
-from bem.regions import plan_regions
+from bem.material.viscoelastic import Material
+from bem.plan.regions import plan_regions
+from bem.solver.contact import ContactSolution, solve_contact
 from validation import cases
 from validation.checks import SAFETY, Check, Figure, fitted_order, holds, order_check, richardson_estimate
 
@@ -89,7 +89,7 @@ def pair(k: int, viscoelastic: bool = False, s: float = HALF_SPACING,
     mat, V = (VISCOELASTIC, 1.0) if viscoelastic else (ELASTIC, 0.0)
     a_ref = plan_regions(mat, RADIUS, centres, load, cells=12, velocity=V).a_ref
     # cells across the mean expected contact so that h = 2 a_ref / cells is just above s / k: the plan
-    # shrinks it to exactly s / k (centres on cell centres, bem.regions._align)
+    # shrinks it to exactly s / k (centres on cell centres, bem.plan.regions._align)
     sol = solve_contact(mat, RADIUS, centres, load, V, cells=2.0 * a_ref * k / s * (1 - 1e-9), tol=TOL)
     if not math.isclose(sol.h, s / k, rel_tol=1e-12):
         raise AssertionError(f"grid h = {sol.h} is not s / k = {s / k}")

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bem.contact import solve_contact
-from bem.hertz import Hertz
-from bem.operators import CHEB_NODES
+from bem.operator.contact_operator import CHEB_NODES
+from bem.reference.hertz import Hertz
+from bem.solver.contact import solve_contact
 from bem.stress import stress_at_points, stress_on_xz_plane, von_mises
 from validation import cases
 from validation.checks import Check, Figure, holds
@@ -150,12 +150,12 @@ def long_range(mode: cases.Mode, out: Path) -> list[Figure]:
                     0.0,
                     err / ex.max_pressure,
                     4.0**-CHEB_NODES,
-                    f"documented bound 4^-{CHEB_NODES} (bem.operators)",
+                    f"documented bound 4^-{CHEB_NODES} (bem.operator.contact_operator)",
                     unit="p_max",
                 )
             )
     # Real Deborah numbers: B ahead of A (A in B's wake: coupled exactly by the wake rule although far by
-    # distance) and C offset in y, far from both (tests/test_operators.py).
+    # distance) and C offset in y, far from both (tests/bem/test_operators.py).
     a = Hertz(cases.LOAD, cases.RADIUS, mat.E_star_long).a
     cen = np.array([[0.0, 0.0], [10.0, 0.0], [5.0, 10.0]]) * a
     for de in (1.0, 10.0):
@@ -174,7 +174,7 @@ def long_range(mode: cases.Mode, out: Path) -> list[Figure]:
                 0.0,
                 err / ex.max_pressure if ap.far_pairs else float("inf"),
                 4.0**-CHEB_NODES,
-                f"documented bound 4^-{CHEB_NODES} (bem.operators); far pairs must exist",
+                f"documented bound 4^-{CHEB_NODES} (bem.operator.contact_operator); far pairs must exist",
                 unit="p_max",
             )
         )
@@ -183,7 +183,7 @@ def long_range(mode: cases.Mode, out: Path) -> list[Figure]:
             "the long-range treatment is used at the larger spacings",
             rows[len(spacings) - 1]["far pairs"] > 0,
             f"far pairs {[r['far pairs'] for r in rows[: len(spacings)]]}",
-            "switch-over FAR_RATIO (bem.operators)",
+            "switch-over FAR_RATIO (bem.operator.contact_operator)",
         )
     )
     fig, ax = subplots(1, 1, 5, 3.5)

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from elastowear.options import OptionParser
-from elastowear.output import OutputError, OutputExistsError, RunDirectory, write_text_atomic
+from elastowear.output.files import OutputError, OutputExistsError, RunDirectory, write_text_atomic
 from validation import (
     cases,
     convergence,

@@ -8,7 +8,8 @@ physics per family: the approach grows with the load; mu vanishes at both veloci
 its value at De = 1).
 
 Independent re-check (:func:`verify`): the gaps are recomputed by direct summation over the lattice offsets
-of the pointwise kernel :func:`bem.influence.influence_at` (adaptive quadrature, not the cached influence
+of the pointwise kernel :func:`bem.operator.influence.influence_at` (adaptive quadrature, not the cached
+influence
 table, no FFT, no Chebyshev far field) whenever targets x loaded cells <= :data:`DIRECT_LIMIT`; larger
 cases fall back to a freshly built operator.
 
@@ -31,11 +32,11 @@ from typing import Any
 
 import numpy as np
 
-from bem.contact import ACCEPTANCE, ContactError, ContactSolution, solve_contact
-from bem.hertz import Hertz
-from bem.influence import influence_at
-from bem.material import Material
-from bem.operators import ContactOperator
+from bem.material.viscoelastic import Material
+from bem.operator.contact_operator import ContactOperator
+from bem.operator.influence import influence_at
+from bem.reference.hertz import Hertz
+from bem.solver.contact import ACCEPTANCE, ContactError, ContactSolution, solve_contact
 from validation import cases
 from validation.checks import Check, Figure, holds, trend_check
 from wear.kinetics import WearParameters, run_kinetics
@@ -130,7 +131,7 @@ CONVERGED = Expect()
 EXPECT: dict[str, Expect] = {
     # issue 9: merged contacts are solved (no planner refusal); a contact beyond its sphere radius is
     # refused. (Three merging contacts at c = 1000 stalled GMRES(30) until the long-restart phase of
-    # bem.contact._FastSystem; they now converge.)
+    # bem.solver.active_set.FastSystem; they now converge.)
     "contact beyond the sphere radius (clear error)": Expect("ValueError", "sphere radius"),
     "below the coarsest mesh (3 cells across)": Expect("ValueError", r"cells = 3"),
 }
@@ -145,7 +146,8 @@ def direct_displacements(
     material: Material, velocity: float, sol: ContactSolution
 ) -> list[np.ndarray] | None:
     """Surface displacements of every candidate region (length) by direct summation of the pointwise
-    kernel :func:`bem.influence.influence_at` over the lattice offsets between all candidate cells and all
+    kernel :func:`bem.operator.influence.influence_at` over the lattice offsets between all candidate cells
+    and all
     loaded cells; independent of the cached influence tables, the FFT and the far-field approximation.
     ``None`` when the case exceeds :data:`DIRECT_LIMIT`."""
     h, regions = sol.h, sol.plan.regions

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bem.contact import ACCEPTANCE, solve_contact
-from bem.hertz import Hertz
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.reference.hertz import Hertz
+from bem.solver.contact import ACCEPTANCE, solve_contact
 from validation import cases
 from validation.checks import SAFETY, Check, Figure, holds, richardson_estimate, trend_check, turning_points
 from validation.plotting import save, subplots

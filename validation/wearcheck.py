@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bem.hertz_stress import hertz_cylindrical
+from bem.reference.hertz_stress import hertz_cylindrical
 from validation import cases
 from validation.checks import Check, Figure, holds, order_check, richardson_check
 from validation.plotting import save, subplots

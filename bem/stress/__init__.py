@@ -6,6 +6,7 @@ positive so ``sigma_zz = -p`` on the loaded surface). Stress arrays have a last 
 order ``(xx, yy, zz, xy, yz, zx)``, in the unit of the pressure; they depend on ``nu`` only, not on ``E``.
 """
 
+from bem.stress.cell_stress import cell_stress
 from bem.stress.derived import (
     ReducedStressProfile,
     SurfaceTension,
@@ -16,7 +17,6 @@ from bem.stress.derived import (
     von_mises,
 )
 from bem.stress.evaluate import merge_patches, stress_at_points, stress_on_plane, stress_on_xz_plane
-from bem.stress.influence import cell_stress
 
 __all__ = [
     "ReducedStressProfile",

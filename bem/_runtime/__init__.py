@@ -1,0 +1,1 @@
+"""Runtime settings: where numba caches compiled kernels, and the kernel and FFT thread count."""

@@ -1,0 +1,1 @@
+"""The contact plan: asperity systems, expected contacts (mean field) and candidate regions."""

@@ -1,0 +1,1 @@
+"""Closed-form reference solutions (Hertz contact and its subsurface stresses)."""

@@ -1,0 +1,123 @@
+"""Restarted, preconditioned GMRES for the contact solver's bordered systems (:mod:`bem.solver.contact`).
+
+The iteration is that of :func:`scipy.sparse.linalg.gmres` (modified Gram-Schmidt Arnoldi on ``M A``,
+Givens rotations; a cycle stops when the preconditioned residual ``|M (b - A x)|`` drops to ``rtol |M b|``,
+then the true residual ``|b - A x| <= rtol |b|`` is checked, and the inner target is adapted as scipy does
+when it is not met), with two differences that save operator products, which are what a contact solve
+costs:
+
+* the residual ``b - A x0`` of the start may be given (``r0``): the active-set iteration often has it from
+  the product it computes anyway to check complementarity (:func:`bem.solver.active_set.active_set_solve`);
+* the true residual that ends a solve may come from the caller's product (``check``): the active-set
+  iteration multiplies the solution on all candidate cells to check complementarity, and its active part
+  is ``A x``;
+* the phases (a short restart, then a long one) continue one iteration: the residual and the adapted
+  inner target carry over, where a second scipy call forms ``b - A x`` and resets the target;
+* ``right``: right preconditioning (Arnoldi on ``A M``, the iterate ``x0 + M (V y)``), where the residual
+  GMRES minimises is the true one, ``|b - A x|``, and its stopping test is on it. The contact solver uses
+  it: a preconditioner that damps smooth residuals (the coupling of :class:`bem.solver.precondition.Coupling`)
+  then no longer stops a cycle whose true residual has not converged (measured, left-preconditioned
+  with the coupling: n = 100 field 23 -> 36 GMRES iterations, most cycles failing their true-residual
+  check).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.linalg import get_lapack_funcs
+
+_LARTG = get_lapack_funcs("lartg", dtype=np.float64)
+
+
+def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarray], np.ndarray],
+          b: np.ndarray, rtol: float, phases: Sequence[tuple[int, int]], maxiter: int,
+          x0: np.ndarray | None = None, r0: np.ndarray | None = None,
+          check: Callable[[np.ndarray], np.ndarray] | None = None, right: bool = False
+          ) -> tuple[np.ndarray, int, int]:
+    """Solve ``A x = b`` (``matvec`` = ``A``, ``psolve`` = the preconditioner ``M ~ A^-1``) to
+    ``|b - A x| <= rtol |b|``, left-preconditioned (scipy's iteration) or, ``right``, right-preconditioned.
+
+    ``phases``: ``(restart, cycles)`` pairs run in order (GMRES(30) for a few cycles, then a longer
+    restart), at most ``maxiter`` iterations in all; ``x0`` the start (default 0) and ``r0`` its residual
+    ``b - A x0`` if known (else one product forms it); ``check``: ``A x`` computed another way for the
+    true residual of a cycle that met its preconditioned target (the caller's own product, whose result it
+    keeps; default ``matvec``). Returns ``(x, info, iterations)``: ``info`` 0
+    when converged, else the number of cycles run (the true residual then did not meet the tolerance).
+    """
+    n = len(b)
+    x = np.zeros(n) if x0 is None else np.array(x0, dtype=float)
+    bnrm = float(np.linalg.norm(b))
+    if bnrm == 0.0:
+        return np.zeros(n), 0, 0
+    atol = rtol * bnrm
+    if r0 is None:
+        r = b - matvec(x) if x.any() else b.copy()
+    else:
+        r = np.array(r0, dtype=float)
+    if np.linalg.norm(r) < atol:
+        return x, 0, 0
+    eps = np.finfo(float).eps
+    ptol_factor = 1.0
+    ptol = (bnrm if right else float(np.linalg.norm(psolve(b)))) * min(1.0, rtol)
+    its = cycles = 0
+    for restart, count in phases:
+        restart = min(restart, n)
+        for _ in range(count):
+            cycles += 1
+            v = [r.copy() if right else psolve(r)]
+            beta = float(np.linalg.norm(v[0]))
+            v[0] = v[0] / beta
+            h = np.zeros((restart, restart + 1))
+            givens = np.zeros((restart, 2))
+            s = np.zeros(restart + 1)
+            s[0] = beta
+            breakdown = False
+            presid = beta
+            for col in range(restart):
+                w = matvec(psolve(v[col])) if right else psolve(matvec(v[col]))
+                h0 = float(np.linalg.norm(w))
+                for k in range(col + 1):
+                    h[col, k] = float(np.dot(v[k], w))
+                    w -= h[col, k] * v[k]
+                h1 = float(np.linalg.norm(w))
+                h[col, col + 1] = h1
+                if h1 <= eps * h0:
+                    h[col, col + 1] = 0.0
+                    breakdown = True
+                    v.append(w)
+                else:
+                    v.append(w / h1)
+                for k in range(col):
+                    c, sn = givens[k]
+                    n0, n1 = h[col, k], h[col, k + 1]
+                    h[col, k], h[col, k + 1] = c * n0 + sn * n1, -sn * n0 + c * n1
+                c, sn, mag = _LARTG(h[col, col], h[col, col + 1])
+                givens[col] = c, sn
+                h[col, col], h[col, col + 1] = mag, 0.0
+                s[col], s[col + 1] = c * s[col], -sn * s[col]
+                presid = abs(s[col + 1])
+                its += 1
+                if presid <= ptol or breakdown or its >= maxiter:
+                    break
+            y = s[: col + 1].copy()
+            if h[col, col] == 0.0:
+                y[col] = 0.0
+            for k in range(col, -1, -1):
+                if y[k] != 0.0:
+                    y[k] /= h[k, k]
+                    y[:k] -= y[k] * h[k, :k]
+            u = np.zeros(n)
+            for k in range(col + 1):  # no stacked copy of the basis
+                u += y[k] * v[k]
+            x += psolve(u) if right else u
+            r = b - (check if check is not None and presid <= ptol else matvec)(x)
+            rnorm = float(np.linalg.norm(r))
+            if rnorm <= atol:
+                return x, 0, its
+            if breakdown or its >= maxiter:
+                return x, cycles, its
+            ptol_factor = max(eps, 0.25 * ptol_factor) if presid <= ptol else min(1.0, 1.5 * ptol_factor)
+            ptol = presid * min(ptol_factor, atol / rnorm)
+    return x, cycles, its

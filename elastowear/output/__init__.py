@@ -1,0 +1,1 @@
+"""Outputs of a run: files written atomically, VTK, plots."""

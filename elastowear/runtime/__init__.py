@@ -1,0 +1,1 @@
+"""Process-level machinery: forked children for plots, and the background precompilation of kernels."""

@@ -1,0 +1,87 @@
+"""bem.solver.gmres against scipy's GMRES, whose iteration it repeats, and the operator products it saves.
+
+The iteration is the same arithmetic as scipy.sparse.linalg.gmres (left preconditioning, modified
+Gram-Schmidt, Givens rotations, the same inner target), so on one system the iterates agree to rounding
+(1e-12 relative: a few hundred operations of eps each) and the iteration counts are equal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from bem.solver.gmres import gmres
+
+
+def _system(n: int = 200, seed: int = 0):
+    """A non-normal, diagonally dominated system and a Jacobi-like preconditioner (a convection-diffusion
+    stencil plus a random perturbation, like the viscoelastic operator's lower-triangular wake part)."""
+    rng = np.random.default_rng(seed)
+    A = 4.0 * np.eye(n) - 1.7 * np.eye(n, k=-1) - 0.3 * np.eye(n, k=1) + 0.05 * rng.standard_normal((n, n))
+    d = 1.0 / np.diag(A)
+    return A, (lambda r: d * r), rng.standard_normal(n)
+
+
+class _Counted:
+    def __init__(self, A):
+        self.A, self.calls = A, 0
+
+    def __call__(self, x):
+        self.calls += 1
+        return self.A @ x
+
+
+@pytest.mark.parametrize("restart", [5, 50])
+def test_same_iterates_and_iterations_as_scipy(restart):
+    A, M, b = _system()
+    its = [0]
+    x_ref, info_ref = spla.gmres(spla.aslinearoperator(A), b, rtol=1e-10, atol=0.0, restart=restart,
+                                 maxiter=100, M=spla.LinearOperator(A.shape, matvec=M),
+                                 callback=lambda _: its.__setitem__(0, its[0] + 1), callback_type="pr_norm")
+    x, info, n_its = gmres(lambda v: A @ v, M, b, 1e-10, [(restart, 100)], maxiter=10**6)
+    assert info == info_ref == 0
+    assert n_its == its[0]
+    assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.norm(x_ref)
+    assert np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
+
+
+def test_a_given_start_residual_saves_its_product_and_changes_nothing():
+    A, M, b = _system(seed=1)
+    x0 = np.random.default_rng(2).standard_normal(len(b))
+    plain, given = _Counted(A), _Counted(A)
+    x1, _, its1 = gmres(plain, M, b, 1e-9, [(30, 10)], maxiter=300, x0=x0)
+    x2, _, its2 = gmres(given, M, b, 1e-9, [(30, 10)], maxiter=300, x0=x0, r0=b - A @ x0)
+    assert its1 == its2 and given.calls == plain.calls - 1
+    assert np.array_equal(x1, x2)
+
+
+def test_the_final_true_residual_comes_from_check():
+    """The product that verifies a converged cycle is the caller's ``check`` (its own product of the
+    iterate, kept for other use), and the iterations use ``matvec`` only."""
+    A, M, b = _system(seed=3)
+    mv, ck = _Counted(A), _Counted(A)
+    x, info, its = gmres(mv, M, b, 1e-9, [(100, 3)], maxiter=300, check=ck)
+    assert info == 0 and ck.calls == 1 and mv.calls == its
+    assert np.linalg.norm(b - A @ x) <= 1e-9 * np.linalg.norm(b)
+
+
+def test_the_iteration_cap_is_honoured_and_reported():
+    A, M, b = _system(seed=4)
+    x, info, its = gmres(lambda v: A @ v, M, b, 1e-14, [(30, 4), (200, 10)], maxiter=7)
+    assert its == 7 and info != 0
+    assert np.linalg.norm(b - A @ x) > 1e-14 * np.linalg.norm(b)
+
+
+def test_right_preconditioning_meets_the_true_tolerance_and_an_exact_inverse_takes_one_iteration():
+    """``right``: GMRES on ``A M``; the stopping test is on the true residual, which the solution meets; the
+    solution is the left-preconditioned one to the tolerance; with ``M = A^-1`` one iteration solves."""
+    A, M, b = _system()
+    x, info, its = gmres(lambda v: A @ v, M, b, 1e-10, [(50, 10)], 500, right=True)
+    assert info == 0 and np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
+    x_left, _, _ = gmres(lambda v: A @ v, M, b, 1e-10, [(50, 10)], 500)
+    np.testing.assert_allclose(x, x_left, rtol=0, atol=1e-8 * np.abs(x_left).max())
+    Ainv = np.linalg.inv(A)
+    x1, info1, its1 = gmres(lambda v: A @ v, lambda r: Ainv @ r, b, 1e-10, [(50, 10)], 500, right=True)
+    assert (info1, its1) == (0, 1)
+    np.testing.assert_allclose(A @ x1, b, rtol=0, atol=1e-10 * np.abs(b).max())
