@@ -6,7 +6,7 @@ not by value).
 
 The kernels are serial numba functions compiled with ``nogil=True``; :func:`run_blocks` runs their blocks on
 a pool of Python threads. This replaces numba's ``parallel=True``/``prange``, whose parfor lowering costs
-about a second of compilation per kernel (issue 10: cold start) for at most the core count in speed."""
+about a second of compilation per kernel (paid on every cold start) for at most the core count in speed."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Contact-solver benchmark: run time against error (issue 2's performance table).
+"""Contact-solver benchmark: run time against error (docs/performance.md, "Contact solver").
 
 Usage: ``python benchmarks/bench_contact.py [--quick] [--out FILE.md]``. Prints Markdown tables:
 

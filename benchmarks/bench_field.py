@@ -1,4 +1,5 @@
-"""Random-field benchmark (issue 9): cost per asperity, memory and error for n = 10, 100, 1000 asperities.
+"""Random-field benchmark: cost per asperity, memory and error for n = 10, 100, 1000 asperities
+(docs/performance.md, "Random fields").
 
 Usage: ``python benchmarks/bench_field.py [--counts 10 100 1000] [--no-fine] [--elastic-only] [--breakdown]
 [--repeat N] [--out FILE.md]``.
@@ -9,8 +10,8 @@ of a contact radius 0.15 r at the long-term modulus, ``mesh.cells = 16``; elasti
 (c = 5, one term, De = V lambda / 0.15 = 1). Per case: wall time of the contact solve, the median of
 ``--repeat`` solves and their range (kernel tables and the plan's expected contacts built, cold cache; the
 process itself warmed by an untimed solve of the 10-asperity field of each material, so that no row pays the
-one-off loading of the compiled kernels: a 3-asperity field, used before, takes no precorrected grid, whose
-loading the first timed row then paid, 0.06 s of n = 10's 0.16-0.22 s; no tracing, which slowed the small
+one-off loading of the compiled kernels: a 3-asperity field takes no precorrected grid, whose
+loading the first timed row would then pay, 0.06 s of n = 10's 0.16-0.22 s; no tracing, which slowed the small
 solves up to 2x), the process's peak resident memory so far (``getrusage`` high-water mark: cases run in
 increasing n, so a row's value is its own peak unless an earlier, smaller case's was higher), candidate cells,
 active-set iterations, GMRES iterations (summed over the active sets), operator products (on the active cells,
@@ -18,7 +19,7 @@ or once per active-set iteration on all candidate cells to check complementarity
 ``ContactSolution.products``; no coarse predictor runs at ``mesh.cells = 16``, whose quarter is below
 ``bem.contact.PREDICTOR_MIN_COARSE``; unlike the times, these do not depend on the machine's load), and the
 error against a finer grid (``mesh.cells = 24``): relative change of the approach and the largest change of an
-asperity's load relative to the mean load. One Markdown table, and below it issue 9's two ratios from the
+asperity's load relative to the mean load. One Markdown table, and below it the two target ratios from the
 rows' times per asperity (the elastic cost per asperity, largest over smallest n, and viscoelastic over
 elastic per n); ``--breakdown`` adds a second table: the operator product on each solved active set per active
 cell (best of 3), its near-field and grid parts and its set-up, which shows whether the cost per cell of a

@@ -1,4 +1,4 @@
-"""Accuracy and cost of the material inputs of issue 13 (relaxation series, DMA fit, time-temperature shift).
+"""Accuracy and cost of the material inputs (relaxation series, DMA fit, time-temperature shift).
 
 Run: ``python benchmarks/bench_materials.py`` from the repository root. Prints
 

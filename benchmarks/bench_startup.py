@@ -3,7 +3,7 @@ cache filled (warm), for the default scene and for ``single``, in one run, with 
 numba function.
 
 Usage: ``python benchmarks/bench_startup.py [--scenes fig2 single] [--repeat N] [--out FILE.md]``.
-Issue 10's target: cold <= 2.5 x warm for the default scene.
+Target (docs/performance.md, "Start-up"): cold <= 2.5 x warm for the default scene.
 
 Every run is a fresh process, timed from the outside (imports, numba cache loads or compilation, all
 stages and files included): ``elastowear run SCENE --out DIR --no-progress`` with ``NUMBA_CACHE_DIR`` set
@@ -171,7 +171,7 @@ def main() -> None:
              "children; compile = the command's own process"
              f"{f' ({ENV}=0)' if args.no_precompile else ' (the cold-start child compiles the rest)'}. "
              "Target "
-             f"(issue 10): cold <= {TARGET} x warm for the default scene.", "", *table, *details]
+             f"(docs/performance.md): cold <= {TARGET} x warm for the default scene.", "", *table, *details]
     emit("\n".join(lines), args.out)
 
 

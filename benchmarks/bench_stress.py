@@ -1,4 +1,4 @@
-"""Run time against error of the subsurface-stress evaluation (issue 3, Performance).
+"""Run time against error of the subsurface-stress evaluation (docs/performance.md, "Subsurface stress").
 
     python benchmarks/bench_stress.py [--quick]
 
@@ -156,7 +156,7 @@ def main() -> None:
     profile_table([32, 64, 128, 256, 512], [32, 64, 128])
     xz_table()
     volume_table([(128, 64), (512, 21)])
-    print("\nReference (issue 3): tamaas, one core, 21-level von Mises volume at 512^2: 14.6 s, 8 GB, "
+    print("\nReference figure for tamaas on one core, 21-level von Mises volume at 512^2: 14.6 s, 8 GB, "
           "max error 3.6e-4 p0.")
 
 

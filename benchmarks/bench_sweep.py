@@ -5,8 +5,8 @@ an already-running cluster.
 Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--cases 8 32] [--out FILE.md]``
 (default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
 stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {3, 5, 7, 10} x c in
-{1, 2, 5, 10, 15, 20, 35, 50}). Issue 10's target: a fresh cluster, start-up included, <= 0.7 x the
-serial wall time on 2 cores for the 8-case example.
+{1, 2, 5, 10, 15, 20, 35, 50}). Target (docs/performance.md, "Sweeps"): a fresh cluster, start-up
+included, <= 0.7 x the serial wall time on 2 cores for the 8-case example.
 
 Every mode is the user's command, timed from the outside in a fresh process and a fresh output directory
 (so every case is computed; imports, numba cache loads and kernel builds included):

@@ -1,4 +1,4 @@
-"""Benchmark of the wear kinetics (issues 5, 11): a 500-depth profile run to S' = 100 must take <= 0.5 s for
+"""Benchmark of the wear kinetics: a 500-depth profile run to S' = 100 must take <= 0.5 s for
 every law at the default resolution.
 
 Laws (m = 0.3): ``windowed`` (the paper's law with the default window W = 2), ``threshold`` (sigma~_th =

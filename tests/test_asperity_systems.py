@@ -1,5 +1,5 @@
-"""General asperity systems (issue 9): unequal radii and apex heights, merging contacts, random fields,
-and the scenes the former a-priori overlap rule refused (physics.md §4, scene-format.md)."""
+"""General asperity systems: unequal radii and apex heights, merging contacts, random fields, and
+closely spaced scenes that an a-priori overlap rule would refuse (physics.md §4, scene-format.md)."""
 
 from __future__ import annotations
 
@@ -304,7 +304,7 @@ def test_region_overlap_sweep_equals_all_pairs(seed):
         assert got == ref
 
 
-# -- the fast solver on merged regions (issue 9's solver failures) -----------------------------------------
+# -- the fast solver on merged regions (separate and joined contacts sharing one region) ------------------
 def test_separate_contacts_in_one_region_need_few_gmres_iterations():
     """Two separate contacts in one merged region (0.55 apart, 96 cells, 13 000 active cells): the
     preconditioner works per connected component of the active set (bem.precondition.

@@ -1,4 +1,4 @@
-"""Hostile input and environments (issue 15): every failure is one clear line on stderr naming the key or
+"""Hostile input and environments: every failure is one clear line on stderr naming the key or
 option, the value and the reason, with exit status 2 (input, options, paths) or 1 (numerical), checked
 before the work where it can be known; never a traceback (except with --debug); ``--force`` never
 deletes what elastowear did not write; killed runs leave nothing behind that the next run does not clean.

@@ -1,4 +1,4 @@
-"""Import-time structure (issue 10: start-up of every command and of each sweep worker): the heavy modules
+"""Import-time structure (the start-up of every command and of each sweep worker): the heavy modules
 are imported by the stage that needs them, not by the command line or the scene.
 
 Each check runs in a fresh interpreter (``sys.modules`` of this test process is shared by every test)."""

@@ -1,4 +1,4 @@
-"""The numba cache works where the installed package is read-only (issue 10): ``bem.numba_cache`` sends it
+"""The numba cache works where the installed package is read-only: ``bem.numba_cache`` sends it
 to the user cache directory, and a second process loads the kernels from there instead of compiling."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The cold-start child process (issue 10, cold start; :mod:`elastowear.precompile`): it compiles the
+"""The cold-start child process (:mod:`elastowear.precompile`): it compiles the
 kernels of every stage it prepares into an empty numba cache, a cold run then compiles none of the waited
 stages' kernels itself and gives the same result as a run without it, and a child that fails or cannot
 start costs nothing but the wait."""

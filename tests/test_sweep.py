@@ -1,5 +1,5 @@
 """Sweeps: expansion and validation, case ids, kernel groups, resume after interruption, failed cases,
-the table and the family plots (issue 5, item 6)."""
+the table and the family plots."""
 
 from __future__ import annotations
 

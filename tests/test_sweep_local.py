@@ -1,4 +1,4 @@
-"""Local sweep executors (issue 10): the default cluster of worker processes forked from the command and
+"""Local sweep executors: the default cluster of worker processes forked from the command and
 ``--in-process`` (cases in threads, kernels on the shared thread pool) give the same table as
 ``--serial``; the thread pool of :mod:`bem.parallel` covers every index once and reports a block's error;
 the workers' fork server is started first and warmed up once (:mod:`elastowear.sweep_warm`)."""

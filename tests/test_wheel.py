@@ -1,5 +1,5 @@
-"""The built wheel holds every module and data file of the packages (issue 10: a wheel without
-``bem/stress/`` once installed fine and failed at ``elastowear run``; the editable install hid it).
+"""The built wheel holds every module and data file of the packages (an editable install
+hides a subpackage missing from the wheel, which then installs fine and fails at ``elastowear run``).
 
 The sources are copied to a temporary directory (without caches) and built there with ``pip wheel
 --no-deps`` (an isolated build environment from the configured package index), so the check sees exactly

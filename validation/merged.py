@@ -1,4 +1,4 @@
-"""Merged contacts under refinement (issue 9): two equal spheres whose Hertz contacts overlap, solved as
+"""Merged contacts under refinement: two equal spheres whose Hertz contacts overlap, solved as
 one region, on grids that keep the geometry aligned.
 
 **Geometry and alignment.** Spheres of radius ``R`` at ``(+-s, 0)`` (elastic) or ``(0, +-s)`` (viscoelastic,

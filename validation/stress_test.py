@@ -1,4 +1,4 @@
-"""Numerical stress test: the edges of the parameter space (issue 6, item 3; expectations issue 14).
+"""Numerical stress test: the edges of the parameter space, each case with its expected end.
 
 Every case has an expected outcome (:data:`EXPECT`, default "converged"): either converged -- finite
 outputs, complementarity and force balance verified here independently of the solver -- or a *named*
@@ -126,11 +126,11 @@ class Expect:
 
 CONVERGED = Expect()
 #: Cases whose expected end is a named error (all others must converge). Flip an entry here when the
-#: behaviour is meant to change (e.g. issue 9: merged contacts solved instead of refused by the planner).
+#: behaviour is meant to change (e.g. a class of scenes the planner refuses becoming solvable).
 EXPECT: dict[str, Expect] = {
-    # issue 9: merged contacts are solved (no planner refusal); a contact beyond its sphere radius is
-    # refused. (Three merging contacts at c = 1000 stalled GMRES(30) until the long-restart phase of
-    # bem.contact._FastSystem; they now converge.)
+    # Merged contacts are solved (no planner refusal); a contact beyond its sphere radius is refused (the
+    # half-space model does not hold there). Three merging contacts at c = 1000 need the long-restart phase
+    # of bem.contact._FastSystem, where GMRES(30) stagnates.
     "contact beyond the sphere radius (clear error)": Expect("ValueError", "sphere radius"),
     "below the coarsest mesh (3 cells across)": Expect("ValueError", r"cells = 3"),
 }
@@ -263,7 +263,7 @@ def fem_case(cells_per_radius: int, nu: float) -> Callable[[], dict[str, float]]
     return fn
 
 
-# ---- issue 9: general asperity systems (merging contacts, unequal radii/heights, random fields) ----------
+# ---- general asperity systems (merging contacts, unequal radii/heights, random fields) -------------------
 def system_case(
     c: float,
     centres_a: list[list[float]],
@@ -310,7 +310,7 @@ def field_case(count: int, c: float, height_std: float, cells: int = 10) -> Call
 
 
 def system_cases(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]]:
-    """Issue 9's widening of the sweep: every case converges (verified) or ends in a clear error."""
+    """General asperity systems: every case converges (verified) or ends in a clear error."""
     out: list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]] = []
 
     def add(name: str, fn_: Callable[..., Callable[[], dict[str, float]]], **kw: Any) -> None:
@@ -338,7 +338,7 @@ def system_cases(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], di
         add("three merging (spacing 1.5 a, c = 1000, De = 1)", system_case, c=1000.0,
             centres_a=[[-1.5, 0.0], [0.0, 0.0], [1.5, 0.0]], cells=16)
     return out
-# ---- end of issue 9 block ---------------------------------------------------------------------------------
+# ---- end of the general asperity systems -----------------------------------------------------------------
 
 
 def case_list(quick: bool) -> list[tuple[str, dict[str, Any], Callable[[], dict[str, float]]]]:
