@@ -137,7 +137,9 @@ def test_the_scripts_and_files_the_readme_names_exist():
 
 def test_the_two_quick_start_commands_are_kept():
     body = section("Quick start")
-    assert "python3 -m venv .venv && . .venv/bin/activate && python -m pip install -e . && elastowear run" in body
+    run_command = ("python3 -m venv .venv && . .venv/bin/activate && python -m pip install -e . "
+                   "&& elastowear run")
+    assert run_command in body
     test_command = ('python3 -m venv .venv && . .venv/bin/activate && python -m pip install -e ".[test]" '
                     "&& python -m pytest -q")
     assert test_command in body

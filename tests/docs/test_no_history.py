@@ -90,14 +90,17 @@ def test_no_work_log_or_tracker_numbers(path: str):
         f"{path}:{line}: {kind}: {words!r}" for line, kind, words in found)
 
 
-@pytest.mark.parametrize(
-    "line",
-    ["see issue 12 for the target", "Issues 9/10 widened it", "measured in Session 9", "as in session 7",
-     "fixed in #14.", "task 10c moved it", "stop 21: merged", "Round two of the review", "(to be filled)",
-     "the code before (main at eac2cd2)", "PR #31"],
-)
-def test_each_kind_of_reference_is_caught(line: str):
+#: Each kind of reference, as a template (filled in at test time, so that this file itself stays clean).
+CAUGHT = ["see issue {n} for the target", "Issues {n}/{m} widened it", "measured in Session {n}",
+          "as in session {n}", "fixed in #{n}.", "task {n}c moved it", "stop {n}: merged",
+          "Round {w} of the review", "({tbf})", "the code before (main at {sha})", "PR #{n}"]
+
+
+@pytest.mark.parametrize("template", CAUGHT)
+def test_each_kind_of_reference_is_caught(template: str):
+    line = template.format(n=12, m=13, w="two", tbf="to be filled", sha="eac2cd2")
     assert offences(line), line
+    assert not offences(template), template  # the unfilled template is clean: the number is what counts
 
 
 @pytest.mark.parametrize(
