@@ -19,16 +19,14 @@ THREADS: int = int(os.environ.get("ELASTOWEAR_THREADS", "0") or 0) or (os.cpu_co
 #: ``workers=`` of the scipy.fft calls (large transforms only: :func:`fft_workers`).
 FFT_WORKERS: int = THREADS
 #: Transforms with fewer elements than this run on one thread: pocketfft starts its worker threads per
-#: call, about 0.5 ms, and splits a stack of small boxes no faster than one thread does. Measured (quiet
-#: machine, rfft2 + irfft2, 2 workers against 1): 32x32 15x slower, 200 x 30x30 1.7x, 1000 x 36x36 1.5x,
-#: 512x512 1.3x slower; 2560x2560 1.6x faster.
+#: call (about 0.5 ms) and splits a stack of small boxes no faster than one thread does (measured:
+#: docs/performance.md, design decisions).
 FFT_PARALLEL_MIN = 2**21
 #: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
 BLOCKS_PER_THREAD = 4
 #: Kernel calls of fewer element operations than this (the caller's ``cost``) run inline: handing blocks to
-#: the pool and waiting for them costs about as much as 3e5 operations. Measured (``_accumulate`` of
-#: bem.nearfield, 2 threads against 1): 3e4 and 2e5 operations 1.6x slower, 6e5 1.7x faster; on the
-#: 10-asperity field of benchmarks/bench_field.py the pool made the whole solve 2.7x slower.
+#: the pool and waiting for them costs about as much as 3e5 operations (measured: docs/performance.md,
+#: design decisions).
 PARALLEL_MIN_COST = 500_000
 
 _pool: ThreadPoolExecutor | None = None

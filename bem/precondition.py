@@ -129,14 +129,9 @@ class Coupling:
     their boxes being disjoint) and ``S = L^T V`` (each component's stiffness). Cost per application:
     O(cells) and one solve with the LU factors of ``I + C S``.
 
-    Measured (``benchmarks/bench_field.py``'s elastic fields; with it :func:`bem.gmres.gmres` is
-    right-preconditioned and the border preconditioned by its Schur complement,
-    :class:`bem.contact._FastSystem`): active-set / GMRES iterations / operator products n = 1000
-    9 / 51 / 73 without, 10 / 30 / 54 with; n = 100 6 / 23 / 35 and 6 / 20 / 32; GMRES to 1e-6 on the
-    solved n = 1000 active set without the border: 19 iterations without, 14 with. The isotropic point load
-    is no model of the viscoelastic operator's directional wake coupling: measured worse there (n = 100
-    96 -> 104 products, n = 10 72 -> 87, n = 1000 256 -> 353, all right-preconditioned), so it is not used
-    for it.
+    Used with right-preconditioned GMRES (:func:`bem.gmres.gmres`) for symmetric operators only: the
+    isotropic point load is no model of the viscoelastic operator's directional wake coupling (measured on
+    benchmarks/bench_field.py: docs/performance.md, design decisions).
     """
 
     def __init__(self, op: ContactOperator, local: ComponentPreconditioner, box: np.ndarray, I: np.ndarray,
@@ -167,10 +162,8 @@ class Coupling:
 #: Preconditioner boxes of a delayed (viscoelastic) operator with at most this many active cells are
 #: inverted exactly (:class:`ExactBlocks`) when the active set has two or more boxes, smallest first while
 #: their factors fit in EXACT_BLOCK_MEMORY bytes (double precision). An LU of 1024 cells is 0.7 GFlop; the
-#: 1000-asperity field of benchmarks/bench_field.py (945 boxes of 198 cells on average, at most 551) needs
-#: 370 MB and 0.8 s per active set, less where factors are reused. Measured there (active-set / GMRES
-#: iterations / operator products): n = 1000 13 / 253 / 285 -> 14 / 49 / 81, n = 100 10 / 81 / 104 ->
-#: 10 / 23 / 45, n = 10 8 / 52 / 70 -> 8 / 16 / 33.
+#: 1000-asperity field of benchmarks/bench_field.py holds 370 MB of factors (docs/performance.md, design
+#: decisions).
 EXACT_BLOCK_CELLS = 1024
 EXACT_BLOCK_MEMORY = 2**29
 
@@ -336,13 +329,10 @@ def _exact_boxes(op: ContactOperator, cells: np.ndarray) -> np.ndarray:
     operator whose longest wake spans at least one cell, with two or more boxes, those with at most
     :data:`EXACT_BLOCK_CELLS` cells, smallest first while their factors fit in :data:`EXACT_BLOCK_MEMORY`.
 
-    A single box keeps the circulant inverse and creep filter, which converge well alone; with exact
-    blocks on every active set the sphere at c = 1000, De = 1 of tests/test_contact_viscoelastic.py no
-    longer settled within 200 active-set iterations (nu = 0.4999 left-preconditioned; both nu
-    right-preconditioned); with this rule it settles in 29 and 28 (46 and 31 before). A wake shorter than
-    a cell leaves the filter nearly a scalar, the circulant inverse then as good as an elastic one
-    (bench_contact.py's row of asperities at De = 0.005: with exact blocks 32 -> 41 products at n = 10,
-    from a changed active-set path).
+    A single box keeps the circulant inverse and creep filter, which converge well alone (with exact
+    blocks on every active set the sphere at c = 1000, De = 1 of tests/test_contact_viscoelastic.py does
+    not settle within 200 active-set iterations). A wake shorter than a cell leaves the filter nearly a
+    scalar, the circulant inverse then as good as an elastic one (docs/performance.md, design decisions).
     """
     exact = np.zeros(len(cells), dtype=bool)
     if op.symmetric or len(cells) < 2 or float(op.material.wake_lengths(op.velocity).max()) < op.h:

@@ -12,7 +12,7 @@ importing the module elsewhere does nothing):
   worker at the same time). Without it each worker's first case paid about 0.65 s of CPU for this.
 
 A kernel the warm-up case does not call (e.g. the far field of dense asperity fields) is loaded by the
-worker that needs it, as before. The server must hold no thread when it forks, so the case runs with
+worker that needs it. The server must hold no thread when it forks, so the case runs with
 one kernel thread (no pool) and one BLAS thread (:data:`elastowear.sweep_start.WORKER_ENV`). SIGINT is
 ignored from the start (the server ignores it afterwards anyway): Ctrl-C during the warm-up is the
 command's to handle. A failing warm-up is not an error (the workers then load what they need).
