@@ -1,6 +1,6 @@
 """DMA master-curve files (``[material] dma = "file.csv"``): reading and checking.
 
-Format (decided here; README "Scenes"): UTF-8 text (a BOM is allowed), comma-separated; lines starting
+Format (docs/scene-reference.md, "DMA files"): UTF-8 text (a BOM is allowed), comma-separated; lines starting
 with ``#`` and blank lines are ignored; the first other line is the header, then one row per frequency.
 Required columns, in any order (extra columns are ignored, names are case-insensitive):
 

@@ -214,7 +214,7 @@ def test_the_readme_is_at_most_300_lines():
 
 @pytest.mark.parametrize("doc", ["README.md", "CONTRIBUTING.md", "CHANGELOG.md", "docs/validation.md",
                                  "docs/performance.md", "docs/architecture.md", "docs/testing.md",
-                                 "docs/sweeps.md"])
+                                 "docs/sweeps.md", "docs/scene-reference.md", "docs/outputs.md"])
 def test_every_relative_link_resolves(doc: str):
     path = ROOT / doc
     links = re.findall(r"\]\(([^)\s]+)\)", path.read_text(encoding="utf-8"))

@@ -25,7 +25,7 @@ the isolated contact's observed 2.08 is the averaged case. Expected orders: appr
 isolated contact), contact area 1 with a coefficient of either sign (edge cells); loads symmetric to the
 solver tolerance on every grid (the discretisation has the mirror symmetry).
 
-``python -m validation.merged`` prints the tables (the README's and the report's numbers).
+``python -m validation.merged`` prints the tables (the numbers of docs/validation.md and of the report).
 """
 
 from __future__ import annotations
