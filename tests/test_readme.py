@@ -86,7 +86,7 @@ def subcommands() -> frozenset[str]:
 
     parser = build_parser()
     (sub,) = [a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction"]
-    return frozenset(sub.choices)
+    return frozenset(str(name) for name in (sub.choices or ()))
 
 
 @cache
