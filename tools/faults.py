@@ -1,4 +1,4 @@
-"""Mutation check of the test suite (issue 14): each fault the issue describes is applied to the source in a
+"""Hand-written faults that a mutation tool cannot express: each is applied to the source in a
 temporary copy of the repository, the tests that guard against it are run there, and the suite must fail.
 
 Not collected by pytest (the name does not start with ``test_``) and not run in CI: it takes minutes.
@@ -105,8 +105,7 @@ FAULTS = (
     Fault(
         "hard_cases_not_summed_directly",
         "stress test: the hard cases re-checked by a rebuilt operator, not by direct summation of the kernel "
-        "(the fault 'hard cases back at 16 cells' it replaces no longer applies: since issue 9 the planner "
-        "refuses no scene a priori)",
+        "(the planner refuses no scene a priori, so every hard case reaches the solver)",
         "validation/stress_test.py",
         (("DIRECT_LIMIT = 40_000_000\n", "DIRECT_LIMIT = 0\n"),),
         ("tests/validation/test_validation.py::test_hard_cases_reach_the_solver_and_converge",),
@@ -169,7 +168,7 @@ FAULTS = (
     ),
     Fault(
         "peak_stress_plus_0.3pct",
-        "profile: max sigma_p 0.3 % too high (synthetic: the size the old 5e-3 tolerance let through)",
+        "profile: max sigma_p 0.3 % too high (synthetic: the size a 5e-3 tolerance would let through)",
         "bem/stress/derived.py",
         (("        return float(self.sigma_max[self._k])",
           "        return float(1.003 * self.sigma_max[self._k])"),),
@@ -177,7 +176,7 @@ FAULTS = (
     ),
     Fault(
         "fem_peak_plus_0.2pct",
-        "FEM: pressure peak 0.2 % too high (synthetic; new bound 1.4e-3 at 32/a, the old one was 5-9 % wide)",
+        "FEM: pressure peak 0.2 % too high (synthetic: outside the 1.4e-3 bound at 32/a)",
         "fem_check/solver.py",
         (("        max_pressure=float(np.max(lam)),", "        max_pressure=float(1.002 * np.max(lam)),"),),
         ("tests/fem_check/test_fem_hertz.py::test_point_values_within_converging_norms",),

@@ -1,4 +1,4 @@
-"""Merged contacts under refinement (issue 9): two equal spheres whose Hertz contacts overlap, solved as
+"""Merged contacts under refinement: two equal spheres whose Hertz contacts overlap, solved as
 one region, on grids that keep the geometry aligned.
 
 **Geometry and alignment.** Spheres of radius ``R`` at ``(+-s, 0)`` (elastic) or ``(0, +-s)`` (viscoelastic,
@@ -25,7 +25,7 @@ the isolated contact's observed 2.08 is the averaged case. Expected orders: appr
 isolated contact), contact area 1 with a coefficient of either sign (edge cells); loads symmetric to the
 solver tolerance on every grid (the discretisation has the mirror symmetry).
 
-``python -m validation.merged`` prints the tables (the README's and the report's numbers).
+``python -m validation.merged`` prints the tables (the numbers of docs/validation.md and of the report).
 """
 
 from __future__ import annotations

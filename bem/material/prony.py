@@ -49,7 +49,7 @@ times are merged (their amplitudes add); zero amplitudes are dropped.
 time lies from the nearest retardation time: a term with a small amplitude has ``lambda`` within a log
 distance ``d = |ln(lambda/tau)| << 1`` of ``tau``, which a double stores only to about ``eps |ln tau|``,
 so ``E_i`` comes back to about ``eps |ln tau| / d`` (measured: relative error x d <= 1e-14 over random
-series with amplitudes spanning seven decades, ``tests/test_prony.py``).
+series with amplitudes spanning seven decades, ``tests/bem/test_prony.py``).
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ represent loss-modulus structure finer than its spacing: for a smooth spectrum t
 comb ripples with relative amplitude ``4 exp(-pi^2 n / ln 10)`` (the Fourier coefficient of
 ``sech(ln10 u)`` at ``n`` cycles per decade): 5.5 % for one term per decade, 0.08 % for two. One term per
 decade (the common FE-code practice) therefore cannot fit ``E''`` to 2 %; two can
-(``tests/test_prony_fit.py``).
+(``tests/bem/test_prony_fit.py``).
 """
 
 from __future__ import annotations

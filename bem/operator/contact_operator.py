@@ -12,7 +12,7 @@ smooth). Near regions are grouped into clusters (connected components); each clu
 lattice bounding box and its operator is a zero-padded FFT convolution, exact for the discretisation.
 Far pairs use tensor-product Chebyshev interpolation of the kernel with :data:`CHEB_NODES` nodes per
 direction on both the source and the target box; for ``FAR_RATIO = 2`` the relative error of the far
-contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/test_operators.py``).
+contribution is below about ``4^-CHEB_NODES`` (tested in ``tests/bem/test_operators.py``).
 
 Dense fields. The far node matrix grows like the square of the number of asperities; when it would have
 more entries than the padded coarse FFT box (:meth:`ContactOperator._many_far_pairs`), the far pairs give

@@ -163,8 +163,8 @@ class FastSystem:
         # its stopping test and any failure refer to |b| (a tolerance below the rounding level must fail,
         # not pass on a correction).
         # Both check the true residual at the end, as scipy's GMRES does (the preconditioned one alone let
-        # the viscoelastic active-set iteration of tests/test_contact_viscoelastic.py's predictor test take
-        # 11 rounds instead of 6-8: measured).
+        # the viscoelastic active-set iteration of tests/bem/test_contact_viscoelastic.py's predictor test
+        # take 11 rounds instead of 6-8: measured).
         inexact = rtol > self.tight
         if inexact:
             norm = np.linalg.norm if right else (lambda v: np.linalg.norm(precond(v)))

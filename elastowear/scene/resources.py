@@ -30,8 +30,8 @@ STRESS_WANTS = ("stress_profile", "stress_xz", "wear")
 #: Largest dense bounding box (cells) of all asperities' candidate regions for the stress stages (about
 #: 5 GiB at ``STRESS_BYTES_PER_CELL``; half the physical memory is the other limit).
 STRESS_BOX_BUDGET = 100_000_000
-#: Peak bytes per bounding-box cell of the stress stages (measured: 23.6 GiB asked for 4.6e8 cells, the
-#: positions [[0, 0], [1e5, 0]] of issue 15).
+#: Peak bytes per bounding-box cell of the stress stages (measured: 23.6 GiB asked for 4.6e8 cells, two
+#: spheres at positions [[0, 0], [1e5, 0]]).
 STRESS_BYTES_PER_CELL = 56
 
 
