@@ -13,11 +13,12 @@
 
 from __future__ import annotations
 
-import bem  # noqa: F401  -- configures numba's cache directory before the kernel below is compiled
 import numba as nb
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+import bem  # noqa: F401  -- configures numba's cache directory before the kernel below is compiled
 
 
 def harmonic_fill(heights: np.ndarray, mask: np.ndarray, periodic: bool = False) -> np.ndarray:

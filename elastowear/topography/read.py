@@ -170,7 +170,8 @@ def _decode(path: Path) -> str:
 
 def _data_lines(path: Path, text: str) -> tuple[list[str], list[str]]:
     """Header (``#``) lines and data lines of a text file, blank lines dropped."""
-    header, data = [], []
+    header: list[str] = []
+    data: list[str] = []
     for line in text.splitlines():
         s = line.strip()
         if not s:
@@ -277,6 +278,11 @@ def _surface_topography() -> Any:
     return st_io
 
 
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
+
+
 def _instrument_extensions(st_io: Any) -> set[str]:
     return {"." + e.lower() for r in st_io.readers for e in r.file_extensions()}
 
@@ -288,8 +294,7 @@ def _read_instrument(path: Path, st_io: Any) -> tuple[np.ndarray, dict[str, Any]
         channel = reader.channels[0]
         shape = tuple(int(n) for n in channel.nb_grid_pts)
     except Exception as exc:  # noqa: BLE001 -- any failure of the third-party parser is a bad file
-        raise _refuse(path, f"cannot be read by SurfaceTopography ({type(exc).__name__}: "
-                            f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+        raise _refuse(path, f"cannot be read by SurfaceTopography ({_first_line(exc)})") from None
     if len(shape) != 2:
         raise _refuse(path, f"holds a {len(shape)}-D scan (a line profile); a height map is 2-D")
     _check_array(path, shape, np.dtype(np.float64))
@@ -298,8 +303,8 @@ def _read_instrument(path: Path, st_io: Any) -> tuple[np.ndarray, dict[str, Any]
         topo = reader.topography(channel_index=0, physical_sizes=None if sizes is not None else shape)
         raw = topo.heights()
     except Exception as exc:  # noqa: BLE001 -- any failure of the third-party parser is a bad file
-        raise _refuse(path, f"is damaged or truncated: SurfaceTopography cannot read its data "
-                            f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+        raise _refuse(path, "is damaged or truncated: SurfaceTopography cannot read its data "
+                            f"({_first_line(exc)})") from None
     arr = np.ma.filled(np.ma.asarray(raw, dtype=np.float64), np.nan)
     unit = None if channel.unit is None else canonical_unit(str(channel.unit), f"{KEY} {str(path)!r} unit")
     physical = None if sizes is None else (float(sizes[0]), float(sizes[1]))

@@ -40,7 +40,8 @@ def inscribed_rectangle(width: float, height: float, angle: float) -> tuple[floa
     return wr, hr
 
 
-def rotate(heights: np.ndarray, pixel_size: tuple[float, float], angle_deg: float) -> tuple[np.ndarray, float]:
+def rotate(heights: np.ndarray, pixel_size: tuple[float, float],
+           angle_deg: float) -> tuple[np.ndarray, float]:
     """The map in the sliding frame, on square pixels.
 
     Parameters
@@ -73,8 +74,9 @@ def rotate(heights: np.ndarray, pixel_size: tuple[float, float], angle_deg: floa
     c, s = math.cos(a), math.sin(a)
     # snap cos/sin of multiples of 90 degrees to exact values so those rotations are pixel permutations
     c, s = (round(c) if abs(c - round(c)) < 1e-12 else c), (round(s) if abs(s - round(s)) < 1e-12 else s)
-    ix = (np.multiply.outer(xs * c, np.ones(my)) - np.multiply.outer(np.ones(mx), ys * s)) / dx + 0.5 * (nx - 1)
-    iy = (np.multiply.outer(xs * s, np.ones(my)) + np.multiply.outer(np.ones(mx), ys * c)) / dy + 0.5 * (ny - 1)
+    xg, yg = xs[:, None], ys[None, :]
+    ix = (xg * c - yg * s) / dx + 0.5 * (nx - 1)
+    iy = (xg * s + yg * c) / dy + 0.5 * (ny - 1)
     out = ndimage.map_coordinates(np.asarray(heights, dtype=np.float64), [ix, iy], order=SPLINE_ORDER,
                                   mode="nearest", prefilter=True)
     return out, pixel
