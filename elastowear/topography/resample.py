@@ -3,10 +3,15 @@
 * :func:`rotate` turns the map so that its x axis is the sliding direction, on square pixels, and keeps
   the largest axis-aligned rectangle inscribed in the rotated map. Heights at the new pixel centres are
   cubic-spline interpolants (``scipy.ndimage.map_coordinates``, ``order=3``): exact at the old pixel
-  centres, error of fourth order in the pixel size for a smooth surface. New centres up to half a pixel
-  beyond the outermost old centres take the spline of the edge-extended map (``mode="nearest"``).
+  centres, error of fourth order in the pixel size for a smooth surface. The spline is fitted to the map
+  extended by ``EDGE_PAD`` pixels of odd reflection about its edge pixels (``2 h[0] - h[k]``): that
+  extension continues a plane exactly, so a plane rotates to rounding, and keeps the spline's end
+  condition (whose influence decays by 0.27 per pixel) away from the map; within a few pixels of the
+  edges the error is of lower order (the extension's curvature jumps there). New centres up to half a
+  pixel beyond the outermost old centres are interpolated in that extension.
 * :func:`refine` interpolates ``k`` times finer with the same cubic spline (``scipy.ndimage.zoom`` with
-  ``grid_mode=True``: pixel areas align, the physical size is kept; a periodic map wraps round).
+  ``grid_mode=True``: pixel areas align, the physical size is kept), on the same odd-reflection extension
+  (a periodic map wraps round instead).
 * :func:`coarsen` averages blocks of ``k x k`` pixels (the mean height is kept exactly).
 """
 
@@ -21,6 +26,8 @@ from elastowear.topography.errors import SurfaceError
 
 #: Order of the interpolating spline (cubic).
 SPLINE_ORDER = 3
+#: Pixels of odd-reflection extension around a map before spline interpolation (0.27^24 ~ 1e-14).
+EDGE_PAD = 24
 #: Tolerance on pixel counts of the inscribed rectangle (rounding of the trigonometry).
 _COUNT_EPS = 1e-9
 
@@ -77,9 +84,14 @@ def rotate(heights: np.ndarray, pixel_size: tuple[float, float],
     xg, yg = xs[:, None], ys[None, :]
     ix = (xg * c - yg * s) / dx + 0.5 * (nx - 1)
     iy = (xg * s + yg * c) / dy + 0.5 * (ny - 1)
-    out = ndimage.map_coordinates(np.asarray(heights, dtype=np.float64), [ix, iy], order=SPLINE_ORDER,
+    out = ndimage.map_coordinates(_extend(heights), [ix + EDGE_PAD, iy + EDGE_PAD], order=SPLINE_ORDER,
                                   mode="nearest", prefilter=True)
     return out, pixel
+
+
+def _extend(heights: np.ndarray) -> np.ndarray:
+    """The map extended by ``EDGE_PAD`` pixels of odd reflection on every side (a plane continues)."""
+    return np.pad(np.asarray(heights, dtype=np.float64), EDGE_PAD, mode="reflect", reflect_type="odd")
 
 
 def refine(heights: np.ndarray, k: int, periodic: bool = False) -> np.ndarray:
@@ -87,8 +99,12 @@ def refine(heights: np.ndarray, k: int, periodic: bool = False) -> np.ndarray:
     side ``1/k`` of the original; heights in length)."""
     if k == 1:
         return np.array(heights, dtype=np.float64)
-    return ndimage.zoom(np.asarray(heights, dtype=np.float64), k, order=SPLINE_ORDER,
-                        mode="grid-wrap" if periodic else "nearest", grid_mode=True)
+    if periodic:
+        return ndimage.zoom(np.asarray(heights, dtype=np.float64), k, order=SPLINE_ORDER, mode="grid-wrap",
+                            grid_mode=True)
+    fine = ndimage.zoom(_extend(heights), k, order=SPLINE_ORDER, mode="nearest", grid_mode=True)
+    cut = k * EDGE_PAD
+    return fine[cut:-cut, cut:-cut]
 
 
 def coarsen(heights: np.ndarray, k: int, periodic: bool = False) -> tuple[np.ndarray, tuple[int, int]]:
