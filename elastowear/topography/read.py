@@ -90,10 +90,12 @@ def check_file(path: Path) -> int:
 
 def check_map_memory(path: Path, shape: tuple[int, ...]) -> None:
     """Refuse a grid whose working memory (``WORK_COPIES`` float64 copies) exceeds ``MAX_MAP_BYTES``."""
-    need = WORK_COPIES * 8 * int(np.prod(np.asarray(shape, dtype=np.int64)))
+    pixels = int(np.prod(np.asarray(shape, dtype=np.int64)))
+    need = WORK_COPIES * 8 * pixels
     if need > MAX_MAP_BYTES:
-        raise _refuse(path, f"a {' x '.join(map(str, shape))} map needs about {need} bytes to prepare, more "
-                            f"than the limit of {MAX_MAP_BYTES} bytes; coarsen it before use")
+        what = f"a {' x '.join(map(str, shape))} map" if len(shape) == 2 else f"a map of up to {pixels} pixels"
+        raise _refuse(path, f"{what} needs about {need} bytes to prepare, more than the limit of "
+                            f"{MAX_MAP_BYTES} bytes; coarsen it before use")
 
 
 def _check_array(path: Path, shape: tuple[int, ...], dtype: np.dtype[Any]) -> None:
