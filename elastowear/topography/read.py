@@ -93,7 +93,8 @@ def check_map_memory(path: Path, shape: tuple[int, ...]) -> None:
     pixels = int(np.prod(np.asarray(shape, dtype=np.int64)))
     need = WORK_COPIES * 8 * pixels
     if need > MAX_MAP_BYTES:
-        what = f"a {' x '.join(map(str, shape))} map" if len(shape) == 2 else f"a map of up to {pixels} pixels"
+        what = (f"a {' x '.join(map(str, shape))} map" if len(shape) == 2
+                else f"a map of up to {pixels} pixels")
         raise _refuse(path, f"{what} needs about {need} bytes to prepare, more than the limit of "
                             f"{MAX_MAP_BYTES} bytes; coarsen it before use")
 

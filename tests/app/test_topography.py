@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from elastowear import topography as topo
-from elastowear.topography import read as topo_read
 from elastowear.topography import SurfaceError
+from elastowear.topography import read as topo_read
 
 DATA = Path(os.environ.get("ELASTOWEAR_SHARED", "/work/shared")) / "data" / "topography"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared topography files not present")
@@ -23,7 +23,8 @@ def _rng(seed: int = 0) -> np.random.Generator:
     return np.random.default_rng(seed)
 
 
-def _write_matrix(path: Path, heights: np.ndarray, header: list[str] | None = None, fmt: str = "%.17g") -> Path:
+def _write_matrix(path: Path, heights: np.ndarray, header: list[str] | None = None,
+                  fmt: str = "%.17g") -> Path:
     """A text matrix: one row per y (rows in increasing y), values along x."""
     with open(path, "w", encoding="utf-8") as f:
         for line in header or []:
@@ -349,10 +350,10 @@ def test_rms_slope_of_a_plane_and_of_a_sine():
     k = 2 * np.pi * 8  # 8 pixels per wavelength on a periodic grid
     s = np.sin(k * np.arange(n) * d)[:, None] * np.ones(n)[None, :]
     # exact transfer functions of the two differences: 2 sin(k d / 2) / d and sin(k d) / d
-    assert topo.rms_slope(s, (d, d), periodic=True) == pytest.approx(2 * math.sin(k * d / 2) / d / math.sqrt(2),
-                                                                    rel=1e-12)
-    assert topo.rms_slope_central(s, (d, d), periodic=True) == pytest.approx(math.sin(k * d) / d / math.sqrt(2),
-                                                                            rel=1e-12)
+    forward = 2 * math.sin(k * d / 2) / d / math.sqrt(2)
+    central = math.sin(k * d) / d / math.sqrt(2)
+    assert topo.rms_slope(s, (d, d), periodic=True) == pytest.approx(forward, rel=1e-12)
+    assert topo.rms_slope_central(s, (d, d), periodic=True) == pytest.approx(central, rel=1e-12)
     assert topo.rms_height(s) == pytest.approx(1 / math.sqrt(2), rel=1e-12)
 
 
