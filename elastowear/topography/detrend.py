@@ -52,32 +52,43 @@ def detrend(heights: np.ndarray, mask: np.ndarray, mode: str) -> tuple[np.ndarra
         return np.array(heights, dtype=np.float64), []
     nx, ny = heights.shape
     x, y = _unit_coordinate(nx), _unit_coordinate(ny)
-    valid = ~mask
-    w = valid.astype(np.float64)
-    hv = np.where(valid, heights, 0.0)
-    if len(terms) > int(np.count_nonzero(valid)):
-        raise SurfaceError(f"surface.detrend = {mode!r}: {int(np.count_nonzero(valid))} valid pixels cannot "
-                           f"fix {len(terms)} coefficients; use a lower mode")
-    xp = [x**k for k in range(3)]
+    n_valid = heights.size - int(np.count_nonzero(mask))
+    if len(terms) > n_valid:
+        raise SurfaceError(f"surface.detrend = {mode!r}: {n_valid} valid pixels cannot fix {len(terms)} "
+                           "coefficients; use a lower mode")
+    xp = [x**k for k in range(5)]
     yp = [y**k for k in range(5)]
-    # moments sum_ij w_ij x_i^a y_j^b for a, b <= 4, and sum_ij h_ij x_i^a y_j^b for a, b <= 2
-    wy = [w @ yp[b] for b in range(5)]
+    complete = n_valid == heights.size
+    # moments sum_ij w_ij x_i^a y_j^b (w = 1 on valid pixels) for a, b <= 4, and sum_ij h_ij x_i^a y_j^b
+    if complete:  # separable sums; the heights used as they are
+        wy = [np.full(nx, yp[b].sum()) for b in range(5)]
+        hv = np.asarray(heights, dtype=np.float64)
+    else:
+        w = (~mask).astype(np.float64)
+        wy = [w @ yp[b] for b in range(5)]
+        hv = np.where(mask, 0.0, heights)
     hy = [hv @ yp[b] for b in range(3)]
-    xp4 = [x**k for k in range(5)]
-    gram = np.array([[xp4[a1 + a2] @ wy[b1 + b2] for (a2, b2) in terms] for (a1, b1) in terms])
+    gram = np.array([[xp[a1 + a2] @ wy[b1 + b2] for (a2, b2) in terms] for (a1, b1) in terms])
     rhs = np.array([xp[a] @ hy[b] for (a, b) in terms])
     try:
         coef = np.linalg.solve(gram, rhs)
     except np.linalg.LinAlgError:
         raise SurfaceError(f"surface.detrend = {mode!r}: the valid pixels do not determine a {mode} fit "
                            "(they lie on a line); use a lower mode") from None
+    # the fit as A(x) + B(y) + c_xy x y: the separable parts are subtracted by broadcasting (no
+    # temporaries of the map's size), the cross term (curvature only) as one outer product
+    fx = np.zeros(nx)
+    fy = np.zeros(ny)
     out = np.array(heights, dtype=np.float64)
-    # the fit as sum_b p_b(x) y^b, subtracted one power of y at a time (at most three passes over the map)
-    for b in sorted({b for _, b in terms}):
-        px = sum(coef[i] * xp[a] for i, (a, bb) in enumerate(terms) if bb == b)
+    for c, (a, b) in zip(coef, terms, strict=True):
         if b == 0:
-            out -= np.asarray(px)[:, None]
+            fx += c * xp[a]
+        elif a == 0:
+            fy += c * yp[b]
         else:
-            out -= np.multiply.outer(px, yp[b])
-    out[mask] = np.nan
+            out -= np.multiply.outer(c * xp[a], yp[b])
+    out -= fx[:, None]
+    out -= fy[None, :]
+    if not complete:
+        out[mask] = np.nan
     return out, [float(c) for c in coef]

@@ -364,8 +364,8 @@ def read_height_map(path: str | Path) -> HeightMap:
     else:
         arr, details, physical, unit = _read_instrument(p, st_io)
     heights = np.asarray(arr).astype(np.float64, copy=False)
-    if not heights.flags.writeable or heights.base is not None and not heights.flags.owndata:
-        heights = heights.copy()  # an owned, writable array: preparing works in place
+    if not heights.flags.writeable:
+        heights = heights.copy()  # a writable array (a zip member's buffer is read-only)
     mask = ~np.isfinite(heights)
     if mask.all():
         raise _refuse(p, f"has no valid pixel: all {mask.size} heights are NaN or masked")

@@ -21,7 +21,13 @@ import numpy as np
 def rms_height(heights: np.ndarray) -> float:
     """Root-mean-square height about the mean (length): ``sqrt(<(h - <h>)^2>)`` over all pixels."""
     h = np.asarray(heights, dtype=np.float64)
-    return float(np.sqrt(np.mean((h - h.mean()) ** 2)))
+    return float(np.sqrt(_mean_square(h - h.mean())))
+
+
+def _mean_square(d: np.ndarray) -> float:
+    """``<d^2>`` of a freshly computed (contiguous) difference array, by one dot product."""
+    flat = d.reshape(-1)
+    return float(np.dot(flat, flat)) / flat.size
 
 
 def rms_slope(heights: np.ndarray, pixel_size: tuple[float, float], periodic: bool = False) -> float:
@@ -39,12 +45,12 @@ def rms_slope(heights: np.ndarray, pixel_size: tuple[float, float], periodic: bo
     h = np.asarray(heights, dtype=np.float64)
     dx, dy = pixel_size
     if periodic:
-        gx = (np.roll(h, -1, axis=0) - h) / dx
-        gy = (np.roll(h, -1, axis=1) - h) / dy
+        mx = _mean_square(np.roll(h, -1, axis=0) - h)
+        my = _mean_square(np.roll(h, -1, axis=1) - h)
     else:
-        gx = np.diff(h, axis=0) / dx
-        gy = np.diff(h, axis=1) / dy
-    return float(np.sqrt(np.mean(gx * gx) + np.mean(gy * gy)))
+        mx = _mean_square(h[1:, :] - h[:-1, :])
+        my = _mean_square(h[:, 1:] - h[:, :-1])
+    return float(np.sqrt(mx / dx**2 + my / dy**2))
 
 
 def rms_slope_central(heights: np.ndarray, pixel_size: tuple[float, float], periodic: bool = False) -> float:
@@ -56,9 +62,9 @@ def rms_slope_central(heights: np.ndarray, pixel_size: tuple[float, float], peri
     h = np.asarray(heights, dtype=np.float64)
     dx, dy = pixel_size
     if periodic:
-        gx = (np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0)) / (2 * dx)
-        gy = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) / (2 * dy)
+        mx = _mean_square(np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0))
+        my = _mean_square(np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1))
     else:
-        gx = (h[2:, 1:-1] - h[:-2, 1:-1]) / (2 * dx)
-        gy = (h[1:-1, 2:] - h[1:-1, :-2]) / (2 * dy)
-    return float(np.sqrt(np.mean(gx * gx + gy * gy)))
+        mx = _mean_square(h[2:, 1:-1] - h[:-2, 1:-1])
+        my = _mean_square(h[1:-1, 2:] - h[1:-1, :-2])
+    return float(np.sqrt(mx / (2 * dx) ** 2 + my / (2 * dy) ** 2))
