@@ -13,12 +13,9 @@
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-
-import bem  # noqa: F401  -- configures numba's cache directory before the kernel below is compiled
 
 
 def harmonic_fill(heights: np.ndarray, mask: np.ndarray, periodic: bool = False) -> np.ndarray:
@@ -72,29 +69,6 @@ def harmonic_fill(heights: np.ndarray, mask: np.ndarray, periodic: bool = False)
     return out
 
 
-@nb.njit(cache=True, nogil=True)
-def _max_rectangle(valid: np.ndarray) -> tuple[int, int, int, int, int]:  # pragma: no cover - compiled
-    nx, ny = valid.shape
-    hist = np.zeros(ny + 1, dtype=np.int64)  # hist[ny] = 0: a sentinel that empties the stack
-    stack = np.empty(ny + 1, dtype=np.int64)
-    best, bi0, bi1, bj0, bj1 = 0, 0, 0, 0, 0
-    for i in range(nx):
-        for j in range(ny):
-            hist[j] = hist[j] + 1 if valid[i, j] else 0
-        top = 0
-        for j in range(ny + 1):
-            while top > 0 and hist[stack[top - 1]] >= hist[j]:
-                h = hist[stack[top - 1]]
-                top -= 1
-                left = stack[top - 1] + 1 if top > 0 else 0
-                area = h * (j - left)
-                if area > best:
-                    best, bi0, bi1, bj0, bj1 = area, i - h + 1, i + 1, left, j
-            stack[top] = j
-            top += 1
-    return best, bi0, bi1, bj0, bj1
-
-
 def largest_valid_rectangle(mask: np.ndarray) -> tuple[slice, slice]:
     """The axis-aligned rectangle of maximal area (pixels) without masked pixels.
 
@@ -109,5 +83,8 @@ def largest_valid_rectangle(mask: np.ndarray) -> tuple[slice, slice]:
         Index ranges ``[ix0:ix1, iy0:iy1]`` of the rectangle (the first of maximal area in row order);
         empty slices when every pixel is masked.
     """
-    _, i0, i1, j0, j1 = _max_rectangle(np.ascontiguousarray(~np.asarray(mask, dtype=bool)))
+    # the compiled kernel is imported on first use: importing this package does not load numba
+    from elastowear.topography._rectangle_kernel import max_rectangle
+
+    _, i0, i1, j0, j1 = max_rectangle(np.ascontiguousarray(~np.asarray(mask, dtype=bool)))
     return slice(int(i0), int(i1)), slice(int(j0), int(j1))

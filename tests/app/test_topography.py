@@ -596,3 +596,14 @@ def test_synthetic_through_load_surface_and_its_refusals(tmp_path):
              {"synthetic": SYNTH, "file": "x"}, tmp_path)
     _refused(r"surface.missing: not for \[surface.synthetic\]", {"synthetic": SYNTH, "missing": "fill"},
              tmp_path)
+
+
+def test_importing_the_package_loads_neither_numba_nor_surface_topography():
+    import subprocess
+    import sys
+
+    code = ("import sys, elastowear.topography\n"
+            "print(sorted(m for m in ('numba', 'SurfaceTopography', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[2]).stdout
+    assert out.strip() == "[]"
