@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -599,11 +602,24 @@ def test_synthetic_through_load_surface_and_its_refusals(tmp_path):
 
 
 def test_importing_the_package_loads_neither_numba_nor_surface_topography():
-    import subprocess
-    import sys
-
     code = ("import sys, elastowear.topography\n"
             "print(sorted(m for m in ('numba', 'SurfaceTopography', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[2]).stdout
     assert out.strip() == "[]"
+
+
+@needs_data
+def test_surface_block_of_a_measured_map(tmp_path):
+    s = topo.load_surface({"file": str(DATA / "matrix-3.txt"), "length_unit": "nm", "detrend": "plane"},
+                          tmp_path, coarsen=2)
+    r = json.loads(json.dumps(s.report))  # the summary.json block: plain JSON
+    assert r["format"] == "text" and r["file_unit"] == "m" and r["length_unit"] == "nm"
+    assert r["unit_factor"] == pytest.approx(1e9, rel=1e-15)
+    assert r["pixels"] == [128, 128] and r["pixel_size"] == pytest.approx(10_000 / 128, rel=1e-12)
+    assert r["detrend"] == "plane" and set(r["detrend_coefficients"]) == {"1", "x", "y"}
+    assert r["missing"] == "refuse" and r["missing_count"] == 0
+    assert r["rms_height"] == pytest.approx(topo.rms_height(s.heights), rel=1e-14)
+    assert 0 < r["rms_slope_central"] < r["rms_slope"]
+    synthetic = json.loads(json.dumps(topo.load_surface({"synthetic": SYNTH}, tmp_path).report))
+    assert synthetic["synthetic"]["pixels"] == [256, 256] and synthetic["format"] == "synthetic"
