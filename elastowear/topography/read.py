@@ -188,8 +188,7 @@ def _data_lines(path: Path, text: str) -> tuple[list[str], list[str]]:
 def _parse_numbers(path: Path, data: list[str], ncols: int | None) -> np.ndarray:
     """The data lines as a float matrix; ragged or non-numeric lines refused with their line number."""
     sep = "," if "," in data[0] else None
-    rows = [line.split(sep) for line in data]
-    widths = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
+    widths = np.fromiter((len(line.split(sep)) for line in data), dtype=np.int64, count=len(data))
     expect = int(widths[0]) if ncols is None else ncols
     bad = np.flatnonzero(widths != expect)
     if bad.size:
@@ -202,11 +201,10 @@ def _parse_numbers(path: Path, data: list[str], ncols: int | None) -> np.ndarray
         raise _refuse(path, f"holds a value that is not a number ({exc})") from None
 
 
-def _read_text(path: Path, size: int) -> tuple[np.ndarray, dict[str, Any], tuple[float, float] | None,
-                                                   str | None]:
-    # The smallest text per value is two bytes ("0 "): a bound on the grid before parsing.
-    check_map_memory(path, (max(size // 2, 1),))
+def _read_text(path: Path) -> tuple[np.ndarray, dict[str, Any], tuple[float, float] | None, str | None]:
     header, data = _data_lines(path, _decode(path))
+    sep = "," if "," in data[0] else None
+    check_map_memory(path, (len(data[0].split(sep)), len(data)))  # the grid, before parsing numbers
     sizes: dict[str, tuple[float, str | None]] = {}
     value_unit: str | None = None
     for line in header:
@@ -251,9 +249,9 @@ def _uniform_axis(path: Path, values: np.ndarray, axis: str) -> tuple[np.ndarray
     return u, spacing
 
 
-def _read_xyz(path: Path, size: int) -> tuple[np.ndarray, dict[str, Any], tuple[float, float]]:
-    check_map_memory(path, (max(size // 6, 1),))  # at least "0 0 0\n" per point
+def _read_xyz(path: Path) -> tuple[np.ndarray, dict[str, Any], tuple[float, float]]:
     _, data = _data_lines(path, _decode(path))
+    check_map_memory(path, (len(data),))  # the points, before parsing numbers
     cols = _parse_numbers(path, data, 3)
     if not np.all(np.isfinite(cols[:, :2])):
         raise _refuse(path, "has x or y coordinates that are not finite numbers")
@@ -358,9 +356,9 @@ def read_height_map(path: str | Path) -> HeightMap:
     elif fmt == "npz":
         arr, details = _read_npz(p)
     elif fmt == "text":
-        arr, details, physical, unit = _read_text(p, size)
+        arr, details, physical, unit = _read_text(p)
     elif fmt == "xyz":
-        arr, details, physical = _read_xyz(p, size)
+        arr, details, physical = _read_xyz(p)
     else:
         arr, details, physical, unit = _read_instrument(p, st_io)
     heights = np.asarray(arr).astype(np.float64, copy=False)
