@@ -15,7 +15,8 @@ The steps, in this order (each one's choice and effect is recorded in the report
    (:func:`~elastowear.topography.missing.harmonic_fill`), after detrending, so that the fitted form is
    taken from measured pixels only.
 7. ``sliding_angle`` (or non-square pixels): rotation onto square pixels in the sliding frame, cubic
-   spline (:func:`~elastowear.topography.resample.rotate`).
+   spline (:func:`~elastowear.topography.resample.rotate`); the side is the smaller of ``dx``, ``dy``.
+   A periodic map must have square pixels and cannot be rotated (its period would change).
 8. ``mesh.refine`` / ``mesh.coarsen``.
 9. Statistics (:mod:`~elastowear.topography.statistics`) of the final map.
 """
@@ -184,7 +185,11 @@ def prepare(hm: HeightMap, *, length_unit: str | None = None, pixel_size: float 
     report["detrend_coefficients"] = dict(zip(_term_names(detrend_mode), coef, strict=True))
     if mask.any():
         heights = harmonic_fill(heights, mask, periodic)
-    if sliding_angle != 0.0 or abs(px[0] - px[1]) > SQUARE_RTOL * max(px):
+    square = abs(px[0] - px[1]) <= SQUARE_RTOL * max(px)
+    if periodic and not square:
+        raise SurfaceError(f"surface.periodic = true: the map's pixels are {px[0]:.6g} x {px[1]:.6g}; "
+                           "resampling them to square pixels would change the period; give square pixels")
+    if sliding_angle != 0.0 or not square:
         heights, pixel = rotate(heights, px, sliding_angle)
         report["interpolation"] = f"cubic spline (order {SPLINE_ORDER})"
     else:

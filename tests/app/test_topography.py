@@ -279,6 +279,18 @@ def test_rotation_through_load_surface_turns_the_sliding_direction_to_x(tmp_path
     np.testing.assert_allclose(np.diff(s.heights, axis=1), 0.0, atol=1e-13)
 
 
+def test_rectangular_pixels_are_resampled_to_square_ones(tmp_path):
+    x, y = np.meshgrid(np.arange(12) * 0.5, np.arange(20) * 0.25, indexing="ij")  # dx = 0.5, dy = 0.25
+    _write_matrix(tmp_path / "r.txt", 0.02 * x - 0.01 * y, ["# Width: 6 mm", "# Height: 5 mm",
+                                                           "# Value units: mm"])
+    s = topo.load_surface({"file": "r.txt", "length_unit": "mm", "detrend": "none"}, tmp_path)
+    assert s.pixel_size == pytest.approx(0.25, rel=1e-14) and s.pixels == (24, 20)
+    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.02 * 0.25, atol=1e-13)
+    np.testing.assert_allclose(np.diff(s.heights, axis=1), -0.01 * 0.25, atol=1e-13)
+    _refused(r"surface.periodic = true: the map's pixels are 0.5 x 0.25",
+             {"file": "r.txt", "length_unit": "mm", "periodic": True}, tmp_path)
+
+
 def test_inscribed_rectangle_is_inside_and_maximal():
     w, h = 3.0, 2.0
     for deg in (10.0, 30.0, 45.0, 60.0, 80.0):
