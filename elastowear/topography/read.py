@@ -8,9 +8,10 @@ Formats, chosen by the file's extension:
   a row along ``x``, separated by white space or commas; ``nan`` marks a pixel without data. Lines
   starting with ``#`` are a header; Gwyddion's ``# Width: 10 µm``, ``# Height: 10 µm`` (physical size in
   ``x`` and ``y``) and ``# Value units: m`` (height unit) are read, other header lines are ignored.
-* ``.xyz`` -- three columns ``x y z`` (white space or commas, ``#`` comments) on a regular grid: every
-  ``(x, y)`` of the grid once, in any order, each axis uniformly spaced (within ``XYZ_SPACING_RTOL`` of
-  the spacing, the rounding of printed coordinates). No units.
+* ``.xyz`` -- three columns ``x y z`` (white space or commas, ``#`` comments) on a regular grid: each
+  ``(x, y)`` at most once, in any order, each axis uniformly spaced (within ``XYZ_SPACING_RTOL`` of the
+  spacing, the rounding of printed coordinates); grid points absent from the file are pixels without
+  data. No units.
 * every other format SurfaceTopography reads (``.sur``, ``.mi``, ``.di``, ``.x3p``, ``.datx``, ...), through
   it: the optional extra ``topography`` (``pip install 'elastowear[topography]'``). Its first channel is
   read, in the units the instrument wrote.
@@ -193,8 +194,8 @@ def _parse_numbers(path: Path, data: list[str], ncols: int | None) -> np.ndarray
     bad = np.flatnonzero(widths != expect)
     if bad.size:
         i = int(bad[0])
-        raise _refuse(path, f"data line {i + 1} has {widths[i]} values, the first has {expect} (ragged or "
-                            "truncated matrix)")
+        raise _refuse(path, f"data line {i + 1} has {widths[i]} values, expected {expect} (a ragged or "
+                            "truncated table)")
     try:
         return np.loadtxt(io.StringIO("\n".join(data)), delimiter=sep, dtype=np.float64, ndmin=2)
     except ValueError as exc:

@@ -406,8 +406,9 @@ def test_ragged_empty_all_nan_and_truncated_files_are_refused(tmp_path):
     np.savez(tmp_path / "full.npz", heights=_rng().normal(size=(64, 64)))
     raw = (tmp_path / "full.npz").read_bytes()
     (tmp_path / "cut.npz").write_bytes(raw[: len(raw) // 2])
-    cases = {"ragged.txt": "data line 3 has 2 values", "empty.npy": "is empty", "header.txt": "no data lines",
-             "nan.npy": "no valid pixel: all 16", "cut.npy": "truncated", "cut.npz": "not a valid .npz"}
+    cases = {"ragged.txt": "data line 3 has 2 values, expected 3", "empty.npy": "is empty",
+             "header.txt": "no data lines", "nan.npy": "no valid pixel: all 16", "cut.npy": "truncated",
+             "cut.npz": "not a valid .npz"}
     for name, why in cases.items():
         _refused(rf"surface.file = .*{name}.*{why}", {"file": name, "pixel_size": 1.0}, tmp_path)
 
