@@ -18,8 +18,20 @@ from elastowear import topography as topo
 from elastowear.topography import SurfaceError
 from elastowear.topography import read as topo_read
 
-DATA = Path(os.environ.get("ELASTOWEAR_SHARED", "/work/shared")) / "data" / "topography"
-needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared topography files not present")
+
+def _shared_topography() -> Path:
+    """The measured files: ``$ELASTOWEAR_SHARED/data/topography``, else ``shared/data/topography`` beside the
+    checkout or one of its parent directories."""
+    env = os.environ.get("ELASTOWEAR_SHARED")
+    roots = ([Path(env)] if env else []) + [p / "shared" for p in Path(__file__).resolve().parents]
+    for root in roots:
+        if (root / "data" / "topography").is_dir():
+            return root / "data" / "topography"
+    return Path("shared/data/topography")
+
+
+DATA = _shared_topography()
+needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="shared/data/topography not found")
 
 
 def _rng(seed: int = 0) -> np.random.Generator:
