@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from elastowear.topography import statistics
+from elastowear.topography import read, statistics
 from elastowear.topography.detrend import DETREND_TERMS, detrend
 from elastowear.topography.errors import SurfaceError
 from elastowear.topography.heightmap import HeightMap
@@ -159,6 +159,7 @@ def prepare(hm: HeightMap, *, length_unit: str | None = None, pixel_size: float 
     PreparedSurface
     """
     _check_options(detrend_mode, missing, periodic, sliding_angle, refine_by, coarsen_by)
+    check_refined_memory(hm.pixels, refine_by)
     n_missing = hm.missing_count
     if n_missing and missing == "refuse":
         raise SurfaceError(f"surface.missing = 'refuse': {hm.provenance.get('file')!r} has {n_missing} of "
@@ -207,6 +208,14 @@ def prepare(hm: HeightMap, *, length_unit: str | None = None, pixel_size: float 
                    "size": [heights.shape[0] * pixel, heights.shape[1] * pixel]})
     report.update(surface_statistics(heights, pixel, periodic))
     return PreparedSurface(heights=heights, pixel_size=pixel, periodic=periodic, model=model, report=report)
+
+
+def check_refined_memory(pixels: tuple[int, int], refine_by: int) -> None:
+    """Refuse ``mesh.refine`` where the refined grid's working memory exceeds ``read.MAX_MAP_BYTES``."""
+    fine = (pixels[0] * refine_by, pixels[1] * refine_by)
+    if refine_by > 1 and read.map_bytes(fine) > read.MAX_MAP_BYTES:
+        raise SurfaceError(f"mesh.refine = {refine_by}: the refined {fine[0]} x {fine[1]} map needs about "
+                           f"{read.map_bytes(fine)} bytes, more than the limit of {read.MAX_MAP_BYTES} bytes")
 
 
 def _term_names(mode: str) -> list[str]:

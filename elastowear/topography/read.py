@@ -89,10 +89,15 @@ def check_file(path: Path) -> int:
     return int(st.st_size)
 
 
+def map_bytes(shape: tuple[int, ...]) -> int:
+    """Working memory of preparing a grid of this shape: ``WORK_COPIES`` float64 copies (bytes)."""
+    return WORK_COPIES * 8 * int(np.prod(np.asarray(shape, dtype=np.int64)))
+
+
 def check_map_memory(path: Path, shape: tuple[int, ...]) -> None:
-    """Refuse a grid whose working memory (``WORK_COPIES`` float64 copies) exceeds ``MAX_MAP_BYTES``."""
+    """Refuse a grid whose working memory (:func:`map_bytes`) exceeds ``MAX_MAP_BYTES``."""
     pixels = int(np.prod(np.asarray(shape, dtype=np.int64)))
-    need = WORK_COPIES * 8 * pixels
+    need = map_bytes(shape)
     if need > MAX_MAP_BYTES:
         what = (f"a {' x '.join(map(str, shape))} map" if len(shape) == 2
                 else f"a map of up to {pixels} pixels")

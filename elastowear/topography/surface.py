@@ -9,7 +9,13 @@ from typing import Any
 
 from elastowear.topography.detrend import DETREND_TERMS
 from elastowear.topography.errors import SurfaceError
-from elastowear.topography.prepare import MISSING_RULES, PreparedSurface, prepare, surface_statistics
+from elastowear.topography.prepare import (
+    MISSING_RULES,
+    PreparedSurface,
+    check_refined_memory,
+    prepare,
+    surface_statistics,
+)
 from elastowear.topography.read import read_height_map
 from elastowear.topography.resample import coarsen as coarsen_map
 from elastowear.topography.resample import refine as refine_map
@@ -134,6 +140,7 @@ def load_surface(section: Mapping[str, Any], base_dir: Path, *, refine: int = 1,
         detrend_mode = _choice(section, "detrend", ("none", "mean"), "none")
         spec = synthetic_spec(section["synthetic"])
         _check_grid_options(angle, refine, coarsen)
+        check_refined_memory(spec.pixels, refine)
         if angle != 0.0:
             raise SurfaceError(f"surface.sliding_angle = {angle}: a synthetic surface is isotropic and "
                                "periodic; remove the key")

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from elastowear.topography import read
 from elastowear.topography.errors import SurfaceError
 
 #: Fewest pixels per shortest wavelength.
@@ -60,6 +61,10 @@ class SyntheticSpec:
             raise SurfaceError(f"{k}.size = {list(self.size)}: two positive lengths [Lx, Ly]")
         if len(self.pixels) != 2 or not all(n >= 8 for n in self.pixels):
             raise SurfaceError(f"{k}.pixels = {list(self.pixels)}: two whole numbers >= 8 [nx, ny]")
+        if read.map_bytes(self.pixels) > read.MAX_MAP_BYTES:
+            raise SurfaceError(f"{k}.pixels = {list(self.pixels)}: the map needs about "
+                               f"{read.map_bytes(self.pixels)} bytes, more than the limit of "
+                               f"{read.MAX_MAP_BYTES} bytes")
         dx, dy = self.size[0] / self.pixels[0], self.size[1] / self.pixels[1]
         if abs(dx - dy) > 1e-9 * max(dx, dy):
             raise SurfaceError(f"{k}.size = {list(self.size)}, pixels = {list(self.pixels)}: pixels must be "

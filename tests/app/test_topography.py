@@ -460,6 +460,11 @@ def test_too_large_files_and_maps_are_refused_before_reading(tmp_path, monkeypat
                                                  "shape": (200000, 200000)})
     _refused(r"huge.npy.*200000 x 200000 map needs about .* bytes", {"file": "huge.npy", "pixel_size": 1.0},
              tmp_path)
+    _refused(r"surface.synthetic.pixels = \[100000, 100000\]: the map needs about .* more than the limit",
+             {"synthetic": {**SYNTH, "pixels": [100000, 100000], "size": [100.0, 100.0]}}, tmp_path)
+    np.save(tmp_path / "ok.npy", np.zeros((64, 64)))
+    _refused(r"mesh.refine = 1000: the refined 64000 x 64000 map needs about",
+             {"file": "ok.npy", "pixel_size": 1.0}, tmp_path, refine=1000)
     monkeypatch.setattr(topo_read, "MAX_MAP_BYTES", 1000)
     _write_matrix(tmp_path / "m.txt", np.zeros((30, 30)))
     _refused(r"m.txt.*needs about .* more than the limit of 1000", {"file": "m.txt", "pixel_size": 1.0},
