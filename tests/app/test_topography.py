@@ -568,7 +568,9 @@ def test_synthetic_spectrum_slope_is_minus_two_one_plus_h():
 def test_synthetic_rms_is_the_spec():
     by_height = {k: v for k, v in SYNTH.items() if k != "rms_slope"} | {"rms_height": 0.01}
     h = topo.synthesise(topo.synthetic_spec(by_height))
-    assert float(np.sqrt(np.mean(h * h))) == pytest.approx(0.01, rel=1e-12)  # Parseval: exact
+    # the realised field is normalised: its rms height, here from its Fourier coefficients (Parseval), is
+    # the spec to rounding
+    assert float(np.sqrt(np.sum(np.abs(np.fft.fft2(h)) ** 2)) / h.size) == pytest.approx(0.01, rel=1e-12)
     assert abs(h.mean()) < 1e-15
     assert h.dtype == np.float64 and np.isrealobj(h)
     # rms slope: the exact gradient of the trigonometric polynomial; check it independently by
@@ -649,7 +651,7 @@ def test_surface_block_of_a_measured_map(tmp_path):
     assert r["pixels"] == [128, 128] and r["pixel_size"] == pytest.approx(10_000 / 128, rel=1e-12)
     assert r["detrend"] == "plane" and set(r["detrend_coefficients"]) == {"1", "x", "y"}
     assert r["missing"] == "refuse" and r["missing_count"] == 0
-    assert r["rms_height"] == pytest.approx(topo.rms_height(s.heights), rel=1e-14)
+    assert r["rms_height"] == pytest.approx(float(np.std(s.heights)), rel=1e-12)
     assert 0 < r["rms_slope_central"] < r["rms_slope"]
     synthetic = json.loads(json.dumps(topo.load_surface({"synthetic": SYNTH}, tmp_path).report))
     assert synthetic["synthetic"]["pixels"] == [256, 256] and synthetic["format"] == "synthetic"
