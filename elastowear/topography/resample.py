@@ -1,14 +1,14 @@
 """Resampling a height map: rotation into the sliding frame, refinement and coarsening.
 
 * :func:`rotate` turns the map so that its x axis is the sliding direction, on square pixels, and keeps
-  the largest axis-aligned rectangle inscribed in the rotated map. Heights at the new pixel centres are
-  cubic-spline interpolants (``scipy.ndimage.map_coordinates``, ``order=3``): exact at the old pixel
+  the largest axis-aligned rectangle inscribed in the rotated map. Heights at the rotated pixel centres are
+  cubic-spline interpolants (``scipy.ndimage.map_coordinates``, ``order=3``): exact at the map's pixel
   centres, error of fourth order in the pixel size for a smooth surface. The spline is fitted to the map
   extended by ``EDGE_PAD`` pixels of odd reflection about its edge pixels (``2 h[0] - h[k]``): that
   extension continues a plane exactly, so a plane rotates to rounding, and keeps the spline's end
   condition (whose influence decays by 0.27 per pixel) away from the map; within a few pixels of the
-  edges the error is of lower order (the extension's curvature jumps there). New centres up to half a
-  pixel beyond the outermost old centres are interpolated in that extension.
+  edges the error is of lower order (the extension's curvature jumps there). Rotated centres up to half a
+  pixel beyond the map's outermost centres are interpolated in that extension.
 * :func:`refine` interpolates ``k`` times finer with the same cubic spline (``scipy.ndimage.zoom`` with
   ``grid_mode=True``: pixel areas align, the physical size is kept), on the same odd-reflection extension
   (a periodic map wraps round instead).
@@ -58,7 +58,7 @@ def rotate(heights: np.ndarray, pixel_size: tuple[float, float],
     pixel_size
         ``(dx, dy)`` (length).
     angle_deg
-        Degrees from the map's x axis to the sliding direction (the new x axis), counter-clockwise.
+        Degrees from the map's x axis to the sliding direction (the x axis of the result), counter-clockwise.
 
     Returns
     -------

@@ -287,7 +287,7 @@ def test_rotation_through_load_surface_turns_the_sliding_direction_to_x(tmp_path
     s = topo.load_surface({"file": "ramp.npy", "pixel_size": 1.0, "detrend": "none", "sliding_angle": 90.0},
                           tmp_path)
     assert s.pixels == (10, 16)
-    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.01, atol=1e-13)  # now rising along x
+    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.01, atol=1e-13)  # the file's y is the sliding x
     np.testing.assert_allclose(np.diff(s.heights, axis=1), 0.0, atol=1e-13)
 
 
