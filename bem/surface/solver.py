@@ -1,0 +1,375 @@
+"""Load-controlled frictionless contact of a rigid height map sliding over the viscoelastic half-space
+(physics.md §3, §8): the steady state in the map's frame, piecewise-constant pressure per pixel.
+
+Frame and signs: :mod:`bem.conventions` (``x`` = sliding direction = array axis 0, the map moves in ``+x``).
+Heights point toward the elastomer (the highest point touches first): the rigid surface is
+``f = max h - h >= 0`` below its highest point, and the gap is ``g = f - D + w`` with ``w = A p`` the
+displacement (:mod:`bem.surface.operator`) and ``D`` the approach. Conditions: ``p >= 0``, ``g >= 0``,
+``p g = 0``, ``d^2 sum p = P`` (``d`` = pixel).
+
+Methods
+
+* ``"pk"`` (symmetric operators: elastic material, ``velocity`` 0 or inf): Polonsky & Keer's constrained
+  conjugate gradients on the load-controlled problem (Polonsky, Keer, Wear 231 (1999) 206).
+* ``"active-set"`` (the non-symmetric steady-sliding operator): the active-set iteration of the sphere
+  solver (:mod:`bem.contact`: pixels in tension leave the contact set, penetrating pixels join it, at most
+  ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered system
+  ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES (:func:`bem.gmres.gmres`);
+  the preconditioner is the operator's circulant inverse restricted to the set with the border's Schur
+  complement. It starts from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
+
+Both end on the complementarity residual (:func:`complementarity_residual`) and raise
+:class:`MapContactError` (a :class:`bem.contact.ContactError`, with the residual and the iteration count)
+when it is not below ``tol``: an unconverged answer is never returned.
+
+Derived quantities: ``mu = T/P`` with ``T = -sum p dh/dx d^2`` (physics.md §8), ``dh/dx`` by central
+differences (periodic wrap on a periodic map; second-order one-sided at the edges of a free map); patches
+are the connected contact spots, 4-connectivity (pixels sharing a side), across the cell edges of a
+periodic map.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.ndimage as ndi
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from bem.contact import ContactError
+from bem.gmres import gmres
+from bem.material import Material
+from bem.surface.operator import SurfaceOperator, surface_operator
+
+#: Most Polonsky-Keer iterations (each costs two operator products).
+MAX_PK_ITERATIONS = 5000
+#: Active-set iterations of the non-symmetric solve.
+MAX_ACTIVE_SET_ITERATIONS = 200
+#: At most max(MIN_JOIN, JOIN_FRACTION * set size) pixels join the contact set per iteration (damping of
+#: the non-symmetric iteration, as in bem.contact); halved each time a set repeats.
+JOIN_FRACTION = 0.5
+MIN_JOIN = 16
+#: GMRES: restart length and cycles, iteration cap per linear solve; linear tolerance while the set changes.
+GMRES_PHASES = ((60, 20), (200, 10))
+GMRES_MAX_ITERATIONS = 3000
+LOOSE_RTOL = 1e-2
+#: Tolerance of the symmetric-part start of the non-symmetric solve.
+START_TOL = 1e-4
+
+
+class MapContactError(ContactError):
+    """The height-map contact solve did not converge; carries ``residual`` and ``iterations``."""
+
+
+@dataclass(frozen=True)
+class MapContactSolution:
+    """Converged contact of a height map (arrays ``(nx, ny)``, axis 0 = sliding direction ``x``).
+
+    ``pressure`` (force/length^2), ``gap`` (length), ``approach`` ``D`` (length; on a periodic cell under the
+    zero-mean displacement convention), ``load`` ``P`` (force), ``area_fraction`` (contact pixels / all),
+    ``mean_gap`` (length, mean of the gap over the map), ``patches`` (connected contact spots,
+    4-connectivity), ``labels`` (spot index per pixel, 0 outside contact), ``friction_coefficient``
+    ``mu = T/P`` and ``friction_force`` ``T`` (force), ``iterations`` (outer: CG or active-set),
+    ``linear_iterations`` (GMRES), ``products`` (operator applications), ``residual``
+    (:func:`complementarity_residual`), ``method``, ``pixel`` (length), ``periodic``, ``tol``."""
+
+    pressure: np.ndarray
+    gap: np.ndarray
+    displacement: np.ndarray
+    approach: float
+    load: float
+    area_fraction: float
+    mean_gap: float
+    patches: int
+    labels: np.ndarray
+    friction_coefficient: float
+    friction_force: float
+    iterations: int
+    linear_iterations: int
+    products: int
+    residual: float
+    method: str
+    pixel: float
+    periodic: bool
+    tol: float
+
+    @property
+    def max_pressure(self) -> float:
+        """Largest pixel pressure (force/length^2)."""
+        return float(self.pressure.max())
+
+    @property
+    def contact_area(self) -> float:
+        """Real contact area (length^2): contact pixels times the pixel area."""
+        return float(np.count_nonzero(self.pressure > 0) * self.pixel**2)
+
+    def to_summary(self) -> dict[str, object]:
+        """Scalar figures for summary.json's ``contact`` block (scene-format.md)."""
+        return {
+            "approach": self.approach, "load": self.load, "max_pressure": self.max_pressure,
+            "contact_area": self.contact_area, "area_fraction": self.area_fraction, "mean_gap": self.mean_gap,
+            "patches": self.patches, "friction_coefficient": self.friction_coefficient,
+            "iterations": self.iterations, "linear_iterations": self.linear_iterations,
+            "residual": self.residual, "method": self.method, "cell_size": self.pixel,
+            "periodic": self.periodic, "patch_connectivity": 4,
+        }
+
+
+# --------------------------------------------------------------------------------------------------------
+# derived quantities
+# --------------------------------------------------------------------------------------------------------
+def slope_x(heights: np.ndarray, pixel: float, periodic: bool) -> np.ndarray:
+    """``dh/dx`` (dimensionless) by central differences along axis 0: wrapped on a periodic map; on a free
+    map second-order one-sided at the two edge rows (:func:`numpy.gradient`)."""
+    h = np.asarray(heights, dtype=float)
+    if periodic:
+        return (np.roll(h, -1, axis=0) - np.roll(h, 1, axis=0)) / (2.0 * pixel)
+    return np.gradient(h, pixel, axis=0, edge_order=2)
+
+
+def contact_patches(contact: np.ndarray, periodic: bool) -> tuple[int, np.ndarray]:
+    """Connected contact spots of the boolean map ``contact``: 4-connectivity (pixels sharing a side),
+    joined across opposite edges of a periodic map. Returns ``(count, labels)``, labels 1..count, 0 off."""
+    labels, n = ndi.label(contact)  # default structure: 4-connectivity in 2-D
+    if not periodic or n == 0:
+        return int(n), labels
+    pairs = []
+    for a, b in ((labels[0, :], labels[-1, :]), (labels[:, 0], labels[:, -1])):
+        both = (a > 0) & (b > 0)
+        pairs.append(np.stack([a[both], b[both]]))
+    ab = np.concatenate(pairs, axis=1)
+    graph = coo_matrix((np.ones(ab.shape[1]), (ab[0], ab[1])), shape=(n + 1, n + 1))
+    count, comp = connected_components(graph, directed=False)
+    # component of each label 1..n renumbered 1..k in order of first appearance
+    _, renum = np.unique(comp[1:], return_inverse=True)
+    out = np.zeros_like(labels)
+    on = labels > 0
+    out[on] = renum[labels[on] - 1] + 1
+    return int(renum.max() + 1), out
+
+
+def complementarity_residual(p: np.ndarray, g: np.ndarray, w: np.ndarray, load: float, pixel: float) -> float:
+    """Dimensionless complementarity residual: the largest of |gap| on the contact set and penetration
+    outside it, both over the displacement range ``max w - min w`` (the deformation scale), tension over
+    the mean contact pressure, and the force imbalance over ``P``."""
+    contact = p > 0
+    scale = float(np.ptp(w)) if np.ptp(w) > 0 else float(np.abs(w).max(initial=1.0))
+    gap_on = float(np.abs(g[contact]).max(initial=0.0))
+    pen = float(np.clip(-g[~contact], 0.0, None).max(initial=0.0))
+    pmean = load / (pixel**2 * max(1, int(contact.sum())))
+    ten = float(np.clip(-p, 0.0, None).max(initial=0.0))
+    force = abs(pixel**2 * float(p.sum()) - load) / load
+    return max(gap_on / scale, pen / scale, ten / pmean, force)
+
+
+# --------------------------------------------------------------------------------------------------------
+# Polonsky-Keer
+# --------------------------------------------------------------------------------------------------------
+def _polonsky_keer(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int,
+                   p0: np.ndarray | None = None) -> tuple[np.ndarray, float, np.ndarray, int, float]:
+    """Polonsky & Keer's CG, stopped when the complementarity residual of the iterate is below ``tol``.
+    Returns ``(p, D, w, iterations, residual)``; raises :class:`MapContactError` after ``max_iter``."""
+    d2 = op.pixel**2
+    p = np.full(op.shape, load / (d2 * f.size)) if p0 is None else np.clip(p0, 0.0, None)
+    p *= load / (d2 * p.sum())
+    t = np.zeros_like(p)
+    g_old, delta = 1.0, 0.0
+    resid = np.inf
+    for it in range(1, max_iter + 1):
+        w = op.apply(p)
+        g = w + f
+        act = p > 0
+        gbar = float(g[act].mean())
+        g -= gbar
+        resid = complementarity_residual(p, g, w, load, op.pixel)
+        if resid <= tol:
+            return p, gbar, w, it, resid
+        G = float(np.dot(g[act], g[act]))
+        t = np.where(act, g + delta * (G / g_old) * t, 0.0)
+        g_old = G
+        r = op.apply(t)
+        r -= float(r[act].mean())
+        den = float(np.dot(r[act], t[act]))
+        tau = float(np.dot(g[act], t[act])) / den if den != 0.0 else 0.0
+        p = np.clip(p - tau * t, 0.0, None)
+        overlap = (p == 0) & (g < 0)
+        delta = 0.0 if overlap.any() else 1.0
+        p[overlap] -= tau * g[overlap]
+        p *= load / (d2 * p.sum())
+    raise MapContactError("Polonsky-Keer iteration did not converge", resid, max_iter)
+
+
+# --------------------------------------------------------------------------------------------------------
+# active set + GMRES (non-symmetric)
+# --------------------------------------------------------------------------------------------------------
+def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndarray, d0: float, load: float,
+               rtol: float) -> tuple[np.ndarray, float, int]:
+    """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``."""
+    idx = np.flatnonzero(mask.ravel())
+    n = idx.size
+    alpha = op.self_compliance  # D = alpha d: the border column in displacement units
+    row = alpha / n  # the load row row * sum(p): a displacement too
+    full = np.zeros(op.shape)
+
+    def scatter(v: np.ndarray) -> np.ndarray:
+        full.ravel()[:] = 0.0
+        full.ravel()[idx] = v
+        return full
+
+    def matvec(z: np.ndarray) -> np.ndarray:
+        return np.concatenate([op.apply(scatter(z[:n])).ravel()[idx] - alpha * z[n], [row * z[:n].sum()]])
+
+    def inverse(r: np.ndarray) -> np.ndarray:
+        return op.circulant_inverse(scatter(r)).ravel()[idx]
+
+    m1 = inverse(np.ones(n))
+    s1 = float(m1.sum())
+    if not (abs(s1) > 1e-12 * n / alpha):  # the full-cell set: the inverse drops the mean
+        m1 = np.full(n, 1.0 / alpha)
+        s1 = n / alpha
+
+    def precond(r: np.ndarray) -> np.ndarray:
+        q = inverse(r[:n])
+        d = (r[n] / row - q.sum()) / (alpha * s1)
+        return np.concatenate([q + alpha * d * m1, [d]])
+
+    rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
+    z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
+    z, _info, its = gmres(matvec, precond, rhs, rtol, GMRES_PHASES, GMRES_MAX_ITERATIONS, x0=z0, right=True)
+    p = np.zeros(op.shape)
+    p.ravel()[idx] = z[:n]
+    return p, float(alpha * z[n]), its
+
+
+def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int,
+                p0: np.ndarray, d0: float) -> tuple[np.ndarray, float, np.ndarray, int, int, float]:
+    """Active-set iteration (module docstring). Returns ``(p, D, w, iterations, GMRES iterations,
+    residual)``; raises :class:`MapContactError` when it does not settle within ``max_iter``."""
+    mask = p0 > 0
+    p, D = p0, d0
+    rtol = LOOSE_RTOL
+    join = JOIN_FRACTION
+    seen: set[bytes] = set()
+    lin = 0
+    resid = np.inf
+    for it in range(1, max_iter + 1):
+        p, D, li = _solve_set(op, f, mask, p, D, load, rtol)
+        lin += li
+        w = op.apply(p)
+        g = f - D + w
+        neg = mask & (p < 0)
+        pen = ~mask & (g < 0)
+        if not neg.any() and not pen.any():
+            resid = complementarity_residual(p, g, w, load, op.pixel)
+            if resid <= tol:
+                return p, D, w, it, lin, resid
+            if rtol <= 1e-3 * tol:
+                raise MapContactError("the settled contact set does not meet the tolerance", resid, it)
+            rtol = min(rtol, tol) * 0.1
+            continue
+        key = np.packbits(mask).tobytes()
+        if key in seen:
+            join *= 0.5
+        seen.add(key)
+        n_act = int(mask.sum())
+        cap = max(MIN_JOIN, int(join * n_act))
+        if pen.sum() > cap:
+            cut = np.partition(g[pen], cap - 1)[cap - 1]
+            pen &= g <= cut
+        if neg.any() and key in seen and join < JOIN_FRACTION:
+            mask = mask & ~neg  # a repeating set: drop the cells in tension first (the paper's rule)
+        else:
+            mask = (mask & ~neg) | pen
+        if not mask.any():
+            raise MapContactError("the contact set became empty", np.inf, it)
+        p = np.where(mask, np.clip(p, 0.0, None), 0.0)
+        changed = (int(neg.sum()) + int(pen.sum())) / max(n_act, 1)
+        rtol = max(0.1 * tol, min(LOOSE_RTOL, changed))
+    raise MapContactError("the active-set iteration did not settle", resid, max_iter)
+
+
+# --------------------------------------------------------------------------------------------------------
+# public entry point
+# --------------------------------------------------------------------------------------------------------
+def _check_inputs(heights: np.ndarray, pixel: float, load: float | None, pressure: float | None,
+                  velocity: float, tol: float, max_iter: int | None) -> tuple[np.ndarray, float]:
+    h = np.asarray(heights, dtype=float)
+    if h.ndim != 2 or min(h.shape) < 2:
+        raise ValueError(f"heights: shape {h.shape} — a 2-D map of at least 2 x 2 pixels is required")
+    if not np.all(np.isfinite(h)):
+        raise ValueError(f"heights: {int((~np.isfinite(h)).sum())} pixels are NaN or infinite (fill or crop)")
+    if not (np.isfinite(pixel) and pixel > 0.0):
+        raise ValueError(f"pixel = {pixel!r}: must be finite and > 0 (length per pixel)")
+    if (load is None) == (pressure is None):
+        raise ValueError(f"load = {load!r}, pressure = {pressure!r}: give exactly one of them")
+    if load is not None:
+        if not (np.isfinite(load) and load > 0.0):
+            raise ValueError(f"load = {load!r}: must be finite and > 0 (force)")
+        total = float(load)
+    else:
+        assert pressure is not None
+        if not (np.isfinite(pressure) and pressure > 0.0):
+            raise ValueError(f"pressure = {pressure!r}: must be finite and > 0 (nominal, force/length^2)")
+        total = float(pressure) * h.size * pixel**2
+    if not (velocity >= 0.0):
+        raise ValueError(f"velocity = {velocity!r}: must be >= 0 (0 = relaxed, inf = instantaneous)")
+    if not (0.0 < tol < 1e-2):
+        raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
+    if max_iter is not None and (int(max_iter) != max_iter or max_iter < 1):
+        raise ValueError(f"max_iter = {max_iter!r}: must be an integer >= 1")
+    return h, total
+
+
+def solve_map_contact(
+    material: Material,
+    heights: np.ndarray,
+    pixel: float,
+    load: float | None = None,
+    pressure: float | None = None,
+    velocity: float = 0.0,
+    periodic: bool = True,
+    tol: float = 1e-8,
+    max_iter: int | None = None,
+    operator: SurfaceOperator | None = None,
+) -> MapContactSolution:
+    """Contact of the rigid height map ``heights`` ((nx, ny), length; axis 0 = sliding direction ``x``;
+    heights toward the elastomer) of ``pixel`` (length) under the total ``load`` (force) or the nominal
+    ``pressure`` (force/length^2, times the map area ``nx ny pixel^2``), sliding at ``velocity``
+    (length/time, 0 = relaxed) in ``+x`` over ``material``; ``periodic``: the map is one period cell (else
+    an isolated patch with free boundary). ``tol``: the complementarity residual accepted;
+    ``max_iter``: outer iterations (default :data:`MAX_PK_ITERATIONS` / :data:`MAX_ACTIVE_SET_ITERATIONS`);
+    ``operator``: a prebuilt :func:`bem.surface.operator.surface_operator` of the same grid and material.
+
+    Raises ``ValueError`` for bad input (before any computation) and :class:`MapContactError` when the
+    solve does not converge.
+    """
+    h, total = _check_inputs(heights, pixel, load, pressure, velocity, tol, max_iter)
+    op = surface_operator(material, velocity, pixel, h.shape, periodic) if operator is None else operator
+    if op.shape != h.shape or op.periodic != bool(periodic) or op.pixel != float(pixel):
+        raise ValueError(f"operator: grid {op.shape}, pixel {op.pixel}, periodic {op.periodic} do not match "
+                         f"the map {h.shape}, pixel {pixel}, periodic {periodic}")
+    f = float(h.max()) - h
+    before = op.products
+    lin = 0
+    if op.symmetric:
+        p, D, w, its, resid = _polonsky_keer(op, f, total, tol, max_iter or MAX_PK_ITERATIONS)
+        method = "pk"
+    else:
+        sym = op.symmetric_part()
+        p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
+        p, D, w, its, lin, resid = _active_set(op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS,
+                                               p0, d0)
+        its += its0
+        method = "active-set"
+    g = f - D + w
+    contact = p > 0
+    count, labels = contact_patches(contact, bool(periodic))
+    T = -float(np.sum(p * slope_x(h, pixel, bool(periodic)))) * pixel**2
+    return MapContactSolution(
+        pressure=p, gap=np.where(contact, 0.0, g), displacement=w, approach=float(D), load=total,
+        area_fraction=float(contact.mean()), mean_gap=float(np.where(contact, 0.0, g).mean()),
+        patches=count, labels=labels, friction_coefficient=T / total, friction_force=T, iterations=its,
+        linear_iterations=lin, products=op.products - before, residual=float(resid), method=method,
+        pixel=float(pixel), periodic=bool(periodic), tol=float(tol),
+    )
