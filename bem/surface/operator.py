@@ -21,8 +21,9 @@ Periodic map (one period cell of ``nx x ny`` pixels)
     model. ``S`` and ``M`` agree to ``O((k d)^2)``; at the Nyquist frequency the aliases change the symbol by
     tens of per cent. The alias sum is alternating (``sin(t + pi m) = (-1)^m sin t``); its partial sums with
     half weights on the last ring converge like ``N^-4`` (measured) and are Richardson-extrapolated from
-    ``N = ALIASES/2`` and ``ALIASES`` rings (relative error 1.3e-9 with ``ALIASES = 32``, 8e-8 with 16,
-    measured against a direct sum over 400 rings; tests/bem/test_surface_operator.py).
+    ``N = ALIASES/2`` and ``ALIASES`` rings: relative error 1.3e-9 elastic with ``ALIASES = 32`` (8e-8 with
+    16) and 1.6e-7 with creep terms, whose imaginary part converges more slowly, measured against a direct
+    sum over 400 rings (tests/bem/test_surface_operator.py); far below the ``O((k d)^2)`` discretisation.
 
     The ``k = 0`` mode is set to zero: the displacement has zero mean over the cell, the mean pressure (the
     load) is carried by the approach, as in every FFT contact code; ``approach`` and ``mean_gap`` follow
@@ -174,7 +175,7 @@ class SurfaceOperator:
 
     ``periodic``: diagonal in Fourier space with symbol :attr:`symbol` (rfft2 layout); otherwise a
     zero-padded convolution with :attr:`table` (:func:`bem.influence.influence_table` layout, extent
-    ``shape - 1``). ``symmetric``: the operator equals its transpose (elastic or relaxed, or a symmetric part).
+    ``shape - 1``). ``symmetric``: the operator equals its transpose (elastic, relaxed, a symmetric part).
     ``products`` counts applications of :meth:`apply` and :meth:`apply_transpose`."""
 
     shape: tuple[int, int]
@@ -229,7 +230,8 @@ class SurfaceOperator:
             return self
         if self.periodic:
             assert self.symbol is not None
-            return SurfaceOperator(self.shape, self.pixel, True, True, symbol=self.symbol.real.astype(complex))
+            real = self.symbol.real.astype(complex)
+            return SurfaceOperator(self.shape, self.pixel, True, True, symbol=real)
         assert self.table is not None
         tab = 0.5 * (self.table + self.table[::-1, ::-1])
         tab.flags.writeable = False
