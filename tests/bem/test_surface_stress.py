@@ -1,0 +1,98 @@
+"""Subsurface stress under a map: the periodic Fourier solution against the free (exact cell-kernel) field of
+the tiled pressure, the mean state of a laterally periodic half-space, the line evaluation against the
+plane, and the free map against bem.stress for a sphere-sampled map solved by both contact solvers."""
+
+import numpy as np
+import pytest
+
+from bem.contact import solve_contact
+from bem.grid import PressurePatch
+from bem.material import Material
+from bem.stress import reduced_stress_profile, stress_on_plane, von_mises
+from bem.surface import solve_map_contact
+from bem.surface.stress import reduced_stress_lines, stress_line, stress_plane
+
+NU = 0.3
+
+
+def _compact_pattern(n: int) -> np.ndarray:
+    """A 4 x 4 random block with zero net force in an n x n cell: its images' field decays fast."""
+    blk = np.random.default_rng(0).random((4, 4))
+    p = np.zeros((n, n))
+    p[14:18, 12:16] = blk - blk.mean()
+    return p
+
+
+@pytest.mark.parametrize("zd", [0.5, 2.0])
+def test_periodic_equals_the_free_field_of_the_tiled_pressure(zd):
+    n, d = 32, 1.0 / 32
+    p = _compact_pattern(n)
+    per = stress_plane(p, d, NU, zd * d, periodic=True)
+    errs = []
+    for K in (2, 4):
+        tiled = np.tile(p, (2 * K + 1, 2 * K + 1))
+        free = stress_on_plane(PressurePatch(0.0, 0.0, d, tiled), NU, zd * d)[2][K * n:(K + 1) * n,
+                                                                                  K * n:(K + 1) * n]
+        errs.append(np.abs(per - free).max() / np.abs(free).max())
+    # the images beyond K rings are missing from the tiling: their field falls like K^-2 (measured 7.5e-6
+    # at K = 3, 2.2e-6 at K = 6, depth 2 d); the alias sum itself is converged to exp(-34.5)
+    assert errs[1] < 0.5 * errs[0]
+    assert errs[1] < 1e-5, errs
+
+
+def test_mean_pressure_is_the_laterally_periodic_state():
+    s = stress_plane(np.full((8, 6), 2.0), 0.1, NU, 0.37, periodic=True)
+    np.testing.assert_allclose(s[..., 2], -2.0, rtol=1e-14)
+    np.testing.assert_allclose(s[..., 0], -NU / (1 - NU) * 2.0, rtol=1e-14)
+    np.testing.assert_allclose(s[..., 1], -NU / (1 - NU) * 2.0, rtol=1e-14)
+    np.testing.assert_allclose(s[..., 3:], 0.0, atol=1e-15)
+
+
+def test_traction_at_the_surface():
+    # sigma_zz(0) = -p at pixel centres, tau_xz = tau_yz = 0; the alias sum, truncated at 16 rings there,
+    # leaves 1.6e-5 of max p (measured; its half-weighted last ring makes the error O(rings^-2))
+    p = _compact_pattern(32) + 1.0
+    s = stress_plane(p, 1 / 32, NU, 0.0, periodic=True)
+    np.testing.assert_allclose(s[..., 2], -p, atol=5e-5 * p.max())
+    np.testing.assert_allclose(s[..., 4:], 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_line_evaluation_and_worst_line(periodic):
+    n, d = 32, 1.0 / 32
+    p = np.zeros((n, n))
+    p[10:13, 5:8] = 1.0
+    p[20:22, 20:22] = 3.0  # the heavier, smaller spot: the worst line runs through it
+    z = np.array([0.5, 1.5, 4.0]) * d
+    prof = reduced_stress_lines(p, d, NU, z, periodic)
+    assert prof.worst_line in (20, 21) and prof.track == prof.worst_line
+    planes = np.stack([von_mises(stress_plane(p, d, NU, zk, periodic)) for zk in z], axis=-1)
+    np.testing.assert_allclose(prof.line, planes[:, prof.track], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(prof.line_max, planes.max(axis=0).T, rtol=1e-12)
+    given = reduced_stress_lines(p, d, NU, z, periodic, track=6)
+    np.testing.assert_allclose(given.line, stress_line(p, d, NU, z, 6, periodic), rtol=1e-9, atol=1e-12)
+
+
+def test_free_sphere_map_matches_bem_stress():
+    mat = Material(E=2.0 * (1.0 + NU), nu=NU)
+    sol = solve_contact(mat, 1.0, np.array([[0.0, 0.0]]), 0.04, 0.0, cells=16, tol=1e-10)
+    h = sol.h
+    m = 12
+    x = h * np.arange(-m, m + 1)
+    s = solve_map_contact(mat, -(x[:, None] ** 2 + x[None, :] ** 2) / 2.0, h, load=0.04, periodic=False,
+                          tol=1e-10)
+    a = 0.5 * 16 * h
+    depths = np.array([0.3, 0.5, 1.0, 2.0]) * a  # deep enough for the maximum to sit on the axis x = 0
+    ref = reduced_stress_profile(sol.patches, NU, depths, y=0.0)
+    mine = reduced_stress_lines(s.pressure, h, NU, depths, periodic=False, track=m)
+    np.testing.assert_allclose(mine.sigma_max, ref.sigma_max, rtol=1e-7)
+    np.testing.assert_allclose(mine.x_of_max - m * h, ref.x_of_max, atol=1e-12)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="depths"):
+        reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([-1.0]), True)
+    with pytest.raises(ValueError, match="track"):
+        reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([1.0]), True, track=7)
+    with pytest.raises(ValueError, match="nu"):
+        stress_plane(np.ones((4, 4)), 0.1, 0.7, 1.0, True)
