@@ -72,7 +72,8 @@ class MapContactSolution:
     ``mean_gap`` (length, mean of the gap over the map), ``patches`` (connected contact spots,
     4-connectivity), ``labels`` (spot index per pixel, 0 outside contact), ``friction_coefficient``
     ``mu = T/P`` and ``friction_force`` ``T`` (force), ``iterations`` (outer: CG or active-set),
-    ``linear_iterations`` (GMRES), ``products`` (operator applications), ``residual``
+    ``linear_iterations`` (GMRES), ``start_iterations`` (CG of the symmetric-part start),
+    ``products`` (operator applications, the start's included), ``residual``
     (:func:`complementarity_residual`), ``method``, ``pixel`` (length), ``periodic``, ``tol``."""
 
     pressure: np.ndarray
@@ -88,6 +89,7 @@ class MapContactSolution:
     friction_force: float
     iterations: int
     linear_iterations: int
+    start_iterations: int
     products: int
     residual: float
     method: str
@@ -112,6 +114,7 @@ class MapContactSolution:
             "contact_area": self.contact_area, "area_fraction": self.area_fraction, "mean_gap": self.mean_gap,
             "patches": self.patches, "friction_coefficient": self.friction_coefficient,
             "iterations": self.iterations, "linear_iterations": self.linear_iterations,
+            "start_iterations": self.start_iterations,
             "residual": self.residual, "method": self.method, "cell_size": self.pixel,
             "periodic": self.periodic, "patch_connectivity": 4,
         }
@@ -352,16 +355,17 @@ def solve_map_contact(
                          f"the map {h.shape}, pixel {pixel}, periodic {periodic}")
     f = float(h.max()) - h
     before = op.products
-    lin = 0
+    sym_products = 0
+    lin = its0 = 0
     if op.symmetric:
         p, D, w, its, resid = _polonsky_keer(op, f, total, tol, max_iter or MAX_PK_ITERATIONS)
         method = "pk"
     else:
         sym = op.symmetric_part()
         p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
+        sym_products = sym.products
         p, D, w, its, lin, resid = _active_set(op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS,
                                                p0, d0)
-        its += its0
         method = "active-set"
     g = f - D + w
     contact = p > 0
@@ -371,6 +375,7 @@ def solve_map_contact(
         pressure=p, gap=np.where(contact, 0.0, g), displacement=w, approach=float(D), load=total,
         area_fraction=float(contact.mean()), mean_gap=float(np.where(contact, 0.0, g).mean()),
         patches=count, labels=labels, friction_coefficient=T / total, friction_force=T, iterations=its,
-        linear_iterations=lin, products=op.products - before, residual=float(resid), method=method,
+        linear_iterations=lin, start_iterations=its0, products=op.products - before + sym_products,
+        residual=float(resid), method=method,
         pixel=float(pixel), periodic=bool(periodic), tol=float(tol),
     )

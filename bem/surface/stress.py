@@ -19,9 +19,11 @@ rotated back to ``(x, y)``. The mean pressure ``p_mean`` carries the state of a 
 ``s_zz = -p_mean``, ``s_xx = s_yy = -nu/(1 - nu) p_mean`` (no mean in-plane strain). The pixel pressure's
 transform carries ``sinc(q_x d/2) sinc(q_y d/2)`` and sampling at pixel centres folds the aliases
 ``q = k + 2 pi (m, n)/d`` onto ``k`` (as :mod:`bem.surface.operator`); alias ``|G|`` is damped by
-``exp(-|G| z)``, so rings are added until the first omitted one is below ``exp(-ALIAS_DECAY)``, at most
-``MAX_RINGS`` (depths below ``ALIAS_DECAY/(2 pi MAX_RINGS)`` pixels, 0.34 d, are truncated there, with half
-weights on the last ring). Cost per depth ``O(rings^2 N)`` plus six inverse FFTs.
+``exp(-|k + G| z)``, so rings are added until the first omitted one is below ``exp(-ALIAS_DECAY)`` for every
+``k`` (``|k + G| >= 2 pi (R + 1/2)/d`` on ring ``R + 1``), at most ``MAX_RINGS`` (shallower than
+``ALIAS_DECAY/(2 pi (MAX_RINGS + 1/2))`` pixels, 0.33 d, truncated there, with half weights on the last
+ring; at ``z = 0`` that leaves 1.6e-5 of max p in ``s_zz = -p``, measured). Cost per depth
+``O(rings^2 N)`` plus six inverse FFTs.
 """
 
 from __future__ import annotations
@@ -63,7 +65,8 @@ def alias_rings(z: float, pixel: float) -> int:
     """Alias rings summed at depth ``z`` (module docstring)."""
     if z <= 0.0:
         return MAX_RINGS
-    return int(min(MAX_RINGS, max(0, np.ceil(ALIAS_DECAY * pixel / (2.0 * np.pi * z)) - 1)))
+    # ring R + 1 comes closest to the origin at |q| = 2 pi (R + 1/2)/d (k up to the Nyquist pi/d)
+    return int(min(MAX_RINGS, max(0, np.ceil(ALIAS_DECAY * pixel / (2.0 * np.pi * z) - 0.5))))
 
 
 def _periodic_spectra(ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float,

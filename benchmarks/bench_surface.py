@@ -1,0 +1,154 @@
+"""Height-map contact, subsurface stress and their peers on one self-affine periodic map.
+
+    python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--out bench_surface.json]
+
+The map: Fourier synthesis of a periodic self-affine surface (Hurst exponent 0.8, power spectrum
+``C(q) ~ q^(-2 - 2H)`` from the longest wavelength L/4 (flat below) to the shortest 4 pixels, random phases,
+seed 1), rms slope 0.1, cell side 1, nominal pressure 0.01 E*. Rows:
+
+* the elastic solve (Polonsky-Keer, :func:`bem.surface.solve_map_contact`) to ``--tol``;
+* the viscoelastic steady-sliding solve (c = 5, one retardation time, De = V lambda / (shortest wavelength)
+  = 1) to ``--tol``;
+* the reduced-stress lines (every line's maximum over x and the worst line) at ``--depths`` depths from
+  1 pixel to L/8, :func:`bem.surface.stress.reduced_stress_lines`;
+* when importable, ContactMechanics (``PeriodicFFTElasticHalfSpace`` + its constrained conjugate gradients;
+  continuous multiplier, not the pixel-integrated one, so the contact differs by the discretisation) and
+  tamaas (``PolonskyKeerRey``), on the same map, load and tolerance (their own stopping tests).
+
+Times are wall-clock seconds of one call (numba compiled before); the table goes to stdout (markdown) and,
+with ``--out``, to a JSON file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+from bem.material import Material
+from bem.surface import solve_map_contact, surface_operator
+from bem.surface.stress import reduced_stress_lines
+
+NU = 0.47
+HURST = 0.8
+
+
+def self_affine(n: int, hurst: float, rms_slope: float, seed: int) -> np.ndarray:
+    """Periodic self-affine map on an n x n unit cell (pixel 1/n): amplitude ``q^(-1 - H)`` for
+    ``q_r <= q <= q_s`` (``q_r`` = 4 per cell, ``q_s`` = n/4 per cell), flat below ``q_r``, random phases,
+    scaled to the rms slope (central differences)."""
+    rng = np.random.default_rng(seed)
+    q = np.fft.fftfreq(n) * n
+    Q = np.hypot(q[:, None], q[None, :])
+    qr, qs = 4.0, n / 4.0
+    amp = np.where(Q <= qs, np.maximum(Q, qr) ** (-1.0 - hurst), 0.0)
+    amp[0, 0] = 0.0
+    h = np.fft.ifft2(amp * np.exp(2j * np.pi * rng.random((n, n)))).real
+    d = 1.0 / n
+    sx = (np.roll(h, -1, 0) - np.roll(h, 1, 0)) / (2 * d)
+    sy = (np.roll(h, -1, 1) - np.roll(h, 1, 1)) / (2 * d)
+    return h * rms_slope / np.sqrt(np.mean(sx**2 + sy**2))
+
+
+def _timed(fn, *args, **kw):
+    t = time.perf_counter()
+    out = fn(*args, **kw)
+    return out, time.perf_counter() - t
+
+
+def run_ours(h, d, mat, vmat, velocity, tol, depths):
+    rows = []
+    op, t_op = _timed(surface_operator, mat, 0.0, d, h.shape, True)
+    sol, t = _timed(solve_map_contact, mat, h, d, pressure=0.01 * mat.E_star, tol=tol, operator=op)
+    rows.append({"case": "elastic (pk)", "seconds": t, "setup_s": t_op, "iterations": sol.iterations,
+                 "products": sol.products, "area_fraction": sol.area_fraction, "patches": sol.patches,
+                 "mu": sol.friction_coefficient, "residual": sol.residual})
+    vop, t_vop = _timed(surface_operator, vmat, velocity, d, h.shape, True)
+    vs, t = _timed(solve_map_contact, vmat, h, d, pressure=0.01 * mat.E_star, velocity=velocity, tol=tol,
+                   operator=vop)
+    rows.append({"case": "viscoelastic (active set + GMRES)", "seconds": t, "setup_s": t_vop,
+                 "iterations": vs.iterations, "products": vs.products, "gmres": vs.linear_iterations,
+                 "start_pk_iterations": vs.start_iterations,
+                 "area_fraction": vs.area_fraction, "patches": vs.patches, "mu": vs.friction_coefficient,
+                 "residual": vs.residual})
+    prof, t = _timed(reduced_stress_lines, sol.pressure, d, NU, depths, True)
+    rows.append({"case": f"stress lines, {depths.size} depths", "seconds": t, "worst_line": prof.worst_line,
+                 "peak_stress": prof.peak_stress, "peak_depth": prof.peak_depth})
+    return rows, sol
+
+
+def run_contactmechanics(h, d, mat, tol, load):
+    try:
+        from ContactMechanics import PeriodicFFTElasticHalfSpace
+        from ContactMechanics.Factory import make_system
+        from SurfaceTopography import Topography
+    except ImportError as exc:
+        return {"case": "ContactMechanics", "status": f"not importable ({exc})"}
+    n = h.shape
+    L = (n[0] * d, n[1] * d)
+    sub = PeriodicFFTElasticHalfSpace(n, young=mat.E_star, physical_sizes=L)
+    topo = Topography(h, physical_sizes=L, periodic=True)
+    system = make_system(substrate=sub, surface=topo)
+    res, t = _timed(system.minimize_proxy, external_force=load, pentol=tol * float(np.ptp(h)), maxiter=100000)
+    forces = system.force
+    return {"case": "ContactMechanics (CCG, continuous multiplier)", "seconds": t, "iterations": int(res.nit),
+            "area_fraction": float(np.mean(forces > 0)), "success": bool(res.success),
+            "pentol": tol * float(np.ptp(h))}
+
+
+def run_tamaas(h, d, mat, tol, pressure):
+    try:
+        import tamaas as tm
+    except ImportError as exc:
+        return {"case": "tamaas", "status": f"not importable ({exc})"}
+    n = h.shape
+    model = tm.ModelFactory.createModel(tm.model_type.basic_2d, [n[0] * d, n[1] * d], list(n))
+    model.E, model.nu = mat.E, mat.nu
+    solver = tm.PolonskyKeerRey(model, h, tol)
+    _, t = _timed(solver.solve, pressure)
+    return {"case": "tamaas (PolonskyKeerRey)", "seconds": t,
+            "area_fraction": float(np.mean(model.traction > 0))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=1024)
+    ap.add_argument("--tol", type=float, default=1e-6)
+    ap.add_argument("--depths", type=int, default=64)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    n = args.n
+    d = 1.0 / n
+    h = self_affine(n, HURST, 0.1, 1)
+    mat = Material(E=1.0, nu=NU)
+    lam = 4 * d  # De = V lambda / (shortest wavelength 4 pixels) = 1 at V = 1
+    vmat = Material.from_c(1.0, NU, 5.0, [lam])
+    depths = np.geomspace(d, 1.0 / 8, args.depths)
+    # compile the kernels (numba) on a small map first
+    small = self_affine(32, HURST, 0.1, 1)
+    solve_map_contact(vmat, small, 1 / 32, pressure=0.01 * mat.E_star, velocity=1.0, tol=1e-6)
+    reduced_stress_lines(np.ones((8, 8)), 0.1, NU, np.array([0.1]), True)
+    rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths)
+    load = sol.load
+    rows.append(run_contactmechanics(h, d, mat, args.tol, load))
+    rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
+    print(f"map {n} x {n}, H = {HURST}, rms slope 0.1, p_nominal = 0.01 E*, tol {args.tol:g}, "
+          f"{os.cpu_count()} cores\n")
+    print("| case | seconds | iterations | area fraction | notes |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        notes = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()
+                          if k not in ("case", "seconds", "iterations", "area_fraction"))
+        sec = f"{r['seconds']:.2f}" if "seconds" in r else "-"
+        af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
+        print(f"| {r['case']} | {sec} | {r.get('iterations', '-')} | {af} | {notes} |")
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump({"n": n, "tol": args.tol, "hurst": HURST, "rows": rows}, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
