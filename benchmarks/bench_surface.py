@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from bem.material import Material
+from bem.material.viscoelastic import Material
 from bem.surface import solve_map_contact, surface_operator
 from bem.surface.stress import reduced_stress_lines
 

@@ -2,7 +2,8 @@
 
 Frame and signs: :mod:`bem.conventions` (``x`` = sliding direction = first array axis, displacement positive
 into the body). The pressure is piecewise constant on square pixels of side ``pixel`` (length) and the
-displacement is collocated at pixel centres: the discretisation of the sphere solver (:mod:`bem.contact`).
+displacement is collocated at pixel centres: the discretisation of the sphere solver
+(:mod:`bem.solver.contact`).
 
 Periodic map (one period cell of ``nx x ny`` pixels)
     The operator is the free lattice operator summed over all periodic images, diagonal in the discrete
@@ -15,7 +16,8 @@ Periodic map (one period cell of ``nx x ny`` pixels)
         ``S(k) = sum_{m, n} M(k + G_mn) sinc(q_x d/2) sinc(q_y d/2)``.
 
     This is the pixel-integrated (collocated) form: it is the operator the free map and the sphere solver use
-    (Love's cell integral, :mod:`bem.influence`), made periodic, so a periodic and a free map differ only by
+    (Love's cell integral, :mod:`bem.operator.influence`), made periodic, so a periodic and a free map differ
+    only by
     the images. Sampling the continuous multiplier instead (``M(k)`` alone) treats the pressure as a
     band-limited trigonometric polynomial, a different discretisation that does not converge to the pixel
     model. ``S`` and ``M`` agree to ``O((k d)^2)``; at the Nyquist frequency the aliases change the symbol by
@@ -32,7 +34,8 @@ Periodic map (one period cell of ``nx x ny`` pixels)
 
 Free (isolated) map
     Zero-padded linear convolution with the lattice influence table of the sphere solver,
-    :func:`bem.influence.influence_table` (Love's closed form plus the delayed viscoelastic kernel), on the
+    :func:`bem.operator.influence.influence_table` (Love's closed form plus the delayed viscoelastic kernel),
+    on the
     map's pixels: a free map uses exactly the sphere solver's kernel and is exact for the discretisation.
 """
 
@@ -45,10 +48,10 @@ import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
-from bem import parallel
-from bem.boxfft import fft_shape, kernel_hat
-from bem.influence import influence_table
-from bem.material import Material
+from bem._runtime import parallel
+from bem.material.viscoelastic import Material
+from bem.operator.boxfft import fft_shape, kernel_hat
+from bem.operator.influence import influence_table
 
 #: Alias rings of the periodic symbol (Richardson from ALIASES // 2 and ALIASES rings).
 ALIASES = 32
@@ -174,7 +177,7 @@ class SurfaceOperator:
     """Compliance ``w = A p`` (length per force/length^2) on a ``shape`` pixel grid, ``pixel`` (length).
 
     ``periodic``: diagonal in Fourier space with symbol :attr:`symbol` (rfft2 layout); otherwise a
-    zero-padded convolution with :attr:`table` (:func:`bem.influence.influence_table` layout, extent
+    zero-padded convolution with :attr:`table` (:func:`bem.operator.influence.influence_table` layout, extent
     ``shape - 1``). ``symmetric``: the operator equals its transpose (elastic, relaxed, a symmetric part).
     ``products`` counts applications of :meth:`apply` and :meth:`apply_transpose`."""
 

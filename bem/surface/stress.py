@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft as sfft
 
-from bem import parallel
+from bem._runtime import parallel
 from bem.grid import PressurePatch
 from bem.stress import stress_on_plane, stress_on_xz_plane, von_mises
 

@@ -5,8 +5,8 @@ the lattice table, and the transpose identity."""
 import numpy as np
 import pytest
 
-from bem.influence import influence_table
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.operator.influence import influence_table
 from bem.surface.operator import (
     _alias_sum,
     continuous_multiplier,

@@ -5,7 +5,7 @@ discrete problem, the grid-refined limit of a smooth map with its observed order
 import numpy as np
 import pytest
 
-from bem.material import Material
+from bem.material.viscoelastic import Material
 from bem.surface import MapContactError, periodic_symbol, solve_map_contact
 
 ELASTIC = Material(E=2.0, nu=0.3)

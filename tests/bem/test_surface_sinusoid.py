@@ -7,7 +7,7 @@ rounding) and tends to the continuous one at O((k d)^2)."""
 import numpy as np
 import pytest
 
-from bem.material import Material
+from bem.material.viscoelastic import Material
 from bem.surface import continuous_multiplier, periodic_symbol, solve_map_contact
 
 AMP = 0.01

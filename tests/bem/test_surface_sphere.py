@@ -5,9 +5,9 @@ orders of tests/test_contact_hertz.py (max pressure O(h^2), approach about O(h^1
 import numpy as np
 import pytest
 
-from bem.contact import solve_contact
-from bem.hertz import Hertz
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.reference.hertz import Hertz
+from bem.solver.contact import solve_contact
 from bem.surface import solve_map_contact
 
 NU = 0.47

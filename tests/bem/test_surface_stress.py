@@ -5,9 +5,9 @@ plane, and the free map against bem.stress for a sphere-sampled map solved by bo
 import numpy as np
 import pytest
 
-from bem.contact import solve_contact
 from bem.grid import PressurePatch
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.solver.contact import solve_contact
 from bem.stress import reduced_stress_profile, stress_on_plane, von_mises
 from bem.surface import solve_map_contact
 from bem.surface.stress import reduced_stress_lines, stress_line, stress_plane

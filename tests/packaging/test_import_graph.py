@@ -52,8 +52,10 @@ def _imports(tree: ast.Module, module: str, is_package: bool) -> tuple[set[str],
             prefix = ".".join(base + ([node.module] if node.module else []))
         else:
             prefix = node.module or ""
-        # "from pkg import sub" may name a submodule: record both; unknown names are dropped below
-        return [prefix] + [f"{prefix}.{a.name}" for a in node.names]
+        # "from pkg import sub" may name a submodule: then the dependency is the submodule (the package is
+        # being imported already); otherwise the names are attributes of the module ``prefix``
+        subs = [f"{prefix}.{a.name}" for a in node.names if f"{prefix}.{a.name}" in MODULES]
+        return subs if subs else [prefix]
 
     def visit(node: ast.AST, at_top: bool) -> None:
         for child in ast.iter_child_nodes(node):
@@ -71,6 +73,9 @@ def _imports(tree: ast.Module, module: str, is_package: bool) -> tuple[set[str],
 
     visit(tree, True)
     return top, every
+
+
+MODULES = {_module_name(p) for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
 
 
 def _graph() -> tuple[dict[str, set[str]], dict[str, set[str]]]:
