@@ -384,6 +384,15 @@ def _compute(scene: Scene, progress: bool, stages: list[str], pre: Precompiler, 
     def timed(name: str, t0: float) -> None:
         timing[name] = time.perf_counter() - t0
 
+    if scene.is_map:
+        from elastowear.map_pipeline import compute_map, map_files
+
+        done = compute_map(scene, stages, summary, E_long, progress)
+        res.contact, res.profile = done["contact"], done["profile"]
+        res.xz, res.wear = done["xz"], done["wear"]
+        summary["files"] = map_files(stages, res.xz is not None)
+        timing["total"] = time.perf_counter() - t_start
+        return res
     if "contact" in stages:
         t0 = time.perf_counter()
         res.contact, summary["contact"] = _stage_contact(scene, progress)
@@ -416,6 +425,12 @@ def write(res: Computed, out: Path) -> None:
     scene, stages, summary, sol = res.scene, res.stages, res.summary, res.contact
     timing = summary["timing"]
     t_start = time.perf_counter()
+    if scene.is_map:
+        from elastowear.map_pipeline import write_map
+
+        timing["total"] += time.perf_counter() - t_start
+        write_map(res, out, PROFILE_COLUMNS)
+        return
     written: list[str] = []
     if sol is not None:
         written += write_pressure(out, sol.patches, scene.asperities.centres(),

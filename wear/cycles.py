@@ -90,3 +90,38 @@ def depth_damage(histories: np.ndarray, g: float, cycle_time: float, m: float, p
         raise ValueError(f"histories: shape {h.shape} — (points along x, depths) required")
     return np.array([history_damage(h[:, k], g, cycle_time, m, periodic, threshold)
                      for k in range(h.shape[1])])
+
+
+#: Rainflow cycles whose range is below this fraction of the history's largest range are dropped: with
+#: m < 1 the damage ``count range^m`` of a cycle falls slowly with its range, so ripples at the solver's
+#: rounding level (relative 1e-8) would otherwise add damage that is not in the physics.
+RANGE_GATE = 1e-6
+
+
+def equivalent_amplitude(histories: np.ndarray, m: float, periodic: bool,
+                         threshold: float = 0.0) -> np.ndarray:
+    """The one-cycle amplitude per depth that does the damage of the whole history: ``sigma_eq(z) =
+    threshold + (sum count (range - threshold)_+^m)^(1/m)`` over the rainflow cycles of each column of
+    ``histories`` ((nx, nz), as in :func:`depth_damage`; cycles below :data:`RANGE_GATE` of the largest
+    range dropped), 0 where no cycle exceeds the threshold (dimensionless, the scale of ``histories``).
+
+    The kinetics of §6 (:func:`wear.kinetics.run_kinetics`) charge ``g dt (sigma~ - threshold)_+^m`` per
+    passage; fed with ``sigma_eq`` they charge exactly the rainflow-Miner damage of one load history, so
+    the paper's kinetics run unchanged on a variable-amplitude history. For a single-peak history (one
+    asperity) ``sigma_eq`` is the peak: the paper's law."""
+    _check("m", m, bool(np.isfinite(m) and m > 0), "finite and > 0")
+    _check("threshold", threshold, bool(np.isfinite(threshold) and threshold >= 0), "finite and >= 0")
+    h = np.asarray(histories, dtype=float)
+    if h.ndim != 2:
+        raise ValueError(f"histories: shape {h.shape} — (points along x, depths) required")
+    out = np.zeros(h.shape[1])
+    for k in range(h.shape[1]):
+        ranges, counts = rainflow_cycles(h[:, k], periodic)
+        if ranges.size == 0:
+            continue
+        keep = ranges >= RANGE_GATE * ranges.max()
+        dq = math.fsum((c * max(r - threshold, 0.0) ** m for r, c in zip(ranges[keep], counts[keep],
+                                                                       strict=True)))
+        if dq > 0.0:
+            out[k] = threshold + dq ** (1.0 / m)
+    return out

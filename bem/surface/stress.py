@@ -227,3 +227,24 @@ def stress_line(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarra
         comps = _line_from_spectra(_periodic_spectra(ph, p.shape, pixel, nu, float(zk)), p.shape, int(track))
         out[:, k] = von_mises(comps.T)
     return out
+
+
+def stress_line_components(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarray, track: int,
+                           periodic: bool) -> np.ndarray:
+    """All six stress components ``(nx, nz, 6)`` (xx, yy, zz, xy, yz, zx; unit of the pressure, tension
+    positive) along ``x`` on the line ``y = track d`` at ``depths`` (length): the periodic cell's partial
+    inverse transform, or the free map's line engine (:func:`bem.stress.stress_on_xz_plane`)."""
+    p = _check(pressure, pixel, nu)
+    z = _check_depths(depths)
+    nx, ny = p.shape
+    if not (int(track) == track and 0 <= track < ny):
+        raise ValueError(f"track = {track!r}: must be a row index in [0, {ny - 1}]")
+    if not periodic:
+        return np.asarray(stress_on_xz_plane(PressurePatch(0.0, 0.0, float(pixel), p), float(nu),
+                                             pixel * np.arange(nx), z, y=float(track * pixel)), dtype=float)
+    ph = sfft.rfft2(p)
+    out = np.empty((nx, z.size, 6))
+    for k, zk in enumerate(z):
+        out[:, k, :] = _line_from_spectra(_periodic_spectra(ph, p.shape, pixel, nu, float(zk)), p.shape,
+                                          int(track)).T
+    return out

@@ -156,3 +156,25 @@ def load_shares(path: str | Path, loads: Sequence[float], total: float, title: s
     ax.legend(loc="upper right")
     _title(fig, ax, title or "Load shares")
     _save(fig, Path(path))
+
+
+def contact_spots(path: str | Path, heights: np.ndarray, pressure: np.ndarray, pixel: float,
+                  title: str = "") -> None:
+    """The height map (grey, higher = lighter) with the contact spots (p > 0) over it in red: where the
+    rigid surface touches the elastomer. ``heights``, ``pressure`` (nx, ny) on pixels of side ``pixel``."""
+    nx, ny = heights.shape
+    k = max(1, int(np.ceil(np.sqrt(nx * ny / MAP_MAX_CELLS))))
+    h = heights[: nx // k * k, : ny // k * k].reshape(nx // k, k, ny // k, k).mean(axis=(1, 3))
+    c = (pressure[: nx // k * k, : ny // k * k] > 0).reshape(nx // k, k, ny // k, k).any(axis=(1, 3))
+    width = float(np.clip(2.5 + 3.2 * nx / ny, 5.0, 12.0))
+    fig, ax = _new((width, float(np.clip((width - 2.2) * ny / nx + 1.4, 2.6, 8.0))))
+    extent = (-0.5 * pixel, (nx - 0.5) * pixel, -0.5 * pixel, (ny - 0.5) * pixel)
+    mesh = ax.imshow(h.T, cmap="gray", origin="lower", interpolation="nearest", aspect="equal", extent=extent)
+    fig.colorbar(mesh, cax=ax.inset_axes((1.02, 0.0, 0.025, 1.0)), label="height (scene length unit)")
+    overlay = np.zeros((*c.T.shape, 4))
+    overlay[c.T] = (0.9, 0.1, 0.1, 0.85)
+    ax.imshow(overlay, origin="lower", interpolation="nearest", aspect="equal", extent=extent)
+    ax.set_xlabel("x, sliding direction (scene length unit)")
+    ax.set_ylabel("y (scene length unit)")
+    _title(fig, ax, title or "Contact spots (red) over the height map")
+    _save(fig, Path(path))

@@ -113,3 +113,21 @@ def write_stress_xz_vti(path: str | Path, x: np.ndarray, z: np.ndarray, stress: 
                         von_mises: np.ndarray) -> None:
     """Write ``stress_xz.vti`` (see module docstring)."""
     _save(stress_xz_image(x, z, stress, von_mises), Path(path))
+
+
+def write_map_vti(path: str | Path, pixel: float, arrays: dict[str, np.ndarray]) -> None:
+    """Write a height map's ``pressure.vti``: one cell per pixel (side ``pixel``, the first pixel centred at
+    the origin, z = 0 plane), cell data each of ``arrays`` ((nx, ny), e.g. ``pressure``, ``gap``,
+    ``height``, ``spot``)."""
+    import pyvista as pv
+
+    shape = next(iter(arrays.values())).shape
+    img = pv.ImageData(dimensions=(shape[0] + 1, shape[1] + 1, 1), spacing=(pixel, pixel, pixel),
+                       origin=(-0.5 * pixel, -0.5 * pixel, 0.0))
+    for name, a in arrays.items():
+        a = np.asarray(a)
+        if a.shape != shape:
+            raise ValueError(f"{name}: shape {a.shape}, the map is {shape}")
+        check_finite(f"pressure.vti {name}", a.astype(float))
+        img.cell_data[name] = a.ravel(order="F")
+    _save(img, Path(path))

@@ -35,6 +35,7 @@ EXCLUSIVE: dict[str, list[tuple[tuple[str, ...], tuple[str, ...]]]] = {
                  (("wlf",), ("arrhenius",))],
     "asperities": [(("positions",), ("count", "spacing")), (("radius",), ("radii",)),
                    (("random",), ("count", "spacing", "positions", "heights", "radii"))],
+    "sliding": [(("load",), ("pressure",))],
 }
 
 

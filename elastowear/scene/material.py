@@ -25,6 +25,7 @@ from bem.material.time_temperature import arrhenius_log10_shift, shift_factor, w
 from bem.material.viscoelastic import CreepTerm, Material
 from elastowear.scene.base import SceneSection, scene_error
 from elastowear.scene.dma import MasterCurve, MasterCurveError, read_master_curve
+from elastowear.scene.surface import resolve_surface_path
 
 
 class CreepTermSpec(SceneSection):
@@ -85,11 +86,13 @@ class ResolvedMaterial:
 
 
 def resolve_scene_paths(data: dict[str, Any], base: Path) -> dict[str, Any]:
-    """Make the file paths inside scene data (``material.dma``) absolute, relative ones taken from ``base``
-    (the scene file's directory). Returns ``data`` (modified in place)."""
+    """Make the file paths inside scene data (``material.dma``, ``surface.file``) absolute, relative ones
+    taken from ``base`` (the scene file's directory). Returns ``data`` (modified in place)."""
     mat = data.get("material")
     if isinstance(mat, dict) and isinstance(mat.get("dma"), str) and not Path(mat["dma"]).is_absolute():
         mat["dma"] = str((base / mat["dma"]).resolve())
+    if isinstance(data.get("surface"), dict):
+        resolve_surface_path(data["surface"], base)
     return data
 
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import (
     Field,
+    PrivateAttr,
     model_validator,
 )
 
@@ -17,6 +18,16 @@ from elastowear.scene.base import CELL_BUDGET, SceneSection, scene_error
 from elastowear.scene.material import MaterialSpec
 from elastowear.scene.resources import check_resources
 from elastowear.scene.sections import MeshSpec, OutputSpec, SlidingSpec, StressSpec, WearSpec
+from elastowear.scene.surface import (
+    READ_KEY,
+    check_surface_resources,
+    prepare_surface,
+    summit_asperities,
+    surface_load,
+)
+
+if TYPE_CHECKING:
+    from elastowear.topography import PreparedSurface
 
 
 class Scene(SceneSection):
@@ -30,14 +41,67 @@ class Scene(SceneSection):
     stress: StressSpec = Field(default_factory=StressSpec, description="a table")
     wear: WearSpec = Field(default_factory=WearSpec, description="a table")
     output: OutputSpec = Field(default_factory=OutputSpec, description="a table")
+    surface: dict[str, Any] | None = Field(None, description="a table ([surface], docs/scene-format.md)")
+    _surface: PreparedSurface | None = PrivateAttr(None)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _surface_or_asperities(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            if "surface" in data and "asperities" in data:
+                raise scene_error("surface", "given together with [asperities]",
+                                  "a scene has either [asperities] or [surface], not both")
+            sliding = data.get("sliding")
+            if isinstance(sliding, dict) and "pressure" in sliding:
+                if "load" in sliding:
+                    raise scene_error("sliding.pressure", sliding["pressure"],
+                                      "give either sliding.load or sliding.pressure, not both")
+                if "surface" not in data:
+                    raise scene_error("sliding.pressure", sliding["pressure"],
+                                      "a nominal pressure needs a [surface] (its area); for asperities "
+                                      "give sliding.load")
+            mesh = data.get("mesh")
+            if isinstance(mesh, dict) and "surface" not in data:
+                for key in ("refine", "coarsen"):
+                    if key in mesh:
+                        raise scene_error(f"mesh.{key}", mesh[key], "applies to a [surface] only")
+        return data
+
+    @model_validator(mode="after")
+    def _prepare_surface(self) -> Scene:
+        if self.surface is None:
+            return self
+        if self.mesh.refine > 1 and self.mesh.coarsen > 1:
+            raise scene_error("mesh.refine", self.mesh.refine, "give mesh.refine or mesh.coarsen, not both")
+        self._surface = prepared = prepare_surface(self.surface, self.mesh.refine, self.mesh.coarsen)
+        self.sliding.load = surface_load(prepared, self.sliding.load, self.sliding.pressure)
+        if prepared.model == "summits":
+            self.asperities = AsperitiesSpec.model_validate(summit_asperities(prepared))
+        return self
+
+    @property
+    def prepared_surface(self) -> PreparedSurface | None:
+        """The height map of a ``[surface]`` scene, read and prepared at validation (``None`` otherwise)."""
+        return self._surface
+
+    @property
+    def is_map(self) -> bool:
+        """Whether the contact is solved on the full height map (a ``[surface]`` with ``model = "full"``)."""
+        return self._surface is not None and self._surface.model == "full"
 
     @model_validator(mode="after")
     def _resources(self) -> Scene:
+        if self.is_map:
+            assert self._surface is not None
+            check_surface_resources(self._surface)
+            return self
         check_resources(self)  # before anything that could overflow or plan a huge grid
         return self
 
     @model_validator(mode="after")
     def _whole_scene(self) -> Scene:
+        if self.is_map:
+            return self
         n = self.asperities.n
         try:
             contact_plan(self)
@@ -66,6 +130,12 @@ class Scene(SceneSection):
         window = d["wear"]["window"]
         if json_safe and isinstance(window, float) and math.isinf(window):
             d["wear"]["window"] = "inf"
+        if self.surface is not None:
+            d.pop("asperities", None)
+            if resolved and self._surface is not None:
+                d["surface"] = {**self.surface, READ_KEY: self._surface.report}
+            if "pressure" in d["sliding"]:  # resolved: the load it gave; else the pressure as given
+                d["sliding"].pop("pressure" if resolved else "load")
         if resolved and self.asperities.random is not None:
             asp = d["asperities"]
             asp.pop("random")
@@ -102,6 +172,17 @@ def derived(scene: Scene) -> dict[str, Any]:
     field is in ``scene.asperities``); r is the mean radius when the radii differ.
     """
     mat = scene.material.build()
+    if scene.is_map:
+        prepared = scene.prepared_surface
+        assert prepared is not None
+        nx, ny = prepared.pixels
+        return {
+            **scene.material.derived(),
+            "c_eff": mat.c_eff, "E": mat.E, "E_long": mat.E_long, "G_long": mat.G_long,
+            "surface": prepared.report,
+            "nominal_pressure": scene.sliding.load / (nx * ny * prepared.pixel_size**2),
+            "resources": check_surface_resources(prepared),
+        }
     asp = scene.asperities
     r, n = asp.mean_radius(), asp.n
     load, v = scene.sliding.load, scene.sliding.velocity

@@ -15,16 +15,22 @@ from wear import DEFAULT_RESOLUTION
 
 
 class SlidingSpec(SceneSection):
-    """``[sliding]``: total normal load and sliding speed (asperities move in +x)."""
+    """``[sliding]``: total normal load (or, for a surface, the nominal pressure) and sliding speed (the
+    rigid surface moves in +x)."""
 
     load: float = Field(0.12, gt=0.0, description="load > 0 (force, total on the whole system)")
+    pressure: float | None = Field(None, gt=0.0, description="pressure > 0 (force/length^2, nominal: the "
+                                   "load over the map's area; surfaces only, exclusive with load)")
     velocity: float = Field(1.25, ge=0.0, description="velocity >= 0 (length/time; 0 = fully relaxed limit)")
 
 
 class MeshSpec(SceneSection):
-    """``[mesh]``: cells across the expected contact diameter of one asperity."""
+    """``[mesh]``: cells across the expected contact diameter of one asperity; for a surface the map's
+    pixels are the cells, interpolated ``refine`` times finer or averaged over ``coarsen`` x ``coarsen``."""
 
     cells: int = Field(48, ge=4, le=1024, description="an integer in [4, 1024]")
+    refine: int = Field(1, ge=1, le=16, description="an integer in [1, 16] (surfaces only)")
+    coarsen: int = Field(1, ge=1, le=64, description="an integer in [1, 64] (surfaces only)")
 
 
 class StressSpec(SceneSection):
