@@ -100,6 +100,8 @@ class Result:
         sol = self._computed.contact
         if sol is None:
             return None
+        if hasattr(sol, "pixel"):  # a height map: the map's pixels, the first centred at the origin
+            return 0.0, 0.0, float(sol.pixel), np.asarray(sol.pressure)
         h = sol.patches[0].h
         nx = round(max(p.x0 / h + p.p.shape[0] for p in sol.patches) - min(p.x0 / h for p in sol.patches))
         ny = round(max(p.y0 / h + p.p.shape[1] for p in sol.patches) - min(p.y0 / h for p in sol.patches))
