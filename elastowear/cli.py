@@ -34,6 +34,7 @@ DISPATCH: dict[str, tuple[str, str, str]] = {
     "validate": ("validation.report", "main",
                  "validation report: BEM vs Hertz vs FEM vs limits (--quick, --stress-test, --out DIR)"),
     "bench": ("validation.bench", "main", "run time against error tables (--out DIR)"),
+    "summits": ("elastowear.summits", "main", "the asperity scene of a height map's summits: summits SCAN"),
     "sweep": ("elastowear.sweep.run", "main",
               "parameter studies on Dask: sweep SWEEP.toml [--scheduler ADDR] [--out DIR]"),
 }
