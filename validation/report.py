@@ -27,6 +27,7 @@ from validation import (
     multi,
     slowtests,
     stress_test,
+    summits,
     viscoelastic,
     wearcheck,
 )
@@ -50,6 +51,7 @@ BUILDERS: dict[str, Builder] = {
     "paper_fig2": figures.fig2,
     "paper_fig3_4": figures.fig3_4,
     "paper_fig5_6": figures.fig5_6,
+    "summits_vs_full": summits.section,
     "stress_test_quick": lambda mode, out: stress_test.stress_test(True, out),
     "slow_tests": slowtests.slow_tests,
 }

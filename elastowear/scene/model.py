@@ -63,7 +63,7 @@ class Scene(SceneSection):
             mesh = data.get("mesh")
             if isinstance(mesh, dict) and "surface" not in data:
                 for key in ("refine", "coarsen"):
-                    if key in mesh:
+                    if mesh.get(key, 1) != 1:
                         raise scene_error(f"mesh.{key}", mesh[key], "applies to a [surface] only")
         return data
 
@@ -130,7 +130,10 @@ class Scene(SceneSection):
         window = d["wear"]["window"]
         if json_safe and isinstance(window, float) and math.isinf(window):
             d["wear"]["window"] = "inf"
-        if self.surface is not None:
+        if self.surface is None:
+            d["mesh"].pop("refine", None)
+            d["mesh"].pop("coarsen", None)
+        else:
             d.pop("asperities", None)
             if resolved and self._surface is not None:
                 d["surface"] = {**self.surface, READ_KEY: self._surface.report}
