@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from skfem import BilinearForm, ElementTriP2, LinearForm, asm
+from skfem import BilinearForm, CellBasis, ElementTriP2, LinearForm, asm
 
 from .hertz_reference import von_mises
 from .model import Discretisation, factorise, lame, strains
@@ -26,7 +26,7 @@ class StressField:
     cells: np.ndarray
     displacement: np.ndarray
     stress: dict[str, np.ndarray]
-    probe_basis: object
+    probe_basis: CellBasis
 
 
 #: Samples within this fraction of the largest von Mises sample enter the least-squares fit of the peak.

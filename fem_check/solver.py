@@ -10,8 +10,9 @@ set is iterated on it (primal-dual active set: drop negative multipliers, add pe
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from skfem import ElementTriP1, FacetBasis, LinearForm, asm
@@ -65,7 +66,8 @@ class FemResult:
     axis_stress: np.ndarray
     axis_components: dict[str, np.ndarray]
     field: StressField
-    params: dict[str, float | int | bool | str] = field(default_factory=dict)
+    # dataclasses.field in full: the attribute ``field`` above shadows the bare name in the class body.
+    params: dict[str, float | int | bool | str] = dataclasses.field(default_factory=dict)
 
 
 def _check_inputs(E: float, nu: float, radius: float, load: float, cells_per_radius: int) -> None:

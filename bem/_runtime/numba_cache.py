@@ -65,5 +65,6 @@ def configure(package_dir: Path | None = None) -> Path | None:
         os.environ["NUMBA_CACHE_DIR"] = str(chosen)
         import numba.core.config
 
-        numba.core.config.CACHE_DIR = str(chosen)
+        # numba declares its config names inside a reload function, so its inline types lack CACHE_DIR.
+        numba.core.config.CACHE_DIR = str(chosen)  # type: ignore[attr-defined]
     return chosen

@@ -85,8 +85,8 @@ def fit_relaxation(omega: np.ndarray, storage: np.ndarray, loss: np.ndarray,
     omega, storage, loss = (np.asarray(a, dtype=float).ravel() for a in (omega, storage, loss))
     if not (omega.shape == storage.shape == loss.shape):
         raise ValueError("omega, storage and loss must have the same length")
-    for name, a in (("omega", omega), ("storage", storage), ("loss", loss)):
-        if not (np.all(np.isfinite(a)) and np.all(a > 0.0)):
+    for name, values in (("omega", omega), ("storage", storage), ("loss", loss)):
+        if not (np.all(np.isfinite(values)) and np.all(values > 0.0)):
             raise ValueError(f"{name}: every value must be finite and > 0")
     if not (isinstance(per_decade, int) and per_decade >= 1):
         raise ValueError(f"per_decade = {per_decade!r}: must be an integer >= 1")

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+import numpy.typing as npt
 import scipy.fft as sfft
 
 from bem._runtime import parallel
@@ -220,7 +221,7 @@ class CoarseGrid:
         emb[: 2 * cx + 1, : 2 * cy + 1] = self.table
         self.hat = sfft.rfft2(np.roll(emb, (-cx, -cy), axis=(0, 1)), workers=parallel.fft_workers(emb.size))
 
-    def footprint(self, boxes: np.ndarray) -> np.ndarray:
+    def footprint(self, boxes: npt.ArrayLike) -> np.ndarray:
         """Coarse index boxes ``(K0, L0, nx, ny)`` ((n, 4)) of the stencils of all cells of the fine boxes
         ``boxes`` ((n, 4) ``(i0, j0, nx, ny)``)."""
         b = np.asarray(boxes, dtype=np.int64).reshape(-1, 4)

@@ -33,6 +33,7 @@ from functools import lru_cache
 
 import numba as nb
 import numpy as np
+import numpy.typing as npt
 
 from bem._runtime.parallel import run_blocks
 from bem.conventions import EXP_TAIL
@@ -272,15 +273,15 @@ def _near_panels(R: int, p: int, levels: int) -> tuple[np.ndarray, ...]:
                     stack += [(a, lev + 1), (c, lev + 1)]
     om = np.array(owners_m)
     on = np.array(owners_n)
-    a = np.array(starts)
-    lev = np.array(levs)
-    nodes = a[:, None] + (2.0 ** -lev.astype(float))[:, None] * _cheb_nodes(p)
+    start = np.array(starts)
+    level = np.array(levs)
+    nodes = start[:, None] + (2.0 ** -level.astype(float))[:, None] * _cheb_nodes(p)
     xs = om[:, None] + nodes
     ys = np.broadcast_to(on[:, None].astype(float), xs.shape)
     vals = _cell1_flat(np.ascontiguousarray(xs).ravel(), np.ascontiguousarray(ys).ravel()).reshape(xs.shape)
-    for arr in (om, on, a, lev, vals):
+    for arr in (om, on, start, level, vals):
         arr.flags.writeable = False
-    return om, on, a, lev, vals
+    return om, on, start, level, vals
 
 
 def _near_j(ell: float, R: int, p: int, levels: int) -> np.ndarray:
@@ -492,7 +493,8 @@ def influence_table_strided(material: Material, velocity: float, h: float, sx: i
                     lambda ell: h * h * _delayed_table1_strided(ell / h, sx, sy, mx, my))
 
 
-def influence_at(material: Material, velocity: float, h: float, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+def influence_at(material: Material, velocity: float, h: float, X: npt.ArrayLike,
+                 Y: npt.ArrayLike) -> np.ndarray:
     """Displacement per unit pressure ``A(X, Y)`` (length^3/force) at arbitrary real offsets (length).
 
     Same definition as :func:`influence_table`; the delayed integrals use adaptive composite Gauss
