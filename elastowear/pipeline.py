@@ -39,7 +39,7 @@ import importlib.metadata as md
 import platform
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -91,7 +91,7 @@ PACKAGES = ("elastowear", "numpy", "scipy", "numba", "pydantic", "pyvista", "vtk
             "tomli-w", "scikit-fem", "meshio", "dask", "distributed")
 
 
-def plan_stages(want: list[str]) -> list[str]:
+def plan_stages(want: Sequence[str]) -> list[str]:
     """The stages to run for ``want``, in execution order (dependencies included)."""
     needed = {s for w in want for s in NEEDS[w]}
     return [s for s in WANT_NAMES if s in needed]
@@ -211,8 +211,8 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
         _cover_damaged_zone(data, sol, scene, E_long, track)
     depths = data["depth"]
     data["sigma_tilde"] = data["sigma_p"] / E_long
-    for k, v in data.items():
-        check_finite(f"stress_profile.{k}", v)
+    for name, v in data.items():
+        check_finite(f"stress_profile.{name}", v)
     k = int(np.argmax(data["sigma_p"]))
     summary = {
         "max_reduced_stress": float(data["sigma_p"][k]),
@@ -403,6 +403,7 @@ def _compute(scene: Scene, progress: bool, stages: list[str], pre: Precompiler, 
     if "wear" in stages:
         t0 = time.perf_counter()
         pre.wait("wear")
+        assert res.profile is not None  # plan_stages runs stress_profile before wear
         res.wear, summary["wear"] = _stage_wear(scene, res.profile)
         timed("wear", t0)
     summary["files"] = output_files(stages, res.xz is not None, scene.asperities.n)

@@ -123,12 +123,13 @@ class AsperitiesSpec(SceneSection):
                 raise scene_error("positions", "given together with " + ", ".join(
                     f"asperities.{k}" for k in given),
                     "give either asperities.positions or asperities.count/spacing")
+            n = len(self.positions)
         else:
             if self.count is None:
                 self.count = 3
             if self.spacing is None:
                 self.spacing = 1.0
-        n = len(self.positions) if self.positions is not None else int(self.count)
+            n = int(self.count)
         source = "len(asperities.positions)" if self.positions is not None else "asperities.count"
         for key in ("radii", "heights"):
             v = getattr(self, key)
@@ -141,7 +142,10 @@ class AsperitiesSpec(SceneSection):
         """Number of asperities."""
         if self._field is not None:
             return len(self._field[0])
-        return len(self.positions) if self.positions is not None else int(self.count)
+        if self.positions is not None:
+            return len(self.positions)
+        assert self.count is not None  # the validator fills count in when positions are not given
+        return int(self.count)
 
     def centres(self) -> np.ndarray:
         """Asperity centres, shape (n, 2) (length); a row is centred on x = 0."""
@@ -149,6 +153,8 @@ class AsperitiesSpec(SceneSection):
             return np.array(self._field[0], dtype=float).reshape(-1, 2)
         if self.positions is not None:
             return np.array(self.positions, dtype=float).reshape(-1, 2)
+        # the validator fills count and spacing in when positions are not given
+        assert self.count is not None and self.spacing is not None
         n = int(self.count)
         x = (np.arange(n) - 0.5 * (n - 1)) * float(self.spacing)
         return np.column_stack([x, np.zeros(n)])
@@ -193,6 +199,7 @@ class AsperitiesSpec(SceneSection):
         if self.n == 1:
             return 1.0
         if self.positions is None and self._field is None:
+            assert self.spacing is not None  # the validator fills spacing in when positions are not given
             return float(self.spacing) / self.mean_radius()
         x = np.sort(self.centres()[:, 0])
         span = float(x[-1] - x[0])

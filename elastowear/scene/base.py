@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -12,8 +12,10 @@ from pydantic_core import PydanticCustomError
 
 from bem.plan.regions import MAX_CELLS
 
-#: The stage / output names ``[output] want`` accepts.
-WANT_NAMES: tuple[str, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")
+#: One stage / output name of ``[output] want``.
+WantName = Literal["contact", "stress_profile", "stress_xz", "wear", "vtk", "plots"]
+#: The stage / output names ``[output] want`` accepts (the values of :data:`WantName`, in execution order).
+WANT_NAMES: tuple[WantName, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")
 #: Random sequential addition of disks jams at this area fraction (Feder 1980): a field asking for more
 #: is rejected before any attempt.
 RSA_JAMMING = 0.547

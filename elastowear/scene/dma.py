@@ -115,7 +115,7 @@ def read_master_curve(path: str | Path) -> MasterCurve:
         raise fail(f"line {lines[k]}: frequency {float(arr[k, 0])!r} after {float(arr[k - 1, 0])!r}: the "
                    "frequencies must "
                    "be strictly increasing (or strictly decreasing), without repeats")
-    units = {columns["e_storage"][1], columns["e_loss"][1]} - {None}
+    units = {u for u in (columns["e_storage"][1], columns["e_loss"][1]) if u is not None}
     if len(units) > 1:
         raise fail(f"line {header_line}: E_storage and E_loss in different units "
                    f"({', '.join(sorted(units))}); give both in the scene's stress unit")

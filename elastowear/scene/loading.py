@@ -168,10 +168,10 @@ def read_scene_file(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError as exc:
         raise SceneError(f"scene file {str(p)!r}: not UTF-8 text ({exc})") from None
     try:
-        data = tomllib.loads(text)
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"scene file {str(p)!r}: not valid TOML ({exc})") from None
-    return resolve_scene_paths(data, p.parent)
+    return resolve_scene_paths(table, p.parent)
 
 
 def load_scene(source: str | Path | Mapping[str, Any] | None = None,

@@ -160,9 +160,10 @@ class MaterialSpec(SceneSection):
                                    "material.arrhenius = {activation_energy, T_ref}")
             return None, 0.0
         spec = self.wlf if law == "wlf" else self.arrhenius
+        assert spec is not None  # law names the one shift law given
         T = spec.T_ref if self.temperature is None else self.temperature
         try:
-            if law == "wlf":
+            if isinstance(spec, WLFSpec):
                 log_a = wlf_log10_shift(T, spec.T_ref, spec.C1, spec.C2)
             else:
                 log_a = arrhenius_log10_shift(T, spec.T_ref, spec.activation_energy)
@@ -190,8 +191,11 @@ class MaterialSpec(SceneSection):
             series = self.relaxation.series()
         else:
             terms = self._creep_terms()
-            base = (Material.from_long_term(self.E_long, self.nu, terms) if self.E_long is not None
-                    else Material(E=float(self.E), nu=self.nu, terms=terms))
+            if self.E_long is not None:
+                base = Material.from_long_term(self.E_long, self.nu, terms)
+            else:
+                assert self.E is not None  # the validator sets E = 1 when neither modulus is given
+                base = Material(E=float(self.E), nu=self.nu, terms=terms)
             return ResolvedMaterial(material=base.time_shifted(a_T), law=law, log10_a_T=log_a)
         shifted = series.time_shifted(a_T)
         material = relaxation_to_creep(shifted, self.nu)
@@ -228,6 +232,7 @@ class MaterialSpec(SceneSection):
         ``log10_a_T``); ``None`` where not used."""
         self.build()
         res = self._resolved
+        assert res is not None  # build() resolves the section
         mat = res.material
         out: dict[str, Any] = {
             "creep": [{"k": t.k, "lambda": t.lam} for t in mat.terms],
@@ -237,11 +242,14 @@ class MaterialSpec(SceneSection):
             rs = res.relaxation
             out["relaxation"] = {"E_inf": rs.E_inf, "E0": rs.E0,
                                  "terms": [{"E": t.E, "tau": t.tau} for t in rs.terms]}
+            assert res.check is not None  # a relaxation series always comes with its conversion check
             out["conversion"] = res.check.as_dict()
         if res.fit is not None:
+            assert res.curve is not None  # a fit is always made from a master curve
             out["dma_fit"] = {**res.curve.as_dict(), **res.fit.as_dict()}
         if res.law is not None:
             spec = self.wlf if res.law == "wlf" else self.arrhenius
+            assert spec is not None  # law names the one shift law given
             out["temperature"] = {"T": spec.T_ref if self.temperature is None else self.temperature,
                                   "T_ref": spec.T_ref, "law": res.law, "log10_a_T": res.log10_a_T}
         return out

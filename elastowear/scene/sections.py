@@ -10,7 +10,14 @@ from pydantic import (
     field_validator,
 )
 
-from elastowear.scene.base import AUTO_WINDOW, WANT_NAMES, WINDOW_ALLOWED, SceneSection, scene_error
+from elastowear.scene.base import (
+    AUTO_WINDOW,
+    WANT_NAMES,
+    WINDOW_ALLOWED,
+    SceneSection,
+    WantName,
+    scene_error,
+)
 from wear import DEFAULT_RESOLUTION
 
 
@@ -82,7 +89,7 @@ class WearSpec(SceneSection):
 class OutputSpec(SceneSection):
     """``[output]``: which stages and files to produce."""
 
-    want: list[Literal["contact", "stress_profile", "stress_xz", "wear", "vtk", "plots"]] = Field(
+    want: list[WantName] = Field(
         default_factory=lambda: list(WANT_NAMES), description="a list of names from " + ", ".join(WANT_NAMES))
 
     @field_validator("want")
