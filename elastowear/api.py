@@ -29,9 +29,10 @@ from elastowear.scene import load_scene as _load
 
 #: Largest dense pressure image :attr:`Result.pressure` builds (cells; 8 bytes each).
 PRESSURE_MAX_CELLS = 50_000_000
-#: What ``set=`` accepts: ``{"section.key": value}`` with Python values, or ``"section.key=value"``
-#: strings with TOML literals (the CLI's ``--set``).
-Overrides = Mapping[str, Any] | Sequence[str] | None
+#: What ``set=`` accepts: ``{"section.key": value}`` with Python values, or a sequence of
+#: ``"section.key=value"`` strings with TOML literals (the CLI's ``--set``) and ``("section.key", value)``
+#: pairs with Python values.
+Overrides = Mapping[str, Any] | Sequence[str | tuple[str, Any]] | None
 
 
 def presets() -> list[str]:

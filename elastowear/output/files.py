@@ -142,7 +142,8 @@ def write_npz(path: str | Path, arrays: Mapping[str, np.ndarray]) -> None:
     """Compressed ``.npz`` of named arrays, each checked finite, written atomically."""
     for k, v in arrays.items():
         check_finite(f"{Path(path).name}:{k}", v)
-    _atomic(Path(path), lambda fh: np.savez_compressed(fh, **arrays))
+    # numpy's flag given by name (its default): an array name can then never be taken for it.
+    _atomic(Path(path), lambda fh: np.savez_compressed(fh, allow_pickle=True, **arrays))
 
 
 # -- the pressure data file -----------------------------------------------------------------------------

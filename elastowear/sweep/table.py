@@ -207,6 +207,7 @@ def family_plot(out: Path, results: Sequence[CaseResult], varied: Sequence[str],
         curve = _read_curve(r.path / fname, xcol, ycol) if r.summary is not None else None
         if curve is None:
             continue
+        assert r.summary is not None  # a case without a summary has no curve
         panel = ", ".join(f"{k} = {_cell(r.case.values[k])}" for k in others)
         panels.setdefault(panel, []).append((family_value(r.summary, family), *curve))
     if not any(len({v for v, _, _ in curves}) >= 2 for curves in panels.values()):
