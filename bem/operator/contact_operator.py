@@ -155,6 +155,7 @@ class ContactOperator:
             label = np.zeros(n, dtype=int)
         self.clusters = self._build_clusters(regions, label)
         if self.grid is not None:
+            assert pairs is not None  # the grid path lists its near pairs
             self._build_near_field(regions, pairs)
         self.cluster_of = np.empty(n, dtype=int)
         for c, cl in enumerate(self.clusters):
@@ -423,6 +424,7 @@ class ActiveSetOperator:
         (:class:`bem.operator.nearfield.NearField`, blocks sized to the active contacts) and the grid's share
         of the
         same pairs to subtract (:meth:`bem.operator.farfield.CoarseGrid.precorrection`)."""
+        assert op.grid is not None and op.near_table is not None  # the grid path builds both
         n_reg = len(op.plan.regions)
         lo_i, lo_j, hi_i, hi_j = index_bounds(region, n_reg, I, J)
         used = np.flatnonzero(np.bincount(region, minlength=n_reg) > 0)
@@ -457,6 +459,7 @@ class ActiveSetOperator:
             return np.zeros(0)
         self.op.products += 1
         if self.near is None:
+            assert self.op.table is not None  # without the grid the operator keeps its cluster table
             y = self.batch.convolve(self._boxes(self.batch, self.flat, x), self.op.table)[self.flat]
         else:
             buf = np.zeros(self.near.blocks.size)

@@ -485,10 +485,10 @@ def plan_regions(
     _, a_inst, D_inst = expected_contacts(inst, 0.0, system, load)
     bad = np.flatnonzero(a_inst >= system.radii)
     if len(bad):
-        k = int(bad[np.argmax(a_inst[bad] / system.radii[bad])])
+        j = int(bad[np.argmax(a_inst[bad] / system.radii[bad])])
         raise ValueError(
-            f"load = {load:.6g}: asperity {k} (radius {system.radii[k]:.4g}) would have a contact radius "
-            f"of at least {a_inst[k]:.4g} even with the instantaneous modulus; the sphere model needs a "
+            f"load = {load:.6g}: asperity {j} (radius {system.radii[j]:.4g}) would have a contact radius "
+            f"of at least {a_inst[j]:.4g} even with the instantaneous modulus; the sphere model needs a "
             "contact radius below the sphere radius (lower the load)")
     shares, a_exp, D = expected_contacts(material, velocity, system, load)
     touching = shares > 0

@@ -105,9 +105,9 @@ def _asperity_results(plan: Plan, p: list[np.ndarray], owners: list[tuple[np.nda
             np.maximum.at(pmax, o, pw)
     out = []
     where = {}
-    for q, r in enumerate(plan.regions):
+    for index, r in enumerate(plan.regions):
         for m in r.members:
-            where[m] = q
+            where[m] = index
     for k in range(n):
         cx, cy = s.centres[k]
         x_min = x_max = cx
@@ -232,7 +232,8 @@ def solve_contact(
             its += it
             lin += li
         else:
-            system = DenseSystem(op) if method == "dense" else FastSystem(op, tol, previous=system)
+            system = DenseSystem(op) if method == "dense" else FastSystem(
+                op, tol, previous=system if isinstance(system, FastSystem) else None)
             if state is None:
                 loose = LOOSE_RTOL if symmetric else LOOSE_RTOL_DELAYED
                 state = Iterate.start(f, recess, local, p_init, d_ref, loose,

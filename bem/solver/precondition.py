@@ -123,7 +123,7 @@ class ExactBlocks:
         self.kernel = (op.material, float(op.velocity), float(op.h))
         same = previous is not None and previous.kernel[0] is op.material and previous.kernel[1:] == \
             self.kernel[1:]
-        known = previous.factors if same else {}
+        known = previous.factors if same and previous is not None else {}
         self.cells = cells
         self.factors: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # by the shape of a box's cells
         self.lu: list[tuple[np.ndarray, np.ndarray]] = []
