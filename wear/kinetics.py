@@ -67,6 +67,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from numbers import Integral
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -438,7 +439,9 @@ def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParamet
     profile = DepthProfile(depth, sigma_tilde)
     th = check_threshold(params.threshold)
     s_max = profile.peak(float(params.window))[1]
-    common = {"window": float(params.window), "threshold": th, "resolution": int(params.resolution)}
+    common: dict[str, Any] = {"window": float(params.window), "threshold": th,
+                              "resolution": int(params.resolution)}
+    note: str | None  # a sentence when there is no wear, else None
     if th >= s_max:
         note = (f"threshold {th:.6g} >= max sigma~_p {s_max:.6g} (within the window): no damage accrues, "
                 "no wear")
