@@ -12,6 +12,7 @@ integrals). Displacements ``(u_r, u_y)``; hoop strain ``u_r / r``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -19,6 +20,7 @@ from scipy.sparse.linalg import SuperLU, splu
 from skfem import (
     Basis,
     BilinearForm,
+    DiscreteField,
     ElementTriP1,
     ElementTriP2,
     ElementVector,
@@ -26,6 +28,9 @@ from skfem import (
     MeshTri,
     asm,
 )
+
+if TYPE_CHECKING:  # the extra arguments ``w`` of a form (position ``w.x``, fields by name)
+    from skfem.assembly.form.form import FormExtraParams
 
 
 def lame(E: float, nu: float) -> tuple[float, float]:
@@ -113,7 +118,8 @@ def discretise(
         inv_lam = 0.0 if np.isinf(lam) else 1.0 / lam
 
         @BilinearForm
-        def form(u, p, v, q, w):
+        def form(u: DiscreteField, p: DiscreteField, v: DiscreteField, q: DiscreteField,
+                 w: FormExtraParams) -> np.ndarray:
             r = w.x[0]
             eu, ev = strains(u.grad, u[0], r), strains(v.grad, v[0], r)
             tru, trv = eu[0] + eu[1] + eu[2], ev[0] + ev[1] + ev[2]
@@ -124,7 +130,7 @@ def discretise(
         names = ("u^1", "u^2")
 
         @BilinearForm
-        def form(u, v, w):
+        def form(u: DiscreteField, v: DiscreteField, w: FormExtraParams) -> np.ndarray:
             r = w.x[0]
             eu, ev = strains(u.grad, u[0], r), strains(v.grad, v[0], r)
             return (lam * (eu[0] + eu[1] + eu[2]) * (ev[0] + ev[1] + ev[2]) + 2.0 * mu * _eps_dot(eu, ev)) * r

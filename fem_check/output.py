@@ -6,10 +6,12 @@ Every file is written to a temporary name in the target directory and moved into
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import pathlib
 import tempfile
+from collections.abc import Callable
 
 import matplotlib
 
@@ -25,7 +27,7 @@ from .solver import FemResult  # noqa: E402
 SUMMARY_KEYS = ("max_pressure", "contact_radius", "approach", "max_reduced_stress", "depth_of_max", "dofs")
 
 
-def _atomic(path: pathlib.Path, write) -> None:
+def _atomic(path: pathlib.Path, write: Callable[[str], object]) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
     os.close(fd)
     try:
@@ -96,7 +98,7 @@ def _plots(result: FemResult, out_dir: pathlib.Path) -> list[str]:
 
     written = []
     for name, fig in names:
-        _atomic(out_dir / name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
+        _atomic(out_dir / name, functools.partial(fig.savefig, dpi=110, format="png"))
         plt.close(fig)
         written.append(name)
     return written

@@ -7,12 +7,16 @@ Components are reported in cylindrical coordinates with depth ``z = -y`` downwar
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from skfem import BilinearForm, CellBasis, ElementTriP2, LinearForm, asm
 
 from .hertz_reference import von_mises
 from .model import Discretisation, factorise, lame, strains
+
+if TYPE_CHECKING:  # the extra arguments ``w`` of a form (position ``w.x``, fields by name)
+    from skfem.assembly.form.form import FormExtraParams
 
 COMPONENTS = ("rr", "tt", "zz", "rz")
 
@@ -56,7 +60,7 @@ def recover_stresses(disc: Discretisation, x: np.ndarray, E: float, nu: float) -
     sb = ub.with_element(ElementTriP2())
     uf = ub.interpolate(uvec)
 
-    def sigma(w):
+    def sigma(w: FormExtraParams) -> dict[str, np.ndarray]:
         r = w.x[0]
         err, eyy, ett, gry = strains(w["uf"].grad, w["uf"][0], r)
         iso = w["pi"] if disc.mixed else lam * (err + eyy + ett)

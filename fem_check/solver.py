@@ -15,10 +15,11 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse.linalg import SuperLU
 from skfem import ElementTriP1, FacetBasis, LinearForm, asm
 
 from .hertz_reference import HertzReference
-from .mesh import graded_mesh
+from .mesh import GradedMesh, graded_mesh
 from .model import Discretisation, dirichlet_values, discretise, factorise, surface_coupling
 from .post import StressField, axis_profile, recover_stresses
 
@@ -83,7 +84,9 @@ def _check_inputs(E: float, nu: float, radius: float, load: float, cells_per_rad
         raise ValueError(f"cells_per_radius must be an integer >= 2, got {cells_per_radius}")
 
 
-def _setup(E, nu, radius, load, cells_per_radius, domain_radii, mixed, degree, mesh_radius, timing):
+def _setup(E: float, nu: float, radius: float, load: float, cells_per_radius: int, domain_radii: float,
+           mixed: bool | None, degree: int, mesh_radius: float | None, timing: dict[str, float]
+           ) -> tuple[HertzReference, GradedMesh, Discretisation, SuperLU, np.ndarray]:
     t0 = time.perf_counter()
     hz = HertzReference(E, nu, radius, load)  # sizes the mesh only: h0 = a_Hertz / cells_per_radius
     gm = graded_mesh(mesh_radius or hz.a, cells_per_radius, domain_radii)
@@ -102,7 +105,8 @@ def _setup(E, nu, radius, load, cells_per_radius, domain_radii, mixed, degree, m
     return hz, gm, disc, lu, u0
 
 
-def _params(E, nu, radius, load, cells_per_radius, domain_radii, disc, gm, exact_sphere) -> dict:
+def _params(E: float, nu: float, radius: float, load: float, cells_per_radius: int, domain_radii: float,
+            disc: Discretisation, gm: GradedMesh, exact_sphere: bool) -> dict:
     return {
         "E": E,
         "nu": nu,
@@ -129,7 +133,8 @@ def _surface_uz(disc: Discretisation, u: np.ndarray) -> tuple[np.ndarray, np.nda
     return r[order], -u[d[order]]
 
 
-def _active_set(S, c, rhs, P2pi, active, max_iter=100):
+def _active_set(S: np.ndarray, c: np.ndarray, rhs: np.ndarray, P2pi: float, active: np.ndarray,
+                max_iter: int = 100) -> tuple[np.ndarray, float, np.ndarray, int, float]:
     """Solve the force-controlled LCP on the candidate block; returns (lam, D, G, iterations, residual)."""
     n = len(c)
     scale_g = np.max(np.abs(rhs)) + 1e-300
@@ -201,7 +206,7 @@ def solve_indentation(
     if exact_sphere and 1.5 * hz.a >= radius:
         raise ValueError(f"exact_sphere needs a contact radius well below the sphere radius {radius}")
 
-    def gap_shape(r):
+    def gap_shape(r: np.ndarray) -> np.ndarray:
         return (
             radius - np.sqrt(np.clip(radius**2 - r**2, 0.0, None)) if exact_sphere else r**2 / (2.0 * radius)
         )

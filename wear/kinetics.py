@@ -396,7 +396,9 @@ class _Run:
 
 
 @nb.njit(cache=True)
-def _front_events(q, rate_front, inv_front, t_front, j, n_created, k_act, s, path_end, tol, ev_s, ev_n, ev_k):
+def _front_events(q: np.ndarray, rate_front: np.ndarray, inv_front: np.ndarray, t_front: np.ndarray, j: int,
+                  n_created: int, k_act: int, s: float, path_end: float, tol: float, ev_s: np.ndarray,
+                  ev_n: np.ndarray, ev_k: np.ndarray) -> tuple[int, float, int, bool]:
     """Failures with a front, the arithmetic of :meth:`_Run.advance` (argmin taking the first NaN or the
     first minimum, like numpy), until the examined zone reaches past the created nodes, the event buffers
     are full, or the next failure lies beyond ``path_end``. Returns ``(j, s, events, finished)``."""

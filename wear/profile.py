@@ -183,7 +183,8 @@ class DepthProfile:
         return float(total)
 
 
-def _linear_power_integral(za, zb, sa, sb, m: float) -> np.ndarray:
+def _linear_power_integral(za: np.ndarray, zb: np.ndarray, sa: np.ndarray, sb: np.ndarray,
+                           m: float) -> np.ndarray:
     """``int_za^zb s^m`` for ``s`` linear from ``sa`` to ``sb`` (closed form, cancellation-safe)."""
     dz = zb - za
     hi, lo = np.maximum(sa, sb), np.minimum(sa, sb)

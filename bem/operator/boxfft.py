@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Iterator
 
 import numpy as np
 import scipy.fft as sfft
@@ -102,7 +103,7 @@ class BoxBatch:
         """Buffer positions of entries ``(i, j)`` of boxes ``box`` (arrays of equal length)."""
         return self.base[box] + i * self.stride[box] + j
 
-    def views(self, buf: np.ndarray):
+    def views(self, buf: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """``(stack array (count, mx, my), member boxes)`` views of ``buf`` per stack."""
         for start, count, _box, (mx, my), members in self.stacks:
             yield buf[start : start + count * mx * my].reshape(count, mx, my), members

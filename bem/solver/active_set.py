@@ -61,7 +61,9 @@ class DenseSystem:
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self.h2 = op.h**2
 
-    def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
+    def solve(self, masks: list[np.ndarray], f_act: np.ndarray, p0: np.ndarray, d0: float, rtol: float,
+              load: float, w0: np.ndarray | None = None
+              ) -> tuple[np.ndarray, float, int, list[np.ndarray] | None]:
         idx = np.concatenate([self.offsets[m] + np.flatnonzero(mask.ravel()) for m, mask in enumerate(masks)])
         lu = sla.lu_factor(self.A[np.ix_(idx, idx)])
         x = sla.lu_solve(lu, np.ones(len(idx)))
@@ -98,7 +100,9 @@ class FastSystem:
         self.inverse: ComponentPreconditioner | None = None if previous is None else previous.inverse
         self._last: tuple[bytes, ActiveSetOperator, ComponentPreconditioner] | None = None
 
-    def solve(self, masks, f_act, p0, d0, rtol, load, w0=None):
+    def solve(self, masks: list[np.ndarray], f_act: np.ndarray, p0: np.ndarray, d0: float, rtol: float,
+              load: float, w0: np.ndarray | None = None
+              ) -> tuple[np.ndarray, float, int, list[np.ndarray] | None]:
         """``(p, D, GMRES iterations, w)`` on the active set ``masks`` from ``p0``, ``d0``; ``w0``:
         ``A_SS p0`` (length) if the caller has it (then the start's residual costs no product); ``w``: the
         displacements of all candidate cells under ``p`` (:meth:`ContactOperator.apply`, which the last
@@ -134,22 +138,23 @@ class FastSystem:
         right = coupled or (components and inverse.exact is not None)
         row = alpha / n if right else 1.0 / n  # the load row: row * sum(p)
 
-        def matvec(z):
+        def matvec(z: np.ndarray) -> np.ndarray:
             p, d = z[:n], z[n]
             return np.concatenate([aso.matvec(p) - alpha * d, [row * p.sum()]])
 
         if right:
             # the border's Schur complement: d from the load row given q = M r_p, then p = q + alpha d M 1
             # (M 1: the coupling's correction of the local response to ones it already holds)
-            m1 = inverse.coupling.correct(inverse.coupling.response) if coupled else inverse(np.ones(n))
+            coupling = inverse.coupling if coupled else None
+            m1 = coupling.correct(coupling.response) if coupling is not None else inverse(np.ones(n))
             s1 = float(m1.sum())
 
-            def precond(r):
+            def precond(r: np.ndarray) -> np.ndarray:
                 q = inverse(r[:n])
                 d = (r[n] / row - q.sum()) / (alpha * s1)
                 return np.concatenate([q + alpha * d * m1, [d]])
         else:
-            def precond(r):
+            def precond(r: np.ndarray) -> np.ndarray:
                 return np.concatenate([inverse(r[:n]), [r[n]]])
 
         rhs = np.concatenate([-f_act, [row * load / self.h2]])
@@ -172,7 +177,7 @@ class FastSystem:
             rtol_b = max(self.tight * mb / m0, rtol) if m0 > 0.0 else 1.0
             if rtol_b >= 1.0:  # the warm start already solves this active set to the tolerance
                 return z0[:n], float(alpha * z0[n]), 0, None
-            b, x0, scale = r0, None, m0 / mb
+            b, x0, scale = r0, None, float(m0 / mb)
         else:
             b, x0, rtol_b, scale = rhs, z0, rtol, 1.0
         if self.op.grid is None:
@@ -186,7 +191,7 @@ class FastSystem:
         az0 = rhs - r0  # A z0
         full: list = [None, None]  # the last checked iterate and its displacements on all candidate cells
 
-        def check(x):
+        def check(x: np.ndarray) -> np.ndarray:
             z = z0 + x if inexact else x
             w = self.op.apply(_scatter(z[:n], masks))
             full[:] = [x.copy(), w]
@@ -285,7 +290,7 @@ class Iterate:
 
 def active_set_solve(
     op: ContactOperator,
-    system,
+    system: DenseSystem | FastSystem,
     f: list[np.ndarray],
     load: float,
     state: Iterate,
@@ -367,7 +372,8 @@ def active_set_solve(
     raise ContactError("the active-set iteration did not settle", resid, MAX_ACTIVE_SET_ITERATIONS)
 
 
-def complementarity_residual(p, g, masks, D, load, h2) -> float:
+def complementarity_residual(p: list[np.ndarray], g: list[np.ndarray], masks: list[np.ndarray], D: float,
+                             load: float, h2: float) -> float:
     """Complementarity residual, dimensionless: active-set gap / D, penetration / D, tension / p_mean,
     force imbalance / P."""
     pmean = load / (h2 * max(1, sum(int(m.sum()) for m in masks)))

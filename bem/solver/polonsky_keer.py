@@ -24,7 +24,7 @@ def polonsky_keer_solve(
     local: list[np.ndarray],
     tol: float,
     progress: Callable[[int, float, int], None] | None,
-):
+) -> tuple[list[np.ndarray], float, int, int, float]:
     """Polonsky & Keer (1999) projected conjugate gradients with load control, for symmetric (elastic)
     operators: the standard baseline the fast solver is benchmarked against. Starts from a uniform
     pressure on the first active set of the active-set solver (:func:`start_masks`) or from ``p_init``."""

@@ -122,7 +122,8 @@ EVEN_Y = np.array([0, 1, 2, 5])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _corner_parts(x: float, Y: float, Y2: float, z: float, z2: float, zpos: bool):
+def _corner_parts(x: float, Y: float, Y2: float, z: float, z2: float, zpos: bool
+                  ) -> tuple[float, float, float, float, float, float]:
     """``(f0, f6, z/rho, z gx, z gy, rho + z)`` of :func:`corner6` at ``(x, Y, z)`` (branch-free)."""
     X2 = x * x
     R2 = X2 + Y2
@@ -264,7 +265,8 @@ def corner_table(X: np.ndarray, Y: np.ndarray, z: float, nu: float) -> np.ndarra
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _corner_table_rows(lo, hi, X, Y, z, nu, lnref, out):
+def _corner_table_rows(lo: int, hi: int, X: np.ndarray, Y: np.ndarray, z: float, nu: float, lnref: float,
+                       out: np.ndarray) -> None:
     """Columns ``j = lo .. hi - 1`` of :func:`corner_table` into ``out``."""
     nx = X.shape[0]
     tmp = np.empty((6, nx))

@@ -79,7 +79,8 @@ def merge_patches(patches: Sequence[PressurePatch] | PressurePatch) -> PressureP
 # direct summation
 # ---------------------------------------------------------------------------------------------------------
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _direct(lo, hi, px, py, pz, cx, cy, w, nu, xc, yc, out):
+def _direct(lo: int, hi: int, px: np.ndarray, py: np.ndarray, pz: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+            w: np.ndarray, nu: float, xc: float, yc: float, out: np.ndarray) -> None:
     """Points ``lo .. hi - 1`` of :func:`_direct_on_lattice` into ``out``."""
     tmp = np.empty(6)
     acc = np.empty(6)

@@ -26,7 +26,8 @@ LINE_BATCH_BYTES = 64 * 2**20
 # FFT along x on a line y = const (the XZ plane, the reduced-stress profile)
 # ---------------------------------------------------------------------------------------------------------
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _line_kernels(lo, hi, X, Y, zs, nu, symx, six, parx, nchunk, out):
+def _line_kernels(lo: int, hi: int, X: np.ndarray, Y: np.ndarray, zs: np.ndarray, nu: float, symx: bool,
+                  six: bool, parx: np.ndarray, nchunk: int, out: np.ndarray) -> None:
     """Cell kernels into ``out (len(zs), ncomp, rows, L)`` (zero-padded to the FFT length ``L``) at the
     depths ``zs``: all six components with ``six``, else the ``EVEN_Y`` ones (``parx`` their X parities).
 
@@ -82,7 +83,9 @@ def _line_kernels(lo, hi, X, Y, zs, nu, symx, six, parx, nchunk, out):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _line_kernels_sym(lo, hi, X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, c1):
+def _line_kernels_sym(lo: int, hi: int, X: np.ndarray, Y: np.ndarray, zs: np.ndarray, nu: float, six: bool,
+                      parx: np.ndarray, nchunk: int, cosT: np.ndarray, sinT: np.ndarray, out: np.ndarray,
+                      c1: np.ndarray) -> None:
     """Symmetric-columns variant of :func:`_line_kernels` for the half-length transforms (see
     :class:`LineEngine`): each kernel row ``k(o)``, ``|o| < len(X)``, even or odd in ``o`` (corner parity
     ``parx = -1`` or ``+1``), is placed circularly with period ``2N`` (``N = out.shape[3]``) and
@@ -142,7 +145,8 @@ def _line_kernels_sym(lo, hi, X, Y, zs, nu, six, parx, nchunk, cosT, sinT, out, 
                         o[t] = sinT[t] * (a + e) + 0.5 * (a - e)
 
 
-def _row_sum_sym(yh, c1, pre, pim, odd, parx, nblk):
+def _row_sum_sym(yh: np.ndarray, c1: np.ndarray, pre: np.ndarray, pim: np.ndarray, odd: np.ndarray,
+                 parx: np.ndarray, nblk: int) -> np.ndarray:
     """``out[b, c, f] = sum_j K_j[f] P[j, f]``, ``f = 0..N``, with the kernel spectra ``K = 2 C`` (even
     rows) or ``-2i S`` (odd rows) recovered from the half-length FFTs ``yh`` (``cosft1`` / ``sinft``
     post-processing: even-index coefficients directly, odd-index ones by recurrence). ``pre``, ``pim``
@@ -155,7 +159,8 @@ def _row_sum_sym(yh, c1, pre, pim, odd, parx, nblk):
 
 
 @nb.njit(cache=True, nogil=True)
-def _row_sum_sym_blocks(lo, hi, yh, c1, pre, pim, odd, parx, acc):
+def _row_sum_sym_blocks(lo: int, hi: int, yh: np.ndarray, c1: np.ndarray, pre: np.ndarray, pim: np.ndarray,
+                        odd: np.ndarray, parx: np.ndarray, acc: np.ndarray) -> None:
     """Blocks ``q = lo .. hi - 1`` of the rows of :func:`_row_sum_sym` (block ``q``: rows ``q step ..
     (q + 1) step - 1``, ``step = ceil(rows / nblk)``), block ``q`` added into ``acc[q]``."""
     nz = yh.shape[0]
@@ -205,7 +210,7 @@ def _row_sum_sym_blocks(lo, hi, yh, c1, pre, pim, odd, parx, acc):
                         oii[f] -= v[f] * pr[f]
 
 
-def _row_sum(kh, pe, po, odd):
+def _row_sum(kh: np.ndarray, pe: np.ndarray, po: np.ndarray, odd: np.ndarray) -> np.ndarray:
     """``out[b, c, k] = sum_j kh[b, c, j, k] P[j, k]``, ``P = po`` for the components flagged ``odd``."""
     out = np.zeros((kh.shape[0], kh.shape[1], kh.shape[3]), dtype=np.complex128)
     run_blocks(_row_sum_items, kh.shape[0] * kh.shape[1], kh, pe, po, odd, out)
@@ -213,7 +218,8 @@ def _row_sum(kh, pe, po, odd):
 
 
 @nb.njit(cache=True, nogil=True)
-def _row_sum_items(lo, hi, kh, pe, po, odd, out):
+def _row_sum_items(lo: int, hi: int, kh: np.ndarray, pe: np.ndarray, po: np.ndarray, odd: np.ndarray,
+                   out: np.ndarray) -> None:
     """Items ``m = b nc + c``, ``lo <= m < hi``, of :func:`_row_sum` into ``out``."""
     nr = kh.shape[2]
     nk = kh.shape[3]
@@ -246,7 +252,7 @@ class LineEngine:
                  sym_rtol: float = 0.0) -> None:
         self.lat, self.nu, self.i0, self.n = lat, float(nu), int(i0), int(n)
         self.y_line = float(y_line)
-        self._rows = None
+        self._rows: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         nx = lat.p.shape[0]
         rows = np.nonzero(np.any(lat.p != 0.0, axis=0))[0]
         j0, j1 = (int(rows[0]), int(rows[-1]) + 1) if rows.size else (0, 0)
@@ -318,7 +324,8 @@ class LineEngine:
             out[b0: b0 + zb.size, :, comps] = np.moveaxis(s[:, :, nx - 1: nx - 1 + self.n], 1, 2)
         return out
 
-    def _stress_sym(self, z, xs, batch, parx, odd, threads, out):
+    def _stress_sym(self, z: np.ndarray, xs: np.ndarray, batch: int, parx: np.ndarray, odd: np.ndarray,
+                    threads: int, out: np.ndarray) -> None:
         """Symmetric columns: every kernel row is even or odd about offset 0; placed circularly (period
         ``L = 2N``) its spectrum is real or imaginary, a DCT-I / DST-I of length ``N + 1``, computed from
         one real FFT of length ``N`` (``cosft1`` / ``sinft``): half the transform work and memory."""
@@ -348,7 +355,7 @@ class LineEngine:
             out[b0: b0 + zb.size, :, comps] = np.moveaxis(s[:, :, cols], 1, 2)
 
 
-    def _folded_rows(self):
+    def _folded_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Corner rows for :meth:`at`: corner x (nx + 1), per corner row its y offset from the line, the
         weights ``D`` (second difference of the pressure) and the span of non-zero weights. With
         ``even_only`` the mirror rows are folded onto one (weight doubled)."""
@@ -394,7 +401,9 @@ class LineEngine:
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _direct_rows(k0, k1, px, pz, xc, yoff, w, lo, hi, nu, six, xm, out):
+def _direct_rows(k0: int, k1: int, px: np.ndarray, pz: np.ndarray, xc: np.ndarray, yoff: np.ndarray,
+                 w: np.ndarray, lo: np.ndarray, hi: np.ndarray, nu: float, six: bool, xm: float,
+                 out: np.ndarray) -> None:
     """``sum_rows sum_i w[row, i] F(px - xc[i], yoff[row], pz)`` for the points ``k0 .. k1 - 1`` into
     ``out``, components as :func:`corner_row` (6 with ``six``, else 4)."""
     nc = 6 if six else 4

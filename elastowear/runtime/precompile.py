@@ -36,8 +36,12 @@ import subprocess
 import sys
 import threading
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 from elastowear.runtime.forked import usable_cpus
+
+if TYPE_CHECKING:  # for the annotations only: the module imports bem lazily (see above)
+    from bem.grid import PressurePatch
 
 #: Environment variable: "0" disables the child process.
 ENV = "ELASTOWEAR_PRECOMPILE"
@@ -172,7 +176,7 @@ class Precompiler:
 _NU = 0.4
 
 
-def _tiny_patch():
+def _tiny_patch() -> PressurePatch:
     """A 7 x 6 patch of a smooth pressure, skewed in x so that the profile's maximum falls between columns
     (the refinement by direct summation runs) and not symmetric in y (all six components)."""
     import numpy as np
