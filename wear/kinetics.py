@@ -67,7 +67,6 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from numbers import Integral
-from typing import Any
 
 import numba as nb
 import numpy as np
@@ -441,15 +440,13 @@ def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParamet
     profile = DepthProfile(depth, sigma_tilde)
     th = check_threshold(params.threshold)
     s_max = profile.peak(float(params.window))[1]
-    common: dict[str, Any] = {"window": float(params.window), "threshold": th,
-                              "resolution": int(params.resolution)}
-    note: str | None  # a sentence when there is no wear, else None
+    common: dict = {"window": float(params.window), "threshold": th, "resolution": int(params.resolution)}
     if th >= s_max:
-        note = (f"threshold {th:.6g} >= max sigma~_p {s_max:.6g} (within the window): no damage accrues, "
+        text = (f"threshold {th:.6g} >= max sigma~_p {s_max:.6g} (within the window): no damage accrues, "
                 "no wear")
         return WearResult(path=np.array([0.0, float(params.path)]), wear=np.zeros(2), events=[],
                           incubation_path=math.nan, first_layer_thickness=math.nan, steady_rate=math.nan,
-                          steady_rate_estimate=0.0, damaged_depth=0.0, note=note, **common)
+                          steady_rate_estimate=0.0, damaged_depth=0.0, note=text, **common)
     run = _Run(profile, params)
     run.advance(1)
     residual_depth, residual_damage = run.examined_nodes()
