@@ -97,8 +97,8 @@ def stage_stress_profile(scene: Scene, sol: Any, contact: dict[str, Any], E_long
     data = {"depth": depths, "sigma_p": np.asarray(prof.sigma_max, float),
             "x_of_max": np.asarray(prof.x_of_max, float)}
     data["sigma_tilde"] = data["sigma_p"] / E_long
-    for k, v in data.items():
-        check_finite(f"stress_profile.{k}", v)
+    for name, v in data.items():
+        check_finite(f"stress_profile.{name}", v)
     k = int(np.argmax(data["sigma_p"]))
     summary = {
         "max_reduced_stress": float(data["sigma_p"][k]),
