@@ -395,7 +395,9 @@ class _Run:
 
 
 @nb.njit(cache=True)
-def _front_events(q, rate_front, inv_front, t_front, j, n_created, k_act, s, path_end, tol, ev_s, ev_n, ev_k):
+def _front_events(q: np.ndarray, rate_front: np.ndarray, inv_front: np.ndarray, t_front: np.ndarray, j: int,
+                  n_created: int, k_act: int, s: float, path_end: float, tol: float, ev_s: np.ndarray,
+                  ev_n: np.ndarray, ev_k: np.ndarray) -> tuple[int, float, int, bool]:
     """Failures with a front, the arithmetic of :meth:`_Run.advance` (argmin taking the first NaN or the
     first minimum, like numpy), until the examined zone reaches past the created nodes, the event buffers
     are full, or the next failure lies beyond ``path_end``. Returns ``(j, s, events, finished)``."""
@@ -438,13 +440,13 @@ def run_kinetics(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParamet
     profile = DepthProfile(depth, sigma_tilde)
     th = check_threshold(params.threshold)
     s_max = profile.peak(float(params.window))[1]
-    common = {"window": float(params.window), "threshold": th, "resolution": int(params.resolution)}
+    common: dict = {"window": float(params.window), "threshold": th, "resolution": int(params.resolution)}
     if th >= s_max:
-        note = (f"threshold {th:.6g} >= max sigma~_p {s_max:.6g} (within the window): no damage accrues, "
+        text = (f"threshold {th:.6g} >= max sigma~_p {s_max:.6g} (within the window): no damage accrues, "
                 "no wear")
         return WearResult(path=np.array([0.0, float(params.path)]), wear=np.zeros(2), events=[],
                           incubation_path=math.nan, first_layer_thickness=math.nan, steady_rate=math.nan,
-                          steady_rate_estimate=0.0, damaged_depth=0.0, note=note, **common)
+                          steady_rate_estimate=0.0, damaged_depth=0.0, note=text, **common)
     run = _Run(profile, params)
     run.advance(1)
     residual_depth, residual_damage = run.examined_nodes()
