@@ -36,8 +36,10 @@ SYNTHETIC = {"size": [1.0, 1.0], "pixels": [64, 64], "hurst": 0.8, "rms_slope": 
 #: (label, file, its length unit, mesh.coarsen) of the measured surfaces.
 MEASURED = (("matrix-3.txt (AFM, text)", "matrix-3.txt", "um", 8), ("mi-1.mi (AFM)", "mi-1.mi", "um", 8),
             ("sur-2.sur (optical)", "sur-2.sur", "mm", 16))
-FIGURES = ("area_fraction", "friction_coefficient", "max_sigma", "depth_of_max", "incubation_path",
-           "steady_rate")
+#: Cells across each summit's expected contact in the summit model (the full map's grid is its pixels).
+SUMMIT_CELLS = 16
+FIGURES = ("area_fraction", "friction_coefficient", "max_sigma", "depth_of_max", "incubation_distance",
+           "wear_per_distance")
 
 
 def shared_topography() -> Path | None:
@@ -75,7 +77,15 @@ def _surfaces() -> list[tuple[str, dict[str, Any], int, str | None]]:
 
 
 def _figures(summary: dict[str, Any], area: float) -> dict[str, float]:
+    """The compared figures. Wear is compared per sliding distance ``x = N L``: each model counts its own
+    cycles (one per asperity passage, L the mean spacing along x, L' = L / r; one per map passage, L the
+    map's length, L' = L in length units), so its path ``S' = g N dt L'`` is converted with
+    ``x = S' r / (g dt)`` (r the mean summit radius; 1 length unit for the map)."""
     c, s, w = summary["contact"], summary["stress"], summary["wear"]
+    sw = summary["scene"]["wear"]
+    radii = (summary["derived"].get("summits") or {}).get("radii")
+    r = float(sum(radii) / len(radii)) if radii else 1.0
+    per = r / (float(sw["g"]) * float(sw["cycle_time"]))
     if "area_fraction" in c:
         fraction = float(c["area_fraction"])
     else:
@@ -86,7 +96,8 @@ def _figures(summary: dict[str, Any], area: float) -> dict[str, float]:
 
     return {"area_fraction": fraction, "friction_coefficient": float(c["friction_coefficient"]),
             "max_sigma": float(s["max_reduced_stress_over_E_long"]), "depth_of_max": float(s["depth_of_max"]),
-            "incubation_path": num(w["incubation_path"]), "steady_rate": num(w["steady_rate"])}
+            "incubation_distance": num(w["incubation_path"]) * per,
+            "wear_per_distance": num(w["steady_rate"]) / per}
 
 
 def compare(table: dict[str, Any], coarsen: int, fraction: float) -> dict[str, Any]:
@@ -96,7 +107,8 @@ def compare(table: dict[str, Any], coarsen: int, fraction: float) -> dict[str, A
     from elastowear.scene import load_scene
 
     base = {"material": MATERIAL, "output": {"want": ["contact", "stress_profile", "wear"]},
-            "stress": {"points": 60}, "mesh": {"coarsen": coarsen}, "sliding": {"pressure": 1.0}}
+            "stress": {"points": 60}, "mesh": {"coarsen": coarsen, "cells": SUMMIT_CELLS},
+            "sliding": {"pressure": 1.0}}
     probe = load_scene({**base, "surface": table}).prepared_surface
     assert probe is not None
     nx, ny = probe.pixels

@@ -215,6 +215,9 @@ def derived(scene: Scene) -> dict[str, Any]:
         out["expected_touching"] = int((plan.shares > 0).sum())
     if asp.random is not None:
         out["random_field"] = asp.random.model_dump()
+    if scene.surface is not None:  # the summit model: its asperities are the map's summits (rerun from it)
+        out["summits"] = asp.resolved()
+        out["surface"] = scene.prepared_surface.report if scene.prepared_surface is not None else None
     return out
 
 
