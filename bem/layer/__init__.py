@@ -1,0 +1,22 @@
+"""Elastomer layer of finite thickness on a rigid base, bonded or frictionless (physics.md §9): the surface
+compliance factor, the cell influence tables on the BEM lattice, and the subsurface stress field.
+
+Frame and signs: :mod:`bem.conventions` (depth ``z`` into the body, tension positive, displacement positive
+into the body). The layer occupies ``0 <= z <= t``; the rigid base is at ``z = t``.
+"""
+
+from bem.layer.compliance import (
+    BASES,
+    compliance_factor,
+    compliance_factor_minus_one,
+    compliance_over_kt,
+    thin_slope,
+)
+
+__all__ = [
+    "BASES",
+    "compliance_factor",
+    "compliance_factor_minus_one",
+    "compliance_over_kt",
+    "thin_slope",
+]
