@@ -12,11 +12,23 @@ from bem.layer.compliance import (
     compliance_over_kt,
     thin_slope,
 )
+from bem.layer.kernel import (
+    correction_cutoff,
+    layer_correction_kernel,
+    layer_influence_table,
+    layer_periodic_compliance,
+    layer_point_kernel,
+)
 
 __all__ = [
     "BASES",
     "compliance_factor",
     "compliance_factor_minus_one",
     "compliance_over_kt",
+    "correction_cutoff",
+    "layer_correction_kernel",
+    "layer_influence_table",
+    "layer_periodic_compliance",
+    "layer_point_kernel",
     "thin_slope",
 ]
