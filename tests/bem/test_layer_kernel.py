@@ -1,0 +1,203 @@
+"""Layer point kernel and cell influence tables (bem.layer.kernel): independent quadrature, the thick-layer
+and velocity limits, the exact k = 0 sum rule, and a zero-padded FFT evaluation of the Fourier multiplier."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import dblquad, quad
+from scipy.special import j0
+
+from bem.influence import influence_table
+from bem.layer.compliance import compliance_factor, compliance_factor_minus_one, thin_slope
+from bem.layer.kernel import (
+    correction_cutoff,
+    layer_correction_kernel,
+    layer_influence_table,
+    layer_periodic_compliance,
+    layer_point_kernel,
+)
+from bem.material import CreepTerm, Material
+
+ELASTIC = Material(E=2.0, nu=0.3)
+VISCO = Material(E=2.0, nu=0.3, terms=(CreepTerm(k=1.5, lam=1.0), CreepTerm(k=0.2, lam=4.0)))
+
+
+def _pref(m: Material) -> float:
+    return (1.0 - m.nu**2) / (math.pi * m.E)
+
+
+@pytest.mark.parametrize("base, nu", [("bonded", 0.3), ("bonded", 0.49), ("frictionless", 0.2)])
+def test_correction_kernel_against_adaptive_quadrature(base: str, nu: float) -> None:
+    """c(r) t = int_0^inf (F - 1) J0(x r/t) dx by scipy's adaptive quad (oscillatory, split at J0 zeros)."""
+    t = 0.7
+    for rho in (0.0, 0.3, 1.0, 2.5, 6.0, 11.0):
+        zeros = np.arange(1, 40) * math.pi / max(rho, 1e-9)
+        pts = [0.0, *zeros[zeros < 30.0].tolist(), 30.0]
+        ref = sum(quad(lambda x: compliance_factor_minus_one(x, nu, base) * j0(x * rho), a, b,
+                       epsabs=1e-16, epsrel=1e-14, limit=200)[0] for a, b in zip(pts[:-1], pts[1:], strict=True))
+        got = float(layer_correction_kernel(rho * t, t, nu, base)) * t
+        assert got == pytest.approx(ref, abs=2e-14)
+    # beyond the cut-off the point kernel vanishes: c = -1/r
+    r = np.array([1.0, 2.0, 5.0]) * correction_cutoff(nu, base) * t
+    np.testing.assert_allclose(layer_point_kernel(r, t, nu, base), 0.0, atol=4e-16 / r.min())
+
+
+def test_correction_kernel_is_bounded_and_cancels_the_half_space() -> None:
+    t = 1.3
+    r = np.linspace(0.0, 8.0, 200) * t
+    c = layer_correction_kernel(r, t, 0.3)
+    assert np.all(np.isfinite(c)) and np.all(c < 0.0)
+    total = layer_point_kernel(r[1:], t, 0.3)
+    # the layer's kernel decays exponentially: at 8 t it is < 1e-4 of the half-space's 1/r, and 30 times
+    # smaller than at 4 t (the nearest poles of F/k have Im(kt) ~ 1)
+    assert abs(total[-1]) * r[-1] < 1e-4
+    assert abs(total[-1]) < abs(total[100]) / 30
+
+
+@pytest.mark.parametrize("tau", [0.4, 1.0, 3.0])
+def test_cell_correction_against_dblquad(tau: float) -> None:
+    """Entries of the elastic correction table = iint_cell c by scipy's dblquad, including h > t."""
+    h = 0.5
+    t = tau * h
+    A = layer_influence_table(ELASTIC, 0.0, h, 3, 3, t) - influence_table(ELASTIC, 0.0, h, 3, 3)
+    for m, n in [(0, 0), (1, 0), (2, 1), (3, 3)]:
+        ref, _ = dblquad(lambda eta, xi: float(layer_correction_kernel(math.hypot(m * h - xi, n * h - eta), t,
+                                                                       0.3)),
+                         -h / 2, h / 2, -h / 2, h / 2, epsabs=1e-15, epsrel=1e-12)
+        assert A[m + 3, n + 3] == pytest.approx(_pref(ELASTIC) * ref, rel=1e-10, abs=1e-15)
+
+
+def test_symmetry_and_locality() -> None:
+    h, t = 0.25, 0.5
+    A = layer_influence_table(ELASTIC, 0.0, h, 40, 40, t, "frictionless")
+    np.testing.assert_array_equal(A, A[::-1, :])
+    np.testing.assert_array_equal(A, A[:, ::-1])
+    np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-15 * A.max())
+    M = math.ceil(correction_cutoff(0.3, "frictionless") * t / h + 0.5)
+    assert M < 40 and np.all(A[: 40 - M, :] == 0.0)
+    V = layer_influence_table(VISCO, 1.0, h, 40, 40, t, "frictionless")
+    np.testing.assert_array_equal(V, V[:, ::-1])
+    assert np.all(V[41 + M :, :] == 0.0) and np.all(V[:, : 39 - M] == 0.0)
+    assert np.all(V[:40, 40] > V[:40, 40 + 2])  # the wake (behind, -x) is largest on its own line
+
+
+@pytest.mark.parametrize("base", ["bonded", "frictionless"])
+def test_sum_rule_is_the_k0_compliance(base: str) -> None:
+    """sum_{m,n} A h^0 = the multiplier at k = 0: 2 (1 - nu^2) t F'(0)/E (elastic) times c_eff (viscoelastic:
+    the wake is fully relaxed when integrated over it). Exact identity; the table covers the whole kernel."""
+    h, t = 0.5, 1.0
+    M = math.ceil(correction_cutoff(0.3, base) * t / h + 0.5)
+    A = layer_influence_table(ELASTIC, 0.0, h, M, M, t, base)
+    k0 = 2.0 * (1.0 - 0.3**2) * t * thin_slope(0.3, base) / ELASTIC.E
+    assert A.sum() == pytest.approx(k0, rel=1e-11)
+    V = 0.2
+    ell = V * VISCO.lam.max()
+    mx = M + math.ceil(40.0 * ell / h)
+    Av = layer_influence_table(VISCO, V, h, mx, M, t, base)
+    assert Av.sum() == pytest.approx(VISCO.c_eff * k0, rel=1e-10)
+
+
+def test_thick_layer_equals_half_space_to_the_correction() -> None:
+    """t -> inf: A_layer - A_half -> pref h^2 C(0)/t (the correction is uniform, c(0) = C(0)/t), with an
+    O((R h/t)^2) remainder over the table extent R."""
+    h, R = 0.1, 6
+    half = influence_table(ELASTIC, 0.0, h, R, R)
+    c0 = float(layer_correction_kernel(0.0, 1.0, 0.3))
+    errs = []
+    for t in (20.0, 40.0, 80.0):
+        diff = layer_influence_table(ELASTIC, 0.0, h, R, R, t) - half
+        assert np.abs(diff).max() <= 1.01 * _pref(ELASTIC) * h * h * abs(c0) / t
+        errs.append(np.abs(diff * t / (_pref(ELASTIC) * h * h) - c0).max())
+    assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.05)
+    assert errs[1] / errs[2] == pytest.approx(4.0, rel=0.05)
+
+
+@pytest.mark.parametrize("base", ["bonded", "frictionless"])
+def test_velocity_limits_are_the_elastic_layer(base: str) -> None:
+    """Correspondence principle (exact for constant nu): V -> 0 gives the layer with E_long, V -> inf the one
+    with E; both approached at first order in V resp. 1/V (the layer's wake integral is finite)."""
+    h, t = 0.1, 0.3
+    long = layer_influence_table(Material(E=VISCO.E_long, nu=0.3), 0.0, h, 20, 8, t, base)
+    inst = layer_influence_table(Material(E=VISCO.E, nu=0.3), 0.0, h, 20, 8, t, base)
+    np.testing.assert_allclose(layer_influence_table(VISCO, 0.0, h, 20, 8, t, base), long, rtol=1e-14)
+    np.testing.assert_array_equal(layer_influence_table(VISCO, np.inf, h, 20, 8, t, base), inst)
+    slow = [np.abs(layer_influence_table(VISCO, V, h, 20, 8, t, base) - long).max() for V in (1e-4, 1e-5, 1e-6)]
+    fast = [np.abs(layer_influence_table(VISCO, V, h, 20, 8, t, base) - inst).max() for V in (1e3, 1e4, 1e5)]
+    for e in (slow, fast):
+        assert e[0] / e[1] == pytest.approx(10.0, rel=0.05) and e[1] / e[2] == pytest.approx(10.0, rel=0.05)
+
+
+def _fft_correction(mat: Material, V: float, h: float, t: float, base: str, N: int, r: int,
+                    R: int) -> np.ndarray:
+    """Correction of one unit-pressure cell on a periodic grid of N points, spacing h/r, by the inverse
+    DFT of ``2 (1 - nu^2)/(E k) (F - 1) S(k_x)`` times the cell's transform (k = 0 term dropped)."""
+    g = h / r
+    L = N * g
+    kx = 2 * np.pi * np.fft.fftfreq(N, d=g)[:, None]
+    ky = 2 * np.pi * np.fft.fftfreq(N, d=g)[None, :]
+    k = np.hypot(kx, ky)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mult = 2 * (1 - mat.nu**2) / (mat.E * k) * compliance_factor_minus_one(k * t, mat.nu, base)
+    mult[0, 0] = 0.0
+    S = np.ones_like(kx) if mat.is_elastic else mat.sliding_factor(kx, V)
+    cell = (h * h / (L * L)) * np.sinc(kx * h / (2 * np.pi)) * np.sinc(ky * h / (2 * np.pi))
+    w = np.fft.ifft2(mult * S * cell).real * N * N
+    idx = (np.arange(-R, R + 1) * r) % N
+    return w[np.ix_(idx, idx)]
+
+
+@pytest.mark.parametrize("base", ["bonded", "frictionless"])
+@pytest.mark.parametrize("mat, V", [(ELASTIC, 0.0), (VISCO, 0.7)])
+def test_table_against_zero_padded_fft(base: str, mat: Material, V: float) -> None:
+    """The correction table against the DFT of its Fourier multiplier on growing periodic boxes L. Up to a
+    constant (the dropped k = 0 term), the periodic images add ``O(x^2/L^3)`` (the -1/r tails of the
+    images, a neutralised lattice sum): third order in 1/L. Sampling at h/2 leaves ``e^{-4 pi t/h}``."""
+    h, t, R = 1.0, 3.0, 8
+    A = layer_influence_table(mat, V, h, R, R, t, base) - influence_table(mat, V, h, R, R)
+    A = A - A[R, R]
+    errs = []
+    for N in (128, 256, 512):
+        B = _fft_correction(mat, V, h, t, base, N, 2, R)
+        errs.append(np.abs(A - (B - B[R, R])).max() / np.abs(A).max())
+    assert errs[-1] < 1e-4
+    assert errs[0] / errs[1] == pytest.approx(8.0, rel=0.1) and errs[1] / errs[2] == pytest.approx(8.0, rel=0.1)
+
+
+def test_periodic_compliance() -> None:
+    h, t, n = 0.1, 0.4, 64
+    M = layer_periodic_compliance(VISCO, 0.5, h, n, n, t)
+    kx = 2 * np.pi * np.fft.fftfreq(n, d=h)
+    k = np.hypot(kx[:, None], kx[None, :])
+    # the k_x = 0 line is fully relaxed; the mean is the uniaxial-strain compliance times c_eff
+    uni = t * (1.3) * (1 - 0.6) / (VISCO.E * 0.7)
+    assert M[0, 0] == pytest.approx(uni * VISCO.c_eff, rel=1e-15)
+    el = 2 * (1 - 0.09) / (VISCO.E * k[0, 1:]) * compliance_factor(k[0, 1:] * t, 0.3)
+    np.testing.assert_allclose(M[0, 1:], el * VISCO.c_eff, rtol=1e-14)
+    # velocity limits and the thick-layer limit (half-space multiplier)
+    M0 = layer_periodic_compliance(VISCO, 0.0, h, n, n, t)
+    Minf = layer_periodic_compliance(VISCO, np.inf, h, n, n, t)
+    np.testing.assert_allclose(M0, Minf * VISCO.c_eff, rtol=1e-15)
+    np.testing.assert_allclose(layer_periodic_compliance(VISCO, 1e-9, h, n, n, t), M0, rtol=1e-7)
+    thick = layer_periodic_compliance(ELASTIC, 0.0, h, n, n, 1e3)
+    np.testing.assert_allclose(thick.real.ravel()[1:], (2 * 0.91 / (2.0 * k)).ravel()[1:], rtol=1e-15)
+    # the periodised cell table has the same low-wavenumber spectrum, to O((k h)^2)
+    A = layer_influence_table(ELASTIC, 0.0, h, n // 2, n // 2, t)[:-1, :-1]
+    spec = np.fft.fft2(np.fft.ifftshift(A)).real
+    Me = layer_periodic_compliance(ELASTIC, 0.0, h, n, n, t).real
+    for j in (1, 2, 4):
+        assert spec[j, 0] / Me[j, 0] - 1.0 == pytest.approx(0.0, abs=0.2 * (kx[j] * h) ** 2)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"thickness": 0.0}, "thickness = 0.0"), ({"thickness": np.nan}, "thickness = nan"),
+     ({"base": "welded"}, "base = 'welded'"), ({"velocity": -1.0}, "velocity = -1.0"), ({"h": 0.0}, "h = 0.0")],
+)
+def test_bad_input(kwargs: dict, match: str) -> None:
+    args = {"material": ELASTIC, "velocity": 0.0, "h": 0.1, "mx": 2, "my": 2, "thickness": 1.0,
+            "base": "bonded"} | kwargs
+    with pytest.raises(ValueError, match=match):
+        layer_influence_table(**args)
