@@ -19,6 +19,7 @@ from bem.layer.kernel import (
     layer_periodic_compliance,
     layer_point_kernel,
 )
+from bem.layer.stress import layer_mode_fields, layer_stress_on_grid, layer_von_mises, mode_coefficients
 
 __all__ = [
     "BASES",
@@ -28,7 +29,11 @@ __all__ = [
     "correction_cutoff",
     "layer_correction_kernel",
     "layer_influence_table",
+    "layer_mode_fields",
     "layer_periodic_compliance",
     "layer_point_kernel",
+    "layer_stress_on_grid",
+    "layer_von_mises",
+    "mode_coefficients",
     "thin_slope",
 ]
