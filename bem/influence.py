@@ -389,7 +389,8 @@ def _material_key(material: Material, velocity: float, h: float) -> tuple:
     terms = tuple(
         zip(np.asarray(material.k, float).tolist(), np.asarray(material.lam, float).tolist(), strict=True)
     )
-    return (float(h), float(material.E), float(material.nu), terms, float(velocity))
+    layer = None if material.thickness is None else (float(material.thickness), material.base)
+    return (float(h), float(material.E), float(material.nu), terms, float(velocity), layer)
 
 
 def _check_h(h: float) -> None:
@@ -440,6 +441,10 @@ def influence_table(material: Material, velocity: float, h: float, mx: int, my: 
     _check_h(h)
     _check_extent(mx, my)
     _check_velocity(velocity)
+    if material.thickness is not None:  # a layer on a rigid base: its own (cached) kernel
+        from bem.layer.kernel import layer_influence_table
+
+        return layer_influence_table(material, velocity, h, mx, my, material.thickness, material.base)
     mx, my = int(mx), int(my)
     key = _material_key(material, velocity, h)
     with _CACHE_LOCK:
@@ -482,6 +487,12 @@ def influence_table_strided(material: Material, velocity: float, h: float, sx: i
     if int(sx) != sx or int(sy) != sy or sx < 1 or sy < 1:
         raise ValueError(f"(sx, sy) = ({sx!r}, {sy!r}): must be integers >= 1")
     mx, my, sx, sy = int(mx), int(my), int(sx), int(sy)
+    if material.thickness is not None:  # a layer: every (sx, sy)-th entry of its fine table
+        from bem.layer.kernel import layer_influence_table
+
+        fine = layer_influence_table(material, velocity, h, mx * sx, my * sy, material.thickness,
+                                     material.base)
+        return np.array(fine[::sx, ::sy])
 
     def elastic() -> np.ndarray:
         quarter = np.empty((mx + 1, my + 1))
@@ -501,6 +512,10 @@ def influence_at(material: Material, velocity: float, h: float, X: np.ndarray, Y
     """
     _check_h(h)
     _check_velocity(velocity)
+    if material.thickness is not None:  # a layer on a rigid base
+        from bem.layer.kernel import layer_influence_at
+
+        return layer_influence_at(material, velocity, h, X, Y, material.thickness, material.base)
     x, y = np.broadcast_arrays(np.asarray(X, dtype=float) / h, np.asarray(Y, dtype=float) / h)
     shape = x.shape
     x = np.ascontiguousarray(x).ravel()
@@ -513,6 +528,18 @@ def influence_at(material: Material, velocity: float, h: float, X: np.ndarray, Y
         lambda ell: h * h * _delayed_flat(x, y, ell / h),
     )
     return out.reshape(shape)
+
+
+def delayed_at(h: float, ell: float, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Delayed cell integral ``D(X, Y) = int_0^inf exp(-s/ell) I(X + s, Y) ds`` (length^2) at arbitrary
+    offsets ``X, Y`` (length, 1-d arrays) for cell side ``h`` and wake length ``ell`` (length): the adaptive
+    rule of :func:`influence_at` for one Prony term."""
+    _check_h(h)
+    if not (np.isfinite(ell) and ell > 0.0):
+        raise ValueError(f"ell = {ell!r}: must be finite and > 0")
+    x = np.ascontiguousarray(np.asarray(X, dtype=float) / h).ravel()
+    y = np.ascontiguousarray(np.asarray(Y, dtype=float) / h).ravel()
+    return h * h * _delayed_flat(x, y, ell / h)
 
 
 def clear_cache() -> None:

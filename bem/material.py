@@ -5,9 +5,12 @@ See :mod:`bem.conventions` for the constitutive law and units.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+#: Base conditions of a layer (the same as :data:`bem.layer.BASES`).
+LAYER_BASES = ("bonded", "frictionless")
 
 
 @dataclass(frozen=True)
@@ -33,12 +36,16 @@ class CreepTerm:
 class Material:
     """Viscoelastic half-space with instantaneous Young's modulus ``E`` and constant Poisson ratio ``nu``.
 
-    ``terms`` are the Prony creep terms; an empty tuple is the elastic material (c = 1).
+    ``terms`` are the Prony creep terms; an empty tuple is the elastic material (c = 1). ``thickness``
+    (length) makes it a layer of that thickness on a rigid base, ``base`` ``"bonded"`` or
+    ``"frictionless"`` (physics.md §9; :mod:`bem.layer`); ``None`` is the half-space.
     """
 
     E: float
     nu: float
     terms: tuple[CreepTerm, ...] = field(default_factory=tuple)
+    thickness: float | None = None
+    base: str = "bonded"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.E) and self.E > 0.0):
@@ -46,6 +53,10 @@ class Material:
         if not (np.isfinite(self.nu) and 0.0 <= self.nu < 0.5):
             raise ValueError(f"nu = {self.nu!r}: must be in [0, 0.5)")
         object.__setattr__(self, "terms", tuple(self.terms))
+        if self.thickness is not None and not (np.isfinite(self.thickness) and self.thickness > 0.0):
+            raise ValueError(f"thickness = {self.thickness!r}: must be finite and > 0, or None (half-space)")
+        if self.base not in LAYER_BASES:
+            raise ValueError(f"base = {self.base!r}: must be one of {LAYER_BASES}")
 
     # -- constructors ---------------------------------------------------------------------------
     @classmethod
@@ -72,8 +83,7 @@ class Material:
         Time-temperature superposition without a vertical (modulus) shift; :mod:`bem.time_temperature`."""
         if not (np.isfinite(a_T) and a_T > 0.0):
             raise ValueError(f"a_T = {a_T!r}: must be finite and > 0")
-        return Material(E=self.E, nu=self.nu,
-                        terms=tuple(CreepTerm(k=t.k / a_T, lam=t.lam * a_T) for t in self.terms))
+        return replace(self, terms=tuple(CreepTerm(k=t.k / a_T, lam=t.lam * a_T) for t in self.terms))
 
     # -- moduli ---------------------------------------------------------------------------------
     @property

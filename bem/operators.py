@@ -25,7 +25,7 @@ may chain through a dense field, their cost does not), the grid couples the rest
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -284,7 +284,7 @@ class ContactOperator:
         :mod:`bem.precondition`). Cached upstream (:func:`bem.influence.influence_table`)."""
         ex, ey = max(int(bx) - 1, 0), max(int(by) - 1, 0)
         if self.creep_filter is not None:
-            return influence_table(Material(E=self.material.E, nu=self.material.nu), 0.0, self.h, ex, ey)
+            return influence_table(replace(self.material, terms=()), 0.0, self.h, ex, ey)
         return influence_table(self.material, self.velocity, self.h, ex, ey)
 
     def _build_far_field(self) -> None:

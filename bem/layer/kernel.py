@@ -52,7 +52,7 @@ import scipy.signal
 import scipy.special
 
 from bem.conventions import EXP_TAIL
-from bem.influence import cell_integral, delayed_table, elastic_table
+from bem.influence import cell_integral, delayed_at, delayed_table, elastic_table
 from bem.layer.compliance import check_base, compliance_factor, compliance_factor_minus_one
 from bem.material import Material
 
@@ -424,6 +424,72 @@ def layer_influence_table(material: Material, velocity: float, h: float, mx: int
     with _CACHE_LOCK:
         tables[(mx, my)] = arr
     return arr
+
+
+def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
+    """``D + Dc`` (h = 1) at arbitrary points (1-d arrays): zero where the path ``(x + s, y)`` stays beyond
+    the cut-off, the exact exponential continuation behind it, and in between
+    ``D(x, y) + int_0^{s_c} e^{-s/ell} Ic(x + s, y) ds - e^{-s_c/ell} D(x_c, y)`` (composite Gauss on panels
+    of at most ``2 tau`` and ``4 ell``, 16 nodes; ``x_c`` the cut-off column, where ``Ic = -I``)."""
+    out = np.zeros(x.size)
+    xc = rad.cut * tau + 0.5
+    live = (np.abs(y) - 0.5 <= rad.cut * tau) & (x < xc)
+    if not np.any(live):
+        return out
+    xe = np.maximum(x[live], -xc)  # behind -xc the kernel is zero: continue exponentially from there
+    decay = np.exp((x[live] - xe) / ell)
+    pts, inv = np.unique(np.stack([xe, y[live]], axis=1), axis=0, return_inverse=True)
+    px, py = pts[:, 0], pts[:, 1]
+    span = np.minimum(xc - px, EXP_TAIL * ell)
+    g, w = np.polynomial.legendre.leggauss(16)
+    plen = min(2.0 * tau, 4.0 * ell)  # Ic is analytic in a strip of half-width 2 tau
+    npan = np.maximum(1, np.ceil(span / plen).astype(int))
+    tot = delayed_at(1.0, ell, px, py)
+    for npv in np.unique(npan):
+        sel = np.nonzero(npan == npv)[0]
+        L = span[sel] / npv
+        s = (L[:, None, None] * (np.arange(npv)[None, :, None] + 0.5 * (1.0 + g)[None, None, :]))
+        xs = (px[sel, None, None] + s).ravel()
+        ys = np.broadcast_to(py[sel, None, None], s.shape).ravel()
+        ic = _cell_correction(xs, ys, tau, rad).reshape(s.shape)
+        tot[sel] += np.einsum("pnk,pnk->p", ic * np.exp(-s / ell), np.broadcast_to(0.5 * w, s.shape)) * L
+    reach = xc - px <= EXP_TAIL * ell  # the cut-off column within the wake's memory: its tail
+    if np.any(reach):
+        yu, yi = np.unique(py[reach], return_inverse=True)
+        tot[reach] -= np.exp(-(xc - px[reach]) / ell) * _smooth_tail(xc, yu, ell)[yi.ravel()]
+    out[live] = decay * tot[inv.ravel()]
+    return out
+
+
+def layer_influence_at(material: Material, velocity: float, h: float, X: np.ndarray | float,
+                       Y: np.ndarray | float, thickness: float, base: str = "bonded") -> np.ndarray:
+    """Displacement per unit pressure (length^3/force) of the cell at the origin seen from arbitrary real
+    offsets ``(X, Y)`` (length) on a layer: the definition of :func:`layer_influence_table` at any point
+    (the analogue of :func:`bem.influence.influence_at`; the same quadratures, ~1e-10 relative).
+    Parameters as :func:`layer_influence_table`; broadcasts ``X`` against ``Y``."""
+    _check_common(material, velocity, h, 0, 0, thickness, base)
+    rad = _radial_for(material.nu, base)
+    tau = thickness / h
+    x, y = np.broadcast_arrays(np.asarray(X, dtype=float) / h, np.asarray(Y, dtype=float) / h)
+    shape = x.shape
+    x = np.ascontiguousarray(x).ravel()
+    y = np.ascontiguousarray(y).ravel()
+    el = np.zeros(x.size)
+    dist = np.hypot(np.maximum(np.abs(x) - 0.5, 0.0), np.maximum(np.abs(y) - 0.5, 0.0))
+    near = dist <= rad.cut * tau
+    el[near] = cell_integral(x[near], y[near], 1.0) + _cell_correction(x[near], y[near], tau, rad)
+    pref = (1.0 - material.nu**2) / (np.pi * material.E)
+    if material.is_elastic or np.isinf(velocity):
+        out = pref * h * el
+    elif velocity == 0.0:
+        out = pref * material.c_eff * h * el
+    else:
+        acc = h * el
+        for k, lam in zip(material.k, material.lam, strict=True):
+            if k > 0.0:
+                acc = acc + (k / velocity) * h * h * _delayed_layer_points(x, y, velocity * lam / h, tau, rad)
+        out = pref * acc
+    return out.reshape(shape)
 
 
 def layer_periodic_compliance(material: Material, velocity: float, h: float, nx: int, ny: int,
