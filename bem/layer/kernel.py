@@ -27,17 +27,21 @@ Cell tables (internally ``h = 1``, ``tau = t/h``):
   cell lies beyond ``rho_cut t`` the correction is exactly ``-I`` (Love's cell integral), so the layer's
   elastic entry ``I + Ic`` is zero there.
 * Delayed correction ``Dc = int_0^inf exp(-s/ell) Ic(X + s, Y) ds``: the recursion
-  ``Dc(m) = Jc(m) + q Dc(m + 1)``, ``q = e^{-h/ell}``, run (by a linear filter) from the first column ``M``
-  beyond the cut-off down, started from ``Dc(M + 1) = -D(M + 1)`` (the half-space's delayed integral of a
-  smooth integrand there, composite Gauss on panels graded with the distance to the cell), with
-  ``Jc(m) = int_0^h exp(-s/ell) Ic(m h + s, n h) ds`` by product integration (Chebyshev interpolation of
-  ``Ic`` on sub-panels of length ``<= tau/2``, integrated exactly against the exponential: uniform in
-  ``ell``). The layer's delayed entry is ``D + Dc`` (``D``: :func:`bem.influence.delayed_table`); behind
-  the cut-off (``m < -M``) it is the exact continuation ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero
-  there, only the memory of the load decays), and zero ahead of it and beyond it in ``y``.
+  ``Dc(m) = Jc(m) + q Dc(m + 1)``, ``q = e^{-h/ell}``, run (by a linear filter) from the table's last column
+  ``min(mx, M)`` down (``M`` the first column beyond the cut-off), started from ``Dc(min(mx, M) + 1)``: the
+  path integral of ``Ic`` up to the cut-off (composite Gauss on panels of at most ``2t`` and ``4 ell``) plus
+  ``-D`` there (the half-space's delayed integral of a smooth integrand: Gauss on panels graded with the
+  distance to the cell); ``Jc(m) = int_0^h exp(-s/ell) Ic(m h + s, n h) ds`` by product integration
+  (Chebyshev interpolation of ``Ic`` on sub-panels of length ``<= t/2``, integrated exactly against the
+  exponential: uniform in ``ell``). The layer's delayed entry is ``D + Dc`` (``D``:
+  :func:`bem.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact continuation
+  ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load decays), and zero ahead
+  of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
+  (:func:`layer_influence_at`).
 
-Cost: ``O((mx + M) my)`` correction entries with ``M ~ rho_cut t/h`` (``rho_cut`` is 10–45, largest for a
-bonded nearly incompressible layer); each costs ``O(max(1, h/t)^3)`` kernel evaluations.
+Cost: ``O(min(mx, M) min(my, M))`` correction entries, ``M ~ rho_cut t/h`` (``rho_cut`` is 17–45, largest
+for a bonded nearly incompressible layer); each costs ``O(max(1, h/t)^3)`` kernel evaluations, so layers
+thinner than a cell are the expensive case.
 """
 
 from __future__ import annotations
@@ -278,7 +282,9 @@ def _smooth_tail(x0: float, y: np.ndarray, ell: float) -> np.ndarray:
 
 
 def _delayed_correction(ell: float, tau: float, rad: _Radial, M: int, m_lo: int, rows: int) -> np.ndarray:
-    """``Dc(m, n)`` (h = 1) for ``m = m_lo .. M``, ``n = 0 .. rows - 1``, shape ``(M - m_lo + 1, rows)``."""
+    """``Dc(m, n)`` (h = 1) for ``m = m_lo .. M``, ``n = 0 .. rows - 1``, shape ``(M - m_lo + 1, rows)``;
+    ``M`` the first column of the recursion, started from ``Dc(M + 1, n)``: ``-D`` beyond the cut-off
+    column, else the path integral :func:`_dc_path`."""
     nsub = max(1, math.ceil(2.0 / tau))
     L = 1.0 / nsub
     p = _order(0.5 * L, tau, _LOG_TOL)
@@ -293,7 +299,10 @@ def _delayed_correction(ell: float, tau: float, rad: _Radial, M: int, m_lo: int,
     ic = _cell_correction(np.ascontiguousarray(xs).ravel(), np.ascontiguousarray(ys).ravel(), tau, rad)
     phase = np.exp(-sub / ell)
     jc = np.einsum("mnsk,s,k->mn", ic.reshape(xs.shape), phase, W)
-    tail = -_smooth_tail(float(M + 1), n, ell)
+    if M + 1 >= rad.cut * tau + 0.5:
+        tail = -_smooth_tail(float(M + 1), n, ell)
+    else:
+        tail = _dc_path(np.full(rows, M + 1.0), n, ell, tau, rad)
     q = math.exp(-1.0 / ell)
     # Dc(m) = Jc(m) + q Dc(m + 1), from m = M down: a first-order recursive filter on the reversed rows
     rev = jc[::-1]
@@ -327,7 +336,7 @@ def _delayed_layer1(ell: float, tau: float, rad: _Radial, mx: int, my: int) -> n
     """``D + Dc`` (h = 1), shape ``(2 mx + 1, 2 my + 1)``."""
     M = _extent_cut(tau, rad)
     ex, ey = min(mx, M), min(my, M)
-    dc = _delayed_correction(ell, tau, rad, M, -ex, ey + 1)  # rows m = -ex .. M
+    dc = _delayed_correction(ell, tau, rad, ex, -ex, ey + 1)  # rows m = -ex .. ex
     tot = delayed_table(1.0, ell, ex, ey)[:, ey:] + dc[: 2 * ex + 1]  # m = -ex .. ex, n = 0 .. ey
     half = np.zeros((2 * mx + 1, ey + 1))
     half[mx - ex : mx + ex + 1] = tot
@@ -426,11 +435,37 @@ def layer_influence_table(material: Material, velocity: float, h: float, mx: int
     return arr
 
 
+def _dc_path(px: np.ndarray, py: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
+    """``Dc(x, y) = int_0^inf e^{-s/ell} Ic(x + s, y) ds`` (h = 1) at points with ``x < x_c`` (the cut-off
+    column): ``int_0^{s_c} e^{-s/ell} Ic ds - e^{-s_c/ell} D(x_c, y)``, ``s_c = x_c - x``, the first part by
+    composite Gauss (16 nodes) on panels of at most ``2 tau`` (``Ic`` is analytic in a strip of half-width
+    ``2 tau``) and ``4 ell``, truncated at ``EXP_TAIL ell``; the second, where ``Ic = -I`` is smooth, by
+    :func:`_smooth_tail`."""
+    xc = rad.cut * tau + 0.5
+    out = np.zeros(px.size)
+    span = np.minimum(xc - px, EXP_TAIL * ell)
+    g, w = np.polynomial.legendre.leggauss(16)
+    plen = min(2.0 * tau, 4.0 * ell)
+    npan = np.maximum(1, np.ceil(span / plen).astype(int))
+    for npv in np.unique(npan):  # points grouped by panel count: one vectorised evaluation per group
+        sel = np.nonzero(npan == npv)[0]
+        L = span[sel] / npv
+        s = L[:, None, None] * (np.arange(npv)[None, :, None] + 0.5 * (1.0 + g)[None, None, :])
+        xs = (px[sel, None, None] + s).ravel()
+        ys = np.broadcast_to(py[sel, None, None], s.shape).ravel()
+        ic = _cell_correction(xs, ys, tau, rad).reshape(s.shape)
+        out[sel] = np.einsum("pnk,k->p", ic * np.exp(-s / ell), 0.5 * w) * L
+    reach = xc - px <= EXP_TAIL * ell  # the cut-off column within the wake's memory: its tail
+    if np.any(reach):
+        yu, yi = np.unique(py[reach], return_inverse=True)
+        out[reach] -= np.exp(-(xc - px[reach]) / ell) * _smooth_tail(xc, yu, ell)[yi.ravel()]
+    return out
+
+
 def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
     """``D + Dc`` (h = 1) at arbitrary points (1-d arrays): zero where the path ``(x + s, y)`` stays beyond
-    the cut-off, the exact exponential continuation behind it, and in between
-    ``D(x, y) + int_0^{s_c} e^{-s/ell} Ic(x + s, y) ds - e^{-s_c/ell} D(x_c, y)`` (composite Gauss on panels
-    of at most ``2 tau`` and ``4 ell``, 16 nodes; ``x_c`` the cut-off column, where ``Ic = -I``)."""
+    the cut-off, the exact exponential continuation behind it, and in between ``D + Dc`` with ``D`` by
+    :func:`bem.influence.delayed_at` and ``Dc`` by :func:`_dc_path`."""
     out = np.zeros(x.size)
     xc = rad.cut * tau + 0.5
     live = (np.abs(y) - 0.5 <= rad.cut * tau) & (x < xc)
@@ -439,24 +474,7 @@ def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, 
     xe = np.maximum(x[live], -xc)  # behind -xc the kernel is zero: continue exponentially from there
     decay = np.exp((x[live] - xe) / ell)
     pts, inv = np.unique(np.stack([xe, y[live]], axis=1), axis=0, return_inverse=True)
-    px, py = pts[:, 0], pts[:, 1]
-    span = np.minimum(xc - px, EXP_TAIL * ell)
-    g, w = np.polynomial.legendre.leggauss(16)
-    plen = min(2.0 * tau, 4.0 * ell)  # Ic is analytic in a strip of half-width 2 tau
-    npan = np.maximum(1, np.ceil(span / plen).astype(int))
-    tot = delayed_at(1.0, ell, px, py)
-    for npv in np.unique(npan):
-        sel = np.nonzero(npan == npv)[0]
-        L = span[sel] / npv
-        s = (L[:, None, None] * (np.arange(npv)[None, :, None] + 0.5 * (1.0 + g)[None, None, :]))
-        xs = (px[sel, None, None] + s).ravel()
-        ys = np.broadcast_to(py[sel, None, None], s.shape).ravel()
-        ic = _cell_correction(xs, ys, tau, rad).reshape(s.shape)
-        tot[sel] += np.einsum("pnk,pnk->p", ic * np.exp(-s / ell), np.broadcast_to(0.5 * w, s.shape)) * L
-    reach = xc - px <= EXP_TAIL * ell  # the cut-off column within the wake's memory: its tail
-    if np.any(reach):
-        yu, yi = np.unique(py[reach], return_inverse=True)
-        tot[reach] -= np.exp(-(xc - px[reach]) / ell) * _smooth_tail(xc, yu, ell)[yi.ravel()]
+    tot = delayed_at(1.0, ell, pts[:, 0], pts[:, 1]) + _dc_path(pts[:, 0], pts[:, 1], ell, tau, rad)
     out[live] = decay * tot[inv.ravel()]
     return out
 
