@@ -51,6 +51,7 @@ import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numba as nb
 import numpy as np
 import scipy.signal
 import scipy.special
@@ -59,6 +60,7 @@ from bem.conventions import EXP_TAIL
 from bem.influence import cell_integral, delayed_at, delayed_table, elastic_table
 from bem.layer.compliance import check_base, compliance_factor, compliance_factor_minus_one
 from bem.material import Material
+from bem.parallel import run_blocks
 
 #: Quadrature of C(rho) = int (F - 1) J0(x rho) dx: panels in x = kt and the truncation of the x range.
 _X_PANEL = 0.1
@@ -151,6 +153,33 @@ def _eval_C(rad: _Radial, rho: np.ndarray) -> np.ndarray:
     return out
 
 
+@nb.njit(cache=True, nogil=True)
+def _C_scalar(rho: float, coeffs: np.ndarray, cut: float) -> float:
+    """``C(rho)``: Clenshaw on the panel of ``rho`` below the cut-off, ``-1/rho`` beyond."""
+    if rho >= cut:
+        return -1.0 / rho
+    i = min(int(rho / _RHO_PANEL), coeffs.shape[0] - 1)
+    u = 2.0 * (rho / _RHO_PANEL - i) - 1.0
+    b1 = 0.0
+    b2 = 0.0
+    for j in range(coeffs.shape[1] - 1, 0, -1):
+        b0 = coeffs[i, j] + 2.0 * u * b1 - b2
+        b2 = b1
+        b1 = b0
+    return coeffs[i, 0] + u * b1 - b2
+
+
+@nb.njit(cache=True, nogil=True)
+def _cell_rule_block(lo: int, hi: int, x: np.ndarray, y: np.ndarray, gx: np.ndarray, gy: np.ndarray,
+                     gw: np.ndarray, tau: float, coeffs: np.ndarray, cut: float, out: np.ndarray) -> None:
+    """``out[i] = (1/tau) sum_q gw_q C(|(x_i, y_i) - (gx_q, gy_q)|/tau)`` for ``i`` in ``[lo, hi)``."""
+    for i in range(lo, hi):
+        acc = 0.0
+        for q in range(gw.size):
+            acc += gw[q] * _C_scalar(math.hypot(x[i] - gx[q], y[i] - gy[q]) / tau, coeffs, cut)
+        out[i] = acc / tau
+
+
 def layer_correction_kernel(r: np.ndarray | float, thickness: float, nu: float,
                             base: str = "bonded") -> np.ndarray:
     """Correction ``c(r) = int_0^inf (F(kt) - 1) J0(k r) dk`` (1/length) of the layer's point kernel.
@@ -228,11 +257,10 @@ def _cell_correction(x: np.ndarray, y: np.ndarray, tau: float, rad: _Radial) -> 
     near = np.nonzero(~far)[0]
     if near.size:
         gx, gy, gw = _cell_rule(tau)
-        step = max(1, _BLOCK // gw.size)
-        for i in range(0, near.size, step):
-            j = near[i : i + step]
-            rho = np.hypot(x[j, None] - gx, y[j, None] - gy) / tau
-            out[j] = _eval_C(rad, rho.ravel()).reshape(rho.shape) @ gw / tau
+        vals = np.empty(near.size)
+        run_blocks(_cell_rule_block, near.size, np.ascontiguousarray(x[near]), np.ascontiguousarray(y[near]),
+                   gx, gy, gw, float(tau), rad.coeffs, float(rad.cut), vals, cost=near.size * gw.size * 60)
+        out[near] = vals
     return out
 
 
