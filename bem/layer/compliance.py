@@ -28,8 +28,9 @@ The surface conditions ``sigma_zz = -p^``, ``tau_xiz = 0`` at ``s = 0`` and two 
 decouples into the symmetric part about ``z = t`` (reflection: a layer of ``2t`` loaded on both faces),
 so ``nu`` drops out. Limits, with ``x -> 0`` (thin layer):
 
-* bonded, ``nu < 1/2``: ``F ~ 4 (kappa - 1)/(1 + kappa)^2 x = (1 - 2 nu)/(2 (1 - nu)^2) x`` (uniaxial strain, ``w = p t (1+nu)(1-2nu)/
-  (E (1-nu))``); bonded, ``nu = 1/2``: ``F ~ (2/3) x^3 - (6/5) x^5`` (``w = -(t^3/(3G)) lap p``, Johnson §5.9);
+* bonded, ``nu < 1/2``: ``F ~ 4 (kappa - 1)/(1 + kappa)^2 x = (1 - 2 nu)/(2 (1 - nu)^2) x`` (uniaxial
+  strain, ``w = p t (1 + nu)(1 - 2 nu)/(E (1 - nu))``); bonded, ``nu = 1/2``: ``F ~ (2/3) x^3 - (6/5) x^5``
+  (``w = -(t^3/(3G)) lap p``, Johnson §5.9);
 * frictionless: ``F ~ x/2 - x^5/90`` (``w = (1 - nu^2) p t/E``: lateral expansion is free);
 
 and ``1 - F = O(x^2 e^{-2x})`` as ``x -> inf``. Evaluation: the ``sinh``/``cosh`` forms for ``x <= 1/2``
@@ -168,7 +169,8 @@ def compliance_over_kt(kt: np.ndarray | float, nu: float, base: str = "bonded") 
 
 
 def thin_slope(nu: float, base: str = "bonded") -> float:
-    """``lim_{x -> 0} F(x, nu)/x`` (dimensionless): ``(1 - 2 nu)/(2 (1 - nu)^2)`` bonded, ``1/2`` frictionless."""
+    """``lim_{x -> 0} F(x, nu)/x`` (dimensionless): ``(1 - 2 nu)/(2 (1 - nu)^2)`` bonded, ``1/2``
+    frictionless."""
     check_base(base)
     check_nu(nu)
     if base == "frictionless":

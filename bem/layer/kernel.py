@@ -14,7 +14,8 @@ analytic in the strip ``|Im rho| < 2``), and ``C(rho) = -1/rho + H(rho)`` with `
 (the layer's kernel ``1/rho + c`` is local: the rigid base carries the load within a few ``t``). ``C`` is
 computed once per ``(nu, base)`` by composite Gauss–Legendre quadrature in ``x = kt`` (integrand smooth,
 truncated where ``|F - 1| < 1e-18``), represented by Chebyshev interpolants on unit panels of ``rho`` up to
-the cut-off ``rho_cut`` beyond which ``|H| < 1e-15 |C(0)|`` (the quadrature noise is ~2e-16), and by ``-1/rho`` beyond.
+the cut-off ``rho_cut`` beyond which ``|H| < 1e-15 |C(0)|`` (the quadrature noise is ~2e-16), and by
+``-1/rho`` beyond.
 
 Viscoelastic layer: with constant ``nu`` the correspondence principle holds exactly, so the creep operator
 of physics.md §3 acts on the layer's elastic kernel unchanged; per Prony term the delayed part is
@@ -116,7 +117,8 @@ def _radial(nu: float, base: str) -> _Radial:
     c0 = float(_hankel_quadrature(np.zeros(1), nu, base)[0])
     big = np.nonzero(np.abs(H) > _H_TOL * abs(c0))[0]
     if big.size and scan[big[-1]] > _RHO_SCAN - 10.0:
-        raise RuntimeError(f"layer kernel (nu = {nu}, base = {base!r}) does not decay within rho = {_RHO_SCAN}")
+        raise RuntimeError(f"layer kernel (nu = {nu}, base = {base!r}) does not decay within "
+                           f"rho = {_RHO_SCAN}")
     cut = float(math.ceil((scan[big[-1]] if big.size else 1.0) + 1.0))
     panels = int(round(cut / _RHO_PANEL))
     nodes = 0.5 * (1.0 - np.cos((2.0 * np.arange(_DEG + 1) + 1.0) * np.pi / (2.0 * (_DEG + 1))))
@@ -209,7 +211,8 @@ def layer_correction_kernel(r: np.ndarray | float, thickness: float, nu: float,
     return _eval_C(rad, rr.ravel() / t).reshape(rr.shape) / t
 
 
-def layer_point_kernel(r: np.ndarray | float, thickness: float, nu: float, base: str = "bonded") -> np.ndarray:
+def layer_point_kernel(r: np.ndarray | float, thickness: float, nu: float,
+                       base: str = "bonded") -> np.ndarray:
     """The layer's Green's function ``1/r + c(r)`` (1/length; times ``(1 - nu^2)/(pi E)`` it is the surface
     displacement per unit normal force). Singular like ``1/r`` at 0, exponentially small beyond a few
     ``t``; parameters as :func:`layer_correction_kernel`."""
@@ -546,10 +549,10 @@ def layer_periodic_compliance(material: Material, velocity: float, h: float, nx:
     whose trigonometric interpolant passes through the samples ``p`` (``[ix, iy]``, x = sliding direction):
     ``M(k) = 2 (1 - nu^2)/(E |k|) F(|k| t, nu) [1 + sum_j kappa_j/(1 - i k_x V lambda_j)]``
     (physics.md §3, §9), ``k`` the DFT wavenumbers (``numpy.fft.fftfreq`` order). The mean (``k = 0``) is
-    the uniform pressure on the infinite periodic layer: uniaxial strain, ``t (1 + nu)(1 - 2 nu)/(E (1 - nu))``
-    for both bases (the periodic lateral displacement has zero mean strain), times ``c_eff`` (fully
-    relaxed). ``velocity`` ``0`` gives ``c_eff`` everywhere, ``inf`` the instantaneous compliance.
-    Complex array of shape ``(nx, ny)``.
+    the uniform pressure on the infinite periodic layer: uniaxial strain,
+    ``t (1 + nu)(1 - 2 nu)/(E (1 - nu))`` for both bases (the periodic lateral displacement has zero mean
+    strain), times ``c_eff`` (fully relaxed). ``velocity`` ``0`` gives ``c_eff`` everywhere, ``inf`` the
+    instantaneous compliance. Complex array of shape ``(nx, ny)``.
     """
     _check_common(material, velocity, h, 0, 0, thickness, base)
     if int(nx) != nx or int(ny) != ny or nx < 1 or ny < 1:

@@ -85,7 +85,8 @@ def mode_coefficients(kt: np.ndarray, nu: float, base: str = "bonded") -> np.nda
     return np.linalg.solve(lhs, rhs)[..., 0]
 
 
-def layer_mode_fields(kt: np.ndarray, zt: np.ndarray, nu: float, base: str = "bonded") -> dict[str, np.ndarray]:
+def layer_mode_fields(kt: np.ndarray, zt: np.ndarray, nu: float,
+                      base: str = "bonded") -> dict[str, np.ndarray]:
     """Plane-strain fields of the unit pressure mode ``e^{i k xi}`` at depth ``z`` in a layer ``0 <= z <= t``.
 
     Parameters

@@ -68,7 +68,8 @@ def _unit(i: int) -> np.ndarray:
 
 def _mode_fields(nu: float) -> dict[str, ExpPoly]:
     """Plane-strain mode ``exp(i xi)`` (k = 1, 2G = 1) from the potentials
-    ``phi = A e^{-s} + B e^{s}``, ``psi = C e^{-s} + D e^{s}``: ``u = 4 (1 - nu) psi e_z - grad(z psi + phi)``,
+    ``phi = A e^{-s} + B e^{s}``, ``psi = C e^{-s} + D e^{s}``:
+    ``u = 4 (1 - nu) psi e_z - grad(z psi + phi)``,
     stored as ``u_xi = i Ux``, ``tau_xz = i T`` (real exp-polynomials)."""
     z = np.zeros(4)
     phi = ExpPoly({-1: [_unit(0)], 1: [_unit(1)]})

@@ -86,7 +86,8 @@ def test_thin_incompressible_layer_approaches_johnson() -> None:
 
 
 def test_winkler_modulus_limits() -> None:
-    assert winkler_modulus(E, NU, 0.1, "bonded") == pytest.approx(E * (1 - NU) / ((1 + NU) * (1 - 2 * NU) * 0.1))
+    uniaxial = E * (1 - NU) / ((1 + NU) * (1 - 2 * NU))
+    assert winkler_modulus(E, NU, 0.1, "bonded") == pytest.approx(uniaxial / 0.1)
     assert winkler_modulus(E, NU, 0.1, "frictionless") == pytest.approx(E / ((1 - NU**2) * 0.1))
     with pytest.raises(ValueError, match="nu = 0.5"):
         winkler_modulus(E, 0.5, 0.1, "bonded")

@@ -36,8 +36,11 @@ def test_correction_kernel_against_adaptive_quadrature(base: str, nu: float) -> 
     for rho in (0.0, 0.3, 1.0, 2.5, 6.0, 11.0):
         zeros = np.arange(1, 40) * math.pi / max(rho, 1e-9)
         pts = [0.0, *zeros[zeros < 30.0].tolist(), 30.0]
-        ref = sum(quad(lambda x: compliance_factor_minus_one(x, nu, base) * j0(x * rho), a, b,
-                       epsabs=1e-16, epsrel=1e-14, limit=200)[0] for a, b in zip(pts[:-1], pts[1:], strict=True))
+        def integrand(x: float, rho: float = rho) -> float:
+            return float(compliance_factor_minus_one(x, nu, base) * j0(x * rho))
+
+        ref = sum(quad(integrand, a, b, epsabs=1e-16, epsrel=1e-14, limit=200)[0]
+                  for a, b in zip(pts[:-1], pts[1:], strict=True))
         got = float(layer_correction_kernel(rho * t, t, nu, base)) * t
         assert got == pytest.approx(ref, abs=2e-14)
     # beyond the cut-off the point kernel vanishes: c = -1/r
@@ -64,9 +67,10 @@ def test_cell_correction_against_dblquad(tau: float) -> None:
     t = tau * h
     A = layer_influence_table(ELASTIC, 0.0, h, 3, 3, t) - influence_table(ELASTIC, 0.0, h, 3, 3)
     for m, n in [(0, 0), (1, 0), (2, 1), (3, 3)]:
-        ref, _ = dblquad(lambda eta, xi: float(layer_correction_kernel(math.hypot(m * h - xi, n * h - eta), t,
-                                                                       0.3)),
-                         -h / 2, h / 2, -h / 2, h / 2, epsabs=1e-15, epsrel=1e-12)
+        def c(eta: float, xi: float, m: int = m, n: int = n) -> float:
+            return float(layer_correction_kernel(math.hypot(m * h - xi, n * h - eta), t, 0.3))
+
+        ref, _ = dblquad(c, -h / 2, h / 2, -h / 2, h / 2, epsabs=1e-15, epsrel=1e-12)
         assert A[m + 3, n + 3] == pytest.approx(_pref(ELASTIC) * ref, rel=1e-10, abs=1e-15)
 
 
@@ -124,8 +128,11 @@ def test_velocity_limits_are_the_elastic_layer(base: str) -> None:
     inst = layer_influence_table(Material(E=VISCO.E, nu=0.3), 0.0, h, 20, 8, t, base)
     np.testing.assert_allclose(layer_influence_table(VISCO, 0.0, h, 20, 8, t, base), long, rtol=1e-14)
     np.testing.assert_array_equal(layer_influence_table(VISCO, np.inf, h, 20, 8, t, base), inst)
-    slow = [np.abs(layer_influence_table(VISCO, V, h, 20, 8, t, base) - long).max() for V in (1e-4, 1e-5, 1e-6)]
-    fast = [np.abs(layer_influence_table(VISCO, V, h, 20, 8, t, base) - inst).max() for V in (1e3, 1e4, 1e5)]
+    def table(V: float) -> np.ndarray:
+        return layer_influence_table(VISCO, V, h, 20, 8, t, base)
+
+    slow = [np.abs(table(V) - long).max() for V in (1e-4, 1e-5, 1e-6)]
+    fast = [np.abs(table(V) - inst).max() for V in (1e3, 1e4, 1e5)]
     for e in (slow, fast):
         assert e[0] / e[1] == pytest.approx(10.0, rel=0.05) and e[1] / e[2] == pytest.approx(10.0, rel=0.05)
 
@@ -163,7 +170,8 @@ def test_table_against_zero_padded_fft(base: str, mat: Material, V: float) -> No
         B = _fft_correction(mat, V, h, t, base, N, 2, R)
         errs.append(np.abs(A - (B - B[R, R])).max() / np.abs(A).max())
     assert errs[-1] < 1e-4
-    assert errs[0] / errs[1] == pytest.approx(8.0, rel=0.1) and errs[1] / errs[2] == pytest.approx(8.0, rel=0.1)
+    assert errs[0] / errs[1] == pytest.approx(8.0, rel=0.1)
+    assert errs[1] / errs[2] == pytest.approx(8.0, rel=0.1)
 
 
 def test_periodic_compliance() -> None:
@@ -194,7 +202,8 @@ def test_periodic_compliance() -> None:
 @pytest.mark.parametrize(
     "kwargs, match",
     [({"thickness": 0.0}, "thickness = 0.0"), ({"thickness": np.nan}, "thickness = nan"),
-     ({"base": "welded"}, "base = 'welded'"), ({"velocity": -1.0}, "velocity = -1.0"), ({"h": 0.0}, "h = 0.0")],
+     ({"base": "welded"}, "base = 'welded'"), ({"velocity": -1.0}, "velocity = -1.0"),
+     ({"h": 0.0}, "h = 0.0")],
 )
 def test_bad_input(kwargs: dict, match: str) -> None:
     args = {"material": ELASTIC, "velocity": 0.0, "h": 0.1, "mx": 2, "my": 2, "thickness": 1.0,

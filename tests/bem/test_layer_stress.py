@@ -108,7 +108,8 @@ def test_thick_layer_is_the_hertz_field() -> None:
         X, Y = np.meshgrid(patch.x, patch.y, indexing="ij")
         e, tr = 0.0, 0.0
         for iz, z in enumerate(zs):
-            ref = hertz_stress(np.c_[X.ravel(), Y.ravel(), np.full(X.size, z)], a, 1.0, nu).reshape(X.shape + (6,))
+            pts = np.c_[X.ravel(), Y.ravel(), np.full(X.size, z)]
+            ref = hertz_stress(pts, a, 1.0, nu).reshape(X.shape + (6,))
             d = s[iz] - ref
             e = max(e, np.abs(d[..., 2:]).max(), np.abs(d[..., 0] - d[..., 1]).max())
             L = 8 * cells * patch.h
@@ -129,7 +130,8 @@ def test_von_mises_is_the_projects() -> None:
 @pytest.mark.parametrize(
     "kwargs, match",
     [({"thickness": -1.0}, "thickness = -1.0"), ({"depths": np.array([2.0])}, "depths"),
-     ({"base": "x"}, "base = 'x'"), ({"nu": 0.7}, "nu = 0.7"), ({"pad": 0}, "pad = 0"), ({"h": 0.0}, "h = 0.0")],
+     ({"base": "x"}, "base = 'x'"), ({"nu": 0.7}, "nu = 0.7"), ({"pad": 0}, "pad = 0"),
+     ({"h": 0.0}, "h = 0.0")],
 )
 def test_bad_input(kwargs: dict, match: str) -> None:
     args = {"p": np.ones((4, 4)), "h": 0.1, "depths": np.array([0.5]), "thickness": 1.0, "nu": 0.3,
