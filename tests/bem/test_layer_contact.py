@@ -85,6 +85,22 @@ def test_thin_incompressible_layer_approaches_johnson() -> None:
     assert slope.max() / slope.min() < 2.0
 
 
+@pytest.mark.parametrize("t", [2.0, 0.3])
+def test_far_pairs_on_a_layer(t: float) -> None:
+    """Three separated spheres: the far-pair coupling (layer_influence_at at Chebyshev nodes) reproduces the
+    exact single-cluster operator; on a thin layer the asperities barely interact (equal loads)."""
+    mat = Material(E=E, nu=NU, thickness=t)
+    centres = np.array([[0.0, 0.0], [3.0, 0.0], [6.0, 0.5]])
+    fast = solve_contact(mat, 1.0, centres, 3 * LOAD, 0.0, cells=16)
+    exact = solve_contact(mat, 1.0, centres, 3 * LOAD, 0.0, cells=16, long_range=False)
+    assert fast.far_pairs > 0 and fast.converged and exact.converged
+    assert fast.approach == pytest.approx(exact.approach, rel=1e-10)
+    loads = np.array([a.load for a in fast.asperities])
+    np.testing.assert_allclose(loads, [a.load for a in exact.asperities], rtol=1e-9)
+    if t < 1.0:
+        np.testing.assert_allclose(loads, LOAD, rtol=1e-3)
+
+
 def test_winkler_modulus_limits() -> None:
     uniaxial = E * (1 - NU) / ((1 + NU) * (1 - 2 * NU))
     assert winkler_modulus(E, NU, 0.1, "bonded") == pytest.approx(uniaxial / 0.1)

@@ -4,10 +4,11 @@ and velocity limits, the exact k = 0 sum rule, and a zero-padded FFT evaluation 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
-from scipy.integrate import dblquad, quad
+from scipy.integrate import IntegrationWarning, dblquad, quad
 from scipy.special import j0
 
 from bem.influence import influence_table
@@ -15,6 +16,7 @@ from bem.layer.compliance import compliance_factor, compliance_factor_minus_one,
 from bem.layer.kernel import (
     correction_cutoff,
     layer_correction_kernel,
+    layer_influence_at,
     layer_influence_table,
     layer_periodic_compliance,
     layer_point_kernel,
@@ -39,8 +41,10 @@ def test_correction_kernel_against_adaptive_quadrature(base: str, nu: float) -> 
         def integrand(x: float, rho: float = rho) -> float:
             return float(compliance_factor_minus_one(x, nu, base) * j0(x * rho))
 
-        ref = sum(quad(integrand, a, b, epsabs=1e-16, epsrel=1e-14, limit=200)[0]
-                  for a, b in zip(pts[:-1], pts[1:], strict=True))
+        with warnings.catch_warnings():  # quad reports reaching rounding on the small pieces
+            warnings.simplefilter("ignore", IntegrationWarning)
+            ref = sum(quad(integrand, a, b, epsabs=1e-16, epsrel=1e-14, limit=200)[0]
+                      for a, b in zip(pts[:-1], pts[1:], strict=True))
         got = float(layer_correction_kernel(rho * t, t, nu, base)) * t
         assert got == pytest.approx(ref, abs=2e-14)
     # beyond the cut-off the point kernel vanishes: c = -1/r
@@ -72,6 +76,33 @@ def test_cell_correction_against_dblquad(tau: float) -> None:
 
         ref, _ = dblquad(c, -h / 2, h / 2, -h / 2, h / 2, epsabs=1e-15, epsrel=1e-12)
         assert A[m + 3, n + 3] == pytest.approx(_pref(ELASTIC) * ref, rel=1e-10, abs=1e-15)
+
+
+@pytest.mark.parametrize("base", ["bonded", "frictionless"])
+@pytest.mark.parametrize("V, t", [(0.7, 1.0), (0.05, 2.0), (3.0, 0.4)])
+def test_point_evaluation_equals_the_table(base: str, V: float, t: float) -> None:
+    """layer_influence_at (direct path quadrature of the wake, exponential continuation behind the cut-off)
+    against the table (lattice recursion with product integration): two algorithms, equal to rounding."""
+    h = 0.5
+    A = layer_influence_table(VISCO, V, h, 80, 30, t, base)
+    rng = np.random.default_rng(1)
+    m, n = rng.integers(-80, 81, 20), rng.integers(-30, 31, 20)
+    m[:4], n[:4] = [0, -1, -80, 5], [0, 0, 0, 30]  # the wake line far behind and a far row
+    B = layer_influence_at(VISCO, V, h, m * h, n * h, t, base)
+    np.testing.assert_allclose(B, A[m + 80, n + 30], rtol=0, atol=1e-14 * np.abs(A).max())
+
+
+def test_elastic_c1_and_cache() -> None:
+    """c = 1 (no creep) is elastic at every speed; tables are cached, read-only, and a smaller extent is the
+    centre of a cached larger one."""
+    h, t = 0.2, 0.5
+    c1 = Material.from_c(E=2.0, nu=0.3, c=1.0, lambdas=[1.0])
+    el = layer_influence_table(ELASTIC, 0.0, h, 12, 6, t)
+    for V in (0.0, 0.3, np.inf):
+        np.testing.assert_array_equal(layer_influence_table(c1, V, h, 12, 6, t), el)
+    assert layer_influence_table(ELASTIC, 0.0, h, 12, 6, t) is el and not el.flags.writeable
+    np.testing.assert_array_equal(layer_influence_table(ELASTIC, 0.0, h, 5, 2, t), el[7:18, 4:9])
+    assert not np.array_equal(layer_influence_table(ELASTIC, 0.0, h, 12, 6, t, "frictionless"), el)
 
 
 def test_symmetry_and_locality() -> None:
@@ -190,7 +221,8 @@ def test_periodic_compliance() -> None:
     np.testing.assert_allclose(M0, Minf * VISCO.c_eff, rtol=1e-15)
     np.testing.assert_allclose(layer_periodic_compliance(VISCO, 1e-9, h, n, n, t), M0, rtol=1e-7)
     thick = layer_periodic_compliance(ELASTIC, 0.0, h, n, n, 1e3)
-    np.testing.assert_allclose(thick.real.ravel()[1:], (2 * 0.91 / (2.0 * k)).ravel()[1:], rtol=1e-15)
+    nz = k > 0
+    np.testing.assert_allclose(thick.real[nz], 2 * 0.91 / (2.0 * k[nz]), rtol=1e-15)
     # the periodised cell table has the same low-wavenumber spectrum, to O((k h)^2)
     A = layer_influence_table(ELASTIC, 0.0, h, n // 2, n // 2, t)[:-1, :-1]
     spec = np.fft.fft2(np.fft.ifftshift(A)).real
