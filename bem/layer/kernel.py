@@ -69,7 +69,7 @@ _X_MAX = 25.0
 _GL_X = np.polynomial.legendre.leggauss(20)
 #: Chebyshev representation of C on panels [j, j + 1] in rho = r/t; cut-off search range and threshold.
 _RHO_PANEL = 1.0
-_DEG = 24
+_DEG = 18
 _RHO_SCAN = 80.0
 _H_TOL = 1e-15
 #: Target of the quadrature orders chosen from the strip of analyticity (|Im| < 2 t).
