@@ -488,11 +488,10 @@ def influence_table_strided(material: Material, velocity: float, h: float, sx: i
         raise ValueError(f"(sx, sy) = ({sx!r}, {sy!r}): must be integers >= 1")
     mx, my, sx, sy = int(mx), int(my), int(sx), int(sy)
     if material.thickness is not None:  # a layer: every (sx, sy)-th entry of its fine table
-        from bem.layer.kernel import layer_influence_table
+        from bem.layer.kernel import layer_influence_table_strided
 
-        fine = layer_influence_table(material, velocity, h, mx * sx, my * sy, material.thickness,
-                                     material.base)
-        return np.array(fine[::sx, ::sy])
+        return layer_influence_table_strided(material, velocity, h, sx, sy, mx, my, material.thickness,
+                                             material.base)
 
     def elastic() -> np.ndarray:
         quarter = np.empty((mx + 1, my + 1))

@@ -15,7 +15,9 @@ from bem.layer.compliance import (
 from bem.layer.kernel import (
     correction_cutoff,
     layer_correction_kernel,
+    layer_influence_at,
     layer_influence_table,
+    layer_influence_table_strided,
     layer_periodic_compliance,
     layer_point_kernel,
 )
@@ -28,7 +30,9 @@ __all__ = [
     "compliance_over_kt",
     "correction_cutoff",
     "layer_correction_kernel",
+    "layer_influence_at",
     "layer_influence_table",
+    "layer_influence_table_strided",
     "layer_mode_fields",
     "layer_periodic_compliance",
     "layer_point_kernel",

@@ -397,6 +397,23 @@ def _check_common(material: Material, velocity: float, h: float, mx: int, my: in
     check_base(base)
 
 
+def _layer_table(material: Material, velocity: float, h: float, mx: int, my: int, thickness: float,
+                 rad: _Radial) -> np.ndarray:
+    """The uncached table of :func:`layer_influence_table`."""
+    tau = thickness / h
+    pref = (1.0 - material.nu**2) / (np.pi * material.E)
+    el = h * _elastic_layer1(tau, rad, mx, my)
+    if material.is_elastic or np.isinf(velocity):
+        return pref * el
+    if velocity == 0.0:
+        return (pref * material.c_eff) * el
+    arr = el
+    for k, lam in zip(material.k, material.lam, strict=True):
+        if k > 0.0:
+            arr = arr + (k / velocity) * h * h * _delayed_layer1(velocity * lam / h, tau, rad, mx, my)
+    return pref * arr
+
+
 def layer_influence_table(material: Material, velocity: float, h: float, mx: int, my: int, thickness: float,
                           base: str = "bonded") -> np.ndarray:
     """Displacement per unit pressure (length^3/force) of cell ``(0, 0)`` at ``(m h, n h)`` on a layer.
@@ -446,20 +463,7 @@ def layer_influence_table(material: Material, velocity: float, h: float, mx: int
             arr = big[bx - mx : bx + mx + 1, by - my : by + my + 1]
             break
     else:
-        tau = thickness / h
-        pref = (1.0 - material.nu**2) / (np.pi * material.E)
-        el = h * _elastic_layer1(tau, rad, mx, my)
-        if material.is_elastic or np.isinf(velocity):
-            arr = pref * el
-        elif velocity == 0.0:
-            arr = (pref * material.c_eff) * el
-        else:
-            arr = el
-            for k, lam in zip(material.k, material.lam, strict=True):
-                if k > 0.0:
-                    ell = velocity * lam / h
-                    arr = arr + (k / velocity) * h * h * _delayed_layer1(ell, tau, rad, mx, my)
-            arr = pref * arr
+        arr = _layer_table(material, velocity, h, mx, my, thickness, rad)
         arr.flags.writeable = False
     with _CACHE_LOCK:
         tables[(mx, my)] = arr
@@ -539,6 +543,24 @@ def layer_influence_at(material: Material, velocity: float, h: float, X: np.ndar
                 acc = acc + (k / velocity) * h * h * _delayed_layer_points(x, y, velocity * lam / h, tau, rad)
         out = pref * acc
     return out.reshape(shape)
+
+
+def layer_influence_table_strided(material: Material, velocity: float, h: float, sx: int, sy: int, mx: int,
+                                  my: int, thickness: float, base: str = "bonded") -> np.ndarray:
+    """Every ``sx``-th entry in x and ``sy``-th in y of :func:`layer_influence_table` (length^3/force),
+    ``|m| <= mx``, ``|n| <= my``: the coarse lattice of a far field. The kernel is zero beyond the cut-off in
+    y, so only the fine rows up to it are computed (memory ``O(mx sx min(my sy, rho_cut t/h))``); not
+    cached. Shape ``(2 mx + 1, 2 my + 1)``, entry ``[m + mx, n + my]``."""
+    _check_common(material, velocity, h, mx, my, thickness, base)
+    if int(sx) != sx or int(sy) != sy or sx < 1 or sy < 1:
+        raise ValueError(f"(sx, sy) = ({sx!r}, {sy!r}): must be integers >= 1")
+    mx, my, sx, sy = int(mx), int(my), int(sx), int(sy)
+    rad = _radial_for(material.nu, base)
+    ny = min(my, _extent_cut(thickness / h, rad) // sy + 1)  # coarse rows that can be nonzero
+    fine = _layer_table(material, velocity, h, mx * sx, ny * sy, thickness, rad)
+    out = np.zeros((2 * mx + 1, 2 * my + 1))
+    out[:, my - ny : my + ny + 1] = fine[::sx, ::sy]
+    return out
 
 
 def layer_periodic_compliance(material: Material, velocity: float, h: float, nx: int, ny: int,

@@ -18,6 +18,7 @@ from bem.layer.kernel import (
     layer_correction_kernel,
     layer_influence_at,
     layer_influence_table,
+    layer_influence_table_strided,
     layer_periodic_compliance,
     layer_point_kernel,
 )
@@ -103,6 +104,16 @@ def test_elastic_c1_and_cache() -> None:
     assert layer_influence_table(ELASTIC, 0.0, h, 12, 6, t) is el and not el.flags.writeable
     np.testing.assert_array_equal(layer_influence_table(ELASTIC, 0.0, h, 5, 2, t), el[7:18, 4:9])
     assert not np.array_equal(layer_influence_table(ELASTIC, 0.0, h, 12, 6, t, "frictionless"), el)
+
+
+@pytest.mark.parametrize("mat, V", [(ELASTIC, 0.0), (VISCO, 0.4)])
+def test_strided_is_every_nth_entry(mat: Material, V: float) -> None:
+    h, t = 0.25, 0.3
+    fine = layer_influence_table(mat, V, h, 60, 100, t)  # rows beyond the cut-off (40 here) are zero
+    for sx, sy in ((1, 1), (3, 5), (4, 9)):
+        mx, my = 60 // sx, 100 // sy
+        np.testing.assert_array_equal(layer_influence_table_strided(mat, V, h, sx, sy, mx, my, t),
+                                      fine[60 - mx * sx :: sx, 100 - my * sy :: sy])
 
 
 def test_symmetry_and_locality() -> None:
