@@ -234,7 +234,7 @@ def _order(half_length: float, tau: float, log_tol: float) -> int:
     """Gauss/Chebyshev order for a panel of this half-length: ``rho_B^-n <= e^-log_tol`` with the Bernstein
     ellipse ``rho_B`` of the strip ``|Im| < 2 tau``."""
     a = 2.0 * tau / half_length
-    return max(2, math.ceil(log_tol / math.log(a + math.sqrt(a * a + 1.0))) + 1)
+    return max(2, math.ceil(log_tol / math.log(a + math.sqrt(a * a + 1.0))))
 
 
 @lru_cache(maxsize=32)
