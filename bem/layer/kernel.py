@@ -1,6 +1,6 @@
 """Surface influence of a layer of thickness ``t`` on a rigid base: the real-space point kernel and the
 cell influence tables on the BEM lattice (physics.md §3, §9). Frame, signs and units:
-:mod:`bem.conventions`; tables have the layout of :func:`bem.influence.influence_table`.
+:mod:`bem.conventions`; tables have the layout of :func:`bem.operator.influence.influence_table`.
 
 The layer's elastic compliance is the half-space's times ``F(|k| t, nu)`` (:mod:`bem.layer.compliance`), so
 its point kernel is the half-space's ``1/r`` plus a correction,
@@ -35,7 +35,7 @@ Cell tables (internally ``h = 1``, ``tau = t/h``):
   distance to the cell); ``Jc(m) = int_0^h exp(-s/ell) Ic(m h + s, n h) ds`` by product integration
   (Chebyshev interpolation of ``Ic`` on sub-panels of length ``<= t/2``, integrated exactly against the
   exponential: uniform in ``ell``). The layer's delayed entry is ``D + Dc`` (``D``:
-  :func:`bem.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact continuation
+  :func:`bem.operator.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact continuation
   ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load decays), and zero ahead
   of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
   (:func:`layer_influence_at`).
@@ -57,11 +57,11 @@ import numpy as np
 import scipy.signal
 import scipy.special
 
+from bem._runtime.parallel import run_blocks
 from bem.conventions import EXP_TAIL
-from bem.influence import cell_integral, delayed_at, delayed_table, elastic_table
 from bem.layer.compliance import check_base, compliance_factor, compliance_factor_minus_one
-from bem.material import Material
-from bem.parallel import run_blocks
+from bem.material.viscoelastic import Material
+from bem.operator.influence import cell_integral, delayed_at, delayed_table, elastic_table
 
 #: Quadrature of C(rho) = int (F - 1) J0(x rho) dx: panels in x = kt and the truncation of the x range.
 _X_PANEL = 0.1
@@ -418,8 +418,8 @@ def layer_influence_table(material: Material, velocity: float, h: float, mx: int
                           base: str = "bonded") -> np.ndarray:
     """Displacement per unit pressure (length^3/force) of cell ``(0, 0)`` at ``(m h, n h)`` on a layer.
 
-    The layer analogue of :func:`bem.influence.influence_table` (same layout, signs and units): its table
-    plus the layer correction,
+    The layer analogue of :func:`bem.operator.influence.influence_table` (same layout, signs and units):
+    its table plus the layer correction,
     ``A = (1 - nu^2)/(pi E) [(I + Ic) + sum_j (k_j/V) (D_j + Dc_j)]`` (module docstring).
 
     Parameters
@@ -500,7 +500,7 @@ def _dc_path(px: np.ndarray, py: np.ndarray, ell: float, tau: float, rad: _Radia
 def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
     """``D + Dc`` (h = 1) at arbitrary points (1-d arrays): zero where the path ``(x + s, y)`` stays beyond
     the cut-off, the exact exponential continuation behind it, and in between ``D + Dc`` with ``D`` by
-    :func:`bem.influence.delayed_at` and ``Dc`` by :func:`_dc_path`."""
+    :func:`bem.operator.influence.delayed_at` and ``Dc`` by :func:`_dc_path`."""
     out = np.zeros(x.size)
     xc = rad.cut * tau + 0.5
     live = (np.abs(y) - 0.5 <= rad.cut * tau) & (x < xc)
@@ -518,7 +518,7 @@ def layer_influence_at(material: Material, velocity: float, h: float, X: np.ndar
                        Y: np.ndarray | float, thickness: float, base: str = "bonded") -> np.ndarray:
     """Displacement per unit pressure (length^3/force) of the cell at the origin seen from arbitrary real
     offsets ``(X, Y)`` (length) on a layer: the definition of :func:`layer_influence_table` at any point
-    (the analogue of :func:`bem.influence.influence_at`; the same quadratures, ~1e-10 relative).
+    (the analogue of :func:`bem.operator.influence.influence_at`; the same quadratures, ~1e-10 relative).
     Parameters as :func:`layer_influence_table`; broadcasts ``X`` against ``Y``."""
     _check_common(material, velocity, h, 0, 0, thickness, base)
     rad = _radial_for(material.nu, base)

@@ -1,4 +1,4 @@
-"""Sphere contact on a layer through bem.contact.solve_contact (Material.thickness): convergence, the
+"""Sphere contact on a layer through bem.solver.contact.solve_contact (Material.thickness): convergence, the
 thick-layer limit, stiffening with thinner layers, and the thin-layer asymptotics (bem.layer.asymptotics)."""
 
 from __future__ import annotations
@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from bem.contact import solve_contact
 from bem.layer.asymptotics import incompressible_contact, winkler_contact, winkler_modulus
 from bem.layer.kernel import layer_correction_kernel
-from bem.material import CreepTerm, Material
+from bem.material.viscoelastic import CreepTerm, Material
+from bem.solver.contact import solve_contact
 
 E, NU, LOAD = 2.6, 0.3, 0.04
 CENTRE = np.array([[0.0, 0.0]])

@@ -11,7 +11,6 @@ import pytest
 from scipy.integrate import IntegrationWarning, dblquad, quad
 from scipy.special import j0
 
-from bem.influence import influence_table
 from bem.layer.compliance import compliance_factor, compliance_factor_minus_one, thin_slope
 from bem.layer.kernel import (
     correction_cutoff,
@@ -22,7 +21,8 @@ from bem.layer.kernel import (
     layer_periodic_compliance,
     layer_point_kernel,
 )
-from bem.material import CreepTerm, Material
+from bem.material.viscoelastic import CreepTerm, Material
+from bem.operator.influence import influence_table
 
 ELASTIC = Material(E=2.0, nu=0.3)
 VISCO = Material(E=2.0, nu=0.3, terms=(CreepTerm(k=1.5, lam=1.0), CreepTerm(k=0.2, lam=4.0)))

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bem.hertz_stress import hertz_patch, hertz_stress
 from bem.layer.compliance import compliance_factor
 from bem.layer.stress import layer_mode_fields, layer_stress_on_grid, layer_von_mises
+from bem.reference.hertz_stress import hertz_patch, hertz_stress
 from bem.stress.derived import von_mises
 
 EPS = np.finfo(float).eps
@@ -96,8 +96,8 @@ def test_equilibrium_thin_layer(base: str) -> None:
 
 
 def test_thick_layer_is_the_hertz_field() -> None:
-    """t = 1000 a: the Boussinesq field of the Hertz pressure (bem.hertz_stress, closed form). Cell-averaged
-    pressure, piecewise constant: second order in h for sigma_zz, the shears and the deviatoric in-plane
+    """t = 1000 a: the Boussinesq field of the Hertz pressure (bem.reference.hertz_stress, closed form).
+    Cell-averaged pressure, piecewise constant: second order in h for sigma_zz, the shears and the deviatoric in-plane
     part. The in-plane trace carries, in addition, the periodic images of the zero-padded box (period L):
     their far fields sum to ``S (1 + nu) z P/(pi L^3)``, S = sum' |n|^-3 = 9.03 (square lattice)."""
     a, nu, zs = 1.0, 0.3, np.array([0.25, 0.5, 1.0])
