@@ -198,16 +198,26 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
     window = scene.wear.window_used()
     if depth is None and "wear" in scene.output.want and np.isfinite(window):
         depth = max(DEFAULT_DEPTH_RADII * a, window)  # the profile covers the damage window
+    mat = scene.material.build()
+    if mat.thickness is not None:  # a layer: the profile ends at the base
+        depth = min(DEFAULT_DEPTH_RADII * a if depth is None else depth, mat.thickness)
     depths = np.asarray(default_depths(a, depth=depth, points=scene.stress.points), dtype=float)
     sig, xm = [], []
     with _bar(progress, "stress profile (depths)", total=len(depths)) as bar:
         for chunk in _chunks(depths, bar):
-            prof = reduced_stress_profile(sol.patches, scene.material.nu, chunk, y=track)
-            sig.append(np.asarray(prof.sigma_max, dtype=float))
-            xm.append(np.asarray(prof.x_of_max, dtype=float))
+            if mat.thickness is not None:
+                from bem.layer.profile import layer_reduced_profile
+
+                smax, xmax = layer_reduced_profile(sol.patches, scene.material.nu, chunk, track,
+                                                   mat.thickness, mat.base)
+            else:
+                prof = reduced_stress_profile(sol.patches, scene.material.nu, chunk, y=track)
+                smax, xmax = prof.sigma_max, prof.x_of_max
+            sig.append(np.asarray(smax, dtype=float))
+            xm.append(np.asarray(xmax, dtype=float))
             bar.update(len(chunk))
     data = {"depth": depths, "sigma_p": np.concatenate(sig), "x_of_max": np.concatenate(xm)}
-    if scene.stress.depth is None and "wear" in scene.output.want:
+    if scene.stress.depth is None and "wear" in scene.output.want and mat.thickness is None:
         _cover_damaged_zone(data, sol, scene, E_long, track)
     depths = data["depth"]
     data["sigma_tilde"] = data["sigma_p"] / E_long
@@ -265,9 +275,17 @@ def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
 
 def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: float, E_long: float,
                      progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    from bem.stress import stress_on_xz_plane, von_mises
+    from bem.stress import stress_on_xz_plane
 
     track = track_of(scene, contact)
+    mat = scene.material.build()
+    if mat.thickness is not None:  # a layer: its Fourier solution on the contact's lattice, down to the base
+        from bem.layer.profile import layer_track_stress
+
+        z = np.linspace(0.0, min(depth, mat.thickness), XZ_DEPTHS)
+        x, stress = layer_track_stress(sol.patches, scene.material.nu, z, track, mat.thickness, mat.base)
+        step = max(1, int(np.ceil(len(x) / XZ_MAX_X)))
+        return _xz_result(x[::step], z, stress[::step], E_long, track)
     x, z = xz_grid(sol, contact, depth, track)
     parts = []
     with _bar(progress, "stress XZ plane (depths)", total=len(z)) as bar:
@@ -275,7 +293,14 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
             parts.append(np.asarray(stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk, y=track),
                                     float))
             bar.update(len(chunk))
-    stress = np.concatenate(parts, axis=1)
+    return _xz_result(x, z, np.concatenate(parts, axis=1), E_long, track)
+
+
+def _xz_result(x: np.ndarray, z: np.ndarray, stress: np.ndarray, E_long: float, track: float
+               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The XZ plane's arrays and summary from its stresses ``(nx, nz, 6)``."""
+    from bem.stress import von_mises
+
     vm = np.asarray(von_mises(stress), dtype=float)
     check_finite("stress_xz.stress", stress)
     check_finite("stress_xz.von_mises", vm)

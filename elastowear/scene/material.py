@@ -3,9 +3,9 @@ shifts, resolved to the solver's creep terms."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     Field,
@@ -113,7 +113,18 @@ class MaterialSpec(SceneSection):
     temperature: float | None = Field(None, description="a temperature (scale of wlf/arrhenius T_ref)")
     wlf: WLFSpec | None = Field(None, description="a table {C1, C2, T_ref}")
     arrhenius: ArrheniusSpec | None = Field(None, description="a table {activation_energy, T_ref}")
+    thickness: float | None = Field(None, gt=0.0, description="thickness > 0 (length: a layer on a rigid "
+                                    "base; absent: the half-space)")
+    base: Literal["bonded", "frictionless"] | None = Field(
+        None, description='"bonded" or "frictionless" (the layer\'s interface to its rigid base)')
     _resolved: ResolvedMaterial | None = PrivateAttr(None)
+
+    @model_validator(mode="after")
+    def _layer(self) -> MaterialSpec:
+        if self.base is not None and self.thickness is None:
+            raise scene_error("base", self.base, "a base condition needs material.thickness (a layer); the "
+                                                 "half-space has no base")
+        return self
 
     @model_validator(mode="after")
     def _exclusive_and_defaults(self) -> MaterialSpec:
@@ -224,6 +235,10 @@ class MaterialSpec(SceneSection):
         constants shifted to ``temperature``)."""
         if self._resolved is None:
             self._resolved = self._resolve()
+        if self.thickness is not None and self._resolved.material.thickness is None:
+            # a layer of the same material on a rigid base (physics.md §9)
+            self._resolved = replace(self._resolved, material=replace(
+                self._resolved.material, thickness=self.thickness, base=self.base or "bonded"))
         return self._resolved.material
 
     def derived(self) -> dict[str, Any]:
@@ -240,6 +255,7 @@ class MaterialSpec(SceneSection):
         out: dict[str, Any] = {
             "creep": [{"k": t.k, "lambda": t.lam} for t in mat.terms],
             "relaxation": None, "conversion": None, "dma_fit": None, "a_T": res.a_T, "temperature": None,
+            "layer": None if mat.thickness is None else {"thickness": mat.thickness, "base": mat.base},
         }
         if res.relaxation is not None:
             rs = res.relaxation

@@ -98,7 +98,8 @@ def test_equilibrium_thin_layer(base: str) -> None:
 def test_thick_layer_is_the_hertz_field() -> None:
     """t = 1000 a: the Boussinesq field of the Hertz pressure (bem.reference.hertz_stress, closed form).
     Cell-averaged pressure, piecewise constant: second order in h for sigma_zz, the shears and the deviatoric
-    in-plane part. The in-plane trace carries, in addition, the periodic images of the zero-padded box (period L):
+    in-plane part. The in-plane trace carries, in addition, the periodic images of the zero-padded box
+    (period L):
     their far fields sum to ``S (1 + nu) z P/(pi L^3)``, S = sum' |n|^-3 = 9.03 (square lattice)."""
     a, nu, zs = 1.0, 0.3, np.array([0.25, 0.5, 1.0])
     errs, trace = [], []
