@@ -36,6 +36,8 @@ SYNTHETIC = {"size": [1.0, 1.0], "pixels": [64, 64], "hurst": 0.8, "rms_slope": 
 #: (label, file, its length unit, mesh.coarsen) of the measured surfaces.
 MEASURED = (("matrix-3.txt (AFM, text)", "matrix-3.txt", "um", 8), ("mi-1.mi (AFM)", "mi-1.mi", "um", 8),
             ("sur-2.sur (optical)", "sur-2.sur", "mm", 16))
+#: End of the wear runs (S' of the full map; the summit model's S' is converted by sliding distance).
+WEAR_PATH = 40.0
 #: Cells across each summit's expected contact in the summit model (the full map's grid is its pixels).
 SUMMIT_CELLS = 16
 FIGURES = ("area_fraction", "friction_coefficient", "max_sigma", "depth_of_max", "incubation_distance",
@@ -107,6 +109,7 @@ def compare(table: dict[str, Any], coarsen: int, fraction: float) -> dict[str, A
     from elastowear.scene import load_scene
 
     base = {"material": MATERIAL, "output": {"want": ["contact", "stress_profile", "wear"]},
+            "wear": {"path": WEAR_PATH},
             "stress": {"points": 60}, "mesh": {"coarsen": coarsen, "cells": SUMMIT_CELLS},
             "sliding": {"pressure": 1.0}}
     probe = load_scene({**base, "surface": table}).prepared_surface
