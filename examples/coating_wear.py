@@ -1,0 +1,75 @@
+"""Wear of a viscoelastic coating against the half-space: the ``single_viscoelastic`` sphere and load on a
+layer of thickness 2 a_long and 10 a_long bonded to a rigid base (presets ``coating_t2``, ``coating_t10``)
+and on the half-space, the three wear curves and reduced-stress profiles side by side.
+
+    python examples/coating_wear.py --out runs/coatings            # the presets' mesh (48 cells)
+    python examples/coating_wear.py --out runs/coatings --quick    # 16 cells, a few seconds
+
+Writes ``coatings.png`` and ``coatings.csv`` (one row per body: approach, max pressure, max sigma~_p and
+its depth, incubation S'*, late rate) into ``--out`` (all-or-nothing) and prints the table. The layer's
+profile ends at its base and its damage window with it; the stress change as the layer wears thin is not
+modelled (each run's ``wear.layer_note``). Units: the paper's (r = 1, G_long = 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+import elastowear as ew
+from elastowear.output.files import RunDirectory, write_csv
+
+BODIES = {"t = 2 a_long": "coating_t2", "t = 10 a_long": "coating_t10", "half-space": "single_viscoelastic"}
+QUICK = {"mesh.cells": 16, "stress.points": 100}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="runs/coatings", help="output directory [runs/coatings]")
+    ap.add_argument("--quick", action="store_true", help="coarse mesh (16 cells across a contact)")
+    ap.add_argument("--force", action="store_true", help="replace an existing output directory")
+    args = ap.parse_args(argv)
+    with RunDirectory(args.out, args.force) as rd:
+        fig = Figure(figsize=(11, 4.2), layout="constrained")
+        ax_w, ax_s = fig.subplots(1, 2)
+        rows: dict[str, list] = {"body": [], "approach": [], "max_pressure": [], "max_sigma_tilde": [],
+                                 "depth_of_max": [], "incubation_path": [], "steady_rate": []}
+        for label, name in BODIES.items():
+            res = ew.run(name, want=["contact", "stress_profile", "wear"], set=QUICK if args.quick else None)
+            s, curve, prof = res.summary, res.wear_curve, res.profile
+            line, = ax_w.plot(curve["path"], curve["wear"], label=label)
+            for e in s["wear"]["events"]:
+                if e["kind"] == "worn_through":  # the front reaches the rigid base: the layer is gone
+                    ax_w.plot([e["path"]], [e["depth"]], "X", ms=10, color=line.get_color())
+                    ax_w.annotate("worn through", (e["path"], e["depth"]), textcoords="offset points",
+                                  xytext=(6, -12), fontsize=8, color=line.get_color())
+            ax_s.plot(prof["sigma_tilde"], prof["depth"], label=label)
+            w = s["wear"]
+            for key, val in (("body", label), ("approach", s["contact"]["approach"]),
+                             ("max_pressure", s["contact"]["max_pressure"]),
+                             ("max_sigma_tilde", s["stress"]["max_reduced_stress_over_E_long"]),
+                             ("depth_of_max", s["stress"]["depth_of_max"]),
+                             ("incubation_path", w["incubation_path"]), ("steady_rate", w["steady_rate"])):
+                rows[key].append("none" if val is None else val)  # none: not reached (or worn through)
+            c = s["contact"]
+            print(f"{label:<14} approach {c['approach']:.5f}  max p {c['max_pressure']:.4f}  max sigma~ "
+                  f"{s['stress']['max_reduced_stress_over_E_long']:.4f}  S'* {w['incubation_path']}")
+        ax_w.set(xlabel="sliding path S'", ylabel="wear h / r (X: worn through)",
+                 title="wear curves: coatings and the half-space")
+        ax_s.set(xlabel="σ̃_p = max_x σ_p / E_long", ylabel="depth z / r", ylim=(0.5, 0.0),
+                 title="reduced-stress profiles (a layer's ends at its base)")
+        for ax in (ax_w, ax_s):
+            ax.grid(alpha=0.3)
+            ax.legend()
+        FigureCanvasAgg(fig).print_png(str(rd.path / "coatings.png"))
+        write_csv(rd.path / "coatings.csv", rows)
+        rd.commit()
+    print(f"wrote {args.out}/ (coatings.png, coatings.csv)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
