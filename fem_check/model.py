@@ -94,12 +94,13 @@ class Discretisation:
         return int(self.basis.N)
 
 
-def discretise(
-    mesh: MeshTri, size: float, E: float, nu: float, mixed: bool, degree: int = 2
-) -> Discretisation:
-    """Assemble the axisymmetric stiffness on ``mesh`` (domain ``[0, size] x [-size, 0]``, length units).
+def assemble_stiffness(
+    mesh: MeshTri, E: float, nu: float, mixed: bool, degree: int = 2
+) -> tuple[Basis, tuple[str, str], sp.csr_matrix]:
+    """Axisymmetric stiffness on ``mesh`` without boundary conditions: ``(basis, (u_r, u_y) dof names, K)``.
 
-    ``degree`` 2 is the element of record; 1 exists only to demonstrate volumetric locking.
+    ``E`` in stress units; ``degree`` 2 is the element of record; 1 exists only to demonstrate volumetric
+    locking. ``mixed`` selects P2/P1 Taylor-Hood (degree 2 only).
     """
     if mixed and degree != 2:
         raise ValueError("the mixed formulation is P2/P1 (degree 2) only")
@@ -129,7 +130,17 @@ def discretise(
             eu, ev = strains(u.grad, u[0], r), strains(v.grad, v[0], r)
             return (lam * (eu[0] + eu[1] + eu[2]) * (ev[0] + ev[1] + ev[2]) + 2.0 * mu * _eps_dot(eu, ev)) * r
 
-    K = asm(form, basis).tocsr()
+    return basis, names, asm(form, basis).tocsr()
+
+
+def discretise(
+    mesh: MeshTri, size: float, E: float, nu: float, mixed: bool, degree: int = 2
+) -> Discretisation:
+    """Assemble the axisymmetric stiffness on ``mesh`` (domain ``[0, size] x [-size, 0]``, length units).
+
+    ``degree`` 2 is the element of record; 1 exists only to demonstrate volumetric locking.
+    """
+    basis, names, K = assemble_stiffness(mesh, E, nu, mixed, degree)
     tol = 1e-9 * size
     outer = mesh.facets_satisfying(lambda x: (x[0] > size - tol) | (x[1] < -size + tol))
     axis = mesh.facets_satisfying(lambda x: x[0] < tol)

@@ -17,6 +17,8 @@ import numpy as np
 from skfem import ElementTriP1, FacetBasis, LinearForm, asm
 
 from .hertz_reference import HertzReference
+from .layer_model import setup_layer
+from .layer_reference import BASES
 from .mesh import graded_mesh
 from .model import Discretisation, dirichlet_values, discretise, factorise, surface_coupling
 from .post import StressField, axis_profile, recover_stresses
@@ -79,6 +81,26 @@ def _check_inputs(E: float, nu: float, radius: float, load: float, cells_per_rad
         raise ValueError(f"load must be positive and finite, got {load}")
     if int(cells_per_radius) != cells_per_radius or cells_per_radius < 2:
         raise ValueError(f"cells_per_radius must be an integer >= 2, got {cells_per_radius}")
+
+
+def _check_layer(thickness: float | None, base: str | None, cells_across: int, layer_extent: float) -> str:
+    """Validate the layer options; returns the base ("bonded" unless given, "" for the half-space)."""
+    if thickness is None:
+        if base is not None:
+            raise ValueError(f"base={base!r} needs a layer thickness; thickness is None (the half-space)")
+        return ""
+    if not (thickness > 0 and np.isfinite(thickness)):
+        raise ValueError(
+            f"thickness must be positive and finite (or None for the half-space), got {thickness}"
+        )
+    base = "bonded" if base is None else base
+    if base not in BASES:
+        raise ValueError(f"base must be one of {BASES}, got {base!r}")
+    if int(cells_across) != cells_across or cells_across < 2:
+        raise ValueError(f"cells_across must be an integer >= 2, got {cells_across}")
+    if not (layer_extent > 0 and np.isfinite(layer_extent)):
+        raise ValueError(f"layer_extent must be positive and finite, got {layer_extent}")
+    return base
 
 
 def _setup(E, nu, radius, load, cells_per_radius, domain_radii, mixed, degree, mesh_radius, timing):
@@ -171,8 +193,13 @@ def solve_indentation(
     *,
     degree: int = 2,
     mesh_radius: float | None = None,
+    thickness: float | None = None,
+    base: str | None = None,
+    cells_across: int = 8,
+    layer_extent: float = 8.0,
 ) -> FemResult:
-    """Frictionless indentation of an elastic half-space by a rigid paraboloid ``r^2/(2 radius)`` under force.
+    """Frictionless indentation of an elastic half-space (or layer) by a rigid paraboloid ``r^2/(2 radius)``
+    under force.
 
     Parameters
     ----------
@@ -187,15 +214,44 @@ def solve_indentation(
     mesh_radius : length that sizes the mesh (``h0 = mesh_radius / cells_per_radius``, truncation
         ``domain_radii * mesh_radius``) and the initial candidate zone (``1.3 mesh_radius``); default the
         Hertz radius, which puts a surface vertex at ``a``.
+    thickness : ``None`` for the half-space; otherwise the thickness t (length) of a layer on a rigid base
+        (domain ``[0, R_out] x [0, t]``, see :mod:`fem_check.layer_model`). The mesh is then sized by
+        ``mesh_radius`` or :func:`fem_check.layer_model.expected_contact_radius`; ``domain_radii`` is unused
+        and ``approach`` is measured from the base.
+    base : "bonded" (``u = 0`` at depth t; the default for a layer) or "frictionless" (``u_z = 0``, no shear).
+    cells_across : layer only: at least this many cells across the thickness near the contact.
+    layer_extent : layer only: outer radius ``R_out`` in units of ``max(a, t)``.
 
     Returns a :class:`FemResult`; raises :class:`ContactNotConverged` rather than return an unconverged state.
     """
     _check_inputs(E, nu, radius, load, cells_per_radius)
+    base = _check_layer(thickness, base, cells_across, layer_extent)
     timing: dict[str, float] = {}
     t_start = time.perf_counter()
-    hz, gm, disc, lu, u0 = _setup(
-        E, nu, radius, load, cells_per_radius, domain_radii, mixed, degree, mesh_radius, timing
-    )
+    if thickness is None:
+        hz, gm, disc, lu, u0 = _setup(
+            E, nu, radius, load, cells_per_radius, domain_radii, mixed, degree, mesh_radius, timing
+        )
+        a_expected = mesh_radius or hz.a
+        axis_depth = min(5.0 * hz.a, 0.5 * gm.size)
+    else:
+        hz = HertzReference(E, nu, radius, load)
+        gm, disc, lu, u0, a_expected = setup_layer(  # type: ignore[assignment]
+            E,
+            nu,
+            radius,
+            load,
+            thickness,
+            base,
+            cells_per_radius,
+            cells_across,
+            layer_extent,
+            mixed,
+            degree,
+            mesh_radius,
+            timing,
+        )
+        axis_depth = thickness
     if exact_sphere and 1.5 * hz.a >= radius:
         raise ValueError(f"exact_sphere needs a contact radius well below the sphere radius {radius}")
 
@@ -206,7 +262,6 @@ def solve_indentation(
 
     t0 = time.perf_counter()
     I = disc.free
-    a_expected = mesh_radius or hz.a
     r_cand = 1.3 * a_expected  # candidate zone; grows by 1.5x while contact reaches its last nodes
     iterations, grown = 0, 0
     while True:
@@ -240,9 +295,19 @@ def solve_indentation(
 
     t0 = time.perf_counter()
     fieldv = recover_stresses(disc, u, E, nu)
-    prof = axis_profile(fieldv, depth=min(5.0 * hz.a, 0.5 * gm.size), spacing=gm.h0 / 16.0)
+    prof = axis_profile(fieldv, depth=axis_depth, spacing=gm.h0 / 16.0)
     timing["stress"] = time.perf_counter() - t0
     timing["total"] = time.perf_counter() - t_start
+    layer = (
+        {}
+        if thickness is None
+        else {
+            "thickness": thickness,
+            "base": base,
+            "cells_across": int(cells_across),
+            "layer_extent": layer_extent,
+        }
+    )
 
     keep = r_nodes <= bracket[1] + 4 * gm.h0
     return FemResult(
@@ -266,7 +331,8 @@ def solve_indentation(
         axis_components={k: v for k, v in prof.components.items() if k != "von_mises"},
         field=fieldv,
         params=_params(E, nu, radius, load, cells_per_radius, domain_radii, disc, gm, exact_sphere)
-        | {"candidate_growths": grown, "candidate_nodes": int(len(nodes))},
+        | {"candidate_growths": grown, "candidate_nodes": int(len(nodes))}
+        | layer,
     )
 
 
