@@ -1,4 +1,4 @@
-"""Closed forms for a rigid sphere on an elastic layer (thickness ``t``) on a rigid base, bonded or frictionless
+"""Closed forms: a rigid sphere on an elastic layer (thickness ``t``) on a bonded or frictionless rigid base.
 
 Kept inside ``fem_check`` so the FE reference shares no code with ``bem``. Any consistent units: lengths
 (``R``, ``t``, ``a``, approach), force ``P``, stresses and moduli (``E``, pressures) in the same unit.

@@ -298,7 +298,7 @@ def solve_indentation(
     prof = axis_profile(fieldv, depth=axis_depth, spacing=gm.h0 / 16.0)
     timing["stress"] = time.perf_counter() - t0
     timing["total"] = time.perf_counter() - t_start
-    layer = (
+    layer: dict[str, float | int | bool | str] = (
         {}
         if thickness is None
         else {
