@@ -42,10 +42,15 @@ Both tend to 1 as ``s -> inf``. Axisymmetric loads use the same factor with the 
 The leading corrections are relative ``O(t / a)`` (the contact edge, where the thin-layer pressure has the
 wrong shape over a width of order ``t``) and ``O((t/a)^2)`` (the next term of ``F``).
 
-**Thick layers** (``t >> a``): the pressure is Hertz's to relative ``O((a/t)^3)``; the approach shifts by
-``w(0) - w_halfspace(0) = int_0^inf k (2(1-nu^2)/(E k)) (F(kt) - 1) p_hat(k) dk`` with ``p_hat -> P/(2 pi)``
-for ``k a << 1``: ``D = D_Hertz + (1 - nu^2) P I / (pi E t)``, ``I = int_0^inf (F(s) - 1) ds < 0``, relative
-error ``O((a/t)^2)``.
+**Thick layers** (``t >> a``): the layer adds to the half-space surface displacement
+``dw(r) = int_0^inf k J0(kr) (2(1-nu^2)/(E k)) (F(kt) - 1) p_hat(k) dk`` (``p_hat`` the order-0 Hankel
+transform of the pressure, ``-> P/(2 pi)`` for ``k a << 1``, where ``F - 1`` lives for ``t >> a``). With
+``J0(kr) = 1 - (kr)^2/4 + ...``: ``dw = (1-nu^2) P / (pi E) [I0 / t - I2 r^2 / (4 t^3)]``,
+``I_n = int_0^inf (F(s) - 1) s^n ds < 0``. The constant shifts the approach; the ``r^2`` term adds to the
+indenter's curvature, ``1/R_eff = (1 + delta)/R`` with ``delta = -(1-nu^2) P R I2 / (2 pi E t^3)``
+``= -(2/(3 pi)) I2 (a_H/t)^3``, so Hertz with ``R_eff`` gives ``a = a_H (1 + delta)^(-1/3)``,
+``p0 = p0_H (1 + delta)^(2/3)``, ``D = D_H (1 + delta)^(1/3) + (1-nu^2) P I0 / (pi E t)``. Relative errors
+``O((a/t)^2)`` of the shifts.
 """
 
 from __future__ import annotations
@@ -88,13 +93,50 @@ def compliance_factor(s: np.ndarray | float, nu: float, base: str) -> np.ndarray
     return num / den
 
 
+def compliance_moment(nu: float, base: str, n: int) -> float:
+    """``I_n = int_0^inf (F(s) - 1) s^n ds`` (dimensionless, negative) of :func:`compliance_factor`."""
+    value, _ = quad(lambda s: (float(compliance_factor(s, nu, base)) - 1.0) * s**n, 0.0, np.inf, epsabs=1e-13)
+    return float(value)
+
+
 def thick_layer_approach_shift(E: float, nu: float, load: float, thickness: float, base: str) -> float:
-    """Leading change of the rigid approach of a layer against the half-space, ``(1-nu^2) P I/(pi E t)``
+    """Leading change of the rigid approach of a layer against the half-space, ``(1-nu^2) P I0/(pi E t)``
     (length; negative: the layer is stiffer), for ``t >> a``. ``E`` stress, ``load`` force, ``thickness``
     length."""
     _check_positive(E=E, load=load, thickness=thickness)
-    integral, _ = quad(lambda s: float(compliance_factor(s, nu, base)) - 1.0, 0.0, np.inf, epsabs=1e-13)
-    return (1.0 - nu**2) * load * integral / (np.pi * E * thickness)
+    return (1.0 - nu**2) * load * compliance_moment(nu, base, 0) / (np.pi * E * thickness)
+
+
+@dataclass(frozen=True)
+class ThickLayerContact:
+    """Thick-layer contact: Hertz with the layer's curvature correction. ``a`` (length), ``p0`` (stress),
+    ``approach`` (length, from the base), ``delta`` the relative curvature change (-)."""
+
+    a: float
+    p0: float
+    approach: float
+    delta: float
+
+
+def thick_layer_contact(
+    E: float, nu: float, radius: float, load: float, thickness: float, base: str
+) -> ThickLayerContact:
+    """Paraboloid (``radius``, length) pressed by ``load`` (force) into a layer of ``thickness`` (length)
+    much larger than the contact radius; ``E`` stress. See the module notes for the expansion."""
+    _check_positive(E=E, radius=radius, load=load, thickness=thickness)
+    delta = -(1.0 - nu**2) * load * radius * compliance_moment(nu, base, 2) / (2.0 * np.pi * E * thickness**3)
+    E_star = E / (1.0 - nu**2)
+    a_h = (3.0 * load * radius / (4.0 * E_star)) ** (1.0 / 3.0)
+    p0_h = 3.0 * load / (2.0 * np.pi * a_h**2)
+    D = a_h**2 / radius * (1.0 + delta) ** (1.0 / 3.0) + thick_layer_approach_shift(
+        E, nu, load, thickness, base
+    )
+    return ThickLayerContact(
+        a=float(a_h * (1.0 + delta) ** (-1.0 / 3.0)),
+        p0=float(p0_h * (1.0 + delta) ** (2.0 / 3.0)),
+        approach=float(D),
+        delta=float(delta),
+    )
 
 
 @dataclass(frozen=True)
@@ -157,10 +199,13 @@ def incompressible_bonded_contact(E: float, radius: float, load: float, thicknes
 
 __all__ = [
     "BASES",
+    "ThickLayerContact",
     "ThinLayerContact",
     "compliance_factor",
+    "compliance_moment",
     "incompressible_bonded_contact",
     "thick_layer_approach_shift",
+    "thick_layer_contact",
     "winkler_contact",
     "winkler_stiffness",
 ]
