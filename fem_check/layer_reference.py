@@ -84,11 +84,17 @@ def compliance_factor(s: np.ndarray | float, nu: float, base: str) -> np.ndarray
     if not (0.0 <= nu <= 0.5):
         raise ValueError(f"nu must be in [0, 0.5], got {nu}")
     s = np.asarray(s, dtype=float)
+    if np.any(s < 0.0):
+        raise ValueError("s = k t must be >= 0")
     e = np.exp(-2.0 * s)  # cosh 2s = (1 + e^2)/(2e), sinh 2s = (1 - e^2)/(2e)
+    one_minus_e = -np.expm1(-2.0 * s)
     if base == "frictionless":
-        return (1.0 + e**2 - 2.0 * e) / (1.0 - e**2 + 4.0 * s * e)
+        # (1 - e)^2 / ((1 - e)(1 + e) + 4 s e), divided by (1 - e) so that s = 0 gives 0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(s > 0.0, 4.0 * s * e / one_minus_e, 2.0)
+        return one_minus_e / (1.0 + e + ratio)
     kappa = 3.0 - 4.0 * nu
-    num = kappa * (1.0 - e**2) - 4.0 * s * e
+    num = kappa * one_minus_e * (1.0 + e) - 4.0 * s * e
     den = kappa * (1.0 + e**2) + (4.0 * s**2 + 1.0 + kappa**2) * e
     return num / den
 
