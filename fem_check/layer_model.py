@@ -16,7 +16,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.sparse.linalg import SuperLU
+import scipy.sparse as sp
+from scipy.sparse.linalg import SuperLU, splu
 from skfem import BilinearForm, FacetBasis, asm
 
 from .hertz_reference import HertzReference
@@ -76,6 +77,30 @@ def expected_contact_radius(
     return float(min(a_hertz, thin))
 
 
+#: Largest relative residual of a test solve for which unpivoted factors are accepted.
+FACTOR_RESIDUAL = 1e-8
+
+
+def factorise_saddle(A: sp.spmatrix) -> SuperLU:
+    """Sparse LU of the symmetric indefinite (P2/P1) layer matrix with diagonal pivots only.
+
+    Symmetric minimum-degree ordering eliminates each pressure unknown after the displacements around it,
+    which fill its zero (or ``-1/lambda``) diagonal, so no pivoting is needed; the thresholded pivoting of
+    :func:`fem_check.model.factorise` trades that ordering for off-diagonal pivots, which on layer meshes of
+    ~70k unknowns takes minutes instead of seconds. The factors are accepted when a test solve's relative
+    residual is below :data:`FACTOR_RESIDUAL`; otherwise (or on a zero pivot) the pivoted one is used.
+    """
+    A = sp.csc_matrix(A)
+    try:
+        lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    except RuntimeError:  # an exactly singular pivot
+        return factorise(A, spd=False)
+    x = np.linspace(1.0, 2.0, A.shape[0])
+    if np.linalg.norm(A @ lu.solve(x) - x) <= FACTOR_RESIDUAL * np.linalg.norm(x):
+        return lu
+    return factorise(A, spd=False)
+
+
 def setup_layer(
     E: float,
     nu: float,
@@ -106,6 +131,7 @@ def setup_layer(
     timing["assemble"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     I = disc.free
-    lu = factorise(disc.K[I][:, I], spd=not disc.mixed)
+    A = disc.K[I][:, I]
+    lu = factorise_saddle(A) if disc.mixed else factorise(A, spd=True)
     timing["factorise"] = time.perf_counter() - t0
     return lm, disc, lu, np.zeros(disc.basis.N), float(a_mesh)

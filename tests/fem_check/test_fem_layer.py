@@ -239,11 +239,11 @@ def test_outer_radius_doubling_below_discretisation_error(ratio, base):
         assert trunc < 0.1 * disc, (key, trunc, disc)
 
 
-@pytest.mark.parametrize(("nu", "base"), [(0.3, "bonded"), (0.4999, "frictionless"), (0.4999, "bonded")])
-def test_convergence_under_refinement(nu, base):
-    """t = a on three meshes (h0 halved twice): the peak pressure, approach and stress maximum converge at
-    an observed order >= 1 (P2 displacements, P1 multiplier at the square-root contact edge)."""
-    runs = [layer(nu, 1.0, base, n)[1] for n in (8, 16, 32)]
+def check_convergence(nu: float, base: str) -> None:
+    """t = a on three meshes (h0 halved twice, 16 to 64 cells per radius: at 8 the contact edge is still
+    pre-asymptotic): the peak pressure, approach and stress maximum converge at an observed order >= 1
+    (P2 displacements, P1 multiplier at the square-root contact edge)."""
+    runs = [layer(nu, 1.0, base, n)[1] for n in (16, 32, 64)]
     for key in ("max_pressure", "approach", "max_reduced_stress"):
         values = [getattr(r, key) for r in runs]
         order = observed_order(values)
@@ -254,10 +254,21 @@ def test_convergence_under_refinement(nu, base):
         assert r.residual <= 1e-12
 
 
+def test_convergence_under_refinement():
+    check_convergence(0.3, "bonded")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("base", ["bonded", "frictionless"])
+def test_convergence_under_refinement_nearly_incompressible(base):
+    check_convergence(0.4999, base)
+
+
 @pytest.mark.parametrize("base", ["bonded", "frictionless"])
 def test_base_and_free_surface_conditions(base):
     """The base condition holds exactly (it is imposed), the natural conditions (no shear on a frictionless
-    base; no traction on the free surface outside the contact) converge to zero under refinement."""
+    base; no traction on the free surface outside the contact) converge to zero under refinement. Sampled
+    where the cells are h0 (within 1.25 a_H of the axis top; farther out the graded cells do not shrink)."""
     nu, ratio = 0.3, 1.0
     runs = [layer(nu, ratio, base, n) for n in (8, 16, 32)]
     shear_base, traction_top = [], []
@@ -269,9 +280,9 @@ def test_base_and_free_surface_conditions(base):
             assert np.all(f.displacement[0, at_base] == 0.0)
         else:
             assert np.max(np.abs(f.displacement[0, at_base])) > 0.0  # the base slides
-        r = np.linspace(0.05 * hz.a, 3.0 * hz.a, 60)
+        r = np.linspace(0.0, 0.7 * hz.a, 40)
         s_base = sample(f, r, np.full_like(r, t))
-        r_out = np.linspace(1.2 * hz.a, 3.0 * hz.a, 40)
+        r_out = np.linspace(1.05 * hz.a, 1.2 * hz.a, 20)
         s_top = sample(f, r_out, np.zeros_like(r_out))
         shear_base.append(np.max(np.abs(s_base["rz"])) / hz.p0)
         traction_top.append(max(np.max(np.abs(s_top["zz"])), np.max(np.abs(s_top["rz"]))) / hz.p0)
