@@ -23,7 +23,7 @@ from fem_check.layer_reference import (
     winkler_contact,
 )
 from fem_check.post import sample
-from validation.checks import SAFETY, richardson_estimate
+from validation.checks import ORDER_SLACK, SAFETY, richardson_estimate
 
 E, R = 1.0, 1.0
 #: Hertz contact radius of the standard load (length), ``a_H = 0.1 R``.
@@ -150,7 +150,7 @@ def test_thick_layer_stresses_tend_to_huber(base):
     values = [res.max_reduced_stress for _, res in runs]
     order = observed_order(values)
     print(f"{base}: von Mises maximum vs a/t, observed order {order:.2f}")
-    assert order >= 1.5, values
+    assert order >= 2.0 - ORDER_SLACK, values
     limit = values[-1] - (values[-2] - values[-1]) / 3.0  # Richardson at order 2
     meshes = [layer(nu, 40.0, base, n)[1].max_reduced_stress for n in (8, 16, 32)]
     fe_error = SAFETY * richardson_estimate(meshes, 1.0)
@@ -227,7 +227,9 @@ KEYS = ("max_pressure", "contact_radius", "approach", "max_reduced_stress", "dep
 @pytest.mark.parametrize("base", ["bonded", "frictionless"])
 @pytest.mark.parametrize("ratio", [1.0, 10.0])
 def test_outer_radius_doubling_below_discretisation_error(ratio, base):
-    """R_out = 8 max(a, t) -> 16 max(a, t) changes every result by less than one mesh halving does."""
+    """R_out = 8 max(a, t) -> 16 max(a, t) changes every result by less than a tenth of what one mesh
+    halving does: what the outer boundary truncates decays exponentially in R_out / t (the frictionless
+    base's algebraic membrane mode is carried exactly by its Robin condition)."""
     nu = 0.47
     base_run = layer(nu, ratio, base, 8)[1]
     big = layer(nu, ratio, base, 8, extent=16.0)[1]
