@@ -14,6 +14,7 @@ from functools import cache
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from scipy.special import ellipe, ellipk, j0, j1
 
 from fem_check import HertzReference, solve_indentation
 from fem_check.layer_reference import (
@@ -315,3 +316,61 @@ def test_frictionless_base_more_compliant_and_both_tend_to_halfspace():
         )
     for base, d in dev.items():
         assert np.all(d > 0.0) and np.all(np.diff(d) < 0.0), (base, d)
+
+
+# --- the layer's elastic response against the exact layer solution (Hankel transform) ----------------------
+
+
+def disc_displacement(r: np.ndarray, c: np.ndarray, nu: float) -> np.ndarray:
+    """Half-space surface displacement at radii ``r`` of unit pressure on discs of radii ``c`` (matrix
+    ``len(r) x len(c)``), Johnson eq. 3.29 with complete elliptic integrals of parameter ``m``."""
+    r, c = np.asarray(r, dtype=float)[:, None], np.asarray(c, dtype=float)[None, :]
+    f = 4.0 * (1.0 - nu**2) / (np.pi * E)
+    inside = r <= c
+    m_in = np.where(inside, (r / c) ** 2, 0.0)
+    m_out = np.where(inside, 0.0, (c / np.where(inside, 1.0, r)) ** 2)
+    return np.where(inside, f * c * ellipe(m_in), f * r * (ellipe(m_out) - (1.0 - m_out) * ellipk(m_out)))
+
+
+def layer_displacement(r, r_nodes, p_nodes, nu, t, base, rings=1500, knodes=600):
+    """Exact surface displacement of the layer under the piecewise-linear pressure ``p_nodes``: rings of
+    constant pressure (midpoint values) on the half-space (closed form) plus the layer's correction
+    ``int (2(1-nu^2)/E) (F(kt) - 1) p_hat(k) J0(kr) dk``, whose integrand decays like exp(-2kt):
+    Gauss-Legendre on [0, 40/t]."""
+    edges = np.linspace(0.0, r_nodes[-1], rings + 1)
+    p = np.interp(0.5 * (edges[1:] + edges[:-1]), r_nodes, p_nodes)
+    outer = disc_displacement(r, edges[1:], nu)
+    inner = np.hstack([np.zeros((len(r), 1)), outer[:, :-1]])
+    half_space = (outer - inner) @ p
+    x, wq = np.polynomial.legendre.leggauss(knodes)
+    k, wq = 20.0 / t * (x + 1.0), 20.0 / t * wq
+    ring_moment = edges[None, 1:] * j1(np.outer(k, edges[1:])) - edges[None, :-1] * j1(
+        np.outer(k, edges[:-1])
+    )
+    p_hat = (ring_moment @ p) / k
+    g = 2.0 * (1.0 - nu**2) / E * (compliance_factor(k * t, nu, base) - 1.0) * p_hat * wq
+    return half_space + j0(np.outer(r, k)) @ g
+
+
+@pytest.mark.parametrize(
+    ("nu", "ratio", "base"),
+    [
+        (0.3, 1.0, "bonded"),
+        (0.3, 1.0, "frictionless"),
+        pytest.param(0.4999, 1.0, "bonded", marks=pytest.mark.slow),
+        pytest.param(0.4999, 0.5, "frictionless", marks=pytest.mark.slow),
+    ],
+)
+def test_surface_displacement_matches_exact_layer_solution(nu, ratio, base):
+    """The FE loads the layer with exactly the P1 traction of its multiplier; the exact layer solution for
+    that traction (half-space closed form plus the compliance factor F, an independent method) must match
+    the FE surface displacement over 0 <= r <= 2 a_H, with an error falling under refinement (order >= 1
+    less the slack on the last halving; at 8 cells per radius the contact edge is pre-asymptotic)."""
+    errors = []
+    for n in (8, 16, 32):
+        hz, res = layer(nu, ratio, base, n)
+        keep = res.surface_r <= 2.0 * hz.a
+        exact = layer_displacement(res.surface_r[keep], res.r_nodes, res.pressure, nu, ratio * hz.a, base)
+        errors.append(float(np.max(np.abs(res.surface_uz[keep] - exact)) / hz.approach))
+    print(f"nu={nu} t/a={ratio} {base}: max |u_z - exact| / D_H = {errors}")
+    assert errors[1] / errors[2] >= 2.0 ** (1.0 - ORDER_SLACK) and errors[2] < errors[0], errors
