@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from .hertz_reference import HertzReference
+from .layer_model import expected_contact_radius
 from .layer_reference import BASES, thick_layer_contact
 from .solver import solve_indentation
 
@@ -28,7 +29,11 @@ E, R = 1.0, 1.0
 A_HERTZ = 0.1
 RATIOS = (0.5, 1.0, 2.0, 5.0, 10.0)
 NUS = (0.3, 0.47, 0.4999)
-MESHES = (8, 16, 32)
+#: cells_per_radius of the meshes (at 8 the contact edge is still pre-asymptotic).
+MESHES = (16, 32, 64)
+#: The mesh is sized for this fraction of the expected contact radius, so that the edge falls between
+#: surface vertices rather than on one.
+MESH_FRACTION = 0.93
 QUANTITIES = ("max_pressure", "contact_radius", "approach", "max_reduced_stress", "depth_of_max")
 
 
@@ -50,6 +55,8 @@ def _normalised(res, hz: HertzReference) -> dict[str, float]:
 def table_row(t_over_a: float, nu: float, base: str, meshes: tuple[int, ...] = MESHES) -> dict:
     """One configuration: values on the finest mesh (Hertz-normalised), mesh data and convergence.
 
+    Seconds per mesh are wall-clock times of :func:`fem_check.solver.solve_indentation`.
+
     ``t_over_a`` is the thickness in Hertz radii (-), ``nu`` Poisson's ratio, ``base`` "bonded" or
     "frictionless", ``meshes`` increasing ``cells_per_radius`` (at least two, each the double of the last).
     """
@@ -57,10 +64,15 @@ def table_row(t_over_a: float, nu: float, base: str, meshes: tuple[int, ...] = M
         raise ValueError(f"meshes must be at least two cells_per_radius, each double the last, got {meshes}")
     P = hertz_load(nu)
     hz = HertzReference(E, nu, R, P)
+    t = t_over_a * hz.a
+    mesh_radius = MESH_FRACTION * expected_contact_radius(E, nu, R, P, t, base)
     values, runs, seconds = [], [], []
     for n in meshes:
         t0 = time.perf_counter()
-        res = solve_indentation(E, nu, R, P, n, thickness=t_over_a * hz.a, base=base)
+        # cells across the thickness grow with the mesh, so h0 halves with each mesh for thin layers too
+        res = solve_indentation(
+            E, nu, R, P, n, thickness=t, base=base, mesh_radius=mesh_radius, cells_across=max(4, n // 2)
+        )
         seconds.append(time.perf_counter() - t0)
         values.append(_normalised(res, hz))
         runs.append(res)
@@ -82,7 +94,7 @@ def table_row(t_over_a: float, nu: float, base: str, meshes: tuple[int, ...] = M
         "convergence": convergence,
         "mesh": {
             "cells_per_radius": list(meshes),
-            "h0_over_a": float(fine.params["h0"]) / hz.a,
+            "h0_over_a": [float(r.params["h0"]) / hz.a for r in runs],
             "outer_radius_over_a": float(fine.params["domain_size"]) / hz.a,
             "elements": fine.params["elements"],
             "dofs": fine.dofs,
@@ -108,12 +120,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--nus", type=float, nargs="+", default=list(NUS))
     parser.add_argument("--bases", nargs="+", choices=BASES, default=list(BASES))
     args = parser.parse_args(argv)
-    rows = [
-        table_row(ratio, nu, base, tuple(args.meshes))
-        for nu in args.nus
-        for base in args.bases
-        for ratio in args.ratios
-    ]
+    rows = []
+    for nu in args.nus:
+        for base in args.bases:
+            for ratio in args.ratios:
+                rows.append(table_row(ratio, nu, base, tuple(args.meshes)))
+                print(
+                    f"nu={nu} {base} t/a={ratio}: {sum(rows[-1]['seconds']):.1f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
     json.dump(rows, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0
