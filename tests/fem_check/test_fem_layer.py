@@ -374,3 +374,19 @@ def test_surface_displacement_matches_exact_layer_solution(nu, ratio, base):
         errors.append(float(np.max(np.abs(res.surface_uz[keep] - exact)) / hz.approach))
     print(f"nu={nu} t/a={ratio} {base}: max |u_z - exact| / D_H = {errors}")
     assert errors[1] / errors[2] >= 2.0 ** (1.0 - ORDER_SLACK) and errors[2] < errors[0], errors
+
+
+def test_frictionless_base_depends_on_nu_only_through_the_plane_strain_modulus():
+    """F_f does not depend on nu, so the frictionless-base compliance is (1 - nu^2)/E times a function of kt:
+    normalised by Hertz (same E*), pressure, contact radius and approach are the same for every nu (here the
+    displacement element at 0.3 against the mixed one at 0.4999) within the FE error of one mesh halving."""
+    out = {}
+    for nu in (0.3, 0.4999):
+        runs = [layer(nu, 1.0, "frictionless", n) for n in (8, 16)]
+        hz = runs[0][0]
+        out[nu] = [
+            np.array([r.max_pressure / hz.p0, r.contact_radius / hz.a, r.approach / hz.approach])
+            for _, r in runs
+        ]
+    fe_error = np.maximum(*(np.abs(v[1] - v[0]) for v in out.values()))
+    assert np.all(np.abs(out[0.3][1] - out[0.4999][1]) <= fe_error), (out, fe_error)
