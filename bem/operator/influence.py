@@ -516,8 +516,8 @@ def influence_at(material: Material, velocity: float, h: float, X: npt.ArrayLike
     if material.thickness is not None:  # a layer on a rigid base
         from bem.layer.kernel import layer_influence_at
 
-        return layer_influence_at(material, velocity, h, np.asarray(X, dtype=float), np.asarray(Y, dtype=float),
-                                  material.thickness, material.base)
+        xs, ys = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        return layer_influence_at(material, velocity, h, xs, ys, material.thickness, material.base)
     x, y = np.broadcast_arrays(np.asarray(X, dtype=float) / h, np.asarray(Y, dtype=float) / h)
     shape = x.shape
     x = np.ascontiguousarray(x).ravel()
