@@ -108,12 +108,15 @@ def test_elastic_c1_and_cache() -> None:
 
 @pytest.mark.parametrize("mat, V", [(ELASTIC, 0.0), (VISCO, 0.4)])
 def test_strided_is_every_nth_entry(mat: Material, V: float) -> None:
-    h, t = 0.25, 0.3
-    fine = layer_influence_table(mat, V, h, 60, 100, t)  # rows beyond the cut-off (40 here) are zero
+    h, t, base = 0.25, 0.6, "frictionless"
+    fine = layer_influence_table(mat, V, h, 40, 60, t, base)  # rows beyond the cut-off (42 here) are zero
+    assert np.all(fine[:, :10] == 0.0)
     for sx, sy in ((1, 1), (3, 5), (4, 9)):
-        mx, my = 60 // sx, 100 // sy
-        np.testing.assert_array_equal(layer_influence_table_strided(mat, V, h, sx, sy, mx, my, t),
-                                      fine[60 - mx * sx :: sx, 100 - my * sy :: sy])
+        mx, my = 40 // sx, 60 // sy
+        # the wake recursion starts at the table edge, so a different extent differs in the last bits
+        np.testing.assert_allclose(layer_influence_table_strided(mat, V, h, sx, sy, mx, my, t, base),
+                                   fine[40 - mx * sx :: sx, 60 - my * sy :: sy], rtol=0,
+                                   atol=1e-15 * np.abs(fine).max())
 
 
 def test_symmetry_and_locality() -> None:
