@@ -12,15 +12,9 @@ from bem.layer.compliance import (
     compliance_over_kt,
     thin_slope,
 )
-from bem.layer.kernel import (
-    correction_cutoff,
-    layer_correction_kernel,
-    layer_influence_at,
-    layer_influence_table,
-    layer_influence_table_strided,
-    layer_periodic_compliance,
-    layer_point_kernel,
-)
+from bem.layer.kernel import layer_influence_at, layer_influence_table, layer_influence_table_strided
+from bem.layer.periodic import layer_periodic_compliance
+from bem.layer.radial import correction_cutoff, layer_correction_kernel, layer_point_kernel
 from bem.layer.stress import layer_mode_fields, layer_stress_on_grid, layer_von_mises, mode_coefficients
 
 __all__ = [

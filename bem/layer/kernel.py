@@ -1,21 +1,9 @@
-"""Surface influence of a layer of thickness ``t`` on a rigid base: the real-space point kernel and the
-cell influence tables on the BEM lattice (physics.md §3, §9). Frame, signs and units:
+"""Surface influence of a layer of thickness ``t`` on a rigid base: the cell influence tables on the BEM
+lattice (physics.md §3, §9). Frame, signs and units:
 :mod:`bem.conventions`; tables have the layout of :func:`bem.influence.influence_table`.
 
-The layer's elastic compliance is the half-space's times ``F(|k| t, nu)`` (:mod:`bem.layer.compliance`), so
-its point kernel is the half-space's ``1/r`` plus a correction,
-
-    ``w(x) = (1 - nu^2)/(pi E) iint p(xi) [1/rho + c(rho)] dxi``,
-    ``c(r) = int_0^inf (F(kt) - 1) J0(k r) dk = C(r/t)/t``,
-
-the Hankel transform of ``F - 1`` (the 2-D inverse transform of ``2 (1 - nu^2)/(E k) (F - 1)`` with
-physics.md §3's convention). ``C`` is bounded and analytic (``F - 1`` decays like ``e^{-2x}``, so ``C`` is
-analytic in the strip ``|Im rho| < 2``), and ``C(rho) = -1/rho + H(rho)`` with ``H`` exponentially small
-(the layer's kernel ``1/rho + c`` is local: the rigid base carries the load within a few ``t``). ``C`` is
-computed once per ``(nu, base)`` by composite Gauss–Legendre quadrature in ``x = kt`` (integrand smooth,
-truncated where ``|F - 1| < 1e-18``), represented by Chebyshev interpolants on unit panels of ``rho`` up to
-the cut-off ``rho_cut`` beyond which ``|H| < 1e-15 |C(0)|`` (the quadrature noise is ~2e-16), and by
-``-1/rho`` beyond.
+The point kernel ``1/r + c(r)`` and its cut-off: :mod:`bem.layer.radial`; the cell integrals of ``c``:
+:mod:`bem.layer.cells`.
 
 Viscoelastic layer: with constant ``nu`` the correspondence principle holds exactly, so the creep operator
 of physics.md §3 acts on the layer's elastic kernel unchanged; per Prony term the delayed part is
@@ -23,10 +11,8 @@ of physics.md §3 acts on the layer's elastic kernel unchanged; per Prony term t
 
 Cell tables (internally ``h = 1``, ``tau = t/h``):
 
-* ``Ic(X, Y) = iint_cell c``: tensor Gauss–Legendre on sub-squares of side ``<= tau/2`` (``c`` varies on the
-  scale ``t``), the order set by the strip of analyticity (error ~1e-16 of ``|C(0)|/tau``); where the whole
-  cell lies beyond ``rho_cut t`` the correction is exactly ``-I`` (Love's cell integral), so the layer's
-  elastic entry ``I + Ic`` is zero there.
+* elastic entry ``I + Ic`` (``I``: :func:`bem.influence.elastic_table`; ``Ic``: :mod:`bem.layer.cells`),
+  zero where the cell lies beyond the cut-off ``rho_cut t``.
 * Delayed correction ``Dc = int_0^inf exp(-s/ell) Ic(X + s, Y) ds``: the recursion
   ``Dc(m) = Jc(m) + q Dc(m + 1)``, ``q = e^{-h/ell}``, run (by a linear filter) from the table's last column
   ``min(mx, M)`` down (``M`` the first column beyond the cut-off), started from ``Dc(min(mx, M) + 1)``: the
@@ -49,267 +35,23 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
-from functools import lru_cache
 
-import numba as nb
 import numpy as np
 import scipy.signal
-import scipy.special
 
-from bem.conventions import EXP_TAIL
 from bem.influence import cell_integral, delayed_at, delayed_table, elastic_table
-from bem.layer.compliance import check_base, compliance_factor, compliance_factor_minus_one
+from bem.layer.cells import (
+    _LOG_TOL,
+    _cell_correction,
+    _cheb_nodes01,
+    _dc_path,
+    _order,
+    _product_weights,
+    _smooth_tail,
+)
+from bem.layer.compliance import check_base
+from bem.layer.radial import _check_thickness, _Radial, _radial_for
 from bem.material import Material
-from bem.parallel import run_blocks
-
-#: Quadrature of C(rho) = int (F - 1) J0(x rho) dx: panels in x = kt and the truncation of the x range.
-_X_PANEL = 0.1
-_X_MAX = 25.0
-_GL_X = np.polynomial.legendre.leggauss(20)
-#: Chebyshev representation of C on panels [j, j + 1] in rho = r/t; cut-off search range and threshold.
-_RHO_PANEL = 1.0
-_DEG = 18
-_RHO_SCAN = 80.0
-_H_TOL = 1e-15
-#: Target of the quadrature orders chosen from the strip of analyticity (|Im| < 2 t).
-_LOG_TOL = 37.0
-#: Points per block in the vectorised kernel evaluations (memory bound).
-_BLOCK = 1 << 21
-
-
-def _check_thickness(thickness: float) -> float:
-    if not (np.isfinite(thickness) and thickness > 0.0):
-        raise ValueError(f"thickness = {thickness!r}: must be finite and > 0")
-    return float(thickness)
-
-
-# --------------------------------------------------------------------------------------------------
-# The radial correction C(rho)
-# --------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Radial:
-    coeffs: np.ndarray  # (panels, _DEG + 1) Chebyshev coefficients of C on [j, j + 1]
-    cut: float  # rho_cut: C = -1/rho beyond
-    c0: float  # C(0)
-
-
-def _hankel_quadrature(rho: np.ndarray, nu: float, base: str) -> np.ndarray:
-    """``C(rho) = int_0^{X_MAX} (F(x) - 1) J0(x rho) dx`` by composite Gauss–Legendre (absolute error
-    ~1e-16: smooth integrand, panels 0.1 wide resolve J0 up to rho ~ 150)."""
-    g, w = _GL_X
-    edges = np.arange(0.0, _X_MAX + 0.5 * _X_PANEL, _X_PANEL)
-    half = 0.5 * _X_PANEL
-    x = ((edges[:-1] + half)[:, None] + half * g).ravel()
-    wx = np.tile(half * w, edges.size - 1) * compliance_factor_minus_one(x, nu, base)
-    out = np.empty(rho.size)
-    step = max(1, _BLOCK // x.size)
-    for i in range(0, rho.size, step):
-        out[i : i + step] = wx @ scipy.special.j0(np.outer(x, rho[i : i + step]))
-    return out
-
-
-@lru_cache(maxsize=16)
-def _radial(nu: float, base: str) -> _Radial:
-    """``C`` for ``(nu, base)`` (frictionless: ``nu`` ignored, pass 0)."""
-    scan = np.arange(0.25, _RHO_SCAN, 0.25)
-    H = _hankel_quadrature(scan, nu, base) + 1.0 / scan
-    c0 = float(_hankel_quadrature(np.zeros(1), nu, base)[0])
-    big = np.nonzero(np.abs(H) > _H_TOL * abs(c0))[0]
-    if big.size and scan[big[-1]] > _RHO_SCAN - 10.0:
-        raise RuntimeError(f"layer kernel (nu = {nu}, base = {base!r}) does not decay within "
-                           f"rho = {_RHO_SCAN}")
-    cut = float(math.ceil((scan[big[-1]] if big.size else 1.0) + 1.0))
-    panels = int(round(cut / _RHO_PANEL))
-    nodes = 0.5 * (1.0 - np.cos((2.0 * np.arange(_DEG + 1) + 1.0) * np.pi / (2.0 * (_DEG + 1))))
-    rho = (_RHO_PANEL * (np.arange(panels)[:, None] + nodes[None, :])).ravel()
-    vals = _hankel_quadrature(rho, nu, base).reshape(panels, _DEG + 1)
-    V = np.polynomial.chebyshev.chebvander(2.0 * nodes - 1.0, _DEG)
-    coeffs = np.linalg.solve(V, vals.T).T
-    coeffs.flags.writeable = False
-    return _Radial(coeffs=coeffs, cut=cut, c0=c0)
-
-
-def _radial_for(nu: float, base: str) -> _Radial:
-    check_base(base)
-    if not (np.isfinite(nu) and 0.0 <= nu <= 0.5):
-        raise ValueError(f"nu = {nu!r}: must be in [0, 0.5]")
-    return _radial(0.0 if base == "frictionless" else float(nu), base)
-
-
-def _eval_C(rad: _Radial, rho: np.ndarray) -> np.ndarray:
-    """``C(rho)`` at an array of ``rho >= 0`` (Clenshaw on the panel of each point)."""
-    out = np.empty(rho.shape)
-    inside = rho < rad.cut
-    with np.errstate(divide="ignore"):
-        out[~inside] = -1.0 / rho[~inside]
-    r = rho[inside]
-    idx = np.minimum((r / _RHO_PANEL).astype(np.intp), rad.coeffs.shape[0] - 1)
-    u = 2.0 * (r / _RHO_PANEL - idx) - 1.0
-    c = rad.coeffs[idx]
-    b1 = np.zeros_like(u)
-    b2 = np.zeros_like(u)
-    for j in range(_DEG, 0, -1):
-        b1, b2 = c[:, j] + 2.0 * u * b1 - b2, b1
-    out[inside] = c[:, 0] + u * b1 - b2
-    return out
-
-
-@nb.njit(cache=True, nogil=True)
-def _C_scalar(rho: float, coeffs: np.ndarray, cut: float) -> float:
-    """``C(rho)``: Clenshaw on the panel of ``rho`` below the cut-off, ``-1/rho`` beyond."""
-    if rho >= cut:
-        return -1.0 / rho
-    i = min(int(rho / _RHO_PANEL), coeffs.shape[0] - 1)
-    u = 2.0 * (rho / _RHO_PANEL - i) - 1.0
-    b1 = 0.0
-    b2 = 0.0
-    for j in range(coeffs.shape[1] - 1, 0, -1):
-        b0 = coeffs[i, j] + 2.0 * u * b1 - b2
-        b2 = b1
-        b1 = b0
-    return coeffs[i, 0] + u * b1 - b2
-
-
-@nb.njit(cache=True, nogil=True)
-def _cell_rule_block(lo: int, hi: int, x: np.ndarray, y: np.ndarray, gx: np.ndarray, gy: np.ndarray,
-                     gw: np.ndarray, tau: float, coeffs: np.ndarray, cut: float, out: np.ndarray) -> None:
-    """``out[i] = (1/tau) sum_q gw_q C(|(x_i, y_i) - (gx_q, gy_q)|/tau)`` for ``i`` in ``[lo, hi)``."""
-    for i in range(lo, hi):
-        acc = 0.0
-        for q in range(gw.size):
-            acc += gw[q] * _C_scalar(math.hypot(x[i] - gx[q], y[i] - gy[q]) / tau, coeffs, cut)
-        out[i] = acc / tau
-
-
-def layer_correction_kernel(r: np.ndarray | float, thickness: float, nu: float,
-                            base: str = "bonded") -> np.ndarray:
-    """Correction ``c(r) = int_0^inf (F(kt) - 1) J0(k r) dk`` (1/length) of the layer's point kernel.
-
-    Parameters
-    ----------
-    r : array_like
-        Radial distance on the surface (length), ``>= 0``.
-    thickness : float
-        Layer thickness ``t`` (length).
-    nu : float
-        Poisson's ratio in ``[0, 1/2]``.
-    base : {"bonded", "frictionless"}
-        Condition at the rigid base.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``c(r)``; bounded (``c(0) = C(0)/t < 0``), ``c = -1/r`` beyond ``rho_cut t``. The layer's point
-        kernel is ``(1 - nu^2)/(pi E) [1/r + c(r)]`` (displacement per unit force).
-    """
-    t = _check_thickness(thickness)
-    rr = np.asarray(r, dtype=float)
-    if np.any(~(rr >= 0.0)):
-        raise ValueError("r: must be >= 0")
-    rad = _radial_for(nu, base)
-    return _eval_C(rad, rr.ravel() / t).reshape(rr.shape) / t
-
-
-def layer_point_kernel(r: np.ndarray | float, thickness: float, nu: float,
-                       base: str = "bonded") -> np.ndarray:
-    """The layer's Green's function ``1/r + c(r)`` (1/length; times ``(1 - nu^2)/(pi E)`` it is the surface
-    displacement per unit normal force). Singular like ``1/r`` at 0, exponentially small beyond a few
-    ``t``; parameters as :func:`layer_correction_kernel`."""
-    rr = np.asarray(r, dtype=float)
-    with np.errstate(divide="ignore"):
-        return 1.0 / rr + layer_correction_kernel(rr, thickness, nu, base)
-
-
-def correction_cutoff(nu: float, base: str = "bonded") -> float:
-    """``rho_cut`` (dimensionless, in units of ``t``): beyond ``rho_cut t`` the layer's point kernel is below
-    ``1e-15 |C(0)|/t`` and is taken as zero."""
-    return _radial_for(nu, base).cut
-
-
-# --------------------------------------------------------------------------------------------------
-# Cell integrals of the correction (h = 1)
-# --------------------------------------------------------------------------------------------------
-def _order(half_length: float, tau: float, log_tol: float) -> int:
-    """Gauss/Chebyshev order for a panel of this half-length: ``rho_B^-n <= e^-log_tol`` with the Bernstein
-    ellipse ``rho_B`` of the strip ``|Im| < 2 tau``."""
-    a = 2.0 * tau / half_length
-    return max(2, math.ceil(log_tol / math.log(a + math.sqrt(a * a + 1.0))))
-
-
-@lru_cache(maxsize=32)
-def _cell_rule(tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Tensor rule on the unit cell: ``ns x ns`` sub-squares of side ``<= tau/2``, ``n x n`` Gauss nodes."""
-    ns = max(1, math.ceil(2.0 / tau))
-    s = 1.0 / ns
-    n = _order(0.5 * s, tau, 0.5 * _LOG_TOL)  # Gauss: error ~ rho_B^{-2n}
-    g, w = np.polynomial.legendre.leggauss(n)
-    x1 = (-0.5 + s * (np.arange(ns)[:, None] + 0.5 + 0.5 * g)).ravel()
-    w1 = np.tile(0.5 * s * w, ns)
-    X, Y = np.meshgrid(x1, x1, indexing="ij")
-    return X.ravel(), Y.ravel(), np.outer(w1, w1).ravel()
-
-
-def _cell_correction(x: np.ndarray, y: np.ndarray, tau: float, rad: _Radial) -> np.ndarray:
-    """``Ic(x, y)`` for ``h = 1``: ``(1/tau) iint_cell C(|(x, y) - xi|/tau) dxi`` (1-d arrays)."""
-    out = np.empty(x.size)
-    dist = np.hypot(np.maximum(np.abs(x) - 0.5, 0.0), np.maximum(np.abs(y) - 0.5, 0.0))
-    far = dist > rad.cut * tau
-    if np.any(far):
-        out[far] = -cell_integral(x[far], y[far], 1.0)
-    near = np.nonzero(~far)[0]
-    if near.size:
-        gx, gy, gw = _cell_rule(tau)
-        vals = np.empty(near.size)
-        run_blocks(_cell_rule_block, near.size, np.ascontiguousarray(x[near]), np.ascontiguousarray(y[near]),
-                   gx, gy, gw, float(tau), rad.coeffs, float(rad.cut), vals, cost=near.size * gw.size * 60)
-        out[near] = vals
-    return out
-
-
-# --------------------------------------------------------------------------------------------------
-# Delayed correction (h = 1)
-# --------------------------------------------------------------------------------------------------
-def _cheb_nodes01(p: int) -> np.ndarray:
-    return 0.5 * (1.0 - np.cos((2.0 * np.arange(p) + 1.0) * np.pi / (2.0 * p)))
-
-
-def _product_weights(length: float, ell: float, p: int) -> np.ndarray:
-    """``W_k = int_0^length exp(-s/ell) L_k(s) ds`` for the Lagrange basis at the ``p`` Chebyshev nodes of
-    ``[0, length]`` (fine Gauss rule on sub-panels of at most ``2 ell``, up to ``EXP_TAIL ell``)."""
-    gx, gw0 = np.polynomial.legendre.leggauss(24)
-    top = min(length, EXP_TAIL * ell)
-    nsub = max(1, math.ceil(top / (2.0 * ell)))
-    edges = np.linspace(0.0, top, nsub + 1)
-    half = 0.5 * np.diff(edges)
-    s = ((edges[:-1] + half)[:, None] + half[:, None] * gx).ravel()
-    gw = (half[:, None] * gw0).ravel() * np.exp(-s / ell)
-    t_nodes = np.cos((2.0 * np.arange(p) + 1.0) * np.pi / (2.0 * p))[::-1]
-    tj_nodes = np.polynomial.chebyshev.chebvander(t_nodes, p - 1)
-    tj_nodes[:, 1:] *= 2.0
-    basis = np.polynomial.chebyshev.chebvander(2.0 * s / length - 1.0, p - 1) @ tj_nodes.T / p
-    return gw @ basis
-
-
-def _smooth_tail(x0: float, y: np.ndarray, ell: float) -> np.ndarray:
-    """``D(x0, y) = int_0^inf exp(-s/ell) I(x0 + s, y) ds`` (h = 1) for ``x0 >= 1`` where ``I`` is analytic
-    on the path: Gauss on panels at most half the distance to the cell and at most ``2 ell`` long."""
-    g, w = np.polynomial.legendre.leggauss(16)
-    top = EXP_TAIL * ell
-    a = 0.0
-    starts, lens = [], []
-    while a < top:
-        length = min(0.5 * (x0 - 0.5 + a), 2.0 * ell, top - a)
-        starts.append(a)
-        lens.append(length)
-        a += length
-    st = np.array(starts)
-    ln = np.array(lens)
-    s = (st[:, None] + 0.5 * ln[:, None] * (1.0 + g)).ravel()
-    ws = (0.5 * ln[:, None] * w).ravel() * np.exp(-s / ell)
-    X = np.broadcast_to(x0 + s, (y.size, s.size))
-    Y = np.broadcast_to(y[:, None], X.shape)
-    return cell_integral(X, Y, 1.0) @ ws
 
 
 def _delayed_correction(ell: float, tau: float, rad: _Radial, M: int, m_lo: int, rows: int) -> np.ndarray:
@@ -470,33 +212,6 @@ def layer_influence_table(material: Material, velocity: float, h: float, mx: int
     return arr
 
 
-def _dc_path(px: np.ndarray, py: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
-    """``Dc(x, y) = int_0^inf e^{-s/ell} Ic(x + s, y) ds`` (h = 1) at points with ``x < x_c`` (the cut-off
-    column): ``int_0^{s_c} e^{-s/ell} Ic ds - e^{-s_c/ell} D(x_c, y)``, ``s_c = x_c - x``, the first part by
-    composite Gauss (16 nodes) on panels of at most ``2 tau`` (``Ic`` is analytic in a strip of half-width
-    ``2 tau``) and ``4 ell``, truncated at ``EXP_TAIL ell``; the second, where ``Ic = -I`` is smooth, by
-    :func:`_smooth_tail`."""
-    xc = rad.cut * tau + 0.5
-    out = np.zeros(px.size)
-    span = np.minimum(xc - px, EXP_TAIL * ell)
-    g, w = np.polynomial.legendre.leggauss(16)
-    plen = min(2.0 * tau, 4.0 * ell)
-    npan = np.maximum(1, np.ceil(span / plen).astype(int))
-    for npv in np.unique(npan):  # points grouped by panel count: one vectorised evaluation per group
-        sel = np.nonzero(npan == npv)[0]
-        L = span[sel] / npv
-        s = L[:, None, None] * (np.arange(npv)[None, :, None] + 0.5 * (1.0 + g)[None, None, :])
-        xs = (px[sel, None, None] + s).ravel()
-        ys = np.broadcast_to(py[sel, None, None], s.shape).ravel()
-        ic = _cell_correction(xs, ys, tau, rad).reshape(s.shape)
-        out[sel] = np.einsum("pnk,k->p", ic * np.exp(-s / ell), 0.5 * w) * L
-    reach = xc - px <= EXP_TAIL * ell  # the cut-off column within the wake's memory: its tail
-    if np.any(reach):
-        yu, yi = np.unique(py[reach], return_inverse=True)
-        out[reach] -= np.exp(-(xc - px[reach]) / ell) * _smooth_tail(xc, yu, ell)[yi.ravel()]
-    return out
-
-
 def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
     """``D + Dc`` (h = 1) at arbitrary points (1-d arrays): zero where the path ``(x + s, y)`` stays beyond
     the cut-off, the exact exponential continuation behind it, and in between ``D + Dc`` with ``D`` by
@@ -561,38 +276,6 @@ def layer_influence_table_strided(material: Material, velocity: float, h: float,
     out = np.zeros((2 * mx + 1, 2 * my + 1))
     out[:, my - ny : my + ny + 1] = fine[::sx, ::sy]
     return out
-
-
-def layer_periodic_compliance(material: Material, velocity: float, h: float, nx: int, ny: int,
-                              thickness: float, base: str = "bonded") -> np.ndarray:
-    """Fourier multiplier of the layer on a periodic ``nx x ny`` grid of spacing ``h`` (length^3/force).
-
-    ``w = ifft2(M * fft2(p))`` is the surface displacement (positive into the body) of the periodic pressure
-    whose trigonometric interpolant passes through the samples ``p`` (``[ix, iy]``, x = sliding direction):
-    ``M(k) = 2 (1 - nu^2)/(E |k|) F(|k| t, nu) [1 + sum_j kappa_j/(1 - i k_x V lambda_j)]``
-    (physics.md §3, §9), ``k`` the DFT wavenumbers (``numpy.fft.fftfreq`` order). The mean (``k = 0``) is
-    the uniform pressure on the infinite periodic layer: uniaxial strain,
-    ``t (1 + nu)(1 - 2 nu)/(E (1 - nu))`` for both bases (the periodic lateral displacement has zero mean
-    strain), times ``c_eff`` (fully relaxed). ``velocity`` ``0`` gives ``c_eff`` everywhere, ``inf`` the
-    instantaneous compliance. Complex array of shape ``(nx, ny)``.
-    """
-    _check_common(material, velocity, h, 0, 0, thickness, base)
-    if int(nx) != nx or int(ny) != ny or nx < 1 or ny < 1:
-        raise ValueError(f"(nx, ny) = ({nx!r}, {ny!r}): must be positive integers")
-    nu = material.nu
-    kx = 2.0 * np.pi * np.fft.fftfreq(int(nx), d=h)[:, None]
-    ky = 2.0 * np.pi * np.fft.fftfreq(int(ny), d=h)[None, :]
-    k = np.hypot(kx, ky)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        el = 2.0 * (1.0 - nu**2) / (material.E * k) * compliance_factor(k * thickness, nu, base)
-    el[0, 0] = thickness * (1.0 + nu) * (1.0 - 2.0 * nu) / (material.E * (1.0 - nu))
-    if material.is_elastic or np.isinf(velocity):
-        factor: np.ndarray = np.ones_like(kx, dtype=complex)
-    elif velocity == 0.0:
-        factor = np.full_like(kx, material.c_eff, dtype=complex)
-    else:
-        factor = material.sliding_factor(kx, velocity)
-    return el * factor
 
 
 def clear_cache() -> None:

@@ -13,7 +13,7 @@ from scipy.special import j0
 
 from bem.influence import influence_table
 from bem.layer.compliance import compliance_factor, compliance_factor_minus_one, thin_slope
-from bem.layer.kernel import (
+from bem.layer import (
     correction_cutoff,
     layer_correction_kernel,
     layer_influence_at,
