@@ -30,10 +30,10 @@ class ExpPoly:
     def d(self) -> ExpPoly:
         out: dict[int, list[np.ndarray]] = {}
         for sig, poly in self.parts.items():
-            new = [sig * c for c in poly] + [np.zeros(4)]
+            deriv = [sig * c for c in poly] + [np.zeros(4)]
             for n in range(1, len(poly)):
-                new[n - 1] = new[n - 1] + n * poly[n]
-            out[sig] = new
+                deriv[n - 1] = deriv[n - 1] + n * poly[n]
+            out[sig] = deriv
         return ExpPoly(out)
 
     def __add__(self, other: ExpPoly) -> ExpPoly:

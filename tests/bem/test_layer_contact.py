@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from bem.contact import solve_contact
-from bem.layer.asymptotics import incompressible_contact, winkler_contact, winkler_modulus
 from bem.layer import layer_correction_kernel
+from bem.layer.asymptotics import incompressible_contact, winkler_contact, winkler_modulus
 from bem.material import CreepTerm, Material
 
 E, NU, LOAD = 2.6, 0.3, 0.04

@@ -12,7 +12,6 @@ from scipy.integrate import IntegrationWarning, dblquad, quad
 from scipy.special import j0
 
 from bem.influence import influence_table
-from bem.layer.compliance import compliance_factor, compliance_factor_minus_one, thin_slope
 from bem.layer import (
     correction_cutoff,
     layer_correction_kernel,
@@ -22,6 +21,7 @@ from bem.layer import (
     layer_periodic_compliance,
     layer_point_kernel,
 )
+from bem.layer.compliance import compliance_factor, compliance_factor_minus_one, thin_slope
 from bem.material import CreepTerm, Material
 
 ELASTIC = Material(E=2.0, nu=0.3)
