@@ -147,3 +147,40 @@ def _dc_path(px: np.ndarray, py: np.ndarray, ell: float, tau: float, rad: _Radia
         yu, yi = np.unique(py[reach], return_inverse=True)
         out[reach] -= np.exp(-(xc - px[reach]) / ell) * _smooth_tail(xc, yu, ell)[yi.ravel()]
     return out
+
+
+#: From this ``tau`` on, ``Ic`` along a row is interpolated (Chebyshev panels ``tau`` cells long) instead of
+#: evaluated at every node of the wake quadrature: fewer kernel evaluations per cell (18/tau against ~10).
+_INTERP_TAU = 4.0
+
+
+def _correction_on_rows(x: np.ndarray, rows: int, tau: float, rad: _Radial) -> np.ndarray:
+    """``Ic(x_i, n)`` (h = 1) for the 1-d array ``x`` and the rows ``n = 0 .. rows - 1``, shape
+    ``(x.size, rows)``. For ``tau >= 4`` by Chebyshev interpolation along each row on panels of length
+    ``tau`` (``Ic`` is analytic in a strip of half-width ``2 tau``: Bernstein parameter 8.1, 18 nodes give
+    ~1e-16), else directly."""
+    n = np.arange(rows, dtype=float)
+    if tau < _INTERP_TAU:
+        X = np.broadcast_to(x[:, None], (x.size, rows))
+        Y = np.broadcast_to(n[None, :], X.shape)
+        return _cell_correction(np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau,
+                                rad).reshape(X.shape)
+    lo, hi = float(x.min()), float(x.max())
+    npan = max(1, math.ceil((hi - lo) / tau))
+    plen = max(hi - lo, 1e-12) / npan
+    q = _order(0.5 * plen, tau, _LOG_TOL)
+    t_nodes = np.cos((2.0 * np.arange(q) + 1.0) * np.pi / (2.0 * q))[::-1]  # ascending, on [-1, 1]
+    xn = (lo + plen * (np.arange(npan)[:, None] + 0.5 * (t_nodes + 1.0))).ravel()
+    X = np.broadcast_to(xn[:, None], (xn.size, rows))
+    Y = np.broadcast_to(n[None, :], X.shape)
+    vals = _cell_correction(np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau,
+                            rad).reshape(npan, q, rows)
+    V = np.polynomial.chebyshev.chebvander(t_nodes, q - 1)
+    coef = np.linalg.solve(V, vals.transpose(1, 0, 2).reshape(q, -1)).reshape(q, npan, rows)
+    idx = np.minimum(((x - lo) / plen).astype(np.intp), npan - 1)
+    u = (2.0 * ((x - lo) / plen - idx) - 1.0)[:, None]
+    b1 = np.zeros((x.size, rows))
+    b2 = np.zeros_like(b1)
+    for j in range(q - 1, 0, -1):
+        b1, b2 = coef[j, idx] + 2.0 * u * b1 - b2, b1
+    return coef[0, idx] + u * b1 - b2

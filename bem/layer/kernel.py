@@ -44,6 +44,7 @@ from bem.layer.cells import (
     _LOG_TOL,
     _cell_correction,
     _cheb_nodes01,
+    _correction_on_rows,
     _dc_path,
     _order,
     _product_weights,
@@ -66,12 +67,10 @@ def _delayed_correction(ell: float, tau: float, rad: _Radial, M: int, m_lo: int,
     ms = np.arange(m_lo, M + 1, dtype=float)
     n = np.arange(rows, dtype=float)
     sub = L * np.arange(nsub)
-    xs = ms[:, None, None, None] + sub[None, None, :, None] + nodes[None, None, None, :]
-    xs = np.broadcast_to(xs, (ms.size, rows, nsub, p))
-    ys = np.broadcast_to(n[None, :, None, None], xs.shape)
-    ic = _cell_correction(np.ascontiguousarray(xs).ravel(), np.ascontiguousarray(ys).ravel(), tau, rad)
+    xs = ms[:, None, None] + sub[None, :, None] + nodes[None, None, :]  # (m, sub-panel, node)
+    ic = _correction_on_rows(xs.ravel(), rows, tau, rad).reshape(xs.shape + (rows,))
     phase = np.exp(-sub / ell)
-    jc = np.einsum("mnsk,s,k->mn", ic.reshape(xs.shape), phase, W)
+    jc = np.einsum("mskn,s,k->mn", ic, phase, W)
     if M + 1 >= rad.cut * tau + 0.5:
         tail = -_smooth_tail(float(M + 1), n, ell)
     else:
