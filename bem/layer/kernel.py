@@ -21,7 +21,8 @@ Cell tables (internally ``h = 1``, ``tau = t/h``):
   distance to the cell); ``Jc(m) = int_0^h exp(-s/ell) Ic(m h + s, n h) ds`` by product integration
   (Chebyshev interpolation of ``Ic`` on sub-panels of length ``<= t/2``, integrated exactly against the
   exponential: uniform in ``ell``; for ``t >= 4 h`` the nodes' ``Ic`` come from Chebyshev panels ``t`` long
-  along each row, :func:`bem.layer.cells._correction_on_rows`). The layer's delayed entry is ``D + Dc`` (``D``:
+  along each row, :func:`bem.layer.cells._correction_on_rows`). The layer's delayed entry is ``D + Dc``
+  (``D``:
   :func:`bem.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact continuation
   ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load decays), and zero ahead
   of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
