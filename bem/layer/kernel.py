@@ -22,8 +22,7 @@ Cell tables (internally ``h = 1``, ``tau = t/h``):
   (Chebyshev interpolation of ``Ic`` on sub-panels of length ``<= t/2``, integrated exactly against the
   exponential: uniform in ``ell``; for ``t >= 4 h`` the nodes' ``Ic`` come from Chebyshev panels ``t`` long
   along each row, :func:`bem.layer.cells._correction_on_rows`). The layer's delayed entry is ``D + Dc``
-  (``D``:
-  :func:`bem.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact continuation
+  (``D``: :func:`bem.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact continuation
   ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load decays), and zero ahead
   of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
   (:func:`layer_influence_at`).
