@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from bem.layer import layer_correction_kernel
 from bem.layer.asymptotics import incompressible_contact, winkler_contact, winkler_modulus
-from bem.layer.kernel import layer_correction_kernel
 from bem.material.viscoelastic import CreepTerm, Material
 from bem.solver.contact import solve_contact
 
