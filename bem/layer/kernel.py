@@ -23,8 +23,8 @@ Cell tables (internally ``h = 1``, ``tau = t/h``):
   exponential: uniform in ``ell``; for ``t >= 4 h`` the nodes' ``Ic`` come from Chebyshev panels ``t`` long
   along each row, :func:`bem.layer.cells._correction_on_rows`). The layer's delayed entry is ``D + Dc``
   (``D``: :func:`bem.operator.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact
-  continuation ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load decays), and zero ahead
-  of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
+  continuation ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load
+  decays), and zero ahead of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
   (:func:`layer_influence_at`).
 
 Cost: ``O(min(mx, M) min(my, M))`` correction entries, ``M ~ rho_cut t/h`` (``rho_cut`` is 17–45, largest
