@@ -24,8 +24,8 @@ Cell tables (internally ``h = 1``, ``tau = t/h``):
   along each row, :func:`bem.layer.cells._correction_on_rows`). The layer's delayed entry is ``D + Dc``
   (``D``: :func:`bem.operator.influence.delayed_table`); behind the cut-off (``m < -M``) it is the exact
   continuation ``q^{-M - m} (D + Dc)(-M)`` (the kernel is zero there, only the memory of the load
-  decays), and zero ahead of it and beyond it in ``y``. The same path integral gives the entries at arbitrary offsets
-  (:func:`layer_influence_at`).
+  decays), and zero ahead of it and beyond it in ``y``. The same path integral gives the entries at
+  arbitrary offsets (:func:`layer_influence_at`).
 
 Cost: ``O(min(mx, M) min(my, M))`` correction entries, ``M ~ rho_cut t/h`` (``rho_cut`` is 17–45, largest
 for a bonded nearly incompressible layer); each costs ``O(max(1, h/t)^3)`` kernel evaluations, so layers
