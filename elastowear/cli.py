@@ -18,7 +18,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from elastowear.options import OptionParser
 
@@ -126,7 +126,8 @@ def cmd_show_preset(args: argparse.Namespace) -> int:
 
 
 def cmd_fem(args: argparse.Namespace) -> int:
-    """``fem``: the scikit-fem reference for a scene's single elastic asperity."""
+    """``fem``: the scikit-fem reference for a scene's single elastic asperity (on a layer when the scene's
+    material has a thickness)."""
     from elastowear.output.files import NumericalError, RunDirectory
     from elastowear.scene import SceneError
 
@@ -143,7 +144,11 @@ def cmd_fem(args: argparse.Namespace) -> int:
     if args.cells_per_radius is not None and not lo <= args.cells_per_radius <= hi:
         raise SceneError(f"--cells-per-radius = {args.cells_per_radius}: allowed: an integer in [{lo}, {hi}] "
                          f"(FE elements per Hertz contact radius; memory and time grow about as its square)")
-    kwargs = {} if args.cells_per_radius is None else {"cells_per_radius": args.cells_per_radius}
+    kwargs: dict[str, Any] = {}
+    if args.cells_per_radius is not None:
+        kwargs["cells_per_radius"] = args.cells_per_radius
+    if mat.thickness is not None:  # a layer on a rigid base (material.thickness, material.base)
+        kwargs.update(thickness=mat.thickness, base=mat.base)
     with RunDirectory(out, args.force) as rd:
         try:
             result = fem_check.solve_indentation(mat.E, mat.nu, scene.asperities.radius, scene.sliding.load,

@@ -23,6 +23,7 @@ from validation import (
     convergence,
     elastic,
     figures,
+    layers,
     merged,
     multi,
     slowtests,
@@ -52,6 +53,7 @@ BUILDERS: dict[str, Builder] = {
     "paper_fig3_4": figures.fig3_4,
     "paper_fig5_6": figures.fig5_6,
     "summits_vs_full": summits.section,
+    "layers_bem_fem": layers.section,
     "stress_test_quick": lambda mode, out: stress_test.stress_test(True, out),
     "slow_tests": slowtests.slow_tests,
 }
