@@ -130,6 +130,10 @@ def compare(table: dict[str, Any], coarsen: int, fraction: float) -> dict[str, A
     try:
         summ_scene = load_scene({**scene, "surface": {**table, "model": "summits"}})
         row["summits_count"] = summ_scene.asperities.n
+        # the same sliding distance as the full map's run: S' = x g dt / r (see _figures)
+        r_mean = summ_scene.asperities.mean_radius()
+        summ_scene = load_scene({**scene, "surface": {**table, "model": "summits"},
+                                 "wear": {"path": WEAR_PATH / r_mean}})
         row["summits"] = _figures(compute(summ_scene, progress=False).summary, area)
     except (SceneError, NumericalError) as exc:
         row["summits"] = None
