@@ -275,13 +275,15 @@ def build_cases(sweep: Sweep) -> list[Case]:
 # -- kernel groups --------------------------------------------------------------------------------------
 def kernel_key(scene: Scene) -> tuple:
     """What the contact kernel (:func:`bem.operator.influence.influence_table`) of a scene depends on: the
-    lattice
-    cell size h of the solver's plan, E, nu, the creep terms and the velocity (irrelevant when elastic)."""
+    lattice cell size h of the solver's plan (a map's pixel), E, nu, the creep terms, the velocity
+    (irrelevant when elastic) and the layer (thickness, base)."""
     mat = scene.material.build()
-    h = contact_plan(scene).h
+    prepared = scene.prepared_surface
+    h = prepared.pixel_size if scene.is_map and prepared is not None else contact_plan(scene).h
     terms = tuple(zip(np.asarray(mat.k, float).tolist(), np.asarray(mat.lam, float).tolist(), strict=True))
     velocity = None if mat.is_elastic else float(scene.sliding.velocity)
-    return (float(h), float(mat.E), float(mat.nu), terms, velocity)
+    layer = None if mat.thickness is None else (float(mat.thickness), mat.base)
+    return (float(h), float(mat.E), float(mat.nu), terms, velocity, layer)
 
 
 def estimated_cost(scene: Scene) -> float:
@@ -289,8 +291,9 @@ def estimated_cost(scene: Scene) -> float:
     cells times ``1 + ln c_eff`` (``c_eff = E/E_long``). The active-set and GMRES iterations grow with the
     viscoelastic contrast; measured on the Fig. 6 example (equal cells), c_eff = 1, 5, 20, 50 take about 1,
     2.1, 4.1, 4.7 times the elastic case (``1 + ln c_eff``: 1, 2.6, 4.0, 4.9)."""
-    plan = contact_plan(scene)
-    return float(plan.cells) * (1.0 + math.log(max(1.0, scene.material.build().c_eff)))
+    prepared = scene.prepared_surface
+    cells = prepared.pixels[0] * prepared.pixels[1] if scene.is_map and prepared else contact_plan(scene).cells
+    return float(cells) * (1.0 + math.log(max(1.0, scene.material.build().c_eff)))
 
 
 def plan_tasks(cases: list[Case], slots: int) -> list[list[Case]]:
