@@ -292,7 +292,10 @@ def estimated_cost(scene: Scene) -> float:
     viscoelastic contrast; measured on the Fig. 6 example (equal cells), c_eff = 1, 5, 20, 50 take about 1,
     2.1, 4.1, 4.7 times the elastic case (``1 + ln c_eff``: 1, 2.6, 4.0, 4.9)."""
     prepared = scene.prepared_surface
-    cells = prepared.pixels[0] * prepared.pixels[1] if scene.is_map and prepared else contact_plan(scene).cells
+    if scene.is_map and prepared is not None:
+        cells = prepared.pixels[0] * prepared.pixels[1]
+    else:
+        cells = contact_plan(scene).cells
     return float(cells) * (1.0 + math.log(max(1.0, scene.material.build().c_eff)))
 
 
