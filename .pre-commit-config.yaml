@@ -6,4 +6,7 @@ repos:
     rev: v0.17.8
     hooks:
       - id: ruff-check
+      # formatting only for the packages written in ruff's format; the older modules keep their hand layout,
+      # whose exact text tools/faults.py patches
       - id: ruff-format
+        files: ^(bem/layer|bem/surface|elastowear/topography)/

@@ -16,6 +16,7 @@ worker processes first: :func:`elastowear.sweep.start.prestart`).
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -28,7 +29,12 @@ _HOME = {"Result": "elastowear.api", "load_scene": "elastowear.api", "presets": 
          "run": "elastowear.api", "NumericalError": "elastowear.output.files", "Scene": "elastowear.scene",
          "SceneError": "elastowear.scene"}
 
-__all__ = ["NumericalError", "Result", "Scene", "SceneError", "load_scene", "presets", "run"]
+__all__ = ["NumericalError", "Result", "Scene", "SceneError", "__version__", "load_scene", "presets", "run"]
+
+try:
+    __version__ = importlib.metadata.version("elastowear")
+except importlib.metadata.PackageNotFoundError:  # a source tree that is not installed
+    __version__ = "0+unknown"
 
 
 def __getattr__(name: str) -> Any:

@@ -50,13 +50,15 @@ def winkler_modulus(E: float, nu: float, thickness: float, base: str = "bonded")
     _check(E, 1.0, 1.0, thickness)
     s = thin_slope(nu, base)
     if s == 0.0:
-        raise ValueError("nu = 0.5 with base = 'bonded': incompressible, no Winkler limit "
-                         "(use incompressible_contact)")
+        raise ValueError(
+            "nu = 0.5 with base = 'bonded': incompressible, no Winkler limit (use incompressible_contact)"
+        )
     return E / (2.0 * (1.0 - nu**2) * s * thickness)
 
 
-def winkler_contact(E: float, nu: float, radius: float, load: float, thickness: float,
-                    base: str = "bonded") -> ThinLayerContact:
+def winkler_contact(
+    E: float, nu: float, radius: float, load: float, thickness: float, base: str = "bonded"
+) -> ThinLayerContact:
     """Sphere on a thin compressible layer (Winkler limit, module docstring); SI-consistent units."""
     _check(E, radius, load, thickness)
     K = winkler_modulus(E, nu, thickness, base)
@@ -71,5 +73,9 @@ def incompressible_contact(E: float, radius: float, load: float, thickness: floa
     _check(E, radius, load, thickness)
     G = E / 3.0
     a = (32.0 * radius * thickness**3 * load / (math.pi * G)) ** (1.0 / 6.0)
-    return ThinLayerContact(a=a, approach=a * a / (4.0 * radius),
-                            p_max=3.0 * G * a**4 / (32.0 * radius * thickness**3), law="incompressible")
+    return ThinLayerContact(
+        a=a,
+        approach=a * a / (4.0 * radius),
+        p_max=3.0 * G * a**4 / (32.0 * radius * thickness**3),
+        law="incompressible",
+    )

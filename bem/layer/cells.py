@@ -30,8 +30,19 @@ _BLOCK = 1 << 21
 
 
 @nb.njit(cache=True, nogil=True)
-def _cell_rule_block(lo: int, hi: int, x: np.ndarray, y: np.ndarray, gx: np.ndarray, gy: np.ndarray,
-                     gw: np.ndarray, tau: float, coeffs: np.ndarray, cut: float, out: np.ndarray) -> None:
+def _cell_rule_block(
+    lo: int,
+    hi: int,
+    x: np.ndarray,
+    y: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    gw: np.ndarray,
+    tau: float,
+    coeffs: np.ndarray,
+    cut: float,
+    out: np.ndarray,
+) -> None:
     """``out[i] = (1/tau) sum_q gw_q C(|(x_i, y_i) - (gx_q, gy_q)|/tau)`` for ``i`` in ``[lo, hi)``."""
     for i in range(lo, hi):
         acc = 0.0
@@ -71,8 +82,20 @@ def _cell_correction(x: np.ndarray, y: np.ndarray, tau: float, rad: _Radial) -> 
     if near.size:
         gx, gy, gw = _cell_rule(tau)
         vals = np.empty(near.size)
-        run_blocks(_cell_rule_block, near.size, np.ascontiguousarray(x[near]), np.ascontiguousarray(y[near]),
-                   gx, gy, gw, float(tau), rad.coeffs, float(rad.cut), vals, cost=near.size * gw.size * 60)
+        run_blocks(
+            _cell_rule_block,
+            near.size,
+            np.ascontiguousarray(x[near]),
+            np.ascontiguousarray(y[near]),
+            gx,
+            gy,
+            gw,
+            float(tau),
+            rad.coeffs,
+            float(rad.cut),
+            vals,
+            cost=near.size * gw.size * 60,
+        )
         out[near] = vals
     return out
 
@@ -163,8 +186,9 @@ def _correction_on_rows(x: np.ndarray, rows: int, tau: float, rad: _Radial) -> n
     if tau < _INTERP_TAU:
         X = np.broadcast_to(x[:, None], (x.size, rows))
         Y = np.broadcast_to(n[None, :], X.shape)
-        return _cell_correction(np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau,
-                                rad).reshape(X.shape)
+        return _cell_correction(
+            np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau, rad
+        ).reshape(X.shape)
     lo, hi = float(x.min()), float(x.max())
     npan = max(1, math.ceil((hi - lo) / tau))
     plen = max(hi - lo, 1e-12) / npan
@@ -173,8 +197,9 @@ def _correction_on_rows(x: np.ndarray, rows: int, tau: float, rad: _Radial) -> n
     xn = (lo + plen * (np.arange(npan)[:, None] + 0.5 * (t_nodes + 1.0))).ravel()
     X = np.broadcast_to(xn[:, None], (xn.size, rows))
     Y = np.broadcast_to(n[None, :], X.shape)
-    vals = _cell_correction(np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau,
-                            rad).reshape(npan, q, rows)
+    vals = _cell_correction(
+        np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau, rad
+    ).reshape(npan, q, rows)
     V = np.polynomial.chebyshev.chebvander(t_nodes, q - 1)
     coef = np.linalg.solve(V, vals.transpose(1, 0, 2).reshape(q, -1)).reshape(q, npan, rows)
     idx = np.minimum(((x - lo) / plen).astype(np.intp), npan - 1)

@@ -96,8 +96,9 @@ def _elastic_layer1(tau: float, rad: _Radial, mx: int, my: int) -> np.ndarray:
     M = _extent_cut(tau, rad)
     ex, ey = min(mx, M), min(my, M)
     m, n = np.meshgrid(np.arange(ex + 1.0), np.arange(ey + 1.0), indexing="ij")
-    quarter = elastic_table(1.0, ex, ey)[ex:, ey:] + _cell_correction(m.ravel(), n.ravel(), tau,
-                                                                        rad).reshape(m.shape)
+    quarter = elastic_table(1.0, ex, ey)[ex:, ey:] + _cell_correction(m.ravel(), n.ravel(), tau, rad).reshape(
+        m.shape
+    )
     out = np.zeros((2 * mx + 1, 2 * my + 1))
     im = np.abs(np.arange(-ex, ex + 1))
     iy = np.abs(np.arange(-ey, ey + 1))
@@ -127,8 +128,9 @@ _CACHE_KEYS = 16
 _CACHE_LOCK = threading.Lock()
 
 
-def _check_common(material: Material, velocity: float, h: float, mx: int, my: int, thickness: float,
-                  base: str) -> None:
+def _check_common(
+    material: Material, velocity: float, h: float, mx: int, my: int, thickness: float, base: str
+) -> None:
     if not (np.isfinite(h) and h > 0.0):
         raise ValueError(f"h = {h!r}: must be finite and > 0")
     if int(mx) != mx or int(my) != my or mx < 0 or my < 0:
@@ -139,8 +141,9 @@ def _check_common(material: Material, velocity: float, h: float, mx: int, my: in
     check_base(base)
 
 
-def _layer_table(material: Material, velocity: float, h: float, mx: int, my: int, thickness: float,
-                 rad: _Radial) -> np.ndarray:
+def _layer_table(
+    material: Material, velocity: float, h: float, mx: int, my: int, thickness: float, rad: _Radial
+) -> np.ndarray:
     """The uncached table of :func:`layer_influence_table`."""
     tau = thickness / h
     pref = (1.0 - material.nu**2) / (np.pi * material.E)
@@ -156,8 +159,9 @@ def _layer_table(material: Material, velocity: float, h: float, mx: int, my: int
     return pref * arr
 
 
-def layer_influence_table(material: Material, velocity: float, h: float, mx: int, my: int, thickness: float,
-                          base: str = "bonded") -> np.ndarray:
+def layer_influence_table(
+    material: Material, velocity: float, h: float, mx: int, my: int, thickness: float, base: str = "bonded"
+) -> np.ndarray:
     """Displacement per unit pressure (length^3/force) of cell ``(0, 0)`` at ``(m h, n h)`` on a layer.
 
     The layer analogue of :func:`bem.operator.influence.influence_table` (same layout, signs and units):
@@ -229,8 +233,15 @@ def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, 
     return out
 
 
-def layer_influence_at(material: Material, velocity: float, h: float, X: np.ndarray | float,
-                       Y: np.ndarray | float, thickness: float, base: str = "bonded") -> np.ndarray:
+def layer_influence_at(
+    material: Material,
+    velocity: float,
+    h: float,
+    X: np.ndarray | float,
+    Y: np.ndarray | float,
+    thickness: float,
+    base: str = "bonded",
+) -> np.ndarray:
     """Displacement per unit pressure (length^3/force) of the cell at the origin seen from arbitrary real
     offsets ``(X, Y)`` (length) on a layer: the definition of :func:`layer_influence_table` at any point
     (the analogue of :func:`bem.operator.influence.influence_at`; the same quadratures, ~1e-10 relative).
@@ -260,8 +271,17 @@ def layer_influence_at(material: Material, velocity: float, h: float, X: np.ndar
     return out.reshape(shape)
 
 
-def layer_influence_table_strided(material: Material, velocity: float, h: float, sx: int, sy: int, mx: int,
-                                  my: int, thickness: float, base: str = "bonded") -> np.ndarray:
+def layer_influence_table_strided(
+    material: Material,
+    velocity: float,
+    h: float,
+    sx: int,
+    sy: int,
+    mx: int,
+    my: int,
+    thickness: float,
+    base: str = "bonded",
+) -> np.ndarray:
     """Every ``sx``-th entry in x and ``sy``-th in y of :func:`layer_influence_table` (length^3/force),
     ``|m| <= mx``, ``|n| <= my``: the coarse lattice of a far field. The kernel is zero beyond the cut-off in
     y, so only the fine rows up to it are computed (memory ``O(mx sx min(my sy, rho_cut t/h))``); not

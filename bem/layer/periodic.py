@@ -10,8 +10,9 @@ from bem.layer.kernel import _check_common
 from bem.material.viscoelastic import Material
 
 
-def layer_periodic_compliance(material: Material, velocity: float, h: float, nx: int, ny: int,
-                              thickness: float, base: str = "bonded") -> np.ndarray:
+def layer_periodic_compliance(
+    material: Material, velocity: float, h: float, nx: int, ny: int, thickness: float, base: str = "bonded"
+) -> np.ndarray:
     """Fourier multiplier of the layer on a periodic ``nx x ny`` grid of spacing ``h`` (length^3/force).
 
     ``w = ifft2(M * fft2(p))`` is the surface displacement (positive into the body) of the periodic pressure

@@ -41,8 +41,14 @@ def _row(lat: PressurePatch, y: float) -> int:
     return int(min(max(j, 0), lat.p.shape[1] - 1))
 
 
-def layer_track_stress(patches: Sequence[PressurePatch] | PressurePatch, nu: float, depths: np.ndarray,
-                       y: float, thickness: float, base: str) -> tuple[np.ndarray, np.ndarray]:
+def layer_track_stress(
+    patches: Sequence[PressurePatch] | PressurePatch,
+    nu: float,
+    depths: np.ndarray,
+    y: float,
+    thickness: float,
+    base: str,
+) -> tuple[np.ndarray, np.ndarray]:
     """The stress ``(nx, nz, 6)`` (unit of the pressure) on the lattice columns ``x`` (nx,) (length) of the
     line nearest to ``y`` (length), at ``depths`` (length, ``0 <= z <= thickness``), in the layer of
     ``thickness`` (length) on a ``base`` ("bonded" or "frictionless") rigid base. Returns ``(x, stress)``."""
@@ -54,14 +60,21 @@ def layer_track_stress(patches: Sequence[PressurePatch] | PressurePatch, nu: flo
     j = _row(lat, y)
     out = np.empty((nx, z.size, 6))
     for sl in _batches(z.size, nx, ny):
-        s = layer_stress_on_grid(lat.p, lat.h, np.minimum(z[sl], thickness), thickness, nu, base=base,
-                                 periodic=False, pad=PAD)
+        s = layer_stress_on_grid(
+            lat.p, lat.h, np.minimum(z[sl], thickness), thickness, nu, base=base, periodic=False, pad=PAD
+        )
         out[:, sl, :] = np.moveaxis(s[:, :, j, :], 0, 1)
     return lat.x0 + lat.h * np.arange(nx), out
 
 
-def layer_reduced_profile(patches: Sequence[PressurePatch] | PressurePatch, nu: float, depths: np.ndarray,
-                          y: float, thickness: float, base: str) -> tuple[np.ndarray, np.ndarray]:
+def layer_reduced_profile(
+    patches: Sequence[PressurePatch] | PressurePatch,
+    nu: float,
+    depths: np.ndarray,
+    y: float,
+    thickness: float,
+    base: str,
+) -> tuple[np.ndarray, np.ndarray]:
     """``max_x sigma_p`` (nz,) (unit of the pressure) along the track ``y`` and its ``x`` (nz,) (length), at
     ``depths`` in the layer (:func:`layer_track_stress`)."""
     x, s = layer_track_stress(patches, nu, depths, y, thickness, base)

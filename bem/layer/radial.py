@@ -79,8 +79,9 @@ def _radial(nu: float, base: str) -> _Radial:
     c0 = float(_hankel_quadrature(np.zeros(1), nu, base)[0])
     big = np.nonzero(np.abs(H) > _H_TOL * abs(c0))[0]
     if big.size and scan[big[-1]] > _RHO_SCAN - 10.0:
-        raise RuntimeError(f"layer kernel (nu = {nu}, base = {base!r}) does not decay within "
-                           f"rho = {_RHO_SCAN}")
+        raise RuntimeError(
+            f"layer kernel (nu = {nu}, base = {base!r}) does not decay within rho = {_RHO_SCAN}"
+        )
     cut = float(math.ceil((scan[big[-1]] if big.size else 1.0) + 1.0))
     panels = int(round(cut / _RHO_PANEL))
     nodes = 0.5 * (1.0 - np.cos((2.0 * np.arange(_DEG + 1) + 1.0) * np.pi / (2.0 * (_DEG + 1))))
@@ -133,8 +134,9 @@ def _C_scalar(rho: float, coeffs: np.ndarray, cut: float) -> float:
     return coeffs[i, 0] + u * b1 - b2
 
 
-def layer_correction_kernel(r: np.ndarray | float, thickness: float, nu: float,
-                            base: str = "bonded") -> np.ndarray:
+def layer_correction_kernel(
+    r: np.ndarray | float, thickness: float, nu: float, base: str = "bonded"
+) -> np.ndarray:
     """Correction ``c(r) = int_0^inf (F(kt) - 1) J0(k r) dk`` (1/length) of the layer's point kernel.
 
     Parameters
@@ -162,8 +164,9 @@ def layer_correction_kernel(r: np.ndarray | float, thickness: float, nu: float,
     return _eval_C(rad, rr.ravel() / t).reshape(rr.shape) / t
 
 
-def layer_point_kernel(r: np.ndarray | float, thickness: float, nu: float,
-                       base: str = "bonded") -> np.ndarray:
+def layer_point_kernel(
+    r: np.ndarray | float, thickness: float, nu: float, base: str = "bonded"
+) -> np.ndarray:
     """The layer's Green's function ``1/r + c(r)`` (1/length; times ``(1 - nu^2)/(pi E)`` it is the surface
     displacement per unit normal force). Singular like ``1/r`` at 0, exponentially small beyond a few
     ``t``; parameters as :func:`layer_correction_kernel`."""

@@ -78,15 +78,17 @@ def mode_coefficients(kt: np.ndarray, nu: float, base: str = "bonded") -> np.nda
         raise ValueError("kt: must be finite and > 0")
     top = _field_rows(np.zeros_like(X), X, nu)
     bot = _field_rows(X, X, nu)
-    lhs = np.stack([top["szz"], top["txiz"], bot["uz"], bot["uxi"] if base == "bonded" else bot["txiz"]],
-                   axis=-2)
+    lhs = np.stack(
+        [top["szz"], top["txiz"], bot["uz"], bot["uxi"] if base == "bonded" else bot["txiz"]], axis=-2
+    )
     rhs = np.zeros(X.shape + (4, 1))
     rhs[..., 0, 0] = -1.0
     return np.linalg.solve(lhs, rhs)[..., 0]
 
 
-def layer_mode_fields(kt: np.ndarray, zt: np.ndarray, nu: float,
-                      base: str = "bonded") -> dict[str, np.ndarray]:
+def layer_mode_fields(
+    kt: np.ndarray, zt: np.ndarray, nu: float, base: str = "bonded"
+) -> dict[str, np.ndarray]:
     """Plane-strain fields of the unit pressure mode ``e^{i k xi}`` at depth ``z`` in a layer ``0 <= z <= t``.
 
     Parameters
@@ -139,9 +141,17 @@ def _check_grid(p: np.ndarray, h: float, depths: np.ndarray, thickness: float, p
         raise ValueError(f"pad = {pad!r}: must be an integer >= 1")
 
 
-def layer_stress_on_grid(p: np.ndarray, h: float, depths: np.ndarray, thickness: float, nu: float,
-                         base: str = "bonded", periodic: bool = False, pad: int = 2,
-                         cells: bool = True) -> np.ndarray:
+def layer_stress_on_grid(
+    p: np.ndarray,
+    h: float,
+    depths: np.ndarray,
+    thickness: float,
+    nu: float,
+    base: str = "bonded",
+    periodic: bool = False,
+    pad: int = 2,
+    cells: bool = True,
+) -> np.ndarray:
     """Stresses in the layer under the pressure ``p`` on a grid, at the grid points of each depth.
 
     Parameters
@@ -203,10 +213,18 @@ def layer_stress_on_grid(p: np.ndarray, h: float, depths: np.ndarray, thickness:
     out = np.empty((z.size, nx, ny, 6))
     for iz, depth in enumerate(z):
         rows = _field_rows(uniq * (depth / thickness), uniq, nu)
-        sxx, spp, szz, txz = (np.einsum("...j,...j->...", rows[name], coef)[inverse]
-                              for name in ("sxixi", "sperp", "szz", "txiz"))
-        comps = [nxu**2 * sxx + nyu**2 * spp, nyu**2 * sxx + nxu**2 * spp, szz,
-                 nxu * nyu * (sxx - spp), nyu * txz, nxu * txz]
+        sxx, spp, szz, txz = (
+            np.einsum("...j,...j->...", rows[name], coef)[inverse]
+            for name in ("sxixi", "sperp", "szz", "txiz")
+        )
+        comps = [
+            nxu**2 * sxx + nyu**2 * spp,
+            nyu**2 * sxx + nxu**2 * spp,
+            szz,
+            nxu * nyu * (sxx - spp),
+            nyu * txz,
+            nxu * txz,
+        ]
         if mean_inplane is None:
             r0 = _field_rows(np.array(ks * depth), np.array(ks * thickness), nu)
             m0 = 0.5 * float(r0["sxixi"] @ coef0 + r0["sperp"] @ coef0)

@@ -54,8 +54,10 @@ def detrend(heights: np.ndarray, mask: np.ndarray, mode: str) -> tuple[np.ndarra
     x, y = _unit_coordinate(nx), _unit_coordinate(ny)
     n_valid = heights.size - int(np.count_nonzero(mask))
     if len(terms) > n_valid:
-        raise SurfaceError(f"surface.detrend = {mode!r}: {n_valid} valid pixels cannot fix {len(terms)} "
-                           "coefficients; use a lower mode")
+        raise SurfaceError(
+            f"surface.detrend = {mode!r}: {n_valid} valid pixels cannot fix {len(terms)} "
+            "coefficients; use a lower mode"
+        )
     xp = [x**k for k in range(5)]
     yp = [y**k for k in range(5)]
     complete = n_valid == heights.size
@@ -73,8 +75,10 @@ def detrend(heights: np.ndarray, mask: np.ndarray, mode: str) -> tuple[np.ndarra
     try:
         coef = np.linalg.solve(gram, rhs)
     except np.linalg.LinAlgError:
-        raise SurfaceError(f"surface.detrend = {mode!r}: the valid pixels do not determine a {mode} fit "
-                           "(they lie on a line); use a lower mode") from None
+        raise SurfaceError(
+            f"surface.detrend = {mode!r}: the valid pixels do not determine a {mode} fit "
+            "(they lie on a line); use a lower mode"
+        ) from None
     # the fit as A(x) + B(y) + c_xy x y: the separable parts are subtracted by broadcasting (no
     # temporaries of the map's size), the cross term (curvature only) as one outer product
     fx = np.zeros(nx)

@@ -47,16 +47,72 @@ MAX_MAP_BYTES = 4 << 30
 #: Relative tolerance on the spacing of ``.xyz`` coordinates (printed coordinates are rounded).
 XYZ_SPACING_RTOL = 1e-3
 #: Extensions read without SurfaceTopography.
-NATIVE_EXTENSIONS = {".npy": "npy", ".npz": "npz", ".txt": "text", ".csv": "text", ".asc": "text",
-                     ".xyz": "xyz"}
+NATIVE_EXTENSIONS = {
+    ".npy": "npy",
+    ".npz": "npz",
+    ".txt": "text",
+    ".csv": "text",
+    ".asc": "text",
+    ".xyz": "xyz",
+}
 #: Extensions of the instrument formats SurfaceTopography 1.25 reads (used to tell "needs the extra"
 #: from "unknown format" when it is not installed; with it installed, its own registry decides).
 INSTRUMENT_EXTENSIONS = (
-    ".001", ".002", ".003", ".004", ".005", ".al3d", ".apx", ".bcr", ".bcrf", ".cur", ".dat", ".datx", ".di",
-    ".ezd", ".frt", ".gwy", ".h5", ".hfm", ".hgt", ".ibw", ".jpk", ".lext", ".mat", ".mdt", ".mi", ".mnt",
-    ".nc", ".nid", ".nms", ".oir", ".opd", ".opdx", ".os3d", ".plu", ".plux", ".poir", ".qep", ".sdf",
-    ".spm", ".stp", ".sur", ".tif", ".tiff", ".tmd", ".tom", ".top", ".vk3", ".vk4", ".vk6", ".vk7",
-    ".x3p", ".xlsx", ".zip", ".zmg", ".zon",
+    ".001",
+    ".002",
+    ".003",
+    ".004",
+    ".005",
+    ".al3d",
+    ".apx",
+    ".bcr",
+    ".bcrf",
+    ".cur",
+    ".dat",
+    ".datx",
+    ".di",
+    ".ezd",
+    ".frt",
+    ".gwy",
+    ".h5",
+    ".hfm",
+    ".hgt",
+    ".ibw",
+    ".jpk",
+    ".lext",
+    ".mat",
+    ".mdt",
+    ".mi",
+    ".mnt",
+    ".nc",
+    ".nid",
+    ".nms",
+    ".oir",
+    ".opd",
+    ".opdx",
+    ".os3d",
+    ".plu",
+    ".plux",
+    ".poir",
+    ".qep",
+    ".sdf",
+    ".spm",
+    ".stp",
+    ".sur",
+    ".tif",
+    ".tiff",
+    ".tmd",
+    ".tom",
+    ".top",
+    ".vk3",
+    ".vk4",
+    ".vk6",
+    ".vk7",
+    ".x3p",
+    ".xlsx",
+    ".zip",
+    ".zmg",
+    ".zon",
 )
 KEY = "surface.file"
 
@@ -99,10 +155,14 @@ def check_map_memory(path: Path, shape: tuple[int, ...]) -> None:
     pixels = int(np.prod(np.asarray(shape, dtype=np.int64)))
     need = map_bytes(shape)
     if need > MAX_MAP_BYTES:
-        what = (f"a {' x '.join(map(str, shape))} map" if len(shape) == 2
-                else f"a map of up to {pixels} pixels")
-        raise _refuse(path, f"{what} needs about {need} bytes to prepare, more than the limit of "
-                            f"{MAX_MAP_BYTES} bytes; coarsen it before use")
+        what = (
+            f"a {' x '.join(map(str, shape))} map" if len(shape) == 2 else f"a map of up to {pixels} pixels"
+        )
+        raise _refuse(
+            path,
+            f"{what} needs about {need} bytes to prepare, more than the limit of "
+            f"{MAX_MAP_BYTES} bytes; coarsen it before use",
+        )
 
 
 def _check_array(path: Path, shape: tuple[int, ...], dtype: np.dtype[Any]) -> None:
@@ -121,8 +181,9 @@ def _read_npy_header(path: Path, fobj: Any, available: int) -> tuple[tuple[int, 
     ``available`` bytes (the file's size: a file cut short is refused before its data are read)."""
     try:
         version = np.lib.format.read_magic(fobj)
-        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                       else np.lib.format.read_array_header_2_0)
+        read_header = (
+            np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        )
         shape, fortran, dtype = read_header(fobj)
     except (ValueError, OSError, EOFError) as exc:
         raise _refuse(path, f"is not a valid .npy array ({exc})") from None
@@ -162,8 +223,9 @@ def _read_npz(path: Path) -> tuple[np.ndarray, dict[str, Any]]:
         raise _refuse(path, f"is not a valid .npz archive (truncated or damaged: {exc})") from None
     except (zipfile.LargeZipFile, OSError, EOFError) as exc:
         raise _refuse(path, f"cannot be read as .npz ({exc})") from None
-    arr = np.frombuffer(raw, dtype=dtype, count=int(np.prod(shape))).reshape(shape, order="F" if fortran
-                                                                            else "C")
+    arr = np.frombuffer(raw, dtype=dtype, count=int(np.prod(shape))).reshape(
+        shape, order="F" if fortran else "C"
+    )
     return arr, {"array": member[:-4]}
 
 
@@ -199,8 +261,9 @@ def _parse_numbers(path: Path, data: list[str], ncols: int | None) -> np.ndarray
     bad = np.flatnonzero(widths != expect)
     if bad.size:
         i = int(bad[0])
-        raise _refuse(path, f"data line {i + 1} has {widths[i]} values, expected {expect} (a ragged or "
-                            "truncated table)")
+        raise _refuse(
+            path, f"data line {i + 1} has {widths[i]} values, expected {expect} (a ragged or truncated table)"
+        )
     try:
         return np.loadtxt(io.StringIO("\n".join(data)), delimiter=sep, dtype=np.float64, ndmin=2)
     except ValueError as exc:
@@ -230,8 +293,11 @@ def _read_text(path: Path) -> tuple[np.ndarray, dict[str, Any], tuple[float, flo
             raise _refuse(path, f"header gives only {sorted(sizes)}; give both '# Width:' and '# Height:'")
         (w, wu), (h, hu) = sizes["width"], sizes["height"]
         if (wu is None) != (hu is None) or (wu is not None and value_unit is None):
-            raise _refuse(path, "header gives lateral units without '# Value units:' (or on one axis only); "
-                                "give the units of all three")
+            raise _refuse(
+                path,
+                "header gives lateral units without '# Value units:' (or on one axis only); "
+                "give the units of all three",
+            )
         if wu is not None and hu is not None and value_unit is not None:
             w *= unit_factor(canonical_unit(wu, f"{KEY} header 'Width'"), value_unit)
             h *= unit_factor(canonical_unit(hu, f"{KEY} header 'Height'"), value_unit)
@@ -250,8 +316,11 @@ def _uniform_axis(path: Path, values: np.ndarray, axis: str) -> tuple[np.ndarray
     spacing = float((u[-1] - u[0]) / (u.size - 1))
     dev = float(np.max(np.abs(d - spacing)))
     if dev > XYZ_SPACING_RTOL * spacing:
-        raise _refuse(path, f"{axis} coordinates are not uniformly spaced (spacing {d.min():.6g} to "
-                            f"{d.max():.6g}); a height map needs a regular grid")
+        raise _refuse(
+            path,
+            f"{axis} coordinates are not uniformly spaced (spacing {d.min():.6g} to "
+            f"{d.max():.6g}); a height map needs a regular grid",
+        )
     return u, spacing
 
 
@@ -294,8 +363,9 @@ def _instrument_extensions(st_io: Any) -> set[str]:
     return {"." + e.lower() for r in st_io.readers for e in r.file_extensions()}
 
 
-def _read_instrument(path: Path, st_io: Any) -> tuple[np.ndarray, dict[str, Any],
-                                                       tuple[float, float] | None, str | None]:
+def _read_instrument(
+    path: Path, st_io: Any
+) -> tuple[np.ndarray, dict[str, Any], tuple[float, float] | None, str | None]:
     try:
         reader = st_io.open_topography(str(path))
         channel = reader.channels[0]
@@ -310,8 +380,9 @@ def _read_instrument(path: Path, st_io: Any) -> tuple[np.ndarray, dict[str, Any]
         topo = reader.topography(channel_index=0, physical_sizes=None if sizes is not None else shape)
         raw = topo.heights()
     except Exception as exc:  # noqa: BLE001 -- any failure of the third-party parser is a bad file
-        raise _refuse(path, "is damaged or truncated: SurfaceTopography cannot read its data "
-                            f"({_first_line(exc)})") from None
+        raise _refuse(
+            path, f"is damaged or truncated: SurfaceTopography cannot read its data ({_first_line(exc)})"
+        ) from None
     arr = np.ma.filled(np.ma.asarray(raw, dtype=np.float64), np.nan)
     unit = None if channel.unit is None else canonical_unit(str(channel.unit), f"{KEY} {str(path)!r} unit")
     physical = None if sizes is None else (float(sizes[0]), float(sizes[1]))
@@ -351,8 +422,11 @@ def read_height_map(path: str | Path) -> HeightMap:
             allowed = ", ".join(sorted(set(NATIVE_EXTENSIONS) | known))
             raise _refuse(p, f"unknown height-map format {ext or '(no extension)'!r}; allowed: {allowed}")
         if st_io is None:
-            raise _refuse(p, f"a {ext} instrument file needs the optional extra 'topography' "
-                             "(SurfaceTopography): pip install 'elastowear[topography]'")
+            raise _refuse(
+                p,
+                f"a {ext} instrument file needs the optional extra 'topography' "
+                "(SurfaceTopography): pip install 'elastowear[topography]'",
+            )
         fmt = ext[1:]
     size = check_file(p)
     physical: tuple[float, float] | None = None
@@ -378,6 +452,11 @@ def read_height_map(path: str | Path) -> HeightMap:
     pixel_size = None
     if physical is not None:
         pixel_size = (physical[0] / heights.shape[0], physical[1] / heights.shape[1])
-    provenance = {"file": str(p), "format": fmt, "pixels": [int(heights.shape[0]), int(heights.shape[1])],
-                  "bytes": size, **details}
+    provenance = {
+        "file": str(p),
+        "format": fmt,
+        "pixels": [int(heights.shape[0]), int(heights.shape[1])],
+        "bytes": size,
+        **details,
+    }
     return HeightMap(heights=heights, pixel_size=pixel_size, unit=unit, mask=mask, provenance=provenance)

@@ -47,8 +47,9 @@ def inscribed_rectangle(width: float, height: float, angle: float) -> tuple[floa
     return wr, hr
 
 
-def rotate(heights: np.ndarray, pixel_size: tuple[float, float],
-           angle_deg: float) -> tuple[np.ndarray, float]:
+def rotate(
+    heights: np.ndarray, pixel_size: tuple[float, float], angle_deg: float
+) -> tuple[np.ndarray, float]:
     """The map in the sliding frame, on square pixels.
 
     Parameters
@@ -74,8 +75,10 @@ def rotate(heights: np.ndarray, pixel_size: tuple[float, float],
     wr, hr = inscribed_rectangle(nx * dx, ny * dy, a)
     mx, my = int(math.floor(wr / pixel + _COUNT_EPS)), int(math.floor(hr / pixel + _COUNT_EPS))
     if mx < 2 or my < 2:
-        raise SurfaceError(f"surface.sliding_angle = {angle_deg}: the rotated map keeps {mx} x {my} pixels; "
-                           "it needs at least 2 x 2")
+        raise SurfaceError(
+            f"surface.sliding_angle = {angle_deg}: the rotated map keeps {mx} x {my} pixels; "
+            "it needs at least 2 x 2"
+        )
     xs = (np.arange(mx) - 0.5 * (mx - 1)) * pixel
     ys = (np.arange(my) - 0.5 * (my - 1)) * pixel
     c, s = math.cos(a), math.sin(a)
@@ -84,8 +87,9 @@ def rotate(heights: np.ndarray, pixel_size: tuple[float, float],
     xg, yg = xs[:, None], ys[None, :]
     ix = (xg * c - yg * s) / dx + 0.5 * (nx - 1)
     iy = (xg * s + yg * c) / dy + 0.5 * (ny - 1)
-    out = ndimage.map_coordinates(_extend(heights), [ix + EDGE_PAD, iy + EDGE_PAD], order=SPLINE_ORDER,
-                                  mode="nearest", prefilter=True)
+    out = ndimage.map_coordinates(
+        _extend(heights), [ix + EDGE_PAD, iy + EDGE_PAD], order=SPLINE_ORDER, mode="nearest", prefilter=True
+    )
     return out, pixel
 
 
@@ -100,8 +104,9 @@ def refine(heights: np.ndarray, k: int, periodic: bool = False) -> np.ndarray:
     if k == 1:
         return np.array(heights, dtype=np.float64)
     if periodic:
-        return ndimage.zoom(np.asarray(heights, dtype=np.float64), k, order=SPLINE_ORDER, mode="grid-wrap",
-                            grid_mode=True)
+        return ndimage.zoom(
+            np.asarray(heights, dtype=np.float64), k, order=SPLINE_ORDER, mode="grid-wrap", grid_mode=True
+        )
     fine = ndimage.zoom(_extend(heights), k, order=SPLINE_ORDER, mode="nearest", grid_mode=True)
     cut = k * EDGE_PAD
     return fine[cut:-cut, cut:-cut]

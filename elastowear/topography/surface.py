@@ -23,8 +23,18 @@ from elastowear.topography.synthetic import SyntheticSpec, rms_gradient_spectral
 from elastowear.topography.units import SCENE_UNITS, canonical_unit
 
 #: Keys of ``[surface]`` and of ``[surface.synthetic]``.
-SURFACE_KEYS = ("file", "pixel_size", "length_unit", "height_scale", "detrend", "missing", "periodic",
-                "sliding_angle", "model", "synthetic")
+SURFACE_KEYS = (
+    "file",
+    "pixel_size",
+    "length_unit",
+    "height_scale",
+    "detrend",
+    "missing",
+    "periodic",
+    "sliding_angle",
+    "model",
+    "synthetic",
+)
 SYNTHETIC_KEYS = ("size", "pixels", "hurst", "rms_height", "rms_slope", "short_cutoff", "long_cutoff", "seed")
 #: Keys that describe a file and have no meaning for a synthetic surface.
 FILE_ONLY_KEYS = ("file", "pixel_size", "missing")
@@ -38,8 +48,9 @@ def _unknown(section: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) 
         raise SurfaceError(f"{prefix}.{extra[0]}: unknown key; allowed: {', '.join(allowed)}")
 
 
-def _number(section: Mapping[str, Any], key: str, prefix: str, default: float | None = None,
-            positive: bool = False) -> float | None:
+def _number(
+    section: Mapping[str, Any], key: str, prefix: str, default: float | None = None, positive: bool = False
+) -> float | None:
     v = section.get(key, default)
     if v is None:
         return None
@@ -60,8 +71,11 @@ def _choice(section: Mapping[str, Any], key: str, allowed: tuple[str, ...], defa
 def _pair(section: Mapping[str, Any], key: str, kind: type) -> tuple[Any, Any]:
     v = section.get(key)
     kinds = (int, float) if kind is float else (int,)
-    if not (isinstance(v, list | tuple) and len(v) == 2
-            and all(isinstance(x, kinds) and not isinstance(x, bool) for x in v)):
+    if not (
+        isinstance(v, list | tuple)
+        and len(v) == 2
+        and all(isinstance(x, kinds) and not isinstance(x, bool) for x in v)
+    ):
         what = "two whole numbers" if kind is int else "two numbers"
         raise SurfaceError(f"surface.synthetic.{key} = {v!r}: {what} [x, y]")
     return (kind(v[0]), kind(v[1]))
@@ -81,14 +95,21 @@ def synthetic_spec(table: Mapping[str, Any]) -> SyntheticSpec:
         raise SurfaceError(f"{p}.seed = {seed!r}: a whole number >= 0")
     hurst, short = _number(table, "hurst", p), _number(table, "short_cutoff", p, positive=True)
     assert hurst is not None and short is not None  # required above
-    return SyntheticSpec(size=_pair(table, "size", float), pixels=_pair(table, "pixels", int), hurst=hurst,
-                         short_cutoff=short, long_cutoff=_number(table, "long_cutoff", p, positive=True),
-                         seed=seed, rms_height=_number(table, "rms_height", p, positive=True),
-                         rms_slope=_number(table, "rms_slope", p, positive=True)).check()
+    return SyntheticSpec(
+        size=_pair(table, "size", float),
+        pixels=_pair(table, "pixels", int),
+        hurst=hurst,
+        short_cutoff=short,
+        long_cutoff=_number(table, "long_cutoff", p, positive=True),
+        seed=seed,
+        rms_height=_number(table, "rms_height", p, positive=True),
+        rms_slope=_number(table, "rms_slope", p, positive=True),
+    ).check()
 
 
-def load_surface(section: Mapping[str, Any], base_dir: Path, *, refine: int = 1,
-                 coarsen: int = 1) -> PreparedSurface:
+def load_surface(
+    section: Mapping[str, Any], base_dir: Path, *, refine: int = 1, coarsen: int = 1
+) -> PreparedSurface:
     """Read (or synthesise) and prepare the rigid rough surface of a scene's ``[surface]`` table.
 
     Parameters
@@ -117,8 +138,10 @@ def load_surface(section: Mapping[str, Any], base_dir: Path, *, refine: int = 1,
     _unknown(section, SURFACE_KEYS, "surface")
     has_file, has_synth = "file" in section, "synthetic" in section
     if has_file == has_synth:
-        raise SurfaceError("surface: give exactly one of surface.file and [surface.synthetic]"
-                           + (" (both given)" if has_file else ""))
+        raise SurfaceError(
+            "surface: give exactly one of surface.file and [surface.synthetic]"
+            + (" (both given)" if has_file else "")
+        )
     height_scale = _number(section, "height_scale", "surface", 1.0, positive=True)
     angle = _number(section, "sliding_angle", "surface", 0.0)
     assert height_scale is not None and angle is not None  # defaults given
@@ -142,13 +165,16 @@ def load_surface(section: Mapping[str, Any], base_dir: Path, *, refine: int = 1,
         _check_grid_options(angle, refine, coarsen)
         check_refined_memory(spec.pixels, refine)
         if angle != 0.0:
-            raise SurfaceError(f"surface.sliding_angle = {angle}: a synthetic surface is isotropic and "
-                               "periodic; remove the key")
+            raise SurfaceError(
+                f"surface.sliding_angle = {angle}: a synthetic surface is isotropic and "
+                "periodic; remove the key"
+            )
         heights = synthesise(spec)
         if height_scale != 1.0:
             heights = heights * height_scale
-        return _finish_synthetic(spec, heights, length_unit, height_scale, detrend_mode, model, refine,
-                                 coarsen)
+        return _finish_synthetic(
+            spec, heights, length_unit, height_scale, detrend_mode, model, refine, coarsen
+        )
     file = section["file"]
     if not isinstance(file, str) or not file:
         raise SurfaceError(f"surface.file = {file!r}: a file name (string)")
@@ -157,13 +183,25 @@ def load_surface(section: Mapping[str, Any], base_dir: Path, *, refine: int = 1,
     missing = _choice(section, "missing", MISSING_RULES, "refuse")
     _check_grid_options(angle, refine, coarsen)
     if periodic and angle != 0.0:
-        raise SurfaceError(f"surface.sliding_angle = {angle}: a periodic map cannot be rotated (the rotated "
-                           "map is not periodic); give 0 or periodic = false")
+        raise SurfaceError(
+            f"surface.sliding_angle = {angle}: a periodic map cannot be rotated (the rotated "
+            "map is not periodic); give 0 or periodic = false"
+        )
     path = Path(file) if Path(file).is_absolute() else Path(base_dir) / file
     hm = read_height_map(path)
-    prepared = prepare(hm, length_unit=length_unit, pixel_size=pixel_size, height_scale=height_scale,
-                       detrend_mode=detrend_mode, missing=missing, periodic=periodic, sliding_angle=angle,
-                       refine_by=refine, coarsen_by=coarsen, model=model)
+    prepared = prepare(
+        hm,
+        length_unit=length_unit,
+        pixel_size=pixel_size,
+        height_scale=height_scale,
+        detrend_mode=detrend_mode,
+        missing=missing,
+        periodic=periodic,
+        sliding_angle=angle,
+        refine_by=refine,
+        coarsen_by=coarsen,
+        model=model,
+    )
     prepared.report["file"] = file
     prepared.report["path"] = str(path)
     prepared.report["model"] = model
@@ -180,8 +218,16 @@ def _check_grid_options(angle: float, refine: int, coarsen: int) -> None:
         raise SurfaceError(f"surface.sliding_angle = {angle}: a finite number of degrees")
 
 
-def _finish_synthetic(spec: SyntheticSpec, heights: Any, length_unit: str | None, height_scale: float,
-                      detrend_mode: str, model: str, refine: int, coarsen: int) -> PreparedSurface:
+def _finish_synthetic(
+    spec: SyntheticSpec,
+    heights: Any,
+    length_unit: str | None,
+    height_scale: float,
+    detrend_mode: str,
+    model: str,
+    refine: int,
+    coarsen: int,
+) -> PreparedSurface:
     pixel = spec.pixel_size
     if detrend_mode == "mean":
         heights = heights - heights.mean()
@@ -190,14 +236,28 @@ def _finish_synthetic(spec: SyntheticSpec, heights: Any, length_unit: str | None
     if coarsen > 1:
         heights, pixel = coarsen_map(heights, coarsen, periodic=True)[0], pixel * coarsen
     report: dict[str, Any] = {
-        "format": "synthetic", "synthetic": {**{k: v for k, v in vars(spec).items()},
-                                             "size": list(spec.size), "pixels": list(spec.pixels)},
-        "length_unit": length_unit, "height_scale": height_scale, "detrend": detrend_mode,
-        "missing": "none", "missing_count": 0, "sliding_angle": 0.0, "periodic": True, "model": model,
-        "refine": refine, "coarsen": coarsen, "pixels": [int(heights.shape[0]), int(heights.shape[1])],
-        "pixel_size": pixel, "size": [heights.shape[0] * pixel, heights.shape[1] * pixel],
-        "rms_slope_spectral": rms_gradient_spectral(heights, (heights.shape[0] * pixel,
-                                                              heights.shape[1] * pixel)),
+        "format": "synthetic",
+        "synthetic": {
+            **{k: v for k, v in vars(spec).items()},
+            "size": list(spec.size),
+            "pixels": list(spec.pixels),
+        },
+        "length_unit": length_unit,
+        "height_scale": height_scale,
+        "detrend": detrend_mode,
+        "missing": "none",
+        "missing_count": 0,
+        "sliding_angle": 0.0,
+        "periodic": True,
+        "model": model,
+        "refine": refine,
+        "coarsen": coarsen,
+        "pixels": [int(heights.shape[0]), int(heights.shape[1])],
+        "pixel_size": pixel,
+        "size": [heights.shape[0] * pixel, heights.shape[1] * pixel],
+        "rms_slope_spectral": rms_gradient_spectral(
+            heights, (heights.shape[0] * pixel, heights.shape[1] * pixel)
+        ),
     }
     report.update(surface_statistics(heights, pixel, periodic=True))
     return PreparedSurface(heights=heights, pixel_size=pixel, periodic=True, model=model, report=report)

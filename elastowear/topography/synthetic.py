@@ -62,32 +62,42 @@ class SyntheticSpec:
         if len(self.pixels) != 2 or not all(n >= 8 for n in self.pixels):
             raise SurfaceError(f"{k}.pixels = {list(self.pixels)}: two whole numbers >= 8 [nx, ny]")
         if read.map_bytes(self.pixels) > read.MAX_MAP_BYTES:
-            raise SurfaceError(f"{k}.pixels = {list(self.pixels)}: the map needs about "
-                               f"{read.map_bytes(self.pixels)} bytes, more than the limit of "
-                               f"{read.MAX_MAP_BYTES} bytes")
+            raise SurfaceError(
+                f"{k}.pixels = {list(self.pixels)}: the map needs about "
+                f"{read.map_bytes(self.pixels)} bytes, more than the limit of "
+                f"{read.MAX_MAP_BYTES} bytes"
+            )
         dx, dy = self.size[0] / self.pixels[0], self.size[1] / self.pixels[1]
         if abs(dx - dy) > 1e-9 * max(dx, dy):
-            raise SurfaceError(f"{k}.size = {list(self.size)}, pixels = {list(self.pixels)}: pixels must be "
-                               f"square (here {dx:.6g} x {dy:.6g})")
+            raise SurfaceError(
+                f"{k}.size = {list(self.size)}, pixels = {list(self.pixels)}: pixels must be "
+                f"square (here {dx:.6g} x {dy:.6g})"
+            )
         if not (math.isfinite(self.hurst) and 0.0 < self.hurst <= 1.0):
             raise SurfaceError(f"{k}.hurst = {self.hurst}: a Hurst exponent in (0, 1]")
         if (self.rms_height is None) == (self.rms_slope is None):
-            raise SurfaceError(f"{k}: give exactly one of rms_height and rms_slope (got "
-                               f"rms_height = {self.rms_height}, rms_slope = {self.rms_slope})")
+            raise SurfaceError(
+                f"{k}: give exactly one of rms_height and rms_slope (got "
+                f"rms_height = {self.rms_height}, rms_slope = {self.rms_slope})"
+            )
         for name, v in (("rms_height", self.rms_height), ("rms_slope", self.rms_slope)):
             if v is not None and not (math.isfinite(v) and v > 0):
                 raise SurfaceError(f"{k}.{name} = {v}: a positive number")
         least = MIN_CUTOFF_PIXELS * dx
         if not (math.isfinite(self.short_cutoff) and self.short_cutoff >= least * (1 - 1e-12)):
-            raise SurfaceError(f"{k}.short_cutoff = {self.short_cutoff}: at least {MIN_CUTOFF_PIXELS:g} "
-                               f"pixels ({least:.6g})")
+            raise SurfaceError(
+                f"{k}.short_cutoff = {self.short_cutoff}: at least {MIN_CUTOFF_PIXELS:g} pixels ({least:.6g})"
+            )
         if self.short_cutoff > min(self.size) * (1 + 1e-12):
-            raise SurfaceError(f"{k}.short_cutoff = {self.short_cutoff}: at most the smaller side "
-                               f"{min(self.size):.6g}")
-        if self.long_cutoff is not None and not (math.isfinite(self.long_cutoff)
-                                                 and self.long_cutoff > self.short_cutoff):
-            raise SurfaceError(f"{k}.long_cutoff = {self.long_cutoff}: longer than short_cutoff = "
-                               f"{self.short_cutoff}")
+            raise SurfaceError(
+                f"{k}.short_cutoff = {self.short_cutoff}: at most the smaller side {min(self.size):.6g}"
+            )
+        if self.long_cutoff is not None and not (
+            math.isfinite(self.long_cutoff) and self.long_cutoff > self.short_cutoff
+        ):
+            raise SurfaceError(
+                f"{k}.long_cutoff = {self.long_cutoff}: longer than short_cutoff = {self.short_cutoff}"
+            )
         if self.seed < 0:
             raise SurfaceError(f"{k}.seed = {self.seed}: a whole number >= 0")
         return self

@@ -6,8 +6,16 @@ from elastowear.topography.errors import SurfaceError
 
 #: Metres per unit, for the units instruments write (both micro signs, U+00B5 and U+03BC, and ``um``).
 METRES_PER_UNIT: dict[str, float] = {
-    "km": 1e3, "m": 1.0, "mm": 1e-3, "um": 1e-6, "\u00b5m": 1e-6, "\u03bcm": 1e-6, "nm": 1e-9,
-    "\u00c5": 1e-10, "A": 1e-10, "pm": 1e-12,
+    "km": 1e3,
+    "m": 1.0,
+    "mm": 1e-3,
+    "um": 1e-6,
+    "\u00b5m": 1e-6,
+    "\u03bcm": 1e-6,
+    "nm": 1e-9,
+    "\u00c5": 1e-10,
+    "A": 1e-10,
+    "pm": 1e-12,
 }
 #: Units allowed for the scene's ``surface.length_unit``.
 SCENE_UNITS = ("m", "mm", "um", "\u00b5m", "nm")
