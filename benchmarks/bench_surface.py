@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 
 import numpy as np
@@ -56,7 +57,9 @@ def self_affine(n: int, hurst: float, rms_slope: float, seed: int) -> np.ndarray
 def _timed(fn, *args, **kw):
     t = time.perf_counter()
     out = fn(*args, **kw)
-    return out, time.perf_counter() - t
+    dt = time.perf_counter() - t
+    print(f"  {getattr(fn, '__name__', fn)}: {dt:.2f} s", file=sys.stderr, flush=True)
+    return out, dt
 
 
 def run_ours(h, d, mat, vmat, velocity, tol, depths):

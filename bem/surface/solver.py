@@ -273,7 +273,8 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
             rtol = min(rtol, tol) * 0.1
             continue
         key = np.packbits(mask).tobytes()
-        if key in seen:
+        cycling = key in seen
+        if cycling:
             join *= 0.5
         seen.add(key)
         n_act = int(mask.sum())
@@ -281,7 +282,7 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
         if pen.sum() > cap:
             cut = np.partition(g[pen], cap - 1)[cap - 1]
             pen &= g <= cut
-        if neg.any() and key in seen and join < JOIN_FRACTION:
+        if neg.any() and cycling:
             mask = mask & ~neg  # a repeating set: drop the cells in tension first (the paper's rule)
         else:
             mask = (mask & ~neg) | pen
