@@ -21,17 +21,23 @@ with ``--out``, to a JSON file.
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import sys
-import time
 
-import numpy as np
+# One BLAS thread: GMRES's vector operations are short, and a multi-threaded OpenBLAS on a shared machine
+# spends its time waiting (measured on the viscoelastic 256^2 solve, load 11 on 2 cores: 28.5 s against 1.5 s
+# with one thread). Set before numpy loads its BLAS.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from bem.material import Material
-from bem.surface import solve_map_contact, surface_operator
-from bem.surface.stress import reduced_stress_lines
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from bem.material import Material  # noqa: E402
+from bem.surface import solve_map_contact, surface_operator  # noqa: E402
+from bem.surface.stress import reduced_stress_lines  # noqa: E402
 
 NU = 0.47
 HURST = 0.8

@@ -54,9 +54,12 @@ MIN_JOIN = 16
 #: GMRES: restart length and cycles, iteration cap per linear solve; linear tolerance while the set changes.
 GMRES_PHASES = ((60, 20), (200, 10))
 GMRES_MAX_ITERATIONS = 3000
+#: Each active-set step's GMRES reduces the residual of its start by LOOSE_RTOL (inexact Newton: the set
+#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side.
 LOOSE_RTOL = 1e-2
-#: Tolerance of the symmetric-part start of the non-symmetric solve.
-START_TOL = 1e-4
+FLOOR_RTOL = 1e-2
+#: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
+START_TOL = 1e-2
 
 
 class MapContactError(ContactError):
@@ -208,8 +211,9 @@ def _polonsky_keer(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, 
 # active set + GMRES (non-symmetric)
 # --------------------------------------------------------------------------------------------------------
 def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndarray, d0: float, load: float,
-               rtol: float) -> tuple[np.ndarray, float, int]:
-    """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``."""
+               rtol: float, floor: float) -> tuple[np.ndarray, float, int]:
+    """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
+    its residual reduced by ``rtol`` (at most to ``floor`` times the right-hand side)."""
     idx = np.flatnonzero(mask.ravel())
     n = idx.size
     alpha = op.self_compliance  # D = alpha d: the border column in displacement units
@@ -240,7 +244,18 @@ def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndar
 
     rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
-    z, _info, its = gmres(matvec, precond, rhs, rtol, GMRES_PHASES, GMRES_MAX_ITERATIONS, x0=z0, right=True)
+    # An inexact step: GMRES on the correction, A dz = r0, reduces the residual of the start by rtol (so
+    # every step makes progress, also from a start already close in |b|), never below floor |b|.
+    r0 = rhs - matvec(z0)
+    r0n, bn = float(np.linalg.norm(r0)), float(np.linalg.norm(rhs))
+    target = max(rtol * r0n, floor * bn)
+    if r0n <= target:
+        its = 0
+        z = z0
+    else:
+        dz, _info, its = gmres(matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS,
+                               right=True)
+        z = z0 + dz
     p = np.zeros(op.shape)
     p.ravel()[idx] = z[:n]
     return p, float(alpha * z[n]), its
@@ -257,8 +272,9 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
     seen: set[bytes] = set()
     lin = 0
     resid = np.inf
+    floor = FLOOR_RTOL * tol
     for it in range(1, max_iter + 1):
-        p, D, li = _solve_set(op, f, mask, p, D, load, rtol)
+        p, D, li = _solve_set(op, f, mask, p, D, load, rtol, floor)
         lin += li
         w = op.apply(p)
         g = f - D + w
@@ -268,9 +284,8 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
             resid = complementarity_residual(p, g, w, load, op.pixel)
             if resid <= tol:
                 return p, D, w, it, lin, resid
-            if rtol <= 1e-3 * tol:
+            if li == 0:  # at the floor already: GMRES cannot reduce the residual further
                 raise MapContactError("the settled contact set does not meet the tolerance", resid, it)
-            rtol = min(rtol, tol) * 0.1
             continue
         key = np.packbits(mask).tobytes()
         cycling = key in seen
@@ -289,8 +304,6 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
         if not mask.any():
             raise MapContactError("the contact set became empty", np.inf, it)
         p = np.where(mask, np.clip(p, 0.0, None), 0.0)
-        changed = (int(neg.sum()) + int(pen.sum())) / max(n_act, 1)
-        rtol = max(0.1 * tol, min(LOOSE_RTOL, changed))
     raise MapContactError("the active-set iteration did not settle", resid, max_iter)
 
 
