@@ -55,7 +55,7 @@ MIN_JOIN = 16
 GMRES_PHASES = ((60, 20), (200, 10))
 GMRES_MAX_ITERATIONS = 3000
 #: Each active-set step's GMRES reduces the residual of its start by LOOSE_RTOL (inexact Newton: the set
-#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side.
+#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side's rms.
 LOOSE_RTOL = 1e-2
 FLOOR_RTOL = 1e-2
 #: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
@@ -213,7 +213,8 @@ def _polonsky_keer(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, 
 def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndarray, d0: float, load: float,
                rtol: float, floor: float) -> tuple[np.ndarray, float, int]:
     """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
-    its residual reduced by ``rtol`` (at most to ``floor`` times the right-hand side)."""
+    its residual reduced by ``rtol``, at most to ``floor`` times the rms of the right-hand side per unknown
+    (the complementarity residual bounds each pixel's gap, GMRES the 2-norm over all of them)."""
     idx = np.flatnonzero(mask.ravel())
     n = idx.size
     alpha = op.self_compliance  # D = alpha d: the border column in displacement units
@@ -245,10 +246,10 @@ def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndar
     rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
     # An inexact step: GMRES on the correction, A dz = r0, reduces the residual of the start by rtol (so
-    # every step makes progress, also from a start already close in |b|), never below floor |b|.
+    # every step makes progress, also from a start already close in |b|), never below floor rms(b).
     r0 = rhs - matvec(z0)
     r0n, bn = float(np.linalg.norm(r0)), float(np.linalg.norm(rhs))
-    target = max(rtol * r0n, floor * bn)
+    target = max(rtol * r0n, floor * bn / np.sqrt(n + 1.0))
     if r0n <= target:
         its = 0
         z = z0
