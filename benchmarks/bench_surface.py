@@ -36,7 +36,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bem.material import Material  # noqa: E402
-from bem.surface import solve_map_contact, surface_operator  # noqa: E402
+from bem.surface import MapContactError, solve_map_contact, surface_operator  # noqa: E402
 from bem.surface.stress import reduced_stress_lines  # noqa: E402
 
 NU = 0.47
@@ -76,13 +76,18 @@ def run_ours(h, d, mat, vmat, velocity, tol, depths):
                  "products": sol.products, "area_fraction": sol.area_fraction, "patches": sol.patches,
                  "mu": sol.friction_coefficient, "residual": sol.residual})
     vop, t_vop = _timed(surface_operator, vmat, velocity, d, h.shape, True)
-    vs, t = _timed(solve_map_contact, vmat, h, d, pressure=0.01 * mat.E_star, velocity=velocity, tol=tol,
-                   operator=vop)
-    rows.append({"case": "viscoelastic (active set + GMRES)", "seconds": t, "setup_s": t_vop,
-                 "iterations": vs.iterations, "products": vs.products, "gmres": vs.linear_iterations,
-                 "start_pk_iterations": vs.start_iterations,
-                 "area_fraction": vs.area_fraction, "patches": vs.patches, "mu": vs.friction_coefficient,
-                 "residual": vs.residual})
+    try:
+        vs, t = _timed(solve_map_contact, vmat, h, d, pressure=0.01 * mat.E_star, velocity=velocity,
+                       tol=tol, operator=vop)
+    except MapContactError as exc:
+        rows.append({"case": "viscoelastic (active set + GMRES)", "status": f"failed: {exc}"})
+        vs = None
+    if vs is not None:
+        rows.append({"case": "viscoelastic (active set + GMRES)", "seconds": t, "setup_s": t_vop,
+                     "iterations": vs.iterations, "products": vs.products, "gmres": vs.linear_iterations,
+                     "start_pk_iterations": vs.start_iterations,
+                     "area_fraction": vs.area_fraction, "patches": vs.patches,
+                     "mu": vs.friction_coefficient, "residual": vs.residual})
     prof, t = _timed(reduced_stress_lines, sol.pressure, d, NU, depths, True)
     rows.append({"case": f"stress lines, {depths.size} depths", "seconds": t, "worst_line": prof.worst_line,
                  "peak_stress": prof.peak_stress, "peak_depth": prof.peak_depth})

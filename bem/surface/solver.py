@@ -15,9 +15,10 @@ Methods
   solver (:mod:`bem.contact`: pixels in tension leave the contact set, penetrating pixels join it, at most
   ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered system
   ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
-  (:func:`bem.gmres.gmres`); the preconditioner is the operator's circulant inverse restricted to the set
-  with the border's Schur complement. It starts from the Polonsky-Keer contact of the operator's symmetric
-  part ``(A + A^T)/2``.
+  (:func:`bem.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``, so that
+  set and pressure converge together; the preconditioner is the operator's circulant inverse restricted to
+  the set with the border's Schur complement. It starts from the Polonsky-Keer contact of the operator's
+  symmetric part ``(A + A^T)/2``.
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
 :class:`MapContactError` (a :class:`bem.contact.ContactError`, with the residual and the iteration count)
