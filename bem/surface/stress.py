@@ -19,17 +19,20 @@ rotated back to ``(x, y)``. The mean pressure ``p_mean`` carries the state of a 
 ``s_zz = -p_mean``, ``s_xx = s_yy = -nu/(1 - nu) p_mean`` (no mean in-plane strain). The pixel pressure's
 transform carries ``sinc(q_x d/2) sinc(q_y d/2)`` and sampling at pixel centres folds the aliases
 ``q = k + 2 pi (m, n)/d`` onto ``k`` (as :mod:`bem.surface.operator`); alias ``|G|`` is damped by
-``exp(-|k + G| z)``, so rings are added until the first omitted one is below ``exp(-ALIAS_DECAY)`` for every
-``k`` (``|k + G| >= 2 pi (R + 1/2)/d`` on ring ``R + 1``), at most ``MAX_RINGS`` (shallower than
-``ALIAS_DECAY/(2 pi (MAX_RINGS + 1/2))`` pixels, 0.33 d, truncated there, with half weights on the last
+``exp(-|k + G| z)``, so rings are added until the first omitted one is below ``exp(-ALIAS_DECAY)`` = 1e-10
+for every ``k`` (``|k + G| >= 2 pi (R + 1/2)/d`` on ring ``R + 1``), and per ``k`` only aliases with
+``|k + G| z <= ALIAS_DECAY`` are summed; at most ``MAX_RINGS`` rings (shallower than
+``ALIAS_DECAY/(2 pi (MAX_RINGS + 1/2))`` pixels, 0.22 d, truncated there, with half weights on the last
 ring; at ``z = 0`` that leaves 1.6e-5 of max p in ``s_zz = -p``, measured). Cost per depth
-``O(rings^2 N)`` plus six inverse FFTs.
+``O(rings^2 N)`` (numba) plus six inverse FFTs.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import scipy.fft as sfft
 
@@ -38,7 +41,7 @@ from bem.grid import PressurePatch
 from bem.stress import stress_on_plane, stress_on_xz_plane, von_mises
 
 #: Aliases are summed until the first omitted ring is damped by exp(-ALIAS_DECAY) ...
-ALIAS_DECAY = 34.5
+ALIAS_DECAY = 23.0
 #: ... or at most this many rings.
 MAX_RINGS = 16
 
@@ -69,45 +72,69 @@ def alias_rings(z: float, pixel: float) -> int:
     return int(min(MAX_RINGS, max(0, np.ceil(ALIAS_DECAY * pixel / (2.0 * np.pi * z) - 0.5))))
 
 
+@nb.njit(cache=True, parallel=True)
+def _alias_kernels(kx: np.ndarray, ky: np.ndarray, z: float, nu: float, pixel: float, rings: int,
+                   decay: float, out: np.ndarray) -> None:
+    """``out[c, i, j]``: the stress component ``c`` at depth ``z`` per unit pressure mode ``(kx_i, ky_j)``,
+    summed over the aliases ``|m|, |n| <= rings`` with ``|q| z <= decay`` (half weights on the last ring)."""
+    g = 2.0 * math.pi / pixel
+    lateral = -nu / (1.0 - nu) if nu < 1.0 else 0.0
+    for i in nb.prange(kx.size):
+        for j in range(ky.size):
+            a0 = a1 = a2 = a3 = 0.0 + 0.0j
+            a4 = a5 = 0.0 + 0.0j
+            for m in range(-rings, rings + 1):
+                qx = kx[i] + g * m
+                tx = 0.5 * qx * pixel
+                sx = 1.0 if tx == 0.0 else math.sin(tx) / tx
+                if sx == 0.0:
+                    continue
+                wm = 0.5 if rings > 0 and abs(m) == rings else 1.0
+                for n in range(-rings, rings + 1):
+                    qy = ky[j] + g * n
+                    Q = math.sqrt(qx * qx + qy * qy)
+                    if Q * z > decay:
+                        continue
+                    ty = 0.5 * qy * pixel
+                    sy = 1.0 if ty == 0.0 else math.sin(ty) / ty
+                    w = wm * (0.5 if rings > 0 and abs(n) == rings else 1.0) * sx * sy
+                    if w == 0.0:
+                        continue
+                    if Q == 0.0:  # the mean: laterally periodic half-space (no mean in-plane strain)
+                        a0 += w * lateral
+                        a1 += w * lateral
+                        a2 += -w
+                        continue
+                    cx = qx / Q
+                    cy = qy / Q
+                    e = math.exp(-Q * z)
+                    sxp = -w * (1.0 - Q * z) * e
+                    syp = -2.0 * nu * w * e
+                    tau = 1j * w * Q * z * e
+                    a0 += sxp * cx * cx + syp * cy * cy
+                    a1 += sxp * cy * cy + syp * cx * cx
+                    a2 += -w * (1.0 + Q * z) * e
+                    a3 += (sxp - syp) * cx * cy
+                    a4 += tau * cy
+                    a5 += tau * cx
+            out[0, i, j] = a0
+            out[1, i, j] = a1
+            out[2, i, j] = a2
+            out[3, i, j] = a3
+            out[4, i, j] = a4
+            out[5, i, j] = a5
+
+
 def _periodic_spectra(ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float,
                       z: float) -> np.ndarray:
     """The six stress spectra ``(6, nx, ny // 2 + 1)`` at depth ``z`` of the pressure spectrum ``ph``
     (``rfft2`` of the pixel pressures), aliases folded."""
     nx, ny = shape
-    kx = 2.0 * np.pi * sfft.fftfreq(nx, d=pixel)[:, None]
-    ky = 2.0 * np.pi * sfft.rfftfreq(ny, d=pixel)[None, :]
-    rings = alias_rings(z, pixel)
-    out = np.zeros((6,) + ph.shape, dtype=complex)
-    g = 2.0 * np.pi / pixel
-    for m in range(-rings, rings + 1):
-        qx = kx + g * m
-        sx = np.sinc(qx * pixel / (2.0 * np.pi))
-        wm = 0.5 if rings and abs(m) == rings else 1.0
-        for n in range(-rings, rings + 1):
-            qy = ky + g * n
-            w = wm * (0.5 if rings and abs(n) == rings else 1.0)
-            Q = np.hypot(qx, qy)
-            zero = Q == 0.0
-            Qs = np.where(zero, 1.0, Q)
-            cx, cy = qx / Qs, qy / Qs
-            e = np.exp(-Q * z)
-            amp = w * ph * sx * np.sinc(qy * pixel / (2.0 * np.pi))
-            sxp = -amp * (1.0 - Q * z) * e
-            syp = -2.0 * nu * amp * e
-            szz = -amp * (1.0 + Q * z) * e
-            tau = 1j * amp * Q * z * e
-            if zero.any():  # the mean: laterally periodic half-space (no mean in-plane strain)
-                lateral = -nu / (1.0 - nu) * amp[zero] if nu < 1.0 else 0.0
-                sxp[zero] = lateral
-                syp[zero] = lateral
-                cx[zero], cy[zero] = 1.0, 0.0
-                tau[zero] = 0.0
-            out[0] += sxp * cx**2 + syp * cy**2
-            out[1] += sxp * cy**2 + syp * cx**2
-            out[2] += szz
-            out[3] += (sxp - syp) * cx * cy
-            out[4] += tau * cy
-            out[5] += tau * cx
+    kx = 2.0 * np.pi * sfft.fftfreq(nx, d=pixel)
+    ky = 2.0 * np.pi * sfft.rfftfreq(ny, d=pixel)
+    out = np.empty((6,) + ph.shape, dtype=complex)
+    _alias_kernels(kx, ky, float(z), float(nu), float(pixel), alias_rings(z, pixel), ALIAS_DECAY, out)
+    out *= ph[None]
     return out
 
 

@@ -35,7 +35,7 @@ def test_periodic_equals_the_free_field_of_the_tiled_pressure(zd):
                                                                                   K * n:(K + 1) * n]
         errs.append(np.abs(per - free).max() / np.abs(free).max())
     # the images beyond K rings are missing from the tiling: their field falls like K^-2 (measured 7.5e-6
-    # at K = 3, 2.2e-6 at K = 6, depth 2 d); the alias sum itself is converged to exp(-34.5)
+    # at K = 3, 2.2e-6 at K = 6, depth 2 d); the alias sum itself is converged to exp(-23) = 1e-10
     assert errs[1] < 0.5 * errs[0]
     assert errs[1] < 1e-5, errs
 
