@@ -17,8 +17,8 @@ Methods
   ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
   (:func:`bem.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``, so that
   set and pressure converge together; the preconditioner is the operator's circulant inverse restricted to
-  the set with the border's Schur complement. It starts from the Polonsky-Keer contact of the operator's
-  symmetric part ``(A + A^T)/2``.
+  the set with the border's Schur complement. A periodic map starts from full contact (uniform pressure), a
+  free map from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
 :class:`MapContactError` (a :class:`bem.contact.ContactError`, with the residual and the iteration count)
@@ -159,10 +159,13 @@ def contact_patches(contact: np.ndarray, periodic: bool) -> tuple[int, np.ndarra
 
 def complementarity_residual(p: np.ndarray, g: np.ndarray, w: np.ndarray, load: float, pixel: float) -> float:
     """Dimensionless complementarity residual: the largest of |gap| on the contact set and penetration
-    outside it, both over the displacement range ``max w - min w`` (the deformation scale), tension over
+    outside it, both over the displacement range ``max w - min w`` (the deformation scale; the gap's range
+    where ``w`` is uniform), tension over
     the mean contact pressure, and the force imbalance over ``P``."""
     contact = p > 0
-    scale = float(np.ptp(w)) if np.ptp(w) > 0 else float(np.abs(w).max(initial=1.0))
+    # a uniform pressure on a periodic cell deflects nothing (zero-mean displacement): then the gap itself
+    # sets the scale
+    scale = float(np.ptp(w)) if np.ptp(w) > 0 else max(float(np.ptp(g)), float(np.finfo(float).tiny))
     gap_on = float(np.abs(g[contact]).max(initial=0.0))
     pen = float(np.clip(-g[~contact], 0.0, None).max(initial=0.0))
     pmean = load / (pixel**2 * max(1, int(contact.sum())))
@@ -377,9 +380,17 @@ def solve_map_contact(
         p, D, w, its, resid = _polonsky_keer(op, f, total, tol, max_iter or MAX_PK_ITERATIONS)
         method = "pk"
     else:
-        sym = op.symmetric_part()
-        p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
-        sym_products = sym.products
+        if op.periodic:
+            # full contact under the uniform pressure: the first step is the full-contact solution, which
+            # the circulant preconditioner inverts exactly (measured on benchmarks/bench_surface.py's map at
+            # 256^2, c = 5, tol 1e-6: 12 active-set steps, 200 GMRES iterations, 236 products, against 6,
+            # 105 and 372 with the 125 Polonsky-Keer iterations of the symmetric part's contact)
+            p0 = np.full(h.shape, total / (pixel**2 * h.size))
+            d0 = float(f.mean())
+        else:
+            sym = op.symmetric_part()
+            p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
+            sym_products = sym.products
         p, D, w, its, lin, resid = _active_set(op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS,
                                                p0, d0)
         method = "active-set"
