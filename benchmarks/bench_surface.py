@@ -21,16 +21,23 @@ with ``--out``, to a JSON file.
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import time
 
-import numpy as np
+# One BLAS thread: GMRES's vector operations are short, and a multi-threaded OpenBLAS on a shared machine
+# spends its time waiting (measured on the viscoelastic 256^2 solve, load 11 on 2 cores: 28.5 s against 1.5 s
+# with one thread). Set before numpy loads its BLAS.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from bem.material.viscoelastic import Material
-from bem.surface import solve_map_contact, surface_operator
-from bem.surface.stress import reduced_stress_lines
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from bem.material import Material  # noqa: E402
+from bem.surface import MapContactError, solve_map_contact, surface_operator  # noqa: E402
+from bem.surface.stress import reduced_stress_lines  # noqa: E402
 
 NU = 0.47
 HURST = 0.8
@@ -56,7 +63,9 @@ def self_affine(n: int, hurst: float, rms_slope: float, seed: int) -> np.ndarray
 def _timed(fn, *args, **kw):
     t = time.perf_counter()
     out = fn(*args, **kw)
-    return out, time.perf_counter() - t
+    dt = time.perf_counter() - t
+    print(f"  {getattr(fn, '__name__', fn)}: {dt:.2f} s", file=sys.stderr, flush=True)
+    return out, dt
 
 
 def run_ours(h, d, mat, vmat, velocity, tol, depths):
@@ -67,13 +76,18 @@ def run_ours(h, d, mat, vmat, velocity, tol, depths):
                  "products": sol.products, "area_fraction": sol.area_fraction, "patches": sol.patches,
                  "mu": sol.friction_coefficient, "residual": sol.residual})
     vop, t_vop = _timed(surface_operator, vmat, velocity, d, h.shape, True)
-    vs, t = _timed(solve_map_contact, vmat, h, d, pressure=0.01 * mat.E_star, velocity=velocity, tol=tol,
-                   operator=vop)
-    rows.append({"case": "viscoelastic (active set + GMRES)", "seconds": t, "setup_s": t_vop,
-                 "iterations": vs.iterations, "products": vs.products, "gmres": vs.linear_iterations,
-                 "start_pk_iterations": vs.start_iterations,
-                 "area_fraction": vs.area_fraction, "patches": vs.patches, "mu": vs.friction_coefficient,
-                 "residual": vs.residual})
+    try:
+        vs, t = _timed(solve_map_contact, vmat, h, d, pressure=0.01 * mat.E_star, velocity=velocity,
+                       tol=tol, operator=vop)
+    except MapContactError as exc:
+        rows.append({"case": "viscoelastic (active set + GMRES)", "status": f"failed: {exc}"})
+        vs = None
+    if vs is not None:
+        rows.append({"case": "viscoelastic (active set + GMRES)", "seconds": t, "setup_s": t_vop,
+                     "iterations": vs.iterations, "products": vs.products, "gmres": vs.linear_iterations,
+                     "start_pk_iterations": vs.start_iterations,
+                     "area_fraction": vs.area_fraction, "patches": vs.patches,
+                     "mu": vs.friction_coefficient, "residual": vs.residual})
     prof, t = _timed(reduced_stress_lines, sol.pressure, d, NU, depths, True)
     rows.append({"case": f"stress lines, {depths.size} depths", "seconds": t, "worst_line": prof.worst_line,
                  "peak_stress": prof.peak_stress, "peak_depth": prof.peak_depth})

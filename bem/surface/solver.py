@@ -12,16 +12,17 @@ Methods
 * ``"pk"`` (symmetric operators: elastic material, ``velocity`` 0 or inf): Polonsky & Keer's constrained
   conjugate gradients on the load-controlled problem (Polonsky, Keer, Wear 231 (1999) 206).
 * ``"active-set"`` (the non-symmetric steady-sliding operator): the active-set iteration of the sphere
-  solver (:mod:`bem.solver.active_set`: pixels in tension leave the contact set, penetrating pixels join
-  it, at most ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered
-  system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
-  (:func:`bem.solver.gmres.gmres`); the preconditioner is the operator's circulant inverse restricted to
-  the set with the border's Schur complement. It starts from the Polonsky-Keer contact of the operator's
-  symmetric part ``(A + A^T)/2``.
+  solver (:mod:`bem.contact`: pixels in tension leave the contact set, penetrating pixels join it, at most
+  ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered system
+  ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
+  (:func:`bem.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``, so that
+  set and pressure converge together; the preconditioner is the operator's circulant inverse restricted to
+  the set with the border's Schur complement. A periodic map starts from full contact (uniform pressure), a
+  free map from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
-:class:`MapContactError` (a :class:`bem.solver.solution.ContactError`, with the residual and the
-iteration count) when it is not below ``tol``: an unconverged answer is never returned.
+:class:`MapContactError` (a :class:`bem.contact.ContactError`, with the residual and the iteration count)
+when it is not below ``tol``: an unconverged answer is never returned.
 
 Derived quantities: ``mu = T/P`` with ``T = -sum p dh/dx d^2`` (physics.md §8), ``dh/dx`` by central
 differences (periodic wrap on a periodic map; second-order one-sided at the edges of a free map); patches
@@ -38,9 +39,9 @@ import scipy.ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from bem.material.viscoelastic import Material
-from bem.solver.contact import ContactError
-from bem.solver.gmres import gmres
+from bem.contact import ContactError
+from bem.gmres import gmres
+from bem.material import Material
 from bem.surface.operator import SurfaceOperator, surface_operator
 
 #: Most Polonsky-Keer iterations (each costs two operator products).
@@ -48,15 +49,18 @@ MAX_PK_ITERATIONS = 5000
 #: Active-set iterations of the non-symmetric solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
 #: At most max(MIN_JOIN, JOIN_FRACTION * set size) pixels join the contact set per iteration (damping of
-#: the non-symmetric iteration, as in bem.solver.contact); halved each time a set repeats.
+#: the non-symmetric iteration, as in bem.contact); halved each time a set repeats.
 JOIN_FRACTION = 0.5
 MIN_JOIN = 16
 #: GMRES: restart length and cycles, iteration cap per linear solve; linear tolerance while the set changes.
 GMRES_PHASES = ((60, 20), (200, 10))
 GMRES_MAX_ITERATIONS = 3000
+#: Each active-set step's GMRES reduces the residual of its start by LOOSE_RTOL (inexact Newton: the set
+#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side's rms.
 LOOSE_RTOL = 1e-2
-#: Tolerance of the symmetric-part start of the non-symmetric solve.
-START_TOL = 1e-4
+FLOOR_RTOL = 1e-2
+#: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
+START_TOL = 1e-2
 
 
 class MapContactError(ContactError):
@@ -155,10 +159,13 @@ def contact_patches(contact: np.ndarray, periodic: bool) -> tuple[int, np.ndarra
 
 def complementarity_residual(p: np.ndarray, g: np.ndarray, w: np.ndarray, load: float, pixel: float) -> float:
     """Dimensionless complementarity residual: the largest of |gap| on the contact set and penetration
-    outside it, both over the displacement range ``max w - min w`` (the deformation scale), tension over
+    outside it, both over the displacement range ``max w - min w`` (the deformation scale; the gap's range
+    where ``w`` is uniform), tension over
     the mean contact pressure, and the force imbalance over ``P``."""
     contact = p > 0
-    scale = float(np.ptp(w)) if np.ptp(w) > 0 else float(np.abs(w).max(initial=1.0))
+    # a uniform pressure on a periodic cell deflects nothing (zero-mean displacement): then the gap itself
+    # sets the scale
+    scale = float(np.ptp(w)) if np.ptp(w) > 0 else max(float(np.ptp(g)), float(np.finfo(float).tiny))
     gap_on = float(np.abs(g[contact]).max(initial=0.0))
     pen = float(np.clip(-g[~contact], 0.0, None).max(initial=0.0))
     pmean = load / (pixel**2 * max(1, int(contact.sum())))
@@ -208,8 +215,10 @@ def _polonsky_keer(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, 
 # active set + GMRES (non-symmetric)
 # --------------------------------------------------------------------------------------------------------
 def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndarray, d0: float, load: float,
-               rtol: float) -> tuple[np.ndarray, float, int]:
-    """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``."""
+               rtol: float, floor: float) -> tuple[np.ndarray, float, int]:
+    """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
+    its residual reduced by ``rtol``, at most to ``floor`` times the rms of the right-hand side per unknown
+    (the complementarity residual bounds each pixel's gap, GMRES the 2-norm over all of them)."""
     idx = np.flatnonzero(mask.ravel())
     n = idx.size
     alpha = op.self_compliance  # D = alpha d: the border column in displacement units
@@ -240,7 +249,18 @@ def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndar
 
     rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
-    z, _info, its = gmres(matvec, precond, rhs, rtol, GMRES_PHASES, GMRES_MAX_ITERATIONS, x0=z0, right=True)
+    # An inexact step: GMRES on the correction, A dz = r0, reduces the residual of the start by rtol (so
+    # every step makes progress, also from a start already close in |b|), never below floor rms(b).
+    r0 = rhs - matvec(z0)
+    r0n, bn = float(np.linalg.norm(r0)), float(np.linalg.norm(rhs))
+    target = max(rtol * r0n, floor * bn / np.sqrt(n + 1.0))
+    if r0n <= target:
+        its = 0
+        z = z0
+    else:
+        dz, _info, its = gmres(matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS,
+                               right=True)
+        z = z0 + dz
     p = np.zeros(op.shape)
     p.ravel()[idx] = z[:n]
     return p, float(alpha * z[n]), its
@@ -257,8 +277,9 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
     seen: set[bytes] = set()
     lin = 0
     resid = np.inf
+    floor = FLOOR_RTOL * tol
     for it in range(1, max_iter + 1):
-        p, D, li = _solve_set(op, f, mask, p, D, load, rtol)
+        p, D, li = _solve_set(op, f, mask, p, D, load, rtol, floor)
         lin += li
         w = op.apply(p)
         g = f - D + w
@@ -268,12 +289,12 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
             resid = complementarity_residual(p, g, w, load, op.pixel)
             if resid <= tol:
                 return p, D, w, it, lin, resid
-            if rtol <= 1e-3 * tol:
+            if li == 0:  # at the floor already: GMRES cannot reduce the residual further
                 raise MapContactError("the settled contact set does not meet the tolerance", resid, it)
-            rtol = min(rtol, tol) * 0.1
             continue
         key = np.packbits(mask).tobytes()
-        if key in seen:
+        cycling = key in seen
+        if cycling:
             join *= 0.5
         seen.add(key)
         n_act = int(mask.sum())
@@ -281,15 +302,13 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
         if pen.sum() > cap:
             cut = np.partition(g[pen], cap - 1)[cap - 1]
             pen &= g <= cut
-        if neg.any() and key in seen and join < JOIN_FRACTION:
+        if neg.any() and cycling:
             mask = mask & ~neg  # a repeating set: drop the cells in tension first (the paper's rule)
         else:
             mask = (mask & ~neg) | pen
         if not mask.any():
             raise MapContactError("the contact set became empty", np.inf, it)
         p = np.where(mask, np.clip(p, 0.0, None), 0.0)
-        changed = (int(neg.sum()) + int(pen.sum())) / max(n_act, 1)
-        rtol = max(0.1 * tol, min(LOOSE_RTOL, changed))
     raise MapContactError("the active-set iteration did not settle", resid, max_iter)
 
 
@@ -361,9 +380,17 @@ def solve_map_contact(
         p, D, w, its, resid = _polonsky_keer(op, f, total, tol, max_iter or MAX_PK_ITERATIONS)
         method = "pk"
     else:
-        sym = op.symmetric_part()
-        p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
-        sym_products = sym.products
+        if op.periodic:
+            # full contact under the uniform pressure: the first step is the full-contact solution, which
+            # the circulant preconditioner inverts exactly (measured on benchmarks/bench_surface.py's map at
+            # 256^2, c = 5, tol 1e-6: 12 active-set steps, 200 GMRES iterations, 236 products, against 6,
+            # 105 and 372 with the 125 Polonsky-Keer iterations of the symmetric part's contact)
+            p0 = np.full(h.shape, total / (pixel**2 * h.size))
+            d0 = float(f.mean())
+        else:
+            sym = op.symmetric_part()
+            p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
+            sym_products = sym.products
         p, D, w, its, lin, resid = _active_set(op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS,
                                                p0, d0)
         method = "active-set"
