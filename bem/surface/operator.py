@@ -139,8 +139,9 @@ def _alias_sum(a: np.ndarray, b: np.ndarray, fac: np.ndarray, rings: int) -> np.
     return out
 
 
-def periodic_symbol(material: Material, velocity: float, pixel: float, shape: tuple[int, int],
-                    rings: int = ALIASES) -> np.ndarray:
+def periodic_symbol(
+    material: Material, velocity: float, pixel: float, shape: tuple[int, int], rings: int = ALIASES
+) -> np.ndarray:
     """The symbol ``S(k)`` (length^3/force) of the periodic pixel operator on the ``rfft2`` layout
     ``(nx, ny // 2 + 1)`` (``x`` full, ``y`` half spectrum): ``w = irfft2(S * rfft2(p))``. Module docstring:
     the collocated pixel form with all aliases; ``S[0, 0] = 0`` (zero-mean displacement)."""
@@ -263,15 +264,26 @@ class SurfaceOperator:
         return float(self.table[self.shape[0] - 1, self.shape[1] - 1])
 
 
-def surface_operator(material: Material, velocity: float, pixel: float, shape: tuple[int, int],
-                     periodic: bool) -> SurfaceOperator:
+def surface_operator(
+    material: Material, velocity: float, pixel: float, shape: tuple[int, int], periodic: bool
+) -> SurfaceOperator:
     """The compliance operator of a height map's grid: ``shape = (nx, ny)`` pixels of side ``pixel``
     (length), sliding at ``velocity`` (length/time) in ``+x`` (array axis 0); periodic cell or free map
     (module docstring)."""
     nx, ny = _check_common(pixel, shape, velocity)
     symmetric = bool(material.is_elastic or velocity == 0.0 or np.isinf(velocity))
     if periodic:
-        return SurfaceOperator((nx, ny), float(pixel), True, symmetric,
-                               symbol=periodic_symbol(material, velocity, pixel, (nx, ny)))
-    return SurfaceOperator((nx, ny), float(pixel), False, symmetric,
-                           table=influence_table(material, velocity, pixel, nx - 1, ny - 1))
+        return SurfaceOperator(
+            (nx, ny),
+            float(pixel),
+            True,
+            symmetric,
+            symbol=periodic_symbol(material, velocity, pixel, (nx, ny)),
+        )
+    return SurfaceOperator(
+        (nx, ny),
+        float(pixel),
+        False,
+        symmetric,
+        table=influence_table(material, velocity, pixel, nx - 1, ny - 1),
+    )

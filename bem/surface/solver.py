@@ -114,13 +114,22 @@ class MapContactSolution:
     def to_summary(self) -> dict[str, object]:
         """Scalar figures for summary.json's ``contact`` block (scene-format.md)."""
         return {
-            "approach": self.approach, "load": self.load, "max_pressure": self.max_pressure,
-            "contact_area": self.contact_area, "area_fraction": self.area_fraction, "mean_gap": self.mean_gap,
-            "patches": self.patches, "friction_coefficient": self.friction_coefficient,
-            "iterations": self.iterations, "linear_iterations": self.linear_iterations,
+            "approach": self.approach,
+            "load": self.load,
+            "max_pressure": self.max_pressure,
+            "contact_area": self.contact_area,
+            "area_fraction": self.area_fraction,
+            "mean_gap": self.mean_gap,
+            "patches": self.patches,
+            "friction_coefficient": self.friction_coefficient,
+            "iterations": self.iterations,
+            "linear_iterations": self.linear_iterations,
             "start_iterations": self.start_iterations,
-            "residual": self.residual, "method": self.method, "cell_size": self.pixel,
-            "periodic": self.periodic, "patch_connectivity": 4,
+            "residual": self.residual,
+            "method": self.method,
+            "cell_size": self.pixel,
+            "periodic": self.periodic,
+            "patch_connectivity": 4,
         }
 
 
@@ -177,8 +186,9 @@ def complementarity_residual(p: np.ndarray, g: np.ndarray, w: np.ndarray, load: 
 # --------------------------------------------------------------------------------------------------------
 # Polonsky-Keer
 # --------------------------------------------------------------------------------------------------------
-def _polonsky_keer(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int,
-                   p0: np.ndarray | None = None) -> tuple[np.ndarray, float, np.ndarray, int, float]:
+def _polonsky_keer(
+    op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int, p0: np.ndarray | None = None
+) -> tuple[np.ndarray, float, np.ndarray, int, float]:
     """Polonsky & Keer's CG, stopped when the complementarity residual of the iterate is below ``tol``.
     Returns ``(p, D, w, iterations, residual)``; raises :class:`MapContactError` after ``max_iter``."""
     d2 = op.pixel**2
@@ -214,8 +224,16 @@ def _polonsky_keer(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, 
 # --------------------------------------------------------------------------------------------------------
 # active set + GMRES (non-symmetric)
 # --------------------------------------------------------------------------------------------------------
-def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndarray, d0: float, load: float,
-               rtol: float, floor: float) -> tuple[np.ndarray, float, int]:
+def _solve_set(
+    op: SurfaceOperator,
+    f: np.ndarray,
+    mask: np.ndarray,
+    p0: np.ndarray,
+    d0: float,
+    load: float,
+    rtol: float,
+    floor: float,
+) -> tuple[np.ndarray, float, int]:
     """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
     its residual reduced by ``rtol``, at most to ``floor`` times the rms of the right-hand side per unknown
     (the complementarity residual bounds each pixel's gap, GMRES the 2-norm over all of them)."""
@@ -258,16 +276,18 @@ def _solve_set(op: SurfaceOperator, f: np.ndarray, mask: np.ndarray, p0: np.ndar
         its = 0
         z = z0
     else:
-        dz, _info, its = gmres(matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS,
-                               right=True)
+        dz, _info, its = gmres(
+            matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS, right=True
+        )
         z = z0 + dz
     p = np.zeros(op.shape)
     p.ravel()[idx] = z[:n]
     return p, float(alpha * z[n]), its
 
 
-def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int,
-                p0: np.ndarray, d0: float) -> tuple[np.ndarray, float, np.ndarray, int, int, float]:
+def _active_set(
+    op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int, p0: np.ndarray, d0: float
+) -> tuple[np.ndarray, float, np.ndarray, int, int, float]:
     """Active-set iteration (module docstring). Returns ``(p, D, w, iterations, GMRES iterations,
     residual)``; raises :class:`MapContactError` when it does not settle within ``max_iter``."""
     mask = p0 > 0
@@ -315,8 +335,15 @@ def _active_set(op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max
 # --------------------------------------------------------------------------------------------------------
 # public entry point
 # --------------------------------------------------------------------------------------------------------
-def _check_inputs(heights: np.ndarray, pixel: float, load: float | None, pressure: float | None,
-                  velocity: float, tol: float, max_iter: int | None) -> tuple[np.ndarray, float]:
+def _check_inputs(
+    heights: np.ndarray,
+    pixel: float,
+    load: float | None,
+    pressure: float | None,
+    velocity: float,
+    tol: float,
+    max_iter: int | None,
+) -> tuple[np.ndarray, float]:
     h = np.asarray(heights, dtype=float)
     if h.ndim != 2 or min(h.shape) < 2:
         raise ValueError(f"heights: shape {h.shape} — a 2-D map of at least 2 x 2 pixels is required")
@@ -370,8 +397,10 @@ def solve_map_contact(
     h, total = _check_inputs(heights, pixel, load, pressure, velocity, tol, max_iter)
     op = surface_operator(material, velocity, pixel, h.shape, periodic) if operator is None else operator
     if op.shape != h.shape or op.periodic != bool(periodic) or op.pixel != float(pixel):
-        raise ValueError(f"operator: grid {op.shape}, pixel {op.pixel}, periodic {op.periodic} do not match "
-                         f"the map {h.shape}, pixel {pixel}, periodic {periodic}")
+        raise ValueError(
+            f"operator: grid {op.shape}, pixel {op.pixel}, periodic {op.periodic} do not match "
+            f"the map {h.shape}, pixel {pixel}, periodic {periodic}"
+        )
     f = float(h.max()) - h
     before = op.products
     sym_products = 0
@@ -391,18 +420,33 @@ def solve_map_contact(
             sym = op.symmetric_part()
             p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
             sym_products = sym.products
-        p, D, w, its, lin, resid = _active_set(op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS,
-                                               p0, d0)
+        p, D, w, its, lin, resid = _active_set(
+            op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS, p0, d0
+        )
         method = "active-set"
     g = f - D + w
     contact = p > 0
     count, labels = contact_patches(contact, bool(periodic))
     T = -float(np.sum(p * slope_x(h, pixel, bool(periodic)))) * pixel**2
     return MapContactSolution(
-        pressure=p, gap=np.where(contact, 0.0, g), displacement=w, approach=float(D), load=total,
-        area_fraction=float(contact.mean()), mean_gap=float(np.where(contact, 0.0, g).mean()),
-        patches=count, labels=labels, friction_coefficient=T / total, friction_force=T, iterations=its,
-        linear_iterations=lin, start_iterations=its0, products=op.products - before + sym_products,
-        residual=float(resid), method=method,
-        pixel=float(pixel), periodic=bool(periodic), tol=float(tol),
+        pressure=p,
+        gap=np.where(contact, 0.0, g),
+        displacement=w,
+        approach=float(D),
+        load=total,
+        area_fraction=float(contact.mean()),
+        mean_gap=float(np.where(contact, 0.0, g).mean()),
+        patches=count,
+        labels=labels,
+        friction_coefficient=T / total,
+        friction_force=T,
+        iterations=its,
+        linear_iterations=lin,
+        start_iterations=its0,
+        products=op.products - before + sym_products,
+        residual=float(resid),
+        method=method,
+        pixel=float(pixel),
+        periodic=bool(periodic),
+        tol=float(tol),
     )

@@ -73,8 +73,16 @@ def alias_rings(z: float, pixel: float) -> int:
 
 
 @nb.njit(cache=True, parallel=True)
-def _alias_kernels(kx: np.ndarray, ky: np.ndarray, z: float, nu: float, pixel: float, rings: int,
-                   decay: float, out: np.ndarray) -> None:
+def _alias_kernels(
+    kx: np.ndarray,
+    ky: np.ndarray,
+    z: float,
+    nu: float,
+    pixel: float,
+    rings: int,
+    decay: float,
+    out: np.ndarray,
+) -> None:
     """``out[c, i, j]``: the stress component ``c`` at depth ``z`` per unit pressure mode ``(kx_i, ky_j)``,
     summed over the aliases ``|m|, |n| <= rings`` with ``|q| z <= decay`` (half weights on the last ring)."""
     g = 2.0 * math.pi / pixel
@@ -125,8 +133,9 @@ def _alias_kernels(kx: np.ndarray, ky: np.ndarray, z: float, nu: float, pixel: f
             out[5, i, j] = a5
 
 
-def _periodic_spectra(ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float,
-                      z: float) -> np.ndarray:
+def _periodic_spectra(
+    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float
+) -> np.ndarray:
     """The six stress spectra ``(6, nx, ny // 2 + 1)`` at depth ``z`` of the pressure spectrum ``ph``
     (``rfft2`` of the pixel pressures), aliases folded."""
     nx, ny = shape
@@ -197,8 +206,14 @@ class MapStressProfile:
         return float(self.depth[int(np.argmax(self.sigma_max))])
 
 
-def reduced_stress_lines(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarray, periodic: bool,
-                         track: int | None = None) -> MapStressProfile:
+def reduced_stress_lines(
+    pressure: np.ndarray,
+    pixel: float,
+    nu: float,
+    depths: np.ndarray,
+    periodic: bool,
+    track: int | None = None,
+) -> MapStressProfile:
     """Von Mises stress ``sigma_p`` (physics.md §5, :func:`bem.stress.von_mises`) below the pixel pressure
     ``pressure`` ((nx, ny), force/length^2; pixel side ``pixel``, length) at ``depths`` (length): the
     maximum over ``x`` on every line ``y`` per depth, and the whole line ``sigma_p(x, z)`` on ``track``
@@ -230,12 +245,26 @@ def reduced_stress_lines(pressure: np.ndarray, pixel: float, nu: float, depths: 
         keep = stress_line(p, pixel, nu, z, track, periodic, _spectrum=ph)
     assert keep is not None
     imax = np.argmax(keep, axis=0)
-    return MapStressProfile(depth=z, line_max=line_max, track=int(track), track_y=float(track * pixel),
-                            line=keep, sigma_max=keep[imax, np.arange(z.size)], x_of_max=imax * float(pixel))
+    return MapStressProfile(
+        depth=z,
+        line_max=line_max,
+        track=int(track),
+        track_y=float(track * pixel),
+        line=keep,
+        sigma_max=keep[imax, np.arange(z.size)],
+        x_of_max=imax * float(pixel),
+    )
 
 
-def stress_line(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarray, track: int, periodic: bool,
-                _spectrum: np.ndarray | None = None) -> np.ndarray:
+def stress_line(
+    pressure: np.ndarray,
+    pixel: float,
+    nu: float,
+    depths: np.ndarray,
+    track: int,
+    periodic: bool,
+    _spectrum: np.ndarray | None = None,
+) -> np.ndarray:
     """Von Mises stress ``(nx, nz)`` (unit of the pressure) along ``x`` on the line ``y = track d`` at
     ``depths`` (length), without forming the planes: a partial inverse transform (periodic) or the
     sphere solver's line engine (:func:`bem.stress.stress_on_xz_plane`, free)."""
@@ -245,8 +274,13 @@ def stress_line(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarra
     if not (int(track) == track and 0 <= track < ny):
         raise ValueError(f"track = {track!r}: must be a row index in [0, {ny - 1}]")
     if not periodic:
-        s = stress_on_xz_plane(PressurePatch(0.0, 0.0, float(pixel), p), float(nu), pixel * np.arange(nx), z,
-                               y=float(track * pixel))
+        s = stress_on_xz_plane(
+            PressurePatch(0.0, 0.0, float(pixel), p),
+            float(nu),
+            pixel * np.arange(nx),
+            z,
+            y=float(track * pixel),
+        )
         return von_mises(s)
     ph = sfft.rfft2(p) if _spectrum is None else _spectrum
     out = np.empty((nx, z.size))
@@ -256,8 +290,9 @@ def stress_line(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarra
     return out
 
 
-def stress_line_components(pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarray, track: int,
-                           periodic: bool) -> np.ndarray:
+def stress_line_components(
+    pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarray, track: int, periodic: bool
+) -> np.ndarray:
     """All six stress components ``(nx, nz, 6)`` (xx, yy, zz, xy, yz, zx; unit of the pressure, tension
     positive) along ``x`` on the line ``y = track d`` at ``depths`` (length): the periodic cell's partial
     inverse transform, or the free map's line engine (:func:`bem.stress.stress_on_xz_plane`)."""
@@ -267,11 +302,20 @@ def stress_line_components(pressure: np.ndarray, pixel: float, nu: float, depths
     if not (int(track) == track and 0 <= track < ny):
         raise ValueError(f"track = {track!r}: must be a row index in [0, {ny - 1}]")
     if not periodic:
-        return np.asarray(stress_on_xz_plane(PressurePatch(0.0, 0.0, float(pixel), p), float(nu),
-                                             pixel * np.arange(nx), z, y=float(track * pixel)), dtype=float)
+        return np.asarray(
+            stress_on_xz_plane(
+                PressurePatch(0.0, 0.0, float(pixel), p),
+                float(nu),
+                pixel * np.arange(nx),
+                z,
+                y=float(track * pixel),
+            ),
+            dtype=float,
+        )
     ph = sfft.rfft2(p)
     out = np.empty((nx, z.size, 6))
     for k, zk in enumerate(z):
-        out[:, k, :] = _line_from_spectra(_periodic_spectra(ph, p.shape, pixel, nu, float(zk)), p.shape,
-                                          int(track)).T
+        out[:, k, :] = _line_from_spectra(
+            _periodic_spectra(ph, p.shape, pixel, nu, float(zk)), p.shape, int(track)
+        ).T
     return out

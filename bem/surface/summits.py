@@ -59,7 +59,7 @@ def find_summits(heights: np.ndarray, pixel: float, periodic: bool, refine: bool
     for di in (-1, 0, 1):
         for dj in (-1, 0, 1):
             if di or dj:
-                peak &= core > hp[1 + di: 1 + di + nx, 1 + dj: 1 + dj + ny]
+                peak &= core > hp[1 + di : 1 + di + nx, 1 + dj : 1 + dj + ny]
     if not periodic:
         peak[[0, -1], :] = False
         peak[:, [0, -1]] = False
@@ -83,5 +83,10 @@ def find_summits(heights: np.ndarray, pixel: float, periodic: bool, refine: bool
         x = x + sx * pixel
         y = y + sy * pixel
         z = h0 - (xp - xm) ** 2 / (8 * cxx) - (yp - ym) ** 2 / (8 * cyy)
-    return Summits(centres=np.column_stack([x, y]), radii=-2.0 / lap, heights=z,
-                   pixels=np.column_stack([i, j]), area=float(nx * ny * pixel**2))
+    return Summits(
+        centres=np.column_stack([x, y]),
+        radii=-2.0 / lap,
+        heights=z,
+        pixels=np.column_stack([i, j]),
+        area=float(nx * ny * pixel**2),
+    )
