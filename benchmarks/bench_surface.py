@@ -35,7 +35,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from bem.material import Material  # noqa: E402
+from bem.material.viscoelastic import Material  # noqa: E402
 from bem.surface import MapContactError, solve_map_contact, surface_operator  # noqa: E402
 from bem.surface.stress import reduced_stress_lines  # noqa: E402
 

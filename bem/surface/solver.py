@@ -12,17 +12,17 @@ Methods
 * ``"pk"`` (symmetric operators: elastic material, ``velocity`` 0 or inf): Polonsky & Keer's constrained
   conjugate gradients on the load-controlled problem (Polonsky, Keer, Wear 231 (1999) 206).
 * ``"active-set"`` (the non-symmetric steady-sliding operator): the active-set iteration of the sphere
-  solver (:mod:`bem.contact`: pixels in tension leave the contact set, penetrating pixels join it, at most
-  ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered system
-  ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
-  (:func:`bem.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``, so that
-  set and pressure converge together; the preconditioner is the operator's circulant inverse restricted to
+  solver (:mod:`bem.solver.active_set`: pixels in tension leave the contact set, penetrating pixels join
+  it, at most ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered
+  system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
+  (:func:`bem.solver.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``,
+  so that set and pressure converge together; the preconditioner is the operator's circulant inverse restricted to
   the set with the border's Schur complement. A periodic map starts from full contact (uniform pressure), a
   free map from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
-:class:`MapContactError` (a :class:`bem.contact.ContactError`, with the residual and the iteration count)
-when it is not below ``tol``: an unconverged answer is never returned.
+:class:`MapContactError` (a :class:`bem.solver.solution.ContactError`, with the residual and the
+iteration count) when it is not below ``tol``: an unconverged answer is never returned.
 
 Derived quantities: ``mu = T/P`` with ``T = -sum p dh/dx d^2`` (physics.md §8), ``dh/dx`` by central
 differences (periodic wrap on a periodic map; second-order one-sided at the edges of a free map); patches
@@ -39,9 +39,9 @@ import scipy.ndimage as ndi
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from bem.contact import ContactError
-from bem.gmres import gmres
-from bem.material import Material
+from bem.material.viscoelastic import Material
+from bem.solver.gmres import gmres
+from bem.solver.solution import ContactError
 from bem.surface.operator import SurfaceOperator, surface_operator
 
 #: Most Polonsky-Keer iterations (each costs two operator products).
@@ -49,7 +49,7 @@ MAX_PK_ITERATIONS = 5000
 #: Active-set iterations of the non-symmetric solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
 #: At most max(MIN_JOIN, JOIN_FRACTION * set size) pixels join the contact set per iteration (damping of
-#: the non-symmetric iteration, as in bem.contact); halved each time a set repeats.
+#: the non-symmetric iteration, as in bem.solver.contact); halved each time a set repeats.
 JOIN_FRACTION = 0.5
 MIN_JOIN = 16
 #: GMRES: restart length and cycles, iteration cap per linear solve; linear tolerance while the set changes.
