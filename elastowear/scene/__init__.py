@@ -33,6 +33,7 @@ from __future__ import annotations
 from elastowear.errors import SceneError
 from elastowear.scene.asperities import AsperitiesSpec, RandomFieldSpec, random_field
 from elastowear.scene.base import EXCLUSIVE, WANT_NAMES
+from elastowear.scene.input_files import check_input_file
 from elastowear.scene.loading import (
     MAX_SCENE_BYTES,
     apply_overrides,
@@ -46,6 +47,6 @@ from elastowear.scene.resources import check_resources
 
 __all__ = [
     "EXCLUSIVE", "MAX_SCENE_BYTES", "WANT_NAMES", "AsperitiesSpec", "MaterialSpec", "RandomFieldSpec",
-    "ResolvedMaterial", "Scene", "SceneError", "apply_overrides", "check_resources", "contact_plan",
+    "ResolvedMaterial", "Scene", "SceneError", "apply_overrides", "check_input_file", "check_resources", "contact_plan",
     "derived", "load_scene", "parse_override", "planned_cells", "random_field", "read_scene_file",
 ]

@@ -2,7 +2,8 @@
 
 Format (decided here; README "Scenes"): UTF-8 text (a BOM is allowed), comma-separated; lines starting
 with ``#`` and blank lines are ignored; the first other line is the header, then one row per frequency.
-Required columns, in any order (extra columns are ignored, names are case-insensitive):
+Required columns, in any order (extra columns are ignored, names are case-insensitive; every row has
+one value per header column):
 
 * ``frequency [Hz]`` or ``frequency [rad/s]`` (parentheses also accepted): the frequency and its unit;
   the unit is mandatory. The master curve's time unit is therefore the **second**: the fitted relaxation
@@ -12,7 +13,8 @@ Required columns, in any order (extra columns are ignored, names are case-insens
 
 The curve is at the reference temperature of ``[material.wlf]`` / ``[material.arrhenius]``. Checks: at least
 ``MIN_POINTS`` rows, every value a finite number, frequency > 0 and strictly monotone (either direction),
-E_storage > 0 and E_loss > 0 (the fit weights each point by 1/modulus). Problems raise
+E_storage > 0 and E_loss > 0 (the fit weights each point by 1/modulus). The file must be a regular file of
+at most ``MAX_DMA_BYTES`` (:func:`elastowear.scene.input_files.check_input_file`). Problems raise
 :class:`MasterCurveError` naming the file, the line and the problem.
 """
 
@@ -25,6 +27,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from elastowear.errors import SceneError
+from elastowear.scene.input_files import MAX_DMA_BYTES, read_input_bytes
 
 #: Fewest data rows a master curve may have.
 MIN_POINTS = 5
@@ -63,10 +68,12 @@ def read_master_curve(path: str | Path) -> MasterCurve:
         return MasterCurveError(f"DMA file {name!r}: {problem}")
 
     try:
-        text = p.read_text(encoding="utf-8-sig")  # a leading BOM (spreadsheet exports) is dropped
-    except FileNotFoundError:
-        raise fail("not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
+        raw = read_input_bytes(p, "DMA file", MAX_DMA_BYTES)
+    except SceneError as exc:
+        raise MasterCurveError(str(exc)) from None
+    try:
+        text = raw.decode("utf-8-sig")  # a leading BOM (spreadsheet exports) is dropped
+    except UnicodeDecodeError as exc:
         raise fail(f"cannot be read ({exc})") from None
     rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))
             if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
@@ -90,6 +97,9 @@ def read_master_curve(path: str | Path) -> MasterCurve:
     idx = [columns[c][0] for c in ("frequency", "e_storage", "e_loss")]
     data = []
     for line, r in rows[1:]:
+        if len(r) != len(header):
+            raise fail(f"line {line}: {len(r)} columns, the header (line {header_line}) has {len(header)}: "
+                       f"{','.join(r)!r}; every row must have one value per header column")
         try:
             values = [float(r[j]) for j in idx]
         except (IndexError, ValueError):

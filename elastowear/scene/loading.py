@@ -17,6 +17,7 @@ from pydantic import (
 
 from elastowear.errors import SceneError
 from elastowear.scene.base import EXCLUSIVE
+from elastowear.scene.input_files import MAX_SCENE_BYTES, read_input_bytes
 from elastowear.scene.material import resolve_scene_paths
 from elastowear.scene.model import Scene
 
@@ -143,35 +144,21 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str | tuple[str, A
     return out
 
 
-#: Largest scene file read (bytes): a scene is a few kB; an endless device or a huge file is refused.
-MAX_SCENE_BYTES = 16 * 2**20
-
-
 def read_scene_file(path: str | Path) -> dict[str, Any]:
     """Parse a scene TOML file into a dict (SceneError if missing, not a regular file, larger than
-    ``MAX_SCENE_BYTES``, not UTF-8 or not valid TOML). A UTF-8 byte-order mark is accepted."""
+    ``MAX_SCENE_BYTES``, not UTF-8 or not valid TOML; :func:`check_input_file` before it is opened). A
+    UTF-8 byte-order mark is accepted."""
     p = Path(path)
+    raw = read_input_bytes(p, "scene file", MAX_SCENE_BYTES)
     try:
-        if p.is_dir():
-            raise SceneError(f"scene file {str(p)!r}: is a directory; allowed: a TOML file")
-        with open(p, "rb") as fh:
-            data = fh.read(MAX_SCENE_BYTES + 1)
-    except FileNotFoundError:
-        raise SceneError(f"scene file {str(p)!r}: not found") from None
-    except OSError as exc:
-        raise SceneError(f"scene file {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
-    if len(data) > MAX_SCENE_BYTES:
-        raise SceneError(f"scene file {str(p)!r}: more than {MAX_SCENE_BYTES} bytes (an endless device or "
-                         "not a scene); allowed: a TOML scene file")
-    try:
-        text = data.decode("utf-8-sig")
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise SceneError(f"scene file {str(p)!r}: not UTF-8 text ({exc})") from None
     try:
-        data = tomllib.loads(text)
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"scene file {str(p)!r}: not valid TOML ({exc})") from None
-    return resolve_scene_paths(data, p.parent)
+    return resolve_scene_paths(table, p.parent)
 
 
 def load_scene(source: str | Path | Mapping[str, Any] | None = None,

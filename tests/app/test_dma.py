@@ -140,7 +140,7 @@ def test_missing_and_unreadable_files_exit_2(tmp_path, capsys):
     assert rc == 2 and "binary.csv': cannot be read" in capsys.readouterr().err
     os.mkdir(tmp_path / "adir.csv")
     rc = cli.main(["run", scene_file(tmp_path, "adir.csv"), "--out", str(tmp_path / "out")])
-    assert rc == 2 and "adir.csv': cannot be read" in capsys.readouterr().err
+    assert rc == 2 and "adir.csv': is a directory" in capsys.readouterr().err
 
 
 def test_example_dma_scene(monkeypatch, tmp_path):

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 import bem.solver.contact
 from elastowear import cli
 from elastowear.output import files as output
-from elastowear.scene import MAX_SCENE_BYTES, load_scene
+from elastowear.scene import load_scene
 from elastowear.sweep import run as sweep_mod
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -286,7 +286,7 @@ def test_endless_device_as_scene_exits_2(capsys):
     t0 = time.perf_counter()
     rc, _, err = run_main(capsys, "run", "/dev/zero")
     line = one_line(err)
-    assert rc == 2 and "/dev/zero" in line and f"more than {MAX_SCENE_BYTES} bytes" in line
+    assert rc == 2 and "/dev/zero" in line and "is a character device" in line
     assert time.perf_counter() - t0 < 5.0
 
 
