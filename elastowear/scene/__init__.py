@@ -48,5 +48,6 @@ from elastowear.scene.resources import check_resources
 __all__ = [
     "EXCLUSIVE", "MAX_SCENE_BYTES", "WANT_NAMES", "AsperitiesSpec", "MaterialSpec", "RandomFieldSpec",
     "ResolvedMaterial", "Scene", "SceneError", "apply_overrides", "check_input_file", "check_resources",
-    "contact_plan", "derived", "load_scene", "parse_override", "planned_cells", "random_field", "read_scene_file",
+    "contact_plan", "derived", "load_scene", "parse_override", "planned_cells", "random_field",
+    "read_scene_file",
 ]
