@@ -38,11 +38,14 @@ roots of ``h(r) = 1 + sum_j kappa_j/(1 - r lambda_j)`` (eigenvalues of ``diag(1/
 ``w_j = sqrt(k_j)``), one in each interval ``(1/lambda_j, 1/lambda_{j+1})`` and one in
 ``(1/lambda_n, c_eff/lambda_n]``, and ``E_i = E tau_i/h'(1/tau_i)``, ``E_inf = E/c_eff``.
 
-**Numerics.** The eigenvalue form is the derivation; the roots are computed by bracketed root finding
-(:func:`scipy.optimize.brentq`) on each interval in the variable ``ln r``, with ``1 - r tau`` evaluated as
-``-expm1(ln r + ln tau)``. That keeps full *relative* accuracy for every rate when the times span many
-decades (a dense eigensolver resolves the small eigenvalues only to ``eps * max rate``). Terms with equal
-times are merged (their amplitudes add); zero amplitudes are dropped.
+**Numerics.** The eigenvalue form is the derivation; no polynomial or matrix is formed. In ln time both
+secular functions are ``1 + sum w phi(X - ln T)`` with one zero between consecutive poles; the zeros are
+bracketed pole by pole and found by Brent's method in the log offset from the nearer pole, and the
+amplitudes come from the derivative of the secular function, a sum of positive terms
+(:mod:`bem.material.secular`). That keeps full relative accuracy for every time constant over hundreds of
+decades and any number of terms. Times closer than ``MERGE_LOG_DISTANCE`` in ln time are merged (their
+amplitudes add); amplitudes at most ``NEGLIGIBLE`` (relative to ``E_inf``; ``kappa`` for creep) are left
+out; a modulus ratio ``E(0)/E_inf`` above ``MAX_MODULUS_RATIO`` is refused (``ValueError``).
 
 **Conditioning.** The compliances of the two forms agree to rounding for every series
 (:func:`compliance_check`). The *round trip* of an individual term is limited by how far its relaxation
@@ -55,11 +58,11 @@ series with amplitudes spanning seven decades, ``tests/test_prony.py``).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from bem.material.secular import secular_roots
 from bem.material.viscoelastic import CreepTerm, Material
 
 #: Points per decade and decades beyond the extreme rates of the compliance check (:func:`compliance_check`).
@@ -67,6 +70,14 @@ CHECK_POINTS_PER_DECADE = 20
 CHECK_MARGIN_DECADES = 3.0
 #: The check spans at least this many decades of frequency.
 CHECK_MIN_DECADES = 12.0
+#: Amplitudes at most this fraction of the long-term modulus (relaxation) or of 1 (creep kappa) are left
+#: out of a conversion: below double-precision relevance, and their zeros sit on their own poles.
+NEGLIGIBLE = 1e-12
+#: Times closer than this in ln time are merged into one term (one pole to double precision).
+MERGE_LOG_DISTANCE = 1e-10
+#: Largest instantaneous / long-term modulus ratio converted (and solved for): beyond it the creep amplitudes
+#: and the contact's two length scales span more than double precision resolves.
+MAX_MODULUS_RATIO = 1e12
 
 
 @dataclass(frozen=True)
@@ -122,9 +133,9 @@ class RelaxationSeries:
         A strain ``exp(i omega t)`` gives the stress ``E* exp(i omega t)``; ``E*`` is ``1/J*`` of
         :meth:`bem.material.viscoelastic.Material.complex_compliance`.
         """
-        wt = np.asarray(omega, dtype=float)[..., None] * self.tau
-        storage = self.E_inf + np.sum(self.E * wt**2 / (1.0 + wt**2), axis=-1)
-        loss = np.sum(self.E * wt / (1.0 + wt**2), axis=-1)
+        _, high, peak = debye(np.abs(np.asarray(omega, dtype=float))[..., None] * self.tau)
+        storage = self.E_inf + np.sum(self.E * high, axis=-1)
+        loss = np.sign(np.asarray(omega, dtype=float)) * np.sum(self.E * peak, axis=-1)
         return storage + 1j * loss
 
     def time_shifted(self, a_T: float) -> RelaxationSeries:
@@ -134,41 +145,45 @@ class RelaxationSeries:
         return RelaxationSeries(self.E_inf, tuple(RelaxationTerm(t.E, t.tau * a_T) for t in self.terms))
 
 
+def debye(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``1/(1 + x^2)``, ``x^2/(1 + x^2)`` and ``x/(1 + x^2)`` for ``x >= 0`` without overflow (``x`` up to the
+    largest double: the forms ``1/(1 + x^-2)`` and ``1/(x + 1/x)`` have no inf/inf)."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(divide="ignore", over="ignore"):
+        return 1.0 / (1.0 + x * x), 1.0 / (1.0 + 1.0 / (x * x)), 1.0 / (x + 1.0 / x)
+
+
 def _merged(amplitude: np.ndarray, time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Drop zero amplitudes, merge equal times (amplitudes add), sort by time descending."""
+    """Drop zero amplitudes and merge times closer than ``MERGE_LOG_DISTANCE`` in ln time (amplitudes add,
+    the time is their amplitude-weighted log mean); sorted by time, ascending. Two times that close are one
+    pole to double precision: the zero between them is not resolved (their merged amplitude differs from
+    the pair by at most ``MERGE_LOG_DISTANCE`` relative, at every frequency)."""
     keep = amplitude > 0.0
-    times, inverse = np.unique(time[keep], return_inverse=True)
-    amps = np.bincount(inverse, weights=amplitude[keep], minlength=len(times))
-    return amps[::-1], times[::-1]
+    order = np.argsort(time[keep], kind="stable")
+    amp, log_t = amplitude[keep][order], np.log(time[keep][order])
+    if amp.size == 0:
+        return amp, np.exp(log_t)
+    group = np.concatenate([[0], np.cumsum(np.diff(log_t) > MERGE_LOG_DISTANCE)])
+    amps = np.bincount(group, weights=amp)
+    logs = np.bincount(group, weights=amp * log_t) / amps
+    first = np.concatenate([[True], np.diff(group) > 0])
+    logs = np.where(np.bincount(group) == 1, log_t[first], logs)  # single terms keep their time exactly
+    return amps, np.exp(logs)
 
 
-def _one_minus(x: float, log_time: np.ndarray) -> np.ndarray:
-    """``1 - r t`` for ``r = exp(x)``, times ``t = exp(log_time)``, without cancellation near ``r t = 1``."""
-    return -np.expm1(x + log_time)
+def negligible(amplitude: np.ndarray, reference: float) -> np.ndarray:
+    """Mask of the amplitudes at most ``NEGLIGIBLE`` times ``reference`` (the long-term modulus for
+    relaxation terms, 1 for creep amplitudes kappa): such a term changes the modulus by less than
+    ``NEGLIGIBLE`` relative at every frequency, and its partner time cannot be resolved from its own."""
+    return np.asarray(amplitude, dtype=float) <= NEGLIGIBLE * reference
 
 
-def _roots(func: Callable[[float], float], edges: np.ndarray) -> np.ndarray:
-    """The root in each interval ``(edges[i], edges[i + 1])`` (ascending, in ``x = ln r``) of a function of
-    ``x`` that is monotone there and changes sign once (the edges are its poles or bounds of the root)."""
-    from scipy.optimize import brentq  # only relaxation series need it: not imported by every command
-
-    out = []
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-        a, b = _inside(func, lo, hi)
-        out.append(brentq(func, a, b, xtol=1e-300, rtol=4.0 * np.finfo(float).eps, maxiter=500))
-    return np.array(out)
-
-
-def _inside(func: Callable[[float], float], lo: float, hi: float) -> tuple[float, float]:
-    """Nudge the ends of ``(lo, hi)`` inwards (off the poles) until ``func`` changes sign between them."""
-    width = hi - lo
-    for rel in (1e-15, 1e-13, 1e-11, 1e-9, 1e-7):
-        d = min(rel * max(1.0, abs(lo), abs(hi)), 0.25 * width)
-        a, b = lo + d, hi - d
-        fa, fb = func(a), func(b)
-        if np.isfinite(fa) and np.isfinite(fb) and fa * fb < 0.0:
-            return a, b
-    raise ArithmeticError(f"no sign change of the secular function in (exp({lo!r}), exp({hi!r}))")
+def _stable_ratio(c_eff: float, what: str) -> None:
+    if not (math.isfinite(c_eff) and c_eff <= MAX_MODULUS_RATIO):
+        raise ValueError(f"{what} = {c_eff:.4g}: beyond {MAX_MODULUS_RATIO:.0e}, where the conversion's "
+                         "amplitudes (up to c_eff each) and the two Hertz scales of the contact "
+                         "(instantaneous and long-term, c_eff^(1/3) apart) cannot both be resolved in double "
+                         "precision")
 
 
 def relaxation_to_creep(series: RelaxationSeries, nu: float) -> Material:
@@ -176,52 +191,54 @@ def relaxation_to_creep(series: RelaxationSeries, nu: float) -> Material:
     module docstring).
 
     ``E`` of the result is ``E(0)``, its ``E_long`` is ``E_inf``; ``nu`` is Poisson's ratio (constant).
+    Terms with ``E_i / E_inf <= NEGLIGIBLE`` are left out (:func:`negligible`; list them with
+    :func:`split_negligible`). Raises ``ValueError`` when ``E(0)/E_inf`` exceeds ``MAX_MODULUS_RATIO``.
     """
-    amps, taus = _merged(series.E, series.tau)
+    E = series.E
+    drop = negligible(E, series.E_inf)
+    amps, taus = _merged(np.where(drop, 0.0, E), series.tau)
     E0 = series.E_inf + float(np.sum(amps))
     if len(amps) == 0:
         return Material(E=E0, nu=nu, terms=())
-    log_tau = np.log(taus)
-    c_eff = E0 / series.E_inf
+    w = amps / series.E_inf
+    c_eff = 1.0 + float(np.sum(w))
+    _stable_ratio(c_eff, "E(0)/E_inf")
+    roots = secular_roots(np.log(taus), w, "creep")  # zeros at ln lambda_j
+    kappa = (c_eff / roots.slope)[::-1]  # terms by time, descending
+    lam = np.exp(roots.log_time)[::-1]
+    keep = kappa > 0.0
+    terms = tuple(CreepTerm(k=float(kj / lj), lam=float(lj)) for kj, lj in zip(kappa[keep], lam[keep],
+                                                                               strict=True))
+    return Material(E=E0, nu=nu, terms=terms)
 
-    def f(x: float) -> float:
-        r_tau = np.exp(x + log_tau)
-        return float(series.E_inf - np.sum(amps * r_tau / _one_minus(x, log_tau)))
 
-    # Poles of f at ln r = -ln tau_i (ascending); the first root lies in [ln(1/(c tau_1)), ln(1/tau_1)).
-    poles = -log_tau
-    first_lo = poles[0] - math.log(c_eff) - math.log(2.0)
-    x = _roots(f, np.concatenate([[first_lo], poles]))
-    terms = []
-    for xj in x:
-        u = _one_minus(float(xj), log_tau)
-        slope = float(np.sum(amps * taus / u**2))  # M'(-r_j) > 0
-        terms.append(CreepTerm(k=E0 / slope, lam=math.exp(-float(xj))))
-    return Material(E=E0, nu=nu, terms=tuple(terms))
+def split_negligible(series: RelaxationSeries) -> tuple[RelaxationSeries, tuple[RelaxationTerm, ...]]:
+    """The series without its negligible terms (``E_i / E_inf <= NEGLIGIBLE``) and those terms."""
+    drop = negligible(series.E, series.E_inf)
+    kept = tuple(t for t, d in zip(series.terms, drop, strict=True) if not d)
+    gone = tuple(t for t, d in zip(series.terms, drop, strict=True) if d)
+    return RelaxationSeries(series.E_inf, kept), gone
 
 
 def creep_to_relaxation(material: Material) -> RelaxationSeries:
-    """The relaxation series equal to a creep-form material (exact inverse of :func:`relaxation_to_creep`)."""
-    kap, lams = _merged(material.kappa, material.lam)
+    """The relaxation series equal to a creep-form material (exact inverse of :func:`relaxation_to_creep`).
+
+    Creep amplitudes ``kappa_j <= NEGLIGIBLE`` are left out. Raises ``ValueError`` when ``c_eff`` exceeds
+    ``MAX_MODULUS_RATIO``.
+    """
+    kap = material.kappa
+    kap, lams = _merged(np.where(negligible(kap, 1.0), 0.0, kap), material.lam)
     E = material.E
-    c_eff = 1.0 + float(np.sum(kap))
     if len(kap) == 0:
         return RelaxationSeries(E_inf=E, terms=())
-    log_lam = np.log(lams)
-
-    def h(x: float) -> float:
-        return float(1.0 + np.sum(kap / _one_minus(x, log_lam)))
-
-    poles = -log_lam
-    # One root between consecutive poles, the last in (ln(1/lambda_n), ln(c_eff/lambda_n)].
-    x = _roots(h, np.concatenate([poles, [poles[-1] + math.log(c_eff) + math.log(2.0)]]))
-    terms = []
-    for xi in x:
-        u = _one_minus(float(xi), log_lam)
-        slope = float(np.sum(kap * lams / u**2))  # h'(r_i) > 0
-        tau = math.exp(-float(xi))
-        terms.append(RelaxationTerm(E=E * tau / slope, tau=tau))
-    return RelaxationSeries(E_inf=E / c_eff, terms=tuple(terms))
+    c_eff = 1.0 + float(np.sum(kap))
+    _stable_ratio(c_eff, "c_eff")
+    roots = secular_roots(np.log(lams), kap, "relax")  # zeros at ln tau_i
+    amp = (E / roots.slope)[::-1]  # terms by time, descending
+    tau = np.exp(roots.log_time)[::-1]
+    keep = amp > 0.0
+    terms = tuple(RelaxationTerm(E=float(a), tau=float(t)) for a, t in zip(amp[keep], tau[keep], strict=True))
+    return RelaxationSeries(E_inf=E / c_eff, terms=terms)
 
 
 @dataclass(frozen=True)

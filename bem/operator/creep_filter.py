@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from bem.material.viscoelastic import Material
+from bem.material.prony import creep_to_relaxation
+from bem.material.viscoelastic import CreepTerm, Material
 
 
 @nb.njit(cache=True, nogil=True)
@@ -54,31 +55,28 @@ class CreepFilter:
 
     @classmethod
     def inverse_of(cls, material: Material, velocity: float, h: float) -> CreepFilter | None:
-        """The inverse creep filter, or None when the operator has no delayed part or the partial fractions
-        are not real (then the caller falls back to the full circulant inverse)."""
+        """The inverse creep filter for cells of size ``h`` (length) at sliding speed ``velocity``
+        (length/time), or None when the operator has no delayed part (elastic, V = 0 or V = inf).
+
+        The zeros ``1/mu_r`` of ``F`` interlace the wake lengths: they are the relaxation times of the
+        material's creep series in length units (``l_j = V lambda_j``), ``mu_r = V tau_r``, and the
+        weights are ``beta_r/mu_r = -1/F'(1/mu_r) = -E_r/(E mu_r)``
+        (:func:`bem.material.prony.creep_to_relaxation`: bracketed roots, residues from a sum; stable for
+        any number of terms over hundreds of decades). Negligible amplitudes (``kappa_j <= NEGLIGIBLE``)
+        are left out of this preconditioner.
+        """
         if material.is_elastic or not (0.0 < velocity < np.inf):
             return None
-        kappa, ell = material.kappa, material.wake_lengths(velocity)
-        scale = float(ell.max())
-        lt = ell / scale  # u measured in 1/scale
-        num = np.poly1d([1.0])
-        for lj in lt:
-            num = num * np.poly1d([-lj, 1.0])
-        poly = num
-        for j, kj in enumerate(kappa):
-            term = np.poly1d([kj])
-            for i, li in enumerate(lt):
-                if i != j:
-                    term = term * np.poly1d([-li, 1.0])
-            poly = poly + term
-        roots = np.roots(poly.coeffs)
-        if np.any(np.abs(roots.imag) > 1e-10 * np.abs(roots)) or np.any(roots.real <= 0):
+        ell = material.wake_lengths(velocity)
+        kappa = material.kappa
+        in_length = Material(E=1.0, nu=material.nu,
+                             terms=tuple(CreepTerm(k=float(kj / lj), lam=float(lj))
+                                         for kj, lj in zip(kappa, ell, strict=True)))
+        series = creep_to_relaxation(in_length)
+        if not series.terms:
             return None
-        u = roots.real
-        dF = np.sum(kappa[None, :] * lt[None, :] / (1.0 - u[:, None] * lt[None, :]) ** 2, axis=1)
-        mu = 1.0 / u
-        beta = -mu / dF
-        return cls(h=h, mu=mu * scale, weight=beta / (mu * scale))
+        mu = series.tau
+        return cls(h=h, mu=mu, weight=-series.E / mu)
 
     def apply(self, q: np.ndarray) -> np.ndarray:
         """``(I + T)^{-1} q`` for a (..., nx, ny) array of cell values (axis -2 = x; a leading axis stacks

@@ -14,11 +14,14 @@ from pydantic import (
 )
 
 from bem.material.prony import (
+    MAX_MODULUS_RATIO,
+    NEGLIGIBLE,
     ComplianceCheck,
     RelaxationSeries,
     RelaxationTerm,
     compliance_check,
     relaxation_to_creep,
+    split_negligible,
 )
 from bem.material.prony_fit import DEFAULT_PER_DECADE, PronyFit, fit_relaxation
 from bem.material.time_temperature import arrhenius_log10_shift, shift_factor, wlf_log10_shift
@@ -78,6 +81,8 @@ class ResolvedMaterial:
     fit: PronyFit | None = None
     law: str | None = None
     log10_a_T: float = 0.0
+    #: relaxation terms left out of the conversion as negligible (``E_i/E_inf <= NEGLIGIBLE``)
+    dropped: tuple[RelaxationTerm, ...] = ()
 
     @property
     def a_T(self) -> float:
@@ -192,12 +197,26 @@ class MaterialSpec(SceneSection):
             terms = self._creep_terms()
             base = (Material.from_long_term(self.E_long, self.nu, terms) if self.E_long is not None
                     else Material(E=float(self.E), nu=self.nu, terms=terms))
+            if not base.c_eff <= MAX_MODULUS_RATIO:
+                key = "creep" if self.creep is not None else "c"
+                raise scene_error(key, getattr(self, key),
+                                   f"c_eff = E/E_long = {base.c_eff:.4g}, more than {MAX_MODULUS_RATIO:.0e}: "
+                                   "the contact's instantaneous and long-term scales cannot both be "
+                                   "resolved in double precision; allowed: c_eff <= "
+                                   f"{MAX_MODULUS_RATIO:.0e}")
             return ResolvedMaterial(material=base.time_shifted(a_T), law=law, log10_a_T=log_a)
         shifted = series.time_shifted(a_T)
-        material = relaxation_to_creep(shifted, self.nu)
+        key = "dma" if self.dma is not None else "relaxation"
+        kept, dropped = split_negligible(shifted)
+        try:
+            material = relaxation_to_creep(kept, self.nu)
+        except ValueError as exc:
+            raise scene_error(key, self.dma if self.dma is not None else "(the series)",
+                               f"no stable creep form: {exc}; allowed: E(0)/E_inf <= "
+                               f"{MAX_MODULUS_RATIO:.0e}") from None
         return ResolvedMaterial(material=material, relaxation=shifted,
                                 check=compliance_check(shifted, material), curve=curve, fit=fit, law=law,
-                                log10_a_T=log_a)
+                                log10_a_T=log_a, dropped=dropped)
 
     def _creep_terms(self) -> tuple[CreepTerm, ...]:
         if self.creep is not None:
@@ -222,8 +241,9 @@ class MaterialSpec(SceneSection):
     def derived(self) -> dict[str, Any]:
         """Material part of :func:`derived`: ``creep`` (the resolved terms ``{k, lambda}``), ``relaxation``
         (``E_inf``, ``E0``, ``terms`` ``{E, tau}`` the creep terms were converted from, at the scene
-        temperature), ``conversion`` (:class:`bem.material.prony.ComplianceCheck`), ``dma_fit`` (file,
-        points, units,
+        temperature), ``conversion`` (:class:`bem.material.prony.ComplianceCheck`, with ``dropped_terms``,
+        the negligible terms left out, and a ``notice`` when there are any), ``dma_fit`` (file, points,
+        units,
         tau grid at T_ref, fit errors), ``a_T`` and ``temperature`` (``T``, ``T_ref``, ``law``,
         ``log10_a_T``); ``None`` where not used."""
         self.build()
@@ -238,6 +258,11 @@ class MaterialSpec(SceneSection):
             out["relaxation"] = {"E_inf": rs.E_inf, "E0": rs.E0,
                                  "terms": [{"E": t.E, "tau": t.tau} for t in rs.terms]}
             out["conversion"] = res.check.as_dict()
+            out["conversion"]["dropped_terms"] = [{"E": t.E, "tau": t.tau} for t in res.dropped]
+            if res.dropped:
+                out["conversion"]["notice"] = (
+                    f"{len(res.dropped)} relaxation term(s) with E_i/E_inf <= {NEGLIGIBLE:g} left out of the "
+                    "creep conversion (below double-precision relevance)")
         if res.fit is not None:
             out["dma_fit"] = {**res.curve.as_dict(), **res.fit.as_dict()}
         if res.law is not None:

@@ -7,6 +7,8 @@ only for signals.
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import time
 from pathlib import Path
@@ -114,3 +116,79 @@ def test_dma_row_with_more_values_than_the_header_names_file_and_line(tmp_path):
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(MasterCurveError, match=r"four\.csv'.*line 4: 4 columns, the header \(line 1\) has 3"):
         read_master_curve(path)
+
+
+# -- 3. valid materials convert: negligible terms, extreme times, many terms, the DMA unit ----------------
+def test_negligible_relaxation_term_runs_and_is_reported(tmp_path, capsys):
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--no-progress", "--out", str(tmp_path / "o"),
+                          "--set", "material={nu=0.47, relaxation={E_inf=1.0, terms=[{E=1.0, tau=1e-3}, "
+                                   "{E=1e-20, tau=1e-2}]}}")
+    assert rc == 0, err
+    conv = json.loads((tmp_path / "o" / "summary.json").read_text())["derived"]["conversion"]
+    assert conv["dropped_terms"] == [{"E": 1e-20, "tau": 1e-2}] and "left out" in conv["notice"]
+    assert conv["max_rel_diff"] < 1e-14
+
+
+def test_modulus_ratio_beyond_double_precision_is_refused_naming_the_key(tmp_path, capsys, no_work):
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--out", str(tmp_path / "o"),
+                          "--set", "material={nu=0.47, relaxation={E_inf=1e-90, terms=[{E=1e90, tau=1e-3}]}}")
+    line = one_line(err)
+    assert rc == 2 and "material.relaxation" in line and "E(0)/E_inf = 1e+180" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_creep_form_beyond_the_modulus_ratio_is_refused(capsys, no_work):
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--set", "material.c=1e13",
+                          "--set", "material.lambdas=[1.0]")
+    line = one_line(err)
+    assert rc == 2 and "material.c = 10000000000000.0" in line and "c_eff = E/E_long = 1e+13" in line
+
+
+@pytest.mark.parametrize("tau", [1e-90, 1e90])
+def test_extreme_relaxation_times_run(tmp_path, capsys, tau):
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--no-progress", "--out", str(tmp_path / "o"),
+                          "--set", "material={nu=0.47, relaxation={E_inf=1.0, terms=["
+                                   f"{{E=1.0, tau={tau}}}, {{E=2.0, tau=1.0}}]}}}}")
+    assert rc == 0, err
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["derived"]["conversion"][
+        "max_rel_diff"] < 1e-13
+
+
+def test_fifty_terms_over_thirty_decades_run(tmp_path, capsys):
+    terms = ", ".join(f"{{E=0.2, tau={t!r}}}" for t in np.logspace(-15, 15, 50).tolist())
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--no-progress", "--out", str(tmp_path / "o"),
+                          "--set", f"material={{nu=0.47, relaxation={{E_inf=1.0, terms=[{terms}]}}}}")
+    assert rc == 0, err
+    d = json.loads((tmp_path / "o" / "summary.json").read_text())["derived"]
+    assert len(d["creep"]) == 50 and d["conversion"]["max_rel_diff"] < 1e-13
+    assert d["c_eff"] == pytest.approx(11.0, rel=1e-14)
+
+
+def test_dma_frequency_unit_is_honoured(tmp_path):
+    """The same numbers labelled Hz and rad/s: the rad/s reading is the Hz one slowed by 2 pi. Both fit
+    and convert; their moduli agree under t -> 2 pi t to within the two fits' errors, and the
+    modulus-weighted mean ln tau differs by ln 2 pi to within half a grid step (ln 10 / (2 per_decade))."""
+    from bem.material.prony import RelaxationSeries, RelaxationTerm
+
+    truth = RelaxationSeries(1.0, tuple(RelaxationTerm(0.3, float(t)) for t in np.logspace(-5, 1, 25)))
+    f = np.logspace(-2, 4, 61)  # six decades
+    e = truth.complex_modulus(2 * np.pi * f)
+    per = 3
+    fits = {}
+    for unit in ("Hz", "rad/s"):
+        path = tmp_path / f"{unit[0]}.csv"
+        write_master_curve(path, f, e.real, e.imag, unit=unit)
+        res = load_scene({"material": {"dma": str(path), "dma_terms_per_decade": per},
+                          "output": {"want": []}}).material._resolved
+        fits[unit] = res
+    hz, rad = fits["Hz"].relaxation, fits["rad/s"].relaxation
+    bound = sum(r.fit.storage_max_rel_error + r.fit.loss_max_rel_error for r in fits.values())
+    w = 2 * np.pi * f
+    assert np.max(np.abs(rad.complex_modulus(w / (2 * np.pi)) / hz.complex_modulus(w) - 1.0)) < bound
+
+    def mean_log_tau(s):
+        return float(np.sum(s.E * np.log(s.tau)) / np.sum(s.E))
+
+    assert abs(mean_log_tau(rad) - mean_log_tau(hz) - math.log(2 * np.pi)) < math.log(10) / (2 * per)
+    for r in fits.values():
+        assert r.check.max_rel_diff < 1e-13
