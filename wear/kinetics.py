@@ -215,6 +215,44 @@ class WearResult:
 # ---------------------------------------------------------------------------------------------------
 # the event-driven scheme
 # ---------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NodePlan:
+    """The kinetics' grid before any work: ``dz`` (length), ``reach`` (the effective window, length),
+    ``k_active``/``k_window`` (cells), ``estimate`` (window-integral rate dh/dS'), ``expected`` (wear at
+    the path end, length) and ``nodes`` (material nodes the run needs, compared with ``MAX_NODES``)."""
+
+    dz: float
+    reach: float
+    k_active: int
+    k_window: int
+    estimate: float
+    expected: float
+    nodes: float
+
+
+def _plan(profile: DepthProfile, params: WearParameters) -> NodePlan:
+    window, th = float(params.window), check_threshold(params.threshold)
+    z_peak, _ = profile.peak(window)
+    reach = min(window, profile.damaged_depth(th))  # effective window: W or the damaged zone
+    dz = profile.half_decay_depth(th) / params.resolution
+    if z_peak > 0.0:
+        dz = z_peak / max(1, round(z_peak / dz))
+    zeta_active = min(profile.monotone_depth, reach + dz)
+    k_active = int(math.floor(zeta_active / dz + 0.5)) + 2
+    k_window = int(math.floor(reach / dz + 0.5)) + 1 if math.isfinite(reach) else MAX_NODES
+    estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
+                           params.initial_damage, window, params.spacing_ratio, th)
+    expected = estimate * params.path if math.isfinite(estimate) else 0.0
+    return NodePlan(dz=dz, reach=reach, k_active=k_active, k_window=k_window, estimate=estimate,
+                    expected=expected, nodes=1.25 * expected / dz + 4 * k_active + 64)
+
+
+def planned_nodes(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParameters) -> NodePlan:
+    """The material grid :func:`run_kinetics` would plan for this profile (no run; cheap): compare
+    ``nodes`` with ``MAX_NODES`` to know before any work whether the run fits."""
+    return _plan(DepthProfile(depth, sigma_tilde), params)
+
+
 class _Run:
     """State, buffers and rate tables of one kinetics run (the scheme of the module docstring).
 
@@ -225,21 +263,10 @@ class _Run:
 
     def __init__(self, profile: DepthProfile, params: WearParameters) -> None:
         self.profile, self.params = profile, params
-        window, th = float(params.window), check_threshold(params.threshold)
-        z_peak, _ = profile.peak(window)
-        self.reach = min(window, profile.damaged_depth(th))  # effective window: W or the damaged zone
-        dz = profile.half_decay_depth(th) / params.resolution
-        if z_peak > 0.0:
-            dz = z_peak / max(1, round(z_peak / dz))
-        self.dz = dz
-        zeta_active = min(profile.monotone_depth, self.reach + dz)
-        self.k_active = int(math.floor(zeta_active / dz + 0.5)) + 2
-        reach = self.reach
-        self.k_window = int(math.floor(reach / dz + 0.5)) + 1 if math.isfinite(reach) else MAX_NODES
-        self.estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
-                                    params.initial_damage, window, params.spacing_ratio, th)
-        expected = self.estimate * params.path if math.isfinite(self.estimate) else 0.0
-        need = 1.25 * expected / dz + 4 * self.k_active + 64
+        plan = _plan(profile, params)
+        self.reach, self.dz, self.k_active, self.k_window = plan.reach, plan.dz, plan.k_active, plan.k_window
+        self.estimate = plan.estimate
+        dz, expected, need = plan.dz, plan.expected, plan.nodes
         if need > MAX_NODES:  # known before any work: refuse now rather than after the doublings
             fit = (MAX_NODES - 4 * self.k_active - 64) * dz / (1.25 * self.estimate)
             raise KineticsTooLarge(

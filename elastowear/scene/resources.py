@@ -13,6 +13,7 @@ import numpy as np
 from bem.plan.regions import REGION_HALF_WIDTH
 from bem.reference.hertz import Hertz
 from elastowear.scene.base import CELL_BUDGET, scene_error
+from elastowear.scene.stage_limits import check_stage_inputs
 
 if TYPE_CHECKING:
     from elastowear.scene.model import Scene
@@ -70,9 +71,12 @@ def check_resources(scene: Scene) -> dict[str, Any]:
     * ``asperities.positions`` / ``spacing``: a centre more than ``MAX_LATTICE_INDEX`` cells from the
       origin; with stress stages wanted, a lattice bounding box above ``STRESS_BOX_BUDGET`` cells or
       (``STRESS_BYTES_PER_CELL`` each) above half the physical memory;
-    * ``stress.depth`` / ``wear.window`` deeper than ``MAX_LATTICE_INDEX`` cells.
+    * ``stress.depth`` / ``wear.window`` deeper than ``MAX_LATTICE_INDEX`` cells;
+    * the stress and wear stages' own inputs (:func:`elastowear.scene.stage_limits.check_stage_inputs`:
+      ``stress.depth``, ``stress.track``, ``wear.initial_damage``, ``wear.path``).
 
-    Returns the estimates: ``cell_size``, ``contact_cells_min``, ``stress_box_cells``, ``stress_bytes``.
+    Returns the estimates: ``cell_size``, ``contact_cells_min``, ``stress_box_cells``, ``stress_bytes``,
+    ``wear_nodes``.
     """
     for key, v in _numbers(scene.model_dump(by_alias=True, exclude={"title"}), ""):
         if key == "wear.window" and math.isinf(v):
@@ -141,8 +145,9 @@ def check_resources(scene: Scene) -> dict[str, Any]:
             raise scene_error(key, depth, f"{depth / h:.3g} cells of size h = {h:.4g} deep (mesh.cells = "
                                f"{cells}); the stress grids hold at most {MAX_LATTICE_INDEX} cells from "
                                f"the origin; allowed: at most {max(0.0, MAX_LATTICE_INDEX * h - far):.4g}")
+    stages = check_stage_inputs(scene, h, hz[0])
     return {"cell_size": h, "contact_cells_min": lower, "stress_box_cells": box if stress else 0.0,
-            "stress_bytes": need if stress else 0.0}
+            "stress_bytes": need if stress else 0.0, **stages}
 
 
 # -- error formatting ---------------------------------------------------------------------------------

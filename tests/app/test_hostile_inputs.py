@@ -192,3 +192,36 @@ def test_dma_frequency_unit_is_honoured(tmp_path):
     assert abs(mean_log_tau(rad) - mean_log_tau(hz) - math.log(2 * np.pi)) < math.log(10) / (2 * per)
     for r in fits.values():
         assert r.check.max_rel_diff < 1e-13
+
+
+# -- 5. refused at validation, naming their own key ------------------------------------------------------
+STAGES = ["--set", 'output.want=["contact","stress_profile","wear"]', "--set", "mesh.cells=8"]
+
+
+@pytest.mark.parametrize(("setting", "key", "why"), [
+    ("stress.track=1e20", "stress.track = 1e+20", "from the nearest asperity centre"),
+    ("stress.depth=1e-300", "stress.depth = 1e-300", "shallower than one contact-grid cell"),
+    ("wear.initial_damage=0.999999999", "wear.initial_damage = 0.999999999", "1/(1 - initial_damage)"),
+    ("wear.path=1e9", "wear.path = 1000000000.0", "material nodes"),
+])
+def test_late_failures_are_refused_at_validation_naming_their_key(tmp_path, capsys, no_work, setting, key,
+                                                                   why):
+    rc, _, err = run_main(capsys, "run", "single", *STAGES, "--set", setting, "--out", str(tmp_path / "o"))
+    line = one_line(err)
+    assert rc == 2 and key in line and why in line, line
+    assert not (tmp_path / "o").exists()
+
+
+def test_wear_estimate_is_not_stricter_than_the_kinetics(tmp_path, capsys):
+    """Just inside the validation estimate's limit (initial_damage <= ~0.9998 at path 10, from the
+    long-term Hertz profile) the kinetics on the solved profile run: the estimate refuses only what the
+    run would refuse too."""
+    rc, _, err = run_main(capsys, "run", "single", *STAGES, "--set", "wear.initial_damage=0.9997",
+                          "--no-progress", "--out", str(tmp_path / "o"))
+    assert rc == 0, err
+
+
+@pytest.mark.parametrize("track", [0.0, 3.0, -3.0])
+def test_tracks_within_reach_are_accepted(track):
+    scene = load_scene(None, ["asperities.count=1", f"stress.track={track}"])
+    assert scene.stress.track == track
