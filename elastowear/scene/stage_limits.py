@@ -99,8 +99,8 @@ def check_stage_inputs(scene: Scene, h: float, hertz_long: Hertz) -> dict[str, f
     if w.initial_damage > 0.0 and fresh.nodes <= MAX_NODES:
         q_max = 1.0 - fresh.expected / expected_max if expected_max > 0 else 0.0
         raise scene_error("wear.initial_damage", w.initial_damage,
-                           f"the wear rate grows as 1/(1 - initial_damage): wear.path = {w.path:g} would need "
-                           f"about {plan.nodes:.3g} material nodes (estimated from the long-term Hertz "
+                           f"the wear rate grows as 1/(1 - initial_damage): wear.path = {w.path:g} would "
+                           f"need about {plan.nodes:.3g} material nodes (estimated from the long-term Hertz "
                            f"profile), more than {MAX_NODES}; allowed here: initial_damage <= "
                            f"{max(q_max, 0.0):.6g} (or a shorter wear.path)")
     path_max = w.path * expected_max / plan.expected if plan.expected > 0 else 0.0
