@@ -13,6 +13,7 @@ there); a numerical failure raises :class:`elastowear.NumericalError` (exit stat
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -46,11 +47,42 @@ def _overrides(set_: Overrides) -> list[str | tuple[str, Any]]:
         return list(set_.items())
     if isinstance(set_, str):
         return [set_]
-    return list(set_)
+    if isinstance(set_, Sequence) and all(isinstance(s, str) or (isinstance(s, tuple) and len(s) == 2)
+                                          for s in set_):
+        return list(set_)
+    raise SceneError(f"set = {_short(set_)}: allowed: a mapping {{'section.key': value}}, a "
+                     "'section.key=value' string or a list of such strings (or of (key, value) pairs)")
 
 
-def resolve(source: str | Path | Mapping[str, Any] | Scene | None, set: Overrides = None,
-            default: str = _presets.DEFAULT) -> tuple[Scene, str]:
+def _short(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _path_argument(name: str, value: Any) -> Path:
+    """``value`` as a Path for the argument ``name`` (a str or ``os.PathLike``, not empty); SceneError
+    naming the argument otherwise."""
+    if isinstance(value, (str, os.PathLike)):
+        text = os.fspath(value)
+        if isinstance(text, str) and text.strip():
+            return Path(text)
+    raise SceneError(f"{name} = {_short(value)}: allowed: a non-empty path (str or os.PathLike)")
+
+
+def _want_argument(want: Any) -> list[str]:
+    """``want`` as a list of stage names: a single string is one name; numpy arrays are lists."""
+    if isinstance(want, str):
+        return [want]
+    if isinstance(want, np.ndarray):
+        want = want.tolist()
+    if isinstance(want, Sequence) and all(isinstance(w, str) for w in want):
+        return list(want)
+    raise SceneError(f"want = {_short(want)}: allowed: a stage name or a list of them (output.want names: "
+                     "contact, stress_profile, stress_xz, wear, vtk, plots)")
+
+
+def resolve(source: str | os.PathLike[str] | Mapping[str, Any] | Scene | None, set: Overrides = None,
+            default: str = _presets.DEFAULT, argument: str = "source") -> tuple[Scene, str]:
     """The validated scene for ``source`` and a short name for it (preset name or file stem; ``scene``
     for a mapping). ``source``: a preset name, a TOML file, a mapping of the same shape, a :class:`Scene`,
     or ``None`` for the preset ``default``. A string is a file if that path exists or ends in ``.toml``,
@@ -62,7 +94,10 @@ def resolve(source: str | Path | Mapping[str, Any] | Scene | None, set: Override
         return _load(source.to_dict(), overrides), "scene"
     if isinstance(source, Mapping):
         return _load(source, overrides), "scene"
-    path = Path(source)
+    if not isinstance(source, (str, os.PathLike)):
+        raise SceneError(f"{argument} = {_short(source)}: allowed: a preset name, a TOML file path (str or "
+                         "os.PathLike), a mapping of the scene's shape, an elastowear.Scene, or None")
+    path = _path_argument(argument, source)
     if path.exists() or path.suffix == ".toml":
         return _load(path, overrides), path.stem
     if str(source) in _presets.names():
@@ -71,11 +106,14 @@ def resolve(source: str | Path | Mapping[str, Any] | Scene | None, set: Override
                      "one of the names `elastowear presets` lists")
 
 
-def load_scene(source: str | Path | Mapping[str, Any] | Scene | None = None, set: Overrides = None) -> Scene:
-    """A validated scene from a preset name, a TOML path, a mapping or a :class:`Scene` (``None``: the
-    default preset ``fig2``), with overrides ``set`` (``{"sliding.velocity": 3.0}`` or
-    ``["sliding.velocity=3.0"]``). Raises :class:`SceneError` naming the key, the value and what is
-    allowed."""
+def load_scene(source: str | os.PathLike[str] | Mapping[str, Any] | Scene | None = None,
+               set: Overrides = None) -> Scene:
+    """A validated scene from a preset name, a TOML path (str or ``os.PathLike``), a mapping or a
+    :class:`Scene` (``None``: the default preset ``fig2``), with overrides ``set``
+    (``{"sliding.velocity": 3.0}`` or ``["sliding.velocity=3.0"]``; numpy scalars and arrays are taken as
+    numbers and lists; a table value merges key by key into the table it overrides,
+    ``{"material": {"nu": 0.3}}`` changes only ``material.nu``). Raises :class:`SceneError` naming the
+    key (or the argument), the value and what is allowed."""
     return resolve(source, set)[0]
 
 
@@ -162,12 +200,14 @@ def _table(columns: Mapping[str, np.ndarray]) -> np.ndarray:
     return out
 
 
-def run(scene: str | Path | Mapping[str, Any] | Scene | None = None, want: Sequence[str] | None = None,
-        out: str | Path | None = None, force: bool = False, progress: bool = True,
+def run(scene: str | os.PathLike[str] | Mapping[str, Any] | Scene | None = None,
+        want: str | Sequence[str] | None = None, out: str | os.PathLike[str] | None = None,
+        force: bool = False, progress: bool = True,
         set: Overrides = None) -> Result:
     """Run a scene (anything :func:`load_scene` accepts) and return a :class:`Result`.
 
-    ``want``: what to compute (``output.want`` names; default: the scene's own); ``out``: write the run
+    ``want``: what to compute (``output.want`` names, a list or one name; default: the scene's own);
+    ``out`` (str or ``os.PathLike``): write the run
     directory exactly as ``elastowear run --out`` does (all-or-nothing; an existing non-empty directory
     is refused unless ``force``); without it nothing is written (``vtk`` and ``plots`` then produce no
     files). ``progress``: tqdm bars on stderr when it is a terminal. ``set``: overrides as in
@@ -176,8 +216,9 @@ def run(scene: str | Path | Mapping[str, Any] | Scene | None = None, want: Seque
     """
     overrides = _overrides(set)
     if want is not None:
-        overrides.append(("output.want", list(want)))
-    sc = load_scene(scene, overrides)
-    computed = run_computed(sc, out, force=force, progress=progress, precompile=True)
+        overrides.append(("output.want", _want_argument(want)))
+    out_path = None if out is None else _path_argument("out", out)
+    sc = resolve(scene, overrides, argument="scene")[0]
+    computed = run_computed(sc, out_path, force=force, progress=progress, precompile=True)
     summary = json.loads(dumps_json(computed.summary))
-    return Result(sc, summary, None if out is None else Path(out), computed)
+    return Result(sc, summary, out_path, computed)

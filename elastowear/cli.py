@@ -75,9 +75,20 @@ def resolve_scene(source: str | None, overrides: Sequence[str], default: str | N
 
 
 # -- commands -------------------------------------------------------------------------------------------
+def _out_option(value: str | None) -> None:
+    """Refuse an empty ``--out`` (it would silently mean the default directory)."""
+    if value is not None and not value.strip():
+        from elastowear.errors import OutputError
+
+        raise OutputError(f"--out = {value!r}: an empty path; allowed: a directory path (omit --out for "
+                          "runs/<scene name>)")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``run``: one scene into ``--out``."""
     from elastowear.runtime import precompile
+
+    _out_option(args.out)
 
     # started before the scene is read (the import of the scene model takes most of a second), so offered
     # every stage it prepares: a stage the scene does not ask for costs the other core a little work
@@ -85,7 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from elastowear.pipeline import run_scene
 
         scene, name = resolve_scene(args.scene, args.set)
-        out = Path(args.out) if args.out else Path("runs") / name
+        out = Path(args.out) if args.out is not None else Path("runs") / name
         summary = run_scene(scene, out, force=args.force, progress=not args.no_progress, precompile=pre)
     c, s, w = summary["contact"], summary["stress"], summary["wear"]
     print(f"wrote {out}/ ({', '.join(summary['files'])})")
@@ -129,13 +140,14 @@ def cmd_fem(args: argparse.Namespace) -> int:
     from elastowear.output.files import NumericalError, RunDirectory
     from elastowear.scene import SceneError
 
+    _out_option(args.out)
     # the FEM needs only material, asperity and load: the BEM stress/wear stages' limits do not apply
     scene, name = resolve_scene(args.scene, [*args.set, "output.want=[]"], default="single")
     mat = scene.material.build()
     if scene.asperities.n != 1 or not mat.is_elastic:
         raise SceneError(f"fem: the scene has {scene.asperities.n} asperities and c_eff = {mat.c_eff:g}; "
                          "allowed: exactly one elastic asperity (asperities.count = 1, no creep / c = 1)")
-    out = Path(args.out) if args.out else Path("runs") / f"{name}-fem"
+    out = Path(args.out) if args.out is not None else Path("runs") / f"{name}-fem"
     import fem_check
 
     lo, hi = FEM_CELLS_PER_RADIUS

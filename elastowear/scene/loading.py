@@ -104,13 +104,43 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return [p.strip() for p in parts], value
 
 
+def plain_value(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays replaced by Python numbers and lists (walking dicts, lists
+    and tuples), as TOML would give them: what the Python API accepts from numpy users."""
+    import numpy as np
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {k: plain_value(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain_value(v) for v in value]
+    return value
+
+
+def _leaves(parts: list[str], value: Any) -> typing.Iterator[tuple[list[str], Any]]:
+    """A table value split key by key into ``(dotted parts, value)`` (tables merge; lists and scalars are
+    leaves; an empty table is one leaf, so that it creates the table where there is none)."""
+    if isinstance(value, dict) and value:
+        for k, v in value.items():
+            yield from _leaves([*parts, str(k)], v)
+    else:
+        yield parts, value
+
+
 def apply_overrides(data: dict[str, Any], overrides: Sequence[str | tuple[str, Any]]) -> dict[str, Any]:
     """Apply ``--set`` overrides to a copy of ``data``.
 
     Each override is a ``section.key=value`` string (:func:`parse_override`) or a ``(dotted_key, value)``
-    pair with a Python value (the Python API's ``set={...}``).
+    pair with a Python value (the Python API's ``set={...}``; numpy scalars and arrays are taken as numbers
+    and lists, :func:`plain_value`).
 
-    An override of one side of an exclusive pair (E / E_long, creep / c+lambdas, positions / count+spacing)
+    **A table value merges key by key** into the table it overrides (``--set 'material={nu=0.3}'`` changes
+    only ``material.nu``, keeping ``E_long`` and the rest; nested tables merge the same way); a list or a
+    scalar replaces what was there. An override of one side of an exclusive pair (E / E_long, creep /
+    c+lambdas, relaxation / dma / creep forms, positions / count+spacing, random / explicit asperities)
     removes the other side *when that came from the file*, so ``--set material.E_long=3`` on a file that
     gives ``E`` just works; giving both sides in overrides is still an error.
     """
@@ -122,26 +152,40 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str | tuple[str, A
             parts, value = parse_override(item)
         else:
             key, value = item
+            if not isinstance(key, str):
+                raise SceneError(f"set key {key!r}: allowed: a dotted key string section.key (e.g. "
+                                 "'material.nu')")
+            value = plain_value(value)
             text = f"{key}={value!r}"
             parts = str(key).split(".")
             if not all(p.strip() for p in parts):
                 raise SceneError(f"set {key!r}: expected a dotted key section.key (e.g. material.nu)")
-        node = out
-        for i, part in enumerate(parts[:-1]):
-            nxt = node.setdefault(part, {})
-            if not isinstance(nxt, dict):
-                raise SceneError(f"--set {text!r}: {_dotted(parts[: i + 1])} = {_short(nxt)} is not a table")
-            node = nxt
-        if len(parts) == 2:
-            for side_a, side_b in EXCLUSIVE.get(parts[0], []):
-                for mine, other in ((side_a, side_b), (side_b, side_a)):
-                    if parts[1] in mine:
-                        for k in other:
-                            if (parts[0], k) not in from_overrides:
-                                node.pop(k, None)
-        node[parts[-1]] = value
-        from_overrides.add(tuple(parts))
+        for leaf_parts, leaf in _leaves(parts, value):
+            _set_leaf(out, leaf_parts, leaf, text, from_overrides)
     return out
+
+
+def _set_leaf(out: dict[str, Any], parts: list[str], value: Any, text: str,
+              from_overrides: set[tuple[str, ...]]) -> None:
+    node = out
+    for i, part in enumerate(parts[:-1]):
+        nxt = node.setdefault(part, {})
+        if not isinstance(nxt, dict):
+            raise SceneError(f"--set {text!r}: {_dotted(parts[: i + 1])} = {_short(nxt)} is not a table")
+        node = nxt
+    if len(parts) >= 2:
+        section = out.get(parts[0])
+        for side_a, side_b in EXCLUSIVE.get(parts[0], []):
+            for mine, other in ((side_a, side_b), (side_b, side_a)):
+                if parts[1] in mine and isinstance(section, dict):
+                    for k in other:
+                        if (parts[0], k) not in from_overrides:
+                            section.pop(k, None)
+    if isinstance(value, dict) and isinstance(node.get(parts[-1]), dict):
+        return  # an empty table merged into an existing one changes nothing
+    node[parts[-1]] = value
+    from_overrides.add(tuple(parts[:2]))
+    from_overrides.add(tuple(parts))
 
 
 def read_scene_file(path: str | Path) -> dict[str, Any]:

@@ -225,3 +225,65 @@ def test_wear_estimate_is_not_stricter_than_the_kinetics(tmp_path, capsys):
 def test_tracks_within_reach_are_accepted(track):
     scene = load_scene(None, ["asperities.count=1", f"stress.track={track}"])
     assert scene.stress.track == track
+
+
+# -- 7. the Python API: what numpy users pass is accepted, the rest refused naming the argument ---------
+def test_api_accepts_numpy_values_and_path_like(tmp_path):
+    import elastowear as ew
+
+    scene = ew.load_scene("single", set={"sliding.velocity": np.float64(2.0), "mesh.cells": np.int64(8),
+                                         "asperities.positions": np.array([[0.0, 0.0]]),
+                                         "material.nu": np.float32(0.25)})
+    assert scene.sliding.velocity == 2.0 and scene.mesh.cells == 8 and scene.material.nu == 0.25
+    assert scene.asperities.positions == [[0.0, 0.0]]
+    path = tmp_path / "s.toml"
+    path.write_text('[output]\nwant = ["contact"]\n[mesh]\ncells = 8\n')
+
+    class Where:  # any os.PathLike, not only pathlib
+        def __init__(self, target: Path) -> None:
+            self.target = target
+
+        def __fspath__(self) -> str:
+            return str(self.target)
+
+    assert ew.load_scene(Where(path)).mesh.cells == 8
+    res = ew.run(Where(path), out=Where(tmp_path / "o"), progress=False, want="contact")
+    assert res.out == tmp_path / "o" and (tmp_path / "o" / "summary.json").is_file()
+    assert res.scene.output.want == ["contact"]  # a single string is one name, not its characters
+
+
+@pytest.mark.parametrize(("call", "argument"), [
+    (lambda ew: ew.load_scene(42), "source = 42"),
+    (lambda ew: ew.run(42, progress=False), "scene = 42"),
+    (lambda ew: ew.run("single", out=5, progress=False), "out = 5"),
+    (lambda ew: ew.run("single", out="", progress=False), "out = ''"),
+    (lambda ew: ew.run("single", want=5, progress=False), "want = 5"),
+    (lambda ew: ew.load_scene("single", set=5), "set = 5"),
+    (lambda ew: ew.load_scene("single", set={3: 1.0}), "set key 3"),
+])
+def test_api_refuses_other_types_naming_the_argument(call, argument, no_work):
+    import elastowear as ew
+
+    with pytest.raises(ew.SceneError) as info:
+        call(ew)
+    assert str(info.value).startswith(argument), str(info.value)
+
+
+def test_table_override_merges_key_by_key():
+    import elastowear as ew
+
+    base = ew.load_scene("single")
+    merged = ew.load_scene("single", ["material={nu=0.3}"])
+    assert merged.material.nu == 0.3
+    assert merged.material.build().E_long == base.material.build().E_long  # E_long kept, not reset
+    assert merged.material.build().terms == base.material.build().terms
+    # one side of an exclusive pair inside the table still replaces the other side from the preset
+    other = ew.load_scene("single", ["material={E=2.0}"])
+    assert other.material.E == 2.0 and other.material.E_long is None
+
+
+def test_empty_out_option_is_refused(tmp_path, capsys, no_work, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--out", "")
+    assert rc == 2 and "--out = ''" in one_line(err)
+    assert list(tmp_path.iterdir()) == []  # not runs/<scene>
