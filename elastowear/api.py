@@ -32,7 +32,7 @@ from elastowear.scene import load_scene as _load
 PRESSURE_MAX_CELLS = 50_000_000
 #: What ``set=`` accepts: ``{"section.key": value}`` with Python values, or ``"section.key=value"``
 #: strings with TOML literals (the CLI's ``--set``).
-Overrides = Mapping[str, Any] | Sequence[str] | None
+Overrides = Mapping[str, Any] | Sequence[str | tuple[str, Any]] | None
 
 
 def presets() -> list[str]:
