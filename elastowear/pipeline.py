@@ -189,8 +189,9 @@ def asperity_table(scene: Scene, contact: Mapping[str, Any]) -> dict[str, list[A
 
 def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_long: float,
                           progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    from bem.stress import default_depths, reduced_stress_profile
+    from bem.stress import default_depths
     from bem.stress.derived import DEFAULT_DEPTH_RADII
+    from bem.stress.groups import grouped_reduced_stress_profile
 
     a = _contact_radius(contact)
     track = track_of(scene, contact)
@@ -202,7 +203,8 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
     sig, xm = [], []
     with _bar(progress, "stress profile (depths)", total=len(depths)) as bar:
         for chunk in _chunks(depths, bar):
-            prof = reduced_stress_profile(sol.patches, scene.material.nu, chunk, y=track)
+            prof = grouped_reduced_stress_profile(sol.patches, scene.material.nu, chunk, y=track,
+                                                  depth_max=float(depths.max()))
             sig.append(np.asarray(prof.sigma_max, dtype=float))
             xm.append(np.asarray(prof.x_of_max, dtype=float))
             bar.update(len(chunk))
@@ -233,7 +235,7 @@ def _cover_damaged_zone(data: dict[str, np.ndarray], sol: Any, scene: Scene, E_l
     the window reaches deeper), add ``COVER_POINTS`` depths down to ``COVER_MARGIN`` times the depth where
     the 1/z^2 far field would meet the threshold (at most ``COVER_ROUNDS`` times; beyond, the kinetics
     extend the profile like 1/z^2). No-op without a threshold."""
-    from bem.stress import reduced_stress_profile
+    from bem.stress.groups import grouped_reduced_stress_profile
 
     th, window = scene.wear.threshold, scene.wear.window_used()
     for _ in range(COVER_ROUNDS):
@@ -242,7 +244,7 @@ def _cover_damaged_zone(data: dict[str, np.ndarray], sol: Any, scene: Scene, E_l
             return
         deepest = min(window, COVER_MARGIN * z_last * np.sqrt(s_last / th))
         extra = np.geomspace(z_last, deepest, COVER_POINTS + 1)[1:]
-        prof = reduced_stress_profile(sol.patches, scene.material.nu, extra, y=track)
+        prof = grouped_reduced_stress_profile(sol.patches, scene.material.nu, extra, y=track)
         data["depth"] = np.concatenate((data["depth"], extra))
         data["sigma_p"] = np.concatenate((data["sigma_p"], np.asarray(prof.sigma_max, dtype=float)))
         data["x_of_max"] = np.concatenate((data["x_of_max"], np.asarray(prof.x_of_max, dtype=float)))
@@ -252,9 +254,17 @@ def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
             track: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Uniform XZ grid (length): x on lattice cell centres (every k-th, at most ``XZ_MAX_X``) spanning the
     contacts the track ``y`` crosses plus a margin of ``XZ_MARGIN * depth``, and ``XZ_DEPTHS`` depths from
-    0 to ``depth`` (:func:`_xz_depth`)."""
+    0 to ``depth`` (:func:`_xz_depth`). Of contacts in groups far apart (:mod:`bem.stress.groups`) the
+    plane shows the group of the most loaded one; the others enter as their far field."""
+    from bem.stress.groups import group_boxes, separation
+
     h = sol.h
     on = _on_track(contact, track)
+    if len(on) > 1:
+        ends = np.array([[min(a["x_min"], a["x"]), 0.0, max(a["x_max"], a["x"]), 0.0] for a in on])
+        labels = group_boxes(ends[:, :2], ends[:, 2:], separation(sol.patches, depth))
+        heaviest = labels[int(np.argmax([a["load"] for a in on]))]
+        on = [a for a, g in zip(on, labels, strict=True) if g == heaviest]
     lo = min(min(a["x_min"], a["x"]) for a in on) - XZ_MARGIN * depth
     hi = max(max(a["x_max"], a["x"]) for a in on) + XZ_MARGIN * depth
     i_lo, i_hi = int(np.floor(lo / h)), int(np.ceil(hi / h))
@@ -265,15 +275,16 @@ def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
 
 def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: float, E_long: float,
                      progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    from bem.stress import stress_on_xz_plane, von_mises
+    from bem.stress import von_mises
+    from bem.stress.groups import grouped_stress_on_xz_plane
 
     track = track_of(scene, contact)
     x, z = xz_grid(sol, contact, depth, track)
     parts = []
     with _bar(progress, "stress XZ plane (depths)", total=len(z)) as bar:
         for chunk in _chunks(z, bar):
-            parts.append(np.asarray(stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk, y=track),
-                                    float))
+            parts.append(np.asarray(grouped_stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk,
+                                                               y=track, depth_max=depth), float))
             bar.update(len(chunk))
     stress = np.concatenate(parts, axis=1)
     vm = np.asarray(von_mises(stress), dtype=float)

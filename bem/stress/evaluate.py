@@ -268,3 +268,33 @@ def stress_on_xz_plane(patches: Sequence[PressurePatch] | PressurePatch, nu: flo
     X, Z = np.meshgrid(x, z, indexing="ij")
     pts = np.column_stack([X.ravel(), np.full(X.size, float(y)), Z.ravel()])
     return _direct_on_lattice(lat, nu, pts).reshape(x.size, z.size, 6)
+
+
+def stress_of_cells(centres: np.ndarray, loads: np.ndarray, h: float, nu: float,
+                    points: np.ndarray) -> np.ndarray:
+    """Stress ``(M, 6)`` (unit of load / length^2; order xx, yy, zz, xy, yz, zx) at ``points`` ``(M, 3)``
+    (length, ``z >= 0``) of square cells of side ``h`` (length) centred at ``centres`` ``(K, 2)`` (length),
+    cell ``k`` carrying the total force ``loads[k]`` as a uniform pressure; exact (direct summation over
+    the 4 corners of each cell), the cells need not share a lattice. Far from a cell this is the
+    Boussinesq point load to a relative ``O((h/d)^2)``: the far field of a distant group of contacts,
+    placed at its load centroid."""
+    nu = _check_nu(nu)
+    c = np.atleast_2d(np.asarray(centres, dtype=float))
+    q = np.asarray(loads, dtype=float).ravel() / (h * h)
+    pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=float)))
+    if c.shape != (q.size, 2) or pts.ndim != 2 or pts.shape[1] != 3 or np.any(pts[:, 2] < 0.0):
+        raise ValueError("centres (K, 2), loads (K,) and points (M, 3) with z >= 0 needed")
+    out = np.zeros((pts.shape[0], 6))
+    if q.size == 0:
+        return out
+    half = 0.5 * h
+    # second difference of one cell's pressure at its corners: + at (-,-) and (+,+), - at the other two
+    sx = np.array([-half, half, -half, half])
+    sy = np.array([-half, -half, half, half])
+    sw = np.array([1.0, -1.0, -1.0, 1.0])
+    cx = (c[:, 0:1] + sx).ravel()
+    cy = (c[:, 1:2] + sy).ravel()
+    w = (q[:, None] * sw).ravel()
+    run_blocks(_direct, pts.shape[0], pts[:, 0].copy(), pts[:, 1].copy(), pts[:, 2].copy(), cx, cy, w,
+               float(nu), float(c[0, 0]), float(c[0, 1]), out)
+    return out

@@ -13,7 +13,7 @@ import numpy as np
 from bem.plan.regions import REGION_HALF_WIDTH
 from bem.reference.hertz import Hertz
 from elastowear.scene.base import CELL_BUDGET, scene_error
-from elastowear.scene.stage_limits import check_stage_inputs
+from elastowear.scene.stage_limits import check_stage_inputs, profile_depth
 
 if TYPE_CHECKING:
     from elastowear.scene.model import Scene
@@ -58,6 +58,23 @@ def _numbers(value: Any, key: str) -> typing.Iterator[tuple[str, float]]:
             yield from _numbers(v, f"{key}[{i}]")
 
 
+def stress_box_cells(centres: np.ndarray, half_width: float, h: float, depth: float) -> float:
+    """Cells (count) of the largest dense lattice box the stress stages build: the candidate regions
+    (``centres`` (n, 2) +- ``half_width``, length) grouped as :func:`bem.stress.groups.group_boxes` groups
+    the solved patches (grouping distance :data:`bem.stress.groups.SEPARATION_FACTOR` times the larger
+    of ``depth`` and a region's side), each group's box in cells of side ``h``."""
+    from bem.stress.groups import SEPARATION_FACTOR, group_boxes
+
+    lo, hi = centres - half_width, centres + half_width
+    labels = group_boxes(lo, hi, SEPARATION_FACTOR * max(depth, 2.0 * half_width))
+    order = np.argsort(labels, kind="stable")
+    cuts = np.flatnonzero(np.diff(labels[order])) + 1
+    starts = np.concatenate([[0], cuts])
+    glo = np.minimum.reduceat(lo[order], starts, axis=0)
+    ghi = np.maximum.reduceat(hi[order], starts, axis=0)
+    return float(np.max(np.prod((ghi - glo) / h + 1.0, axis=1)))
+
+
 def check_resources(scene: Scene) -> dict[str, Any]:
     """Range and resource checks of a whole scene, done before any planning or computation; cheap (O(n)
     in the number of asperities, no grid is built).
@@ -69,8 +86,8 @@ def check_resources(scene: Scene) -> dict[str, Any]:
     * ``asperities.count`` (or the number of ``positions``): n (mesh.cells - 1)^2 candidate cells, a lower
       bound of the contact plan, above the solver's budget ``CELL_BUDGET``;
     * ``asperities.positions`` / ``spacing``: a centre more than ``MAX_LATTICE_INDEX`` cells from the
-      origin; with stress stages wanted, a lattice bounding box above ``STRESS_BOX_BUDGET`` cells or
-      (``STRESS_BYTES_PER_CELL`` each) above half the physical memory;
+      origin; with stress stages wanted, a group's lattice box (:func:`stress_box_cells`) above
+      ``STRESS_BOX_BUDGET`` cells or (``STRESS_BYTES_PER_CELL`` each) above half the physical memory;
     * ``stress.depth`` / ``wear.window`` deeper than ``MAX_LATTICE_INDEX`` cells;
     * the stress and wear stages' own inputs (:func:`elastowear.scene.stage_limits.check_stage_inputs`:
       ``stress.depth``, ``stress.track``, ``wear.initial_damage``, ``wear.path``).
@@ -124,19 +141,20 @@ def check_resources(scene: Scene) -> dict[str, Any]:
                            f"exactness); allowed: centres within {MAX_LATTICE_INDEX * h - hw:.4g} of the "
                            "origin, or a coarser cell (lower mesh.cells; h follows from the Hertz contact "
                            "radius of sliding.load, asperities.radius and the moduli)")
-    box = float(np.prod((np.ptp(c, axis=0) + 2.0 * hw) / h + 1.0))
     stress = any(w in scene.output.want for w in STRESS_WANTS)
+    box = stress_box_cells(c, hw, h, profile_depth(scene, a)) if stress else 0.0
     mem = _physical_memory()
     need = box * STRESS_BYTES_PER_CELL
     if stress and (box > STRESS_BOX_BUDGET or (mem is not None and need > 0.5 * mem)):
         wanted = ", ".join(w for w in STRESS_WANTS if w in scene.output.want)
         raise scene_error(where_key, where_val,
                            f"the stress stages (output.want has {wanted}) work on the dense lattice box "
-                           f"around all asperities: {box:.3g} cells (~{need / 2**30:.3g} GiB), at most "
-                           f"{STRESS_BOX_BUDGET:.3g} cells"
+                           f"around each group of nearby asperities: the largest holds {box:.3g} cells "
+                           f"(~{need / 2**30:.3g} GiB), at most {STRESS_BOX_BUDGET:.3g} cells"
                            + (f" and half the physical memory ({mem / 2**31:.3g} GiB)" if mem else "")
-                           + "; allowed: asperities closer together, a lower mesh.cells, or output.want "
-                           "without stress_profile, stress_xz and wear")
+                           + "; allowed: asperities closer together or farther apart (groups farther than "
+                           "the grouping distance are computed separately), a lower mesh.cells, or "
+                           "output.want without stress_profile, stress_xz and wear")
     deep = [("stress.depth", scene.stress.depth)]
     if "wear" in scene.output.want and math.isfinite(scene.wear.window_used()):
         deep.append(("wear.window", scene.wear.window_used()))
