@@ -11,7 +11,8 @@ from pydantic import (
     model_validator,
 )
 
-from elastowear.scene.base import RANDOM_ATTEMPTS, RSA_JAMMING, SceneSection, scene_error
+from elastowear.scene.base import SceneSection, scene_error
+from elastowear.scene.disk_sampling import place_disks
 
 
 class RandomFieldSpec(SceneSection):
@@ -28,48 +29,15 @@ class RandomFieldSpec(SceneSection):
 
 def random_field(spec: RandomFieldSpec, radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres (n, 2), radii (n,) and apex heights (n,) (length) of a random field, deterministic in
-    ``spec.seed``: centres by random sequential addition (candidates uniform in the square, rejected
-    within ``min_distance`` of an accepted one; a cell list keeps each test O(1)), then heights
-    ``N(0, height_std)``, then radii ``N(radius, radius_std)`` redrawn where <= 0.
+    ``spec.seed``: centres uniform in the square, no two closer than ``min_distance``
+    (:func:`elastowear.scene.disk_sampling.place_disks`, O(n log n)), then heights ``N(0, height_std)``,
+    then radii ``N(radius, radius_std)`` redrawn where <= 0.
 
-    Raises ``ValueError`` (what is allowed) when the field cannot be placed.
+    Raises ``ValueError`` (with the largest count allowed) when the field cannot be placed.
     """
     n, side, d = spec.count, spec.side, spec.min_distance
-    if d > 0 and n * np.pi * d**2 / 4 > RSA_JAMMING * (side + d) ** 2:
-        raise ValueError(
-            f"{n} disks of diameter asperities.random.min_distance = {d:g} cannot be placed in "
-            f"a square of side {side:g} (random addition jams at an area fraction of {RSA_JAMMING}); "
-            f"allowed here: count <= {int(RSA_JAMMING * (side + d) ** 2 / (np.pi * d**2 / 4))}")
     rng = np.random.default_rng(spec.seed)
-    pts = np.empty((n, 2))
-    placed = 0
-    if d == 0:
-        pts = rng.uniform(-side / 2, side / 2, size=(n, 2))
-        placed = n
-    else:
-        cell = d / np.sqrt(2.0)  # at most one centre per cell
-        m = int(np.ceil(side / cell)) + 1
-        grid = -np.ones((m + 4, m + 4), dtype=np.int64)
-        tries = 0
-        while placed < n and tries < RANDOM_ATTEMPTS * n:
-            batch = rng.uniform(-side / 2, side / 2, size=(min(4096, RANDOM_ATTEMPTS * n - tries), 2))
-            tries += len(batch)
-            for x, y in batch:
-                gi, gj = int((x + side / 2) / cell) + 2, int((y + side / 2) / cell) + 2
-                near = grid[gi - 2 : gi + 3, gj - 2 : gj + 3]
-                idx = near[near >= 0]
-                if len(idx) and np.min((pts[idx, 0] - x) ** 2 + (pts[idx, 1] - y) ** 2) < d * d:
-                    continue
-                pts[placed] = (x, y)
-                grid[gi, gj] = placed
-                placed += 1
-                if placed == n:
-                    break
-        if placed < n:
-            raise ValueError(
-                f"only {placed} centres could be placed at asperities.random.min_distance = {d:g} "
-                f"in a square of side {side:g} after {tries} attempts; lower count or min_distance, or raise "
-                "side")
+    pts = place_disks(n, side, d, rng)
     heights = rng.normal(0.0, spec.height_std, size=n) if spec.height_std > 0 else np.zeros(n)
     radii = np.full(n, float(radius))
     if spec.radius_std > 0:

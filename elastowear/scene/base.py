@@ -14,11 +14,6 @@ from bem.plan.regions import MAX_CELLS
 
 #: The stage / output names ``[output] want`` accepts.
 WANT_NAMES: tuple[str, ...] = ("contact", "stress_profile", "stress_xz", "wear", "vtk", "plots")
-#: Random sequential addition of disks jams at this area fraction (Feder 1980): a field asking for more
-#: is rejected before any attempt.
-RSA_JAMMING = 0.547
-#: Candidate centres drawn per requested asperity before a random field is given up.
-RANDOM_ATTEMPTS = 1000
 #: The damage window (length) ``wear.window = "auto"`` means without a fatigue threshold.
 AUTO_WINDOW = 2.0
 #: What ``wear.window`` accepts (its error message).

@@ -287,3 +287,50 @@ def test_empty_out_option_is_refused(tmp_path, capsys, no_work, monkeypatch):
     rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--out", "")
     assert rc == 2 and "--out = ''" in one_line(err)
     assert list(tmp_path.iterdir()) == []  # not runs/<scene>
+
+
+# -- 4. random fields: O(n log n) placement, deterministic, uniform, hard-core --------------------------
+def _field(count: int, side: float, d: float, seed: int = 1):
+    from elastowear.scene import RandomFieldSpec, random_field
+
+    return random_field(RandomFieldSpec(count=count, side=side, min_distance=d, seed=seed), 1.0)[0]
+
+
+@pytest.mark.parametrize(("count", "side"), [(100_000, 600.0), (100_000, 2000.0)], ids=["dense", "sparse"])
+def test_hundred_thousand_asperities_are_placed_fast(count, side):
+    from scipy.spatial import cKDTree
+
+    t0 = time.perf_counter()
+    c = _field(count, side, 1.0)
+    assert time.perf_counter() - t0 < 10.0
+    assert c.shape == (count, 2) and np.all(np.abs(c) <= side / 2)
+    assert cKDTree(c).query(c, k=2)[0][:, 1].min() >= 1.0
+
+
+@pytest.mark.parametrize(("count", "side"), [(3000, 100.0), (300, 100.0)], ids=["dense", "sparse"])
+def test_random_field_is_uniform_and_deterministic(count, side):
+    """Kolmogorov-Smirnov on each coordinate and chi-square on a 5 x 5 grid of the square, at a fixed seed
+    (each at the 1 % level; the seed is fixed, so the test is deterministic)."""
+    from scipy import stats
+
+    c = _field(count, side, 1.0, seed=3)
+    for k in (0, 1):
+        assert stats.kstest(c[:, k] / side + 0.5, "uniform").pvalue > 0.01
+    counts, _, _ = np.histogram2d(c[:, 0], c[:, 1], bins=5, range=[[-side / 2, side / 2]] * 2)
+    assert stats.chisquare(counts.ravel()).pvalue > 0.01
+    assert np.array_equal(c, _field(count, side, 1.0, seed=3))
+    assert not np.array_equal(c, _field(count, side, 1.0, seed=4))
+
+
+def test_validator_limit_is_what_the_placer_reaches(capsys, no_work):
+    from elastowear.scene.disk_sampling import max_count
+
+    side, d = 60.0, 1.0
+    limit = max_count(side, d)
+    assert len(_field(limit, side, d)) == limit  # the largest count allowed is placed
+    t0 = time.perf_counter()
+    rc, _, err = run_main(capsys, "run", *CHEAP, "--set",
+                          f"asperities.random={{count={limit + 1}, side={side}, min_distance={d}, seed=1}}")
+    line = one_line(err)
+    assert rc == 2 and "asperities.random.count" in line and f"count <= {limit}" in line
+    assert time.perf_counter() - t0 < 2.0  # refused up front, before any placement
