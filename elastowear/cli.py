@@ -2,7 +2,8 @@
 
 Exit status: 0 success, 2 bad input (invalid scene or option, a scene beyond the resource limits, an
 output path that cannot be used, existing output without ``--force``), 1 numerical failure (solver did
-not converge, non-finite result) or an internal error, 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
+not converge, non-finite result) or an internal error, 128 + the signal number when a signal ends the run
+(130 Ctrl-C, 143 SIGTERM, 129 SIGHUP, 131 SIGQUIT; nothing partial is left behind).
 Every failure is reported as one line per problem on stderr (``elastowear: ...``); ``--debug`` anywhere on
 the command line (or ``ELASTOWEAR_DEBUG=1``) also prints the traceback.
 """
@@ -46,7 +47,17 @@ FEM_CELLS_PER_RADIUS = (2, 128)
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM (batch schedulers send it): unwinds like Ctrl-C, so no partial output is left."""
+    """SIGTERM, SIGHUP or SIGQUIT (batch schedulers, a closed terminal, Ctrl-\\): unwinds like Ctrl-C, so no
+    partial output is left; the exit status is 128 + ``signum``."""
+
+    def __init__(self, signum: int = signal.SIGTERM) -> None:
+        super().__init__(signum)
+        self.signum = int(signum)
+
+
+#: Signals that end a run by unwinding (:class:`Terminated`; SIGINT is Python's KeyboardInterrupt).
+ENDING_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIGQUIT")
+                       if hasattr(signal, name))
 
 
 def _err(msg: str) -> None:
@@ -219,8 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated()
+def _on_signal(signum: int, frame: object) -> None:
+    raise Terminated(signum)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -228,16 +239,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv or os.environ.get("ELASTOWEAR_DEBUG", "") not in ("", "0")
     argv = [a for a in argv if a != "--debug"]
-    previous = None
+    previous: dict[int, object] = {}
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        for sig in ENDING_SIGNALS:
+            previous[sig] = signal.signal(sig, _on_signal)
     except ValueError:  # not the main thread: leave signals alone
         pass
     try:
         return _main(argv, debug)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
 
 
 def console() -> None:
@@ -254,7 +266,8 @@ def console() -> None:
         os._exit(code)
 
     signal.signal(signal.SIGINT, _finished)
-    signal.signal(signal.SIGTERM, _finished)
+    for sig in ENDING_SIGNALS:
+        signal.signal(sig, _finished)
     gc.freeze()
     sys.exit(code)
 
@@ -285,10 +298,10 @@ def _main(argv: list[str], debug: bool) -> int:
             parser.print_help(sys.stderr)
             return 2
         return args.func(args)
-    except Terminated:
+    except Terminated as exc:
         trace()
-        _err("terminated by SIGTERM (no output directory was completed)")
-        return 143
+        _err(f"terminated by {signal.Signals(exc.signum).name} (no output directory was completed)")
+        return 128 + exc.signum
     except KeyboardInterrupt:
         trace()
         _err("interrupted (no output directory was completed)")

@@ -97,6 +97,15 @@ class AsperitiesSpec(SceneSection):
             if self.spacing is None:
                 self.spacing = 1.0
         n = len(self.positions) if self.positions is not None else int(self.count)
+        if self.positions is not None and n > 1:
+            c = np.asarray(self.positions, dtype=float)
+            order = np.lexsort((c[:, 1], c[:, 0]))
+            same = np.flatnonzero(np.all(c[order[1:]] == c[order[:-1]], axis=1))
+            if same.size:
+                i, j = sorted((int(order[same[0]]), int(order[same[0] + 1])))
+                raise scene_error("positions", f"[{i}] and [{j}] both {c[i].tolist()}",
+                                  "coincident centres: one sphere each, at distinct centres (merge "
+                                  "coincident asperities into one, e.g. with the larger radius)")
         source = "len(asperities.positions)" if self.positions is not None else "asperities.count"
         for key in ("radii", "heights"):
             v = getattr(self, key)

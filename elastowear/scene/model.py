@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import unicodedata
 from typing import Any
 
 from pydantic import (
@@ -30,6 +31,15 @@ class Scene(SceneSection):
     stress: StressSpec = Field(default_factory=StressSpec, description="a table")
     wear: WearSpec = Field(default_factory=WearSpec, description="a table")
     output: OutputSpec = Field(default_factory=OutputSpec, description="a table")
+
+    @model_validator(mode="after")
+    def _printable_title(self) -> Scene:
+        """A title is one line of text: control characters (NUL, newline, escape, ...) are refused."""
+        bad = [ch for ch in self.title if unicodedata.category(ch) == "Cc"]
+        if bad:
+            raise scene_error("title", repr(self.title[:40]), f"contains the control character {bad[0]!r}; "
+                              "allowed: printable text on one line")
+        return self
 
     @model_validator(mode="after")
     def _resources(self) -> Scene:

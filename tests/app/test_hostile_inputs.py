@@ -10,6 +10,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -334,3 +337,44 @@ def test_validator_limit_is_what_the_placer_reaches(capsys, no_work):
     line = one_line(err)
     assert rc == 2 and "asperities.random.count" in line and f"count <= {limit}" in line
     assert time.perf_counter() - t0 < 2.0  # refused up front, before any placement
+
+
+# -- 6. signals and odd outputs ------------------------------------------------------------------------
+#: The 100-asperity field's contact (about two minutes): a signal sent once its partial directory exists
+#: lands mid-run.
+LONG_RUN = ["run", "field", "--out", "run", "--no-progress", "--set", 'output.want=["contact"]']
+
+
+def _partial(parent: Path) -> list[str]:
+    return [p for p in os.listdir(parent) if ".partial-" in p or ".old-" in p]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGQUIT, signal.SIGTERM, signal.SIGINT],
+                         ids=["HUP", "QUIT", "TERM", "INT"])
+def test_every_ending_signal_leaves_nothing_and_exits_128_plus_signal(tmp_path, sig):
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    proc = subprocess.Popen([sys.executable, "-m", "elastowear", *LONG_RUN], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.monotonic()
+    while not _partial(tmp_path):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - t0 < 60.0
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 128 + sig and "Traceback" not in err, err
+    assert os.listdir(tmp_path) == []
+
+
+def test_title_with_control_characters_is_refused(capsys, no_work):
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--set", 'title="a\\u0000b"')
+    line = one_line(err)
+    assert rc == 2 and line.startswith("elastowear: bad input: title = ") and "control character" in line
+
+
+def test_coincident_centres_are_refused_naming_positions(capsys, no_work):
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP,
+                          "--set", "asperities.positions=[[0,0],[1,0],[0,0]]")
+    line = one_line(err)
+    assert rc == 2 and "asperities.positions = [0] and [2] both [0.0, 0.0]" in line
