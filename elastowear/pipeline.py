@@ -256,7 +256,8 @@ def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
     contacts the track ``y`` crosses plus a margin of ``XZ_MARGIN * depth``, and ``XZ_DEPTHS`` depths from
     0 to ``depth`` (:func:`_xz_depth`). Of contacts in groups far apart (:mod:`bem.stress.groups`) the
     plane shows the group of the most loaded one; the others enter as their far field."""
-    from bem.stress.groups import group_boxes, separation
+    from bem.plan.box_groups import group_boxes
+    from bem.stress.groups import separation
 
     h = sol.h
     on = _on_track(contact, track)

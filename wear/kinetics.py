@@ -73,13 +73,12 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from wear import DEFAULT_RESOLUTION
-from wear.damage import check_parameter, damage_per_path, window_rate
+from wear.damage import check_parameter, damage_per_path
+from wear.node_plan import MAX_NODES, NodePlan, plan_grid, planned_nodes  # noqa: F401  (re-exported)
 from wear.profile import DepthProfile, check_threshold
 
 #: Fraction of the path, at its end, over which the late-time rate ``dh/dS'`` is measured.
 LATE_FRACTION = 0.25
-#: Largest material grid (nodes) the kinetics will allocate before giving up.
-MAX_NODES = 1 << 22
 #: Nodes created ahead of the examined zone at a time (at least the zone's length).
 CREATE_AHEAD = 256
 #: Failures per call of the compiled front loop (buffer length).
@@ -215,44 +214,6 @@ class WearResult:
 # ---------------------------------------------------------------------------------------------------
 # the event-driven scheme
 # ---------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class NodePlan:
-    """The kinetics' grid before any work: ``dz`` (length), ``reach`` (the effective window, length),
-    ``k_active``/``k_window`` (cells), ``estimate`` (window-integral rate dh/dS'), ``expected`` (wear at
-    the path end, length) and ``nodes`` (material nodes the run needs, compared with ``MAX_NODES``)."""
-
-    dz: float
-    reach: float
-    k_active: int
-    k_window: int
-    estimate: float
-    expected: float
-    nodes: float
-
-
-def _plan(profile: DepthProfile, params: WearParameters) -> NodePlan:
-    window, th = float(params.window), check_threshold(params.threshold)
-    z_peak, _ = profile.peak(window)
-    reach = min(window, profile.damaged_depth(th))  # effective window: W or the damaged zone
-    dz = profile.half_decay_depth(th) / params.resolution
-    if z_peak > 0.0:
-        dz = z_peak / max(1, round(z_peak / dz))
-    zeta_active = min(profile.monotone_depth, reach + dz)
-    k_active = int(math.floor(zeta_active / dz + 0.5)) + 2
-    k_window = int(math.floor(reach / dz + 0.5)) + 1 if math.isfinite(reach) else MAX_NODES
-    estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
-                           params.initial_damage, window, params.spacing_ratio, th)
-    expected = estimate * params.path if math.isfinite(estimate) else 0.0
-    return NodePlan(dz=dz, reach=reach, k_active=k_active, k_window=k_window, estimate=estimate,
-                    expected=expected, nodes=1.25 * expected / dz + 4 * k_active + 64)
-
-
-def planned_nodes(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParameters) -> NodePlan:
-    """The material grid :func:`run_kinetics` would plan for this profile (no run; cheap): compare
-    ``nodes`` with ``MAX_NODES`` to know before any work whether the run fits."""
-    return _plan(DepthProfile(depth, sigma_tilde), params)
-
-
 class _Run:
     """State, buffers and rate tables of one kinetics run (the scheme of the module docstring).
 
@@ -263,7 +224,7 @@ class _Run:
 
     def __init__(self, profile: DepthProfile, params: WearParameters) -> None:
         self.profile, self.params = profile, params
-        plan = _plan(profile, params)
+        plan = plan_grid(profile, params)
         self.reach, self.dz, self.k_active, self.k_window = plan.reach, plan.dz, plan.k_active, plan.k_window
         self.estimate = plan.estimate
         dz, expected, need = plan.dz, plan.expected, plan.nodes

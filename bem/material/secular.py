@@ -23,8 +23,9 @@ Numerics of one interval:
   ``~w_a`` of it);
 * the function is scaled by ``|expm1(t)|`` (positive: the sign is kept), which removes the pole:
   ``|expm1(t)| phi_creep(t) = -sign(t)`` and ``|expm1(t)| phi_relax(t) = sign(t) e^t``;
-* Brent's method (:func:`scipy.optimize.brentq`, safeguarded bisection) in ``s = ln |t|`` between
-  ``LOG_OFFSET_MIN`` and the midpoint; the outer interval's far half is bracketed directly in ``X``.
+* Brent's method (:func:`bracketed_root`: interpolation safeguarded by bisection) in
+  ``s = ln |t|`` between ``LOG_OFFSET_MIN`` and the midpoint; the outer interval's far half is bracketed
+  directly in ``X``.
 
 The residues need the derivative of ``g``: ``dg/dX = sum_i w_i psi(X - L_i)`` with
 ``psi(y) = 1/(4 sinh^2(y/2))`` for both ``phi`` (a sum of positive terms: no cancellation, no overflow).
@@ -33,6 +34,7 @@ The residues need the derivative of ``g``: ``dg/dX = sum_i w_i psi(X - L_i)`` wi
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -41,7 +43,7 @@ import numpy as np
 #: Smallest offset ``ln |t|`` of a zero from its pole that is sought (``e^-700 ~ 1e-304``): a zero closer
 #: than that belongs to a term whose amplitude is below double precision; it is put on the pole.
 LOG_OFFSET_MIN = -700.0
-#: Relative tolerance of Brent's method (in ``ln |t|`` and in ``X``).
+#: Relative tolerance of the root finder (in ``ln |t|`` and in ``X``).
 RTOL = 4.0 * np.finfo(float).eps
 
 Kind = Literal["creep", "relax"]
@@ -94,11 +96,54 @@ def _g_scaled(t: float, a: int, log_poles: np.ndarray, w: np.ndarray, kind: Kind
     return rest + float(w[a]) * pole
 
 
+def bracketed_root(func: Callable[[float], float], lo: float, hi: float) -> float:
+    """The zero of ``func`` in ``[lo, hi]``, where it changes sign: Brent's method (inverse quadratic
+    interpolation and secant steps, each accepted only while it shrinks the bracket fast enough, else
+    bisection; the algorithm of scipy's ``brentq``), to ``RTOL`` relative. Plain Python: no scipy import
+    on this path (every viscoelastic contact solve builds a creep filter). Raises ``ArithmeticError``
+    without a sign change."""
+    xpre, xcur = float(lo), float(hi)
+    fpre, fcur = func(xpre), func(xcur)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if fpre * fcur > 0.0:
+        raise ArithmeticError(f"no sign change in [{lo!r}, {hi!r}]")
+    xblk = fblk = spre = scur = 0.0
+    for _ in range(1000):
+        if fpre * fcur < 0.0:
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = 0.5 * (1e-300 + RTOL * abs(xcur))
+        sbis = 0.5 * (xblk - xcur)
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # secant
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # inverse quadratic interpolation
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre, scur = scur, stry
+            else:
+                spre = scur = sbis
+        else:
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else math.copysign(delta, sbis)
+        fcur = func(xcur)
+    return xcur
+
+
 def _near_pole(a: int, side: float, width: float, log_poles: np.ndarray, w: np.ndarray,
                kind: Kind) -> float:
     """The offset ``t`` (sign ``side``, ``|t| <= width``) of the zero next to pole ``a``."""
-    from scipy.optimize import brentq  # only relaxation series and the creep filter need it
-
     def f(s: float) -> float:
         return _g_scaled(side * math.exp(s), a, log_poles, w, kind)
 
@@ -109,7 +154,7 @@ def _near_pole(a: int, side: float, width: float, log_poles: np.ndarray, w: np.n
         return side * width
     if f_lo == 0.0 or f_lo * f_hi > 0.0:  # closer than e^LOG_OFFSET_MIN: on the pole
         return 0.0
-    s = brentq(f, lo, hi, xtol=1e-300, rtol=RTOL, maxiter=1000)
+    s = bracketed_root(f, lo, hi)
     return side * math.exp(s)
 
 
@@ -164,10 +209,8 @@ def secular_roots(log_poles: np.ndarray, weights: np.ndarray, kind: Kind) -> Sec
     if g_mid >= 0.0:  # g is -inf at the pole and > 0 at the bound: the zero is in the half next to the pole
         t = _near_pole(a, side, 0.5 * reach, L, w, kind)
     else:
-        from scipy.optimize import brentq
-
         lo, hi = sorted((side * 0.5 * reach, side * reach))
-        t = brentq(lambda u: _g(u, a, L, w, kind), lo, hi, xtol=1e-300, rtol=RTOL, maxiter=1000)
+        t = bracketed_root(lambda u: _g(u, a, L, w, kind), lo, hi)
     out = n - 1 if rising else 0
     inner = slice(0, n - 1) if rising else slice(1, n)
     anchors_all, offsets_all = np.empty(n, dtype=np.int64), np.empty(n)

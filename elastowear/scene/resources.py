@@ -60,10 +60,10 @@ def _numbers(value: Any, key: str) -> typing.Iterator[tuple[str, float]]:
 
 def stress_box_cells(centres: np.ndarray, half_width: float, h: float, depth: float) -> float:
     """Cells (count) of the largest dense lattice box the stress stages build: the candidate regions
-    (``centres`` (n, 2) +- ``half_width``, length) grouped as :func:`bem.stress.groups.group_boxes` groups
-    the solved patches (grouping distance :data:`bem.stress.groups.SEPARATION_FACTOR` times the larger
+    (``centres`` (n, 2) +- ``half_width``, length) grouped as :func:`bem.plan.box_groups.group_boxes` groups
+    the solved patches (grouping distance :data:`bem.plan.box_groups.SEPARATION_FACTOR` times the larger
     of ``depth`` and a region's side), each group's box in cells of side ``h``."""
-    from bem.stress.groups import SEPARATION_FACTOR, group_boxes
+    from bem.plan.box_groups import SEPARATION_FACTOR, group_boxes
 
     lo, hi = centres - half_width, centres + half_width
     labels = group_boxes(lo, hi, SEPARATION_FACTOR * max(depth, 2.0 * half_width))

@@ -23,14 +23,19 @@ import numpy as np
 
 from bem.reference.hertz import Hertz
 from bem.reference.hertz_stress import hertz_cylindrical
-from bem.stress.derived import DEFAULT_DEPTH_RADII, default_depths
 from elastowear.scene.base import scene_error
+from wear.node_plan import MAX_NODES, PlanParameters, planned_nodes
 
 if TYPE_CHECKING:
     from elastowear.scene.model import Scene
 
 #: Reach of a track beyond the nearest asperity centre, in long-term Hertz radii (plus the profile depth).
 TRACK_REACH_RADII = 10.0
+#: The automatic profile depth in contact radii: ``bem.stress.derived.DEFAULT_DEPTH_RADII`` (not imported
+#: here: bem.stress loads numba, which validating a scene must not; a test checks that the two agree).
+DEFAULT_DEPTH_RADII = 10.0
+#: Depths of the Hertz estimate profile (graded as the pipeline's: ``z = l sinh(s asinh(depth/l))``).
+ESTIMATE_POINTS = 200
 
 
 def _von_mises_rz(s: np.ndarray) -> np.ndarray:
@@ -77,13 +82,14 @@ def check_stage_inputs(scene: Scene, h: float, hertz_long: Hertz) -> dict[str, f
                                "profile depth)")
     if "wear" not in want:
         return {"wear_nodes": 0.0}
-    from wear.kinetics import MAX_NODES, WearParameters, planned_nodes
-
-    z = np.asarray(default_depths(a, depth=profile_depth(scene, a), points=scene.stress.points), float)
+    depth_end = profile_depth(scene, a)
+    grading = 0.25 * a
+    z = grading * np.sinh(np.linspace(0.0, 1.0, scene.stress.points or ESTIMATE_POINTS)
+                          * np.arcsinh(depth_end / grading))
     sigma = _von_mises_rz(hertz_cylindrical(np.zeros_like(z), z, a, hertz_long.p0, scene.material.nu))
     sigma_tilde = sigma / scene.material.build().E_long
     w = scene.wear
-    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window_used(),
+    params = PlanParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=w.window_used(),
                             initial_damage=w.initial_damage, path=w.path,
                             spacing_ratio=scene.asperities.spacing_ratio(), resolution=w.resolution,
                             threshold=w.threshold)

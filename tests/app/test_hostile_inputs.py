@@ -378,3 +378,18 @@ def test_coincident_centres_are_refused_naming_positions(capsys, no_work):
                           "--set", "asperities.positions=[[0,0],[1,0],[0,0]]")
     line = one_line(err)
     assert rc == 2 and "asperities.positions = [0] and [2] both [0.0, 0.0]" in line
+
+
+def test_validation_profile_constants_agree_with_the_stress_package():
+    """The scene check restates two constants of bem.stress (it must not import it: numba) and the
+    kinetics' planner that the kinetics use."""
+    import wear.kinetics
+    from bem.stress.derived import DEFAULT_DEPTH_RADII, default_depths
+    from elastowear.scene import stage_limits
+
+    assert stage_limits.DEFAULT_DEPTH_RADII == DEFAULT_DEPTH_RADII
+    a, depth = 0.3, 2.0
+    g = 0.25 * a
+    z = g * np.sinh(np.linspace(0, 1, 200) * np.arcsinh(depth / g))
+    np.testing.assert_allclose(z, default_depths(a, depth=depth, points=200), rtol=1e-12, atol=1e-15)
+    assert wear.kinetics.MAX_NODES == stage_limits.MAX_NODES

@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 
 from bem.grid import PressurePatch
+from bem.plan.box_groups import SEPARATION_FACTOR, group_boxes
 from bem.reference.hertz_stress import hertz_patch
 from bem.stress import reduced_stress_profile, stress_at_points, stress_on_xz_plane
 from bem.stress.evaluate import stress_of_cells
 from bem.stress.groups import (
-    SEPARATION_FACTOR,
-    group_boxes,
     grouped_reduced_stress_profile,
     grouped_stress_on_xz_plane,
     separation,
