@@ -30,6 +30,7 @@ import numpy as np
 
 from bem.grid import PressurePatch
 from elastowear.errors import NumericalError, OutputError, OutputExistsError, SceneError  # noqa: F401  (re-exported)
+from elastowear.output.removal import removal_problem
 
 
 # -- checks and conversion ------------------------------------------------------------------------------
@@ -284,8 +285,9 @@ def check_target(target: str | Path, force: bool) -> Path:
     Refused (:class:`OutputError` / :class:`OutputExistsError`, exit status 2), naming ``--out`` and the
     reason: a file in the way (also as an ancestor), the current directory or one containing it, a name
     too long for the hidden ``.NAME.partial-XXXXXXXX`` sibling, a parent that cannot be written, a
-    non-empty directory without ``force``, and with ``force`` one that elastowear did not write
-    (:func:`is_elastowear_dir`).
+    non-empty directory without ``force``, with ``force`` one that elastowear did not write
+    (:func:`is_elastowear_dir`), and an existing directory that cannot be renamed aside and deleted
+    (:func:`elastowear.output.removal.removal_problem`: permissions, immutable or append-only entries).
     """
     shown = str(target)
     real = Path(os.path.realpath(Path(target).expanduser()))
@@ -321,6 +323,11 @@ def check_target(target: str | Path, force: bool) -> Path:
             raise OutputExistsError(f"--out {shown!r}: --force replaces only a directory elastowear wrote, "
                                     f"and this one is not ({why}); nothing was changed; allowed: a new "
                                     "directory, or remove this one yourself")
+    if real.is_dir():
+        problem = removal_problem(real)
+        if problem is not None:
+            raise OutputError(f"--out {shown!r}: the existing directory cannot be replaced: {problem}; "
+                              "nothing was changed; allowed: a directory that can be deleted, or a new one")
     return real
 
 
@@ -429,9 +436,13 @@ class RunDirectory:
             if old is not None:
                 os.rename(old, self.target)
             raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
         self.committed = True
+        if old is not None:
+            failed: list[str] = []
+            shutil.rmtree(old, onerror=lambda fn, path, info: failed.append(f"{path}: {info[1]}"))
+            if failed:  # only when the tree changed after check_target found it deletable
+                raise OutputError(f"--out {self.shown!r}: written, but the replaced directory, moved to "
+                                  f"{str(old)!r}, could not be deleted ({failed[0]}); remove it yourself")
         return self.target
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

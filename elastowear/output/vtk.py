@@ -92,15 +92,27 @@ def stress_xz_image(x: np.ndarray, z: np.ndarray, stress: np.ndarray,
 
 
 def _save(img: pyvista.ImageData, path: Path) -> None:
-    """Write an ImageData (XML ``.vti``) to a temporary name beside ``path``, then ``os.replace`` it."""
+    """Write an ImageData (XML ``.vti``) to a temporary name beside ``path``, then ``os.replace`` it.
+
+    VTK's own error output (a screenful of C++ log lines on a full disk or an unwritable directory) is
+    switched off while writing: the failure arrives as one ``OSError`` (pyvista's "VTK writer failed"),
+    which the run directory reports in one line naming ``--out``."""
+    from vtkmodules.vtkCommonCore import vtkObject
+
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.vti")
+    shown = vtkObject.GetGlobalWarningDisplay()
+    vtkObject.GlobalWarningDisplayOff()
     try:
         img.save(tmp)
+        if not tmp.is_file() or tmp.stat().st_size == 0:
+            raise OSError(f"VTK writer produced no file {str(tmp)!r}")
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        vtkObject.SetGlobalWarningDisplay(shown)
 
 
 def write_pressure_vti(path: str | Path, patches: Sequence[PressurePatch],

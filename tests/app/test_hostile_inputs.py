@@ -393,3 +393,87 @@ def test_validation_profile_constants_agree_with_the_stress_package():
     z = g * np.sinh(np.linspace(0, 1, 200) * np.arcsinh(depth / g))
     np.testing.assert_allclose(z, default_depths(a, depth=depth, points=200), rtol=1e-12, atol=1e-15)
     assert wear.kinetics.MAX_NODES == stage_limits.MAX_NODES
+
+
+def _chattr(flag: str, path: Path) -> bool:
+    """Set or clear the immutable flag (root with CAP_LINUX_IMMUTABLE on a file system that has it)."""
+    return subprocess.run(["chattr", flag, str(path)], capture_output=True).returncode == 0
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in root.rglob("*") if p.is_file()}
+
+
+def test_force_over_an_undeletable_old_file_fails_and_keeps_it(tmp_path, capsys, no_work, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    old = tmp_path / "o"
+    old.mkdir()
+    (old / "summary.json").write_text("{}")  # a run directory elastowear wrote
+    (old / "pressure.csv").write_text("x\n")
+    from elastowear.output import files
+
+    ours = files.is_elastowear_dir(old)
+    if not ours[0]:
+        monkeypatch.setattr(files, "is_elastowear_dir", lambda p: (True, ""))
+    before = _tree(old)
+    if not _chattr("+i", old / "pressure.csv"):
+        pytest.skip("chattr +i not available here")
+    try:
+        rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--out", "o", "--force")
+    finally:
+        _chattr("-i", old / "pressure.csv")
+    line = one_line(err)
+    assert rc == 2 and "--out 'o'" in line and "pressure.csv" in line and "immutable" in line
+    assert _tree(old) == before and sorted(os.listdir(tmp_path)) == ["o"]
+
+
+def test_force_over_a_directory_without_write_permission_fails_before_work(tmp_path, capsys, no_work,
+                                                                          monkeypatch):
+    """Root ignores permission bits, so the missing permission is simulated where the check looks."""
+    monkeypatch.chdir(tmp_path)
+    old = tmp_path / "o"
+    old.mkdir()
+    (old / "summary.json").write_text("{}")
+    from elastowear.output import files
+
+    monkeypatch.setattr(files, "is_elastowear_dir", lambda p: (True, ""))
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p) == old.resolve()
+                        else real_access(p, mode, **kw))
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--out", "o", "--force")
+    line = one_line(err)
+    assert rc == 2 and "is not writable" in line and (old / "summary.json").read_text() == "{}"
+    assert sorted(os.listdir(tmp_path)) == ["o"]
+
+
+def test_immutable_out_directory_is_found_before_work(tmp_path, capsys, no_work):
+    out = tmp_path / "e"
+    out.mkdir()
+    if not _chattr("+i", out):
+        pytest.skip("chattr +i not available here")
+    try:
+        rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--out", str(out))
+    finally:
+        _chattr("-i", out)
+    line = one_line(err)
+    assert rc == 2 and "cannot be replaced" in line and "immutable" in line
+    assert sorted(os.listdir(tmp_path)) == ["e"]
+
+
+def test_vtk_write_failure_is_one_line_without_vtk_output(tmp_path, capfd):
+    """A directory VTK cannot write into: no VTK log lines on the C-level stderr, one OSError."""
+    from bem.grid import PressurePatch
+    from elastowear.output.vtk import write_pressure_vti
+
+    where = tmp_path / "ro"
+    where.mkdir()
+    if not _chattr("+i", where):
+        pytest.skip("chattr +i not available here")
+    try:
+        with pytest.raises(OSError, match="VTK writer"):
+            write_pressure_vti(where / "pressure.vti", [PressurePatch(0.0, 0.0, 0.1, np.ones((3, 3)))])
+    finally:
+        _chattr("-i", where)
+    captured = capfd.readouterr()
+    assert captured.err == "" and captured.out == "", captured.err[:500]
+    assert os.listdir(where) == []
