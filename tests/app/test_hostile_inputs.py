@@ -477,3 +477,151 @@ def test_vtk_write_failure_is_one_line_without_vtk_output(tmp_path, capfd):
     captured = capfd.readouterr()
     assert captured.err == "" and captured.out == "", captured.err[:500]
     assert os.listdir(where) == []
+
+
+# -- 8. fuzz: random keys of the real schema, random values of many types -----------------------------
+def _schema_keys() -> list[str]:
+    """Every dotted key of the scene model (aliases as in the TOML), tables included."""
+    import typing
+
+    from pydantic import BaseModel
+
+    from elastowear.scene import Scene
+
+    def model_in(annotation):
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            return annotation
+        for arg in typing.get_args(annotation):
+            found = model_in(arg)
+            if found is not None:
+                return found
+        return None
+
+    keys: list[str] = []
+
+    def walk(cls, prefix: str) -> None:
+        for name, info in cls.model_fields.items():
+            key = f"{prefix}{info.alias or name}"
+            keys.append(key)
+            sub = model_in(info.annotation)
+            if sub is not None and len(key.split(".")) < 3:
+                walk(sub, key + ".")
+
+    walk(Scene, "")
+    return keys
+
+
+SCHEMA_KEYS = _schema_keys()
+FUZZ_EXAMPLES = int(os.environ.get("ELASTOWEAR_FUZZ_EXAMPLES", "150"))
+
+
+def _values():
+    from hypothesis import strategies as st
+
+    scalars = st.one_of(
+        st.booleans(), st.integers(-10**6, 10**6), st.sampled_from([0, 1, 2, 3, 8, 12, 1000, 10**9]),
+        st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 0.3, 1.0, 1e-300, 1e300, -1.0]),
+        st.text(max_size=8), st.sampled_from(["contact", "auto", "inf", "bonded", "", "\x00"]),
+        st.builds(np.float64, st.floats(-1e3, 1e3)), st.builds(np.int64, st.integers(-100, 100)))
+    return st.recursive(scalars, lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(st.sampled_from(["k", "lambda", "E", "tau", "count",
+                                                                      "side", "E_inf", "x"]), inner,
+                                                     max_size=3)), max_leaves=6)
+
+
+def _defaults() -> dict[str, object]:
+    """The default value of every dotted key (the schema's defaults), for plausible draws."""
+    from elastowear.scene import Scene
+
+    flat: dict[str, object] = {}
+
+    def walk(node: object, prefix: str) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, f"{prefix}{k}.")
+        flat[prefix.rstrip(".")] = node
+
+    walk(Scene().model_dump(by_alias=True, exclude_none=True), "")
+    return flat
+
+
+DEFAULTS = _defaults()
+
+
+def _plausible(key: str):
+    """Values near the key's default (same type, scaled within a decade), else small positive numbers."""
+    from hypothesis import strategies as st
+
+    d = DEFAULTS.get(key)
+    if isinstance(d, bool):
+        return st.booleans()
+    if isinstance(d, int):
+        return st.integers(max(0, d // 2), d * 2 + 2)
+    if isinstance(d, float):
+        return st.floats(-1.0, 1.0).map(lambda u: d * 10.0 ** u if d else u)
+    if d is not None and not isinstance(d, dict):
+        return st.just(d)
+    return st.one_of(st.floats(0.01, 10.0), st.integers(1, 20))
+
+
+def _names_a_key(message: str) -> bool:
+    sections = {k.split(".")[0] for k in SCHEMA_KEYS}
+    return any(k in message for k in SCHEMA_KEYS) or any(f"{s}." in message or f"[{s}]" in message
+                                                         for s in sections) or message.startswith("set ")
+
+
+def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory):
+    """Random keys of the real schema (and a few unknown ones) with random values of many types, as Python
+    values (the API's set=) and as TOML text (the CLI's --set): each example validates and runs (want=[],
+    strict JSON written) or raises SceneError naming a key; no other exception. Seeded (derandomize) with a
+    bounded budget, printed below."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    import elastowear as ew
+
+    print(f"fuzz: hypothesis derandomize=True (seed fixed by the test), max_examples={FUZZ_EXAMPLES}, "
+          f"{len(SCHEMA_KEYS)} schema keys")
+    keys = st.sampled_from([*SCHEMA_KEYS, "nosuch.key", "material.nosuch", "wear.window.x"])
+    pair = keys.flatmap(lambda k: st.tuples(st.just(k), st.one_of(_plausible(k), _values())))
+    overrides = st.lists(pair, min_size=1, max_size=3)
+    as_text = st.booleans()
+    counter = iter(range(10**6))
+
+    @settings(derandomize=True, max_examples=FUZZ_EXAMPLES, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(overrides, as_text)
+    def check(items, text):
+        if text:
+            import tomli_w
+
+            sets = []
+            for k, v in items:
+                try:
+                    literal = tomli_w.dumps({"v": v}).partition("=")[2].strip()
+                except (TypeError, ValueError):
+                    literal = repr(v)
+                sets.append(f"{k}={literal}")
+            chosen: object = sets
+        else:
+            chosen = dict(items)
+        try:
+            scene = ew.load_scene("single", set=[*((chosen,) if isinstance(chosen, str) else ()),
+                                                 *(chosen if isinstance(chosen, list) else
+                                                   list(chosen.items()))] + [("mesh.cells", 8)])
+        except ew.SceneError as exc:
+            assert _names_a_key(str(exc)), str(exc)
+            return
+        out = tmp_path_factory.mktemp("fuzz") / f"r{next(counter)}"
+        try:
+            res = ew.run(scene, want=[], out=out, progress=False)
+        except ew.SceneError as exc:
+            assert _names_a_key(str(exc)) or "--out" in str(exc), str(exc)
+            return
+        json.loads((out / "summary.json").read_text(),
+                   parse_constant=lambda c: (_ for _ in ()).throw(ValueError(f"non-strict JSON {c}")))
+        assert res.summary["scene"]["mesh"]["cells"] == 8
+
+    t0 = time.perf_counter()
+    check()
+    assert time.perf_counter() - t0 < 60.0
