@@ -145,6 +145,11 @@ def _stage_contact(scene: Scene, progress: bool) -> tuple[Any, dict[str, Any]]:
                                 heights=asp.heights_array())
         except ContactModelError as exc:
             raise SceneError(f"sliding.load = {sl.load!r}: {exc}") from None
+        except ValueError as exc:
+            if not str(exc).startswith("cells:"):
+                raise
+            # the plan grew past the cell budget while the contacts spread (a long viscoelastic wake)
+            raise SceneError(f"mesh.cells = {scene.mesh.cells}: during the solve {exc}") from None
         except ContactError as exc:
             raise NumericalError(f"contact solver: {exc}") from exc
     summary = dict(sol.to_summary())

@@ -625,3 +625,15 @@ def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory):
     t0 = time.perf_counter()
     check()
     assert time.perf_counter() - t0 < 60.0
+
+
+def test_plan_growing_past_the_budget_during_the_solve_names_mesh_cells(tmp_path, capsys):
+    """c_eff = 1e6 at a Deborah number of order one: the wake spreads the contact past the cell budget
+    while it is solved (not knowable from the closed-form plan): refused naming mesh.cells, nothing
+    written."""
+    rc, _, err = run_main(capsys, "run", "single", *CHEAP, "--no-progress", "--out", str(tmp_path / "o"),
+                          "--set", "material={nu=0.47, E=1.0, c=1e6, lambdas=[1.0]}",
+                          "--set", "sliding.velocity=1.25", "--set", "sliding.load=1e-14")
+    line = one_line(err)
+    assert rc == 2 and "mesh.cells = 8" in line and "candidate cells" in line
+    assert not (tmp_path / "o").exists()
