@@ -627,6 +627,7 @@ def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory):
     assert time.perf_counter() - t0 < 60.0
 
 
+@pytest.mark.slow  # about two minutes of active-set iterations before the plan outgrows the budget
 def test_plan_growing_past_the_budget_during_the_solve_names_mesh_cells(tmp_path, capsys):
     """c_eff = 1e6 at a Deborah number of order one: the wake spreads the contact past the cell budget
     while it is solved (not knowable from the closed-form plan): refused naming mesh.cells, nothing
