@@ -1,13 +1,13 @@
 """Uniform random centres in a square with a minimum distance (hard-core point process), in O(n log n).
 
-Two regimes, chosen by the area fraction ``phi = n pi d^2 / (4 side^2)`` the disks of diameter ``d`` ask
-for:
+Two regimes, chosen by the area fraction ``phi = n pi d^2 / (4 (side + d)^2)`` the disks of diameter ``d``
+ask for and their count:
 
-* **sparse** (``phi <= SPARSE_FRACTION``): random sequential addition in vectorised batches. Each batch of
-  uniform candidates is tested against the accepted centres (:class:`scipy.spatial.cKDTree`) and against
-  each other (a candidate closer than ``d`` to an earlier candidate of its batch that passed is dropped),
-  until ``n`` are accepted; acceptance stays above ~1/2 here, so a few batches suffice.
-* **dense**: maximal Poisson-disk sampling by cell darts (a background grid of cells of side
+* **sparse** (``phi <= SPARSE_FRACTION`` or ``n <= RSA_MAX_COUNT``): random sequential addition (each
+  uniform candidate accepted unless closer than ``d`` to an accepted centre), vectorised by chunks
+  (:class:`scipy.spatial.cKDTree` against the accepted centres, then the chunk's own close pairs in
+  candidate order): the same centres as one candidate at a time.
+* **dense** (otherwise): maximal Poisson-disk sampling by cell darts (a background grid of cells of side
   ``d/sqrt(2)``, so a cell holds at most one centre). In each sweep every still-open cell receives one
   uniform dart, in 25 phases by ``(i mod 5, j mod 5)`` (in random order; darts of one phase lie at least
   four cells apart, ``> d``, so they cannot conflict), each tested against the accepted centres of its
@@ -29,12 +29,18 @@ import math
 
 import numpy as np
 
-#: Area fraction up to which random sequential addition in batches is used.
-SPARSE_FRACTION = 0.2
+#: Random sequential addition is used up to this area fraction, and for any fraction (up to
+#: ``DENSE_FRACTION``) up to ``RSA_MAX_COUNT`` centres (measured: 4000 centres at 0.44 in 0.8 s; 1e5 at 0.1
+#: in ~3 s, at 0.3 in 10 s, where the dense sampler takes 1 s).
+SPARSE_FRACTION = 0.1
+RSA_MAX_COUNT = 10_000
 #: Largest area fraction of disks of diameter ``d`` in the square (of side ``side + d``, the centres'
 #: square grown by the disks' radius) accepted up front: below the saturation of the dense sampler
 #: for squares of side >= 10 d (measured >= 0.454), so every count it allows there is reached.
 DENSE_FRACTION = 0.44
+#: Candidates per batch of random sequential addition, and batches at most per asperity asked for.
+SPARSE_BATCH = 4096
+SPARSE_ATTEMPTS = 1000
 #: Consecutive missed darts after which a cell of the dense sampler is closed.
 CELL_MISSES = 12
 #: Sweeps of the dense sampler at most (each closes most open cells; it saturates in about 40).
@@ -60,7 +66,7 @@ def place_disks(n: int, side: float, d: float, rng: np.random.Generator) -> np.n
         raise ValueError(f"{n} disks of diameter {d:g} need an area fraction above {DENSE_FRACTION} of the "
                          f"square of side {side:g} + {d:g}; allowed: count <= {limit}")
     phi = n * math.pi * d * d / 4.0 / (side + d) ** 2
-    if phi <= SPARSE_FRACTION:
+    if phi <= SPARSE_FRACTION or n <= RSA_MAX_COUNT:
         return _sparse(n, side, d, rng)
     pts = _dense(side, d, rng, n)
     if len(pts) < n:
@@ -70,28 +76,43 @@ def place_disks(n: int, side: float, d: float, rng: np.random.Generator) -> np.n
 
 
 def _sparse(n: int, side: float, d: float, rng: np.random.Generator) -> np.ndarray:
+    """Random sequential addition: candidates drawn in batches of ``SPARSE_BATCH``, each accepted in order
+    unless closer than ``d`` to an accepted one, until ``n``. Vectorised by chunks of a batch (a chunk is
+    tested against the accepted centres with a k-d tree, then in order against its own accepted
+    candidates along the pairs closer than ``d``): the same centres as testing one candidate at a time."""
     from scipy.spatial import cKDTree
 
-    pts = np.empty((0, 2))
-    rounds = 0
-    while len(pts) < n:
-        rounds += 1
-        if rounds > 200:  # acceptance stays above ~1/2 below SPARSE_FRACTION: never reached
-            raise ValueError(f"only {len(pts)} centres placed at min_distance {d:g}")
-        need = n - len(pts)
-        cand = rng.uniform(-side / 2, side / 2, size=(max(64, 2 * need), 2))
-        if len(pts):
-            dist, _ = cKDTree(pts).query(cand, k=1, distance_upper_bound=d)
-            cand = cand[~(dist < d)]
-        if len(cand) > 1:
-            pairs = cKDTree(cand).query_pairs(d, output_type="ndarray")
+    px = np.empty((0, 2))
+    tries, d2 = 0, d * d
+    while len(px) < n:
+        if tries >= SPARSE_ATTEMPTS * n:  # acceptance stays above ~1/2 below SPARSE_FRACTION
+            raise ValueError(f"only {len(px)} centres placed at min_distance {d:g} after {tries} attempts")
+        batch = rng.uniform(-side / 2, side / 2, size=(min(SPARSE_BATCH, SPARSE_ATTEMPTS * n - tries), 2))
+        tries += len(batch)
+        start = 0
+        while start < len(batch) and len(px) < n:
+            need = n - len(px)
+            chunk = batch[start: start + max(64, 2 * need)]
+            start += len(chunk)
+            ok = np.ones(len(chunk), dtype=bool)
+            if len(px):
+                _, idx = cKDTree(px).query(chunk, k=1, distance_upper_bound=d * (1.0 + 1e-9))
+                near = idx < len(px)
+                sq = np.sum((px[idx[near]] - chunk[near]) ** 2, axis=1)
+                ok[np.flatnonzero(near)[sq < d2]] = False
+            pairs = cKDTree(chunk).query_pairs(d * (1.0 + 1e-9), output_type="ndarray")
             if len(pairs):
-                # the later candidate of each close pair goes (both passed the test above): conservative
-                drop = np.zeros(len(cand), dtype=bool)
-                drop[np.max(pairs, axis=1)] = True
-                cand = cand[~drop]
-        pts = np.vstack([pts, cand[:need]])
-    return pts
+                pairs = pairs[np.sum((chunk[pairs[:, 0]] - chunk[pairs[:, 1]]) ** 2, axis=1) < d2]
+                pairs = pairs[ok[pairs[:, 0]] & ok[pairs[:, 1]]]
+            if len(pairs):
+                lo, hi = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+                order = np.argsort(hi, kind="stable")
+                lo, hi = lo[order], hi[order]
+                for k in range(len(hi)):  # in candidate order: an accepted earlier partner rejects
+                    if ok[lo[k]] and ok[hi[k]]:
+                        ok[hi[k]] = False
+            px = np.vstack([px, chunk[ok][:need]])
+    return px
 
 
 def _dense(side: float, d: float, rng: np.random.Generator, n: int | None = None) -> np.ndarray:

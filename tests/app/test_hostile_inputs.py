@@ -310,7 +310,7 @@ def test_hundred_thousand_asperities_are_placed_fast(count, side):
     assert cKDTree(c).query(c, k=2)[0][:, 1].min() >= 1.0
 
 
-@pytest.mark.parametrize(("count", "side"), [(3000, 100.0), (300, 100.0)], ids=["dense", "sparse"])
+@pytest.mark.parametrize(("count", "side"), [(20000, 230.0), (3000, 100.0)], ids=["dense", "sparse"])
 def test_random_field_is_uniform_and_deterministic(count, side):
     """Kolmogorov-Smirnov on each coordinate and chi-square on a 5 x 5 grid of the square, at a fixed seed
     (each at the 1 % level; the seed is fixed, so the test is deterministic)."""
@@ -638,3 +638,24 @@ def test_plan_growing_past_the_budget_during_the_solve_names_mesh_cells(tmp_path
     line = one_line(err)
     assert rc == 2 and "mesh.cells = 8" in line and "candidate cells" in line
     assert not (tmp_path / "o").exists()
+
+
+def test_vectorised_sequential_addition_is_one_candidate_at_a_time():
+    """The chunked random sequential addition accepts exactly the centres a plain loop over the same
+    candidates accepts (each tested against every centre accepted before it)."""
+    from elastowear.scene.disk_sampling import SPARSE_ATTEMPTS, SPARSE_BATCH, place_disks
+
+    n, side, d = 300, 30.0, 1.0
+    got = place_disks(n, side, d, np.random.default_rng(11))
+    rng = np.random.default_rng(11)
+    acc: list[np.ndarray] = []
+    tries = 0
+    while len(acc) < n:
+        batch = rng.uniform(-side / 2, side / 2, size=(min(SPARSE_BATCH, SPARSE_ATTEMPTS * n - tries), 2))
+        tries += len(batch)
+        for c in batch:
+            if all(np.sum((a - c) ** 2) >= d * d for a in acc):
+                acc.append(c)
+                if len(acc) == n:
+                    break
+    np.testing.assert_array_equal(got, np.array(acc))
