@@ -25,14 +25,14 @@ MAGNITUDE = 1e100
 #: XZ-plane point: up to 2^22 a cell centre i h is exact in float64 to i * 2^-53 < 5e-10 h, inside the
 #: 1e-9 h tolerance the stress engines use to check that patches share one lattice.
 MAX_LATTICE_INDEX = 1 << 22
-#: Wanted outputs that run the stress engines, which allocate the dense lattice bounding box of all
-#: asperities.
+#: Wanted outputs that run the stress engines, which allocate the dense lattice bounding box of each group
+#: of nearby asperities (:mod:`bem.stress.groups`).
 STRESS_WANTS = ("stress_profile", "stress_xz", "wear")
-#: Largest dense bounding box (cells) of all asperities' candidate regions for the stress stages (about
+#: Largest dense bounding box (cells) of one group's candidate regions for the stress stages (about
 #: 5 GiB at ``STRESS_BYTES_PER_CELL``; half the physical memory is the other limit).
 STRESS_BOX_BUDGET = 100_000_000
 #: Peak bytes per bounding-box cell of the stress stages (measured: 23.6 GiB asked for 4.6e8 cells, the
-#: positions [[0, 0], [1e5, 0]] of issue 15).
+#: positions [[0, 0], [1e5, 0]] computed as one box).
 STRESS_BYTES_PER_CELL = 56
 
 
