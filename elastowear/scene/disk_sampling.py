@@ -64,7 +64,8 @@ def place_disks(n: int, side: float, d: float, rng: np.random.Generator) -> np.n
     limit = max_count(side, d)
     if n > limit:
         raise ValueError(f"{n} disks of diameter {d:g} need an area fraction above {DENSE_FRACTION} of the "
-                         f"square of side {side:g} + {d:g}; allowed: count <= {limit}")
+                         f"square of side {side:g} + {d:g} (random addition jams at 0.547 and this sampler "
+                         f"saturates near 0.49); allowed: count <= {limit}")
     phi = n * math.pi * d * d / 4.0 / (side + d) ** 2
     if phi <= SPARSE_FRACTION or n <= RSA_MAX_COUNT:
         return _sparse(n, side, d, rng)

@@ -1,4 +1,4 @@
-"""Hostile inputs found by fuzzing: each is refused with exit status 2 and one stderr line naming the key
+"""Hostile inputs: each is refused with exit status 2 and one stderr line naming the key
 (or runs), before any work, leaving nothing on disk; never a traceback, a hang or a late failure.
 
 Cheap scenes throughout (small ``mesh.cells``, few stages), in-process ``cli.main`` calls; subprocesses
