@@ -659,3 +659,26 @@ def test_vectorised_sequential_addition_is_one_candidate_at_a_time():
                 if len(acc) == n:
                     break
     np.testing.assert_array_equal(got, np.array(acc))
+
+
+# -- 2. far-apart spheres cost what isolated ones cost --------------------------------------------------
+def test_far_apart_spheres_run_like_one(tmp_path):
+    """Two spheres 1e5 apart (the box around both: 1.4e6 x 30 cells) run the contact and the stress
+    profile in seconds and give the single sphere's profile (half the load each): the solves agree to
+    their tolerance and the depth grids (scaled by the solved contact radius) to ~1e-6 relative; the far
+    field is ~(a/d)^2 ~ 1e-11. Bound: 1e-5 of the maximum."""
+    import resource
+
+    import elastowear as ew
+
+    t0 = time.perf_counter()
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    two = ew.run("single", want=["contact", "stress_profile", "stress_xz"], progress=False,
+                 set={"mesh.cells": 12, "asperities.positions": [[0, 0], [1e5, 0]], "sliding.load": 0.08})
+    assert time.perf_counter() - t0 < 60.0  # including first compilation of the stress kernels
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 < 1_000_000  # kB: < 1 GB more
+    one = ew.run("single", want=["contact", "stress_profile"], progress=False,
+                 set={"mesh.cells": 12, "sliding.load": 0.04})
+    a, b = two.profile["sigma_p"], one.profile["sigma_p"]
+    assert np.max(np.abs(a - b)) < 1e-5 * b.max()
+    assert two.stress_xz["x"].max() - two.stress_xz["x"].min() < 100.0  # the plane of one group
