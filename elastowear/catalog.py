@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 import tomllib
+from collections.abc import Sequence
 from importlib import resources
 from typing import Any
 
@@ -50,7 +51,7 @@ def title(name: str) -> str:
     return str(raw(name).get("title", ""))
 
 
-def load(name: str, overrides: list[str] | tuple[str, ...] = ()) -> Scene:
+def load(name: str, overrides: Sequence[str | tuple[str, Any]] = ()) -> Scene:
     """The validated preset scene, with ``--set`` overrides applied."""
     return load_scene(raw(name), overrides)
 
