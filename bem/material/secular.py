@@ -66,7 +66,7 @@ class SecularRoots:
     """The zeros of ``g`` (module docstring) as ``log_time = L_anchor + offset`` and the derivative there.
 
     ``log_time`` (n,): the zeros ``X_j`` (ln time, ascending); ``anchor`` (n,): the index of the pole each is
-    measured from (-1: from none, ``offset`` is then ``X_j`` itself); ``offset`` (n,); ``slope`` (n,):
+    measured from; ``offset`` (n,): ``X_j - L_anchor`` to full relative accuracy; ``slope`` (n,):
     ``sum_i w_i psi(X_j - L_i)`` (> 0).
     """
 
@@ -77,10 +77,9 @@ class SecularRoots:
 
 
 def _g(t: float, a: int, log_poles: np.ndarray, w: np.ndarray, kind: Kind) -> float:
-    """``g`` at ``X = L_a + t`` (``a = -1``: at ``X = t``), unscaled."""
-    y = (t + (log_poles[a] - log_poles)) if a >= 0 else t - log_poles
-    if a >= 0:
-        y[a] = t
+    """``g`` at ``X = L_a + t``, unscaled."""
+    y = t + (log_poles[a] - log_poles)
+    y[a] = t
     return float(1.0 + np.sum(w * phi(y, kind)))
 
 
