@@ -2,7 +2,8 @@
 
 Exit status: 0 success, 2 bad input (invalid scene or option, a scene beyond the resource limits, an
 output path that cannot be used, existing output without ``--force``), 1 numerical failure (solver did
-not converge, non-finite result) or an internal error, 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
+not converge, non-finite result) or an internal error, 128 + the signal number when a signal ends the run
+(130 Ctrl-C, 143 SIGTERM, 129 SIGHUP, 131 SIGQUIT; nothing partial is left behind).
 Every failure is reported as one line per problem on stderr (``elastowear: ...``); ``--debug`` anywhere on
 the command line (or ``ELASTOWEAR_DEBUG=1``) also prints the traceback.
 """
@@ -47,7 +48,17 @@ FEM_CELLS_PER_RADIUS = (2, 128)
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM (batch schedulers send it): unwinds like Ctrl-C, so no partial output is left."""
+    """SIGTERM, SIGHUP or SIGQUIT (batch schedulers, a closed terminal, Ctrl-\\): unwinds like Ctrl-C, so no
+    partial output is left; the exit status is 128 + ``signum``."""
+
+    def __init__(self, signum: int = signal.SIGTERM) -> None:
+        super().__init__(signum)
+        self.signum = int(signum)
+
+
+#: Signals that end a run by unwinding (:class:`Terminated`; SIGINT is Python's KeyboardInterrupt).
+ENDING_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIGQUIT")
+                       if hasattr(signal, name))
 
 
 def _err(msg: str) -> None:
@@ -76,9 +87,20 @@ def resolve_scene(source: str | None, overrides: Sequence[str], default: str | N
 
 
 # -- commands -------------------------------------------------------------------------------------------
+def _out_option(value: str | None) -> None:
+    """Refuse an empty ``--out`` (it would silently mean the default directory)."""
+    if value is not None and not value.strip():
+        from elastowear.errors import OutputError
+
+        raise OutputError(f"--out = {value!r}: an empty path; allowed: a directory path (omit --out for "
+                          "runs/<scene name>)")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``run``: one scene into ``--out``."""
     from elastowear.runtime import precompile
+
+    _out_option(args.out)
 
     # started before the scene is read (the import of the scene model takes most of a second), so offered
     # every stage it prepares: a stage the scene does not ask for costs the other core a little work
@@ -86,7 +108,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from elastowear.pipeline import run_scene
 
         scene, name = resolve_scene(args.scene, args.set)
-        out = Path(args.out) if args.out else Path("runs") / name
+        out = Path(args.out) if args.out is not None else Path("runs") / name
         summary = run_scene(scene, out, force=args.force, progress=not args.no_progress, precompile=pre)
     c, s, w = summary["contact"], summary["stress"], summary["wear"]
     print(f"wrote {out}/ ({', '.join(summary['files'])})")
@@ -131,13 +153,14 @@ def cmd_fem(args: argparse.Namespace) -> int:
     from elastowear.output.files import NumericalError, RunDirectory
     from elastowear.scene import SceneError
 
+    _out_option(args.out)
     # the FEM needs only material, asperity and load: the BEM stress/wear stages' limits do not apply
     scene, name = resolve_scene(args.scene, [*args.set, "output.want=[]"], default="single")
     mat = scene.material.build()
     if scene.asperities.n != 1 or not mat.is_elastic:
         raise SceneError(f"fem: the scene has {scene.asperities.n} asperities and c_eff = {mat.c_eff:g}; "
                          "allowed: exactly one elastic asperity (asperities.count = 1, no creep / c = 1)")
-    out = Path(args.out) if args.out else Path("runs") / f"{name}-fem"
+    out = Path(args.out) if args.out is not None else Path("runs") / f"{name}-fem"
     import fem_check
 
     lo, hi = FEM_CELLS_PER_RADIUS
@@ -213,8 +236,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated()
+def _on_signal(signum: int, frame: object) -> None:
+    raise Terminated(signum)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -222,16 +245,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv or os.environ.get("ELASTOWEAR_DEBUG", "") not in ("", "0")
     argv = [a for a in argv if a != "--debug"]
-    previous = None
+    previous: dict[int, object] = {}
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        for sig in ENDING_SIGNALS:
+            previous[sig] = signal.signal(sig, _on_signal)
     except ValueError:  # not the main thread: leave signals alone
         pass
     try:
         return _main(argv, debug)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
 
 
 def console() -> None:
@@ -248,7 +272,8 @@ def console() -> None:
         os._exit(code)
 
     signal.signal(signal.SIGINT, _finished)
-    signal.signal(signal.SIGTERM, _finished)
+    for sig in ENDING_SIGNALS:
+        signal.signal(sig, _finished)
     gc.freeze()
     sys.exit(code)
 
@@ -279,10 +304,10 @@ def _main(argv: list[str], debug: bool) -> int:
             parser.print_help(sys.stderr)
             return 2
         return args.func(args)
-    except Terminated:
+    except Terminated as exc:
         trace()
-        _err("terminated by SIGTERM (no output directory was completed)")
-        return 143
+        _err(f"terminated by {signal.Signals(exc.signum).name} (no output directory was completed)")
+        return 128 + exc.signum
     except KeyboardInterrupt:
         trace()
         _err("interrupted (no output directory was completed)")

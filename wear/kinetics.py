@@ -73,13 +73,12 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from wear import DEFAULT_RESOLUTION
-from wear.damage import check_parameter, damage_per_path, window_rate
+from wear.damage import check_parameter, damage_per_path
+from wear.node_plan import MAX_NODES, NodePlan, plan_grid, planned_nodes  # noqa: F401  (re-exported)
 from wear.profile import DepthProfile, check_threshold
 
 #: Fraction of the path, at its end, over which the late-time rate ``dh/dS'`` is measured.
 LATE_FRACTION = 0.25
-#: Largest material grid (nodes) the kinetics will allocate before giving up.
-MAX_NODES = 1 << 22
 #: Nodes created ahead of the examined zone at a time (at least the zone's length).
 CREATE_AHEAD = 256
 #: Failures per call of the compiled front loop (buffer length).
@@ -225,21 +224,10 @@ class _Run:
 
     def __init__(self, profile: DepthProfile, params: WearParameters) -> None:
         self.profile, self.params = profile, params
-        window, th = float(params.window), check_threshold(params.threshold)
-        z_peak, _ = profile.peak(window)
-        self.reach = min(window, profile.damaged_depth(th))  # effective window: W or the damaged zone
-        dz = profile.half_decay_depth(th) / params.resolution
-        if z_peak > 0.0:
-            dz = z_peak / max(1, round(z_peak / dz))
-        self.dz = dz
-        zeta_active = min(profile.monotone_depth, self.reach + dz)
-        self.k_active = int(math.floor(zeta_active / dz + 0.5)) + 2
-        reach = self.reach
-        self.k_window = int(math.floor(reach / dz + 0.5)) + 1 if math.isfinite(reach) else MAX_NODES
-        self.estimate = window_rate(profile.depth, profile.sigma, params.m, params.g, params.cycle_time,
-                                    params.initial_damage, window, params.spacing_ratio, th)
-        expected = self.estimate * params.path if math.isfinite(self.estimate) else 0.0
-        need = 1.25 * expected / dz + 4 * self.k_active + 64
+        plan = plan_grid(profile, params)
+        self.reach, self.dz, self.k_active, self.k_window = plan.reach, plan.dz, plan.k_active, plan.k_window
+        self.estimate = plan.estimate
+        dz, expected, need = plan.dz, plan.expected, plan.nodes
         if need > MAX_NODES:  # known before any work: refuse now rather than after the doublings
             fit = (MAX_NODES - 4 * self.k_active - 64) * dz / (1.25 * self.estimate)
             raise KineticsTooLarge(

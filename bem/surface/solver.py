@@ -16,9 +16,9 @@ Methods
   it, at most ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered
   system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
   (:func:`bem.solver.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``,
-  so that set and pressure converge together; the preconditioner is the operator's circulant inverse restricted to
-  the set with the border's Schur complement. A periodic map starts from full contact (uniform pressure), a
-  free map from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
+  so that set and pressure converge together; the preconditioner is the operator's circulant inverse
+  restricted to the set with the border's Schur complement. A periodic map starts from full contact
+  (uniform pressure), a free map from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
 :class:`MapContactError` (a :class:`bem.solver.solution.ContactError`, with the residual and the

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import unicodedata
 from typing import TYPE_CHECKING, Any
 
 from pydantic import (
@@ -88,6 +89,15 @@ class Scene(SceneSection):
     def is_map(self) -> bool:
         """Whether the contact is solved on the full height map (a ``[surface]`` with ``model = "full"``)."""
         return self._surface is not None and self._surface.model == "full"
+
+    @model_validator(mode="after")
+    def _printable_title(self) -> Scene:
+        """A title is one line of text: control characters (NUL, newline, escape, ...) are refused."""
+        bad = [ch for ch in self.title if unicodedata.category(ch) == "Cc"]
+        if bad:
+            raise scene_error("title", repr(self.title[:40]), f"contains the control character {bad[0]!r}; "
+                              "allowed: printable text on one line")
+        return self
 
     @model_validator(mode="after")
     def _resources(self) -> Scene:

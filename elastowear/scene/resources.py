@@ -13,6 +13,7 @@ import numpy as np
 from bem.plan.regions import REGION_HALF_WIDTH
 from bem.reference.hertz import Hertz
 from elastowear.scene.base import CELL_BUDGET, scene_error
+from elastowear.scene.stage_limits import check_stage_inputs, profile_depth
 
 if TYPE_CHECKING:
     from elastowear.scene.model import Scene
@@ -24,14 +25,14 @@ MAGNITUDE = 1e100
 #: XZ-plane point: up to 2^22 a cell centre i h is exact in float64 to i * 2^-53 < 5e-10 h, inside the
 #: 1e-9 h tolerance the stress engines use to check that patches share one lattice.
 MAX_LATTICE_INDEX = 1 << 22
-#: Wanted outputs that run the stress engines, which allocate the dense lattice bounding box of all
-#: asperities.
+#: Wanted outputs that run the stress engines, which allocate the dense lattice bounding box of each group
+#: of nearby asperities (:mod:`bem.stress.groups`).
 STRESS_WANTS = ("stress_profile", "stress_xz", "wear")
-#: Largest dense bounding box (cells) of all asperities' candidate regions for the stress stages (about
+#: Largest dense bounding box (cells) of one group's candidate regions for the stress stages (about
 #: 5 GiB at ``STRESS_BYTES_PER_CELL``; half the physical memory is the other limit).
 STRESS_BOX_BUDGET = 100_000_000
-#: Peak bytes per bounding-box cell of the stress stages (measured: 23.6 GiB asked for 4.6e8 cells, two
-#: spheres at positions [[0, 0], [1e5, 0]]).
+#: Peak bytes per bounding-box cell of the stress stages (measured: 23.6 GiB asked for 4.6e8 cells, the
+#: positions [[0, 0], [1e5, 0]] computed as one box).
 STRESS_BYTES_PER_CELL = 56
 
 
@@ -57,6 +58,23 @@ def _numbers(value: Any, key: str) -> typing.Iterator[tuple[str, float]]:
             yield from _numbers(v, f"{key}[{i}]")
 
 
+def stress_box_cells(centres: np.ndarray, half_width: float, h: float, depth: float) -> float:
+    """Cells (count) of the largest dense lattice box the stress stages build: the candidate regions
+    (``centres`` (n, 2) +- ``half_width``, length) grouped as :func:`bem.plan.box_groups.group_boxes` groups
+    the solved patches (grouping distance :data:`bem.plan.box_groups.SEPARATION_FACTOR` times the larger
+    of ``depth`` and a region's side), each group's box in cells of side ``h``."""
+    from bem.plan.box_groups import SEPARATION_FACTOR, group_boxes
+
+    lo, hi = centres - half_width, centres + half_width
+    labels = group_boxes(lo, hi, SEPARATION_FACTOR * max(depth, 2.0 * half_width))
+    order = np.argsort(labels, kind="stable")
+    cuts = np.flatnonzero(np.diff(labels[order])) + 1
+    starts = np.concatenate([[0], cuts])
+    glo = np.minimum.reduceat(lo[order], starts, axis=0)
+    ghi = np.maximum.reduceat(hi[order], starts, axis=0)
+    return float(np.max(np.prod((ghi - glo) / h + 1.0, axis=1)))
+
+
 def check_resources(scene: Scene) -> dict[str, Any]:
     """Range and resource checks of a whole scene, done before any planning or computation; cheap (O(n)
     in the number of asperities, no grid is built).
@@ -68,11 +86,14 @@ def check_resources(scene: Scene) -> dict[str, Any]:
     * ``asperities.count`` (or the number of ``positions``): n (mesh.cells - 1)^2 candidate cells, a lower
       bound of the contact plan, above the solver's budget ``CELL_BUDGET``;
     * ``asperities.positions`` / ``spacing``: a centre more than ``MAX_LATTICE_INDEX`` cells from the
-      origin; with stress stages wanted, a lattice bounding box above ``STRESS_BOX_BUDGET`` cells or
-      (``STRESS_BYTES_PER_CELL`` each) above half the physical memory;
-    * ``stress.depth`` / ``wear.window`` deeper than ``MAX_LATTICE_INDEX`` cells.
+      origin; with stress stages wanted, a group's lattice box (:func:`stress_box_cells`) above
+      ``STRESS_BOX_BUDGET`` cells or (``STRESS_BYTES_PER_CELL`` each) above half the physical memory;
+    * ``stress.depth`` / ``wear.window`` deeper than ``MAX_LATTICE_INDEX`` cells;
+    * the stress and wear stages' own inputs (:func:`elastowear.scene.stage_limits.check_stage_inputs`:
+      ``stress.depth``, ``stress.track``, ``wear.initial_damage``, ``wear.path``).
 
-    Returns the estimates: ``cell_size``, ``contact_cells_min``, ``stress_box_cells``, ``stress_bytes``.
+    Returns the estimates: ``cell_size``, ``contact_cells_min``, ``stress_box_cells``, ``stress_bytes``,
+    ``wear_nodes``.
     """
     for key, v in _numbers(scene.model_dump(by_alias=True, exclude={"title"}), ""):
         if key == "wear.window" and math.isinf(v):
@@ -120,19 +141,20 @@ def check_resources(scene: Scene) -> dict[str, Any]:
                            f"exactness); allowed: centres within {MAX_LATTICE_INDEX * h - hw:.4g} of the "
                            "origin, or a coarser cell (lower mesh.cells; h follows from the Hertz contact "
                            "radius of sliding.load, asperities.radius and the moduli)")
-    box = float(np.prod((np.ptp(c, axis=0) + 2.0 * hw) / h + 1.0))
     stress = any(w in scene.output.want for w in STRESS_WANTS)
+    box = stress_box_cells(c, hw, h, profile_depth(scene, a)) if stress else 0.0
     mem = _physical_memory()
     need = box * STRESS_BYTES_PER_CELL
     if stress and (box > STRESS_BOX_BUDGET or (mem is not None and need > 0.5 * mem)):
         wanted = ", ".join(w for w in STRESS_WANTS if w in scene.output.want)
         raise scene_error(where_key, where_val,
                            f"the stress stages (output.want has {wanted}) work on the dense lattice box "
-                           f"around all asperities: {box:.3g} cells (~{need / 2**30:.3g} GiB), at most "
-                           f"{STRESS_BOX_BUDGET:.3g} cells"
+                           f"around each group of nearby asperities: the largest holds {box:.3g} cells "
+                           f"(~{need / 2**30:.3g} GiB), at most {STRESS_BOX_BUDGET:.3g} cells"
                            + (f" and half the physical memory ({mem / 2**31:.3g} GiB)" if mem else "")
-                           + "; allowed: asperities closer together, a lower mesh.cells, or output.want "
-                           "without stress_profile, stress_xz and wear")
+                           + "; allowed: asperities closer together or farther apart (groups farther than "
+                           "the grouping distance are computed separately), a lower mesh.cells, or "
+                           "output.want without stress_profile, stress_xz and wear")
     deep = [("stress.depth", scene.stress.depth)]
     if "wear" in scene.output.want and math.isfinite(scene.wear.window_used()):
         deep.append(("wear.window", scene.wear.window_used()))
@@ -141,8 +163,9 @@ def check_resources(scene: Scene) -> dict[str, Any]:
             raise scene_error(key, depth, f"{depth / h:.3g} cells of size h = {h:.4g} deep (mesh.cells = "
                                f"{cells}); the stress grids hold at most {MAX_LATTICE_INDEX} cells from "
                                f"the origin; allowed: at most {max(0.0, MAX_LATTICE_INDEX * h - far):.4g}")
+    stages = check_stage_inputs(scene, h, hz[0])
     return {"cell_size": h, "contact_cells_min": lower, "stress_box_cells": box if stress else 0.0,
-            "stress_bytes": need if stress else 0.0}
+            "stress_bytes": need if stress else 0.0, **stages}
 
 
 # -- error formatting ---------------------------------------------------------------------------------

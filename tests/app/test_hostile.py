@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 import bem.solver.contact
 from elastowear import cli
 from elastowear.output import files as output
-from elastowear.scene import MAX_SCENE_BYTES, load_scene
+from elastowear.scene import load_scene
 from elastowear.sweep import run as sweep_mod
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -235,7 +235,8 @@ def test_unreachable_scheduler_leaves_no_empty_cases(tmp_path, capsys, monkeypat
      "4194304 cells from the origin"),
     (["asperities.positions=[[0,0],[1e7,0]]", 'output.want=["stress_xz"]'], "asperities.positions",
      "4194304 cells from the origin"),
-    (["asperities.positions=[[0,0],[3e4,0]]", 'output.want=["stress_profile"]'], "asperities.positions",
+    (["asperities.count=500", "asperities.spacing=90", "sliding.load=20", "stress.depth=10",
+      'output.want=["stress_profile"]'], "asperities.spacing",
      "the stress stages (output.want has stress_profile) work on the dense lattice box"),
     (["asperities.positions=[[0,0],[1e308,0]]"], "asperities.positions[1][0] = 1e+308", "|value| > 1e+100"),
     (["asperities.count=1000000"], "asperities.count = 1000000", "at most 1810 asperities"),
@@ -286,7 +287,7 @@ def test_endless_device_as_scene_exits_2(capsys):
     t0 = time.perf_counter()
     rc, _, err = run_main(capsys, "run", "/dev/zero")
     line = one_line(err)
-    assert rc == 2 and "/dev/zero" in line and f"more than {MAX_SCENE_BYTES} bytes" in line
+    assert rc == 2 and "/dev/zero" in line and "is a character device" in line
     assert time.perf_counter() - t0 < 5.0
 
 
