@@ -18,7 +18,8 @@ Methods
   (:func:`bem.solver.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``,
   so that set and pressure converge together; the preconditioner is the operator's circulant inverse
   restricted to the set with the border's Schur complement. A periodic map starts from full contact
-  (uniform pressure), a free map from the Polonsky-Keer contact of the operator's symmetric part ``(A + A^T)/2``.
+  (uniform pressure), a free map from the Polonsky-Keer contact of the operator's symmetric part
+  ``(A + A^T)/2``.
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
 :class:`MapContactError` (a :class:`bem.solver.solution.ContactError`, with the residual and the
