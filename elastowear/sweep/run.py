@@ -36,18 +36,25 @@ command, then forks each worker with all that done. The workers ignore SIGINT: C
 which closes the cluster (:func:`dask_setup`).
 ``--in-process`` runs the cluster's ``--workers`` task threads inside this process instead: nothing is
 loaded twice, but the solver's Python parts (GMRES, active set) and the plots hold the GIL, so threads gain
-less (``python benchmarks/bench_sweep.py``). ``--scheduler ADDRESS`` uses an existing cluster (then OUT
-must be on a file system its workers share; give an absolute path). ``--serial`` runs in this process.
+less (``python benchmarks/bench_sweep.py``). ``--scheduler ADDRESS`` (tcp:// or tls://) or
+``--scheduler-file PATH`` uses an existing cluster (:mod:`elastowear.sweep.cluster`; docs/sweeps.md).
+On every Dask cluster each case is one task that returns its files' bytes, and this process writes them
+under OUT as they arrive (:mod:`elastowear.sweep.transfer`), so the workers need no access to OUT; a task
+that raises is run again (:data:`RETRIES`), and a case on a worker that dies is rescheduled by Dask.
+``--shared-out`` lets the tasks write into OUT themselves instead (cases grouped by kernel, as below; OUT
+must then be on a file system the workers share, under the same absolute path). A scheduler that does not
+answer within :data:`elastowear.sweep.cluster.CONNECT_TIMEOUT` seconds or is lost mid-sweep ends the
+command with exit status 1; the finished cases are kept. ``--serial`` runs in this process.
 
 Kernels are reused across cases that share them: cases whose contact kernel key
-(:func:`elastowear.sweep.spec.kernel_key`: lattice cell size, material, velocity) agrees form one task, so the
-in-process cache of :mod:`bem.operator.influence` builds that kernel once for all of them; when there are
-fewer
-tasks than worker slots the largest is split; tasks start longest first by an estimated cost
-(:func:`elastowear.sweep.spec.plan_tasks`). The table and the family plots are written by this process
-after the cluster is closed; while the cases run on worker processes (local or ``--scheduler``), a
-background thread here warms pyarrow and matplotlib up (:func:`elastowear.sweep.table.warm_outputs`), so
-the outputs do not pay their start-up, and the family plots are then shared with forked copies of this
+(:func:`elastowear.sweep.spec.kernel_key`: lattice cell size, material, velocity) agrees are submitted one
+after another (with ``--shared-out`` and ``--serial`` they form one task), so the in-process cache of
+:mod:`bem.operator.influence` on each worker builds that kernel once for all of them; with ``--shared-out``,
+when there are fewer tasks than worker slots the largest is split; tasks start longest first by an
+estimated cost (:func:`elastowear.sweep.spec.plan_tasks`). The table and the family plots are written by
+this process after the cluster is closed; while the cases run on worker processes (local or
+``--scheduler``), a background thread here warms pyarrow and matplotlib up
+(:func:`elastowear.sweep.table.warm_outputs`), so the outputs do not pay their start-up, and the family plots are then shared with forked copies of this
 process, one per CPU (:mod:`elastowear.runtime.forked`; ``--serial`` draws them here, one after another). A
 plot that fails is reported (``sweep.json``: ``run.plot_errors``;
 stderr; exit status 1) and the other outputs are still written.
@@ -85,6 +92,8 @@ from elastowear.output.files import OutputError, OutputExistsError, remove_stale
 from elastowear.pipeline import run_scene
 from elastowear.runtime.forked import usable_cpus
 from elastowear.scene import SceneError, load_scene
+from elastowear.sweep import cluster, guard, transfer
+from elastowear.sweep.cluster import SchedulerError
 from elastowear.sweep.spec import Case, Sweep, describe, load_sweep, plan_tasks
 from elastowear.sweep.start import (
     FORK_WORKERS,
@@ -97,8 +106,9 @@ from elastowear.sweep.start import (
 from elastowear.sweep.table import CaseResult, read_result, warm_outputs, write_outputs
 from elastowear.sweep.warm import SOLVER_MODULES
 
-#: Seconds to wait for ``--scheduler ADDRESS`` to answer.
-CONNECT_TIMEOUT = 10
+#: Times Dask runs a task again after it raised (a worker lost mid-task is rescheduled by Dask anyway,
+#: up to ``distributed.scheduler.allowed-failures`` times).
+RETRIES = 2
 
 
 @dataclass
@@ -156,9 +166,12 @@ def run_cases(cases: Sequence[tuple[str, dict[str, Any]]], cases_dir: str, threa
     :mod:`bem.operator.influence` then builds once), with ``threads`` kernel threads if given (a worker
     forked from
     the command inherits its thread count: :func:`dask_runner`). Returns the :func:`run_case` records."""
+    guard.install()
     if threads is not None and threads != parallel.THREADS:
         parallel.set_threads(threads)
-    return [run_case(cid, data, cases_dir) for cid, data in cases]
+    records = [run_case(cid, data, cases_dir) for cid, data in cases]
+    guard.check()
+    return records
 
 
 def _payload(task: Sequence[Case]) -> list[tuple[str, dict[str, Any]]]:
@@ -184,12 +197,14 @@ class SerialRunner:
 
 
 class DaskRunner:
-    """Runs calls as tasks on a Dask ``distributed`` client."""
+    """Runs calls as tasks on a Dask ``distributed`` client (``address``: the scheduler's, for messages)."""
 
-    def __init__(self, client: Any, name: str, threads: int | None = None) -> None:
+    def __init__(self, client: Any, name: str, threads: int | None = None, address: str | None = None
+                 ) -> None:
         self.client = client
         self.name = name
         self.threads = threads
+        self.address = address or name
 
     @property
     def slots(self) -> int:
@@ -199,12 +214,27 @@ class DaskRunner:
     def as_completed(self, fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]
                      ) -> Iterator[tuple[int, Call]]:
         """``(index, get)`` in order of completion; ``get()`` returns the result or raises the task's
-        error."""
+        error (after :data:`RETRIES` retries), or :class:`SchedulerError` if the scheduler was lost. A
+        future is released once its result is taken (its data then leaves the cluster)."""
         from distributed import as_completed
 
-        futures = {self.client.submit(fn, *args, pure=False): i for i, args in enumerate(calls)}
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result
+        futures = [self.client.submit(fn, *args, pure=False, retries=RETRIES) for args in calls]
+        index = {f.key: i for i, f in enumerate(futures)}
+        completed = as_completed(futures)
+        del futures
+        for fut in completed:
+            yield index.pop(fut.key), functools.partial(self._result, fut)
+            del fut
+
+    def _result(self, fut: Any) -> Any:
+        try:
+            return fut.result()
+        except Exception as exc:
+            if cluster.lost(self.client, exc):
+                raise SchedulerError(f"--scheduler {self.address!r}: lost the connection to the scheduler "
+                                     f"({type(exc).__name__}); the finished cases are kept: run the same "
+                                     "command again, with a scheduler, to resume") from None
+            raise
 
 
 #: Dask settings of the local clusters: no statistical profiler (it is for the dashboard, which a local
@@ -237,11 +267,8 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
 
     with ExitStack() as stack:
         if scheduler:
-            try:
-                client = stack.enter_context(Client(scheduler, timeout=CONNECT_TIMEOUT))
-            except OSError as exc:
-                raise SceneError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
-            yield DaskRunner(client, scheduler)
+            client = stack.enter_context(cluster.connected(scheduler))
+            yield DaskRunner(client, scheduler, address=scheduler)
             return
         if processes:
             method = WORKER_START_METHOD if FORK_WORKERS else "spawn"
@@ -249,35 +276,64 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
                 start_worker_server(threads)
             stack.enter_context(dask.config.set({**LOCAL_CONFIG,
                                                  "distributed.worker.multiprocessing-method": method}))
-            cluster = stack.enter_context(LocalCluster(
+            local = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                 preload=[__name__],
                 env={"NUMBA_NUM_THREADS": str(threads), "ELASTOWEAR_THREADS": str(threads)}))
             how = "from a fork server" if FORK_WORKERS else "spawned"
             name = f"local cluster, {workers} worker processes x {threads} kernel thread(s), {how}"
-            client = stack.enter_context(Client(cluster))
+            client = stack.enter_context(Client(local))
             yield DaskRunner(client, name, threads)
             return
         for module in SOLVER_MODULES:
             importlib.import_module(module)
         stack.callback(parallel.set_threads, parallel.set_threads(threads))
         stack.enter_context(dask.config.set(LOCAL_CONFIG))
-        cluster = stack.enter_context(LocalCluster(
+        local = stack.enter_context(LocalCluster(
             n_workers=1, threads_per_worker=workers, processes=False, dashboard_address=None))
         name = f"local cluster in this process, {workers} task threads x {threads} kernel thread(s)"
-        client = stack.enter_context(Client(cluster))
+        client = stack.enter_context(Client(local))
         yield DaskRunner(client, name)
 
 
+def _run_transferred(runner: DaskRunner, cases: list[Case], cases_dir: Path,
+                     done: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run ``cases`` as one task each (:func:`elastowear.sweep.transfer.compute_case`), in the order of
+    :func:`plan_tasks` (cases sharing a kernel one after another, so that a worker's kernel cache serves
+    them), and write each result here as it arrives (:func:`elastowear.sweep.transfer.write_case`);
+    ``done([record])`` after each. A task that raised on every try fails its case."""
+    order = [c for t in plan_tasks(cases, runner.slots) for c in t]
+    calls = [(c.id, c.scene.to_dict(json_safe=True), runner.threads) for c in order]
+    for i, get in runner.as_completed(transfer.compute_case, calls):
+        try:
+            record = get()
+        except SchedulerError:
+            raise
+        except Exception as exc:  # the task itself failed (each time): record it on its case
+            cid = order[i].id
+            done([{"id": cid, "status": "failed", "seconds": 0.0,
+                   "error": transfer.record_error(cases_dir / cid, cid, transfer.error_of(exc))}])
+            continue
+        done([transfer.write_case(cases_dir, record)])
+        del record
+
+
 def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: Path,
-               done: Callable[[list[dict[str, Any]]], None]) -> None:
-    """Run ``cases`` grouped by kernel (:func:`plan_tasks`); ``done(records)`` after each task. A task that
-    raises (a lost worker) fails its unfinished cases."""
+               done: Callable[[list[dict[str, Any]]], None], shared_out: bool = True) -> None:
+    """Run ``cases`` grouped by kernel (:func:`plan_tasks`); ``done(records)`` after each task. Unless
+    ``shared_out`` (or serial), the results travel to this process (:func:`_run_transferred`); else each
+    task writes its cases into ``cases_dir`` itself, and a task that raises (a lost worker) fails its
+    unfinished cases."""
+    if isinstance(runner, DaskRunner) and not shared_out:
+        _run_transferred(runner, cases, cases_dir, done)
+        return
     tasks = plan_tasks(cases, runner.slots)
     calls = [(_payload(t), str(cases_dir), runner.threads) for t in tasks]
     for i, get in runner.as_completed(run_cases, calls):
         try:
             records = get()
+        except SchedulerError:
+            raise
         except Exception as exc:  # the task itself was lost: record it on each unfinished case
             records = []
             for c in tasks[i]:
@@ -365,27 +421,33 @@ def _json_safe(value: Any) -> Any:
 
 def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None, workers: int = 2,
               threads: int = 1, serial: bool = False, processes: bool = FORK_WORKERS,
-              progress: bool = True) -> SweepReport:
+              progress: bool = True, shared_out: bool = False) -> SweepReport:
     """Run the unfinished cases of ``sweep`` into ``out_dir`` and write the table, plots and manifest.
 
-    ``serial`` runs in this process; otherwise on Dask (``scheduler`` address, or a local cluster,
-    :func:`dask_runner`: with ``processes`` (default where fork is available) ``workers`` worker
-    processes of ``threads`` kernel threads each, else ``workers`` task threads in this process).
-    Progress (cases completed) on stderr.
+    ``serial`` runs in this process; otherwise on Dask (``scheduler`` address, checked by
+    :func:`elastowear.sweep.cluster.check_address`, or a local cluster, :func:`dask_runner`: with
+    ``processes`` (default where fork is available) ``workers`` worker processes of ``threads`` kernel
+    threads each, else ``workers`` task threads in this process). On Dask the results travel to this
+    process, which writes them (:mod:`elastowear.sweep.transfer`), unless ``shared_out``: the workers then
+    write the cases into ``out_dir``, which must be on a file system they share. Progress (cases
+    completed) on stderr. Raises :class:`SchedulerError` if the scheduler does not answer or is lost.
     """
     t0 = time.perf_counter()
     out = Path(out_dir).absolute()
+    if scheduler is not None:
+        scheduler = cluster.check_address(scheduler)
     cases_dir, created = prepare_out(out)
     try:
         return _run_prepared(sweep, out, cases_dir, t0, scheduler, workers, threads, serial, processes,
-                             progress)
+                             progress, shared_out)
     except BaseException:
         _remove_empty(created)  # e.g. an unreachable scheduler: no empty cases/ left behind
         raise
 
 
 def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler: str | None, workers: int,
-                  threads: int, serial: bool, processes: bool, progress: bool) -> SweepReport:
+                  threads: int, serial: bool, processes: bool, progress: bool, shared_out: bool
+                  ) -> SweepReport:
     """The body of :func:`run_sweep` once ``OUT/cases`` exists."""
     unique = {c.id: c for c in sweep.cases}
     pending = [c for c in unique.values() if not (cases_dir / c.id / "summary.json").is_file()]
@@ -415,7 +477,7 @@ def _run_prepared(sweep: Sweep, out: Path, cases_dir: Path, t0: float, scheduler
         report.executor = runner.name if pending else "nothing to compute"
         with tqdm(total=len(pending), desc="sweep cases", unit="case", file=sys.stderr,
                   disable=not progress or not pending) as bar:
-            _run_tasks(runner, pending, cases_dir, done)
+            _run_tasks(runner, pending, cases_dir, done, shared_out)
     # the cluster is closed (its processes end meanwhile); the outputs are written here, warm
     if warming is not None:
         warming.join()
@@ -465,17 +527,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise SceneError(bad)
         if uses_worker_server(args):  # (started already by the command line: elastowear.cli)
             start_worker_server(args.threads_per_worker)  # its imports overlap the validation below
+        scheduler = cluster.scheduler_address(args.scheduler, args.scheduler_file)
         sweep = load_sweep(args.sweep)
         out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
         if args.dry_run:
             return _dry_run(sweep, out)
-        report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+        report = run_sweep(sweep, out, scheduler=scheduler, workers=args.workers,
                            threads=args.threads_per_worker, serial=args.serial, processes=args.processes,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, shared_out=args.shared_out)
     except SceneError as exc:
         for line in str(exc).splitlines():
             _err(f"bad input: {line}")
         return 2
+    except SchedulerError as exc:
+        _err(str(exc))
+        return 1
     except KeyboardInterrupt:
         _err("interrupted: finished cases are kept; run the same command again to resume")
         return 130

@@ -44,7 +44,13 @@ def build_parser() -> argparse.ArgumentParser:
                                 "(resumable: finished cases are not recomputed).")
     p.add_argument("sweep", metavar="SWEEP.toml", help="the sweep file")
     p.add_argument("--out", metavar="DIR", help="output directory (default: runs/<sweep file name>)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="use this Dask scheduler (e.g. tcp://host:8786)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use this Dask scheduler: tcp://HOST:PORT or tls://HOST:PORT")
+    p.add_argument("--scheduler-file", metavar="PATH",
+                   help="use the Dask scheduler that `dask scheduler --scheduler-file PATH` announced")
+    p.add_argument("--shared-out", action="store_true",
+                   help="the workers write the cases into --out themselves (a file system they share with "
+                   "this machine); by default the results travel to this process, which writes them")
     p.add_argument("--workers", type=int, default=2, metavar="N",
                    help="cases at a time on the local cluster: worker processes, or threads with "
                    "--in-process (default 2)")
@@ -76,7 +82,8 @@ def count_error(args: argparse.Namespace) -> str | None:
 
 def uses_worker_server(args: argparse.Namespace) -> bool:
     """Whether these options run the cases on local worker processes (a fork server's)."""
-    return FORK_WORKERS and args.processes and not (args.serial or args.scheduler or args.dry_run)
+    return FORK_WORKERS and args.processes and not (args.serial or args.scheduler or args.scheduler_file
+                                                     or args.dry_run)
 
 
 def start_worker_server(threads: int) -> None:

@@ -1,0 +1,112 @@
+"""Sweep cases whose results travel to the client: computed on a worker, written by the client.
+
+A worker needs no access to the client's ``--out``. :func:`compute_case` (a Dask task, one per case)
+computes the case with :func:`elastowear.pipeline.run_scene` into a scratch directory of the worker's own
+(:func:`tempfile.mkdtemp`, the worker's ``TMPDIR``; removed before the task returns), reads the files back
+and returns them as bytes through Dask's result path, or returns the error of a case that raised (type,
+message, traceback) to be recorded on the client. The client writes each result as it arrives
+(:func:`write_case`): the files into a fresh run directory ``OUT/cases/<id>/``, atomically (the
+all-or-nothing :class:`elastowear.output.files.RunDirectory`: a case is finished iff its ``summary.json``
+exists), or the error as ``OUT/cases/<id>/error.json``. So the files are those a run on the client would
+write, byte for byte (the same writer wrote them), resume works as for any sweep, and the client keeps no
+result once it is written.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from bem._runtime import parallel
+from elastowear.output.files import RunDirectory, write_json
+from elastowear.pipeline import run_scene
+from elastowear.scene import load_scene
+from elastowear.sweep import guard
+
+#: A case's result as it travels: ``{"id", "status": "computed" | "failed", "files": [(name, bytes)] (in
+#: the order written, ``summary.json`` last) or None, "error": {"type", "message", "traceback"} or None,
+#: "seconds"}``.
+CaseFiles = dict[str, Any]
+
+
+def compute_case(case_id: str, scene_data: dict[str, Any], threads: int | None = None) -> CaseFiles:
+    """Compute one case on this worker and return its files (:data:`CaseFiles`); nothing is written
+    outside a scratch directory of this process, which is removed. A case that raises returns its error
+    (the sweep goes on); ``threads``: kernel threads, if given (:func:`bem._runtime.parallel.set_threads`).
+    Raises :class:`elastowear.sweep.guard.ForbiddenPathError` if the task used a path under the client's
+    output directory (:mod:`elastowear.sweep.guard`)."""
+    guard.install()
+    if threads is not None and threads != parallel.THREADS:
+        parallel.set_threads(threads)
+    t0 = time.perf_counter()
+    scratch = tempfile.mkdtemp(prefix=f"elastowear-case-{case_id}-")
+    try:
+        target = Path(scratch) / case_id
+        summary = run_scene(load_scene(scene_data), target, force=True, progress=False)
+        files = [(name, (target / name).read_bytes()) for name in summary["files"]]
+        record: CaseFiles = {"id": case_id, "status": "computed", "files": files, "error": None}
+    except Exception as exc:  # one case's failure is recorded by the client, the sweep goes on
+        record = {"id": case_id, "status": "failed", "files": None,
+                  "error": {"type": type(exc).__name__, "message": str(exc),
+                            "traceback": "".join(traceback.format_exception(exc))}}
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    guard.check()
+    record["seconds"] = time.perf_counter() - t0
+    return record
+
+
+def _write_synced(path: Path, data: bytes) -> None:
+    """Write ``data`` to the new file ``path`` and fsync it (its directory is renamed into place later)."""
+    with open(path, "xb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _plain_name(case_id: str, name: Any) -> str:
+    """``name`` if it is a plain file name (what a run directory holds), else ValueError naming it."""
+    if not isinstance(name, str) or not name or name in (".", "..") or os.sep in name or (
+            os.altsep and os.altsep in name):
+        raise ValueError(f"case {case_id}: a worker returned the file name {name!r}; allowed: a plain file "
+                         "name inside the case directory")
+    return name
+
+
+def record_error(target: Path, case_id: str, error: dict[str, str]) -> str:
+    """Write ``target/error.json`` (``{id, type, message, traceback}``); returns ``"Type: message"``."""
+    target.mkdir(parents=True, exist_ok=True)
+    write_json(target / "error.json", {"id": case_id, **error}, "error")
+    return f"{error['type']}: {error['message']}"
+
+
+def error_of(exc: BaseException) -> dict[str, str]:
+    """The error record of an exception (for a task that was lost or raised as a whole)."""
+    return {"type": type(exc).__name__, "message": str(exc),
+            "traceback": "".join(traceback.format_exception(exc))}
+
+
+def write_case(cases_dir: Path, record: CaseFiles) -> dict[str, Any]:
+    """Write one result that came from a worker into ``cases_dir/<id>/``: the files atomically (a run
+    directory replaced at once, so an earlier ``error.json`` goes), or ``error.json`` for a failed case.
+    Returns the run record ``{"id", "status", "error", "seconds"}`` (as
+    :func:`elastowear.sweep.run.run_case`); the bytes are not kept."""
+    case_id = record["id"]
+    target = cases_dir / case_id
+    if record["status"] != "computed":
+        return {"id": case_id, "status": "failed", "seconds": record["seconds"],
+                "error": record_error(target, case_id, record["error"])}
+    files = record["files"]
+    if not files or files[-1][0] != "summary.json":
+        raise ValueError(f"case {case_id}: a worker returned {[n for n, _ in files or []]}; allowed: the "
+                         "files of a run, summary.json last")
+    with RunDirectory(target, force=True) as rd:
+        for name, data in files:
+            _write_synced(rd.path / _plain_name(case_id, name), data)
+        rd.commit()
+    return {"id": case_id, "status": "computed", "error": None, "seconds": record["seconds"]}
