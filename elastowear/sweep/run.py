@@ -50,14 +50,13 @@ Kernels are reused across cases that share them: cases whose contact kernel key
 (:func:`elastowear.sweep.spec.kernel_key`: lattice cell size, material, velocity) agrees are submitted one
 after another (with ``--shared-out`` and ``--serial`` they form one task), so the in-process cache of
 :mod:`bem.operator.influence` on each worker builds that kernel once for all of them; with ``--shared-out``,
-when there are fewer tasks than worker slots the largest is split; tasks start longest first by an
-estimated cost (:func:`elastowear.sweep.spec.plan_tasks`). The table and the family plots are written by
-this process after the cluster is closed; while the cases run on worker processes (local or
-``--scheduler``), a background thread here warms pyarrow and matplotlib up
-(:func:`elastowear.sweep.table.warm_outputs`), so the outputs do not pay their start-up, and the family plots are then shared with forked copies of this
-process, one per CPU (:mod:`elastowear.runtime.forked`; ``--serial`` draws them here, one after another). A
-plot that fails is reported (``sweep.json``: ``run.plot_errors``;
-stderr; exit status 1) and the other outputs are still written.
+when there are fewer tasks than worker slots the largest is split; tasks start longest first by an estimated
+cost (:func:`elastowear.sweep.spec.plan_tasks`). The table and the family plots are written by this process
+after the cluster is closed; while the cases run on worker processes (local or ``--scheduler``), a background
+thread here warms pyarrow and matplotlib up (:func:`elastowear.sweep.table.warm_outputs`), so the outputs do
+not pay their start-up, and the family plots are then shared with forked copies of this process, one per CPU
+(:mod:`elastowear.runtime.forked`; ``--serial`` draws them here, one after another). A plot that fails is
+reported (``sweep.json``: ``run.plot_errors``; stderr; exit status 1) and the other outputs are still written.
 
 Outputs in OUT: ``sweep.csv`` (+ ``sweep.parquet`` if pyarrow is importable) and the family plots
 (:mod:`elastowear.sweep.table`), ``sweep.json`` (the sweep; every case's id, values, status and run time; this
