@@ -70,7 +70,7 @@ def _check_tls(address: str, option: str) -> None:
                if not dask.config.get(key, None)]
     if missing:
         raise SceneError(f"{option} {address!r}: a TLS scheduler needs the client's certificates in "
-                         f"Dask's configuration, and {', '.join(missing)} is not set (e.g. the environment "
+                         f"Dask's configuration; not set: {', '.join(missing)} (e.g. the environment "
                          "variables DASK_DISTRIBUTED__COMM__TLS__CA_FILE, "
                          "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT and "
                          "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY)")

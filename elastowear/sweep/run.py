@@ -219,7 +219,7 @@ class DaskRunner:
 
         futures = [self.client.submit(fn, *args, pure=False, retries=RETRIES) for args in calls]
         index = {f.key: i for i, f in enumerate(futures)}
-        completed = as_completed(futures)
+        completed = as_completed(futures, loop=self.client.loop)
         del futures
         for fut in completed:
             yield index.pop(fut.key), functools.partial(self._result, fut)
