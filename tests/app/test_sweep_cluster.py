@@ -48,7 +48,8 @@ from pathlib import Path
 from elastowear.output.files import NumericalError
 from elastowear.sweep import transfer
 
-_real = transfer.run_scene
+_real = getattr(transfer, "unwrapped_run_scene", transfer.run_scene)  # Dask may run a preload twice
+transfer.unwrapped_run_scene = _real
 _log = Path(os.environ["SWEEP_TEST_LOG"])
 _slow = float(os.environ.get("SWEEP_TEST_SLOW", "0"))
 
@@ -107,7 +108,7 @@ class Cluster:
         self.scheduler = self._spawn([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                       "127.0.0.1", "--port", self.address.rsplit(":", 1)[1], "--no-dashboard",
                                       "--scheduler-file", str(self.scheduler_file), "--idle-timeout", "600"],
-                                     root)
+                                     root, {"PYTHONPATH": str(ROOT)})  # it unpickles the tasks: our code
 
     def _spawn(self, cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
         proc = subprocess.Popen(cmd, cwd=cwd, env={**os.environ, **(env or {})}, start_new_session=True,
