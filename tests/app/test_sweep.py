@@ -11,6 +11,7 @@ import sys
 
 import pytest
 
+import elastowear.sweep.cluster as sweep_cluster
 import elastowear.sweep.run as sweep_mod
 import elastowear.sweep.table as sweep_table
 from elastowear.output.files import PARTIAL_MARKER, NumericalError
@@ -285,8 +286,9 @@ def test_failed_case_is_recorded_and_the_others_finish(tmp_path, monkeypatch, ca
 
 
 def test_existing_scheduler_and_a_lost_task(tmp_path, monkeypatch, capsys):
-    """``--scheduler ADDRESS`` runs on that cluster (here an in-process one, so the patch below reaches its
-    worker); a task that dies after its first case fails only its unfinished cases."""
+    """``--scheduler ADDRESS --shared-out`` runs on that cluster (here an in-process one, so the patch below
+    reaches its worker), the tasks writing the cases themselves; a task that dies after its first case
+    (each of its tries) fails only its unfinished cases."""
     from distributed import LocalCluster
 
     path = write_sweep(tmp_path, '"wear.m" = [0.3, 3.0]')  # one kernel: one task of two cases
@@ -300,7 +302,7 @@ def test_existing_scheduler_and_a_lost_task(tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         rc = sweep_mod.main([path, "--out", str(out), "--scheduler", cluster.scheduler_address,
-                             "--no-progress"])
+                             "--shared-out", "--no-progress"])
     assert rc == 1
     captured = capsys.readouterr()
     assert f"({cluster.scheduler_address})" in captured.out and "1 computed, 0 already finished, 1 failed" \
@@ -309,12 +311,12 @@ def test_existing_scheduler_and_a_lost_task(tmp_path, monkeypatch, capsys):
     assert [r["status"] for r in rows] == ["ok", "failed"] and rows[1]["error"] == "RuntimeError: worker lost"
 
 
-def test_unreachable_scheduler_is_bad_input(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(sweep_mod, "CONNECT_TIMEOUT", 1)
+def test_unreachable_scheduler_is_a_failure(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sweep_cluster, "CONNECT_TIMEOUT", 1)
     path = write_sweep(tmp_path, '"wear.m" = [0.3]')
     assert sweep_mod.main([path, "--out", str(tmp_path / "out"), "--scheduler", "tcp://127.0.0.1:9",
-                           "--no-progress"]) == 2
-    assert "--scheduler 'tcp://127.0.0.1:9': cannot connect" in capsys.readouterr().err
+                           "--no-progress"]) == 1
+    assert "--scheduler 'tcp://127.0.0.1:9': no scheduler answered within 1 s" in capsys.readouterr().err
 
 
 def test_refuses_a_foreign_output_directory(tmp_path, capsys):

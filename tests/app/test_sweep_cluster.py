@@ -493,3 +493,32 @@ print(json.dumps(seen))
     assert seen[:5] == ["refused", "refused", "refused", "allowed", "refused"]
     assert seen[5].startswith("a sweep worker used 4 path(s) under the client's output")
     assert os.listdir(client_out) == [] and (tmp_path / "ok.txt").is_file()
+
+
+def test_a_task_that_raises_each_try_fails_only_its_case(tmp_path, monkeypatch):
+    """A task that raises as a whole (not a case error, which travels as a record) is run again
+    :data:`elastowear.sweep.run.RETRIES` times, then recorded on its case by the client; the others
+    finish. (An in-process cluster, so the substitute reaches its worker; its calls are counted in files.)"""
+    from distributed import LocalCluster
+
+    real = transfer.compute_case
+    tries = tmp_path / "tries"
+    tries.mkdir()
+
+    def flaky(case_id, scene_data, threads=None):
+        if scene_data["sliding"]["velocity"] == 3.0:
+            (tries / f"{len(list(tries.iterdir()))}").touch()
+            raise ConnectionResetError("the worker's disk went away")
+        return real(case_id, scene_data, threads)
+
+    monkeypatch.setattr(transfer, "compute_case", flaky)
+    sweep = _sweep_file(tmp_path, [1.0, 3.0, 5.0], [2.0])
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as lc:
+        assert sweep_mod.main([str(sweep), "--out", str(out), "--scheduler", lc.scheduler_address,
+                               "--no-progress"]) == 1
+    assert len(list(tries.iterdir())) == 1 + sweep_mod.RETRIES
+    rows = [r.split(",") for r in (out / "sweep.csv").read_text().splitlines()[1:]]
+    assert [r[2] for r in rows] == ["ok", "failed", "ok"]
+    assert rows[1][3] == "ConnectionResetError: the worker's disk went away"
+    assert [p.name for p in (out / "cases" / rows[1][1]).iterdir()] == ["error.json"]
