@@ -2,7 +2,8 @@
 cluster (worker processes from a fork server, the default, and threads in the command's process) and on
 an already-running cluster.
 
-Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--cases 8 32] [--out FILE.md]``
+Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--cases 8 32 overhead]
+[--out FILE.md]``
 (default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
 stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {3, 5, 7, 10} x c in
 {1, 2, 5, 10, 15, 20, 35, 50}). Issue 10's target: a fresh cluster, start-up included, <= 0.7 x the
@@ -23,6 +24,18 @@ Every mode is the user's command, timed from the outside in a fresh process and 
 * running cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-process LocalCluster the benchmark
   started and warmed with two cases at another resolution (imports and numba loads done, none of the timed
   kernels cached; a fresh cluster per run): what a kept-up cluster costs per sweep.
+
+The client's overhead per case (``--cases overhead``; :func:`_client_overhead`): a 2000-case sweep of
+8-cell contact-only cases on the default local cluster (2 worker processes), run in this process through
+:func:`elastowear.sweep.run.run_sweep`, with each case's client-side steps timed: its submission
+(``Client.submit``), the transfer of its result (``Future.result`` of a finished task), the atomic write of
+its files (:func:`elastowear.sweep.transfer.write_case`), and its share of the table and manifest (reading
+every case back and writing ``sweep.csv``/``sweep.parquet``, divided by the cases). Target: median <=
+30 ms per case, and the client's resident memory flat in the finished cases (its growth per 1000 cases
+by a least-squares fit over samples every 100 cases, after the first 200). The 2000-case row substitutes a
+trivial case function for :func:`elastowear.sweep.transfer.compute_case` (it returns the files of one real
+case, computed once) through the same submission and result path, so that 2000 solves on two busy cores
+do not dominate; the 100-case row runs the real solves.
 
 The benchmark pins itself (and so the commands) to 2 CPUs when more are available. A warm-up run of two
 cases first fills the numba cache (after a source edit numba recompiles on first use). Medians are
@@ -219,14 +232,131 @@ PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the 
             "pay imports and numba cache loads):")
 
 
+#: Client-overhead rows: (label, cases, trivial case function).
+OVERHEAD_ROWS = (("2000 cases, trivial case function", 2000, True),
+                 ("100 cases, real 8-cell solves", 100, False))
+#: Target of the client's median overhead per case (ms).
+OVERHEAD_TARGET_MS = 30.0
+#: Resident memory of the client is sampled every this many written cases.
+RSS_EVERY = 100
+#: The cheap case of the overhead rows: one asperity, 8 cells, contact only.
+OVERHEAD_BASE = {
+    "title": "overhead", "material": {"nu": 0.47, "E_long": 2.94, "c": 5.0, "lambdas": [0.3]},
+    "asperities": {"radius": 1.0, "count": 1}, "sliding": {"load": 0.04, "velocity": 1.0},
+    "mesh": {"cells": 8}, "output": {"want": ["contact"]},
+}
+#: The files of one real case, returned by :func:`_trivial_case` (set by :func:`_client_overhead`).
+_CANNED: list[tuple[str, bytes]] = []
+
+
+def _trivial_case(case_id: str, scene_data: dict, threads: int | None = None) -> dict:
+    """Stands in for :func:`elastowear.sweep.transfer.compute_case`: the files of one real case (defined
+    in the benchmark's ``__main__``, so Dask ships it to the workers by value, with :data:`_CANNED`)."""
+    return {"id": case_id, "status": "computed", "files": _CANNED, "error": None, "seconds": 0.0}
+
+
+def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
+    """One overhead row (see the module doc): per-case client milliseconds (median, 90th percentile, max),
+    the table's share, wall time, and the client's RSS at the first and last sample and its growth per
+    1000 cases."""
+    import numpy as np
+    import psutil
+    from distributed import Client
+
+    from elastowear.pipeline import run_scene
+    from elastowear.sweep import run as sweep_run
+    from elastowear.sweep import transfer
+    from elastowear.sweep.spec import load_sweep
+
+    base = tmp / f"overhead_{cases}"
+    base.mkdir()
+    if not _CANNED:
+        summary = run_scene(OVERHEAD_BASE, base / "canned", progress=False)
+        _CANNED.extend((n, (base / "canned" / n).read_bytes()) for n in summary["files"])
+    sweep = load_sweep({"title": "overhead", "base": OVERHEAD_BASE,
+                        "vary": {"sliding.velocity": {"start": 1.0, "stop": 20.0, "num": cases}}})
+    times: dict[str, list[float]] = {"submit": [], "fetch": [], "write": [], "table": []}
+    rss: list[tuple[int, int]] = []
+    me = psutil.Process()
+    real_submit, real_result, real_write = Client.submit, sweep_run.DaskRunner._result, transfer.write_case
+    real_read, real_outputs = sweep_run.read_result, sweep_run.write_outputs
+
+    def timed(key: str, fn):
+        def call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                times[key].append(time.perf_counter() - t0)
+        return call
+
+    def write(cases_dir, record):
+        out = timed("write", real_write)(cases_dir, record)
+        if len(times["write"]) % RSS_EVERY == 0:
+            rss.append((len(times["write"]), me.memory_info().rss))
+        return out
+
+    patches = [(Client, "submit", timed("submit", real_submit)),
+               (sweep_run.DaskRunner, "_result", timed("fetch", real_result)),
+               (transfer, "write_case", write),
+               (sweep_run, "read_result", timed("table", real_read)),
+               (sweep_run, "write_outputs", timed("table", real_outputs))]
+    if trivial:
+        patches.append((transfer, "compute_case", _trivial_case))
+    saved = [(obj, name, getattr(obj, name)) for obj, name, _ in patches]
+    for obj, name, value in patches:
+        setattr(obj, name, value)
+    try:
+        t0 = time.perf_counter()
+        report = sweep_run.run_sweep(sweep, base / "out", workers=2, threads=1, processes=True,
+                                     progress=False)
+        wall = time.perf_counter() - t0
+    finally:
+        for obj, name, value in saved:
+            setattr(obj, name, value)
+    if len(report.computed) != cases or report.failed:
+        raise SystemExit(f"overhead run: {len(report.computed)} of {cases} computed, "
+                         f"{len(report.failed)} failed")
+    n = len(times["write"])
+    share = sum(times["table"]) / n
+    per_case = 1e3 * (np.array(times["submit"][:n]) + np.array(times["fetch"][:n]) + np.array(times["write"])
+                      + share)
+    late = [(k, r) for k, r in rss if k > 2 * RSS_EVERY] or rss
+    slope = float(np.polyfit([k for k, _ in late], [r for _, r in late], 1)[0]) if len(late) > 1 else 0.0
+    return {"median": float(np.median(per_case)), "p90": float(np.percentile(per_case, 90)),
+            "max": float(per_case.max()), "submit": 1e3 * float(np.median(times["submit"])),
+            "fetch": 1e3 * float(np.median(times["fetch"])), "write": 1e3 * float(np.median(times["write"])),
+            "table": 1e3 * share, "wall": wall, "rss0": rss[0][1] / 2**20 if rss else float("nan"),
+            "rss1": rss[-1][1] / 2**20 if rss else float("nan"), "slope": slope * 1000 / 2**20}
+
+
+OVERHEAD_HEADER = ("| sweep | client ms per case: median | p90 | max | submit | result | write "
+                   "| table share | verdict | wall (s) | client RSS (MiB): at 100 cases -> end "
+                   "| growth per 1000 cases (MiB) |")
+
+
+def _overhead_rows(tmp: Path) -> list[str]:
+    lines = [OVERHEAD_HEADER, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, cases, trivial in OVERHEAD_ROWS:
+        r = _client_overhead(tmp, cases, trivial)
+        verdict = "PASS" if r["median"] <= OVERHEAD_TARGET_MS else "FAIL"
+        lines.append(f"| {label} | **{r['median']:.2f}** | {r['p90']:.2f} | {r['max']:.1f} "
+                     f"| {r['submit']:.2f} | {r['fetch']:.2f} | {r['write']:.2f} | {r['table']:.2f} "
+                     f"| {verdict} (<= "
+                     f"{OVERHEAD_TARGET_MS:g} ms) | {r['wall']:.1f} | {r['rss0']:.0f} -> {r['rss1']:.0f} "
+                     f"| {r['slope']:.2f} |")
+    return lines
+
+
 def main() -> None:
     """Run the benchmark and print (and optionally write) a Markdown report."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweep", type=Path, default=ROOT / "examples" / "sweep_fig6.toml")
     ap.add_argument("--repeat", type=int, default=1, help="runs per sweep and mode (default 1)")
     ap.add_argument("--out", type=Path, help="also write the report to this Markdown file")
-    ap.add_argument("--cases", nargs="+", default=["8", "32"], choices=["8", "32"],
-                    help="which sweeps (default: both)")
+    ap.add_argument("--cases", nargs="+", default=["8", "32", "overhead"],
+                    choices=["8", "32", "overhead"],
+                    help="which sweeps (default: all): the 8- and 32-case sweeps, the client-overhead rows")
     args = ap.parse_args()
     cpus = _pin_two_cpus()
     sweep = args.sweep.resolve()
@@ -234,9 +364,14 @@ def main() -> None:
     load0 = os.getloadavg()
     summary = [HEADER, "|---|---|---|---|---|---|---|---|---|---|"]
     details: list[str] = []
+    overhead: list[str] = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep-") as tmp:
         variants = _variants(sweep, Path(tmp))
         warm = _warm_up(sweep, Path(tmp))
+        if "overhead" in args.cases:
+            overhead = ["", "Client overhead per case on the default local cluster (2 worker processes), "
+                        "milliseconds; medians of the steps; the table's share is reading every case back "
+                        "and writing the table, over the cases:", "", *_overhead_rows(Path(tmp))]
         for variant, path in variants.items():
             tag = variant.split()[0]
             if tag not in args.cases:
@@ -264,7 +399,7 @@ def main() -> None:
         f"{cpus}; {args.repeat} run(s) per sweep and mode, medians; load average (1, 5, 15 min) "
         f"{load0[0]:.1f}, {load0[1]:.1f}, {load0[2]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end. "
         f"Before timing, a warm-up run of two cases ({warm:.1f} s) fills the numba cache.", "", EXPLAIN, "",
-        *summary, *details,
+        *(summary if {"8", "32"} & set(args.cases) else []), *details, *overhead,
     ]
     emit("\n".join(lines), args.out)
 
