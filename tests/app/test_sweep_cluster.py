@@ -522,3 +522,23 @@ def test_a_task_that_raises_each_try_fails_only_its_case(tmp_path, monkeypatch):
     assert [r[2] for r in rows] == ["ok", "failed", "ok"]
     assert rows[1][3] == "ConnectionResetError: the worker's disk went away"
     assert [p.name for p in (out / "cases" / rows[1][1]).iterdir()] == ["error.json"]
+
+
+def test_the_slurm_example_asks_for_single_threaded_workers_and_dask_jobqueue(capsys):
+    """``examples/cluster_slurm.py``: one worker process of one thread per core of a job, the kernel and
+    BLAS threads set to 1 before the workers start; without dask-jobqueue it says how to install it."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("cluster_slurm", ROOT / "examples" / "cluster_slurm.py")
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    args = ex.build_parser().parse_args(["s.toml", "--cores", "16", "--queue", "compute"])
+    options = ex.cluster_options(args)
+    assert options["cores"] == options["processes"] == 16 and options["queue"] == "compute"
+    assert "export ELASTOWEAR_THREADS=1" in options["job_script_prologue"]
+    assert "export OMP_NUM_THREADS=1" in options["job_script_prologue"]
+    with pytest.raises(SystemExit, match="--jobs 0"):
+        ex.cluster_options(ex.build_parser().parse_args(["s.toml", "--jobs", "0"]))
+    if importlib.util.find_spec("dask_jobqueue") is None:
+        assert ex.main(["s.toml"]) == 2
+        assert 'pip install "elastowear[cluster]"' in capsys.readouterr().err
