@@ -40,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output directory on this machine (default: runs/<sweep>)")
     p.add_argument("--system", choices=sorted(SYSTEMS), default="slurm", help="batch system (default slurm)")
     p.add_argument("--jobs", type=int, default=2, help="batch jobs kept running (default 2)")
-    p.add_argument("--cores", type=int, default=8, help="cores per job = worker processes per job (default 8)")
+    p.add_argument("--cores", type=int, default=8,
+                   help="cores per job = worker processes per job (default 8)")
     p.add_argument("--memory", default="16GB", help="memory per job (default 16GB)")
     p.add_argument("--walltime", default="01:00:00", help="wall time per job (default 01:00:00)")
     p.add_argument("--queue", help="partition (SLURM) or queue (PBS)")
