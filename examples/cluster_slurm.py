@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     options = cluster_options(args)
     try:
-        import dask_jobqueue
+        import dask_jobqueue  # type: ignore[import-not-found]
     except ImportError:
         print("cluster_slurm: dask-jobqueue is not installed; allowed: pip install \"elastowear[cluster]\"",
               file=sys.stderr)
