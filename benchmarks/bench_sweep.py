@@ -237,6 +237,16 @@ OVERHEAD_ROWS = (("2000 cases, trivial case function", 2000, True),
                  ("100 cases, real 8-cell solves", 100, False))
 #: Target of the client's median overhead per case (ms).
 OVERHEAD_TARGET_MS = 30.0
+OVERHEAD_EXPLAIN = (
+    "Client overhead per case on the default local cluster (2 worker processes), milliseconds: per case, "
+    "the client's main thread pays its submission (`Client.submit`), its result's transfer (its share of "
+    "the round trip that fetches up to `GATHER` finished results) and the hand-off of its files to the "
+    "writer threads (`CaseWriter.put`, which waits while twice `WRITER_THREADS` writes are pending), plus "
+    "its share of the table (every case read back, `sweep.csv`/`sweep.parquet` written); the columns after "
+    "the verdict: the median latency of one case's atomic write in a writer thread (fsynced files, the "
+    "directory renamed into place), the client's pace (first submission to last write, over the cases: "
+    "with a trivial case function an upper bound of the client's cost per case, the scheduler and workers "
+    "sharing the same cores), and the client's resident memory while cases finish.")
 #: Resident memory of the client is sampled every this many written cases.
 RSS_EVERY = 100
 #: The cheap case of the overhead rows: one asperity, 8 cells, contact only.
@@ -256,9 +266,10 @@ def _trivial_case(case_id: str, scene_data: dict, threads: int | None = None) ->
 
 
 def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
-    """One overhead row (see the module doc): per-case client milliseconds (median, 90th percentile, max),
-    the table's share, wall time, and the client's RSS at the first and last sample and its growth per
-    1000 cases."""
+    """One overhead row (see the module doc): the client's milliseconds per case on its main thread
+    (median, 90th percentile, max; and the medians of the steps), the write latency in the writer threads,
+    the table's share, the pace (run phase / cases), wall time, and the client's RSS at the first and last
+    sample and its growth per 1000 cases."""
     import numpy as np
     import psutil
     from distributed import Client
@@ -275,30 +286,48 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
         _CANNED.extend((n, (base / "canned" / n).read_bytes()) for n in summary["files"])
     sweep = load_sweep({"title": "overhead", "base": OVERHEAD_BASE,
                         "vary": {"sliding.velocity": {"start": 1.0, "stop": 20.0, "num": cases}}})
-    times: dict[str, list[float]] = {"submit": [], "fetch": [], "write": [], "table": []}
+    times: dict[str, list[float]] = {"submit": [], "fetch": [], "put": [], "write": [], "table": []}
+    marks: dict[str, float] = {}
     rss: list[tuple[int, int]] = []
     me = psutil.Process()
-    real_submit, real_result, real_write = Client.submit, sweep_run.DaskRunner._result, transfer.write_case
+    real_submit, real_gather, real_result = Client.submit, sweep_run.DaskRunner._gather, \
+        sweep_run.DaskRunner._result
+    real_put, real_drain, real_write = transfer.CaseWriter.put, transfer.CaseWriter.drain, transfer.write_case
     real_read, real_outputs = sweep_run.read_result, sweep_run.write_outputs
 
     def timed(key: str, fn):
         def call(*args, **kwargs):
             t0 = time.perf_counter()
+            marks.setdefault(f"first {key}", t0)
             try:
                 return fn(*args, **kwargs)
             finally:
                 times[key].append(time.perf_counter() - t0)
         return call
 
-    def write(cases_dir, record):
-        out = timed("write", real_write)(cases_dir, record)
-        if len(times["write"]) % RSS_EVERY == 0:
-            rss.append((len(times["write"]), me.memory_info().rss))
-        return out
+    def gather(self, futures):  # one round trip for the chunk: each of its cases pays its share
+        t0 = time.perf_counter()
+        try:
+            return real_gather(self, futures)
+        finally:
+            times["fetch"] += [(time.perf_counter() - t0) / max(1, len(futures))] * len(futures)
 
-    patches = [(Client, "submit", timed("submit", real_submit)),
+    def put(self, record):
+        done = timed("put", real_put)(self, record)
+        if len(times["put"]) % RSS_EVERY == 0:
+            rss.append((len(times["put"]), me.memory_info().rss))
+        return done
+
+    def drain(self):
+        try:
+            return real_drain(self)
+        finally:
+            marks["drained"] = time.perf_counter()
+
+    patches = [(Client, "submit", timed("submit", real_submit)), (sweep_run.DaskRunner, "_gather", gather),
                (sweep_run.DaskRunner, "_result", timed("fetch", real_result)),
-               (transfer, "write_case", write),
+               (transfer.CaseWriter, "put", put), (transfer.CaseWriter, "drain", drain),
+               (transfer, "write_case", timed("write", real_write)),
                (sweep_run, "read_result", timed("table", real_read)),
                (sweep_run, "write_outputs", timed("table", real_outputs))]
     if trivial:
@@ -317,34 +346,33 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
     if len(report.computed) != cases or report.failed:
         raise SystemExit(f"overhead run: {len(report.computed)} of {cases} computed, "
                          f"{len(report.failed)} failed")
-    n = len(times["write"])
-    share = sum(times["table"]) / n
-    per_case = 1e3 * (np.array(times["submit"][:n]) + np.array(times["fetch"][:n]) + np.array(times["write"])
-                      + share)
+    share = sum(times["table"]) / cases
+    steps = {k: np.array(times[k][:cases]) for k in ("submit", "fetch", "put")}
+    per_case = 1e3 * (steps["submit"] + steps["fetch"] + steps["put"] + share)
     late = [(k, r) for k, r in rss if k > 2 * RSS_EVERY] or rss
     slope = float(np.polyfit([k for k, _ in late], [r for _, r in late], 1)[0]) if len(late) > 1 else 0.0
     return {"median": float(np.median(per_case)), "p90": float(np.percentile(per_case, 90)),
-            "max": float(per_case.max()), "submit": 1e3 * float(np.median(times["submit"])),
-            "fetch": 1e3 * float(np.median(times["fetch"])), "write": 1e3 * float(np.median(times["write"])),
-            "table": 1e3 * share, "wall": wall, "rss0": rss[0][1] / 2**20 if rss else float("nan"),
+            "max": float(per_case.max()), **{k: 1e3 * float(np.median(v)) for k, v in steps.items()},
+            "write": 1e3 * float(np.median(times["write"])), "table": 1e3 * share,
+            "pace": 1e3 * (marks["drained"] - marks["first submit"]) / cases, "wall": wall,
+            "rss0": rss[0][1] / 2**20 if rss else float("nan"),
             "rss1": rss[-1][1] / 2**20 if rss else float("nan"), "slope": slope * 1000 / 2**20}
 
 
-OVERHEAD_HEADER = ("| sweep | client ms per case: median | p90 | max | submit | result | write "
-                   "| table share | verdict | wall (s) | client RSS (MiB): at 100 cases -> end "
-                   "| growth per 1000 cases (MiB) |")
+OVERHEAD_HEADER = ("| sweep | client ms per case: median | p90 | max | submit | result | hand-off "
+                   "| table share | verdict | write latency (writer threads) | pace: run phase / cases "
+                   "| wall (s) | client RSS (MiB): at 100 cases -> end | growth per 1000 cases (MiB) |")
 
 
 def _overhead_rows(tmp: Path) -> list[str]:
-    lines = [OVERHEAD_HEADER, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [OVERHEAD_HEADER, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, cases, trivial in OVERHEAD_ROWS:
         r = _client_overhead(tmp, cases, trivial)
         verdict = "PASS" if r["median"] <= OVERHEAD_TARGET_MS else "FAIL"
         lines.append(f"| {label} | **{r['median']:.2f}** | {r['p90']:.2f} | {r['max']:.1f} "
-                     f"| {r['submit']:.2f} | {r['fetch']:.2f} | {r['write']:.2f} | {r['table']:.2f} "
-                     f"| {verdict} (<= "
-                     f"{OVERHEAD_TARGET_MS:g} ms) | {r['wall']:.1f} | {r['rss0']:.0f} -> {r['rss1']:.0f} "
-                     f"| {r['slope']:.2f} |")
+                     f"| {r['submit']:.2f} | {r['fetch']:.2f} | {r['put']:.2f} | {r['table']:.2f} "
+                     f"| {verdict} (<= {OVERHEAD_TARGET_MS:g} ms) | {r['write']:.2f} | {r['pace']:.2f} "
+                     f"| {r['wall']:.1f} | {r['rss0']:.0f} -> {r['rss1']:.0f} | {r['slope']:.2f} |")
     return lines
 
 
@@ -369,9 +397,7 @@ def main() -> None:
         variants = _variants(sweep, Path(tmp))
         warm = _warm_up(sweep, Path(tmp))
         if "overhead" in args.cases:
-            overhead = ["", "Client overhead per case on the default local cluster (2 worker processes), "
-                        "milliseconds; medians of the steps; the table's share is reading every case back "
-                        "and writing the table, over the cases:", "", *_overhead_rows(Path(tmp))]
+            overhead = ["", OVERHEAD_EXPLAIN, "", *_overhead_rows(Path(tmp))]
         for variant, path in variants.items():
             tag = variant.split()[0]
             if tag not in args.cases:

@@ -213,27 +213,58 @@ class DaskRunner:
     def as_completed(self, fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]
                      ) -> Iterator[tuple[int, Call]]:
         """``(index, get)`` in order of completion; ``get()`` returns the result or raises the task's
-        error (after :data:`RETRIES` retries), or :class:`SchedulerError` if the scheduler was lost. A
-        future is released once its result is taken (its data then leaves the cluster)."""
+        error (after :data:`RETRIES` retries), or :class:`SchedulerError` if the scheduler was lost. The
+        results of tasks that finished together are fetched in one round trip, :data:`GATHER` at a time
+        (so at most that many are held here); a future is released once its result is taken (its data
+        then leaves the cluster)."""
         from distributed import as_completed
 
         futures = [self.client.submit(fn, *args, pure=False, retries=RETRIES) for args in calls]
         index = {f.key: i for i, f in enumerate(futures)}
         completed = as_completed(futures, loop=self.client.loop)
         del futures
-        for fut in completed:
-            yield index.pop(fut.key), functools.partial(self._result, fut)
-            del fut
+        for batch in completed.batches():
+            while batch:
+                chunk, batch = batch[:GATHER], batch[GATHER:]
+                values = self._gather([f for f in chunk if f.status == "finished"])
+                for fut in chunk:
+                    value = values.pop(fut.key, _MISSING)
+                    got = functools.partial(self._result, fut) if value is _MISSING else _constant(value)
+                    yield index.pop(fut.key), got
+                del chunk, fut, got, value
+
+    def _gather(self, futures: list[Any]) -> dict[str, Any]:
+        """key -> result of finished ``futures``, in one round trip ({} if that fails: each is then
+        fetched alone by :meth:`_result`, which reports the failure)."""
+        if not futures:
+            return {}
+        try:
+            return dict(zip((f.key for f in futures), self.client.gather(futures), strict=True))
+        except Exception as exc:
+            self._raise_if_lost(exc)
+            return {}
 
     def _result(self, fut: Any) -> Any:
         try:
             return fut.result()
         except Exception as exc:
-            if cluster.lost(self.client, exc):
-                raise SchedulerError(f"--scheduler {self.address!r}: lost the connection to the scheduler "
-                                     f"({type(exc).__name__}); the finished cases are kept: run the same "
-                                     "command again, with a scheduler, to resume") from None
+            self._raise_if_lost(exc)
             raise
+
+    def _raise_if_lost(self, exc: BaseException) -> None:
+        if cluster.lost(self.client, exc):
+            raise SchedulerError(f"--scheduler {self.address!r}: lost the connection to the scheduler "
+                                 f"({type(exc).__name__}); the finished cases are kept: run the same command "
+                                 "again, with a scheduler, to resume") from None
+
+
+#: Results fetched from the cluster in one round trip, at most (:meth:`DaskRunner.as_completed`).
+GATHER = 8
+_MISSING = object()
+
+
+def _constant(value: Any) -> Call:
+    return lambda: value
 
 
 #: Dask settings of the local clusters: no statistical profiler (it is for the dashboard, which a local
@@ -295,36 +326,15 @@ def dask_runner(scheduler: str | None, workers: int, threads: int, processes: bo
         yield DaskRunner(client, name)
 
 
-def _run_transferred(runner: DaskRunner, cases: list[Case], cases_dir: Path,
-                     done: Callable[[list[dict[str, Any]]], None]) -> None:
-    """Run ``cases`` as one task each (:func:`elastowear.sweep.transfer.compute_case`), in the order of
-    :func:`plan_tasks` (cases sharing a kernel one after another, so that a worker's kernel cache serves
-    them), and write each result here as it arrives (:func:`elastowear.sweep.transfer.write_case`);
-    ``done([record])`` after each. A task that raised on every try fails its case."""
-    order = [c for t in plan_tasks(cases, runner.slots) for c in t]
-    calls = [(c.id, c.scene.to_dict(json_safe=True), runner.threads) for c in order]
-    for i, get in runner.as_completed(transfer.compute_case, calls):
-        try:
-            record = get()
-        except SchedulerError:
-            raise
-        except Exception as exc:  # the task itself failed (each time): record it on its case
-            cid = order[i].id
-            done([{"id": cid, "status": "failed", "seconds": 0.0,
-                   "error": transfer.record_error(cases_dir / cid, cid, transfer.error_of(exc))}])
-            continue
-        done([transfer.write_case(cases_dir, record)])
-        del record
-
-
 def _run_tasks(runner: SerialRunner | DaskRunner, cases: list[Case], cases_dir: Path,
                done: Callable[[list[dict[str, Any]]], None], shared_out: bool = True) -> None:
     """Run ``cases`` grouped by kernel (:func:`plan_tasks`); ``done(records)`` after each task. Unless
-    ``shared_out`` (or serial), the results travel to this process (:func:`_run_transferred`); else each
+    ``shared_out`` (or serial), the results travel to this process
+    (:func:`elastowear.sweep.transfer.run_transferred`); else each
     task writes its cases into ``cases_dir`` itself, and a task that raises (a lost worker) fails its
     unfinished cases."""
     if isinstance(runner, DaskRunner) and not shared_out:
-        _run_transferred(runner, cases, cases_dir, done)
+        transfer.run_transferred(runner, cases, cases_dir, done)
         return
     tasks = plan_tasks(cases, runner.slots)
     calls = [(_payload(t), str(cases_dir), runner.threads) for t in tasks]

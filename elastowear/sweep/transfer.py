@@ -19,6 +19,9 @@ import shutil
 import tempfile
 import time
 import traceback
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +30,8 @@ from elastowear.output.files import RunDirectory, write_json
 from elastowear.pipeline import run_scene
 from elastowear.scene import load_scene
 from elastowear.sweep import guard
+from elastowear.sweep.cluster import SchedulerError
+from elastowear.sweep.spec import Case, plan_tasks
 
 #: A case's result as it travels: ``{"id", "status": "computed" | "failed", "files": [(name, bytes)] (in
 #: the order written, ``summary.json`` last) or None, "error": {"type", "message", "traceback"} or None,
@@ -110,3 +115,71 @@ def write_case(cases_dir: Path, record: CaseFiles) -> dict[str, Any]:
             _write_synced(rd.path / _plain_name(case_id, name), data)
         rd.commit()
     return {"id": case_id, "status": "computed", "error": None, "seconds": record["seconds"]}
+
+
+#: Threads that write results (:class:`CaseWriter`). A write waits mostly in ``fsync``, which releases
+#: the GIL, and concurrent fsyncs share the file system's journal commits: measured on this project's
+#: machine, 4-file cases 28 ms each with one thread, 4.4 ms with 4, 2.8 ms with 8 (and with 16).
+WRITER_THREADS = 8
+
+
+class CaseWriter:
+    """Writes the results that arrive from the workers (:func:`write_case`) in :data:`WRITER_THREADS`
+    threads, holding at most twice that many results: :meth:`put` waits while more are pending.
+
+    ``with CaseWriter(cases_dir) as w:`` then ``w.put(record)`` (returns the run records of the writes that
+    have finished meanwhile) and at the end ``w.drain()`` (the rest). An error of a write is raised by
+    the ``put``/``drain`` that collects it; on leaving, the writes under way are finished."""
+
+    def __init__(self, cases_dir: Path, threads: int = WRITER_THREADS) -> None:
+        self.cases_dir = cases_dir
+        self.threads = threads
+        self.pool = ThreadPoolExecutor(threads, thread_name_prefix="elastowear-write")
+        self.pending: deque[Future[dict[str, Any]]] = deque()
+
+    def __enter__(self) -> CaseWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.pool.shutdown(wait=True)
+
+    def put(self, record: CaseFiles) -> list[dict[str, Any]]:
+        """Queue ``record`` for writing; the records of the writes finished so far (in order)."""
+        self.pending.append(self.pool.submit(write_case, self.cases_dir, record))
+        finished = []
+        while self.pending and (len(self.pending) > 2 * self.threads or self.pending[0].done()):
+            finished.append(self.pending.popleft().result())
+        return finished
+
+    def drain(self) -> list[dict[str, Any]]:
+        """Wait for every queued write; their records."""
+        finished = [f.result() for f in self.pending]
+        self.pending.clear()
+        return finished
+
+
+def run_transferred(runner: Any, cases: list[Case], cases_dir: Path,
+                    done: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run ``cases`` on ``runner`` (a :class:`elastowear.sweep.run.DaskRunner`) as one task each
+    (:func:`compute_case`), in the order of :func:`elastowear.sweep.spec.plan_tasks` (cases sharing a kernel
+    one after another, so that a worker's kernel cache serves them), and write each result here as it
+    arrives (:class:`CaseWriter`); ``done(records)`` as writes finish. A task that raised on every try
+    fails its case; :class:`SchedulerError` (a lost scheduler) ends the run."""
+    order = [c for t in plan_tasks(cases, runner.slots) for c in t]
+    calls = [(c.id, c.scene.to_dict(json_safe=True), runner.threads) for c in order]
+    with CaseWriter(cases_dir) as writer:
+        for i, get in runner.as_completed(compute_case, calls):
+            try:
+                record = get()
+            except SchedulerError:
+                raise
+            except Exception as exc:  # the task itself failed (each time): record it on its case
+                cid = order[i].id
+                done([{"id": cid, "status": "failed", "seconds": 0.0,
+                       "error": record_error(cases_dir / cid, cid, error_of(exc))}])
+                continue
+            finished = writer.put(record)
+            del record
+            if finished:
+                done(finished)
+        done(writer.drain())
