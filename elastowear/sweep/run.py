@@ -70,6 +70,7 @@ from __future__ import annotations
 import functools
 import gc
 import importlib
+import itertools
 import math
 import os
 import signal
@@ -213,36 +214,41 @@ class DaskRunner:
     def as_completed(self, fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]]
                      ) -> Iterator[tuple[int, Call]]:
         """``(index, get)`` in order of completion; ``get()`` returns the result or raises the task's
-        error (after :data:`RETRIES` retries), or :class:`SchedulerError` if the scheduler was lost. The
-        results of tasks that finished together are fetched in one round trip, :data:`GATHER` at a time
-        (so at most that many are held here); a future is released once its result is taken (its data
-        then leaves the cluster)."""
+        error (after :data:`RETRIES` retries), or :class:`SchedulerError` if the scheduler was lost.
+
+        At most :meth:`window` tasks are submitted and not yet taken (a new one is submitted for each
+        taken, in the order of ``calls``), and their results are fetched in the background as they finish
+        (``as_completed(with_results=True)``): this process then never waits on a round trip for a
+        result that is ready, and holds at most a window of results (a taken result's future is released,
+        so its data leaves the cluster)."""
         from distributed import as_completed
 
-        futures = [self.client.submit(fn, *args, pure=False, retries=RETRIES) for args in calls]
-        index = {f.key: i for i, f in enumerate(futures)}
-        completed = as_completed(futures, loop=self.client.loop)
-        del futures
-        for batch in completed.batches():
-            while batch:
-                chunk, batch = batch[:GATHER], batch[GATHER:]
-                values = self._gather([f for f in chunk if f.status == "finished"])
-                for fut in chunk:
-                    value = values.pop(fut.key, _MISSING)
-                    got = functools.partial(self._result, fut) if value is _MISSING else _constant(value)
-                    yield index.pop(fut.key), got
-                del chunk, fut, got, value
+        pending = iter(enumerate(calls))
+        index: dict[str, int] = {}
+        completed = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
 
-    def _gather(self, futures: list[Any]) -> dict[str, Any]:
-        """key -> result of finished ``futures``, in one round trip ({} if that fails: each is then
-        fetched alone by :meth:`_result`, which reports the failure)."""
-        if not futures:
-            return {}
-        try:
-            return dict(zip((f.key for f in futures), self.client.gather(futures), strict=True))
-        except Exception as exc:
-            self._raise_if_lost(exc)
-            return {}
+        def submit(n: int) -> None:
+            for i, args in itertools.islice(pending, n):
+                fut = self.client.submit(fn, *args, pure=False, retries=RETRIES)
+                index[fut.key] = i
+                completed.add(fut)
+
+        window = self.window()
+        submit(window)
+        for taken, (fut, value) in enumerate(completed, 1):
+            got = _constant(value) if fut.status == "finished" else functools.partial(self._result, fut)
+            i = index.pop(fut.key)
+            del fut, value
+            if taken % WINDOW_REFRESH == 0:
+                window = self.window()
+            submit(window - len(index))
+            yield i, got
+            del got
+
+    def window(self) -> int:
+        """Tasks in flight at most: :data:`WINDOW_PER_SLOT` per worker thread of the cluster now, and at
+        least :data:`WINDOW_MIN` (a cluster that is still starting its workers)."""
+        return max(WINDOW_MIN, WINDOW_PER_SLOT * self.slots)
 
     def _result(self, fut: Any) -> Any:
         try:
@@ -258,9 +264,11 @@ class DaskRunner:
                                  "again, with a scheduler, to resume") from None
 
 
-#: Results fetched from the cluster in one round trip, at most (:meth:`DaskRunner.as_completed`).
-GATHER = 8
-_MISSING = object()
+#: Tasks in flight (:meth:`DaskRunner.window`): per worker thread, at least, and how often (in taken
+#: results) the cluster's worker threads are counted again (a cluster that grows gets a larger window).
+WINDOW_PER_SLOT = 4
+WINDOW_MIN = 32
+WINDOW_REFRESH = 64
 
 
 def _constant(value: Any) -> Call:

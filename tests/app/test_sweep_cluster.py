@@ -96,19 +96,34 @@ class Cluster:
     """A scheduler and worker processes on loopback; the client's output directory ``out`` (its parent
     hidden from the workers when :data:`HIDE`); ``log``: the preload's case-start records."""
 
-    def __init__(self, root: Path, out: Path, slow: float = 0.0) -> None:
-        self.root, self.out, self.slow = root, out, slow
+    def __init__(self, root: Path, out: Path, slow: float = 0.0, tls: dict[str, str] | None = None) -> None:
+        self.root, self.out, self.slow, self.tls = root, out, slow, tls
         self.procs: list[subprocess.Popen] = []
         self.workers: list[subprocess.Popen] = []
         self.log = root / "log"
         self.log.mkdir(parents=True, exist_ok=True)
         (root / "preload.py").write_text(PRELOAD)
         self.scheduler_file = root / "scheduler.json"
-        self.address = f"tcp://127.0.0.1:{_free_port()}"
+        self.address = f"{'tls' if tls else 'tcp'}://127.0.0.1:{_free_port()}"
         self.scheduler = self._spawn([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                       "127.0.0.1", "--port", self.address.rsplit(":", 1)[1], "--no-dashboard",
-                                      "--scheduler-file", str(self.scheduler_file), "--idle-timeout", "600"],
+                                      "--scheduler-file", str(self.scheduler_file), "--idle-timeout", "600",
+                                      *self._tls_options()],
                                      root, {"PYTHONPATH": str(ROOT)})  # it unpickles the tasks: our code
+
+    def _tls_options(self) -> list[str]:
+        if not self.tls:
+            return []
+        return ["--tls-ca-file", self.tls["ca"], "--tls-cert", self.tls["cert"], "--tls-key", self.tls["key"]]
+
+    def security(self):
+        """The client's TLS settings (None for tcp)."""
+        if not self.tls:
+            return None
+        from distributed.security import Security
+
+        return Security(tls_ca_file=self.tls["ca"], tls_client_cert=self.tls["cert"],
+                        tls_client_key=self.tls["key"], require_encryption=True)
 
     def _spawn(self, cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
         proc = subprocess.Popen(cmd, cwd=cwd, env={**os.environ, **(env or {})}, start_new_session=True,
@@ -128,7 +143,8 @@ class Cluster:
                    "SWEEP_TEST_SLOW": str(self.slow), "SWEEP_TEST_FAIL_VELOCITY": str(FAIL_VELOCITY)}
             cmd = [sys.executable, "-m", "distributed.cli.dask_worker", self.address, "--nthreads", "1",
                    "--no-nanny", "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60",
-                   "--local-directory", str(wdir), "--preload", str(self.root / "preload.py")]
+                   "--local-directory", str(wdir), "--preload", str(self.root / "preload.py"),
+                   *self._tls_options()]
             if HIDE:  # a tmpfs over the output's parent, seen only inside this worker's mount namespace
                 cmd = ["unshare", "-m", "--propagation", "private", "sh", "-c",
                        'mount -t tmpfs tmpfs "$0" && exec "$@"', str(self.out.parent), *cmd]
@@ -138,14 +154,14 @@ class Cluster:
     def wait_for_workers(self, n: int) -> None:
         from distributed import Client
 
-        with Client(self.address, timeout=BOUND, set_as_default=False) as client:
+        with Client(self.address, timeout=BOUND, set_as_default=False, security=self.security()) as client:
             client.wait_for_workers(n, timeout=BOUND)
 
     def run_on_workers(self, fn, *args):
         """``fn(*args)`` on every worker (``Client.run``): worker address -> result."""
         from distributed import Client
 
-        with Client(self.address, timeout=BOUND, set_as_default=False) as client:
+        with Client(self.address, timeout=BOUND, set_as_default=False, security=self.security()) as client:
             return client.run(fn, *args)
 
     def started(self) -> list[tuple[str, int]]:
@@ -164,8 +180,8 @@ def make_cluster(tmp_path) -> Iterator:
     whose client output is ``tmp_path/client/out``; all are killed at the end."""
     made: list[Cluster] = []
 
-    def make(name: str, slow: float = 0.0) -> Cluster:
-        c = Cluster(tmp_path / name, tmp_path / "client" / "out", slow)
+    def make(name: str, slow: float = 0.0, tls: dict[str, str] | None = None) -> Cluster:
+        c = Cluster(tmp_path / name, tmp_path / "client" / "out", slow, tls)
         made.append(c)
         return c
 
@@ -186,11 +202,12 @@ def _sweep_file(tmp_path: Path, velocities: list[float], cs: list[float]) -> Pat
     return path
 
 
-def _command(args: list[str], timeout: float = BOUND) -> subprocess.CompletedProcess:
+def _command(args: list[str], timeout: float = BOUND, env: dict[str, str] | None = None
+             ) -> subprocess.CompletedProcess:
     """``python -m elastowear sweep ARGS`` on this worktree's code, with bounded time."""
     return subprocess.run([sys.executable, "-m", "elastowear", "sweep", *args, "--no-progress"], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+                          env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})})
 
 
 def _finished(out: Path) -> dict[str, int]:
@@ -284,6 +301,29 @@ def test_a_case_that_raises_is_recorded_on_the_client_and_the_others_finish(tmp_
     assert err["type"] == "NumericalError" and "run_scene" in err["traceback"]
     assert sorted(p.name for p in failed.iterdir()) == ["error.json"]
     assert len(c.started()) == 3  # a case that raised is recorded, not retried
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl is needed to make a test certificate")
+def test_a_tls_scheduler_with_the_clients_certificate_from_the_environment(tmp_path, make_cluster):
+    """A scheduler and a worker that speak only TLS (a self-signed certificate made here): the command
+    reaches it through ``tls://`` with its certificate given in Dask's environment variables."""
+    key, cert = tmp_path / "key.pem", tmp_path / "cert.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out",
+                    str(cert), "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
+                   check=True, capture_output=True, timeout=60)
+    sweep = _sweep_file(tmp_path, [1.0, 2.0], [2.0])
+    c = make_cluster("cluster", tls={"ca": str(cert), "cert": str(cert), "key": str(key)})
+    c.start_workers(1)
+    assert c.address.startswith("tls://")
+    run = _command([str(sweep), "--out", str(c.out), "--scheduler", c.address],
+                   env={"DASK_DISTRIBUTED__COMM__TLS__CA_FILE": str(cert),
+                        "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": str(cert),
+                        "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY": str(key)})
+    assert run.returncode == 0, run.stderr
+    assert "2 computed, 0 already finished, 0 failed" in run.stdout and len(_finished(c.out)) == 2
+    plain = _command([str(sweep), "--out", str(tmp_path / "plain"), "--scheduler", c.address])
+    assert plain.returncode == 2 and "DASK_DISTRIBUTED__COMM__TLS__CA_FILE" in plain.stderr
 
 
 # -- faults --------------------------------------------------------------------------------------------
