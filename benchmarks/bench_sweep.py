@@ -238,15 +238,18 @@ OVERHEAD_ROWS = (("2000 cases, trivial case function", 2000, True),
 #: Target of the client's median overhead per case (ms).
 OVERHEAD_TARGET_MS = 30.0
 OVERHEAD_EXPLAIN = (
-    "Client overhead per case on the default local cluster (2 worker processes), milliseconds: per case, "
-    "the client's main thread pays its submission (`Client.submit`), its result's transfer (its share of "
-    "the round trip that fetches up to `GATHER` finished results) and the hand-off of its files to the "
+    "Client overhead per case on the default local cluster (2 worker processes, its scheduler in the "
+    "client's process), milliseconds: per case, the client's main thread pays its submission "
+    "(`Client.submit`), taking its result (fetched in the background as the task finished: "
+    "`as_completed(with_results=True)` on the client's I/O thread) and the hand-off of its files to the "
     "writer threads (`CaseWriter.put`, which waits while twice `WRITER_THREADS` writes are pending), plus "
-    "its share of the table (every case read back, `sweep.csv`/`sweep.parquet` written); the columns after "
-    "the verdict: the median latency of one case's atomic write in a writer thread (fsynced files, the "
-    "directory renamed into place), the client's pace (first submission to last write, over the cases: "
-    "with a trivial case function an upper bound of the client's cost per case, the scheduler and workers "
-    "sharing the same cores), and the client's resident memory while cases finish.")
+    "its share of the table (every case read back, `sweep.csv`/`sweep.parquet` written). After the verdict: "
+    "the main thread's median wait for the next result (idle: the workers, the scheduler and the I/O "
+    "thread at work), the median latency of one case's atomic write in a writer thread (fsynced files, "
+    "the directory renamed into place), and the pace: first submission to last write over the cases, "
+    "everything the client's process does per case (its I/O thread and the scheduler included); with the "
+    "trivial case function an upper bound of the client's cost per case, judged against the same target. "
+    "Last, the client's resident memory while cases finish.")
 #: Resident memory of the client is sampled every this many written cases.
 RSS_EVERY = 100
 #: The cheap case of the overhead rows: one asperity, 8 cells, contact only.
@@ -286,12 +289,11 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
         _CANNED.extend((n, (base / "canned" / n).read_bytes()) for n in summary["files"])
     sweep = load_sweep({"title": "overhead", "base": OVERHEAD_BASE,
                         "vary": {"sliding.velocity": {"start": 1.0, "stop": 20.0, "num": cases}}})
-    times: dict[str, list[float]] = {"submit": [], "fetch": [], "put": [], "write": [], "table": []}
+    times: dict[str, list[float]] = {"submit": [], "wait": [], "get": [], "put": [], "write": [], "table": []}
     marks: dict[str, float] = {}
     rss: list[tuple[int, int]] = []
     me = psutil.Process()
-    real_submit, real_gather, real_result = Client.submit, sweep_run.DaskRunner._gather, \
-        sweep_run.DaskRunner._result
+    real_submit, real_completed = Client.submit, sweep_run.DaskRunner.as_completed
     real_put, real_drain, real_write = transfer.CaseWriter.put, transfer.CaseWriter.drain, transfer.write_case
     real_read, real_outputs = sweep_run.read_result, sweep_run.write_outputs
 
@@ -305,12 +307,16 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
                 times[key].append(time.perf_counter() - t0)
         return call
 
-    def gather(self, futures):  # one round trip for the chunk: each of its cases pays its share
-        t0 = time.perf_counter()
-        try:
-            return real_gather(self, futures)
-        finally:
-            times["fetch"] += [(time.perf_counter() - t0) / max(1, len(futures))] * len(futures)
+    def completed(self, fn, calls):  # the main thread's wait for the next result, and taking it
+        results = real_completed(self, fn, calls)
+        while True:
+            t0 = time.perf_counter()
+            try:
+                i, get = next(results)
+            except StopIteration:
+                return
+            times["wait"].append(time.perf_counter() - t0)
+            yield i, timed("get", get)
 
     def put(self, record):
         done = timed("put", real_put)(self, record)
@@ -324,8 +330,8 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
         finally:
             marks["drained"] = time.perf_counter()
 
-    patches = [(Client, "submit", timed("submit", real_submit)), (sweep_run.DaskRunner, "_gather", gather),
-               (sweep_run.DaskRunner, "_result", timed("fetch", real_result)),
+    patches = [(Client, "submit", timed("submit", real_submit)),
+               (sweep_run.DaskRunner, "as_completed", completed),
                (transfer.CaseWriter, "put", put), (transfer.CaseWriter, "drain", drain),
                (transfer, "write_case", timed("write", real_write)),
                (sweep_run, "read_result", timed("table", real_read)),
@@ -347,8 +353,8 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
         raise SystemExit(f"overhead run: {len(report.computed)} of {cases} computed, "
                          f"{len(report.failed)} failed")
     share = sum(times["table"]) / cases
-    steps = {k: np.array(times[k][:cases]) for k in ("submit", "fetch", "put")}
-    per_case = 1e3 * (steps["submit"] + steps["fetch"] + steps["put"] + share)
+    steps = {k: np.array(times[k][:cases]) for k in ("submit", "get", "put", "wait")}
+    per_case = 1e3 * (steps["submit"] + steps["get"] + steps["put"] + share)
     late = [(k, r) for k, r in rss if k > 2 * RSS_EVERY] or rss
     slope = float(np.polyfit([k for k, _ in late], [r for _, r in late], 1)[0]) if len(late) > 1 else 0.0
     return {"median": float(np.median(per_case)), "p90": float(np.percentile(per_case, 90)),
@@ -359,20 +365,24 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
             "rss1": rss[-1][1] / 2**20 if rss else float("nan"), "slope": slope * 1000 / 2**20}
 
 
-OVERHEAD_HEADER = ("| sweep | client ms per case: median | p90 | max | submit | result | hand-off "
-                   "| table share | verdict | write latency (writer threads) | pace: run phase / cases "
-                   "| wall (s) | client RSS (MiB): at 100 cases -> end | growth per 1000 cases (MiB) |")
+OVERHEAD_HEADER = ("| sweep | client ms per case: median | p90 | max | submit | take result | hand-off "
+                   "| table share | verdict | waiting for a result | write latency (writer threads) "
+                   "| pace: run phase / cases | verdict | wall (s) | client RSS (MiB): at 100 cases -> end "
+                   "| growth per 1000 cases (MiB) |")
 
 
 def _overhead_rows(tmp: Path) -> list[str]:
-    lines = [OVERHEAD_HEADER, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [OVERHEAD_HEADER, "|" + "---|" * 17]
     for label, cases, trivial in OVERHEAD_ROWS:
         r = _client_overhead(tmp, cases, trivial)
-        verdict = "PASS" if r["median"] <= OVERHEAD_TARGET_MS else "FAIL"
+        def verdict(ms: float) -> str:
+            return f"{'PASS' if ms <= OVERHEAD_TARGET_MS else 'FAIL'} (<= {OVERHEAD_TARGET_MS:g} ms)"
+
         lines.append(f"| {label} | **{r['median']:.2f}** | {r['p90']:.2f} | {r['max']:.1f} "
-                     f"| {r['submit']:.2f} | {r['fetch']:.2f} | {r['put']:.2f} | {r['table']:.2f} "
-                     f"| {verdict} (<= {OVERHEAD_TARGET_MS:g} ms) | {r['write']:.2f} | {r['pace']:.2f} "
-                     f"| {r['wall']:.1f} | {r['rss0']:.0f} -> {r['rss1']:.0f} | {r['slope']:.2f} |")
+                     f"| {r['submit']:.2f} | {r['get']:.3f} | {r['put']:.2f} | {r['table']:.2f} "
+                     f"| {verdict(r['median'])} | {r['wait']:.2f} | {r['write']:.2f} | **{r['pace']:.2f}** "
+                     f"| {verdict(r['pace']) if trivial else '(solves)'} | {r['wall']:.1f} "
+                     f"| {r['rss0']:.0f} -> {r['rss1']:.0f} | {r['slope']:.2f} |")
     return lines
 
 

@@ -280,8 +280,12 @@ def _constant(value: Any) -> Call:
 #: half a core per worker, taken from the cases); a worker is sent a task only when it has a free thread
 #: (worker saturation 1.0; Dask's default 1.1 sends a one-thread worker two, and the second then waits
 #: there for the first to end while another worker may already be idle), so the tasks start in
-#: submission order (longest first, :func:`elastowear.sweep.spec.plan_tasks`) on whichever worker is free.
-LOCAL_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.scheduler.worker-saturation": 1.0}
+#: submission order (longest first, :func:`elastowear.sweep.spec.plan_tasks`) on whichever worker is free;
+#: the scheduler, which runs in this process, keeps its debugging logs of recent messages and transitions
+#: short (Dask's default of 1000 entries per worker connection holds the last 1000 tasks' specs, each with
+#: its scene: measured 9.8 MiB more resident memory after 2000 cases, growing with the finished cases).
+LOCAL_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.scheduler.worker-saturation": 1.0,
+                "distributed.admin.low-level-log-length": 20}
 
 def dask_setup(worker: Any) -> None:
     """Dask preload hook of local worker processes (:func:`dask_runner`): a worker ignores SIGINT. Ctrl-C

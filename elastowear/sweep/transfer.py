@@ -9,7 +9,9 @@ message, traceback) to be recorded on the client. The client writes each result 
 all-or-nothing :class:`elastowear.output.files.RunDirectory`: a case is finished iff its ``summary.json``
 exists), or the error as ``OUT/cases/<id>/error.json``. So the files are those a run on the client would
 write, byte for byte (the same writer wrote them), resume works as for any sweep, and the client keeps no
-result once it is written.
+result once it is written: it holds at most a window of results fetched and not yet handed on
+(:meth:`elastowear.sweep.run.DaskRunner.as_completed`) and twice :data:`WRITER_THREADS` being written
+(:class:`CaseWriter`), whatever the number of cases.
 """
 
 from __future__ import annotations
