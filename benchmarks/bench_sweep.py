@@ -238,18 +238,20 @@ OVERHEAD_ROWS = (("2000 cases, trivial case function", 2000, True),
 #: Target of the client's median overhead per case (ms).
 OVERHEAD_TARGET_MS = 30.0
 OVERHEAD_EXPLAIN = (
-    "Client overhead per case on the default local cluster (2 worker processes, its scheduler in the "
+    'Client overhead per case on the default local cluster (2 worker processes, its scheduler in the '
     "client's process), milliseconds: per case, the client's main thread pays its submission "
-    "(`Client.submit`), taking its result (fetched in the background as the task finished: "
+    '(`Client.submit`), taking its result (fetched in the background as the task finished: '
     "`as_completed(with_results=True)` on the client's I/O thread) and the hand-off of its files to the "
-    "writer threads (`CaseWriter.put`, which waits while twice `WRITER_THREADS` writes are pending), plus "
-    "its share of the table (every case read back, `sweep.csv`/`sweep.parquet` written). After the verdict: "
-    "the main thread's median wait for the next result (idle: the workers, the scheduler and the I/O "
-    "thread at work), the median latency of one case's atomic write in a writer thread (fsynced files, "
-    "the directory renamed into place), and the pace: first submission to last write over the cases, "
-    "everything the client's process does per case (its I/O thread and the scheduler included); with the "
-    "trivial case function an upper bound of the client's cost per case, judged against the same target. "
-    "Last, the client's resident memory while cases finish.")
+    'writer threads (`CaseWriter.put`, which waits while twice `WRITER_THREADS` writes are pending), plus'
+    ' its share of the table (every case read back, `sweep.csv`/`sweep.parquet` written). Then the CPU '
+    "time of the client's whole process (all its threads: the I/O thread that fetches the results, the "
+    "writer threads, the main thread and the local cluster's scheduler) from the first submission to the "
+    "last write, over the cases; with the trivial case function an upper bound of the client's cost per "
+    "case, judged against the same target. Then the main thread's median wait for the next result (idle: "
+    "the workers, the scheduler and the I/O thread at work), the median latency of one case's atomic "
+    'write in a writer thread (fsynced files, the directory renamed into place), and the pace: first '
+    "submission to last write over the cases (wall time: on a shared machine mostly the other processes' "
+    "load). Last, the client's resident memory while cases finish.")
 #: Resident memory of the client is sampled every this many written cases.
 RSS_EVERY = 100
 #: The cheap case of the overhead rows: one asperity, 8 cells, contact only.
@@ -291,6 +293,7 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
                         "vary": {"sliding.velocity": {"start": 1.0, "stop": 20.0, "num": cases}}})
     times: dict[str, list[float]] = {"submit": [], "wait": [], "get": [], "put": [], "write": [], "table": []}
     marks: dict[str, float] = {}
+    cpu: dict[str, float] = {}
     rss: list[tuple[int, int]] = []
     me = psutil.Process()
     real_submit, real_completed = Client.submit, sweep_run.DaskRunner.as_completed
@@ -300,7 +303,8 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
     def timed(key: str, fn):
         def call(*args, **kwargs):
             t0 = time.perf_counter()
-            marks.setdefault(f"first {key}", t0)
+            if f"first {key}" not in marks:
+                marks[f"first {key}"], cpu[f"first {key}"] = t0, time.process_time()
             try:
                 return fn(*args, **kwargs)
             finally:
@@ -328,7 +332,7 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
         try:
             return real_drain(self)
         finally:
-            marks["drained"] = time.perf_counter()
+            marks["drained"], cpu["drained"] = time.perf_counter(), time.process_time()
 
     patches = [(Client, "submit", timed("submit", real_submit)),
                (sweep_run.DaskRunner, "as_completed", completed),
@@ -361,27 +365,32 @@ def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
             "max": float(per_case.max()), **{k: 1e3 * float(np.median(v)) for k, v in steps.items()},
             "write": 1e3 * float(np.median(times["write"])), "table": 1e3 * share,
             "pace": 1e3 * (marks["drained"] - marks["first submit"]) / cases, "wall": wall,
+            "cpu": 1e3 * (cpu["drained"] - cpu["first submit"]) / cases,
             "rss0": rss[0][1] / 2**20 if rss else float("nan"),
             "rss1": rss[-1][1] / 2**20 if rss else float("nan"), "slope": slope * 1000 / 2**20}
 
 
-OVERHEAD_HEADER = ("| sweep | client ms per case: median | p90 | max | submit | take result | hand-off "
-                   "| table share | verdict | waiting for a result | write latency (writer threads) "
-                   "| pace: run phase / cases | verdict | wall (s) | client RSS (MiB): at 100 cases -> end "
-                   "| growth per 1000 cases (MiB) |")
+OVERHEAD_HEADER = ("| sweep | client main thread ms per case: median | p90 | max | submit | take result "
+                   "| hand-off | table share | verdict | client process CPU ms per case | verdict "
+                   "| waiting for a result | write latency (writer threads) | pace: run phase / cases "
+                   "| wall (s) | client RSS (MiB): at 100 cases -> end | growth per 1000 cases (MiB) |")
 
 
-def _overhead_rows(tmp: Path) -> list[str]:
+def _verdict(ms: float) -> str:
+    return f"{'PASS' if ms <= OVERHEAD_TARGET_MS else 'FAIL'} (<= {OVERHEAD_TARGET_MS:g} ms)"
+
+
+def _overhead_rows(tmp: Path, trivial_cases: int) -> list[str]:
     lines = [OVERHEAD_HEADER, "|" + "---|" * 17]
     for label, cases, trivial in OVERHEAD_ROWS:
+        if trivial and trivial_cases != cases:
+            label, cases = label.replace(str(cases), str(trivial_cases)), trivial_cases
         r = _client_overhead(tmp, cases, trivial)
-        def verdict(ms: float) -> str:
-            return f"{'PASS' if ms <= OVERHEAD_TARGET_MS else 'FAIL'} (<= {OVERHEAD_TARGET_MS:g} ms)"
-
         lines.append(f"| {label} | **{r['median']:.2f}** | {r['p90']:.2f} | {r['max']:.1f} "
                      f"| {r['submit']:.2f} | {r['get']:.3f} | {r['put']:.2f} | {r['table']:.2f} "
-                     f"| {verdict(r['median'])} | {r['wait']:.2f} | {r['write']:.2f} | **{r['pace']:.2f}** "
-                     f"| {verdict(r['pace']) if trivial else '(solves)'} | {r['wall']:.1f} "
+                     f"| {_verdict(r['median'])} | **{r['cpu']:.2f}** "
+                     f"| {_verdict(r['cpu']) if trivial else '(solves: not judged)'} | {r['wait']:.2f} "
+                     f"| {r['write']:.2f} | {r['pace']:.2f} | {r['wall']:.1f} "
                      f"| {r['rss0']:.0f} -> {r['rss1']:.0f} | {r['slope']:.2f} |")
     return lines
 
@@ -395,6 +404,8 @@ def main() -> None:
     ap.add_argument("--cases", nargs="+", default=["8", "32", "overhead"],
                     choices=["8", "32", "overhead"],
                     help="which sweeps (default: all): the 8- and 32-case sweeps, the client-overhead rows")
+    ap.add_argument("--overhead-cases", type=int, default=OVERHEAD_ROWS[0][1], metavar="N",
+                    help=f"cases of the trivial-function overhead row (default {OVERHEAD_ROWS[0][1]})")
     args = ap.parse_args()
     cpus = _pin_two_cpus()
     sweep = args.sweep.resolve()
@@ -407,7 +418,7 @@ def main() -> None:
         variants = _variants(sweep, Path(tmp))
         warm = _warm_up(sweep, Path(tmp))
         if "overhead" in args.cases:
-            overhead = ["", OVERHEAD_EXPLAIN, "", *_overhead_rows(Path(tmp))]
+            overhead = ["", OVERHEAD_EXPLAIN, "", *_overhead_rows(Path(tmp), args.overhead_cases)]
         for variant, path in variants.items():
             tag = variant.split()[0]
             if tag not in args.cases:
