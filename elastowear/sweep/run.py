@@ -229,20 +229,28 @@ class DaskRunner:
 
         def submit(n: int) -> None:
             for i, args in itertools.islice(pending, n):
-                fut = self.client.submit(fn, *args, pure=False, retries=RETRIES)
+                try:
+                    fut = self.client.submit(fn, *args, pure=False, retries=RETRIES)
+                except Exception as exc:
+                    self._raise_if_lost(exc)
+                    raise
                 index[fut.key] = i
                 completed.add(fut)
 
         window = self.window()
         submit(window)
         for taken, (fut, value) in enumerate(completed, 1):
-            got = _constant(value) if fut.status == "finished" else functools.partial(self._result, fut)
+            finished = fut.status == "finished"
+            got = _constant(value) if finished else functools.partial(self._result, fut)
             i = index.pop(fut.key)
             del fut, value
             if taken % WINDOW_REFRESH == 0:
                 window = self.window()
-            submit(window - len(index))
-            yield i, got
+            if finished:
+                submit(window - len(index))
+            yield i, got  # a failed task's get() raises SchedulerError if the scheduler was lost
+            if not finished:
+                submit(window - len(index))
             del got
 
     def window(self) -> int:
