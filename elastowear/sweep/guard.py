@@ -27,6 +27,9 @@ EVENTS: dict[str, tuple[int, ...]] = {
 }
 
 _installed: list[str] = []
+#: Set in the process that runs the sweep (:func:`mark_client`): its own tasks (``--in-process``) are
+#: the client writing its output, never refused.
+_client: list[bool] = []
 #: Paths under the forbidden directory that tasks of this process tried to use (cleared by :func:`check`).
 violations: list[str] = []
 
@@ -60,11 +63,17 @@ def _hook(event: str, args: tuple[Any, ...]) -> None:
                                          "travel to the client, which writes them")
 
 
+def mark_client() -> None:
+    """Mark this process as the sweep's client: :func:`install` does nothing here."""
+    _client.append(True)
+
+
 def install() -> None:
-    """Install the audit hook if :data:`CLIENT_OUT_ENV` is set in this process's environment (once per
-    process; an audit hook cannot be removed, so a changed value takes the place of the old one)."""
+    """Install the audit hook if :data:`CLIENT_OUT_ENV` is set in this process's environment and it is not
+    the client (once per process; an audit hook cannot be removed, so a changed value takes the place of
+    the old one)."""
     root = os.environ.get(CLIENT_OUT_ENV)
-    if not root:
+    if not root or _client:
         return
     root = os.path.abspath(root)
     if not _installed:

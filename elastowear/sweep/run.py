@@ -462,6 +462,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, *, scheduler: str | None = None
     completed) on stderr. Raises :class:`SchedulerError` if the scheduler does not answer or is lost.
     """
     t0 = time.perf_counter()
+    guard.mark_client()
     out = Path(out_dir).absolute()
     if scheduler is not None:
         scheduler = cluster.check_address(scheduler)

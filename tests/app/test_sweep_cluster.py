@@ -310,8 +310,8 @@ def test_a_tls_scheduler_with_the_clients_certificate_from_the_environment(tmp_p
     reaches it through ``tls://`` with its certificate given in Dask's environment variables."""
     key, cert = tmp_path / "key.pem", tmp_path / "cert.pem"
     subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out",
-                    str(cert), "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
-                   check=True, capture_output=True, timeout=60)
+                    str(cert), "-days", "1", "-subj", "/CN=127.0.0.1",
+                    "-addext", "subjectAltName=IP:127.0.0.1"], check=True, capture_output=True, timeout=60)
     sweep = _sweep_file(tmp_path, [1.0, 2.0], [2.0])
     c = make_cluster("cluster", tls={"ca": str(cert), "cert": str(cert), "key": str(key)})
     c.start_workers(1)
@@ -582,3 +582,15 @@ def test_the_slurm_example_asks_for_single_threaded_workers_and_dask_jobqueue(ca
     if importlib.util.find_spec("dask_jobqueue") is None:
         assert ex.main(["s.toml"]) == 2
         assert 'pip install "elastowear[cluster]"' in capsys.readouterr().err
+
+
+def test_the_guard_leaves_the_client_alone(tmp_path):
+    """With the variable set in the client's own environment too, an ``--in-process`` sweep (its tasks
+    run in the client's process) writes its output: the guard is for the workers."""
+    sweep = _sweep_file(tmp_path, [1.0], [2.0])
+    out = tmp_path / "client" / "out"
+    res = subprocess.run([sys.executable, "-m", "elastowear", "sweep", str(sweep), "--out", str(out),
+                          "--in-process", "--no-progress"], cwd=ROOT, capture_output=True, text=True,
+                         timeout=BOUND, env={**os.environ, CLIENT_OUT_ENV: str(out), "PYTHONPATH": str(ROOT)})
+    assert res.returncode == 0, res.stderr
+    assert "1 computed" in res.stdout and len(_finished(out)) == 1
