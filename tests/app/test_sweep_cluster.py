@@ -584,6 +584,7 @@ def test_the_slurm_example_asks_for_single_threaded_workers_and_dask_jobqueue(ca
         assert 'pip install "elastowear[cluster]"' in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_guard_leaves_the_client_alone(tmp_path):
     """With the variable set in the client's own environment too, an ``--in-process`` sweep (its tasks
     run in the client's process) writes its output: the guard is for the workers."""
