@@ -28,6 +28,7 @@ import bem.solver.contact
 from elastowear import cli
 from elastowear.output import files as output
 from elastowear.scene import MAX_SCENE_BYTES, load_scene
+from elastowear.sweep import cluster as sweep_cluster
 from elastowear.sweep import run as sweep_mod
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -216,13 +217,13 @@ def test_sweep_worker_counts_are_bounded(tmp_path, capsys, opt):
 
 
 def test_unreachable_scheduler_leaves_no_empty_cases(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(sweep_mod, "CONNECT_TIMEOUT", 1)
+    monkeypatch.setattr(sweep_cluster, "CONNECT_TIMEOUT", 1)
     sweep = tmp_path / "s.toml"
     sweep.write_text('title = "t"\nbase = "single"\n[set]\n"output.want" = ["contact"]\n[vary]\n'
                      '"wear.m" = [0.3]\n')
     out = tmp_path / "out"
     rc = sweep_mod.main([str(sweep), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9", "--no-progress"])
-    assert rc == 2 and "cannot connect" in capsys.readouterr().err
+    assert rc == 1 and "no scheduler answered within 1 s" in capsys.readouterr().err
     assert not out.exists()
 
 
