@@ -22,7 +22,6 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
 
 from elastowear.scene import SceneError
 
@@ -104,11 +103,6 @@ def scheduler_address(scheduler: str | None, scheduler_file: str | None) -> str 
     if scheduler_file is not None:
         return read_scheduler_file(scheduler_file)
     return None if scheduler is None else check_address(scheduler)
-
-
-def host_of(address: str) -> str:
-    """The host part of a tcp/tls address ("" for inproc)."""
-    return urlsplit(address).hostname or ""
 
 
 @contextmanager
