@@ -2,7 +2,8 @@
 cluster (worker processes from a fork server, the default, and threads in the command's process) and on
 an already-running cluster.
 
-Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--cases 8 32] [--out FILE.md]``
+Usage: ``python benchmarks/bench_sweep.py [--sweep FILE.toml] [--repeat N] [--cases 8 32 overhead]
+[--out FILE.md]``
 (default sweep: ``examples/sweep_fig6.toml``, V' in {3, 10} x c in {1, 5, 20, 50}, computing contact,
 stress profile and wear; the 32-case sweep takes its base and ``[set]`` with V' in {3, 5, 7, 10} x c in
 {1, 2, 5, 10, 15, 20, 35, 50}). Target (docs/performance.md, "Sweeps"): a fresh cluster, start-up
@@ -23,6 +24,18 @@ Every mode is the user's command, timed from the outside in a fresh process and 
 * running cluster: ``elastowear sweep FILE --scheduler ADDR`` on a 2-process LocalCluster the benchmark
   started and warmed with two cases at another resolution (imports and numba loads done, none of the timed
   kernels cached; a fresh cluster per run): what a kept-up cluster costs per sweep.
+
+The client's overhead per case (``--cases overhead``; :func:`_client_overhead`): a 2000-case sweep of
+8-cell contact-only cases on the default local cluster (2 worker processes), run in this process through
+:func:`elastowear.sweep.run.run_sweep`, with each case's client-side steps timed: its submission
+(``Client.submit``), the transfer of its result (``Future.result`` of a finished task), the atomic write of
+its files (:func:`elastowear.sweep.transfer.write_case`), and its share of the table and manifest (reading
+every case back and writing ``sweep.csv``/``sweep.parquet``, divided by the cases). Target: median <=
+30 ms per case, and the client's resident memory flat in the finished cases (its growth per 1000 cases
+by a least-squares fit over samples every 100 cases, after the first 200). The 2000-case row substitutes a
+trivial case function for :func:`elastowear.sweep.transfer.compute_case` (it returns the files of one real
+case, computed once) through the same submission and result path, so that 2000 solves on two busy cores
+do not dominate; the 100-case row runs the real solves.
 
 The benchmark pins itself (and so the commands) to 2 CPUs when more are available. A warm-up run of two
 cases first fills the numba cache (after a source edit numba recompiles on first use). Medians are
@@ -219,14 +232,180 @@ PER_CASE = ("Per-case run time (s), {variant}, first runs (from sweep.json; the 
             "pay imports and numba cache loads):")
 
 
+#: Client-overhead rows: (label, cases, trivial case function).
+OVERHEAD_ROWS = (("2000 cases, trivial case function", 2000, True),
+                 ("100 cases, real 8-cell solves", 100, False))
+#: Target of the client's median overhead per case (ms).
+OVERHEAD_TARGET_MS = 30.0
+OVERHEAD_EXPLAIN = (
+    'Client overhead per case on the default local cluster (2 worker processes, its scheduler in the '
+    "client's process), milliseconds: per case, the client's main thread pays its submission "
+    '(`Client.submit`), taking its result (fetched in the background as the task finished: '
+    "`as_completed(with_results=True)` on the client's I/O thread) and the hand-off of its files to the "
+    'writer threads (`CaseWriter.put`, which waits while twice `WRITER_THREADS` writes are pending), plus'
+    ' its share of the table (every case read back, `sweep.csv`/`sweep.parquet` written). Then the CPU '
+    "time of the client's whole process (all its threads: the I/O thread that fetches the results, the "
+    "writer threads, the main thread and the local cluster's scheduler) from the first submission to the "
+    "last write, over the cases; with the trivial case function an upper bound of the client's cost per "
+    "case, judged against the same target. Then the main thread's median wait for the next result (idle: "
+    "the workers, the scheduler and the I/O thread at work), the median latency of one case's atomic "
+    'write in a writer thread (fsynced files, the directory renamed into place), and the pace: first '
+    "submission to last write over the cases (wall time: on a shared machine mostly the other processes' "
+    "load). Last, the client's resident memory while cases finish.")
+#: Resident memory of the client is sampled every this many written cases.
+RSS_EVERY = 100
+#: The cheap case of the overhead rows: one asperity, 8 cells, contact only.
+OVERHEAD_BASE = {
+    "title": "overhead", "material": {"nu": 0.47, "E_long": 2.94, "c": 5.0, "lambdas": [0.3]},
+    "asperities": {"radius": 1.0, "count": 1}, "sliding": {"load": 0.04, "velocity": 1.0},
+    "mesh": {"cells": 8}, "output": {"want": ["contact"]},
+}
+#: The files of one real case, returned by :func:`_trivial_case` (set by :func:`_client_overhead`).
+_CANNED: list[tuple[str, bytes]] = []
+
+
+def _trivial_case(case_id: str, scene_data: dict, threads: int | None = None) -> dict:
+    """Stands in for :func:`elastowear.sweep.transfer.compute_case`: the files of one real case (defined
+    in the benchmark's ``__main__``, so Dask ships it to the workers by value, with :data:`_CANNED`)."""
+    return {"id": case_id, "status": "computed", "files": _CANNED, "error": None, "seconds": 0.0}
+
+
+def _client_overhead(tmp: Path, cases: int, trivial: bool) -> dict[str, float]:
+    """One overhead row (see the module doc): the client's milliseconds per case on its main thread
+    (median, 90th percentile, max; and the medians of the steps), the write latency in the writer threads,
+    the table's share, the pace (run phase / cases), wall time, and the client's RSS at the first and last
+    sample and its growth per 1000 cases."""
+    import numpy as np
+    import psutil
+    from distributed import Client
+
+    from elastowear.pipeline import run_scene
+    from elastowear.sweep import run as sweep_run
+    from elastowear.sweep import transfer
+    from elastowear.sweep.spec import load_sweep
+
+    base = tmp / f"overhead_{cases}"
+    base.mkdir()
+    if not _CANNED:
+        summary = run_scene(OVERHEAD_BASE, base / "canned", progress=False)
+        _CANNED.extend((n, (base / "canned" / n).read_bytes()) for n in summary["files"])
+    sweep = load_sweep({"title": "overhead", "base": OVERHEAD_BASE,
+                        "vary": {"sliding.velocity": {"start": 1.0, "stop": 20.0, "num": cases}}})
+    times: dict[str, list[float]] = {"submit": [], "wait": [], "get": [], "put": [], "write": [], "table": []}
+    marks: dict[str, float] = {}
+    cpu: dict[str, float] = {}
+    rss: list[tuple[int, int]] = []
+    me = psutil.Process()
+    real_submit, real_completed = Client.submit, sweep_run.DaskRunner.as_completed
+    real_put, real_drain, real_write = transfer.CaseWriter.put, transfer.CaseWriter.drain, transfer.write_case
+    real_read, real_outputs = sweep_run.read_result, sweep_run.write_outputs
+
+    def timed(key: str, fn):
+        def call(*args, **kwargs):
+            t0 = time.perf_counter()
+            if f"first {key}" not in marks:
+                marks[f"first {key}"], cpu[f"first {key}"] = t0, time.process_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                times[key].append(time.perf_counter() - t0)
+        return call
+
+    def completed(self, fn, calls):  # the main thread's wait for the next result, and taking it
+        results = real_completed(self, fn, calls)
+        while True:
+            t0 = time.perf_counter()
+            try:
+                i, get = next(results)
+            except StopIteration:
+                return
+            times["wait"].append(time.perf_counter() - t0)
+            yield i, timed("get", get)
+
+    def put(self, record):
+        done = timed("put", real_put)(self, record)
+        if len(times["put"]) % RSS_EVERY == 0:
+            rss.append((len(times["put"]), me.memory_info().rss))
+        return done
+
+    def drain(self):
+        try:
+            return real_drain(self)
+        finally:
+            marks["drained"], cpu["drained"] = time.perf_counter(), time.process_time()
+
+    patches = [(Client, "submit", timed("submit", real_submit)),
+               (sweep_run.DaskRunner, "as_completed", completed),
+               (transfer.CaseWriter, "put", put), (transfer.CaseWriter, "drain", drain),
+               (transfer, "write_case", timed("write", real_write)),
+               (sweep_run, "read_result", timed("table", real_read)),
+               (sweep_run, "write_outputs", timed("table", real_outputs))]
+    if trivial:
+        patches.append((transfer, "compute_case", _trivial_case))
+    saved = [(obj, name, getattr(obj, name)) for obj, name, _ in patches]
+    for obj, name, value in patches:
+        setattr(obj, name, value)
+    try:
+        t0 = time.perf_counter()
+        report = sweep_run.run_sweep(sweep, base / "out", workers=2, threads=1, processes=True,
+                                     progress=False)
+        wall = time.perf_counter() - t0
+    finally:
+        for obj, name, value in saved:
+            setattr(obj, name, value)
+    if len(report.computed) != cases or report.failed:
+        raise SystemExit(f"overhead run: {len(report.computed)} of {cases} computed, "
+                         f"{len(report.failed)} failed")
+    share = sum(times["table"]) / cases
+    steps = {k: np.array(times[k][:cases]) for k in ("submit", "get", "put", "wait")}
+    per_case = 1e3 * (steps["submit"] + steps["get"] + steps["put"] + share)
+    late = [(k, r) for k, r in rss if k > 2 * RSS_EVERY] or rss
+    slope = float(np.polyfit([k for k, _ in late], [r for _, r in late], 1)[0]) if len(late) > 1 else 0.0
+    return {"median": float(np.median(per_case)), "p90": float(np.percentile(per_case, 90)),
+            "max": float(per_case.max()), **{k: 1e3 * float(np.median(v)) for k, v in steps.items()},
+            "write": 1e3 * float(np.median(times["write"])), "table": 1e3 * share,
+            "pace": 1e3 * (marks["drained"] - marks["first submit"]) / cases, "wall": wall,
+            "cpu": 1e3 * (cpu["drained"] - cpu["first submit"]) / cases,
+            "rss0": rss[0][1] / 2**20 if rss else float("nan"),
+            "rss1": rss[-1][1] / 2**20 if rss else float("nan"), "slope": slope * 1000 / 2**20}
+
+
+OVERHEAD_HEADER = ("| sweep | client main thread ms per case: median | p90 | max | submit | take result "
+                   "| hand-off | table share | verdict | client process CPU ms per case | verdict "
+                   "| waiting for a result | write latency (writer threads) | pace: run phase / cases "
+                   "| wall (s) | client RSS (MiB): at 100 cases -> end | growth per 1000 cases (MiB) |")
+
+
+def _verdict(ms: float) -> str:
+    return f"{'PASS' if ms <= OVERHEAD_TARGET_MS else 'FAIL'} (<= {OVERHEAD_TARGET_MS:g} ms)"
+
+
+def _overhead_rows(tmp: Path, trivial_cases: int) -> list[str]:
+    lines = [OVERHEAD_HEADER, "|" + "---|" * 17]
+    for label, cases, trivial in OVERHEAD_ROWS:
+        if trivial and trivial_cases != cases:
+            label, cases = label.replace(str(cases), str(trivial_cases)), trivial_cases
+        r = _client_overhead(tmp, cases, trivial)
+        lines.append(f"| {label} | **{r['median']:.2f}** | {r['p90']:.2f} | {r['max']:.1f} "
+                     f"| {r['submit']:.2f} | {r['get']:.3f} | {r['put']:.2f} | {r['table']:.2f} "
+                     f"| {_verdict(r['median'])} | **{r['cpu']:.2f}** "
+                     f"| {_verdict(r['cpu']) if trivial else '(solves: not judged)'} | {r['wait']:.2f} "
+                     f"| {r['write']:.2f} | {r['pace']:.2f} | {r['wall']:.1f} "
+                     f"| {r['rss0']:.0f} -> {r['rss1']:.0f} | {r['slope']:.2f} |")
+    return lines
+
+
 def main() -> None:
     """Run the benchmark and print (and optionally write) a Markdown report."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweep", type=Path, default=ROOT / "examples" / "sweep_fig6.toml")
     ap.add_argument("--repeat", type=int, default=1, help="runs per sweep and mode (default 1)")
     ap.add_argument("--out", type=Path, help="also write the report to this Markdown file")
-    ap.add_argument("--cases", nargs="+", default=["8", "32"], choices=["8", "32"],
-                    help="which sweeps (default: both)")
+    ap.add_argument("--cases", nargs="+", default=["8", "32", "overhead"],
+                    choices=["8", "32", "overhead"],
+                    help="which sweeps (default: all): the 8- and 32-case sweeps, the client-overhead rows")
+    ap.add_argument("--overhead-cases", type=int, default=OVERHEAD_ROWS[0][1], metavar="N",
+                    help=f"cases of the trivial-function overhead row (default {OVERHEAD_ROWS[0][1]})")
     args = ap.parse_args()
     cpus = _pin_two_cpus()
     sweep = args.sweep.resolve()
@@ -234,9 +413,12 @@ def main() -> None:
     load0 = os.getloadavg()
     summary = [HEADER, "|---|---|---|---|---|---|---|---|---|---|"]
     details: list[str] = []
+    overhead: list[str] = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep-") as tmp:
         variants = _variants(sweep, Path(tmp))
         warm = _warm_up(sweep, Path(tmp))
+        if "overhead" in args.cases:
+            overhead = ["", OVERHEAD_EXPLAIN, "", *_overhead_rows(Path(tmp), args.overhead_cases)]
         for variant, path in variants.items():
             tag = variant.split()[0]
             if tag not in args.cases:
@@ -264,7 +446,7 @@ def main() -> None:
         f"{cpus}; {args.repeat} run(s) per sweep and mode, medians; load average (1, 5, 15 min) "
         f"{load0[0]:.1f}, {load0[1]:.1f}, {load0[2]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end. "
         f"Before timing, a warm-up run of two cases ({warm:.1f} s) fills the numba cache.", "", EXPLAIN, "",
-        *summary, *details,
+        *(summary if {"8", "32"} & set(args.cases) else []), *details, *overhead,
     ]
     emit("\n".join(lines), args.out)
 
