@@ -266,32 +266,20 @@ def stress_line(
     _spectrum: np.ndarray | None = None,
 ) -> np.ndarray:
     """Von Mises stress ``(nx, nz)`` (unit of the pressure) along ``x`` on the line ``y = track d`` at
-    ``depths`` (length), without forming the planes: a partial inverse transform (periodic) or the
-    sphere solver's line engine (:func:`bem.stress.stress_on_xz_plane`, free)."""
-    p = _check(pressure, pixel, nu)
-    z = _check_depths(depths)
-    nx, ny = p.shape
-    if not (int(track) == track and 0 <= track < ny):
-        raise ValueError(f"track = {track!r}: must be a row index in [0, {ny - 1}]")
-    if not periodic:
-        s = stress_on_xz_plane(
-            PressurePatch(0.0, 0.0, float(pixel), p),
-            float(nu),
-            pixel * np.arange(nx),
-            z,
-            y=float(track * pixel),
-        )
-        return von_mises(s)
-    ph = sfft.rfft2(p) if _spectrum is None else _spectrum
-    out = np.empty((nx, z.size))
-    for k, zk in enumerate(z):
-        comps = _line_from_spectra(_periodic_spectra(ph, p.shape, pixel, nu, float(zk)), p.shape, int(track))
-        out[:, k] = von_mises(comps.T)
-    return out
+    ``depths`` (length), without forming the planes (:func:`stress_line_components`)."""
+    return np.asarray(
+        von_mises(stress_line_components(pressure, pixel, nu, depths, track, periodic, _spectrum))
+    )
 
 
 def stress_line_components(
-    pressure: np.ndarray, pixel: float, nu: float, depths: np.ndarray, track: int, periodic: bool
+    pressure: np.ndarray,
+    pixel: float,
+    nu: float,
+    depths: np.ndarray,
+    track: int,
+    periodic: bool,
+    _spectrum: np.ndarray | None = None,
 ) -> np.ndarray:
     """All six stress components ``(nx, nz, 6)`` (xx, yy, zz, xy, yz, zx; unit of the pressure, tension
     positive) along ``x`` on the line ``y = track d`` at ``depths`` (length): the periodic cell's partial
@@ -312,7 +300,7 @@ def stress_line_components(
             ),
             dtype=float,
         )
-    ph = sfft.rfft2(p)
+    ph = sfft.rfft2(p) if _spectrum is None else _spectrum
     out = np.empty((nx, z.size, 6))
     for k, zk in enumerate(z):
         out[:, k, :] = _line_from_spectra(
