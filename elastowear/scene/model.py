@@ -31,6 +31,11 @@ if TYPE_CHECKING:
     from elastowear.topography import PreparedSurface
 
 
+#: Fewest cells of the contact's lattice across a layer's thickness: its stress and its kernel's correction
+#: vary on the scale of the thickness, which the grid must resolve.
+LAYER_MIN_CELLS = 4
+
+
 class Scene(SceneSection):
     """One validated scene (all sections present, defaults filled in)."""
 
@@ -114,7 +119,7 @@ class Scene(SceneSection):
             return self
         n = self.asperities.n
         try:
-            contact_plan(self)
+            plan = contact_plan(self)
         except ValueError as exc:
             text = str(exc)
             if text.startswith("cells"):
@@ -126,6 +131,13 @@ class Scene(SceneSection):
             if text.startswith("load"):
                 raise scene_error("sliding.load", self.sliding.load, text.partition(": ")[2]) from None
             raise scene_error("asperities", "(the asperity system)", text) from None
+        t = self.material.thickness
+        if t is not None and t < LAYER_MIN_CELLS * plan.h:
+            need = LAYER_MIN_CELLS * plan.h
+            raise scene_error("material.thickness", t,
+                              f"the layer is {t / plan.h:.3g} cells of size h = {plan.h:.4g} thick "
+                              f"(mesh.cells = {self.mesh.cells}); the grid resolves a layer of at least "
+                              f"{LAYER_MIN_CELLS} cells: allowed: thickness >= {need:.4g}, or a larger mesh.cells")
         return self
 
     # -- helpers ----------------------------------------------------------------------------------

@@ -175,3 +175,17 @@ def test_surface_keys_are_checked_against_the_scene():
     sc = load_scene({"surface": synth, "sliding": {"pressure": 0.01}})
     assert sc.sliding.load == pytest.approx(0.01)  # the map's area is 1
     assert sc.is_map and sc.to_dict()["sliding"].get("pressure") == 0.01
+
+
+def test_layer_keys_are_checked():
+    base = {"asperities": {"count": 1}, "mesh": {"cells": 16}, "sliding": {"velocity": 0.0}}
+    with pytest.raises(SceneError, match=r"material\.thickness"):
+        load_scene({**base, "material": {"E_long": 1.0, "nu": 0.45, "thickness": 0.005}})  # < 4 cells
+    with pytest.raises(SceneError, match=r"material\.thickness"):
+        load_scene({**base, "material": {"E_long": 1.0, "nu": 0.45, "thickness": -1.0}})
+    with pytest.raises(SceneError, match=r"material\.base"):
+        load_scene({**base, "material": {"E_long": 1.0, "nu": 0.45, "base": "bonded"}})
+    with pytest.raises(SceneError, match=r"material\.base"):
+        load_scene({**base, "material": {"E_long": 1.0, "nu": 0.45, "thickness": 1.0, "base": "glued"}})
+    mat = load_scene({**base, "material": {"E_long": 1.0, "nu": 0.45, "thickness": 1.0}}).material.build()
+    assert (mat.thickness, mat.base) == (1.0, "bonded")
