@@ -137,7 +137,8 @@ class Scene(SceneSection):
             raise scene_error("material.thickness", t,
                               f"the layer is {t / plan.h:.3g} cells of size h = {plan.h:.4g} thick "
                               f"(mesh.cells = {self.mesh.cells}); the grid resolves a layer of at least "
-                              f"{LAYER_MIN_CELLS} cells: allowed: thickness >= {need:.4g}, or a larger mesh.cells")
+                              f"{LAYER_MIN_CELLS} cells: allowed: thickness >= {need:.4g}, or a larger "
+                              "mesh.cells")
         return self
 
     # -- helpers ----------------------------------------------------------------------------------
