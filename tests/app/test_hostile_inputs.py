@@ -512,7 +512,6 @@ def _schema_keys() -> list[str]:
 
 
 SCHEMA_KEYS = _schema_keys()
-FUZZ_EXAMPLES = int(os.environ.get("ELASTOWEAR_FUZZ_EXAMPLES", "150"))
 
 
 def _values():
@@ -570,7 +569,7 @@ def _names_a_key(message: str) -> bool:
                                                          for s in sections) or message.startswith("set ")
 
 
-def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory):
+def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory, fuzz_examples):
     """Random keys of the real schema (and a few unknown ones) with random values of many types, as Python
     values (the API's set=) and as TOML text (the CLI's --set): each example validates and runs (want=[],
     strict JSON written) or raises SceneError naming a key; no other exception. Seeded (derandomize) with a
@@ -580,7 +579,7 @@ def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory):
 
     import elastowear as ew
 
-    print(f"fuzz: hypothesis derandomize=True (seed fixed by the test), max_examples={FUZZ_EXAMPLES}, "
+    print(f"fuzz: hypothesis derandomize=True (seed fixed by the test), max_examples={fuzz_examples}, "
           f"{len(SCHEMA_KEYS)} schema keys")
     keys = st.sampled_from([*SCHEMA_KEYS, "nosuch.key", "material.nosuch", "wear.window.x"])
     pair = keys.flatmap(lambda k: st.tuples(st.just(k), st.one_of(_plausible(k), _values())))
@@ -588,7 +587,7 @@ def test_fuzz_overrides_end_in_a_run_or_a_scene_error(tmp_path_factory):
     as_text = st.booleans()
     counter = iter(range(10**6))
 
-    @settings(derandomize=True, max_examples=FUZZ_EXAMPLES, deadline=None, database=None,
+    @settings(derandomize=True, max_examples=fuzz_examples, deadline=None, database=None,
               suppress_health_check=list(HealthCheck))
     @given(overrides, as_text)
     def check(items, text):
