@@ -17,6 +17,7 @@ client, so the same command resumes once a scheduler runs again.
 from __future__ import annotations
 
 import json
+import logging
 import re
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -105,6 +106,10 @@ def scheduler_address(scheduler: str | None, scheduler_file: str | None) -> str 
     return None if scheduler is None else check_address(scheduler)
 
 
+#: Loggers of the Dask client silenced while a sweep holds its connection (see :func:`connected`).
+QUIET_LOGGERS = ("distributed.client", "distributed.comm", "distributed.core", "distributed.batched")
+
+
 @contextmanager
 def connected(address: str, timeout: float | None = None) -> Iterator[Any]:
     """A ``distributed.Client`` of the scheduler at ``address`` (checked: :func:`check_address`), closed on
@@ -118,6 +123,12 @@ def connected(address: str, timeout: float | None = None) -> Iterator[Any]:
     except (OSError, TimeoutError) as exc:
         raise SchedulerError(f"--scheduler {address!r}: no scheduler answered within {wait:g} s ({exc}); "
                              "start one (`dask scheduler`) or check the address") from None
+    # a lost scheduler is reported once, by the command (SchedulerError): distributed's own reconnection
+    # attempts would log a traceback per try
+    quiet = [logging.getLogger(name) for name in QUIET_LOGGERS]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL)
     try:
         yield client
     finally:
@@ -125,6 +136,8 @@ def connected(address: str, timeout: float | None = None) -> Iterator[Any]:
             client.close(timeout=wait)
         except Exception:  # a lost scheduler: the connection is gone already, nothing is left to release
             pass
+        for lg, level in zip(quiet, levels, strict=True):
+            lg.setLevel(level)
 
 
 def lost(client: Any, exc: BaseException) -> bool:
