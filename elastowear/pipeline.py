@@ -436,7 +436,7 @@ def write(res: Computed, out: Path) -> None:
         written.append("pressure.vti")
         if res.xz is not None:
             vtk.write_stress_xz_vti(out / "stress_xz.vti", res.xz["x"], res.xz["z"], res.xz["stress"],
-                                    res.xz["von_mises"])
+                                    res.xz["von_mises"], summary["stress_xz"]["track"])
             written.append("stress_xz.vti")
         timing["vtk"] = time.perf_counter() - t0
     if "plots" in stages:

@@ -5,7 +5,7 @@
   outside every candidate region) and ``region`` (index of the asperity whose surface is lowest there,
   -1 outside every region). Beyond
   ``MAX_IMAGE_CELLS`` cells (asperities far apart) k x k blocks are merged; field data ``coarsening`` = k.
-* ``stress_xz.vti``: an ``ImageData`` of *points* in the plane y = 0 with **z = -depth** (the body lies
+* ``stress_xz.vti``: an ``ImageData`` of *points* in the plane y = track with **z = -depth** (the body lies
   below the surface plane z = 0, as in the paper's figures; the array ``depth`` holds the positive depth).
   Point data ``sigma_xx``, ``sigma_yy``, ``sigma_zz``, ``sigma_xy``, ``sigma_yz``, ``sigma_zx``
   (tension positive, the solver's frame: x sliding direction, depth into the body) and ``von_mises``.
@@ -63,9 +63,10 @@ def pressure_image(patches: Sequence[PressurePatch],
 
 
 def stress_xz_image(x: np.ndarray, z: np.ndarray, stress: np.ndarray,
-                    von_mises: np.ndarray) -> pyvista.ImageData:
-    """``pyvista.ImageData`` of points ``(x_i, 0, -z_k)``; ``x``, ``z`` uniform (length), ``stress``
-    (nx, nz, 6) (xx, yy, zz, xy, yz, zx) and ``von_mises`` (nx, nz) in the scene's stress unit."""
+                    von_mises: np.ndarray, y: float = 0.0) -> pyvista.ImageData:
+    """``pyvista.ImageData`` of points ``(x_i, y, -z_k)``; ``x``, ``z`` uniform (length), ``y`` the plane's
+    track (length), ``stress`` (nx, nz, 6) (xx, yy, zz, xy, yz, zx) and ``von_mises`` (nx, nz) in the
+    scene's stress unit."""
     import pyvista as pv
 
     x, z = np.asarray(x, float), np.asarray(z, float)
@@ -78,7 +79,7 @@ def stress_xz_image(x: np.ndarray, z: np.ndarray, stress: np.ndarray,
     check_finite("stress_xz", stress)
     check_finite("stress_xz.von_mises", von_mises)
     dx, dz = x[1] - x[0], z[1] - z[0]
-    img = pv.ImageData(dimensions=(len(x), 1, len(z)), spacing=(dx, 1.0, dz), origin=(x[0], 0.0, -z[-1]))
+    img = pv.ImageData(dimensions=(len(x), 1, len(z)), spacing=(dx, 1.0, dz), origin=(x[0], float(y), -z[-1]))
 
     def flat(a: np.ndarray) -> np.ndarray:
         # VTK point order: x fastest, then z; the image's z axis runs upward from z = -z_max.
@@ -110,6 +111,6 @@ def write_pressure_vti(path: str | Path, patches: Sequence[PressurePatch],
 
 
 def write_stress_xz_vti(path: str | Path, x: np.ndarray, z: np.ndarray, stress: np.ndarray,
-                        von_mises: np.ndarray) -> None:
-    """Write ``stress_xz.vti`` (see module docstring)."""
-    _save(stress_xz_image(x, z, stress, von_mises), Path(path))
+                        von_mises: np.ndarray, y: float = 0.0) -> None:
+    """Write ``stress_xz.vti`` (see module docstring) for the plane at ``y`` (length)."""
+    _save(stress_xz_image(x, z, stress, von_mises, y), Path(path))
