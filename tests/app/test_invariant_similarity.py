@@ -1,0 +1,108 @@
+"""Similarity: with the dimensionless groups of physics.md §2 fixed, the dimensionless outputs do not change.
+
+Lengths x ell, moduli x s, times x tau: radii, centres, apex heights, the track, the damage window by ell;
+E_long (or the relaxation moduli) by s; retardation/relaxation times by tau; the load by s ell^2 (P' fixed);
+the velocity by ell/tau (A_j = r/(lambda_j V) fixed). Then mu, sigma~_p, the incubation path S'*, the load
+shares and De are unchanged, every length scales by ell, every pressure and stress by s, every area by
+ell^2, and the wear curve h(S') by ell. The mesh (cells per contact diameter) is dimensionless, so the two
+runs are the same discrete problem: they agree to the solver tolerance (1e-8, relative), not to a
+discretisation error.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import pytest
+
+import elastowear as ew
+
+ELL, S, TAU = 2.5, 7.0, 0.3
+REL = 1e-8
+WANT = ["contact", "stress_profile", "stress_xz", "wear"]
+ROW = {
+    "material": {"nu": 0.47, "E_long": 2.94, "c": 5.0, "lambdas": [0.3, 1.5, 0.06]},
+    "asperities": {"radii": [1.0, 0.6, 1.4], "positions": [[-1.0, 0.0], [0.0, 0.0], [1.1, 0.05]],
+                   "heights": [0.0, 0.002, -0.001]},
+    "sliding": {"load": 0.12, "velocity": 1.25},
+    "mesh": {"cells": 14}, "stress": {"points": 30, "track": 0.03},
+    "wear": {"path": 4.0, "threshold": 0.02, "window": 1.5}, "output": {"want": WANT},
+}
+MERGED = {
+    "material": {"nu": 0.45,
+                 "relaxation": {"E_inf": 2.9, "terms": [{"E": 6.0, "tau": 0.2}, {"E": 4.0, "tau": 1.0}]},
+                 "temperature": 25.0, "wlf": {"C1": 17.44, "C2": 51.6, "T_ref": 20.0}},
+    "asperities": {"radii": [1.0, 0.7], "positions": [[-0.12, 0.02], [0.1, -0.03]]},
+    "sliding": {"load": 0.08, "velocity": 0.05},
+    "mesh": {"cells": 14}, "stress": {"points": 30},
+    "wear": {"path": 3.0, "window": 1.0}, "output": {"want": WANT},
+}
+
+
+def _scaled(scene: dict[str, Any]) -> dict[str, Any]:
+    s = copy.deepcopy(scene)
+    m, a = s["material"], s["asperities"]
+    if "relaxation" in m:
+        m["relaxation"]["E_inf"] *= S
+        for t in m["relaxation"]["terms"]:
+            t["E"] *= S
+            t["tau"] *= TAU
+    else:
+        m["E_long"] *= S
+        m["lambdas"] = [lam * TAU for lam in m["lambdas"]]
+    a["radii"] = [r * ELL for r in a["radii"]]
+    a["positions"] = [[x * ELL, y * ELL] for x, y in a["positions"]]
+    if "heights" in a:
+        a["heights"] = [z * ELL for z in a["heights"]]
+    s["sliding"]["load"] *= S * ELL**2
+    s["sliding"]["velocity"] *= ELL / TAU
+    if "track" in s["stress"]:
+        s["stress"]["track"] *= ELL
+    s["wear"]["window"] *= ELL
+    return s
+
+
+def _ok(a: float, b: float, what: str) -> None:
+    assert a == pytest.approx(b, rel=REL, abs=1e-14), what
+
+
+@pytest.mark.parametrize("scene", [ROW, MERGED], ids=["row-c-shorthand", "merged-relaxation-wlf"])
+def test_dimensionless_outputs_unchanged(scene):
+    base = ew.run(copy.deepcopy(scene), progress=False)
+    big = ew.run(_scaled(scene), progress=False)
+    b, o = base.summary, big.summary
+    _ok(o["derived"]["c_eff"], b["derived"]["c_eff"], "c_eff")
+    _ok(o["derived"]["P_prime"], b["derived"]["P_prime"], "P_prime")
+    _ok(TAU * o["derived"]["V_prime"], b["derived"]["V_prime"], "V_prime")  # V' = (V/r) x 1 time unit
+    np.testing.assert_allclose(o["derived"]["deborah"], b["derived"]["deborah"], rtol=REL)
+    _ok(o["derived"]["E_long"], S * b["derived"]["E_long"], "E_long")
+    cb, co = b["contact"], o["contact"]
+    _ok(co["friction_coefficient"], cb["friction_coefficient"], "mu")
+    _ok(co["approach"], ELL * cb["approach"], "approach")
+    _ok(co["max_pressure"], S * cb["max_pressure"], "max_pressure")
+    _ok(co["contact_area"], ELL**2 * cb["contact_area"], "contact_area")
+    _ok(co["cell_size"], ELL * cb["cell_size"], "cell_size")
+    for ab, ao in zip(cb["asperities"], co["asperities"], strict=True):
+        _ok(ao["load"], S * ELL**2 * ab["load"], "load")
+        _ok(ao["contact_area"], ELL**2 * ab["contact_area"], "area")
+        _ok(ao["max_pressure"], S * ab["max_pressure"], "p_max")
+        for k in ("x", "y", "x_min", "x_max"):
+            _ok(ao[k], ELL * ab[k], k)
+    for sec in ("stress", "stress_xz"):
+        _ok(o[sec]["max_reduced_stress_over_E_long"], b[sec]["max_reduced_stress_over_E_long"], sec)
+        _ok(o[sec]["max_reduced_stress"], S * b[sec]["max_reduced_stress"], sec)
+        for k in ("depth_of_max", "x_of_max", "track"):
+            _ok(o[sec][k], ELL * b[sec][k], f"{sec}.{k}")
+    wb, wo = b["wear"], o["wear"]
+    _ok(wo["incubation_path"], wb["incubation_path"], "S'*")
+    for k in ("first_layer_thickness", "steady_rate", "steady_rate_estimate"):
+        _ok(wo[k], ELL * wb[k], k)
+    np.testing.assert_allclose(big.profile["depth"], ELL * base.profile["depth"], rtol=REL)
+    np.testing.assert_allclose(big.profile["sigma_tilde"], base.profile["sigma_tilde"], rtol=REL,
+                               atol=REL * base.profile["sigma_tilde"].max())
+    np.testing.assert_allclose(big.stress_xz["stress"], S * base.stress_xz["stress"], rtol=REL,
+                               atol=REL * S * np.abs(base.stress_xz["stress"]).max())
+    np.testing.assert_allclose(big.wear_curve["path"], base.wear_curve["path"], rtol=REL)
+    np.testing.assert_allclose(big.wear_curve["wear"], ELL * base.wear_curve["wear"], rtol=REL, atol=1e-12)
