@@ -30,8 +30,9 @@ CELL_BUDGET = MAX_CELLS
 #: Exclusive key groups per section: giving keys from both sides of a pair is an error.
 EXCLUSIVE: dict[str, list[tuple[tuple[str, ...], tuple[str, ...]]]] = {
     "material": [(("E",), ("E_long",)), (("creep",), ("c", "lambdas")),
-                 (("relaxation",), ("dma", "dma_terms_per_decade")),
-                 (("relaxation", "dma", "dma_terms_per_decade"), ("E", "E_long", "creep", "c", "lambdas")),
+                 (("relaxation",), ("dma", "dma_terms_per_decade", "dma_max_misfit")),
+                 (("relaxation", "dma", "dma_terms_per_decade", "dma_max_misfit"),
+                  ("E", "E_long", "creep", "c", "lambdas")),
                  (("wlf",), ("arrhenius",))],
     "asperities": [(("positions",), ("count", "spacing")), (("radius",), ("radii",)),
                    (("random",), ("count", "spacing", "positions", "heights", "radii"))],

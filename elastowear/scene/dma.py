@@ -11,8 +11,9 @@ Required columns, in any order (extra columns are ignored, names are case-insens
   moduli in the scene's stress unit (the bracket is recorded, not converted).
 
 The curve is at the reference temperature of ``[material.wlf]`` / ``[material.arrhenius]``. Checks: at least
-``MIN_POINTS`` rows, every value a finite number, frequency > 0 and strictly monotone (either direction),
-E_storage > 0 and E_loss > 0 (the fit weights each point by 1/modulus). Problems raise
+``MIN_POINTS`` rows, every value a finite number, frequency > 0 and no frequency twice (rows in any order:
+a master curve built from shifted isotherms interleaves them), E_storage > 0 and E_loss > 0 (the fit
+weights each point by 1/modulus). Problems raise
 :class:`MasterCurveError` naming the file, the line and the problem.
 """
 
@@ -108,21 +109,35 @@ def read_master_curve(path: str | Path) -> MasterCurve:
             value = float(arr[bad[0], k])
             what = "negative" if value < 0 else "zero"
             raise fail(f"line {lines[bad[0]]}: {col} = {value!r} is {what}; {col} must be > 0")
-    step = np.diff(arr[:, 0])
-    if not (np.all(step > 0) or np.all(step < 0)):
-        sign = np.sign(step[0])
-        k = int(np.flatnonzero(np.sign(step) != sign)[0]) + 1 if sign != 0 else 1
-        raise fail(f"line {lines[k]}: frequency {float(arr[k, 0])!r} after {float(arr[k - 1, 0])!r}: the "
-                   "frequencies must "
-                   "be strictly increasing (or strictly decreasing), without repeats")
+    order = np.argsort(arr[:, 0], kind="stable")  # any row order: master curves interleave isotherms
+    repeat = np.flatnonzero(np.diff(arr[order, 0]) == 0.0)
+    if repeat.size:
+        first, again = sorted((lines[order[repeat[0]]], lines[order[repeat[0] + 1]]))
+        raise fail(f"line {again}: frequency {float(arr[order[repeat[0]], 0])!r} repeats line {first}: each "
+                   "frequency once (rows in any order)")
     units = {columns["e_storage"][1], columns["e_loss"][1]} - {None}
     if len(units) > 1:
         raise fail(f"line {header_line}: E_storage and E_loss in different units "
                    f"({', '.join(sorted(units))}); give both in the scene's stress unit")
-    arr = arr[np.argsort(arr[:, 0])]
+    arr = arr[order]
     return MasterCurve(path=name, omega=arr[:, 0] * FREQUENCY_UNITS[unit.lower()], storage=arr[:, 1],
                        loss=arr[:, 2], frequency_unit=unit,
                        modulus_unit=units.pop() if len(units) == 1 else None)
+
+
+def prony_misfit(curve: MasterCurve, E_inf: float, moduli: np.ndarray, taus: np.ndarray
+                 ) -> tuple[float, float]:
+    """Largest relative errors ``max_n |E'_model/E'_n - 1|`` and ``max_n |E''_model/E''_n - 1|``
+    (dimensionless) of the relaxation series ``E(t) = E_inf + sum_i E_i exp(-t/tau_i)`` (``E_inf``,
+    ``moduli`` in the curve's stress unit, ``taus`` in seconds) at the curve's frequencies, from the
+    series' storage and loss moduli ``E' = E_inf + sum_i E_i (w tau_i)^2/(1 + (w tau_i)^2)``,
+    ``E'' = sum_i E_i w tau_i/(1 + (w tau_i)^2)`` (w in rad/s)."""
+    wt = curve.omega[:, None] * np.asarray(taus, dtype=float)[None, :]
+    e = np.asarray(moduli, dtype=float)[None, :]
+    storage = E_inf + (e * wt**2 / (1.0 + wt**2)).sum(axis=1)
+    loss = (e * wt / (1.0 + wt**2)).sum(axis=1)
+    return (float(np.max(np.abs(storage / curve.storage - 1.0))),
+            float(np.max(np.abs(loss / curve.loss - 1.0))))
 
 
 def write_master_curve(path: str | Path, frequency: np.ndarray, storage: np.ndarray, loss: np.ndarray,

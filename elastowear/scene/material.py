@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 from pydantic import (
     Field,
     PrivateAttr,
@@ -24,7 +25,12 @@ from bem.material.prony_fit import DEFAULT_PER_DECADE, PronyFit, fit_relaxation
 from bem.material.time_temperature import arrhenius_log10_shift, shift_factor, wlf_log10_shift
 from bem.material.viscoelastic import CreepTerm, Material
 from elastowear.scene.base import SceneSection, scene_error
-from elastowear.scene.dma import MasterCurve, MasterCurveError, read_master_curve
+from elastowear.scene.dma import MasterCurve, MasterCurveError, prony_misfit, read_master_curve
+
+#: Default of ``material.dma_max_misfit``: the largest relative error in E' or E'' a fitted DMA series may
+#: leave at the file's frequencies (two terms per decade fit smooth master curves to 1-3 %, noise and the
+#: window ends included: bem.material.prony_fit).
+DMA_MAX_MISFIT = 0.05
 
 
 class CreepTermSpec(SceneSection):
@@ -78,6 +84,7 @@ class ResolvedMaterial:
     fit: PronyFit | None = None
     law: str | None = None
     log10_a_T: float = 0.0
+    misfit: dict[str, float] | None = None
 
     @property
     def a_T(self) -> float:
@@ -107,6 +114,7 @@ class MaterialSpec(SceneSection):
     relaxation: RelaxationSpec | None = Field(None, description="a table {E_inf, terms = [{E, tau}, ...]}")
     dma: str | None = Field(None, min_length=1, description="a path to a master-curve CSV file")
     dma_terms_per_decade: int | None = Field(None, ge=1, le=10, description="an integer in [1, 10]")
+    dma_max_misfit: float | None = Field(None, gt=0.0, description="a relative error > 0 (default 0.05)")
     temperature: float | None = Field(None, description="a temperature (scale of wlf/arrhenius T_ref)")
     wlf: WLFSpec | None = Field(None, description="a table {C1, C2, T_ref}")
     arrhenius: ArrheniusSpec | None = Field(None, description="a table {activation_energy, T_ref}")
@@ -142,6 +150,9 @@ class MaterialSpec(SceneSection):
         if self.dma_terms_per_decade is not None and self.dma is None:
             raise scene_error("dma_terms_per_decade", self.dma_terms_per_decade,
                                "only with material.dma (terms per decade of the fitted Prony series)")
+        if self.dma_max_misfit is not None and self.dma is None:
+            raise scene_error("dma_max_misfit", self.dma_max_misfit,
+                               "only with material.dma (largest relative error in E' or E'' of the fit)")
         if self.dma is not None:
             self.dma = str(Path(self.dma).resolve())
         self._resolved = self._resolve()
@@ -175,6 +186,7 @@ class MaterialSpec(SceneSection):
         law, log_a = self._time_shift()
         a_T = shift_factor(log_a)
         curve = fit = None
+        misfit: dict[str, float] | None = None
         if self.dma is not None:
             per = self.dma_terms_per_decade or DEFAULT_PER_DECADE
             try:
@@ -185,6 +197,7 @@ class MaterialSpec(SceneSection):
             except ValueError as exc:
                 raise scene_error("dma", self.dma,
                                    f"DMA file {self.dma!r}: cannot be fitted: {exc}") from None
+            misfit = self._check_misfit(curve, fit)
             series = fit.series
         elif self.relaxation is not None:
             series = self.relaxation.series()
@@ -197,7 +210,28 @@ class MaterialSpec(SceneSection):
         material = relaxation_to_creep(shifted, self.nu)
         return ResolvedMaterial(material=material, relaxation=shifted,
                                 check=compliance_check(shifted, material), curve=curve, fit=fit, law=law,
-                                log10_a_T=log_a)
+                                log10_a_T=log_a, misfit=misfit)
+
+    def _check_misfit(self, curve: MasterCurve, fit: PronyFit) -> dict[str, float]:
+        """The fit's largest relative errors in E' and E'' at the file's frequencies, recomputed from the
+        fitted series (:func:`elastowear.scene.dma.prony_misfit`), against ``dma_max_misfit``; a scene
+        error naming the file, the misfit and the key above it."""
+        bound = DMA_MAX_MISFIT if self.dma_max_misfit is None else self.dma_max_misfit
+        terms = fit.series.terms
+        e_s, e_l = prony_misfit(curve, fit.series.E_inf, np.array([t.E for t in terms]),
+                                np.array([t.tau for t in terms]))
+        worst = max(e_s, e_l)
+        if worst > bound:
+            which = "E'" if e_s >= e_l else "E''"
+            raise scene_error("dma", self.dma,
+                              f"DMA file {self.dma!r}: the fitted Prony series misses the data by "
+                              f"{100 * worst:.3g} % (largest relative error, in {which}; "
+                              f"E' {100 * e_s:.3g} %, E'' {100 * e_l:.3g} %), above "
+                              f"material.dma_max_misfit = {bound:g}; allowed: a master curve a relaxation "
+                              "series can follow (E' rising, E'' positive, consistent with each other), "
+                              "more material.dma_terms_per_decade, or a larger material.dma_max_misfit")
+        return {"storage_max_rel_error": e_s, "loss_max_rel_error": e_l, "max_rel_error": worst,
+                "bound": bound}
 
     def _creep_terms(self) -> tuple[CreepTerm, ...]:
         if self.creep is not None:
@@ -239,7 +273,7 @@ class MaterialSpec(SceneSection):
                                  "terms": [{"E": t.E, "tau": t.tau} for t in rs.terms]}
             out["conversion"] = res.check.as_dict()
         if res.fit is not None:
-            out["dma_fit"] = {**res.curve.as_dict(), **res.fit.as_dict()}
+            out["dma_fit"] = {**res.curve.as_dict(), **res.fit.as_dict(), "misfit": res.misfit}
         if res.law is not None:
             spec = self.wlf if res.law == "wlf" else self.arrhenius
             out["temperature"] = {"T": spec.T_ref if self.temperature is None else self.temperature,
