@@ -14,7 +14,10 @@ Files (in the scene's units):
   (seconds per stage), ``versions``, ``files``.
 * contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.files.write_pressure`).
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
-  ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
+  ``x_of_max``, ``sigma_p`` = max over x of sigma_p). The summary's maximum (``max_reduced_stress``,
+  ``depth_of_max``, ``x_of_max``), of the profile and of the XZ plane, is refined between the sampled
+  depths (:func:`bem.stress.refine_profile_peak`: exact line evaluations, Brent's method), so it is at or
+  above the largest sample and its depth is not limited by the sample spacing.
 * wear: ``wear_curve.csv`` (``path`` S', ``wear`` h). The summary's ``wear`` block adds ``threshold``,
   ``damaged_depth``, ``resolution``, ``note`` (why there is no wear, if there is none) and
   ``resolution_check`` (:func:`wear.kinetics.resolution_check`: the reported figures at double
@@ -189,7 +192,7 @@ def asperity_table(scene: Scene, contact: Mapping[str, Any]) -> dict[str, list[A
 
 def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_long: float,
                           progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    from bem.stress import default_depths, reduced_stress_profile
+    from bem.stress import default_depths, reduced_stress_profile, refine_profile_peak
     from bem.stress.derived import DEFAULT_DEPTH_RADII
 
     a = _contact_radius(contact)
@@ -213,12 +216,12 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
     data["sigma_tilde"] = data["sigma_p"] / E_long
     for k, v in data.items():
         check_finite(f"stress_profile.{k}", v)
-    k = int(np.argmax(data["sigma_p"]))
+    peak = refine_profile_peak(sol.patches, scene.material.nu, depths, data["sigma_p"], y=track)
     summary = {
-        "max_reduced_stress": float(data["sigma_p"][k]),
-        "max_reduced_stress_over_E_long": float(data["sigma_tilde"][k]),
-        "depth_of_max": float(depths[k]),
-        "x_of_max": float(data["x_of_max"][k]),
+        "max_reduced_stress": peak.stress,
+        "max_reduced_stress_over_E_long": peak.stress / E_long,
+        "depth_of_max": peak.depth,
+        "x_of_max": peak.x,
         "depth_range": [float(depths[0]), float(depths[-1])],
         "points": int(len(depths)),
         "track": track,
@@ -265,7 +268,7 @@ def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
 
 def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: float, E_long: float,
                      progress: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    from bem.stress import stress_on_xz_plane, von_mises
+    from bem.stress import refine_profile_peak, stress_on_xz_plane, von_mises
 
     track = track_of(scene, contact)
     x, z = xz_grid(sol, contact, depth, track)
@@ -279,12 +282,12 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
     vm = np.asarray(von_mises(stress), dtype=float)
     check_finite("stress_xz.stress", stress)
     check_finite("stress_xz.von_mises", vm)
-    i, k = np.unravel_index(int(np.argmax(vm)), vm.shape)
+    peak = refine_profile_peak(sol.patches, scene.material.nu, z, vm.max(axis=0), y=track)
     summary = {
-        "max_reduced_stress": float(vm[i, k]),
-        "max_reduced_stress_over_E_long": float(vm[i, k] / E_long),
-        "x_of_max": float(x[i]),
-        "depth_of_max": float(z[k]),
+        "max_reduced_stress": peak.stress,
+        "max_reduced_stress_over_E_long": peak.stress / E_long,
+        "x_of_max": peak.x,
+        "depth_of_max": peak.depth,
         "x_range": [float(x[0]), float(x[-1])],
         "depth_range": [float(z[0]), float(z[-1])],
         "shape": [len(x), len(z)],

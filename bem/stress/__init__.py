@@ -8,17 +8,20 @@ order ``(xx, yy, zz, xy, yz, zx)``, in the unit of the pressure; they depend on 
 
 from bem.stress.cell_stress import cell_stress
 from bem.stress.derived import (
+    ProfilePeak,
     ReducedStressProfile,
     SurfaceTension,
     default_depths,
     principal_stresses,
     reduced_stress_profile,
+    refine_profile_peak,
     surface_edge_tension,
     von_mises,
 )
 from bem.stress.evaluate import merge_patches, stress_at_points, stress_on_plane, stress_on_xz_plane
 
 __all__ = [
+    "ProfilePeak",
     "ReducedStressProfile",
     "SurfaceTension",
     "cell_stress",
@@ -26,6 +29,7 @@ __all__ = [
     "merge_patches",
     "principal_stresses",
     "reduced_stress_profile",
+    "refine_profile_peak",
     "stress_at_points",
     "stress_on_plane",
     "stress_on_xz_plane",

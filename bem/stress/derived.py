@@ -26,6 +26,9 @@ GRADING_RADII = 0.25
 #: which changes von Mises by their square (~1e-22 p); solver and quadrature pressures are symmetric only
 #: to rounding.
 PROFILE_SYM_RTOL = 1e-12
+#: Relative depth tolerance of :func:`refine_profile_peak` (Brent's ``xtol``): far below any discretisation
+#: error of the pressure, above the ~1e-8 at which a flat maximum stops being resolvable in double precision.
+PEAK_XTOL = 1e-6
 
 
 def von_mises(s: np.ndarray) -> np.ndarray:
@@ -119,6 +122,14 @@ def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu:
     if not np.isfinite(y):
         raise ValueError(f"y = {y!r}: must be finite")
     eng = LineEngine(lat, nu, float(y), 0, nx, sym_rtol=PROFILE_SYM_RTOL)
+    best, x_best = _line_maximum(eng, lat.h, depths)
+    return ReducedStressProfile(depth=depths.copy(), sigma_max=best, x_of_max=x_best)
+
+
+def _line_maximum(eng: LineEngine, h: float, depths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``max_x sigma_p`` on the engine's line at each depth and its ``x``: the grid maximum, then the exact
+    value at the vertex of the parabola through it and its two neighbours, kept if larger."""
+    nx = eng.x.size
     vm = von_mises(eng.stress(depths))  # (nz, nx)
     k = np.argmax(vm, axis=1)
     rows = np.arange(depths.size)
@@ -133,13 +144,72 @@ def reduced_stress_profile(patches: Sequence[PressurePatch] | PressurePatch, nu:
     shift[ok] = 0.5 * (fm[ok] - fp[ok]) / curv[ok]
     ok &= shift != 0.0
     if np.any(ok):
-        xr = x_best[ok] + shift[ok] * lat.h
+        xr = x_best[ok] + shift[ok] * h
         vr = von_mises(eng.at(xr, depths[ok]))
         better = vr > best[ok]
         idx = np.nonzero(ok)[0][better]
         best[idx] = vr[better]
         x_best[idx] = xr[better]
-    return ReducedStressProfile(depth=depths.copy(), sigma_max=best, x_of_max=x_best)
+    return best, x_best
+
+
+@dataclass(frozen=True)
+class ProfilePeak:
+    """The maximum over depth of ``max_x sigma_p(x, y, z)``: ``depth`` and ``x`` (length) where it is
+    attained, ``stress`` (unit of the pressure), ``evaluations`` (exact line evaluations spent refining;
+    0 when the maximum is at the first or last sampled depth and is returned as sampled)."""
+
+    depth: float
+    stress: float
+    x: float
+    evaluations: int
+
+
+def refine_profile_peak(patches: Sequence[PressurePatch] | PressurePatch, nu: float, depths: np.ndarray,
+                        sigma: np.ndarray, y: float = 0.0, xtol: float = PEAK_XTOL) -> ProfilePeak:
+    """Refine the depth of the maximum of a sampled profile ``sigma[k] = max_x sigma_p(x, y, depths[k])``
+    (stress; depths in length, ascending) below the sample spacing.
+
+    Brent's method (:func:`scipy.optimize.minimize_scalar`: parabolic interpolation safeguarded by
+    golden-section steps; superlinear, order ~1.3, for a smooth maximum) on exact evaluations of
+    ``max_x sigma_p`` at a depth (the FFT line engine of :func:`reduced_stress_profile` with its refinement
+    in x), started from the sampled maximum and its two neighbours, which bracket it. It stops when the
+    bracket is below ``xtol`` times the depth: the depth is then known to that, far below the discretisation
+    error of the pressure. A maximum at the first or last sample (at the surface, or still rising at the
+    deepest depth) has no bracket and is returned as sampled.
+    """
+    from scipy.optimize import minimize_scalar
+
+    nu = _check_nu(nu)
+    z = np.asarray(depths, dtype=float)
+    f = np.asarray(sigma, dtype=float)
+    if z.ndim != 1 or z.shape != f.shape or z.size < 1:
+        raise ValueError(f"depths {z.shape} and sigma {f.shape} must be 1-D arrays of the same length")
+    if np.any(np.diff(z) <= 0.0):
+        raise ValueError("depths must be strictly increasing")
+    if not (np.isfinite(xtol) and 0.0 < xtol < 1.0):
+        raise ValueError(f"xtol = {xtol!r}: must be in (0, 1)")
+    k = int(np.argmax(f))
+    lat = merge_patches(patches)
+    eng = LineEngine(lat, nu, float(y), 0, lat.p.shape[0], sym_rtol=PROFILE_SYM_RTOL)
+    if k == 0 or k == z.size - 1:
+        s0, x0 = _line_maximum(eng, lat.h, z[k : k + 1])
+        return ProfilePeak(depth=float(z[k]), stress=float(s0[0]), x=float(x0[0]), evaluations=0)
+    seen: dict[float, tuple[float, float]] = {}
+
+    def neg(depth: float) -> float:
+        if depth not in seen:
+            s1, x1 = _line_maximum(eng, lat.h, np.array([depth]))
+            seen[depth] = (float(s1[0]), float(x1[0]))
+        return -seen[depth][0]
+
+    a, b, c = float(z[k - 1]), float(z[k]), float(z[k + 1])
+    res = minimize_scalar(neg, bracket=(a, b, c), method="brent", options={"xtol": xtol})
+    zb = float(res.x) if a <= res.x <= c else b
+    best = max(seen, key=lambda d: seen[d][0])
+    if seen[best][0] > seen.get(zb, (-np.inf, 0.0))[0]:
+        zb = best
+    return ProfilePeak(depth=zb, stress=seen[zb][0], x=seen[zb][1], evaluations=len(seen))
 
 
 @dataclass(frozen=True)

@@ -66,7 +66,10 @@ def test_arrays(in_memory):
     assert float(P.sum()) * h * h == pytest.approx(res.summary["contact"]["asperities"][0]["load"], rel=1e-12)
     assert float(P.sum()) * h * h == pytest.approx(sol.load, rel=1e-8)
     k = int(np.argmax(res.profile["sigma_p"]))
-    assert res.profile["depth"][k] == res.summary["stress"]["depth_of_max"]
+    # the summary's maximum is refined between the samples around the largest one
+    z = res.profile["depth"]
+    assert z[k - 1] < res.summary["stress"]["depth_of_max"] < z[k + 1]
+    assert res.summary["stress"]["max_reduced_stress"] >= res.profile["sigma_p"][k]
     assert res.wear_curve is None and res.stress_xz is None  # not asked for
 
 
@@ -76,7 +79,7 @@ def test_wear_curve_and_xz():
     assert res.wear_curve["path"][-1] == pytest.approx(2.0)
     xz = res.stress_xz
     assert xz["stress"].shape == (len(xz["x"]), len(xz["z"]), 6)
-    assert float(xz["von_mises"].max()) == res.summary["stress_xz"]["max_reduced_stress"]
+    assert res.summary["stress_xz"]["max_reduced_stress"] >= float(xz["von_mises"].max())
 
 
 def test_bad_input_is_the_cli_error(capsys):

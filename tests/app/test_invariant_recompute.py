@@ -231,7 +231,9 @@ def test_every_summary_figure_recomputed_from_the_files(run):
     assert S[first] == pytest.approx(w["incubation_path"], rel=ROUND)
     assert w["incubation_path"] == pytest.approx(s_star, rel=ROUND)
     assert hw[first] - hw[first - 1] == pytest.approx(w["first_layer_thickness"], rel=ROUND)
-    assert w["first_layer_thickness"] == pytest.approx(st["depth_of_max"], rel=ROUND)
+    # the kinetics run on the sampled profile: the first layer is the sampled depth of its maximum, within
+    # one sample spacing of the refined depth of the summary
+    assert w["first_layer_thickness"] == pytest.approx(z[k], rel=ROUND)
     # failures: every curve point after the start except the end; a delamination is two points at one
     # path (keep the depth after it); the late rate is the secant over the last quarter of the path
     fail_s, fail_h = S[1:-1], hw[1:-1]

@@ -9,12 +9,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import pyvista as pv
+from scipy.optimize import minimize_scalar
 
 import bem.solver.contact
 from bem.grid import PressurePatch
 from bem.reference.hertz import Hertz
 from bem.solver.contact import solve_contact
-from bem.stress import reduced_stress_profile
+from bem.stress import reduced_stress_profile, refine_profile_peak
 from elastowear import catalog as presets
 from elastowear import cli, pipeline
 from elastowear.output.files import NumericalError
@@ -186,29 +187,32 @@ def test_end_to_end_single_sphere(tmp_path):
     # The pipeline's maximum is the library's: the same solve and profile at the same depths (identical up
     # to rounding), so that a stage error (wrong nu, depths, patches) cannot hide in a tolerance.
     # Hertz (physics.md §5: the maximum, 0.5452 p0 at 0.5377 a for nu = 0.47, is on the axis): the closed
-    # form on the same sampled depths is the reference, so only the BEM discretisation error remains. Its
-    # bound: SAFETY (2) x the Richardson estimate |q_24 - q_12| / (2^1.5 - 1) at the order 1.5 of the axis
-    # maximum (validation/elastic.py), from 12- and 24-cell solves of the same scene (measured: error
-    # 5.5e-5 relative, bound 8.4e-4; before: 5 % and 10 %).
+    # form's maximum is the reference, so only the BEM discretisation error remains. Its bound: SAFETY (2)
+    # x the Richardson estimate |q_24 - q_12| / (2^1.5 - 1) at the order 1.5 of the axis maximum
+    # (validation/elastic.py), from 12- and 24-cell solves of the same scene.
     scene = presets.load("single")
     mat = scene.material.build()
     hz = Hertz(scene.sliding.load, scene.asperities.radius, mat.E_star_long)
-    exact = hertz_axis_von_mises(hz, mat.nu, prof["depth"])
-    k = int(np.argmax(exact))
-    q12, q24 = (
-        reduced_stress_profile(solve_contact(mat, scene.asperities.radius, scene.asperities.centres(),
-                                             scene.sliding.load, scene.sliding.velocity, cells=c).patches,
-                               mat.nu, prof["depth"]).peak_stress
-        for c in (12, 24)
-    )
+    # the summary's maximum is refined between the sampled depths (bem.stress.refine_profile_peak): the
+    # reference is the closed form's continuous maximum on the axis
+    ref = minimize_scalar(lambda z: -hertz_axis_von_mises(hz, mat.nu, np.array([z]))[0],
+                          bounds=(0.3 * hz.a, 0.8 * hz.a), method="bounded", options={"xatol": 1e-12})
+    exact, z_exact = -float(ref.fun), float(ref.x)
+    peaks = {}
+    for c in (12, 24):
+        sol = solve_contact(mat, scene.asperities.radius, scene.asperities.centres(), scene.sliding.load,
+                            scene.sliding.velocity, cells=c)
+        samples = reduced_stress_profile(sol.patches, mat.nu, prof["depth"]).sigma_max
+        peaks[c] = refine_profile_peak(sol.patches, mat.nu, prof["depth"], samples)
+    q12, q24 = peaks[12].stress, peaks[24].stress
     assert s["stress"]["max_reduced_stress"] == pytest.approx(q24, rel=1e-12)
+    assert s["stress"]["depth_of_max"] == pytest.approx(peaks[24].depth, rel=1e-12)
     tol = SAFETY * richardson(q24, q12, 1.5)
-    assert abs(q24 - exact[k]) <= tol, (q24 / exact[k] - 1, tol / exact[k])
-    # the depth of the maximum is the sampled depth where the exact profile peaks, or a neighbour sample
-    # whose exact value is within the error bound of the peak (a near tie the discretisation may flip)
-    allowed = [j for j in (k - 1, k, k + 1) if exact[k] - exact[j] <= 2.0 * tol]
-    assert s["stress"]["depth_of_max"] in prof["depth"][allowed]
-    assert prof["sigma_tilde"].max() == pytest.approx(s["stress"]["max_reduced_stress_over_E_long"])
+    assert abs(q24 - exact) <= tol, (q24 / exact - 1, tol / exact)
+    # the depth, by the same rule at its own order (measured 1.5 between 12 and 24 cells)
+    z12, z24 = peaks[12].depth, peaks[24].depth
+    assert abs(z24 - z_exact) <= SAFETY * richardson(z24, z12, 1.5), (z24 / z_exact - 1)
+    assert prof["sigma_p"].max() <= s["stress"]["max_reduced_stress"]
     curve = np.genfromtxt(out / "wear_curve.csv", delimiter=",", names=True)
     assert curve.dtype.names == ("path", "wear") and curve["path"][-1] == pytest.approx(10.0)
     img = pv.read(out / "stress_xz.vti")
@@ -228,7 +232,10 @@ def test_xz_plane_without_profile(tmp_path):
                                        "stress_xz.vti", "summary.json"]
     img = pv.read(out / "stress_xz.vti")
     assert img.bounds[4] == pytest.approx(-0.5)
-    assert img.point_data["von_mises"].max() == pytest.approx(s["stress_xz"]["max_reduced_stress"])
+    # the summary's maximum is refined between the plane's depths: at or above the plane's largest value, by
+    # a second-order amount in the depth spacing (measured 5e-5)
+    vm_max = float(img.point_data["von_mises"].max())
+    assert vm_max <= s["stress_xz"]["max_reduced_stress"] <= vm_max * (1 + 2.5e-4)
     # On the surface at the centre cell (its centre is a plane point at z = 0, where a piecewise-constant
     # pressure gives sigma_zz = -p exactly; tension positive): the identity to rounding (before: 5 %).
     n = int(np.argmin(np.linalg.norm(img.points - [0.0, 0.0, 0.0], axis=1)))
