@@ -26,10 +26,16 @@ SUMMARY_KEYS = ("max_pressure", "contact_radius", "approach", "max_reduced_stres
 
 
 def _atomic(path: pathlib.Path, write) -> None:
+    """Call ``write(tmp_path)`` for a temporary file beside ``path``, flush it to disk (fsync: a rename
+    that reaches the disk before the data would leave an empty file after a power loss), then
+    ``os.replace`` it onto ``path``; the temporary file is removed on any error, so ``path`` is the old file
+    or the complete new one, never a part."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
     os.close(fd)
     try:
         write(tmp)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -116,7 +122,7 @@ def write_outputs(result: FemResult, out_dir: pathlib.Path) -> dict:
 
     def dump(tmp: str) -> None:
         with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=2)
+            json.dump(data, fh, indent=2, allow_nan=False)  # strict JSON: a NaN is an error, not a token
 
     _atomic(out_dir / "fem_summary.json", dump)
     return data
