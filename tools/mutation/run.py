@@ -1,0 +1,288 @@
+"""Mutation testing driver: a seeded, reproducible sample of mutmut 3's mutants per package, each run
+against that package's tests in a copy of the repository, with a per-mutant timeout.
+
+    python tools/mutation/run.py                         # every package of config.toml, its sample size
+    python tools/mutation/run.py --package wear --sample 20 --out wear.json
+    python tools/mutation/run.py --list --package bem    # the sampled mutants (diffs), nothing run
+    python tools/mutation/run.py --only bem:bem/grid.py:3   # one mutant by its id
+
+Mutants come from :func:`mutmut.mutation.file_mutation.create_mutations` (mutmut's operators over the
+libcst tree of each file); each is applied by replacing its node in the module, so the mutated file is plain
+source (no trampolines: numba-compiled kernels mutate like any other code). A mutant's id is
+``package:path:index`` (index in mutmut's list for that file), stable for unchanged source.
+
+Which tests run: those of the package's test directories that import the mutated module, directly or
+through modules of the repository that import it (the reverse import graph, from the source's import
+statements), direct importers first, with ``pytest -x``: the first failure kills the mutant. Outcomes:
+``killed`` (a test failed or errored, or the mutant breaks the import), ``timeout`` (over the limit,
+counted as killed, as mutmut does), ``survived`` (the selected tests pass), ``no tests`` (no test file
+reaches the module: a survivor). The score is killed / (total - equivalent), equivalence judged by hand in
+``equivalent.toml`` (id -> reason).
+
+Not collected by pytest and not run in CI: a sample of 80 mutants per package takes hours on two cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import difflib
+import fnmatch
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+PACKAGES_ROOTS = ("bem", "wear", "elastowear", "fem_check", "validation")
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One mutant: ``id`` (``package:path:index``), the file ``path`` (relative to the repository), the
+    mutated source ``code`` and a unified ``diff`` against the original."""
+
+    id: str
+    package: str
+    path: str
+    code: str
+    diff: str
+
+
+@dataclass
+class Outcome:
+    id: str
+    status: str  # killed | timeout | survived | no tests
+    seconds: float
+    tests: list[str]
+    diff: str
+    detail: str = ""
+
+
+def _mutmut_mutations(path: Path, code: str) -> tuple[object, list[object]]:
+    """The libcst module of ``code`` and mutmut's mutations of it, in mutmut's order."""
+    from mutmut import configuration
+    from mutmut.mutation.file_mutation import create_mutations
+
+    # mutmut reads its settings from the project's pyproject.toml; the driver needs only the operators
+    configuration._config_reader = lambda: (lambda key, default: {"source_paths": ["."]}.get(key, default))
+    configuration._config = None
+    module, mutations, _, _ = create_mutations(str(path), code)
+    return module, list(mutations)
+
+
+def _sources(source: str, skip: Iterable[str]) -> list[Path]:
+    files = sorted((ROOT / source).rglob("*.py"))
+    rel = [f.relative_to(ROOT) for f in files if "__pycache__" not in f.parts]
+    return [p for p in rel if not any(fnmatch.fnmatch(str(p), pat) for pat in skip)]
+
+
+def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
+    """A seeded sample of ``n`` mutants of ``package`` (all of them if it has fewer), drawn uniformly over
+    the mutants of all its files; only the drawn ones are rendered to source."""
+    from mutmut.mutation.file_mutation import deep_replace
+
+    pool: list[tuple[str, int]] = []
+    parsed: dict[str, tuple[str, object, list[object]]] = {}
+    for path in _sources(spec["source"], spec.get("skip", [])):
+        code = (ROOT / path).read_text(encoding="utf-8")
+        module, mutations = _mutmut_mutations(path, code)
+        parsed[str(path)] = (code, module, mutations)
+        pool += [(str(path), i) for i in range(len(mutations))]
+    rng = random.Random(f"{seed}:{package}")
+    chosen = sorted(rng.sample(range(len(pool)), min(n, len(pool))))
+    out = []
+    for k in chosen:
+        path, i = pool[k]
+        code, module, mutations = parsed[path]
+        mut = mutations[i]
+        mutated = deep_replace(module, mut.original_node, mut.mutated_node).code  # type: ignore[attr-defined]
+        diff = "".join(difflib.unified_diff(code.splitlines(True), mutated.splitlines(True),
+                                            f"a/{path}", f"b/{path}", n=1))
+        out.append(Mutant(f"{package}:{path}:{i}", package, path, mutated, diff))
+    return out
+
+
+# -- which tests reach a module ---------------------------------------------------------------------------
+def _module_name(path: Path) -> str:
+    parts = list(path.with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports(path: Path, name: str) -> set[str]:
+    """Modules of the repository's packages that the file imports (``from a.b import c`` counts ``a.b``
+    and ``a.b.c``; relative imports resolved against ``name``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out: set[str] = set()
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            out.add(base)
+            out.update(f"{base}.{a.name}" for a in node.names)
+    return {m for m in out if m.split(".")[0] in PACKAGES_ROOTS}
+
+
+def reverse_closure(module: str) -> set[str]:
+    """``module`` and every module of the repository that imports it, directly or transitively (a package's
+    ``__init__`` counts as importing what it imports)."""
+    graph: dict[str, set[str]] = {}
+    for root in PACKAGES_ROOTS:
+        for f in (ROOT / root).rglob("*.py"):
+            name = _module_name(f.relative_to(ROOT))
+            graph[name] = _imports(f, name)
+    reached, todo = {module}, [module]
+    while todo:
+        m = todo.pop()
+        for name, deps in graph.items():
+            if name not in reached and (m in deps or any(d.startswith(m + ".") for d in deps)):
+                reached.add(name)
+                todo.append(name)
+    return reached
+
+
+def tests_for(module: str, test_dirs: Iterable[str]) -> list[str]:
+    """Test files under ``test_dirs`` importing ``module`` (first) or a module that imports it (after)."""
+    closure = reverse_closure(module)
+    direct, indirect = [], []
+    for d in test_dirs:
+        for f in sorted((ROOT / d).rglob("test_*.py")):
+            deps = _imports(f, "tests")
+            rel = str(f.relative_to(ROOT))
+            if module in deps or any(x.startswith(module + ".") for x in deps):
+                direct.append(rel)
+            elif deps & closure:
+                indirect.append(rel)
+    return direct + indirect
+
+
+# -- running ---------------------------------------------------------------------------------------------
+def make_sandbox() -> Path:
+    """A copy of the repository's tracked files (modification times kept: numba's caches stay valid)."""
+    box = Path(tempfile.mkdtemp(prefix="elastowear-mutation-"))
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, check=True, capture_output=True).stdout
+    for rel in filter(None, files.decode().split("\0")):
+        src = ROOT / rel
+        if src.is_file():
+            dst = box / rel
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst)
+    return box
+
+
+def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float) -> Outcome:
+    if not tests:
+        return Outcome(m.id, "no tests", 0.0, [], m.diff)
+    target = box / m.path
+    original = target.read_bytes()
+    stat = os.stat(target)
+    target.write_text(m.code, encoding="utf-8")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(box / ".numba-cache"), "PYTHONDONTWRITEBYTECODE": "1"}
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:randomly", "-p", "no:cacheprovider",
+           "--no-header", *tests]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=box, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+        status = "survived" if proc.returncode == 0 else "killed"
+        detail = out.decode(errors="replace").strip().splitlines()[-1:] if out else []
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        status, detail = "timeout", [f"over {timeout:g} s"]
+    finally:
+        target.write_bytes(original)
+        os.utime(target, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    return Outcome(m.id, status, time.perf_counter() - t0, tests, m.diff, " ".join(detail))
+
+
+def baseline(box: Path, tests: list[str], timeout: float) -> None:
+    """The unmutated copy must pass the tests a package's mutants will run (else every mutant is killed)."""
+    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:randomly", "-p", "no:cacheprovider", *tests]
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(box / ".numba-cache")}
+    r = subprocess.run(cmd, cwd=box, env=env, capture_output=True, timeout=10 * timeout)
+    if r.returncode != 0:
+        raise SystemExit(f"baseline fails in the copy: {' '.join(tests)}\n{r.stdout.decode()[-3000:]}")
+
+
+def score(outcomes: list[Outcome], equivalent: dict[str, str]) -> dict[str, float | int]:
+    total = len(outcomes)
+    killed = sum(o.status in ("killed", "timeout") for o in outcomes)
+    eq = sum(o.id in equivalent and o.status in ("survived", "no tests") for o in outcomes)
+    return {"total": total, "killed": killed, "timeout": sum(o.status == "timeout" for o in outcomes),
+            "survived": total - killed - eq, "equivalent": eq,
+            "score": killed / (total - eq) if total > eq else float("nan")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(HERE / "config.toml"))
+    ap.add_argument("--package", action="append", default=[], help="only these packages (repeatable)")
+    ap.add_argument("--sample", type=int, help="mutants per package (default: the config's)")
+    ap.add_argument("--seed", type=int, help="sampling seed (default: the config's)")
+    ap.add_argument("--timeout", type=float, help="seconds per mutant (default: the config's)")
+    ap.add_argument("--only", action="append", default=[], help="run only these mutant ids")
+    ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of each package")
+    ap.add_argument("--out", default="mutation-results.json", help="results (JSON), rewritten after each mutant")
+    args = ap.parse_args(argv)
+    cfg = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
+    seed = cfg["seed"] if args.seed is None else args.seed
+    n = cfg["sample"] if args.sample is None else args.sample
+    timeout = cfg["timeout"] if args.timeout is None else args.timeout
+    eq_path = HERE / "equivalent.toml"
+    equivalent = tomllib.loads(eq_path.read_text(encoding="utf-8")) if eq_path.exists() else {}
+    equivalent = {k: v for k, v in equivalent.get("equivalent", {}).items()}
+    packages = args.package or list(cfg["packages"])
+    results: dict[str, dict] = {"seed": seed, "sample": n, "timeout": timeout, "packages": {}}
+    box = None if args.list else make_sandbox()
+    try:
+        for pkg in packages:
+            spec = cfg["packages"][pkg]
+            mutants = sample_mutants(pkg, spec, n, seed)
+            if args.only:
+                mutants = [m for m in mutants if m.id in args.only]
+            if args.list:
+                for m in mutants:
+                    print(f"== {m.id}\n{m.diff}")
+                continue
+            assert box is not None
+            selected = {m.path: tests_for(_module_name(Path(m.path)), spec["tests"]) for m in mutants}
+            if not args.no_baseline:
+                baseline(box, sorted({t for ts in selected.values() for t in ts}), timeout)
+            outcomes: list[Outcome] = []
+            for j, m in enumerate(mutants):
+                o = run_mutant(m, selected[m.path], box, timeout)
+                outcomes.append(o)
+                print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s  {m.id}", flush=True)
+                results["packages"][pkg] = {"score": score(outcomes, equivalent),
+                                            "outcomes": [asdict(x) for x in outcomes]}
+                Path(args.out).write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+            s = results["packages"].get(pkg, {}).get("score")
+            print(f"{pkg}: {s}", flush=True)
+    finally:
+        if box is not None:
+            shutil.rmtree(box, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
