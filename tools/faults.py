@@ -75,7 +75,7 @@ FAULTS = (
         "stale_start_residual",
         "fast solver: the complementarity check's product reused as the next start's residual after cells "
         "left the active set (their pressure is then missing from it)",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("        w_next = _gather(w, masks) if n_neg == 0 else None\n",
           "        w_next = _gather(w, masks)\n"),),
         ("tests/bem/test_asperity_systems.py::test_products_per_active_set_iteration_and_the_same_solution_without"
@@ -218,7 +218,7 @@ FAULTS = (
     Fault(
         "one_box_preconditioner",
         "fast solver: one preconditioner box around all active cells (not one per contact component)",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("            inverse = ComponentPreconditioner(self.op, masks, coupled=self.op.symmetric,\n"
           "                                              previous=self.inverse)\n",
           "            inverse = aso.precondition\n"),),
@@ -239,7 +239,7 @@ FAULTS = (
         "coupling_border_identity",
         "fast solver: with the components' coupling, the border preconditioned by the identity, not its "
         "Schur complement",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("        if right:\n            # the border's Schur complement",
           "        if False:\n            # the border's Schur complement"),),
         ("tests/bem/test_asperity_systems.py::test_the_components_coupling_saves_products_on_a_100_asperity_field",),
@@ -263,7 +263,7 @@ FAULTS = (
     Fault(
         "exact_blocks_left_preconditioned",
         "fast solver: with exact blocks GMRES stays left-preconditioned",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("        right = coupled or (components and inverse.exact is not None)\n",
           "        right = coupled\n"),),
         ("tests/bem/test_asperity_systems.py::"
@@ -272,7 +272,7 @@ FAULTS = (
     Fault(
         "gmres_no_long_restart",
         "fast solver: a stalled GMRES(30) is not continued with a long restart",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("GMRES_LONG_RESTART = 200\n", "GMRES_LONG_RESTART = 30\n"),),
         ("tests/bem/test_asperity_systems.py::test_three_merging_contacts_at_c1000_converge",
          "tests/bem/test_asperity_systems.py::"
@@ -281,7 +281,7 @@ FAULTS = (
     Fault(
         "growth_after_convergence_only",
         "active-set iteration: a region the iterate reaches is grown only after converging on it",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("        grow = sides if any(any(sd) for sd in sides) else None\n", "        grow = None\n"),),
         ("tests/bem/test_asperity_systems.py::"
          "test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solves",),
@@ -303,7 +303,7 @@ FAULTS = (
     Fault(
         "hertz_start_ignores_recess",
         "initial active set: heights counted from the tallest apex (f < D/2), not each asperity's own",
-        "bem/solver/contact.py",
+        "bem/solver/active_set.py",
         (("        masks = [fi - di < 0.5 * li for fi, di, li in zip(f, recess, local, strict=True)]\n",
           "        masks = [fi < 0.5 * li for fi, li in zip(f, local, strict=True)]\n"),),
         ("tests/bem/test_asperity_systems.py::"

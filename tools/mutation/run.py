@@ -242,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", action="append", default=[], help="run only these mutant ids")
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
     ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of each package")
-    ap.add_argument("--out", default="mutation-results.json", help="results (JSON), rewritten after each mutant")
+    ap.add_argument("--out", default="mutation-results.json",
+                    help="results (JSON), rewritten after each mutant")
     args = ap.parse_args(argv)
     cfg = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
     seed = cfg["seed"] if args.seed is None else args.seed
