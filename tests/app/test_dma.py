@@ -54,7 +54,8 @@ def test_dma_scene_runs_with_path_relative_to_the_scene_file(tmp_path, capsys, m
     assert fit["per_decade"] == 2 and fit["storage_max_rel_error"] < 0.02 and fit["loss_max_rel_error"] < 0.02
     assert d["conversion"]["max_rel_diff"] < 1e-12 and d["conversion"]["decades"] >= 12
     assert len(d["creep"]) == len(d["relaxation"]["terms"]) == fit["terms_kept"]
-    assert d["E_long"] == pytest.approx(2.94, rel=0.01) and d["a_T"] == 1.0
+    # the fitted plateau E_inf: measured 4e-4 off the true one (the fit's error at the rubbery end)
+    assert d["E_long"] == pytest.approx(2.94, rel=2e-3) and d["a_T"] == 1.0
     assert summary["contact"]["friction_coefficient"] > 0
 
 

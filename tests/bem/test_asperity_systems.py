@@ -30,14 +30,15 @@ def test_far_spheres_of_different_radii_each_follow_their_own_hertz():
     """Two spheres (R = 0.5 and 2) ten apart share one approach: each contact is Hertz for its own radius
     and its own load. The far neighbour adds a nearly uniform displacement (its gradient over the contact
     is ~a/d = 2 % of a 1 % effect), so the remaining error is the discretisation error of ~25-50 cells
-    across a contact (test_contact_hertz: p0 converges at order 2, ~1e-3 at 24 cells)."""
+    across a contact (test_contact_hertz: p0 converges at order 2, ~1e-3 at 24 cells across the diameter,
+    i.e. 0.15 (h/a)^2: 1.0e-3 and 2.6e-4 here for the measured 5.6e-4 and 1.1e-4)."""
     radii = np.array([0.5, 2.0])
     centres = np.array([[-5.0, 0.0], [5.0, 0.0]])
     sol = solve_contact(ELASTIC, radii, centres, 0.08, 0.0, cells=36, tol=1e-10)
     assert sum(a.load for a in sol.asperities) == pytest.approx(0.08, rel=1e-9)
     for a, R in zip(sol.asperities, radii, strict=True):
         hz = Hertz(a.load, R, ELASTIC.E_star)
-        assert a.max_pressure == pytest.approx(hz.p0, rel=3e-3)
+        assert a.max_pressure == pytest.approx(hz.p0, rel=0.15 * (sol.h / hz.a) ** 2)
         assert 0.5 * (a.x_max - a.x_min) == pytest.approx(hz.a, rel=1e-2)
         wrong = Hertz(a.load, radii.sum() - R, ELASTIC.E_star)  # the other sphere's radius: far off
         assert abs(a.max_pressure / wrong.p0 - 1) > 0.3

@@ -122,7 +122,8 @@ def test_sliding_friction_of_the_fitted_material(deborah):
     mu = [solve_contact(relaxation_to_creep(s, NU), r, np.zeros((1, 2)), load, velocity, cells=16)
           .friction_coefficient for s in (truth, fitted)]
     assert mu[0] > 1e-3  # a real viscoelastic effect at every De
-    assert mu[1] == pytest.approx(mu[0], rel=0.02)
+    # measured 0.08, 0.27 and 0.37 % at De = 0.1, 1 and 10
+    assert mu[1] == pytest.approx(mu[0], rel=0.01)
 
 
 def test_fit_rejects_bad_data():

@@ -28,6 +28,7 @@ import argparse
 import ast
 import difflib
 import fnmatch
+import functools
 import json
 import os
 import random
@@ -140,14 +141,22 @@ def _imports(path: Path, name: str) -> set[str]:
     return {m for m in out if m.split(".")[0] in PACKAGES_ROOTS}
 
 
-def reverse_closure(module: str) -> set[str]:
-    """``module`` and every module of the repository that imports it, directly or transitively (a package's
-    ``__init__`` counts as importing what it imports)."""
-    graph: dict[str, set[str]] = {}
+@functools.cache
+def import_graph() -> dict[str, frozenset[str]]:
+    """Module -> the repository modules it imports (parsed once per run)."""
+    graph: dict[str, frozenset[str]] = {}
     for root in PACKAGES_ROOTS:
         for f in (ROOT / root).rglob("*.py"):
             name = _module_name(f.relative_to(ROOT))
-            graph[name] = _imports(f, name)
+            graph[name] = frozenset(_imports(f, name))
+    return graph
+
+
+@functools.cache
+def reverse_closure(module: str) -> frozenset[str]:
+    """``module`` and every module of the repository that imports it, directly or transitively (a package's
+    ``__init__`` counts as importing what it imports)."""
+    graph = import_graph()
     reached, todo = {module}, [module]
     while todo:
         m = todo.pop()
@@ -155,7 +164,7 @@ def reverse_closure(module: str) -> set[str]:
             if name not in reached and (m in deps or any(d.startswith(m + ".") for d in deps)):
                 reached.add(name)
                 todo.append(name)
-    return reached
+    return frozenset(reached)
 
 
 def tests_for(module: str, test_dirs: Iterable[str]) -> list[str]:
@@ -266,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"== {m.id}\n{m.diff}")
                 continue
             assert box is not None
-            selected = {m.path: tests_for(_module_name(Path(m.path)), spec["tests"]) for m in mutants}
+            selected = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in {m.path for m in mutants}}
             if not args.no_baseline:
                 baseline(box, sorted({t for ts in selected.values() for t in ts}), timeout)
             outcomes: list[Outcome] = []
