@@ -14,10 +14,10 @@ source (no trampolines: numba-compiled kernels mutate like any other code). A mu
 Which tests run: those of the package's test directories that import the mutated module, directly or
 through modules of the repository that import it (the reverse import graph, from the source's import
 statements), direct importers first, with ``pytest -x``: the first failure kills the mutant. Outcomes:
-``killed`` (a test failed or errored, or the mutant breaks the import), ``timeout`` (over the limit,
-counted as killed, as mutmut does), ``survived`` (the selected tests pass), ``no tests`` (no test file
-reaches the module: a survivor). The score is killed / (total - equivalent), equivalence judged by hand in
-``equivalent.toml`` (id -> reason).
+``killed`` (a test failed or errored, or the mutant breaks the import), ``timeout`` (over the limit:
+undecided, left out of the score), ``survived`` (the selected tests pass), ``no tests`` (no test file
+reaches the module: a survivor). The score is killed / (total - equivalent - timeout), equivalence judged
+by hand in ``equivalent.toml`` (``[equivalent]`` id = reason).
 
 Not collected by pytest and not run in CI: a sample of 80 mutants per package takes hours on two cores.
 """
@@ -212,7 +212,9 @@ def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float) -> Outcom
     try:
         out, _ = proc.communicate(timeout=timeout)
         status = "survived" if proc.returncode == 0 else "killed"
-        detail = out.decode(errors="replace").strip().splitlines()[-1:] if out else []
+        lines = out.decode(errors="replace").strip().splitlines() if out else []
+        # the killing test (pytest -ra summary) and the final count line
+        detail = [ln for ln in lines if ln.startswith(("FAILED ", "ERROR "))][:1] + lines[-1:]
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()
@@ -233,12 +235,16 @@ def baseline(box: Path, tests: list[str], timeout: float) -> None:
 
 
 def score(outcomes: list[Outcome], equivalent: dict[str, str]) -> dict[str, float | int]:
+    """Counts per outcome and the score killed / (total - equivalent - timeout): a mutant still running at
+    the limit is undecided (on a loaded machine a slow survivor and an endless loop look alike), so it is
+    reported, not counted either way."""
     total = len(outcomes)
-    killed = sum(o.status in ("killed", "timeout") for o in outcomes)
+    killed = sum(o.status == "killed" for o in outcomes)
+    timeout = sum(o.status == "timeout" for o in outcomes)
     eq = sum(o.id in equivalent and o.status in ("survived", "no tests") for o in outcomes)
-    return {"total": total, "killed": killed, "timeout": sum(o.status == "timeout" for o in outcomes),
-            "survived": total - killed - eq, "equivalent": eq,
-            "score": killed / (total - eq) if total > eq else float("nan")}
+    decided = total - eq - timeout
+    return {"total": total, "killed": killed, "timeout": timeout, "survived": decided - killed,
+            "equivalent": eq, "score": killed / decided if decided > 0 else float("nan")}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -275,12 +281,14 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"== {m.id}\n{m.diff}")
                 continue
             assert box is not None
-            selected = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in {m.path for m in mutants}}
+            paths = {m.path for m in mutants}
+            selected = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in paths}
+            limit = float(spec.get("timeout", timeout))
             if not args.no_baseline:
-                baseline(box, sorted({t for ts in selected.values() for t in ts}), timeout)
+                baseline(box, sorted({t for ts in selected.values() for t in ts}), limit)
             outcomes: list[Outcome] = []
             for j, m in enumerate(mutants):
-                o = run_mutant(m, selected[m.path], box, timeout)
+                o = run_mutant(m, selected[m.path], box, limit)
                 outcomes.append(o)
                 print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s  {m.id}", flush=True)
                 results["packages"][pkg] = {"score": score(outcomes, equivalent),
