@@ -1,7 +1,8 @@
 """Every figure of summary.json rebuilt with plain numpy from the written arrays and the scene.
 
-One viscoelastic run with features away from their defaults (unequal radii, apex heights, explicit
-positions with the most loaded asperity off the x axis, a fatigue threshold) is written to disk; the test
+Viscoelastic runs with features away from their defaults (unequal radii, apex heights, explicit positions
+with the most loaded asperity off the x axis, a fatigue threshold; separate contacts, and two unequal
+spheres whose contacts merge) are written to disk; the test
 then recomputes, from the files and the scene alone: the per-asperity loads, areas, maximum pressures,
 contact extents and friction coefficient (physics.md §3, ``mu = (1/P) sum_i (1/r_i) sum p (x - x_i) h^2``,
 a cell counting for the asperity whose surface is lowest there), the moduli and dimensionless groups, the
@@ -30,21 +31,30 @@ NU = 0.47
 E_LONG = 2.94
 C = 5.0
 LAMBDAS = [0.3, 1.5, 0.06]
-RADII = [1.0, 0.6, 1.4]
-POSITIONS = [[-1.0, 0.0], [0.0, 0.0], [1.1, 0.05]]
-HEIGHTS = [0.0, 0.002, -0.001]
-LOAD, VELOCITY = 0.12, 1.25
+LOAD_ROW, VELOCITY = 0.12, 1.25
 THRESHOLD, M, PATH = 0.02, 0.3, 5.0
-SCENE = {
-    "title": "recompute",
-    "material": {"nu": NU, "E_long": E_LONG, "c": C, "lambdas": LAMBDAS},
-    "asperities": {"radii": RADII, "positions": POSITIONS, "heights": HEIGHTS},
-    "sliding": {"load": LOAD, "velocity": VELOCITY},
-    "mesh": {"cells": 16},
-    "stress": {"points": 40},
-    "wear": {"path": PATH, "threshold": THRESHOLD, "m": M},
-    "output": {"want": ["contact", "stress_profile", "stress_xz", "wear", "vtk"]},
+#: (radii, positions, apex heights, load): a row of three separate contacts, and two unequal spheres
+#: whose contacts merge into one region (cells counted for the lower surface)
+CASES = {
+    "row": ([1.0, 0.6, 1.4], [[-1.0, 0.0], [0.0, 0.0], [1.1, 0.05]], [0.0, 0.002, -0.001], LOAD_ROW),
+    "merged": ([1.0, 0.6], [[-0.1, 0.03], [0.12, 0.0]], [0.0, -0.001], 0.08),
 }
+
+
+def _scene(case: str) -> dict:
+    radii, positions, heights, load = CASES[case]
+    return {
+        "title": f"recompute {case}",
+        "material": {"nu": NU, "E_long": E_LONG, "c": C, "lambdas": LAMBDAS},
+        "asperities": {"radii": radii, "positions": positions, "heights": heights},
+        "sliding": {"load": load, "velocity": VELOCITY},
+        "mesh": {"cells": 16},
+        "stress": {"points": 40},
+        "wear": {"path": PATH, "threshold": THRESHOLD, "m": M},
+        "output": {"want": ["contact", "stress_profile", "stress_xz", "wear", "vtk"]},
+    }
+
+
 #: The contact solve is converged to a relative 1e-8 (pipeline tol): loads sum to P to that.
 SOLVER_TOL = 1e-8
 #: Sums over a few hundred cells recomputed in another order: rounding.
@@ -67,18 +77,15 @@ def _hertz(load: float, r: float, e_star: float) -> dict[str, float]:
     return {"a": a, "p0": 3.0 * load / (2.0 * np.pi * a * a), "approach": a * a / r}
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("recompute") / "run"
-    res = ew.run(SCENE, out=out, progress=False)
-    return res, out
-
-
-def test_every_summary_figure_recomputed_from_the_files(run):
-    res, out = run
+@pytest.mark.parametrize("case", list(CASES))
+def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
+    out = tmp_path / "run"
+    res = ew.run(_scene(case), out=out, progress=False)
     s = json.loads((out / "summary.json").read_text())
     assert s == res.summary
-    radii, centres, heights = np.array(RADII), np.array(POSITIONS), np.array(HEIGHTS)
+    r_list, p_list, h_list, LOAD = CASES[case]
+    radii, centres, heights = np.array(r_list), np.array(p_list), np.array(h_list)
+    n = len(radii)
 
     # -- derived: moduli and groups (physics.md §2, c-shorthand: c_eff = c) --------------------------
     d = s["derived"]
@@ -93,13 +100,13 @@ def test_every_summary_figure_recomputed_from_the_files(run):
     assert d["G_long"] == pytest.approx(g_long, rel=ROUND)
     assert d["P_prime"] == pytest.approx(LOAD / (g_long * r_mean**2), rel=ROUND)
     assert d["V_prime"] == pytest.approx(VELOCITY / r_mean, rel=ROUND)
-    hl = _hertz(LOAD / 3, r_mean, E_LONG / (1 - NU**2))
-    hi = _hertz(LOAD / 3, r_mean, C * E_LONG / (1 - NU**2))
+    hl = _hertz(LOAD / n, r_mean, E_LONG / (1 - NU**2))
+    hi = _hertz(LOAD / n, r_mean, C * E_LONG / (1 - NU**2))
     for k in ("a", "p0", "approach"):
         assert d["hertz_long"][k] == pytest.approx(hl[k], rel=ROUND)
         assert d["hertz_instantaneous"][k] == pytest.approx(hi[k], rel=ROUND)
     assert d["deborah"] == pytest.approx([VELOCITY * lam / hl["a"] for lam in LAMBDAS], rel=ROUND)
-    L_prime = (centres[:, 0].max() - centres[:, 0].min()) / (2 * r_mean)
+    L_prime = (centres[:, 0].max() - centres[:, 0].min()) / ((n - 1) * r_mean)
     assert d["spacing_ratio"] == pytest.approx(L_prime, rel=ROUND)
 
     # -- contact from pressure.npz and the geometry --------------------------------------------------
@@ -107,6 +114,8 @@ def test_every_summary_figure_recomputed_from_the_files(run):
     h = float(npz["h"])
     np.testing.assert_array_equal(npz["centres"], centres)
     n_regions = sum(1 for k in npz.files if k.startswith("p_"))
+    if case == "merged":
+        assert n_regions == 1 and sorted(npz["members_0"]) == [0, 1]  # one region holds both contacts
     X, Y, P, Mem = [], [], [], []
     for q in range(n_regions):
         x, y, p = npz[f"x_{q}"], npz[f"y_{q}"], npz[f"p_{q}"]
@@ -152,7 +161,7 @@ def test_every_summary_figure_recomputed_from_the_files(run):
 
     # pressure.csv: the row through each centre, from the npz
     pc = _csv(out / "pressure.csv")
-    for i in range(3):
+    for i in range(n):
         sel = pc["asperity"] == i
         q = [q for q in range(n_regions) if i in npz[f"members_{q}"]][0]
         j = int(np.argmin(np.abs(npz[f"y_{q}"] - centres[i, 1])))
