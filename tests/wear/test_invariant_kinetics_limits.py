@@ -1,0 +1,49 @@
+"""The kinetics' node budget and its late-rate rule, at their edges.
+
+* The budget (``wear.kinetics.MAX_NODES``) is checked before any work with the estimate
+  ``need = 1.25 W_path / dz + 4 k_active + 64`` nodes, and the refusal names the largest path that fits,
+  ``path_max``, from the same estimate solved for the path: so a path just below ``path_max`` runs and one
+  just above is refused. The budget is lowered here so that both runs are small.
+* ``rate_between`` is the secant between the first and the last failure in the range, also when the first
+  two failures share a path (several nodes failing together).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from test_wear_damage import hertz_axis_profile
+
+from wear import kinetics
+from wear.kinetics import KineticsTooLarge, WearParameters, run_kinetics
+
+DEPTH = np.linspace(0.0, 5.0, 501)
+SIGMA = hertz_axis_profile(DEPTH, nu=0.3, amp=0.12)
+BUDGET = 6000
+
+
+def test_the_refusal_names_the_largest_path_that_fits(monkeypatch):
+    monkeypatch.setattr(kinetics, "MAX_NODES", BUDGET)
+    params = WearParameters(m=0.6, window=np.inf, path=1e6, threshold=0.0, resolution=20)
+    with pytest.raises(KineticsTooLarge) as info:
+        run_kinetics(DEPTH, SIGMA, params)
+    path_max = info.value.path_max
+    assert path_max is not None and 0 < path_max < 1e6
+    assert f"{path_max:.3g}" in str(info.value)
+    # just below: within the budget, runs to the end; just above: refused
+    below = run_kinetics(DEPTH, SIGMA, dataclasses.replace(params, path=path_max * (1 - 1e-7)))
+    assert below.path[-1] == pytest.approx(path_max * (1 - 1e-7), rel=1e-12)
+    with pytest.raises(KineticsTooLarge):
+        run_kinetics(DEPTH, SIGMA, dataclasses.replace(params, path=path_max * (1 + 1e-7)))
+
+
+def test_late_rate_is_the_secant_from_the_first_to_the_last_failure():
+    r = run_kinetics(DEPTH, SIGMA, WearParameters(window=2.0, path=6.0))
+    s = np.array([1.0, 1.0, 2.0, 3.0])
+    h = np.array([0.1, 0.3, 0.5, 0.9])
+    rr = dataclasses.replace(r, failure_path=s, failure_depth=h)
+    assert rr.rate_between(0.5, 3.5) == pytest.approx((0.9 - 0.1) / (3.0 - 1.0), rel=1e-15)
+    assert rr.rate_between(1.5, 3.5) == pytest.approx((0.9 - 0.5) / (3.0 - 2.0), rel=1e-15)
+    assert np.isnan(rr.rate_between(0.5, 1.5))  # two failures at one path: no secant
