@@ -47,3 +47,17 @@ def test_late_rate_is_the_secant_from_the_first_to_the_last_failure():
     assert rr.rate_between(0.5, 3.5) == pytest.approx((0.9 - 0.1) / (3.0 - 1.0), rel=1e-15)
     assert rr.rate_between(1.5, 3.5) == pytest.approx((0.9 - 0.5) / (3.0 - 2.0), rel=1e-15)
     assert np.isnan(rr.rate_between(0.5, 1.5))  # two failures at one path: no secant
+
+
+def test_folded_history_equals_the_exact_sum(monkeypatch):
+    """Long windows fold completed blocks of front cells into a far-field damage by FFT convolution; the
+    result must equal the direct history sum (folding off) to rounding. Small blocks make the fold happen
+    within a short run."""
+    params = WearParameters(m=0.6, window=np.inf, path=40.0, resolution=20)
+    monkeypatch.setattr(kinetics, "HISTORY_BLOCK", 1 << 30)  # k_window <= 2 blocks: no folding
+    exact = run_kinetics(DEPTH, SIGMA, params)
+    monkeypatch.setattr(kinetics, "HISTORY_BLOCK", 16)
+    folded = run_kinetics(DEPTH, SIGMA, params)
+    assert len(exact.failure_path) > 8 * 16  # many blocks folded
+    np.testing.assert_allclose(folded.failure_path, exact.failure_path, rtol=1e-10)
+    np.testing.assert_allclose(folded.wear, exact.wear, rtol=1e-10, atol=1e-12)
