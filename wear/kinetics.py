@@ -37,7 +37,8 @@ are created on demand, so the material below the active zone costs nothing.
   like ``(zeta_th - zeta)^m`` at the bottom of the damaged zone, and there the midpoint rule converges at
   order ``min(2, 1 + m)`` (its coefficient depends on where ``zeta_th`` falls between nodes). Event paths
   and depths carry ``O(dz)`` errors.
-* Which nodes can fail next: beyond the depth ``zeta_mono`` where the profile stops rising (and beyond
+* Which nodes can fail next: beyond the depth ``zeta_mono`` where the profile starts to fall strictly (a
+  plateau counts as rising: its nodes fail together, and the deepest sets the layer) (and beyond
   ``W``) both the damage and the rate are non-increasing with depth, so a deeper node never fails first.
   Only ``zeta <= min(zeta_mono, W + dz)`` plus one node are examined; a node entering that zone gets its
   damage from the exact history sum ``Q0 + sum_k dS'_k rate(z - h_k)`` (so ``W = inf`` is exact too). For

@@ -111,8 +111,10 @@ class DepthProfile:
 
     @property
     def monotone_depth(self) -> float:
-        """Smallest depth (length) beyond which ``sigma_tilde`` never increases (0 if it never does)."""
-        rises = np.nonzero(np.diff(self.sigma) > 0.0)[0]
+        """Smallest depth (length) beyond which ``sigma_tilde`` strictly decreases (0 if it always does): a
+        plateau counts as rising, since nodes of equal damage rate fail together and the deepest of them
+        sets the layer that comes off."""
+        rises = np.nonzero(np.diff(self.sigma) >= 0.0)[0]
         return float(self.depth[rises[-1] + 1]) if rises.size else 0.0
 
     def half_decay_depth(self, threshold: float = 0.0) -> float:

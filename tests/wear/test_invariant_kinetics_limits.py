@@ -61,3 +61,20 @@ def test_folded_history_equals_the_exact_sum(monkeypatch):
     assert len(exact.failure_path) > 8 * 16  # many blocks folded
     np.testing.assert_allclose(folded.failure_path, exact.failure_path, rtol=1e-10)
     np.testing.assert_allclose(folded.wear, exact.wear, rtol=1e-10, atol=1e-12)
+
+
+def test_a_plateau_fails_together_at_its_deepest_node():
+    """sigma~ flat over [0, 0.3] (above a threshold that leaves the material below undamaged): every node of
+    the plateau has the same damage rate, so at S'* = L' (1 - Q0)/(sigma~ - th)^m they fail together and
+    the whole plateau comes off as one layer (the kinetics' rule: the deepest of simultaneous failures);
+    the next one after another S'*, the fresh material below having the same history."""
+    z = np.linspace(0.0, 2.0, 2001)
+    s = np.where(z <= 0.3, 0.1, 0.01)
+    th, m = 0.05, 0.3
+    r = run_kinetics(z, s, WearParameters(m=m, window=np.inf, threshold=th, path=5.5, resolution=20))
+    s_star = 1.0 / (0.1 - th) ** m
+    assert r.incubation_path == pytest.approx(s_star, rel=1e-12)
+    assert r.first_layer_thickness == pytest.approx(0.3, rel=1e-12)
+    dela = [e for e in r.events if e["kind"] == "delamination"]
+    assert [e["depth"] for e in dela] == pytest.approx([0.3, 0.6], rel=1e-12)
+    assert [e["path"] for e in dela] == pytest.approx([s_star, 2 * s_star], rel=1e-12)
