@@ -49,3 +49,16 @@ def test_peak_depth_is_refined_off_the_samples():
         assert np.min(np.abs(prof.depth - prof.max_depth)) > 1e-6 * prof.max_depth  # not a sample
     assert coarse.max_depth == pytest.approx(fine.max_depth, rel=1e-3)
     assert res.depth_of_max == pytest.approx(fine.max_depth, rel=1e-12)
+
+
+def test_traction_solve_chooses_mixed_elements_near_incompressibility():
+    """solve_traction's default at nu >= 0.49 is the mixed P2/P1 element (as solve_indentation's): the same
+    numbers as mixed=True, and not those of the displacement element."""
+    from fem_check import solve_traction
+
+    default = solve_traction(E, 0.49, R, P, cells_per_radius=4)
+    mixed = solve_traction(E, 0.49, R, P, cells_per_radius=4, mixed=True)
+    plain = solve_traction(E, 0.49, R, P, cells_per_radius=4, mixed=False)
+    assert default.params["mixed"] is True
+    assert default.approach == mixed.approach and default.max_reduced_stress == mixed.max_reduced_stress
+    assert plain.approach != mixed.approach
