@@ -78,3 +78,29 @@ def test_a_plateau_fails_together_at_its_deepest_node():
     dela = [e for e in r.events if e["kind"] == "delamination"]
     assert [e["depth"] for e in dela] == pytest.approx([0.3, 0.6], rel=1e-12)
     assert [e["path"] for e in dela] == pytest.approx([s_star, 2 * s_star], rel=1e-12)
+
+
+def test_wear_curve_has_two_points_per_delamination_and_one_per_surface_step():
+    """The curve through the failures (module docstring): a delamination is a jump, two points at one path
+    (the surface before and after it); a surface-wear step is one point (the depth reached)."""
+    z = np.linspace(0.0, 2.0, 2001)
+    s = np.where(z <= 0.3, 0.1, 0.01)
+    r = run_kinetics(z, s, WearParameters(m=0.3, window=np.inf, threshold=0.05, path=5.5, resolution=20))
+    jumps = [(r.path[i], r.wear[i - 1], r.wear[i]) for i in range(1, len(r.path)) if r.path[i] == r.path[i - 1]]
+    dela = [e for e in r.events if e["kind"] == "delamination"]
+    assert len(jumps) == len(dela) == 2
+    for (path, before, after), e in zip(jumps, dela, strict=True):
+        assert path == e["path"] and after == pytest.approx(e["depth"], rel=1e-12)
+        assert after - before == pytest.approx(e["thickness"], rel=1e-12)
+    # surface wear (m = 0.3, a Hertz profile, no threshold): no jumps after the first layer
+    r2 = run_kinetics(DEPTH, SIGMA, WearParameters(window=2.0, path=6.0))
+    n_dela = sum(e["kind"] == "delamination" for e in r2.events)
+    n_jumps = sum(r2.path[i] == r2.path[i - 1] for i in range(1, len(r2.path)))
+    assert n_jumps == n_dela and len(r2.failure_path) + n_dela + 2 == len(r2.path)
+
+
+def test_an_all_zero_profile_is_refused_by_name():
+    from wear.profile import DepthProfile
+
+    with pytest.raises(ValueError, match=r"^sigma_tilde: all values are 0: the maximum must be > 0$"):
+        DepthProfile(DEPTH, np.zeros_like(DEPTH))
