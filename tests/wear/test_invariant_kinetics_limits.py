@@ -86,7 +86,8 @@ def test_wear_curve_has_two_points_per_delamination_and_one_per_surface_step():
     z = np.linspace(0.0, 2.0, 2001)
     s = np.where(z <= 0.3, 0.1, 0.01)
     r = run_kinetics(z, s, WearParameters(m=0.3, window=np.inf, threshold=0.05, path=5.5, resolution=20))
-    jumps = [(r.path[i], r.wear[i - 1], r.wear[i]) for i in range(1, len(r.path)) if r.path[i] == r.path[i - 1]]
+    jumps = [(r.path[i], r.wear[i - 1], r.wear[i]) for i in range(1, len(r.path))
+             if r.path[i] == r.path[i - 1]]
     dela = [e for e in r.events if e["kind"] == "delamination"]
     assert len(jumps) == len(dela) == 2
     for (path, before, after), e in zip(jumps, dela, strict=True):
