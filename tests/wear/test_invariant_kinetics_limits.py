@@ -105,3 +105,22 @@ def test_an_all_zero_profile_is_refused_by_name():
 
     with pytest.raises(ValueError, match=r"^sigma_tilde: all values are 0: the maximum must be > 0$"):
         DepthProfile(DEPTH, np.zeros_like(DEPTH))
+
+
+@pytest.mark.parametrize("window", [3.0, np.inf])
+@pytest.mark.parametrize("m", [0.3, 2.0])
+def test_thresholded_tail_integral_against_adaptive_quadrature(m, window):
+    """The profile's 1/z^2 extension above a threshold, integrated to the power m: against scipy's adaptive
+    quadrature of the same integrand (independent of the Gauss-Jacobi panels; both converge to rounding,
+    the tolerance is quad's)."""
+    from scipy.integrate import quad
+
+    from wear.profile import DepthProfile
+
+    s0, th = 0.2, 0.01
+    prof = DepthProfile(np.array([0.0, 1.0]), np.array([s0, s0]))
+    zeta_th = np.sqrt(s0 / th)
+    end = min(window, zeta_th)
+    tail, _ = quad(lambda z: (s0 / z**2 - th) ** m, 1.0, end, epsabs=0.0, epsrel=1e-12, limit=200)
+    expected = (s0 - th) ** m + tail
+    assert prof.integral_of_power(m, window, th) == pytest.approx(expected, rel=1e-10)
