@@ -173,10 +173,11 @@ def refine_profile_peak(patches: Sequence[PressurePatch] | PressurePatch, nu: fl
     Brent's method (:func:`scipy.optimize.minimize_scalar`: parabolic interpolation safeguarded by
     golden-section steps; superlinear, order ~1.3, for a smooth maximum) on exact evaluations of
     ``max_x sigma_p`` at a depth (the FFT line engine of :func:`reduced_stress_profile` with its refinement
-    in x), started from the sampled maximum and its two neighbours, which bracket it. It stops when the
-    bracket is below ``xtol`` times the depth: the depth is then known to that, far below the discretisation
-    error of the pressure. A maximum at the first or last sample (at the surface, or still rising at the
-    deepest depth) has no bracket and is returned as sampled.
+    in x), started from the sampled maximum and its two neighbours, which bracket it (where the exact values
+    there do not, as for samples taken on another x grid, or tie: the bounded Brent search on the interval
+    of the two neighbours). It stops when the bracket is below ``xtol`` times the depth: the depth is then
+    known to that, far below the discretisation error of the pressure. A maximum at the first or last
+    sample (at the surface, or still rising at the deepest depth) has no bracket and is returned as sampled.
     """
     from scipy.optimize import minimize_scalar
 
@@ -204,7 +205,10 @@ def refine_profile_peak(patches: Sequence[PressurePatch] | PressurePatch, nu: fl
         return -seen[depth][0]
 
     a, b, c = float(z[k - 1]), float(z[k]), float(z[k + 1])
-    res = minimize_scalar(neg, bracket=(a, b, c), method="brent", options={"xtol": xtol})
+    if neg(b) < min(neg(a), neg(c)):  # the line's values bracket the maximum (as the samples do)
+        res = minimize_scalar(neg, bracket=(a, b, c), method="brent", options={"xtol": xtol})
+    else:  # samples from another grid (the XZ plane's x) or a tie: the bounded search on [a, c]
+        res = minimize_scalar(neg, bounds=(a, c), method="bounded", options={"xatol": xtol * b})
     zb = float(res.x) if a <= res.x <= c else b
     best = max(seen, key=lambda d: seen[d][0])
     if seen[best][0] > seen.get(zb, (-np.inf, 0.0))[0]:
