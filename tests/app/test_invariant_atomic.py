@@ -159,3 +159,18 @@ def test_sweep(tmp_path, monkeypatch, capsys, last):
     table = now["sweep.csv"].decode().splitlines()
     assert table == old["sweep.csv"].decode().splitlines() or len(table) == 1 + 3
     assert not [n for n in now if Path(n).name.startswith(".") and "tmp" in n]
+
+
+def test_run_directory_gets_the_permissions_mkdir_would_give(tmp_path, monkeypatch):
+    """The hidden partial directory (mkdtemp: 0o700) is opened up to 0o777 minus the umask before it
+    becomes the output, as a directory made by mkdir would be."""
+    from elastowear.output.files import RunDirectory
+
+    old = os.umask(0o027)
+    try:
+        with RunDirectory(tmp_path / "out") as rd:
+            (rd.path / "summary.json").write_text('{"files": ["summary.json"]}')
+            rd.commit()
+    finally:
+        os.umask(old)
+    assert (tmp_path / "out").stat().st_mode & 0o777 == 0o750
