@@ -11,8 +11,9 @@ import sys
 
 import pytest
 
-#: Imported by no command before a stage needs it: scipy.signal and scipy.optimize (rare paths only),
-#: numba (the compiled stages), matplotlib (plots), Dask (sweeps that run a cluster), pyvista (vtk).
+#: Imported by no command before a stage needs it: scipy.signal (rare paths only), scipy.optimize (DMA
+#: fits and the refinement of the stress maximum), numba (the compiled stages), matplotlib (plots), Dask
+#: (sweeps that run a cluster), pyvista (vtk).
 HEAVY = ("scipy.signal", "scipy.optimize", "numba", "matplotlib", "dask", "distributed", "pyvista")
 
 
@@ -30,7 +31,7 @@ def test_command_line_and_scenes_import_nothing_heavy():
 
 
 @pytest.mark.parametrize("want, needed", [
-    (["contact", "stress_profile", "wear"], {"numba"}),
+    (["contact", "stress_profile", "wear"], {"numba", "scipy.optimize"}),
     (["contact", "plots"], {"numba", "matplotlib"}),
 ])
 def test_a_run_imports_what_its_stages_need(tmp_path, want, needed):
