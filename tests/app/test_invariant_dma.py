@@ -127,3 +127,11 @@ def test_summary_reports_the_misfit(tmp_path, capsys):
     # an exact five-term curve on the fit's fixed two-per-decade grid: measured 1.45 % (the grid's ripple
     # and the window ends), well inside the default bound
     assert 0.0 < fit["misfit"]["max_rel_error"] < 0.02
+
+
+def test_a_missing_column_names_the_header_the_file_needs(tmp_path):
+    path = tmp_path / "no_loss.csv"
+    path.write_text("frequency [Hz],E_storage\n" + "\n".join(f"{f},{3.0 + f}" for f in range(1, 7)) + "\n")
+    with pytest.raises(SceneError) as info:
+        load_scene({"material": {"dma": str(path)}})
+    assert ("required: 'frequency [Hz]' or 'frequency [rad/s]', 'E_storage', 'E_loss'") in str(info.value)

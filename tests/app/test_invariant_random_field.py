@@ -70,3 +70,11 @@ def test_the_scene_resolves_the_generators_field():
     np.testing.assert_array_equal(np.array(res["positions"]), centres)
     np.testing.assert_array_equal(np.array(res["radii"]), radii)
     np.testing.assert_array_equal(np.array(res["heights"]), heights)
+
+
+@pytest.mark.parametrize("key", ["height_std", "radius_std", "min_distance"])
+def test_a_negative_spread_is_refused_naming_key_and_rule(key):
+    spec = {"count": 3, "side": 5.0, key: -0.1}
+    message = rf"^asperities\.random\.{key} = -0\.1: .*; allowed: {key} >= 0 \(length\)$"
+    with pytest.raises(ew.SceneError, match=message):
+        ew.load_scene({"asperities": {"radius": 1.0, "random": spec}, "sliding": {"load": 0.1}})
