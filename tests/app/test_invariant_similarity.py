@@ -106,3 +106,24 @@ def test_dimensionless_outputs_unchanged(scene):
                                atol=REL * S * np.abs(base.stress_xz["stress"]).max())
     np.testing.assert_allclose(big.wear_curve["path"], base.wear_curve["path"], rtol=REL)
     np.testing.assert_allclose(big.wear_curve["wear"], ELL * base.wear_curve["wear"], rtol=REL, atol=1e-12)
+
+
+def test_arrhenius_shift_of_a_scene():
+    """[material.arrhenius]: every time constant times a_T, ln a_T = (E_a/R)(1/T - 1/T_ref), T in kelvin:
+    a_T recomputed from the gas constant, and the shifted scene equals the unshifted one with the
+    retardation times multiplied by a_T (the same creep terms)."""
+    R_GAS = 8.314462618  # J/(mol K), CODATA 2018 (exact since the 2019 SI)
+    ea, t_ref, t = 80e3, 293.15, 313.15
+    base = {"nu": 0.47, "E_long": 2.94, "c": 5.0, "lambdas": [0.3, 1.5]}
+    shifted = ew.load_scene({"material": {**base, "temperature": t,
+                                          "arrhenius": {"activation_energy": ea, "T_ref": t_ref}}})
+    a_t = float(np.exp(ea / R_GAS * (1.0 / t - 1.0 / t_ref)))
+    d = ew.load_scene({"material": {**base, "lambdas": [lam * a_t for lam in base["lambdas"]]}})
+    from elastowear.scene import derived
+
+    ds, dd = derived(shifted), derived(d)
+    assert ds["a_T"] == pytest.approx(a_t, rel=1e-9)
+    assert ds["temperature"]["log10_a_T"] == pytest.approx(np.log10(a_t), rel=1e-9)
+    for a, b in zip(ds["creep"], dd["creep"], strict=True):
+        assert a["lambda"] == pytest.approx(b["lambda"], rel=1e-12)
+        assert a["k"] == pytest.approx(b["k"], rel=1e-12)
