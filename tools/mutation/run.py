@@ -42,6 +42,7 @@ import tomllib
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -70,7 +71,7 @@ class Outcome:
     detail: str = ""
 
 
-def _mutmut_mutations(path: Path, code: str) -> tuple[object, list[object]]:
+def _mutmut_mutations(path: Path, code: str) -> tuple[Any, list[Any]]:
     """The libcst module of ``code`` and mutmut's mutations of it, in mutmut's order."""
     from mutmut import configuration
     from mutmut.mutation.file_mutation import create_mutations
@@ -94,12 +95,12 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
     from mutmut.mutation.file_mutation import deep_replace
 
     pool: list[tuple[str, int]] = []
-    parsed: dict[str, tuple[str, object, list[object]]] = {}
-    for path in _sources(spec["source"], spec.get("skip", [])):
-        code = (ROOT / path).read_text(encoding="utf-8")
-        module, mutations = _mutmut_mutations(path, code)
-        parsed[str(path)] = (code, module, mutations)
-        pool += [(str(path), i) for i in range(len(mutations))]
+    parsed: dict[str, tuple[str, Any, list[Any]]] = {}
+    for src in _sources(spec["source"], spec.get("skip", [])):
+        text = (ROOT / src).read_text(encoding="utf-8")
+        tree, found = _mutmut_mutations(src, text)
+        parsed[str(src)] = (text, tree, found)
+        pool += [(str(src), i) for i in range(len(found))]
     rng = random.Random(f"{seed}:{package}")
     chosen = sorted(rng.sample(range(len(pool)), min(n, len(pool))))
     out = []
@@ -107,7 +108,8 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
         path, i = pool[k]
         code, module, mutations = parsed[path]
         mut = mutations[i]
-        mutated = deep_replace(module, mut.original_node, mut.mutated_node).code  # type: ignore[attr-defined]
+        new_module: Any = deep_replace(module, mut.original_node, mut.mutated_node)  # a cst.Module
+        mutated: str = new_module.code
         diff = "".join(difflib.unified_diff(code.splitlines(True), mutated.splitlines(True),
                                             f"a/{path}", f"b/{path}", n=1))
         out.append(Mutant(f"{package}:{path}:{i}", package, path, mutated, diff))
