@@ -174,3 +174,21 @@ def test_run_directory_gets_the_permissions_mkdir_would_give(tmp_path, monkeypat
     finally:
         os.umask(old)
     assert (tmp_path / "out").stat().st_mode & 0o777 == 0o750
+
+
+def test_a_case_directory_without_summary_or_error_is_missing(tmp_path):
+    """A sweep case interrupted before it wrote anything (no summary.json, no error.json) reads as
+    "missing": it is run again, never reported as finished."""
+    from test_sweep import TINY_TOML
+
+    from elastowear.sweep.spec import load_sweep
+    from elastowear.sweep.table import read_result
+
+    (tmp_path / "tiny.toml").write_text(TINY_TOML)
+    spec = tmp_path / "sweep.toml"
+    spec.write_text('title = "t"\nbase = "tiny.toml"\n[vary]\n"material.c" = [1.0, 5.0]\n')
+    sweep = load_sweep(spec)
+    case = sweep.cases[0]
+    (tmp_path / "cases" / case.id).mkdir(parents=True)
+    r = read_result(case, tmp_path / "cases")
+    assert (r.case, r.status, r.summary, r.error) == (case, "missing", None, None)
