@@ -14,7 +14,10 @@ Files (in the scene's units):
   (seconds per stage), ``versions``, ``files``.
 * contact: ``pressure.npz`` and ``pressure.csv`` (see :func:`elastowear.output.files.write_pressure`).
 * stress_profile: ``stress_profile.csv`` (``depth``, ``sigma_tilde`` = max over x of sigma_p / E_long,
-  ``x_of_max``, ``sigma_p`` = max over x of sigma_p).
+  ``x_of_max``, ``sigma_p`` = max over x of sigma_p). The summary's maximum (``max_reduced_stress``,
+  ``depth_of_max``, ``x_of_max``), of the profile and of the XZ plane, is refined between the sampled
+  depths (:func:`bem.stress.refine_profile_peak`: exact line evaluations, Brent's method), so it is at or
+  above the largest sample and its depth is not limited by the sample spacing.
 * wear: ``wear_curve.csv`` (``path`` S', ``wear`` h). The summary's ``wear`` block adds ``threshold``,
   ``damaged_depth``, ``resolution``, ``note`` (why there is no wear, if there is none) and
   ``resolution_check`` (:func:`wear.kinetics.resolution_check`: the reported figures at double
@@ -57,6 +60,7 @@ from elastowear.output.files import (
 )
 from elastowear.runtime.precompile import Precompiler, offered_stages
 from elastowear.scene import WANT_NAMES, Scene, SceneError, derived, load_scene
+from elastowear.wear_stage import stage_wear as _stage_wear
 
 #: Which computed stages each wanted item needs.
 NEEDS: dict[str, tuple[str, ...]] = {
@@ -230,12 +234,12 @@ def _stage_stress_profile(scene: Scene, sol: Any, contact: Mapping[str, Any], E_
     data["sigma_tilde"] = data["sigma_p"] / E_long
     for name, v in data.items():
         check_finite(f"stress_profile.{name}", v)
-    k = int(np.argmax(data["sigma_p"]))
+    peak = _peak(scene, sol, depths, data["sigma_p"], data["x_of_max"], track)
     summary = {
-        "max_reduced_stress": float(data["sigma_p"][k]),
-        "max_reduced_stress_over_E_long": float(data["sigma_tilde"][k]),
-        "depth_of_max": float(depths[k]),
-        "x_of_max": float(data["x_of_max"][k]),
+        "max_reduced_stress": peak.stress,
+        "max_reduced_stress_over_E_long": peak.stress / E_long,
+        "depth_of_max": peak.depth,
+        "x_of_max": peak.x,
         "depth_range": [float(depths[0]), float(depths[-1])],
         "points": int(len(depths)),
         "track": track,
@@ -301,7 +305,7 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
         z = np.linspace(0.0, min(depth, mat.thickness), XZ_DEPTHS)
         x, stress = layer_track_stress(sol.patches, scene.material.nu, z, track, mat.thickness, mat.base)
         step = max(1, int(np.ceil(len(x) / XZ_MAX_X)))
-        return _xz_result(x[::step], z, stress[::step], E_long, track)
+        return _xz_result(scene, sol, x[::step], z, stress[::step], E_long, track)
     x, z = xz_grid(sol, contact, depth, track)
     parts = []
     with _bar(progress, "stress XZ plane (depths)", total=len(z)) as bar:
@@ -309,61 +313,49 @@ def _stage_stress_xz(scene: Scene, sol: Any, contact: Mapping[str, Any], depth: 
             parts.append(np.asarray(grouped_stress_on_xz_plane(sol.patches, scene.material.nu, x, chunk,
                                                                y=track, depth_max=depth), float))
             bar.update(len(chunk))
-    return _xz_result(x, z, np.concatenate(parts, axis=1), E_long, track)
+    return _xz_result(scene, sol, x, z, np.concatenate(parts, axis=1), E_long, track)
 
 
-def _xz_result(x: np.ndarray, z: np.ndarray, stress: np.ndarray, E_long: float, track: float
-               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+def _peak(scene: Scene, sol: Any, depths: np.ndarray, sigma: np.ndarray, x_of_max: np.ndarray,
+          track: float) -> Any:
+    """The maximum of a sampled profile ``sigma`` (stress) over ``depths``, refined below the sample
+    spacing by exact evaluations (:func:`bem.stress.refine_profile_peak`) on the half-space, on the group
+    of patches holding it (a far-apart group's field is below the grouping's bound there); a layer's is the
+    largest sample (its Fourier solution is evaluated on the lattice only)."""
+    from bem.stress import ProfilePeak, refine_profile_peak
+    from bem.stress.groups import patch_groups
+
+    k = int(np.argmax(sigma))
+    if scene.material.build().thickness is not None:
+        return ProfilePeak(depth=float(depths[k]), stress=float(sigma[k]), x=float(x_of_max[k]),
+                           evaluations=0)
+    labels = patch_groups(sol.patches, float(depths.max()))
+    centres = np.array([p.x0 + 0.5 * (p.p.shape[0] - 1) * p.h for p in sol.patches])
+    home = labels[int(np.argmin(np.abs(centres - x_of_max[k])))]
+    group = [p for p, lab in zip(sol.patches, labels, strict=True) if lab == home]
+    return refine_profile_peak(group, scene.material.nu, depths, sigma, y=track)
+
+
+def _xz_result(scene: Scene, sol: Any, x: np.ndarray, z: np.ndarray, stress: np.ndarray, E_long: float,
+               track: float) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """The XZ plane's arrays and summary from its stresses ``(nx, nz, 6)``."""
     from bem.stress import von_mises
 
     vm = np.asarray(von_mises(stress), dtype=float)
     check_finite("stress_xz.stress", stress)
     check_finite("stress_xz.von_mises", vm)
-    i, k = np.unravel_index(int(np.argmax(vm)), vm.shape)
+    peak = _peak(scene, sol, z, vm.max(axis=0), x[np.argmax(vm, axis=0)], track)
     summary = {
-        "max_reduced_stress": float(vm[i, k]),
-        "max_reduced_stress_over_E_long": float(vm[i, k] / E_long),
-        "x_of_max": float(x[i]),
-        "depth_of_max": float(z[k]),
+        "max_reduced_stress": peak.stress,
+        "max_reduced_stress_over_E_long": peak.stress / E_long,
+        "x_of_max": peak.x,
+        "depth_of_max": peak.depth,
         "x_range": [float(x[0]), float(x[-1])],
         "depth_range": [float(z[0]), float(z[-1])],
         "shape": [len(x), len(z)],
         "track": track,
     }
     return {"x": x, "z": z, "stress": stress, "von_mises": vm}, summary
-
-
-def _stage_wear(scene: Scene, profile: Mapping[str, np.ndarray]) -> tuple[Any, dict[str, Any]]:
-    from wear.kinetics import KineticsTooLarge, WearParameters, resolution_check, run_kinetics
-
-    w = scene.wear
-    thickness = scene.material.build().thickness
-    # a layer: the damage window ends at the base (the profile does), its thinning is not modelled
-    window = w.window_used() if thickness is None else min(w.window_used(), thickness)
-    params = WearParameters(g=w.g, m=w.m, cycle_time=w.cycle_time, window=window,
-                            initial_damage=w.initial_damage, path=w.path,
-                            spacing_ratio=scene.asperities.spacing_ratio(), resolution=w.resolution,
-                            threshold=w.threshold)
-    try:
-        result = run_kinetics(profile["depth"], profile["sigma_tilde"], params)
-    except KineticsTooLarge as exc:  # the path the scene asks for is beyond the kinetics' node budget
-        raise SceneError(f"wear.path = {w.path!r}: {exc}") from None
-    check_finite("wear.path", result.path)
-    check_finite("wear.wear", result.wear)
-    summary = dict(result.to_summary())
-    summary["resolution_check"] = resolution_check(profile["depth"], profile["sigma_tilde"], params, result)
-    if thickness is not None:
-        from wear.worn_through import end_at_depth
-
-        result = end_at_depth(result, thickness)
-        summary.update({k: v for k, v in result.to_summary().items() if k in ("events", "steady_rate",
-                                                                              "incubation_path")})
-        summary["worn_through"] = any(e["kind"] == "worn_through" for e in result.events)
-        summary["layer_note"] = ("the profile of the layer's initial thickness, the damage window ended at "
-                                 "its base; the stress change as the layer wears thin is not modelled")
-    check_finite("wear", summary)
-    return result, summary
 
 
 # -- the run --------------------------------------------------------------------------------------------
@@ -505,7 +497,7 @@ def write(res: Computed, out: Path) -> None:
         written.append("pressure.vti")
         if res.xz is not None:
             vtk.write_stress_xz_vti(out / "stress_xz.vti", res.xz["x"], res.xz["z"], res.xz["stress"],
-                                    res.xz["von_mises"])
+                                    res.xz["von_mises"], summary["stress_xz"]["track"])
             written.append("stress_xz.vti")
         timing["vtk"] = time.perf_counter() - t0
     if "plots" in stages:

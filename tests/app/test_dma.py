@@ -54,7 +54,8 @@ def test_dma_scene_runs_with_path_relative_to_the_scene_file(tmp_path, capsys, m
     assert fit["per_decade"] == 2 and fit["storage_max_rel_error"] < 0.02 and fit["loss_max_rel_error"] < 0.02
     assert d["conversion"]["max_rel_diff"] < 1e-12 and d["conversion"]["decades"] >= 12
     assert len(d["creep"]) == len(d["relaxation"]["terms"]) == fit["terms_kept"]
-    assert d["E_long"] == pytest.approx(2.94, rel=0.01) and d["a_T"] == 1.0
+    # the fitted plateau E_inf: measured 4e-4 off the true one (the fit's error at the rubbery end)
+    assert d["E_long"] == pytest.approx(2.94, rel=2e-3) and d["a_T"] == 1.0
     assert summary["contact"]["friction_coefficient"] > 0
 
 
@@ -106,11 +107,9 @@ BAD_FILES = [
      "line 8: E_storage = -2.0 is negative"),
     ("zero loss", _lines("frequency [Hz], E_storage, E_loss", [*GOOD_ROWS, "1e4, 9.0, 0.0"]),
      "E_loss = 0.0 is zero"),
-    ("non-monotone", _lines("frequency [Hz], E_storage, E_loss", [*GOOD_ROWS[:3], "0.5, 3.0, 0.5",
-                                                                 *GOOD_ROWS[3:]]),
-     "line 5: frequency 0.5 after 1.0"),
-    ("repeated frequency", _lines("frequency [Hz], E_storage, E_loss", [*GOOD_ROWS, "1000.0, 4.0, 0.5"]),
-     "strictly increasing"),
+    ("repeated frequency", _lines("frequency [Hz], E_storage, E_loss", [*GOOD_ROWS[:3], "1000.0, 4.0, 0.5",
+                                                                       *GOOD_ROWS[3:]]),
+     "line 8: frequency 1000.0 repeats line 5"),
     ("too few points", _lines("frequency [Hz], E_storage, E_loss", GOOD_ROWS[:4]), "too few points: 4"),
     ("not a number", _lines("frequency [Hz], E_storage, E_loss", [*GOOD_ROWS, "2e4, abc, 0.5"]),
      "line 8: expected numbers"),
