@@ -74,7 +74,7 @@ def test_misfit_recomputed_from_the_fitted_series(tmp_path):
     # the same sums in another order and form: rounding of ~10 terms of O(1)
     assert m["storage_max_rel_error"] == pytest.approx(e_s, rel=1e-9)
     assert m["loss_max_rel_error"] == pytest.approx(e_l, rel=1e-9)
-    assert m["max_rel_error"] == max(e_s, e_l) and m["bound"] == 0.05
+    assert m["max_rel_error"] == pytest.approx(max(e_s, e_l), rel=1e-9) and m["bound"] == 0.05
     # 1 % noise: the fit leaves errors of the noise's order, below the bound
     assert 0.005 < m["max_rel_error"] < 0.05
     assert fit["storage_max_rel_error"] == pytest.approx(e_s, rel=1e-9)

@@ -150,7 +150,9 @@ def test_translation_moves_coordinates_only(bases, name):
     h = _run_h(scene)
     dx, dy = 7 * h, -3 * h
     moved = _moved(scene, dx, dy)
-    assert _run_h(moved) == h  # the cell size depends on loads and radii, not on where they are
+    # the cell size depends on loads and radii, not on where they are (to rounding: the mean-field plan
+    # sums the neighbours' point-load couplings in another order once the centres move)
+    assert _run_h(moved) == pytest.approx(h, rel=1e-12)
     _same_numbers(bases[name], _run(moved), list(range(len(scene["asperities"]["positions"]))), dx, dy)
 
 
