@@ -128,10 +128,11 @@ def compare(table: dict[str, Any], coarsen: int, fraction: float) -> dict[str, A
     row["full_load_error"] = abs(full["contact"]["load"] - pressure * area) / (pressure * area)
     row["full_residual"] = float(full["contact"]["residual"])
     try:
-        summ_scene = load_scene({**scene, "surface": {**table, "model": "summits"}})
-        row["summits_count"] = summ_scene.asperities.n
+        probe_summits = load_scene({**scene, "surface": {**table, "model": "summits"},
+                                    "output": {"want": ["contact"]}})
+        row["summits_count"] = probe_summits.asperities.n
         # the same sliding distance as the full map's run: S' = x g dt / r (see _figures)
-        r_mean = summ_scene.asperities.mean_radius()
+        r_mean = probe_summits.asperities.mean_radius()
         summ_scene = load_scene({**scene, "surface": {**table, "model": "summits"},
                                  "wear": {"path": WEAR_PATH / r_mean}})
         row["summits"] = _figures(compute(summ_scene, progress=False).summary, area)
