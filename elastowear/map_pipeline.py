@@ -193,23 +193,6 @@ def compute_map(scene: Scene, stages: list[str], summary: dict[str, Any], E_long
     return out
 
 
-def map_files(stages: list[str], xz: bool) -> list[str]:
-    """The files a map run of ``stages`` writes, ``summary.json`` last."""
-    files = ["pressure.npz"]
-    if "stress_profile" in stages:
-        files.append("stress_profile.csv")
-    if "wear" in stages:
-        files.append("wear_curve.csv")
-    if "vtk" in stages:
-        files += ["pressure.vti"] + (["stress_xz.vti"] if xz else [])
-    if "plots" in stages:
-        files += ["pressure_map.png", "contact_spots.png"]
-        files += ["stress_xz.png"] if xz else []
-        files += ["stress_profile.png"] if "stress_profile" in stages else []
-        files += ["wear_curve.png"] if "wear" in stages else []
-    return files + ["summary.json"]
-
-
 def pixel_centres(sol: Any) -> tuple[np.ndarray, np.ndarray]:
     """Pixel centres ``x`` (nx,) and ``y`` (ny,) (length; the map's first pixel at the origin)."""
     nx, ny = sol.pressure.shape

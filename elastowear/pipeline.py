@@ -378,12 +378,13 @@ class Computed:
     wear: Any = None
 
 
-def output_files(stages: list[str], xz: bool, n: int = 1) -> list[str]:
-    """The files a run of ``stages`` writes (``xz``: the XZ plane was computed; ``n`` asperities),
-    ``summary.json`` last."""
+def output_files(stages: list[str], xz: bool, n: int = 1, height_map: bool = False) -> list[str]:
+    """The files a run of ``stages`` writes (``xz``: the XZ plane was computed; ``n`` asperities;
+    ``height_map``: a scene solved on its height map, :mod:`elastowear.map_pipeline`), ``summary.json``
+    last."""
     files: list[str] = []
     if "contact" in stages:
-        files += ["pressure.npz", "pressure.csv", "asperity_loads.csv"]
+        files += ["pressure.npz"] if height_map else ["pressure.npz", "pressure.csv", "asperity_loads.csv"]
     if "stress_profile" in stages:
         files.append("stress_profile.csv")
     if "wear" in stages:
@@ -392,7 +393,10 @@ def output_files(stages: list[str], xz: bool, n: int = 1) -> list[str]:
         files += ["pressure.vti"] + (["stress_xz.vti"] if xz else [])
     if "plots" in stages:
         files.append("pressure_map.png")
-        files += ["load_shares.png"] if n >= HISTOGRAM_MIN_ASPERITIES else []
+        if height_map:
+            files.append("contact_spots.png")
+        elif n >= HISTOGRAM_MIN_ASPERITIES:
+            files.append("load_shares.png")
         files += ["stress_xz.png"] if xz else []
         files += ["stress_profile.png"] if "stress_profile" in stages else []
         files += ["wear_curve.png"] if "wear" in stages else []
@@ -430,12 +434,12 @@ def _compute(scene: Scene, progress: bool, stages: list[str], pre: Precompiler, 
         timing[name] = time.perf_counter() - t0
 
     if scene.is_map:
-        from elastowear.map_pipeline import compute_map, map_files
+        from elastowear.map_pipeline import compute_map
 
         done = compute_map(scene, stages, summary, E_long, progress)
         res.contact, res.profile = done["contact"], done["profile"]
         res.xz, res.wear = done["xz"], done["wear"]
-        summary["files"] = map_files(stages, res.xz is not None)
+        summary["files"] = output_files(stages, res.xz is not None, height_map=True)
         timing["total"] = time.perf_counter() - t_start
         return res
     if "contact" in stages:
