@@ -403,9 +403,21 @@ def _spawn(args: list[str], cwd: Path) -> subprocess.Popen:
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
+def _claimed(parent: Path) -> bool:
+    """A partial directory exists and its owner marker is complete: before the marker is written the
+    directory is not provably elastowear's, and a kill in that instant leaves it for the user."""
+    for name in leftovers(parent):
+        try:
+            json.loads((parent / name / output.PARTIAL_MARKER).read_text(encoding="utf-8"))
+            return True
+        except (OSError, ValueError):
+            pass
+    return False
+
+
 def _wait_for_partial(parent: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
     t0 = time.monotonic()
-    while not leftovers(parent):
+    while not _claimed(parent):
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() - t0 < timeout
         time.sleep(0.05)
