@@ -287,9 +287,10 @@ def xz_grid(sol: Any, contact: Mapping[str, Any], depth: float,
         on = [a for a, g in zip(on, labels, strict=True) if g == heaviest]
     lo = min(min(a["x_min"], a["x"]) for a in on) - XZ_MARGIN * depth
     hi = max(max(a["x_max"], a["x"]) for a in on) + XZ_MARGIN * depth
-    i_lo, i_hi = int(np.floor(lo / h)), int(np.ceil(hi / h))
+    ox = sol.patches[0].x0  # the lattice's columns (it moves with the scene)
+    i_lo, i_hi = int(np.floor((lo - ox) / h)), int(np.ceil((hi - ox) / h))
     step = max(1, int(np.ceil((i_hi - i_lo) / (XZ_MAX_X - 1))))
-    x = h * (i_lo + step * np.arange((i_hi - i_lo) // step + 1))
+    x = ox + h * (i_lo + step * np.arange((i_hi - i_lo) // step + 1))
     return x, np.linspace(0.0, depth, XZ_DEPTHS)
 
 

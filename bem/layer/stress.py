@@ -199,6 +199,13 @@ def layer_stress_on_grid(
     nxu = kx / k
     nyu = ky / k
     nxu[0, 0] = nyu[0, 0] = 0.0
+    # The odd factors (the shear components) vanish on an even grid's Nyquist line: its mode is real, so
+    # an odd multiplier there would break the field's mirror symmetry in x and y.
+    oxu, oyu = nxu.copy(), nyu.copy()
+    if Nx % 2 == 0:
+        oxu[Nx // 2, :] = 0.0
+    if Ny % 2 == 0:
+        oyu[:, Ny // 2] = 0.0
     kt = k * thickness
     # the mode fields depend on |k| only: solve and evaluate once per distinct wavenumber
     uniq, inverse = np.unique(kt, return_inverse=True)
@@ -221,9 +228,9 @@ def layer_stress_on_grid(
             nxu**2 * sxx + nyu**2 * spp,
             nyu**2 * sxx + nxu**2 * spp,
             szz,
-            nxu * nyu * (sxx - spp),
-            nyu * txz,
-            nxu * txz,
+            oxu * oyu * (sxx - spp),
+            oyu * txz,
+            oxu * txz,
         ]
         if mean_inplane is None:
             r0 = _field_rows(np.array(ks * depth), np.array(ks * thickness), nu)

@@ -314,7 +314,8 @@ class Plan:
 
 def _align(h: float, centres: np.ndarray) -> float:
     """Shrink ``h`` (by less than one cell in the smallest centre coordinate) so that every asperity
-    centre sits on a cell centre when the centres are commensurate (rows at a spacing, centred on 0):
+    centre sits on a cell centre when the centres are commensurate (rows at a spacing, centred on the
+    lattice origin, :func:`lattice_origin`):
     the discretisation then has the layout's symmetry. Otherwise ``h`` is returned unchanged."""
     coords = np.abs(centres.ravel())
     coords = coords[coords > 1e-12 * max(1.0, coords.max(initial=0.0))]
@@ -324,6 +325,19 @@ def _align(h: float, centres: np.ndarray) -> float:
     h_new = d / np.ceil(d / h)
     ratio = coords / h_new
     return h_new if np.allclose(ratio, np.rint(ratio), rtol=0.0, atol=1e-9) else h
+
+
+def lattice_origin(centres: np.ndarray) -> np.ndarray:
+    """The point (length, shape (2,)) the cell lattice is anchored at: the mean of the asperity centres.
+
+    The lattice moves with the scene, so a scene moved by any (dx, dy) is the same discrete problem (its
+    cell size and cells included) and a relabelled or mirrored one too; a layout centred on 0 keeps the
+    origin. Centres that are not a finite (n, 2) array give 0 (:meth:`AsperitySystem.build` refuses them).
+    """
+    c = np.asarray(centres, dtype=float)
+    if c.ndim != 2 or c.shape[1:] != (2,) or len(c) == 0 or not np.all(np.isfinite(c)):
+        return np.zeros(2)
+    return c.mean(axis=0)
 
 
 def point_compliance(material: Material, velocity: float, r: np.ndarray) -> np.ndarray:

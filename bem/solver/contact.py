@@ -26,13 +26,14 @@ All end by checking complementarity on the full candidate set; a solve that does
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
 from bem.grid import PressurePatch
 from bem.material.viscoelastic import Material
 from bem.operator.contact_operator import ContactOperator
-from bem.plan.regions import Plan, plan_regions, small_region
+from bem.plan.regions import Plan, lattice_origin, plan_regions, small_region
 from bem.solver.active_set import (
     LOOSE_RTOL,
     LOOSE_RTOL_DELAYED,
@@ -193,6 +194,31 @@ def solve_contact(
         raise ValueError(f"velocity = {velocity!r}: must be >= 0")
     if not (0 < tol < 1e-2):
         raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
+    origin = lattice_origin(centres)
+    local = np.asarray(centres, dtype=float) - origin if origin.any() else centres
+    return _solve_in_frame(material, radius, local, load, velocity, cells=cells, method=method, tol=tol,
+                           half_width=half_width, long_range=long_range, progress=progress, heights=heights,
+                           origin=origin)
+
+
+def _solve_in_frame(
+    material: Material,
+    radius: float | np.ndarray,
+    centres: np.ndarray,
+    load: float,
+    velocity: float,
+    *,
+    cells: float,
+    method: str,
+    tol: float,
+    half_width: float | None,
+    long_range: bool,
+    progress: Callable[[int, float, int], None] | None,
+    heights: np.ndarray | None,
+    origin: np.ndarray,
+) -> ContactSolution:
+    """:func:`solve_contact` with ``centres`` in the lattice frame (the scene's minus ``origin``); the
+    patches and asperity figures are returned in the scene's coordinates."""
     plan = plan_regions(material, radius, centres, load, cells=cells, half_width=half_width,
                         velocity=velocity, heights=heights)
     # Initial approach: between the expected and the instantaneous one for a viscoelastic operator, whose
@@ -208,10 +234,11 @@ def solve_contact(
     near_limit = float(np.max(plan.expected_radius / plan.system.radii)) >= CHECK_RADIUS_RATIO
     large = plan.cells >= threshold and cells / PREDICTOR_COARSENING >= PREDICTOR_MIN_COARSE
     if method == "fast" and (large or (near_limit and cells > PREDICTOR_MIN_COARSE)):
-        coarse = solve_contact(
+        coarse = _solve_in_frame(
             material, radius, centres, load, velocity,
-            cells=max(PREDICTOR_MIN_COARSE, cells / PREDICTOR_COARSENING),
-            tol=max(tol, 1e-6), long_range=long_range, heights=heights,
+            cells=max(PREDICTOR_MIN_COARSE, cells / PREDICTOR_COARSENING), method="fast",
+            tol=max(tol, 1e-6), half_width=None, long_range=long_range, progress=None, heights=heights,
+            origin=np.zeros(2),
         )
         p_init = _prolong(coarse.patches, plan)
     its = lin = products = 0
@@ -277,10 +304,14 @@ def solve_contact(
     if not (resid <= max(ACCEPTANCE * tol, 1e-9) and np.isfinite(D)):
         raise ContactError("complementarity check failed", resid, its)
     h = plan.h
-    patches = [PressurePatch(r.i0 * h, r.j0 * h, h, pr) for r, pr in zip(plan.regions, p, strict=True)]
+    ox, oy = float(origin[0]), float(origin[1])
+    patches = [PressurePatch(r.i0 * h + ox, r.j0 * h + oy, h, pr)
+               for r, pr in zip(plan.regions, p, strict=True)]
+    asperities = [replace(a, x=a.x + ox, y=a.y + oy, x_min=a.x_min + ox, x_max=a.x_max + ox)
+                  for a in _asperity_results(plan, p, owners)]
     return ContactSolution(
-        h=h, radius=float(radii.mean()), patches=patches, asperities=_asperity_results(plan, p, owners),
+        h=h, radius=float(radii.mean()), patches=patches, asperities=asperities,
         approach=D, load=float(load), iterations=its, residual=resid, converged=True, method=method,
         linear_iterations=lin, far_pairs=op.far_pair_count, plan=plan, symmetric=symmetric, tol=tol,
-        products=products,
+        products=products, origin=(ox, oy),
     )

@@ -63,6 +63,7 @@ class ContactSolution:
     method: str
     linear_iterations: int
     far_pairs: int
+    #: in the lattice frame: the scene's coordinates minus :attr:`origin`
     plan: Plan = field(repr=False)
     #: operator products of the solve (on the active cells or all candidates; without a coarse predictor's)
     products: int = 0
@@ -70,6 +71,9 @@ class ContactSolution:
     symmetric: bool = False
     #: Relative tolerance the solve was converged to.
     tol: float = 0.0
+    #: Where the lattice is anchored (length; :func:`bem.plan.regions.lattice_origin`): patches and
+    #: asperity figures are in the scene's coordinates, :attr:`plan` in the lattice frame.
+    origin: tuple[float, float] = (0.0, 0.0)
 
     @property
     def friction_coefficient(self) -> float:

@@ -12,7 +12,7 @@ from pydantic import (
     model_validator,
 )
 
-from bem.plan.regions import REGION_HALF_WIDTH, Plan, plan_regions
+from bem.plan.regions import REGION_HALF_WIDTH, Plan, lattice_origin, plan_regions
 from bem.reference.hertz import Hertz
 from elastowear.scene.asperities import AsperitiesSpec
 from elastowear.scene.base import CELL_BUDGET, SceneSection, scene_error
@@ -175,8 +175,11 @@ def contact_plan(scene: Scene) -> Plan:
     solve,
     and its expected contacts are kept per asperity system: scene validation and resource checks call it)."""
     asp = scene.asperities
-    return plan_regions(scene.material.build(), asp.radii_array(), asp.centres(), scene.sliding.load,
-                        cells=scene.mesh.cells, velocity=scene.sliding.velocity, heights=asp.heights_array())
+    centres = asp.centres()
+    # in the solver's lattice frame (bem.solver.contact.solve_contact), so that the planned h is the solve's
+    return plan_regions(scene.material.build(), asp.radii_array(), centres - lattice_origin(centres),
+                        scene.sliding.load, cells=scene.mesh.cells, velocity=scene.sliding.velocity,
+                        heights=asp.heights_array())
 
 
 def planned_cells(scene: Scene) -> int:

@@ -122,9 +122,10 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
         assert p.shape == (len(x), len(y))
         np.testing.assert_allclose(np.diff(x), h, rtol=1e-9)
         np.testing.assert_allclose(np.diff(y), h, rtol=1e-9)
-        # cell centres on the lattice anchored at the origin (the solver's common lattice)
-        np.testing.assert_allclose(x / h, np.rint(x / h), atol=1e-9)
-        np.testing.assert_allclose(y / h, np.rint(y / h), atol=1e-9)
+        # cell centres on the solver's common lattice, anchored at the mean of the asperity centres
+        fx, fy = (x - centres[:, 0].mean()) / h, (y - centres[:, 1].mean()) / h
+        np.testing.assert_allclose(fx, np.rint(fx), atol=1e-9)
+        np.testing.assert_allclose(fy, np.rint(fy), atol=1e-9)
         xx, yy = np.meshgrid(x, y, indexing="ij")
         X.append(xx.ravel()), Y.append(yy.ravel()), P.append(p.ravel())
         Mem.append(np.full(p.size, q))
@@ -139,13 +140,15 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     mu = 0.0
     for i, a in enumerate(c["asperities"]):
         mine = owner == i
-        assert (a["x"], a["y"]) == (centres[i, 0], centres[i, 1])
+        # the centre, moved to the lattice frame and back (rounding of the lattice origin)
+        assert (a["x"], a["y"]) == pytest.approx((centres[i, 0], centres[i, 1]), rel=0, abs=1e-12)
         assert a["load"] == pytest.approx(P[mine].sum() * h * h, rel=ROUND)
         assert a["contact_area"] == pytest.approx(np.count_nonzero(P[mine] > 0) * h * h, rel=ROUND)
         assert a["max_pressure"] == P[mine].max()
         mu += (P[mine] * (X[mine] - centres[i, 0])).sum() * h * h / radii[i]
         # extent on the row through the centre: beyond the last loaded cell by the p^2-linear extrapolation
-        row = mine & np.isclose(Y, h * np.rint(centres[i, 1] / h), atol=1e-9 * h) & (P > 0)
+        oy = centres[:, 1].mean()
+        row = mine & np.isclose(Y, oy + h * np.rint((centres[i, 1] - oy) / h), atol=1e-9 * h) & (P > 0)
         xs, ps = X[row], P[row]
         order = np.argsort(xs)
         xs, ps = xs[order], ps[order]
@@ -217,7 +220,8 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     assert zz[kk - 1] <= sx["depth_of_max"] <= zz[kk + 1]
     assert sx["track"] == track and sx["shape"] == [len(x), len(zz)]
     assert sx["x_range"] == [x[0], x[-1]] and sx["depth_range"] == [zz[0], zz[-1]]
-    np.testing.assert_allclose(x / h, np.rint(x / h), atol=1e-9)  # on lattice cell centres
+    fx = (x - centres[:, 0].mean()) / h  # on lattice cell centres (anchored at the centres' mean)
+    np.testing.assert_allclose(fx, np.rint(fx), atol=1e-9)
     # the plane's arrays sit where their coordinates say: direct summation at sampled points
     sel = [(i, kk), (0, len(zz) // 2), (len(x) // 3, 5), (len(x) - 1, len(zz) - 1)]
     pts = np.array([[x[a], track, zz[b]] for a, b in sel])

@@ -1,16 +1,17 @@
 """Invariants of what users see (summary, API arrays) under rigid motions and relabelling of a scene.
 
-* Translation by (dx, dy), whole multiples of the cell size h so that the lattices coincide: every
-  coordinate output (asperity centres and extents, x of the maxima, the track, the pressure cells, the XZ
-  plane's x) moves by exactly that, every other number (loads, areas, pressures, approach, mu, stresses,
-  depths, wear) is unchanged to the solver tolerance.
+* Translation by any (dx, dy) (the cell lattice is anchored at the mean of the centres,
+  :func:`bem.plan.regions.lattice_origin`, so it moves with the scene): every coordinate output (asperity
+  centres and extents, x of the maxima, the track, the pressure cells, the XZ plane's x) moves by exactly
+  that, every other number (loads, areas, pressures, approach, mu, stresses, depths, wear) is unchanged
+  to the solver tolerance.
 * Mirror y -> -y: the same numbers, y coordinates negated, the shear stresses tau_xy and tau_yz on the
   mirrored plane negated (they are odd in y).
 * Permutation of the asperity order: per-asperity results permuted, everything else unchanged.
 
 Scenes: unequal radii with apex heights and a fatigue threshold (c-shorthand creep); a merged contact of
-two unequal spheres (relaxation series shifted by WLF) with an explicit track; and the resolved centres of
-a generated random field.
+two unequal spheres (relaxation series shifted by WLF) with an explicit track; the resolved centres of
+a generated random field; and two unequal spheres on a bonded layer.
 """
 
 from __future__ import annotations
@@ -55,6 +56,18 @@ MERGED = {
     "output": {"want": WANT},
 }
 
+#: two unequal spheres on a bonded layer with a fatigue threshold
+LAYER = {
+    "title": "layer",
+    "material": {"nu": 0.45, "E_long": 1.3, "c": 4.0, "lambdas": [0.4], "thickness": 0.4},
+    "asperities": {"radii": [1.0, 0.8], "positions": [[-0.5, 0.05], [0.6, -0.1]]},
+    "sliding": {"load": 0.05, "velocity": 0.8},
+    "mesh": {"cells": 14},
+    "stress": {"points": 30},
+    "wear": {"path": 3.0, "threshold": 0.02},
+    "output": {"want": WANT},
+}
+
 
 def _field() -> dict[str, Any]:
     spec = {"title": "field", "material": {"nu": 0.47, "E_long": 2.94, "c": 3.0, "lambdas": [0.2]},
@@ -67,7 +80,8 @@ def _field() -> dict[str, Any]:
     return spec
 
 
-SCENES = {"row": lambda: copy.deepcopy(ROW), "merged": lambda: copy.deepcopy(MERGED), "field": _field}
+SCENES = {"row": lambda: copy.deepcopy(ROW), "merged": lambda: copy.deepcopy(MERGED), "field": _field,
+          "layer": lambda: copy.deepcopy(LAYER)}
 
 
 def _run(scene: dict[str, Any]) -> ew.Result:
@@ -129,8 +143,10 @@ def _same_numbers(base: ew.Result, other: ew.Result, perm: list[int], dx: float 
     # the pressure image: same cells at the moved (mirrored) positions
     h = b["contact"]["cell_size"]
     Pb, Po = base.pressure, other.pressure
-    ib = np.rint(base.pressure_x / h).astype(int), np.rint(sy * base.pressure_y / h).astype(int)
-    io = np.rint((other.pressure_x - dx) / h).astype(int), np.rint((other.pressure_y - dy) / h).astype(int)
+    xr, yr = base.pressure_x[0], sy * base.pressure_y[0]  # lattice indices counted from one base cell
+    ib = np.rint((base.pressure_x - xr) / h).astype(int), np.rint((sy * base.pressure_y - yr) / h).astype(int)
+    io = (np.rint((other.pressure_x - dx - xr) / h).astype(int),
+          np.rint((other.pressure_y - dy - yr) / h).astype(int))
     mb = {(i, j): Pb[a, c] for a, i in enumerate(ib[0]) for c, j in enumerate(ib[1]) if Pb[a, c] > 0}
     mo = {(i, j): Po[a, c] for a, i in enumerate(io[0]) for c, j in enumerate(io[1]) if Po[a, c] > 0}
     assert mb.keys() == mo.keys()
@@ -148,7 +164,7 @@ def bases():
 def test_translation_moves_coordinates_only(bases, name):
     scene = SCENES[name]()
     h = _run_h(scene)
-    dx, dy = 7 * h, -3 * h
+    dx, dy = 7.3 * h + 0.0123, -3.6 * h - 0.0071  # no multiple of h: the lattice moves with the scene
     moved = _moved(scene, dx, dy)
     # the cell size depends on loads and radii, not on where they are (to rounding: the mean-field plan
     # sums the neighbours' point-load couplings in another order once the centres move)
@@ -156,7 +172,7 @@ def test_translation_moves_coordinates_only(bases, name):
     _same_numbers(bases[name], _run(moved), list(range(len(scene["asperities"]["positions"]))), dx, dy)
 
 
-@pytest.mark.parametrize("name", ["row", "merged"])
+@pytest.mark.parametrize("name", ["row", "merged", "layer"])
 def test_mirror_in_y(bases, name):
     scene = SCENES[name]()
     mirrored = copy.deepcopy(scene)
@@ -166,7 +182,7 @@ def test_mirror_in_y(bases, name):
     _same_numbers(bases[name], _run(mirrored), list(range(len(scene["asperities"]["positions"]))), sy=-1.0)
 
 
-@pytest.mark.parametrize("name", ["row", "field"])
+@pytest.mark.parametrize("name", ["row", "field", "layer"])
 def test_permuted_asperities(bases, name):
     scene = SCENES[name]()
     n = len(scene["asperities"]["positions"])

@@ -8,7 +8,7 @@ import pytest
 
 from bem.material.viscoelastic import Material
 from bem.operator.contact_operator import ContactOperator
-from bem.plan.regions import plan_regions
+from bem.plan.regions import lattice_origin, plan_regions
 from bem.reference.hertz import Hertz
 from bem.solver.contact import ContactModelError, solve_contact
 from elastowear.scene import load_scene
@@ -537,7 +537,9 @@ def test_expected_contacts_include_the_field_s_collective_settlement(monkeypatch
 
     approach, load = errors()
     assert approach <= 1e-4 and load <= 1e-2, (approach, load)
-    planned = plan_regions(*args, cells=16, velocity=sc.sliding.velocity, heights=asp.heights_array())
+    local = args[2] - lattice_origin(args[2])  # the solver plans in its lattice frame
+    planned = plan_regions(args[0], args[1], local, args[3], cells=16, velocity=sc.sliding.velocity,
+                           heights=asp.heights_array())
     assert sol.plan.regions == planned.regions  # none grew
     final = sum(int((pt.p > 0).sum()) for pt in sol.patches)
     assert abs(first[0] / final - 1.0) <= 0.05, (first[0], final)

@@ -170,19 +170,19 @@ def test_nested_iteration_predictor_same_answer_fewer_iterations(deborah, monkey
     import bem.solver.contact as bc
 
     V, tol = _v(deborah), 1e-10
-    real, coarse_calls = bc.solve_contact, []
+    inner, calls = bc._solve_in_frame, []
 
     def spy(*args, **kwargs):
-        coarse_calls.append(kwargs.get("cells"))
-        return real(*args, **kwargs)
+        calls.append(kwargs.get("cells"))
+        return inner(*args, **kwargs)
 
-    monkeypatch.setattr(bc, "solve_contact", spy)
-    with_pred = real(MAT, 1.0, ONE, LOAD, V, cells=80, tol=tol)
+    monkeypatch.setattr(bc, "_solve_in_frame", spy)
+    with_pred = bc.solve_contact(MAT, 1.0, ONE, LOAD, V, cells=80, tol=tol)
     assert with_pred.plan.cells >= bc.PREDICTOR_MIN_CELLS
-    assert coarse_calls == [80 / bc.PREDICTOR_COARSENING]  # the predictor ran, once, on the coarse grid
+    assert calls == [80, 80 / bc.PREDICTOR_COARSENING]  # the predictor ran, once, on the coarse grid
     monkeypatch.setattr(bc, "PREDICTOR_MIN_CELLS", 10**12)
-    without = real(MAT, 1.0, ONE, LOAD, V, cells=80, tol=tol)
-    assert len(coarse_calls) == 1
+    without = bc.solve_contact(MAT, 1.0, ONE, LOAD, V, cells=80, tol=tol)
+    assert calls == [80, 80 / bc.PREDICTOR_COARSENING, 80]
     p1, p0 = with_pred.patches[0].p, without.patches[0].p
     assert p1.shape == p0.shape and np.array_equal(p1 > 0, p0 > 0)
     assert np.abs(p1 - p0).max() <= 2e3 * tol * without.max_pressure

@@ -139,3 +139,28 @@ def test_bad_input(kwargs: dict, match: str) -> None:
             "base": "bonded"} | kwargs
     with pytest.raises(ValueError, match=match):
         layer_stress_on_grid(**args)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_mirror_symmetry_to_rounding(periodic: bool) -> None:
+    """A pressure mirrored in y (or in x) gives the mirrored field, the shear components odd in that
+    coordinate negated, on even grids too: the odd multipliers vanish on the Nyquist line, whose mode is
+    real (a sign there would break the symmetry by the pressure's content at the grid scale)."""
+    rng = np.random.default_rng(11)
+    p = rng.random((12, 10))  # even sizes, rough at the grid scale: the Nyquist modes carry weight
+    z = np.array([0.0, 0.04, 0.2])
+    args = dict(h=0.05, depths=z, thickness=0.3, nu=0.4, base="bonded", periodic=periodic, pad=2)
+    s = layer_stress_on_grid(p, **args)
+    scale = np.abs(s).max()
+    odd_y = np.array([1.0, 1.0, 1.0, -1.0, -1.0, 1.0])  # xx yy zz xy yz zx
+    odd_x = np.array([1.0, 1.0, 1.0, -1.0, 1.0, -1.0])
+    if periodic:  # the periodic mirror maps cell j to -j (mod n)
+        my = layer_stress_on_grid(np.roll(p[:, ::-1], 1, axis=1), **args)
+        mx = layer_stress_on_grid(np.roll(p[::-1, :], 1, axis=0), **args)
+        back_y = np.roll(my[:, :, ::-1], 1, axis=2)
+        back_x = np.roll(mx[:, ::-1], 1, axis=1)
+    else:
+        back_y = layer_stress_on_grid(p[:, ::-1], **args)[:, :, ::-1]
+        back_x = layer_stress_on_grid(p[::-1, :], **args)[:, ::-1]
+    np.testing.assert_allclose(back_y, s * odd_y, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(back_x, s * odd_x, rtol=0, atol=1e-13 * scale)

@@ -47,7 +47,7 @@ def test_filter_is_the_cell_integral() -> None:
 
 def _field(n: int, seed: int = 3, lambdas: tuple[float, ...] = ()):
     """A solved random field, elastic or (``lambdas``: c = 5 at V = 1) viscoelastic: its operator, the
-    active set of the solution and the operator on it."""
+    active set of the solution, the operator on it, and the origin of the lattice frame (length)."""
     from bem.material.viscoelastic import Material
     from bem.operator.contact_operator import ActiveSetOperator, ContactOperator
     from bem.solver.contact import solve_contact
@@ -65,7 +65,7 @@ def _field(n: int, seed: int = 3, lambdas: tuple[float, ...] = ()):
     sol = solve_contact(mat, 1.0, centres, load, 1.0, cells=12)
     op = ContactOperator(mat, 1.0, sol.plan)
     masks = [pt.p > 0 for pt in sol.patches]
-    return op, masks, ActiveSetOperator(op, masks)
+    return op, masks, ActiveSetOperator(op, masks), sol.origin
 
 
 def test_the_coupling_of_the_components_captures_the_field_s_collective_settlement():
@@ -75,11 +75,13 @@ def test_the_coupling_of_the_components_captures_the_field_s_collective_settleme
     to the identity on it and on smooth modes, and unchanged on rough ones; one component gets none."""
     from bem.solver.precondition import ComponentPreconditioner
 
-    op, masks, aso = _field(40)
+    op, masks, aso, origin = _field(40)
     local = ComponentPreconditioner(op, masks)
     coupled = ComponentPreconditioner(op, masks, coupled=True)
     assert local.coupling is None and coupled.coupling is not None
-    x = np.concatenate([np.nonzero(m)[0] + r.i0 for m, r in zip(masks, op.plan.regions, strict=True)]) * op.h
+    # x of the active cells where the field lies (the plan's lattice frame is anchored at the centres' mean)
+    x = origin[0] + op.h * np.concatenate([np.nonzero(m)[0] + r.i0
+                                           for m, r in zip(masks, op.plan.regions, strict=True)])
 
     def error(P, r):
         return np.linalg.norm(aso.matvec(P(r)) - r) / np.linalg.norm(r)
@@ -99,7 +101,7 @@ def test_exact_blocks_invert_each_component_s_own_block_of_the_viscoelastic_oper
     (the blocks come from the kernel table, the product from FFTs of the same kernel)."""
     from bem.solver.precondition import ComponentPreconditioner
 
-    op, masks, aso = _field(10, lambdas=(0.15,))
+    op, masks, aso, _ = _field(10, lambdas=(0.15,))
     M = ComponentPreconditioner(op, masks)
     assert M.exact is not None and len(M.fft_cells) == 0 and len(M.exact.cells) >= 10
     r = np.random.default_rng(4).standard_normal(aso.n)
@@ -115,7 +117,7 @@ def test_exact_block_factors_are_reused_for_unchanged_components_only():
     change (the same objects) and factors a changed one anew: the same result as a fresh build."""
     from bem.solver.precondition import ComponentPreconditioner
 
-    op, masks, aso = _field(10, lambdas=(0.15,))
+    op, masks, aso, _ = _field(10, lambdas=(0.15,))
     first = ComponentPreconditioner(op, masks)
     same = ComponentPreconditioner(op, masks, previous=first)
     assert all(a is b for a, b in zip(first.exact.lu, same.exact.lu, strict=True))
@@ -137,12 +139,12 @@ def test_exact_blocks_only_for_viscoelastic_fields_with_a_resolved_wake_within_m
     import bem.solver.precondition as precondition
     from bem.solver.precondition import ComponentPreconditioner
 
-    op, masks, _ = _field(10)
+    op, masks, _, _ = _field(10)
     assert ComponentPreconditioner(op, masks).exact is None
-    op, masks, _ = _field(10, lambdas=(1e-4,))
+    op, masks, _, _ = _field(10, lambdas=(1e-4,))
     assert op.material.wake_lengths(op.velocity).max() < op.h
     assert ComponentPreconditioner(op, masks).exact is None
-    op, masks, _ = _field(10, lambdas=(0.15,))
+    op, masks, _, _ = _field(10, lambdas=(0.15,))
     one = [m if k == 0 else np.zeros_like(m) for k, m in enumerate(masks)]
     assert ComponentPreconditioner(op, one).exact is None
     sizes = np.sort([len(c) for c in ComponentPreconditioner(op, masks).exact.cells])
