@@ -12,10 +12,12 @@ asperity whose surface is lowest there, half to each of two equally low ones (:m
 Planning (:func:`plan_regions`), no contact solve:
 
 1. **Expected load shares.** Each asperity as a Hertz contact at the approach the others leave it:
-   ``a_i = sqrt(R_i (D - d_i - sum_j C_ij P_j)_+)``, ``P_i = (4/3) E*/F(a_i) a_i^3 / R_i``, with ``F`` the
-   creep compliance the velocity engages (:func:`engaged_compliance`: ``F = c_eff`` at De -> 0, 1 at
-   De -> inf) and ``C_ij`` the deflection at asperity i per unit load at j (:func:`point_compliance`: the
-   mean field of the others' contacts); ``D`` and the ``P_i`` from ``sum P_i = P`` by Newton's method
+   ``a_i = sqrt(R_i (D - d_i - sum_j C_ij P_j)_+)``, ``P_i = (4/3) E*/(F(a_i) Phi(a_i)) a_i^3 / R_i``,
+   with ``F`` the creep compliance the velocity engages (:func:`engaged_compliance`: ``F = c_eff`` at
+   De -> 0, 1 at De -> inf), ``Phi`` a layer's compliance at the contact's scale
+   (:func:`layer_compliance`; 1 for the half-space) and ``C_ij`` the deflection at asperity i per
+   unit load at j (:func:`point_compliance`: the mean field of the others' contacts); ``D`` and the
+   ``P_i`` from ``sum P_i = P`` by Newton's method
    (:func:`expected_contacts`; independent contacts, ``C = 0``, beyond :data:`MEAN_FIELD_MAX`
    asperities). In a dense field every contact also sinks under all the others' loads: on the
    1000-asperity field of benchmarks/bench_field.py the independent contacts give an approach of 0.048,
@@ -341,7 +343,25 @@ def _hertz_loads(material: Material, velocity: float, system: AsperitySystem, de
     where it is not positive) and the modulus the sliding engages under each."""
     R = system.radii
     a = np.sqrt(R * np.clip(delta, 0.0, None))
-    return 4.0 / 3.0 * material.E_star / engaged_compliance(material, velocity, a) * a**3 / R, a
+    return 4.0 / 3.0 * material.E_star / (engaged_compliance(material, velocity, a)
+                                          * layer_compliance(material, a)) * a**3 / R, a
+
+
+def layer_compliance(material: Material, a: np.ndarray) -> np.ndarray:
+    """The layer's factor ``Phi(t/a)`` (dimensionless, 1 for the half-space) of a Hertz contact of radius
+    ``a`` (length): its modulus is ``E*/Phi`` (:func:`bem.layer.estimate.layer_hertz_factors`). The layer is
+    stiffer at the contact's scale, so its contact is smaller than the half-space's (0.91 a at t = a,
+    nu = 0.45, bonded): a plan from the half-space estimate took 8-19 operator products more
+    (benchmarks/bench_layer.py)."""
+    a = np.asarray(a, dtype=float)
+    if material.thickness is None:
+        return np.ones_like(a)
+    from bem.layer.estimate import layer_hertz_factors  # here: the half-space path loads no layer code
+
+    out = np.ones_like(a)
+    on = a > 0.0
+    out[on] = layer_hertz_factors(material.thickness / a[on], material.nu, material.base)[0]
+    return out
 
 
 def _independent_contacts(material: Material, velocity: float, system: AsperitySystem, load: float,
@@ -481,7 +501,7 @@ def plan_regions(
     if half_width is not None and not (half_width > 0 and np.isfinite(half_width)):
         raise ValueError(f"half_width = {half_width!r}: must be finite and > 0")
     n = system.n
-    inst = Material(E=material.E, nu=material.nu)
+    inst = replace(material, terms=())  # the instantaneous modulus, on the same layer if any
     _, a_inst, D_inst = expected_contacts(inst, 0.0, system, load)
     bad = np.flatnonzero(a_inst >= system.radii)
     if len(bad):

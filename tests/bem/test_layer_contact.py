@@ -11,6 +11,7 @@ import pytest
 from bem.layer import layer_correction_kernel
 from bem.layer.asymptotics import incompressible_contact, winkler_contact, winkler_modulus
 from bem.material.viscoelastic import CreepTerm, Material
+from bem.plan.regions import plan_regions
 from bem.solver.contact import solve_contact
 
 E, NU, LOAD = 2.6, 0.3, 0.04
@@ -18,8 +19,8 @@ CENTRE = np.array([[0.0, 0.0]])
 CREEP = (CreepTerm(k=2.0, lam=1.0),)
 
 
-def _solve(mat: Material, V: float = 0.0, cells: float = 24):
-    sol = solve_contact(mat, 1.0, CENTRE, LOAD, V, cells=cells)
+def _solve(mat: Material, V: float = 0.0, cells: float = 24, half_width: float | None = None):
+    sol = solve_contact(mat, 1.0, CENTRE, LOAD, V, cells=cells, half_width=half_width)
     assert sol.converged
     assert sol.load == pytest.approx(LOAD, rel=1e-9)
     assert sum(a.load for a in sol.asperities) == pytest.approx(LOAD, rel=1e-7)
@@ -33,11 +34,15 @@ def test_thick_layer_is_the_half_space_shifted(terms: tuple, V: float) -> None:
     uniform kernel sees the whole load history, so its delayed part is fully relaxed at every speed. The
     remainder falls like 1/t^2 relative to the shift."""
     half = _solve(Material(E=E, nu=NU, terms=terms), V)
+    width = half.plan.regions[0].nx * half.h / 2.0
     c0 = float(layer_correction_kernel(0.0, 1.0, NU))
     rel = []
     for t in (25.0, 50.0, 100.0):
-        lay = _solve(Material(E=E, nu=NU, terms=terms, thickness=t), V)
-        assert lay.h == half.h
+        # the half-space's grid: the plan sizes cells from the layer's (slightly smaller) expected contact
+        mat = Material(E=E, nu=NU, terms=terms, thickness=t)
+        a_ref = plan_regions(mat, 1.0, CENTRE, LOAD, velocity=V).a_ref
+        lay = _solve(mat, V, 24 * a_ref / half.plan.a_ref, width)
+        assert lay.h == pytest.approx(half.h, rel=1e-12)
         p_h, p_l = half.patches[0], lay.patches[0]
         assert p_l.p.shape == p_h.p.shape
         np.testing.assert_allclose(p_l.p, p_h.p, rtol=0, atol=20.0 / t**2 * p_h.p.max())
