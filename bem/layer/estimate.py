@@ -12,10 +12,14 @@ the half-space's times ``F(kt, nu)`` (:mod:`bem.layer.compliance`). So the layer
 (``x = ka``; ``int j1(x)/x (1 - J0(x)) dx = pi/8``, ``int j1(x)/x dx = pi/4``). The sphere's contact is then
 Hertz with the modulus ``E*/Phi(t/a)``: ``a^3 = 3 P R Phi(t/a)/(4 E*)`` (solved for ``a``; the planner's
 :func:`bem.plan.regions.expected_contacts` does so), and its approach from the base
-``D = (Phi0/Phi) a^2/R``. The estimate keeps the thin limits' scaling (``Phi ~ t/a`` compressible,
-``(t/a)^3`` bonded incompressible: ``a^4 ~ P R t``, ``a^6 ~ P R t^3``) with the Hertz pressure's shape; the
-a-priori radius it gives lies within 3 % of the solved one at ``t >= a``, 9 % below it in the Winkler limit
-(``python -m bem.layer.estimate``, which prints the comparison with the closed forms).
+``D = (Phi0/Phi) a^2/R``. The estimate keeps the Hertz pressure's shape: its radius lies 4 % below the
+solved one at t/a = 0.5, within 0.7 % at t >= a (tests/bem/test_layer_estimate.py), and 8-10 % below the
+thin-layer closed forms (Winkler, ``Phi ~ t/a``; bonded incompressible, where the Hertz pressure's slowly
+decaying spectrum gives ``Phi ~ (t/a)^1.5`` instead of the lubrication law's ``(t/a)^3``;
+``python -m bem.layer.estimate`` prints the comparison). The planner takes the radius (the first active
+set and the cell size); its start keeps the Hertz-equivalent approach ``a^2/R``: starting from
+``(Phi0/Phi) a^2/R``, closer to the solved one, took 31 instead of 24 operator products at 48 cells
+(benchmarks/bench_layer.py's elastic layer; the loose first solve then reduces a smaller residual).
 """
 
 from __future__ import annotations

@@ -34,8 +34,10 @@ thinner than a cell are the expensive case.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
+from collections.abc import Callable
 
 import numpy as np
 import scipy.signal
@@ -126,6 +128,31 @@ def _delayed_layer1(ell: float, tau: float, rad: _Radial, mx: int, my: int) -> n
 _CACHE: dict[tuple, dict[tuple[int, int], np.ndarray]] = {}
 _CACHE_KEYS = 16
 _CACHE_LOCK = threading.Lock()
+#: The dimensionless (h = 1) elastic and delayed tables by what determines them, ``(t/h, nu, base)`` and the
+#: wake ``V lambda/h``: shared by the tables of other moduli, creep strengths and speeds of the same wake,
+#: and by a viscoelastic table's elastic part and its preconditioner's instantaneous table.
+_UNIT: dict[tuple, dict[tuple[int, int], np.ndarray]] = {}
+_UNIT_KEYS = 8
+
+
+def _unit_table(key: tuple, mx: int, my: int, build: Callable[[int, int], np.ndarray]) -> np.ndarray:
+    """The cached dimensionless table ``key`` of extent ``(mx, my)`` (a slice of a cached larger one), else
+    ``build(mx, my)``, cached read-only."""
+    with _CACHE_LOCK:
+        tables = _UNIT.get(key)
+        if tables is None:
+            if len(_UNIT) >= _UNIT_KEYS:
+                del _UNIT[next(iter(_UNIT))]
+            tables = _UNIT[key] = {}
+        known = list(tables.items())
+    for (bx, by), big in known:
+        if bx >= mx and by >= my:
+            return big[bx - mx : bx + mx + 1, by - my : by + my + 1]
+    arr = build(mx, my)
+    arr.flags.writeable = False
+    with _CACHE_LOCK:
+        tables[(mx, my)] = arr
+    return arr
 
 
 def _check_common(
@@ -142,12 +169,13 @@ def _check_common(
 
 
 def _layer_table(
-    material: Material, velocity: float, h: float, mx: int, my: int, thickness: float, rad: _Radial
+    material: Material, velocity: float, h: float, mx: int, my: int, thickness: float, rad: _Radial, base: str
 ) -> np.ndarray:
-    """The uncached table of :func:`layer_influence_table`."""
-    tau = thickness / h
+    """The table of :func:`layer_influence_table` from the cached dimensionless ones."""
+    tau = float(thickness / h)
     pref = (1.0 - material.nu**2) / (np.pi * material.E)
-    el = h * _elastic_layer1(tau, rad, mx, my)
+    kind = (tau, 0.0 if base == "frictionless" else float(material.nu), base)
+    el = h * _unit_table(("elastic", *kind), mx, my, lambda a, b: _elastic_layer1(tau, rad, a, b))
     if material.is_elastic or np.isinf(velocity):
         return pref * el
     if velocity == 0.0:
@@ -155,7 +183,10 @@ def _layer_table(
     arr = el
     for k, lam in zip(material.k, material.lam, strict=True):
         if k > 0.0:
-            arr = arr + (k / velocity) * h * h * _delayed_layer1(velocity * lam / h, tau, rad, mx, my)
+            ell = float(velocity * lam / h)
+            build = functools.partial(_delayed_layer1, ell, tau, rad)
+            unit = _unit_table(("delayed", ell, *kind), mx, my, build)
+            arr = arr + (k / velocity) * h * h * unit
     return pref * arr
 
 
@@ -209,7 +240,7 @@ def layer_influence_table(
             arr = big[bx - mx : bx + mx + 1, by - my : by + my + 1]
             break
     else:
-        arr = _layer_table(material, velocity, h, mx, my, thickness, rad)
+        arr = _layer_table(material, velocity, h, mx, my, thickness, rad, base)
         arr.flags.writeable = False
     with _CACHE_LOCK:
         tables[(mx, my)] = arr
@@ -292,13 +323,14 @@ def layer_influence_table_strided(
     mx, my, sx, sy = int(mx), int(my), int(sx), int(sy)
     rad = _radial_for(material.nu, base)
     ny = min(my, _extent_cut(thickness / h, rad) // sy + 1)  # coarse rows that can be nonzero
-    fine = _layer_table(material, velocity, h, mx * sx, ny * sy, thickness, rad)
+    fine = _layer_table(material, velocity, h, mx * sx, ny * sy, thickness, rad, base)
     out = np.zeros((2 * mx + 1, 2 * my + 1))
     out[:, my - ny : my + ny + 1] = fine[::sx, ::sy]
     return out
 
 
 def clear_cache() -> None:
-    """Drop all cached layer tables."""
+    """Drop all cached layer tables (the dimensionless ones too)."""
     with _CACHE_LOCK:
         _CACHE.clear()
+        _UNIT.clear()
