@@ -1,6 +1,7 @@
 """Contact-solver benchmark: run time against error (docs/performance.md, "Contact solver").
 
-Usage: ``python benchmarks/bench_contact.py [--quick] [--out FILE.md]``. Prints Markdown tables:
+Usage: ``python benchmarks/bench_contact.py [--quick] [--only TABLE ...] [--out FILE.md]``. Prints Markdown
+tables:
 
 1. Elastic Hertz, one sphere, square region of side 6a with N x N cells: the fast solver and the
    Polonsky-Keer CG baseline (``method="pk"``) on the same grid in the same run, pressure L2 error vs Hertz.
@@ -8,6 +9,10 @@ Usage: ``python benchmarks/bench_contact.py [--quick] [--out FILE.md]``. Prints 
    kernel) against the elastic fast time of the same run.
 3. The paper's Fig. 2 scene (three asperities): cold and warm, memory.
 4. Cost against the number of asperities n (fixed resolution, spacing 8 a: the long-range regime).
+5. A bonded layer of thickness a (the half-space Hertz radius) against the half-space on the same N x N
+   lattice (the layer's ``cells`` scaled so that ``h`` is the half-space's), elastic and viscoelastic
+   (c = 5, De = 1): cold (every table cache cleared) and warm, process CPU time, the minimum of the
+   repeats, and the operator products (target: layer / half-space at most 1.2).
 
 Timings are wall-clock medians of repeated runs on this (shared, noisy) machine; compare ratios.
 """
@@ -19,6 +24,7 @@ import resource
 import sys
 import time
 import tracemalloc
+from dataclasses import replace
 
 import numpy as np
 from report import emit
@@ -134,19 +140,71 @@ def asperity_table(counts: list[int], repeat: int) -> list[str]:
     return rows
 
 
+def _cpu(fn, repeat: int, cold: bool) -> tuple[float, object]:
+    """Minimum process CPU time (s) of ``fn`` over ``repeat`` runs (cold: every table cache cleared first)."""
+    from bem.layer import kernel as layer_kernel
+
+    best, out = np.inf, None
+    for _ in range(repeat):
+        if cold:
+            influence.clear_cache()
+            layer_kernel.clear_cache()
+        t = time.process_time()
+        out = fn()
+        best = min(best, time.process_time() - t)
+    return best, out
+
+
+def layer_table(grids: list[int], repeat: int) -> list[str]:
+    rows = ["| N | material | half-space cold / warm (s) | layer cold / warm (s) | ratio cold / warm | "
+            "products half-space / layer |", "|---|---|---|---|---|---|"]
+    for visco in (False, True):
+        half = Material.from_c(E=5.0 * 2.0 * (1.0 + NU), nu=NU, c=5.0, lambdas=[1.0]) if visco \
+            else Material(E=2.0 * (1.0 + NU), nu=NU)
+        hz = Hertz(LOAD, 1.0, half.E_star_long)
+        layer = replace(half, thickness=hz.a)
+        velocity = hz.a / half.lam[0] if visco else 0.0  # De = 1
+        ratio = (plan_regions(layer, 1.0, ONE, LOAD, cells=48, velocity=velocity).a_ref
+                 / plan_regions(half, 1.0, ONE, LOAD, cells=48, velocity=velocity).a_ref)
+        for n in grids:
+            res = {}
+            for name, mat, r in (("half", half, 1.0), ("layer", layer, ratio)):
+                kw = dict(cells=n / 3.0 * r, half_width=3.0 * hz.a * (1 + 1e-9))
+
+                def run(mat=mat, kw=kw, velocity=velocity):
+                    return solve_contact(mat, 1.0, ONE, LOAD, velocity, **kw)
+
+                run()  # JIT outside the timing
+                cold, _ = _cpu(run, repeat, True)
+                warm, sol = _cpu(run, repeat, False)
+                res[name] = (cold, warm, sol)
+            (hc, hw, hs), (lc, lw, ls) = res["half"], res["layer"]
+            assert abs(ls.h / hs.h - 1.0) < 1e-9 and ls.patches[0].p.shape == hs.patches[0].p.shape
+            rows.append(f"| {n} | {'viscoelastic' if visco else 'elastic'} | {hc:.3f} / {hw:.3f} | "
+                        f"{lc:.3f} / {lw:.3f} | {lc / hc:.2f}× / {lw / hw:.2f}× | "
+                        f"{hs.products} / {ls.products} |")
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small grids only")
     ap.add_argument("--out", help="also write the tables to this Markdown file")
+    ap.add_argument("--only", nargs="+", choices=["hertz", "viscoelastic", "fig2", "asperities", "layer"],
+                    help="only these tables")
     args = ap.parse_args(argv)
     grids = [64, 128] if args.quick else [128, 256, 512]
     repeat = 1 if args.quick else 3
     sections = [
-        ("Elastic Hertz, side 6a, N x N cells", hertz_table(grids, repeat)),
-        ("Viscoelastic c = 5, De = 1, same grids", viscoelastic_table(grids, repeat)),
-        ("Paper's Fig. 2 scene, contact stage", fig2_table(repeat)),
-        ("Cost against n asperities (spacing 8a, 24 cells)", asperity_table([1, 3, 10, 30], repeat)),
+        ("hertz", "Elastic Hertz, side 6a, N x N cells", hertz_table),
+        ("viscoelastic", "Viscoelastic c = 5, De = 1, same grids", viscoelastic_table),
+        ("fig2", "Paper's Fig. 2 scene, contact stage", lambda g, r: fig2_table(r)),
+        ("asperities", "Cost against n asperities (spacing 8a, 24 cells)",
+         lambda g, r: asperity_table([1, 3, 10, 30], r)),
+        ("layer", "Layer t = a (bonded) against the half-space, same N x N grid, CPU time", layer_table),
     ]
+    sections = [(title, fn(grids, repeat)) for key, title, fn in sections
+                if not args.only or key in args.only]
     text = []
     for title, rows in sections:
         text += [f"### {title}", "", *rows, ""]

@@ -150,6 +150,8 @@ def section(mode: cases.Mode, out: Path) -> list[Figure]:
             checks.append(Check(f"t/a = {t_over_a:g}, nu = {nu:g}, {base}: {q} BEM vs FEM", b, f, err, tol,
                                 basis, unit="relative"))
             row[f"{q} BEM"], row[f"{q} FEM"], row[f"{q} diff"], row[f"{q} est"] = b, f, err, est
+            if q == "contact_radius":  # its convergence under refinement, both methods
+                row[f"{q} BEM coarse"], row[f"{q} FEM coarse"] = bem[0][q], fem[0][q]
         rows.append(row)
         for i, q in enumerate(("max_pressure", "approach", "max_reduced_stress")):
             ax[0, i].semilogx([t_over_a], [row[f"{q} BEM"]], "o" if base == "bonded" else "s",

@@ -106,6 +106,25 @@ def test_elastic_c1_and_cache() -> None:
     assert not np.array_equal(layer_influence_table(ELASTIC, 0.0, h, 12, 6, t, "frictionless"), el)
 
 
+def test_dimensionless_tables_are_shared_by_what_determines_them() -> None:
+    """The h = 1 tables depend on t/h, nu, base and the wake V lambda/h only: another modulus, creep
+    strength or cell size with the same ratios reuses them (one delayed table built), and the result is
+    the same as computed afresh (to rounding: a scaled sum of the same tables)."""
+    from bem.layer import kernel
+
+    h, t, V = 0.2, 0.5, 0.4
+    a = Material(E=2.0, nu=0.3, terms=(CreepTerm(k=1.5, lam=1.0),))
+    b = Material(E=5.0, nu=0.3, terms=(CreepTerm(k=4.0, lam=2.0),))  # wake 2 V lambda / (2 h): the same
+    kernel.clear_cache()
+    ta = layer_influence_table(a, V, h, 10, 6, t)
+    tb = layer_influence_table(b, V, 2.0 * h, 10, 6, 2.0 * t)
+    assert sum(key[0] == "delayed" for key in kernel._UNIT) == 1
+    kernel.clear_cache()
+    fresh = layer_influence_table(b, V, 2.0 * h, 10, 6, 2.0 * t)
+    np.testing.assert_allclose(tb, fresh, rtol=1e-13, atol=1e-16 * float(np.abs(fresh).max()))
+    assert not np.allclose(ta, tb)
+
+
 @pytest.mark.parametrize("mat, V", [(ELASTIC, 0.0), (VISCO, 0.4)])
 def test_strided_is_every_nth_entry(mat: Material, V: float) -> None:
     h, t, base = 0.25, 0.6, "frictionless"
