@@ -179,20 +179,20 @@ _INTERP_TAU = 4.0
 
 def _correction_on_rows(x: np.ndarray, rows: int, tau: float, rad: _Radial) -> np.ndarray:
     """``Ic(x_i, n)`` (h = 1) for the 1-d array ``x`` and the rows ``n = 0 .. rows - 1``, shape
-    ``(x.size, rows)``. For ``tau >= 4`` by Chebyshev interpolation along each row on panels of length
-    ``tau`` (``Ic`` is analytic in a strip of half-width ``2 tau``: Bernstein parameter 8.1, 18 nodes give
-    ~1e-16), else directly."""
+    ``(x.size, rows)``. For ``tau >= 4``, where that takes fewer kernel evaluations, by Chebyshev
+    interpolation along each row on panels of length ``tau`` (``Ic`` is analytic in a strip of half-width
+    ``2 tau``: Bernstein parameter 8.1, 18 nodes give ~1e-16); else directly."""
     n = np.arange(rows, dtype=float)
-    if tau < _INTERP_TAU:
+    lo, hi = float(x.min()), float(x.max())
+    npan = max(1, math.ceil((hi - lo) / tau))
+    plen = max(hi - lo, 1e-12) / npan
+    q = _order(0.5 * plen, tau, _LOG_TOL)
+    if tau < _INTERP_TAU or npan * q >= x.size:
         X = np.broadcast_to(x[:, None], (x.size, rows))
         Y = np.broadcast_to(n[None, :], X.shape)
         return _cell_correction(
             np.ascontiguousarray(X).ravel(), np.ascontiguousarray(Y).ravel(), tau, rad
         ).reshape(X.shape)
-    lo, hi = float(x.min()), float(x.max())
-    npan = max(1, math.ceil((hi - lo) / tau))
-    plen = max(hi - lo, 1e-12) / npan
-    q = _order(0.5 * plen, tau, _LOG_TOL)
     t_nodes = np.cos((2.0 * np.arange(q) + 1.0) * np.pi / (2.0 * q))[::-1]  # ascending, on [-1, 1]
     xn = (lo + plen * (np.arange(npan)[:, None] + 0.5 * (t_nodes + 1.0))).ravel()
     X = np.broadcast_to(xn[:, None], (xn.size, rows))

@@ -97,10 +97,9 @@ def _elastic_layer1(tau: float, rad: _Radial, mx: int, my: int) -> np.ndarray:
     """``I + Ic`` (h = 1), shape ``(2 mx + 1, 2 my + 1)``; zero where the cell is beyond the cut-off."""
     M = _extent_cut(tau, rad)
     ex, ey = min(mx, M), min(my, M)
-    m, n = np.meshgrid(np.arange(ex + 1.0), np.arange(ey + 1.0), indexing="ij")
-    quarter = elastic_table(1.0, ex, ey)[ex:, ey:] + _cell_correction(m.ravel(), n.ravel(), tau, rad).reshape(
-        m.shape
-    )
+    # Ic on the quarter: interpolated along the rows where that needs fewer kernel evaluations (t > 18 h)
+    corr = _correction_on_rows(np.arange(ex + 1.0), ey + 1, tau, rad)
+    quarter = elastic_table(1.0, ex, ey)[ex:, ey:] + corr
     out = np.zeros((2 * mx + 1, 2 * my + 1))
     im = np.abs(np.arange(-ex, ex + 1))
     iy = np.abs(np.arange(-ey, ey + 1))
