@@ -351,8 +351,8 @@ def layer_compliance(material: Material, a: np.ndarray) -> np.ndarray:
     """The layer's factor ``Phi(t/a)`` (dimensionless, 1 for the half-space) of a Hertz contact of radius
     ``a`` (length): its modulus is ``E*/Phi`` (:func:`bem.layer.estimate.layer_hertz_factors`). The layer is
     stiffer at the contact's scale, so its contact is smaller than the half-space's (0.91 a at t = a,
-    nu = 0.45, bonded): a plan from the half-space estimate took 8-19 operator products more
-    (benchmarks/bench_layer.py)."""
+    nu = 0.45, bonded): on the same lattice the start from the half-space estimate took 2-9 operator
+    products more (tests/bem/test_layer_estimate.py)."""
     a = np.asarray(a, dtype=float)
     if material.thickness is None:
         return np.ones_like(a)
