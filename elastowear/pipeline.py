@@ -462,7 +462,12 @@ def _compute(scene: Scene, progress: bool, stages: list[str], pre: Precompiler, 
         t0 = time.perf_counter()
         pre.wait("wear")
         assert res.profile is not None  # plan_stages runs stress_profile before wear
-        res.wear, summary["wear"] = _stage_wear(scene, res.profile)
+        family = None
+        if scene.material.thickness is not None:  # a layer wears thin: its profile at smaller thicknesses
+            from elastowear.thinning_stage import profile_family
+
+            family = profile_family(scene, res.contact, summary["contact"], res.profile, E_long, progress)
+        res.wear, summary["wear"] = _stage_wear(scene, res.profile, family)
         timed("wear", t0)
     summary["files"] = output_files(stages, res.xz is not None, scene.asperities.n)
     timing["total"] = time.perf_counter() - t_start

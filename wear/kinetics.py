@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from numbers import Integral
 
@@ -485,10 +486,12 @@ CHECKED_FIGURES = ("incubation_path", "first_layer_thickness", "steady_rate", "f
 
 
 def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearParameters,
-                     result: WearResult | None = None) -> dict:
+                     result: WearResult | None = None,
+                     runner: Callable[[WearParameters], WearResult] | None = None) -> dict:
     """Rerun the kinetics at double ``params.resolution`` and report how much the reported figures move.
 
-    ``result``: the run at ``params.resolution`` if already computed (else it is computed here). Returns
+    ``result``: the run at ``params.resolution`` if already computed (else it is computed here); ``runner``:
+    the kinetics to repeat (default :func:`run_kinetics` on the profile). Returns
     ``resolution`` and ``doubled`` (the two resolutions), ``differences``: for each of
     :data:`CHECKED_FIGURES` (``final_wear`` = h at the path end) the relative difference
     ``|x_2 - x_1| / |x_2|`` (0 when both are 0, ``None`` when either is undefined), ``delaminations``
@@ -502,10 +505,11 @@ def resolution_check(depth: np.ndarray, sigma_tilde: np.ndarray, params: WearPar
     the late rate moves at the order of the midpoint rule (module docstring), event paths at ``O(dz)``.
     """
     fine_params = dataclasses.replace(params, resolution=2 * params.resolution)
-    coarse = result if result is not None else run_kinetics(depth, sigma_tilde, params)
+    run = runner if runner is not None else (lambda p: run_kinetics(depth, sigma_tilde, p))
+    coarse = result if result is not None else run(params)
     out: dict = {"resolution": int(params.resolution), "doubled": int(fine_params.resolution)}
     try:
-        fine = run_kinetics(depth, sigma_tilde, fine_params)
+        fine = run(fine_params)
     except RuntimeError as exc:
         out.update(differences=None, delaminations=None, later_layer_thickness=None, events_agree=None,
                    note=f"doubled-resolution check not run: {exc}")

@@ -68,6 +68,16 @@ class WearSpec(SceneSection):
     path: float = Field(10.0, gt=0.0, description="path > 0 (S' = g N dt L')")
     resolution: int = Field(DEFAULT_RESOLUTION, ge=2, le=2000,
                             description="an integer in [2, 2000] (material-grid cells per half-decay depth)")
+    thinning_tolerance: float = Field(0.02, gt=0.0, le=0.5,
+                                      description="0 < thinning_tolerance <= 0.5 (a layer: the largest "
+                                      "relative error of the interpolated wear-rate integrand at the "
+                                      "mid-points of the solved remaining thicknesses)")
+    thinning_min: float = Field(0.1, gt=0.0, lt=1.0,
+                                description="0 < thinning_min < 1 (a layer: the smallest remaining thickness "
+                                "solved, as a fraction of material.thickness)")
+    thinning_solves: int = Field(40, ge=3, le=400,
+                                 description="an integer in [3, 400] (a layer: the most profiles solved for "
+                                 "the thinning, members and checks)")
 
     def window_used(self) -> float:
         """The damage window W (length) the kinetics use: ``window``, or for ``"auto"`` ``AUTO_WINDOW``
