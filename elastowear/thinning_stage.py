@@ -21,7 +21,9 @@ def smallest_thickness(scene: Scene, h: float) -> float:
     """The smallest remaining thickness solved (length): ``wear.thinning_min`` of the layer's thickness,
     at least ``LAYER_MIN_CELLS`` cells of the contact's lattice (``h``, length: the grid resolves no
     thinner layer)."""
-    t = float(scene.material.build().thickness)
+    t = scene.material.build().thickness
+    if t is None:
+        raise ValueError("smallest_thickness: the scene is a half-space (no material.thickness)")
     return max(scene.wear.thinning_min * t, LAYER_MIN_CELLS * h)
 
 
@@ -49,7 +51,7 @@ def layer_solver(scene: Scene, h: float, track: float, E_long: float) -> Any:
         if abs(sol.h - h) > 1e-9 * h:
             raise NumericalError(f"internal: the layer of thickness {t_r:.4g} was solved on cells of "
                                  f"{sol.h:.6g}, the scene's on {h:.6g}")
-        a = float(np.sqrt(max(s["contact_area"] for s in sol.to_summary()["asperities"]) / np.pi))
+        a = float(np.sqrt(max(s.contact_area for s in sol.asperities) / np.pi))
         depth = np.asarray(default_depths(a, depth=float(t_r), points=scene.stress.points), dtype=float)
         sigma, _ = layer_reduced_profile(sol.patches, scene.material.nu, depth, track, float(t_r), mat.base)
         sigma = np.asarray(sigma, dtype=float) / E_long
@@ -68,7 +70,9 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
     from wear.thinning import refine_family
 
     w = scene.wear
-    t = float(scene.material.build().thickness)
+    t = scene.material.build().thickness
+    if t is None:
+        raise ValueError("profile_family: the scene is a half-space (no material.thickness)")
     track = track_of(scene, contact)
     solve = layer_solver(scene, float(sol.h), track, E_long)
     depth, sigma = np.asarray(profile["depth"], float), np.asarray(profile["sigma_tilde"], float)

@@ -50,7 +50,7 @@ def stage_wear(scene: Scene, profile: Mapping[str, np.ndarray],
     summary = dict(result.to_summary())
     summary["resolution_check"] = resolution_check(profile["depth"], profile["sigma_tilde"], params, result,
                                                    runner=runner)
-    if thickness is not None:
+    if thickness is not None and family is not None:
         summary["worn_through"] = any(e["kind"] == "worn_through" for e in result.events)
         summary["thinning"] = family_summary(family[0], family[1], float(thickness))
         through = [next((e["path"] for e in r.events if e["kind"] == "worn_through"), None) for r in runs]

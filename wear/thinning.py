@@ -17,9 +17,9 @@ does not solve contacts) and interpolated between them:
 
 :func:`interpolation_error` compares the interpolation with a direct solve at a thickness between two
 members; :func:`refine_family` chooses the thicknesses (geometric from ``t`` down to ``t_0``, each interval
-halved in ``ln t_r`` until the mid-point error of the wear-rate integrand is within a tolerance); :func:`run_thinning_kinetics` is the
-event-driven scheme of :mod:`wear.kinetics` (same material grid, exact incubation, front cell at its
-midpoint, window weights, simultaneous failures) with the rates of each front cell taken from the profile
+halved in ``ln t_r`` until the mid-point error of the wear-rate integrand is within a tolerance);
+:func:`run_thinning_kinetics` is the event-driven scheme of :mod:`wear.kinetics` (same material grid,
+exact incubation, front cell at its midpoint, window weights, simultaneous failures) with the rates of each front cell taken from the profile
 of the remaining thickness at the cell's midpoint, and the wear curve ends with the ``worn_through`` event
 of :mod:`wear.worn_through` when the front reaches the base.
 """
@@ -78,7 +78,8 @@ class ProfileFamily:
         if t.ndim != 1 or t.size < 1 or not np.all(np.isfinite(t)) or t[0] <= 0.0 or np.any(np.diff(t) <= 0):
             raise ValueError(f"thickness = {t!r}: must be finite, > 0 and strictly increasing")
         if len(self.depth) != t.size or len(self.sigma) != t.size:
-            raise ValueError(f"{t.size} thicknesses, {len(self.depth)} depth and {len(self.sigma)} sigma arrays")
+            raise ValueError(f"{t.size} thicknesses, {len(self.depth)} depth and {len(self.sigma)} sigma "
+                             "arrays: must be as many")
         profiles = tuple(DepthProfile(d, s) for d, s in zip(self.depth, self.sigma, strict=True))
         for ti, p in zip(t, profiles, strict=True):
             if p.depth[-1] > ti * (1.0 + 1e-9):
@@ -161,8 +162,9 @@ def refine_family(solve: Solver, thickness: float, smallest: float, tolerance: f
     (length): ``solve(t_r) -> (depth, sigma_tilde)`` solves one remaining thickness (``top``: the thickest
     one if already solved). Start geometric with neighbouring ratios at most :data:`START_RATIO`; solve each
     interval's geometric mid-point and compare (:func:`interpolation_error`); an interval whose ``integrand``
-    error (the wear-rate integrand's, which the kinetics use) exceeds ``tolerance`` (dimensionless) is split at that mid-point (which becomes a member) while
-    ``max_solves`` allows the two new mid-points. ``progress(solves)`` is called after each solve."""
+    error (the wear-rate integrand's, which the kinetics use) exceeds ``tolerance`` (dimensionless) is split
+    at that mid-point (which becomes a member) while ``max_solves`` allows the two new mid-points.
+    ``progress(solves)`` is called after each solve."""
     if not (math.isfinite(thickness) and 0.0 < smallest < thickness):
         raise ValueError(f"smallest = {smallest!r}, thickness = {thickness!r}: need 0 < smallest < thickness")
     if not tolerance > 0.0:
