@@ -19,9 +19,11 @@ does not solve contacts) and interpolated between them:
 members; :func:`refine_family` chooses the thicknesses (geometric from ``t`` down to ``t_0``, each interval
 halved in ``ln t_r`` until the mid-point error of the wear-rate integrand is within a tolerance);
 :func:`run_thinning_kinetics` is the event-driven scheme of :mod:`wear.kinetics` (same material grid,
-exact incubation, front cell at its midpoint, window weights, simultaneous failures) with the rates of each front cell taken from the profile
-of the remaining thickness at the cell's midpoint, and the wear curve ends with the ``worn_through`` event
-of :mod:`wear.worn_through` when the front reaches the base.
+exact incubation, front cell at its midpoint, window weights, simultaneous failures) with the rates of
+each front cell taken from the profile of the remaining thickness at the cell's midpoint, and the wear
+curve ends with the ``worn_through`` event of :mod:`wear.worn_through` when the front reaches the base.
+Every node of the layer is examined at each failure (no monotone-zone shortcut: the profile changes with
+the thickness and a bonded base can raise the stress near it).
 """
 
 from __future__ import annotations
