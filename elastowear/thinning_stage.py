@@ -16,6 +16,9 @@ from elastowear.output.files import NumericalError, check_finite
 from elastowear.scene import Scene
 from elastowear.scene.model import LAYER_MIN_CELLS
 
+#: Depths added (geometric) below the scene's profile when it ends above the base.
+BASE_POINTS = 40
+
 
 def smallest_thickness(scene: Scene, h: float) -> float:
     """The smallest remaining thickness solved (length): ``wear.thinning_min`` of the layer's thickness,
@@ -64,8 +67,8 @@ def layer_solver(scene: Scene, h: float, track: float, E_long: float) -> Any:
 def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: Mapping[str, np.ndarray],
                    E_long: float, progress: bool) -> tuple[Any, Any]:
     """The :class:`wear.thinning.ProfileFamily` and :class:`wear.thinning.FamilyReport` of a layer scene:
-    the scene's own profile when it reaches the base (else solved again to the base), and the thinner
-    layers ``refine_family`` asks for. A progress bar counts the solves."""
+    the scene's own profile (continued to the base on its contact, ``BASE_POINTS`` depths, when it ends
+    above it) and the thinner layers ``refine_family`` asks for. A progress bar counts the solves."""
     from elastowear.pipeline import _bar, track_of
     from wear.thinning import refine_family
 
@@ -76,7 +79,16 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
     track = track_of(scene, contact)
     solve = layer_solver(scene, float(sol.h), track, E_long)
     depth, sigma = np.asarray(profile["depth"], float), np.asarray(profile["sigma_tilde"], float)
-    top = (depth, sigma) if depth[-1] >= t * (1.0 - 1e-12) else None
+    if depth[-1] < t * (1.0 - 1e-12):  # the scene's profile, continued to the base on the same contact
+        from bem.layer.profile import layer_reduced_profile
+
+        extra = np.geomspace(float(depth[-1]), t, BASE_POINTS + 1)[1:]
+        more, _ = layer_reduced_profile(sol.patches, scene.material.nu, extra, track, t,
+                                        scene.material.build().base)
+        depth = np.concatenate((depth, extra))
+        sigma = np.concatenate((sigma, np.asarray(more, dtype=float) / E_long))
+        check_finite("wear.thinning.profile (to the base)", sigma)
+    top = (depth, sigma)
     with _bar(progress, "layer thinning (profiles solved)", total=w.thinning_solves) as bar:
         return refine_family(solve, t, smallest_thickness(scene, float(sol.h)), w.thinning_tolerance,
                              w.thinning_solves, w.m, w.window_used(), w.threshold, top=top,
