@@ -6,9 +6,11 @@ and on the half-space, the three wear curves and reduced-stress profiles side by
     python examples/coating_wear.py --out runs/coatings --quick    # 16 cells, a few seconds
 
 Writes ``coatings.png`` and ``coatings.csv`` (one row per body: approach, max pressure, max sigma~_p and
-its depth, incubation S'*, late rate) into ``--out`` (all-or-nothing) and prints the table. The layer's
-profile ends at its base and its damage window with it; the stress change as the layer wears thin is not
-modelled (each run's ``wear.layer_note``). Units: the paper's (r = 1, G_long = 1).
+its depth, incubation S'*, late rate, the worn-through path, and for a coating the profiles solved as it
+wears thin and their measured interpolation error) into ``--out`` (all-or-nothing) and prints the table.
+A coating's profile follows its remaining thickness as it wears (each run's ``wear.thinning``: the
+thicknesses solved and the interpolation error at their mid-points); its curve ends with the worn-through
+event (marked X) when the front reaches the base. Units: the paper's (r = 1, G_long = 1).
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         fig = Figure(figsize=(11, 4.2), layout="constrained")
         ax_w, ax_s = fig.subplots(1, 2)
         rows: dict[str, list] = {"body": [], "approach": [], "max_pressure": [], "max_sigma_tilde": [],
-                                 "depth_of_max": [], "incubation_path": [], "steady_rate": []}
+                                 "depth_of_max": [], "incubation_path": [], "steady_rate": [],
+                                 "worn_through_path": [], "thinning_solves": [], "interpolation_error": []}
         for label, name in BODIES.items():
             res = ew.run(name, want=["contact", "stress_profile", "wear"], set=QUICK if args.quick else None)
             s, curve, prof = res.summary, res.wear_curve, res.profile
@@ -48,15 +51,22 @@ def main(argv: Sequence[str] | None = None) -> int:
                                   xytext=(6, -12), fontsize=8, color=line.get_color())
             ax_s.plot(prof["sigma_tilde"], prof["depth"], label=label)
             w = s["wear"]
+            thin = w.get("thinning") or {}
+            through = next((e["path"] for e in w["events"] if e["kind"] == "worn_through"), None)
             for key, val in (("body", label), ("approach", s["contact"]["approach"]),
                              ("max_pressure", s["contact"]["max_pressure"]),
                              ("max_sigma_tilde", s["stress"]["max_reduced_stress_over_E_long"]),
                              ("depth_of_max", s["stress"]["depth_of_max"]),
-                             ("incubation_path", w["incubation_path"]), ("steady_rate", w["steady_rate"])):
-                rows[key].append("none" if val is None else val)  # none: not reached (or worn through)
+                             ("incubation_path", w["incubation_path"]), ("steady_rate", w["steady_rate"]),
+                             ("worn_through_path", through), ("thinning_solves", thin.get("solves")),
+                             ("interpolation_error", thin.get("interpolation_error", {}).get("integrand"))):
+                rows[key].append("none" if val is None else val)  # none: not reached, or not a coating
             c = s["contact"]
             print(f"{label:<14} approach {c['approach']:.5f}  max p {c['max_pressure']:.4f}  max sigma~ "
-                  f"{s['stress']['max_reduced_stress_over_E_long']:.4f}  S'* {w['incubation_path']}")
+                  f"{s['stress']['max_reduced_stress_over_E_long']:.4f}  S'* {w['incubation_path']:.4f}"
+                  + ("" if through is None else f"  worn through at S' = {through:.4f}")
+                  + ("" if not thin else f"  ({thin['solves']} profiles solved, interpolation error "
+                     f"{thin['interpolation_error']['integrand']:.2%})"))
         ax_w.set(xlabel="sliding path S'", ylabel="wear h / r (X: worn through)",
                  title="wear curves: coatings and the half-space")
         ax_s.set(xlabel="σ̃_p = max_x σ_p / E_long", ylabel="depth z / r", ylim=(0.5, 0.0),
