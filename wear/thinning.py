@@ -144,12 +144,14 @@ class FamilyReport:
     """How :func:`refine_family` chose the thicknesses: ``checks`` one dictionary per final interval
     (``upper``, ``lower``, ``mid``: thicknesses, length; ``sigma``, ``integrand``, ``rate``: the errors of
     :func:`interpolation_error` at ``mid``), ``solves`` (profiles solved, members and checks, the thickest
-    member included), ``tolerance`` and ``tolerance_met`` (every interval's ``integrand`` error within it)."""
+    member included), ``tolerance`` and ``tolerance_met`` (every interval's ``integrand`` error within it),
+    ``note`` (why the tolerance is not met, else ``None``)."""
 
     checks: list[dict[str, float]]
     solves: int
     tolerance: float
     tolerance_met: bool
+    note: str | None = None
 
     def worst(self) -> dict[str, float]:
         """The largest of each error over the intervals (0 without any interval)."""
@@ -165,16 +167,26 @@ def refine_family(solve: Solver, thickness: float, smallest: float, tolerance: f
     one if already solved). Start geometric with neighbouring ratios at most :data:`START_RATIO`; solve each
     interval's geometric mid-point and compare (:func:`interpolation_error`); an interval whose ``integrand``
     error (the wear-rate integrand's, which the kinetics use) exceeds ``tolerance`` (dimensionless) is split
-    at that mid-point (which becomes a member) while ``max_solves`` allows the two new mid-points.
-    ``progress(solves)`` is called after each solve."""
-    if not (math.isfinite(thickness) and 0.0 < smallest < thickness):
-        raise ValueError(f"smallest = {smallest!r}, thickness = {thickness!r}: need 0 < smallest < thickness")
+    at that mid-point (which becomes a member) while ``max_solves`` allows the two new mid-points (the
+    start has fewer, wider intervals when ``max_solves`` is below the ``2 n + 1`` solves of its ``n``
+    intervals). ``smallest >= thickness``: no thinner layer, the family is the thickest profile alone (its
+    depths scaled as the layer thins; ``note`` says so). ``progress(solves)`` is called after each solve."""
+    if not (math.isfinite(thickness) and thickness > 0.0 and smallest > 0.0):
+        raise ValueError(f"smallest = {smallest!r}, thickness = {thickness!r}: need both finite and > 0")
     if not tolerance > 0.0:
         raise ValueError(f"tolerance = {tolerance!r}: must be > 0")
+    if max_solves < 3:
+        raise ValueError(f"max_solves = {max_solves!r}: must be >= 3 (two thicknesses and a mid-point)")
+    if smallest >= thickness:
+        d, s = top if top is not None else solve(thickness)
+        if progress is not None:
+            progress(1)
+        text = (f"no thinner layer solved (the smallest {smallest:.4g} is not below the thickness "
+                f"{thickness:.4g}): the initial profile with its depths scaled to the remaining thickness")
+        return (ProfileFamily(np.array([thickness]), (d,), (s,)),
+                FamilyReport(checks=[], solves=1, tolerance=float(tolerance), tolerance_met=False, note=text))
     n0 = max(1, math.ceil(math.log(thickness / smallest) / math.log(START_RATIO) - 1e-9))
-    if max_solves < 2 * n0 + 1:
-        raise ValueError(f"max_solves = {max_solves!r}: the start needs {2 * n0 + 1} solves (members and "
-                         "mid-points)")
+    n0 = min(n0, (max_solves - 1) // 2)
     solved: dict[float, tuple[np.ndarray, np.ndarray]] = {}
     count = 0
 
@@ -198,21 +210,29 @@ def refine_family(solve: Solver, thickness: float, smallest: float, tolerance: f
     members[-1] = float(thickness)
     pending = [(members[k], members[k + 1]) for k in range(n0)]
     checks: list[dict[str, float]] = []
-    while pending:
-        lo, hi = pending.pop(0)
-        mid = math.sqrt(lo * hi)
-        err = interpolation_error(pair(lo, hi), mid, *get(mid), m=m, window=window, threshold=threshold)
-        if err["integrand"] > tolerance and count + 2 <= max_solves:
-            pending += [(lo, mid), (mid, hi)]
-            members.append(mid)
-            continue
-        checks.append({"upper": hi, "lower": lo, "mid": mid, **err})
+    while pending:  # rounds: check every pending interval, then split the worst ones the budget allows
+        rows = []
+        for lo, hi in pending:
+            mid = math.sqrt(lo * hi)
+            err = interpolation_error(pair(lo, hi), mid, *get(mid), m=m, window=window, threshold=threshold)
+            rows.append({"upper": hi, "lower": lo, "mid": mid, **err})
+        pending, reserved = [], 0
+        for row in sorted(rows, key=lambda r: -r["integrand"]):
+            if row["integrand"] > tolerance and count + reserved + 2 <= max_solves:  # two new mid-points
+                pending += [(row["lower"], row["mid"]), (row["mid"], row["upper"])]
+                members.append(row["mid"])
+                reserved += 2
+            else:
+                checks.append(row)
     members.sort()
     family = ProfileFamily(np.array(members), tuple(get(t)[0] for t in members),
                            tuple(get(t)[1] for t in members))
     checks.sort(key=lambda c: -c["upper"])
     met = all(c["integrand"] <= tolerance for c in checks)
-    return family, FamilyReport(checks=checks, solves=count, tolerance=float(tolerance), tolerance_met=met)
+    note = None if met else (f"the solve budget ({max_solves}) stopped the refinement before every interval "
+                             "met the tolerance")
+    return family, FamilyReport(checks=checks, solves=count, tolerance=float(tolerance), tolerance_met=met,
+                                note=note)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -322,7 +342,8 @@ def family_summary(family: ProfileFamily, report: FamilyReport, thickness: float
         "solves": int(report.solves),
         "tolerance": report.tolerance,
         "tolerance_met": bool(report.tolerance_met),
-        "interpolation_error": report.worst(),
+        "interpolation_error": report.worst() if report.checks else None,
+        "note": report.note,
         "checks": [dict(c) for c in report.checks],
         "interpolation": ("linear in ln(remaining thickness) between the solved thicknesses; the upper half "
                           "of the layer at the same depth below the surface, the lower half stretched onto "

@@ -82,8 +82,16 @@ def test_refinement_meets_its_tolerance_and_counts_its_solves():
         assert all(c["lower"] < c["mid"] < c["upper"] for c in rep.checks)
         results[tol] = fam.thickness.size
     assert results[0.0025] > results[0.01]
+    # a small budget: fewer, wider start intervals, each still checked, and the shortfall stated
+    fam, rep = refine_family(solve, 4.0, 0.4, 1e-4, 5, m=0.3, window=2.0)
+    assert rep.solves <= 5 and len(rep.checks) == fam.thickness.size - 1 == 2
+    assert not rep.tolerance_met and "budget" in (rep.note or "")
+    assert fam.thickness[0] == pytest.approx(0.4, rel=1e-12) and fam.thickness[-1] == pytest.approx(4.0)
     with pytest.raises(ValueError, match="max_solves"):
-        refine_family(solve, 4.0, 0.4, 0.01, 5, m=0.3, window=2.0)
+        refine_family(solve, 4.0, 0.4, 0.01, 2, m=0.3, window=2.0)
+    # nothing thinner than the layer can be solved: the initial profile alone, and said so
+    fam, rep = refine_family(solve, 0.4, 0.5, 0.01, 10, m=0.3, window=2.0)
+    assert fam.thickness.size == 1 and rep.solves == 1 and not rep.checks and rep.note
 
 
 def test_a_constant_family_is_the_single_profile_kinetics():
