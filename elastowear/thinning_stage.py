@@ -68,7 +68,9 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
                    E_long: float, progress: bool) -> tuple[Any, Any]:
     """The :class:`wear.thinning.ProfileFamily` and :class:`wear.thinning.FamilyReport` of a layer scene:
     the scene's own profile (continued to the base on its contact, ``BASE_POINTS`` depths, when it ends
-    above it) and the thinner layers ``refine_family`` asks for. A progress bar counts the solves."""
+    above it) and the thinner layers ``refine_family`` asks for, their errors compared from one cell of the
+    lattice down (:mod:`bem.layer.profile` resolves depths of a cell and more). A progress bar counts the
+    solves."""
     from elastowear.pipeline import _bar, track_of
     from wear.thinning import refine_family
 
@@ -92,4 +94,4 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
     with _bar(progress, "layer thinning (profiles solved)", total=w.thinning_solves) as bar:
         return refine_family(solve, t, smallest_thickness(scene, float(sol.h)), w.thinning_tolerance,
                              w.thinning_solves, w.m, w.window_used(), w.threshold, top=top,
-                             progress=lambda n: bar.update(1))
+                             resolved=float(sol.h), progress=lambda n: bar.update(1))

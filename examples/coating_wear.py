@@ -4,6 +4,7 @@ and on the half-space, the three wear curves and reduced-stress profiles side by
 
     python examples/coating_wear.py --out runs/coatings            # the presets' mesh (48 cells)
     python examples/coating_wear.py --out runs/coatings --quick    # 16 cells, a few seconds
+    python examples/coating_wear.py --convergence [--quick]        # interpolation error vs thicknesses
 
 Writes ``coatings.png`` and ``coatings.csv`` (one row per body: approach, max pressure, max sigma~_p and
 its depth, incubation S'*, late rate, the worn-through path, and for a coating the profiles solved as it
@@ -33,7 +34,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--out", default="runs/coatings", help="output directory [runs/coatings]")
     ap.add_argument("--quick", action="store_true", help="coarse mesh (16 cells across a contact)")
     ap.add_argument("--force", action="store_true", help="replace an existing output directory")
+    ap.add_argument("--convergence", action="store_true",
+                    help="print the t = 2 a_long coating's interpolation error for 1, 2, 4, 8, 16 geometric "
+                    "intervals of remaining thickness (nothing written)")
     args = ap.parse_args(argv)
+    if args.convergence:
+        return convergence(QUICK if args.quick else {})
     with RunDirectory(args.out, args.force) as rd:
         fig = Figure(figsize=(11, 4.2), layout="constrained")
         ax_w, ax_s = fig.subplots(1, 2)
@@ -78,6 +84,48 @@ def main(argv: Sequence[str] | None = None) -> int:
         write_csv(rd.path / "coatings.csv", rows)
         rd.commit()
     print(f"wrote {args.out}/ (coatings.png, coatings.csv)")
+    return 0
+
+
+def convergence(overrides: dict) -> int:
+    """The largest interpolation errors (sigma~_p, the wear-rate integrand, its window integral) at the
+    mid-points of n geometric intervals from the coating's thickness down to the pipeline's smallest, each
+    solved directly (:func:`wear.thinning.interpolation_error`, from one lattice cell down, and sigma~_p
+    over every depth); the observed order of the integrand's error in the spacing."""
+    import math
+
+    import numpy as np
+
+    from elastowear.scene import derived
+    from elastowear.thinning_stage import layer_solver, smallest_thickness
+    from wear.thinning import ProfileFamily, interpolation_error
+
+    scene = ew.load_scene("coating_t2", set=overrides)
+    sol = ew.run(scene, want=["contact"]).contact
+    solve = layer_solver(scene, sol.h, 0.0, float(derived(scene)["E_long"]))
+    t = float(scene.material.thickness or 0.0)
+    t0, w = smallest_thickness(scene, sol.h), scene.wear
+    solved: dict[int, tuple] = {}  # by the index k of t0 (t/t0)^(k/32): the mid-points of n are members of 2n
+
+    def at(k: int) -> tuple:
+        if k not in solved:
+            solved[k] = solve(t0 * (t / t0) ** (k / 32))
+        return solved[k]
+
+    prev = None
+    print(f"t = {t:.4g}, smallest {t0:.4g}, cells {scene.mesh.cells}")
+    for n in (1, 2, 4, 8, 16):
+        ks = [32 // n * i for i in range(n + 1)]
+        ts = t0 * (t / t0) ** (np.array(ks) / 32)
+        fam = ProfileFamily(ts, tuple(at(k)[0] for k in ks), tuple(at(k)[1] for k in ks))
+        half = 16 // n
+        errs = [interpolation_error(fam, float(t0 * (t / t0) ** ((k + half) / 32)), *at(k + half), m=w.m,
+                                    window=w.window_used(), resolved=sol.h) for k in ks[:-1]]
+        worst = {k: max(e[k] for e in errs) for k in ("sigma", "sigma_all_depths", "integrand", "rate")}
+        order = "" if prev is None else f"  order {math.log2(prev / worst['integrand']):.2f}"
+        print(f"n = {n:2d}  sigma {worst['sigma']:.3e} (all depths {worst['sigma_all_depths']:.3e})  "
+              f"integrand {worst['integrand']:.3e}  rate {worst['rate']:.3e}{order}")
+        prev = worst["integrand"]
     return 0
 
 

@@ -121,12 +121,14 @@ class ProfileFamily:
 
 
 def interpolation_error(family: ProfileFamily, t_r: float, depth: np.ndarray, sigma: np.ndarray, m: float,
-                        window: float, threshold: float = 0.0) -> dict[str, float]:
+                        window: float, threshold: float = 0.0, resolved: float = 0.0) -> dict[str, float]:
     """How far the family's interpolation at ``t_r`` (length) is from the profile ``sigma`` (dimensionless)
     solved directly at ``depth`` (length) for that thickness. Returns (all dimensionless) ``sigma``: max
-    ``|interpolated - direct|`` over the depths / max direct; ``integrand``: the same for the wear-rate
-    integrand ``(sigma_tilde - threshold)_+^m``; ``rate``: the relative difference of its integral over
-    the window ``min(window, t_r)`` (the window estimate of the wear rate)."""
+    ``|interpolated - direct|`` over the depths ``>= resolved`` (length: the depth the stress solver
+    resolves; 0 = all) / max direct; ``sigma_all_depths``: the same over every depth; ``integrand``: as
+    ``sigma`` for the wear-rate integrand ``(sigma_tilde - threshold)_+^m``; ``rate``: the relative
+    difference of its integral over the window ``min(window, t_r)`` (the window estimate of the wear
+    rate, every depth)."""
     direct = DepthProfile(depth, sigma)
     interp = DepthProfile(direct.depth, np.maximum(family(direct.depth, t_r), 0.0))
     th = check_threshold(threshold)
@@ -134,8 +136,11 @@ def interpolation_error(family: ProfileFamily, t_r: float, depth: np.ndarray, si
     top = float(f_d.max())
     reach = min(float(window), float(t_r))
     r_d, r_i = direct.integral_of_power(m, reach, th), interp.integral_of_power(m, reach, th)
-    return {"sigma": float(np.max(np.abs(interp.sigma - direct.sigma)) / direct.sigma.max()),
-            "integrand": float(np.max(np.abs(f_i - f_d)) / top) if top > 0.0 else 0.0,
+    diff = np.abs(interp.sigma - direct.sigma)
+    keep = direct.depth >= min(float(resolved), float(direct.depth[-1]))
+    return {"sigma": float(np.max(diff[keep]) / direct.sigma.max()),
+            "sigma_all_depths": float(np.max(diff) / direct.sigma.max()),
+            "integrand": float(np.max(np.abs(f_i - f_d)[keep]) / top) if top > 0.0 else 0.0,
             "rate": abs(r_i - r_d) / r_d if r_d > 0.0 else 0.0}
 
 
@@ -152,25 +157,29 @@ class FamilyReport:
     tolerance: float
     tolerance_met: bool
     note: str | None = None
+    resolved: float = 0.0
 
     def worst(self) -> dict[str, float]:
         """The largest of each error over the intervals (0 without any interval)."""
-        return {k: max((c[k] for c in self.checks), default=0.0) for k in ("sigma", "integrand", "rate")}
+        keys = ("sigma", "sigma_all_depths", "integrand", "rate")
+        return {k: max((c[k] for c in self.checks), default=0.0) for k in keys}
 
 
 def refine_family(solve: Solver, thickness: float, smallest: float, tolerance: float, max_solves: int,
                   m: float, window: float, threshold: float = 0.0,
-                  top: tuple[np.ndarray, np.ndarray] | None = None,
+                  top: tuple[np.ndarray, np.ndarray] | None = None, resolved: float = 0.0,
                   progress: Callable[[int], None] | None = None) -> tuple[ProfileFamily, FamilyReport]:
     """The profile family of a layer of ``thickness`` (length) from ``thickness`` down to ``smallest``
     (length): ``solve(t_r) -> (depth, sigma_tilde)`` solves one remaining thickness (``top``: the thickest
-    one if already solved). Start geometric with neighbouring ratios at most :data:`START_RATIO`; solve each
-    interval's geometric mid-point and compare (:func:`interpolation_error`); an interval whose ``integrand``
-    error (the wear-rate integrand's, which the kinetics use) exceeds ``tolerance`` (dimensionless) is split
-    at that mid-point (which becomes a member) while ``max_solves`` allows the two new mid-points (the
-    start has fewer, wider intervals when ``max_solves`` is below the ``2 n + 1`` solves of its ``n``
-    intervals). ``smallest >= thickness``: no thinner layer, the family is the thickest profile alone (its
-    depths scaled as the layer thins; ``note`` says so). ``progress(solves)`` is called after each solve."""
+    one if already solved; ``resolved``: the depth, length, from which the errors are compared, see
+    :func:`interpolation_error`). Start geometric with neighbouring ratios at most :data:`START_RATIO`; solve
+    each interval's geometric mid-point and compare (:func:`interpolation_error`); an interval whose
+    ``integrand`` error (the wear-rate integrand's, which the kinetics use) exceeds ``tolerance``
+    (dimensionless) is split at that mid-point (which becomes a member) while ``max_solves`` allows the two
+    new mid-points (the start has fewer, wider intervals when ``max_solves`` is below the ``2 n + 1``
+    solves of its ``n`` intervals). ``smallest >= thickness``: no thinner layer, the family is the thickest
+    profile alone (its depths scaled as the layer thins; ``note`` says so). ``progress(solves)`` is called
+    after each solve."""
     if not (math.isfinite(thickness) and thickness > 0.0 and smallest > 0.0):
         raise ValueError(f"smallest = {smallest!r}, thickness = {thickness!r}: need both finite and > 0")
     if not tolerance > 0.0:
@@ -214,7 +223,8 @@ def refine_family(solve: Solver, thickness: float, smallest: float, tolerance: f
         rows = []
         for lo, hi in pending:
             mid = math.sqrt(lo * hi)
-            err = interpolation_error(pair(lo, hi), mid, *get(mid), m=m, window=window, threshold=threshold)
+            err = interpolation_error(pair(lo, hi), mid, *get(mid), m=m, window=window, threshold=threshold,
+                                      resolved=resolved)
             rows.append({"upper": hi, "lower": lo, "mid": mid, **err})
         pending, reserved = [], 0
         for row in sorted(rows, key=lambda r: -r["integrand"]):
@@ -232,7 +242,7 @@ def refine_family(solve: Solver, thickness: float, smallest: float, tolerance: f
     note = None if met else (f"the solve budget ({max_solves}) stopped the refinement before every interval "
                              "met the tolerance")
     return family, FamilyReport(checks=checks, solves=count, tolerance=float(tolerance), tolerance_met=met,
-                                note=note)
+                                note=note, resolved=float(resolved))
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -343,11 +353,13 @@ def family_summary(family: ProfileFamily, report: FamilyReport, thickness: float
         "tolerance": report.tolerance,
         "tolerance_met": bool(report.tolerance_met),
         "interpolation_error": report.worst() if report.checks else None,
+        "compared_below": report.resolved,
         "note": report.note,
         "checks": [dict(c) for c in report.checks],
         "interpolation": ("linear in ln(remaining thickness) between the solved thicknesses; the upper half "
                           "of the layer at the same depth below the surface, the lower half stretched onto "
-                          "each solved layer's; errors measured against direct solves at the mid-points"),
+                          "each solved layer's; errors measured against direct solves at the mid-points, "
+                          "at the depths from compared_below (the stress solver's resolution) down"),
         "below_smallest": ("below the smallest solved thickness: its profile with the depths scaled to the "
                            "remaining thickness (not solved)"),
     }

@@ -58,3 +58,24 @@ def test_mu_v_t_quick(tmp_path):
     assert peaks[0.0] < peaks[20.0] < peaks[40.0]
     with pytest.raises(Exception, match="not empty"):
         ex.main(["--quick", "--out", str(out)])
+
+
+def test_coating_wear_marks_the_worn_through_events(tmp_path, capsys, monkeypatch):
+    ex = load("coating_wear")
+    monkeypatch.setattr(ex, "QUICK", {"mesh.cells": 12, "stress.points": 60, "wear.resolution": 12,
+                                      "wear.thinning_tolerance": 0.05})
+    out = tmp_path / "coatings"
+    assert ex.main(["--out", str(out), "--quick"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["coatings.csv", "coatings.png"]
+    table = np.genfromtxt(out / "coatings.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    rows = {str(r["body"]): r for r in table}
+    assert set(rows) == set(ex.BODIES)
+    for body in ("t = 2 a_long", "t = 10 a_long"):
+        # both coatings wear through before the path end, after their incubation, with profiles solved
+        assert float(rows[body]["incubation_path"]) < float(rows[body]["worn_through_path"]) < 10.0
+        assert int(rows[body]["thinning_solves"]) >= 3
+    # the thinner coating is gone first; the half-space never wears through
+    through = {body: float(rows[body]["worn_through_path"]) for body in ("t = 2 a_long", "t = 10 a_long")}
+    assert through["t = 2 a_long"] < through["t = 10 a_long"]
+    assert str(rows["half-space"]["worn_through_path"]) == "none"
+    assert "worn through at" in capsys.readouterr().out
