@@ -18,6 +18,10 @@ from elastowear.scene.model import LAYER_MIN_CELLS
 
 #: Depths added (geometric) below the scene's profile when it ends above the base.
 BASE_POINTS = 40
+#: Depth, in lattice cells, from which interpolation errors are compared: the layer's stress on the lattice
+#: carries an alias error ~ exp(-pi z / h) of the pressure (:mod:`bem.layer.profile`), 4 % at one cell and
+#: 0.2 % at two, so nearer the surface the direct solves themselves jitter with the thickness.
+RESOLVED_CELLS = 2
 
 
 def smallest_thickness(scene: Scene, h: float) -> float:
@@ -68,8 +72,8 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
                    E_long: float, progress: bool) -> tuple[Any, Any]:
     """The :class:`wear.thinning.ProfileFamily` and :class:`wear.thinning.FamilyReport` of a layer scene:
     the scene's own profile (continued to the base on its contact, ``BASE_POINTS`` depths, when it ends
-    above it) and the thinner layers ``refine_family`` asks for, their errors compared from one cell of the
-    lattice down (:mod:`bem.layer.profile` resolves depths of a cell and more). A progress bar counts the
+    above it) and the thinner layers ``refine_family`` asks for, their errors compared from ``RESOLVED_CELLS``
+    cells of the lattice down. A progress bar counts the
     solves."""
     from elastowear.pipeline import _bar, track_of
     from wear.thinning import refine_family
@@ -94,4 +98,4 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
     with _bar(progress, "layer thinning (profiles solved)", total=w.thinning_solves) as bar:
         return refine_family(solve, t, smallest_thickness(scene, float(sol.h)), w.thinning_tolerance,
                              w.thinning_solves, w.m, w.window_used(), w.threshold, top=top,
-                             resolved=float(sol.h), progress=lambda n: bar.update(1))
+                             resolved=RESOLVED_CELLS * float(sol.h), progress=lambda n: bar.update(1))

@@ -90,14 +90,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 def convergence(overrides: dict) -> int:
     """The largest interpolation errors (sigma~_p, the wear-rate integrand, its window integral) at the
     mid-points of n geometric intervals from the coating's thickness down to the pipeline's smallest, each
-    solved directly (:func:`wear.thinning.interpolation_error`, from one lattice cell down, and sigma~_p
+    solved directly (:func:`wear.thinning.interpolation_error`, from two lattice cells down, and sigma~_p
     over every depth); the observed order of the integrand's error in the spacing."""
     import math
 
     import numpy as np
 
     from elastowear.scene import derived
-    from elastowear.thinning_stage import layer_solver, smallest_thickness
+    from elastowear.thinning_stage import RESOLVED_CELLS, layer_solver, smallest_thickness
     from wear.thinning import ProfileFamily, interpolation_error
 
     scene = ew.load_scene("coating_t2", set=overrides)
@@ -120,7 +120,7 @@ def convergence(overrides: dict) -> int:
         fam = ProfileFamily(ts, tuple(at(k)[0] for k in ks), tuple(at(k)[1] for k in ks))
         half = 16 // n
         errs = [interpolation_error(fam, float(t0 * (t / t0) ** ((k + half) / 32)), *at(k + half), m=w.m,
-                                    window=w.window_used(), resolved=sol.h) for k in ks[:-1]]
+                                    window=w.window_used(), resolved=RESOLVED_CELLS * sol.h) for k in ks[:-1]]
         worst = {k: max(e[k] for e in errs) for k in ("sigma", "sigma_all_depths", "integrand", "rate")}
         order = "" if prev is None else f"  order {math.log2(prev / worst['integrand']):.2f}"
         print(f"n = {n:2d}  sigma {worst['sigma']:.3e} (all depths {worst['sigma_all_depths']:.3e})  "
