@@ -3,6 +3,7 @@ output, an existing result refused, finite tables. Guards against examples that 
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 from pathlib import Path
 
@@ -67,8 +68,8 @@ def test_coating_wear_marks_the_worn_through_events(tmp_path, capsys, monkeypatc
     out = tmp_path / "coatings"
     assert ex.main(["--out", str(out), "--quick"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["coatings.csv", "coatings.png"]
-    table = np.genfromtxt(out / "coatings.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
-    rows = {str(r["body"]): r for r in table}
+    with open(out / "coatings.csv", encoding="utf-8", newline="") as f:
+        rows = {r["body"]: r for r in csv.DictReader(f)}
     assert set(rows) == set(ex.BODIES)
     for body in ("t = 2 a_long", "t = 10 a_long"):
         # both coatings wear through before the path end, after their incubation, with profiles solved
