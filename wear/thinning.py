@@ -288,9 +288,13 @@ def run_thinning_kinetics(family: ProfileFamily, thickness: float, params: WearP
     w, m, lp, tol = float(params.window), params.m, params.spacing_ratio, FAILURE_TOLERANCE
     last = z.size - 1
     reach = max(1, int(math.ceil(min(w, thickness) / (z[1] - z[0]))) + 2)
-    if float(last) * min(reach, z.size) > MAX_WORK:
-        raise KineticsTooLarge(f"wear kinetics of a thinning layer: {last} front cells x {reach} nodes "
-                               f"exceed {MAX_WORK:.0e}", None)
+    plan = plan_grid(top, dataclasses.replace(params, window=min(w, thickness)))
+    # front cells the run can cross: the layer, or fewer when the initial rate ends the path well above the
+    # base (an estimate: the thinning layer wears faster than its initial rate says)
+    cells = min(float(last), plan.nodes * plan.dz / float(z[1] - z[0]))
+    if cells * min(reach, z.size) > MAX_WORK:
+        raise KineticsTooLarge(f"wear kinetics of a thinning layer: about {cells:.3g} front cells x {reach} "
+                               f"nodes exceed {MAX_WORK:.0e}", None)
     q = np.full(z.size, float(params.initial_damage))
     path_end, s = float(params.path), 0.0
     ev_s: list[float] = []
@@ -328,7 +332,6 @@ def run_thinning_kinetics(family: ProfileFamily, thickness: float, params: WearP
     s_fail, h_fail = _failure_points(s_ev, h_ev, kind)
     n_ev = s_ev.size
     end = s if n_ev and ev_n[-1] >= last else path_end
-    plan = plan_grid(top, dataclasses.replace(params, window=min(w, thickness)))
     result = WearResult(
         path=np.concatenate(([0.0], s_fail, [end])),
         wear=np.concatenate(([0.0], h_fail, [h_fail[-1] if n_ev else 0.0])),
