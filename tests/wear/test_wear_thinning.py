@@ -145,7 +145,8 @@ def test_worn_through_at_the_base():
     assert r.wear[-1] == pytest.approx(t, rel=1e-12) and r.path[-1] == pytest.approx(last["path"], rel=1e-12)
     assert np.all(np.diff(r.wear) >= 0.0) and np.all(np.diff(r.path) >= 0.0) and r.wear.max() <= t
     assert last["path"] < params.path and math.isnan(r.steady_rate)
-    # the thinning layer wears faster than one held at its initial profile (the stand-in stiffens)
+    # the thinning layer wears faster than one whose profile keeps its initial shape (a single member,
+    # its depths scaled to the remaining layer): the stand-in's stress rises as it thins
     held = run_thinning_kinetics(constant_family(*solve(t), [t]), t, params)
     assert last["path"] < held.events[-1]["path"]
 
