@@ -14,7 +14,7 @@ import numpy as np
 from elastowear.errors import SceneError
 from elastowear.output.files import NumericalError, check_finite
 from elastowear.scene import Scene
-from elastowear.scene.model import LAYER_MIN_CELLS
+from elastowear.scene.model import LAYER_MIN_CELLS, contact_plan
 
 #: Depths added (geometric) below the scene's profile when it ends above the base.
 BASE_POINTS = 40
@@ -40,16 +40,24 @@ def layer_solver(scene: Scene, h: float, track: float, E_long: float) -> Any:
     surface to the base, at ``stress.points`` depths graded like the scene's profile. ``h``: the cell of
     the scene's lattice (the thinner layers are solved on the same mesh, which must give the same cell)."""
     from bem.layer.profile import layer_reduced_profile
+    from bem.plan.regions import lattice_origin, plan_regions
     from bem.solver.contact import ContactError, solve_contact
     from bem.stress import default_depths
 
     mat, asp, sl = scene.material.build(), scene.asperities, scene.sliding
+    centres = asp.centres()
+    a_ref = contact_plan(scene).a_ref
 
     def solve(t_r: float) -> tuple[np.ndarray, np.ndarray]:
         layer = dataclasses.replace(mat, thickness=float(t_r))
         try:
-            sol = solve_contact(layer, asp.radii_array(), asp.centres(), sl.load, sl.velocity,
-                                cells=scene.mesh.cells, method="fast", tol=1e-8, heights=asp.heights_array())
+            # The planner sizes h from the layer's expected contact, which shrinks as the layer thins:
+            # the cells across it that give the scene's h (the same lattice at every thickness).
+            plan = plan_regions(layer, asp.radii_array(), centres - lattice_origin(centres), sl.load,
+                                cells=scene.mesh.cells, velocity=sl.velocity, heights=asp.heights_array())
+            cells = scene.mesh.cells * plan.a_ref / a_ref
+            sol = solve_contact(layer, asp.radii_array(), centres, sl.load, sl.velocity,
+                                cells=cells, method="fast", tol=1e-8, heights=asp.heights_array())
         except ContactError as exc:
             raise NumericalError(f"contact solver (layer worn to a thickness of {t_r:.4g}): {exc}") from exc
         except ValueError as exc:  # the contact grows past the cell budget on the thinner layer

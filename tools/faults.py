@@ -232,7 +232,7 @@ FAULTS = (
           "        return z + self.response * y[self.box]\n"),),
         ("tests/bem/test_precondition.py::"
          "test_the_coupling_of_the_components_captures_the_field_s_collective_settlement",
-         "tests/bem/test_asperity_systems.py::test_the_components_coupling_saves_products_on_a_100_asperity_field"),
+         "tests/bem/test_asperity_systems.py::test_the_components_coupling_gives_the_same_solution_on_a_100_asperity_field"),
     ),
     Fault(
         "coupling_border_identity",
@@ -241,7 +241,7 @@ FAULTS = (
         "bem/solver/active_set.py",
         (("        if right:\n            # the border's Schur complement",
           "        if False:\n            # the border's Schur complement"),),
-        ("tests/bem/test_asperity_systems.py::test_the_components_coupling_saves_products_on_a_100_asperity_field",),
+        ("tests/bem/test_asperity_systems.py::test_the_components_coupling_gives_the_same_solution_on_a_100_asperity_field",),
     ),
     Fault(
         "exact_block_transposed",

@@ -22,6 +22,10 @@ import elastowear as ew
 
 ELL, S, TAU = 2.5, 7.0, 0.3
 REL = 1e-8
+#: The layer's scaled run takes other iterations than the unscaled one (39 against 47 operator products
+#: at the solver level), so the two agree to the solver's accuracy, not to rounding: measured 1.2e-7 of
+#: the largest pressure.
+LAYER_REL = 5e-7
 WANT = ["contact", "stress_profile", "stress_xz", "wear"]
 ROW = {
     "material": {"nu": 0.47, "E_long": 2.94, "c": 5.0, "lambdas": [0.3, 1.5, 0.06]},
@@ -76,49 +80,50 @@ def _scaled(scene: dict[str, Any]) -> dict[str, Any]:
     return s
 
 
-def _ok(a: float, b: float, what: str) -> None:
-    assert a == pytest.approx(b, rel=REL, abs=1e-14), what
+def _ok(a: float, b: float, what: str, rel: float = REL) -> None:
+    assert a == pytest.approx(b, rel=rel, abs=1e-14), what
 
 
 @pytest.mark.parametrize("scene", [ROW, MERGED, LAYER],
                          ids=["row-c-shorthand", "merged-relaxation-wlf", "frictionless-layer"])
 def test_dimensionless_outputs_unchanged(scene):
+    rel = LAYER_REL if "thickness" in scene["material"] else REL
     base = ew.run(copy.deepcopy(scene), progress=False)
     big = ew.run(_scaled(scene), progress=False)
     b, o = base.summary, big.summary
-    _ok(o["derived"]["c_eff"], b["derived"]["c_eff"], "c_eff")
-    _ok(o["derived"]["P_prime"], b["derived"]["P_prime"], "P_prime")
-    _ok(TAU * o["derived"]["V_prime"], b["derived"]["V_prime"], "V_prime")  # V' = (V/r) x 1 time unit
-    np.testing.assert_allclose(o["derived"]["deborah"], b["derived"]["deborah"], rtol=REL)
-    _ok(o["derived"]["E_long"], S * b["derived"]["E_long"], "E_long")
+    _ok(o["derived"]["c_eff"], b["derived"]["c_eff"], "c_eff", rel)
+    _ok(o["derived"]["P_prime"], b["derived"]["P_prime"], "P_prime", rel)
+    _ok(TAU * o["derived"]["V_prime"], b["derived"]["V_prime"], "V_prime", rel)  # V' = (V/r) x 1 time unit
+    np.testing.assert_allclose(o["derived"]["deborah"], b["derived"]["deborah"], rtol=rel)
+    _ok(o["derived"]["E_long"], S * b["derived"]["E_long"], "E_long", rel)
     cb, co = b["contact"], o["contact"]
-    _ok(co["friction_coefficient"], cb["friction_coefficient"], "mu")
-    _ok(co["approach"], ELL * cb["approach"], "approach")
-    _ok(co["max_pressure"], S * cb["max_pressure"], "max_pressure")
-    _ok(co["contact_area"], ELL**2 * cb["contact_area"], "contact_area")
-    _ok(co["cell_size"], ELL * cb["cell_size"], "cell_size")
+    _ok(co["friction_coefficient"], cb["friction_coefficient"], "mu", rel)
+    _ok(co["approach"], ELL * cb["approach"], "approach", rel)
+    _ok(co["max_pressure"], S * cb["max_pressure"], "max_pressure", rel)
+    _ok(co["contact_area"], ELL**2 * cb["contact_area"], "contact_area", rel)
+    _ok(co["cell_size"], ELL * cb["cell_size"], "cell_size", rel)
     for ab, ao in zip(cb["asperities"], co["asperities"], strict=True):
-        _ok(ao["load"], S * ELL**2 * ab["load"], "load")
-        _ok(ao["contact_area"], ELL**2 * ab["contact_area"], "area")
-        _ok(ao["max_pressure"], S * ab["max_pressure"], "p_max")
+        _ok(ao["load"], S * ELL**2 * ab["load"], "load", rel)
+        _ok(ao["contact_area"], ELL**2 * ab["contact_area"], "area", rel)
+        _ok(ao["max_pressure"], S * ab["max_pressure"], "p_max", rel)
         for k in ("x", "y", "x_min", "x_max"):
-            _ok(ao[k], ELL * ab[k], k)
+            _ok(ao[k], ELL * ab[k], k, rel)
     for sec in ("stress", "stress_xz"):
-        _ok(o[sec]["max_reduced_stress_over_E_long"], b[sec]["max_reduced_stress_over_E_long"], sec)
-        _ok(o[sec]["max_reduced_stress"], S * b[sec]["max_reduced_stress"], sec)
+        _ok(o[sec]["max_reduced_stress_over_E_long"], b[sec]["max_reduced_stress_over_E_long"], sec, rel)
+        _ok(o[sec]["max_reduced_stress"], S * b[sec]["max_reduced_stress"], sec, rel)
         for k in ("depth_of_max", "x_of_max", "track"):
-            _ok(o[sec][k], ELL * b[sec][k], f"{sec}.{k}")
+            _ok(o[sec][k], ELL * b[sec][k], f"{sec}.{k}", rel)
     wb, wo = b["wear"], o["wear"]
-    _ok(wo["incubation_path"], wb["incubation_path"], "S'*")
+    _ok(wo["incubation_path"], wb["incubation_path"], "S'*", rel)
     for k in ("first_layer_thickness", "steady_rate", "steady_rate_estimate"):
-        _ok(wo[k], ELL * wb[k], k)
-    np.testing.assert_allclose(big.profile["depth"], ELL * base.profile["depth"], rtol=REL)
-    np.testing.assert_allclose(big.profile["sigma_tilde"], base.profile["sigma_tilde"], rtol=REL,
-                               atol=REL * base.profile["sigma_tilde"].max())
-    np.testing.assert_allclose(big.stress_xz["stress"], S * base.stress_xz["stress"], rtol=REL,
-                               atol=REL * S * np.abs(base.stress_xz["stress"]).max())
-    np.testing.assert_allclose(big.wear_curve["path"], base.wear_curve["path"], rtol=REL)
-    np.testing.assert_allclose(big.wear_curve["wear"], ELL * base.wear_curve["wear"], rtol=REL, atol=1e-12)
+        _ok(wo[k], ELL * wb[k], k, rel)
+    np.testing.assert_allclose(big.profile["depth"], ELL * base.profile["depth"], rtol=rel)
+    np.testing.assert_allclose(big.profile["sigma_tilde"], base.profile["sigma_tilde"], rtol=rel,
+                               atol=rel * base.profile["sigma_tilde"].max())
+    np.testing.assert_allclose(big.stress_xz["stress"], S * base.stress_xz["stress"], rtol=rel,
+                               atol=rel * S * np.abs(base.stress_xz["stress"]).max())
+    np.testing.assert_allclose(big.wear_curve["path"], base.wear_curve["path"], rtol=rel)
+    np.testing.assert_allclose(big.wear_curve["wear"], ELL * base.wear_curve["wear"], rtol=rel, atol=1e-12)
 
 
 def test_arrhenius_shift_of_a_scene():
