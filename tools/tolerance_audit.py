@@ -66,10 +66,11 @@ class Site:
     ratio: float = math.inf
     failed: int = 0
     source: str = ""
+    cls: str = ""
 
     def row(self) -> dict[str, str]:
         """The CSV row."""
-        cls = "rounding" if self.rtol <= ROUNDING_RTOL and self.kind != "assert" else "method"
+        cls = self.cls or ("rounding" if self.rtol <= ROUNDING_RTOL else "method")
         return {"site": self.site, "kind": self.kind, "class": cls, "calls": str(self.calls),
                 "rtol": f"{self.rtol:.3g}", "atol": f"{self.atol:.3g}",
                 "max_abs_err": f"{self.max_abs:.3g}", "max_rel_err": f"{self.max_rel:.3g}",
@@ -84,7 +85,7 @@ class Audit:
     guard: threading.local = field(default_factory=threading.local)
 
     def record(self, site: str, kind: str, rtol: float, atol: float, actual: Any, desired: Any,
-               tol: Any = None, passed: bool = True, source: str = "") -> None:
+               tol: Any = None, passed: bool = True, source: str = "", cls: str = "") -> None:
         """Record one comparison of ``actual`` to ``desired`` (element tolerance ``tol``, else
         atol + rtol |desired|)."""
         try:
@@ -107,7 +108,7 @@ class Audit:
         key = (site, kind)
         s = self.sites.get(key)
         if s is None:
-            s = self.sites[key] = Site(site, kind, float(rtol), float(atol), source=source)
+            s = self.sites[key] = Site(site, kind, float(rtol), float(atol), source=source, cls=cls)
         s.calls += 1
         s.rtol = max(s.rtol, float(rtol))
         s.atol = max(s.atol, float(atol))
@@ -318,8 +319,7 @@ def pytest_assertion_pass(item: pytest.Item, lineno: int, orig: str, expl: str) 
     if m is None or "approx" in orig or not _TOLERANCE_TEXT.search(orig):
         return
     lhs, op, rhs = m
-    err, tol = (lhs, rhs) if op.startswith("<") else (rhs, lhs)
-    if err < 0 or tol <= 0:
+    if lhs < 0 or rhs <= 0:
         return
     f: FrameType | None = sys._getframe(1)
     while f is not None and f.f_code.co_name != "_call_assertion_pass":
@@ -328,7 +328,12 @@ def pytest_assertion_pass(item: pytest.Item, lineno: int, orig: str, expl: str) 
     if f is None or not f.f_code.co_filename.startswith(TESTS):
         return
     site = f"{Path(f.f_code.co_filename).relative_to(ROOT)}:{lineno}"
-    AUDIT.record(site, "assert", 0.0, tol, err, 0.0, tol=tol, source=" ".join(orig.split())[:120])
+    text = " ".join(orig.split())[:120]
+    if op.startswith(">"):  # a lower bound (a difference the test demands): ratio value / bound
+        AUDIT.record(site, "assert >", 0.0, rhs, rhs, 0.0, tol=lhs, source=text, cls="lower bound")
+        return
+    cls = "rounding" if _ROUNDING_TEXT.search(orig) else "method"
+    AUDIT.record(site, "assert <", 0.0, rhs, lhs, 0.0, tol=rhs, source=text, cls=cls)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
@@ -339,6 +344,10 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 #: Text of a comparison that looks like an error against a tolerance (not a count or an ordering).
 _TOLERANCE_TEXT = re.compile(r"abs\(|err|diff|tol|dev|\d[eE]-\d")
+
+
+#: A bare assert whose bound is rounding: a named rounding bound or a literal factor of 1e-9 or below.
+_ROUNDING_TEXT = re.compile(r"EPS|eps|rounding|identity_tol|\b\d(?:\.\d+)?e-(?:9|1\d|2\d)\b")
 
 
 def _is_bare_tolerance(node: ast.Assert) -> bool:

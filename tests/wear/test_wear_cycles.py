@@ -36,7 +36,8 @@ def test_astm_e1049_example():
 def test_two_peaks_count_the_dip():
     # 0 -> 1 -> 0.4 -> 1 -> 0: a full cycle of range 0.6 and two half cycles of range 1
     sigma = np.array([1.0, 0.4, 1.0])
-    assert history_damage(sigma, G, DT, M, periodic=False) == pytest.approx(G * DT * (1.0 + 0.6**M))
+    assert history_damage(sigma, G, DT, M, periodic=False) == pytest.approx(G * DT * (1.0 + 0.6**M),
+                                                                                    rel=1e-12)
 
 
 def test_periodic_history_is_rotation_invariant_and_full_cycles():

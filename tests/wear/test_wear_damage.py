@@ -25,12 +25,14 @@ def test_profile_extension_rules():
     depth = np.array([0.5, 1.0, 2.0])
     sigma = np.array([0.3, 0.4, 0.1])
     p = DepthProfile(depth, sigma)
-    np.testing.assert_allclose(p([0.0, 0.25, 0.75, 1.5]), [0.3, 0.3, 0.35, 0.25])
-    np.testing.assert_allclose(p([4.0, 20.0]), [0.1 * (2.0 / 4.0) ** 2, 0.1 * (2.0 / 20.0) ** 2])
+    # closed forms of the extension rules: equal in exact arithmetic, so rounding tolerances
+    np.testing.assert_allclose(p([0.0, 0.25, 0.75, 1.5]), [0.3, 0.3, 0.35, 0.25], rtol=1e-12)
+    np.testing.assert_allclose(p([4.0, 20.0]), [0.1 * (2.0 / 4.0) ** 2, 0.1 * (2.0 / 20.0) ** 2],
+                               rtol=1e-12)
     assert p.peak() == (1.0, 0.4)
-    assert p.peak(window=0.8) == (0.8, pytest.approx(0.36))
+    assert p.peak(window=0.8) == (0.8, pytest.approx(0.36, rel=1e-12))
     assert p.monotone_depth == 1.0
-    assert p.half_decay_depth() == pytest.approx(1.0 + 0.2 / 0.3)
+    assert p.half_decay_depth() == pytest.approx(1.0 + 0.2 / 0.3, rel=1e-12)
 
 
 @pytest.mark.parametrize("m", [0.3, 0.5, 1.0, 2.7])
@@ -53,8 +55,8 @@ def test_integral_of_power_is_exact_for_the_extension(m, window):
 def test_damage_units_and_window_rate_formula():
     g, dt, lp, m, q0 = 3.0, 0.02, 1.7, 0.3, 0.25
     sigma = np.array([0.1, 0.2])
-    np.testing.assert_allclose(damage_rate(sigma, g, m), g * sigma**m)
-    assert path_per_cycle(g, dt, lp) == pytest.approx(g * dt * lp)
+    np.testing.assert_allclose(damage_rate(sigma, g, m), g * sigma**m, rtol=1e-12)
+    assert path_per_cycle(g, dt, lp) == pytest.approx(g * dt * lp, rel=1e-12)
     np.testing.assert_allclose(
         damage_per_path(sigma, m, lp), damage_rate(sigma, g, m) * dt / path_per_cycle(g, dt, lp), rtol=1e-14
     )
@@ -75,8 +77,10 @@ def test_window_integral_converges_at_second_order_in_the_depth_grid():
         z = np.linspace(0.0, 4.0, n + 1)
         errors.append(abs(window_rate(z, hertz_axis_profile(z), m, 1.0, 1.0, 0.0, window, 1.0) - exact))
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    np.testing.assert_allclose(orders, 2.0, atol=0.15)
-    assert errors[-1] < 1e-4 * exact
+    # trapezoid rule on a smooth profile, deterministic: orders within 1.04e-3 of 2 and the finest relative
+    # error 9.5e-6 (measured), bounds about 5x those
+    np.testing.assert_allclose(orders, 2.0, atol=5e-3)
+    assert errors[-1] < 4e-5 * exact
 
 
 def test_rate_keeps_growing_with_the_window_for_m_below_one_half():
@@ -97,7 +101,8 @@ def test_rate_converges_with_the_window_for_m_above_one_half():
     s = hertz_axis_profile(z, amp=0.12)
     unbounded = window_rate(z, s, 0.8, 1.0, 1.0, 0.0, math.inf, 1.0)
     far = window_rate(z, s, 0.8, 1.0, 1.0, 0.0, 1e8, 1.0)
-    assert math.isfinite(unbounded) and far == pytest.approx(unbounded, rel=1e-4) and far < unbounded
+    assert math.isfinite(unbounded) and far == pytest.approx(unbounded, rel=6e-5) and far < unbounded
+    # the tail beyond W = 1e8 is of order W^(1 - 2m) = 1.6e-5 here; measured 1.29e-5
 
 
 @pytest.mark.parametrize(

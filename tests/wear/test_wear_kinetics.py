@@ -72,7 +72,8 @@ def test_steady_rate_converges_to_the_window_integral_at_second_order(m):
         r = run_kinetics(DEPTH, s, WearParameters(m=m, window=1.5, path=20.0 / 0.2**m, resolution=resolution))
         errors.append(abs(r.steady_rate / r.steady_rate_estimate - 1.0))
     ratios = np.array(errors[1:-1]) / np.array(errors[2:])
-    np.testing.assert_allclose(ratios, 4.0, rtol=0.1)  # midpoint rule: error ~ dz^2
+    # midpoint rule: error ~ dz^2; the ratios are within 1.38e-2 of 4 (measured, m = 1 and 2)
+    np.testing.assert_allclose(ratios, 4.0, rtol=0.06)
     assert errors[-1] < 5e-6
 
 
@@ -140,7 +141,7 @@ def test_curve_events_and_summary_are_consistent():
         surface += ev["thickness"]
         # every event is on the wear curve
         assert ev["depth_end"] in r.wear
-    assert surface == pytest.approx(r.wear[-1])
+    assert surface == pytest.approx(r.wear[-1], rel=1e-12)
     summary = r.to_summary()
     assert set(summary) == {"incubation_path", "first_layer_thickness", "steady_rate", "steady_rate_estimate",
                             "events", "window", "threshold", "damaged_depth", "resolution", "note"}

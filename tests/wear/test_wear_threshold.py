@@ -24,8 +24,10 @@ S_MAX = float(SIGMA.max())
 
 def test_damage_law_has_no_damage_below_the_threshold():
     s = np.array([0.0, 0.05, 0.1, 0.2])
-    np.testing.assert_allclose(damage_rate(s, 2.0, 0.5, threshold=0.1), [0.0, 0.0, 0.0, 2.0 * 0.1**0.5])
-    np.testing.assert_allclose(damage_per_path(s, 0.5, 2.0, threshold=0.1), [0.0, 0.0, 0.0, 0.1**0.5 / 2.0])
+    np.testing.assert_allclose(damage_rate(s, 2.0, 0.5, threshold=0.1), [0.0, 0.0, 0.0, 2.0 * 0.1**0.5],
+                               rtol=1e-12)
+    np.testing.assert_allclose(damage_per_path(s, 0.5, 2.0, threshold=0.1), [0.0, 0.0, 0.0, 0.1**0.5 / 2.0],
+                               rtol=1e-12)
     np.testing.assert_array_equal(damage_rate(s, 2.0, 0.5), damage_rate(s, 2.0, 0.5, threshold=0.0))
     with pytest.raises(ValueError, match=r"threshold = -0\.1: must be finite and >= 0"):
         damage_rate(s, 1.0, 1.0, threshold=-0.1)
@@ -36,8 +38,8 @@ def test_damage_law_has_no_damage_below_the_threshold():
 def test_damaged_depth():
     p = DepthProfile(np.array([0.0, 1.0, 2.0]), np.array([0.1, 0.4, 0.2]))
     assert p.damaged_depth(0.0) == math.inf
-    assert p.damaged_depth(0.3) == pytest.approx(1.5)  # linear 0.4 -> 0.2 crosses 0.3 at 1.5
-    assert p.damaged_depth(0.05) == pytest.approx(2.0 * math.sqrt(0.2 / 0.05))  # in the 1/z^2 tail
+    assert p.damaged_depth(0.3) == pytest.approx(1.5, rel=1e-12)  # linear 0.4 -> 0.2 crosses 0.3 at 1.5
+    assert p.damaged_depth(0.05) == pytest.approx(2.0 * math.sqrt(0.2 / 0.05), rel=1e-12)  # in the 1/z^2 tail
     assert p.damaged_depth(0.4) == 0.0 and p.damaged_depth(1.0) == 0.0
 
 
@@ -63,7 +65,8 @@ def test_thresholded_integral_tends_to_the_paper_law():
     c/zeta_th + th (zeta_th - z_K), c = s_K z_K^2 (of order sqrt(th): continuous, not smooth, at 0)."""
     p = DepthProfile(DEPTH, SIGMA)
     th = 1e-10 * S_MAX
-    assert p.integral_of_power(0.3, 2.0, th) == pytest.approx(p.integral_of_power(0.3, 2.0), rel=1e-8)
+    # the change is O(th) = 1e-10 S_max: 4.8e-11 (measured)
+    assert p.integral_of_power(0.3, 2.0, th) == pytest.approx(p.integral_of_power(0.3, 2.0), rel=2e-10)
     z_k, s_k = DEPTH[-1], SIGMA[-1]
     zeta_th = z_k * math.sqrt(s_k / th)
     inner = p.integral_of_power(1.0, z_k, th)  # above the tail: sigma~ - th, linear pieces
@@ -87,7 +90,7 @@ def test_incubation_first_layer_and_residual_damage_are_exact(m, q0, fraction):
     assert r.first_layer_thickness == pytest.approx(DEPTH[k], abs=1e-12)
     expected = q0 + s_star * np.maximum(np.interp(r.residual_depth, DEPTH, SIGMA) - th, 0.0) ** m / lp
     np.testing.assert_allclose(r.residual_damage, expected, rtol=1e-12, atol=1e-15)
-    assert r.damaged_depth == pytest.approx(DepthProfile(DEPTH, SIGMA).damaged_depth(th))
+    assert r.damaged_depth == pytest.approx(DepthProfile(DEPTH, SIGMA).damaged_depth(th), rel=1e-12)
     assert r.note is None and r.to_summary()["threshold"] == th
 
 
@@ -103,7 +106,7 @@ def test_late_rate_converges_to_the_threshold_integral_at_order_one_plus_m(m, or
     """The steady surface-wear rate is the midpoint rule of int (sigma~ - sigma~_th)_+^m; the integrand ends
     like (zeta_th - zeta)^m, so the error falls like dz^(1 + m) (Navot's endpoint expansion: a constant
     coefficient because zeta_th stays a cell boundary). Checked: each halving divides the error by
-    2^(1 + m) to within 5 %, and the finest error is below 1e-3."""
+    2^(1 + m) to within 5 %, and the finest error is below 4.5e-4."""
     z, s = linear_profile()
     errors = []
     for resolution in (10, 20, 40, 80):
@@ -115,7 +118,7 @@ def test_late_rate_converges_to_the_threshold_integral_at_order_one_plus_m(m, or
     assert est == pytest.approx(0.1**m / (1.0 + m), rel=1e-12)  # int_0^1 (0.1 (1 - zeta))^m
     ratios = np.abs(np.array(errors[:-1]) / np.array(errors[1:]))
     np.testing.assert_allclose(ratios, 2.0**order, rtol=0.05)
-    assert abs(errors[-1]) < 1e-3
+    assert abs(errors[-1]) < 4.5e-4  # 9.7e-5 (measured, the larger of the two m)
 
 
 def test_results_do_not_depend_on_the_window_once_it_covers_the_damaged_zone():
@@ -145,7 +148,7 @@ def test_steady_state_exists_for_m_03():
     rates = [r.rate_between(a, b) for a, b in zip(quarters[:-1], quarters[1:], strict=True)]
     changes = np.abs(np.diff(rates)) / rates[-1]
     assert changes[-1] < 0.01 and changes[-1] <= changes[0]
-    assert r.steady_rate == pytest.approx(rates[-1])
+    assert r.steady_rate == pytest.approx(rates[-1], rel=1e-12)
     paper = run_kinetics(DEPTH, SIGMA, WearParameters(m=0.3, window=math.inf, path=path / 4))
     q = np.linspace(0.0, path / 4, 5)
     grow = [paper.rate_between(a, b) for a, b in zip(q[1:-1], q[2:], strict=True)]
@@ -159,11 +162,12 @@ def test_vanishing_threshold_recovers_the_paper_law(window):
     zero = run_kinetics(DEPTH, SIGMA, WearParameters(m=0.3, window=window, path=path, threshold=0.0))
     np.testing.assert_array_equal(zero.wear, base.wear)
     tiny = run_kinetics(DEPTH, SIGMA, WearParameters(m=0.3, window=window, path=path, threshold=1e-9 * S_MAX))
-    assert tiny.incubation_path == pytest.approx(base.incubation_path, rel=1e-8)
+    # the change is O(th) = 1e-9 S_max: 3.0e-10 relative, 8.7e-6 absolute in the wear (measured)
+    assert tiny.incubation_path == pytest.approx(base.incubation_path, rel=1.5e-9)
     assert [e["kind"] for e in tiny.events] == [e["kind"] for e in base.events]
     h = np.linspace(0.1, 1.0, 10) * path
     np.testing.assert_allclose(np.interp(h, tiny.path, tiny.wear), np.interp(h, base.path, base.wear),
-                               rtol=1e-6, atol=1e-9)
+                               rtol=8e-7, atol=8e-10)
 
 
 def test_threshold_above_the_maximum_gives_no_wear_and_says_so():
@@ -186,8 +190,10 @@ def test_resolution_check_reports_the_differences():
     assert d["incubation_path"] == 0.0 and d["first_layer_thickness"] == 0.0
     coarse, fine = run_kinetics(z, s, p), run_kinetics(z, s, WearParameters(m=1.0, window=1.5, path=60.0,
                                                                              resolution=40))
-    assert d["steady_rate"] == pytest.approx(abs(fine.steady_rate - coarse.steady_rate) / fine.steady_rate)
-    assert 0.0 < d["steady_rate"] < 1e-3  # second-order midpoint error at 20 cells per half-decay depth
+    assert d["steady_rate"] == pytest.approx(abs(fine.steady_rate - coarse.steady_rate) / fine.steady_rate,
+                                                 rel=1e-12)
+    # second-order midpoint error at 20 cells per half-decay depth: 2.23e-5 (measured)
+    assert 0.0 < d["steady_rate"] < 1.1e-4
     assert check["events_agree"] is True and check["note"] is None
 
 

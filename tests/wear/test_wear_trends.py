@@ -56,5 +56,7 @@ def test_c_one_longest_incubation_and_lowest_rate(by_c):
 
 def test_literal_parameters_velocity_effect_is_small():
     slow, fast = _figures("fig5_v0.5"), _figures("fig5_v3")
+    # the claim (physics.md: the velocity effect is a few per cent at most), not a discretisation
+    # tolerance: 2.9e-4 (incubation) and 9.7e-4 (sigma) measured
     assert abs(fast["incubation"] / slow["incubation"] - 1) < 0.05
     assert abs(fast["sigma"] / slow["sigma"] - 1) < 0.05
