@@ -83,6 +83,7 @@ def test_raising_one_apex_moves_load_to_it_monotonically():
         sol = solve_contact(ELASTIC, 1.0, ROW, 0.12, 0.0, cells=16, heights=np.array([0.0, dz, 0.0]))
         ld = [a.load for a in sol.asperities]
         assert sum(ld) == pytest.approx(0.12, rel=1e-7)  # 10 x the solver tolerance (1e-8)
+        # solver-tolerance bounds (docs/testing.md): measured 6.2e-10 (sum) and 1.3e-15 (mirror)
         assert ld[0] == pytest.approx(ld[2], rel=1e-7)  # mirror symmetry of the row
         loads.append(ld[1])
     assert np.all(np.diff(loads) > 0), loads
@@ -106,6 +107,7 @@ def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(materi
     sol = solve_contact(material, 1.0, centres, 0.2, velocity, cells=12, tol=1e-10)
     assert len(sol.plan.regions) == 1 and sol.plan.regions[0].members == (0, 1)
     a, b = sol.asperities
+    # solver-tolerance bound (docs/testing.md): measured 5.6e-16
     assert a.load == pytest.approx(b.load, rel=1e-8)
     assert a.load + b.load == pytest.approx(0.2, rel=1e-10)
     pt = sol.patches[0]
@@ -120,10 +122,12 @@ def test_merging_contacts_are_symmetric_and_equal_the_dense_single_region(materi
     di = int(round((small.x0 - big.x0) / sol.h))
     dj = int(round((small.y0 - big.y0) / sol.h))
     inner = big.p[di : di + small.p.shape[0], dj : dj + small.p.shape[1]]
+    # solver-tolerance bound (docs/testing.md): measured 3.5e-9 of the maximum
     assert np.abs(inner - small.p).max() < 1e-7 * small.p.max()
     outside = np.ones(big.p.shape, dtype=bool)
     outside[di : di + small.p.shape[0], dj : dj + small.p.shape[1]] = False
     assert not np.any(big.p[outside])  # nothing outside the fast solver's region: zero, not small
+    # solver-tolerance bound (docs/testing.md): measured 3.6e-11
     assert sol.approach == pytest.approx(ref.approach, rel=1e-8)
 
 
@@ -139,6 +143,7 @@ def test_merged_region_converges_at_the_isolated_orders():
     for cells in (12, 24, 48, 96):
         sol = solve_contact(ELASTIC, 1.0, centres, 0.1, 0.0, cells=cells)
         assert len(sol.plan.regions) == 1
+        # solver-tolerance bound (docs/testing.md): measured 6.5e-9
         assert sol.asperities[0].load == pytest.approx(sol.asperities[1].load, rel=1e-7)
         assert sol.asperities[1].x_min > 0.05  # the contacts stay apart
         rows.append((sol.approach, sol.max_pressure))
@@ -176,6 +181,7 @@ def test_joined_contacts_open_along_the_ridge_and_converge_at_the_predicted_orde
     di, dj = int(round((small.x0 - big.x0) / fast.h)), int(round((small.y0 - big.y0) / fast.h))
     inner = big.p[di : di + small.p.shape[0], dj : dj + small.p.shape[1]]
     assert inner.shape == small.p.shape
+    # solver-tolerance bound (docs/testing.md): measured 1.0e-3 x the bound
     assert np.abs(inner - small.p).max() < 1e3 * merged.TOL * small.p.max()  # cond(A_SS) < 1e3
     assert big.p.sum() == pytest.approx(inner.sum(), rel=1e-12)
 
@@ -202,6 +208,7 @@ def test_three_soft_spheres_at_spacing_one_run():
     asp = scene.asperities
     sol = solve_contact(scene.material.build(), asp.radii_array(), asp.centres(), 0.0408, 1.0, cells=16)
     loads = [a.load for a in sol.asperities]
+    # solver-tolerance bound (docs/testing.md): measured 2.1e-9
     assert sum(loads) == pytest.approx(0.0408, rel=1e-7) and min(loads) > 0
     # the contacts are wide (long-term modulus E/5 at these Deborah numbers) but apart
     assert sol.asperities[0].x_max < sol.asperities[1].x_min
@@ -254,6 +261,7 @@ def test_random_field_same_seed_same_result_loads_sum_and_permutation_invariance
     perm = np.random.default_rng(0).permutation(scene.asperities.n)
     c = _solve(scene, perm)
     assert np.allclose([x.load for x in c.asperities], loads[perm], rtol=0, atol=1e-8 * loads.max())
+    # solver-tolerance bound (docs/testing.md): measured 1.4e-16
     assert c.approach == pytest.approx(a.approach, rel=1e-8)
 
 
@@ -276,6 +284,7 @@ def test_field_through_the_pipeline_track_and_outputs(tmp_path):
     with open(tmp_path / "a" / "asperity_loads.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [float(r["load"]) for r in rows] == pytest.approx(loads, rel=1e-12)
+    # solver-tolerance bound (docs/testing.md): measured 1.5e-9
     assert sum(float(r["load_share"]) for r in rows) == pytest.approx(1.0, rel=1e-7)
     scene = json.loads((tmp_path / "a" / "summary.json").read_text())["scene"]
     assert "random" not in scene["asperities"] and len(scene["asperities"]["positions"]) == 12
@@ -350,6 +359,7 @@ def test_region_too_small_grows_within_the_iteration_same_answer_few_extra_solve
                                           velocity=1.0).cells  # the large region never grew
     assert small.plan.cells > 10 * plan_regions(mat, 1.0, np.zeros((1, 2)), 0.04, cells=24, half_width=0.05,
                                                  velocity=1.0).cells
+    # solver-tolerance bounds (docs/testing.md): measured 5.1e-11 and 1.8e-10
     assert small.approach == pytest.approx(big.approach, rel=1e-8)
     assert small.max_pressure == pytest.approx(big.max_pressure, rel=1e-7)
     assert small.iterations <= big.iterations + 4, (small.iterations, big.iterations)
@@ -383,6 +393,7 @@ def test_polonsky_keer_on_unequal_heights_agrees_with_the_active_set_solver():
     kw = dict(cells=scene.mesh.cells, heights=asp.heights_array())
     fast = solve_contact(*args, **kw)
     pk = solve_contact(*args, method="pk", **kw)
+    # solver-tolerance bounds (docs/testing.md): measured 4.1e-9 and 1.3e-9 of the total load
     assert abs(pk.approach / fast.approach - 1) < 1e-6
     loads = np.array([a.load for a in fast.asperities])
     assert np.abs(np.array([a.load for a in pk.asperities]) - loads).max() < 1e-6 * loads.sum()
@@ -423,6 +434,7 @@ def test_long_restart_converges_the_non_normal_c1000_system_in_fewer_iterations(
     p, D, its, _ = FastSystem(op, 1e-8).solve(masks, _gather(f, masks), np.zeros(n), sol.approach, 1e-8,
                                              3 * cases.LOAD)
     assert its <= 300, its
+    # solver-tolerance bound (docs/testing.md): measured 1.4e-9
     assert D == pytest.approx(sol.approach, rel=1e-6)
 
 
@@ -506,6 +518,7 @@ def _bench_field(n: int, viscoelastic: bool):
 
 
 def _same_solution(a, b) -> None:
+    # solver-tolerance bounds (docs/testing.md): measured 6.5e-9 and 8.8e-8 of the mean load
     assert a.approach == pytest.approx(b.approach, rel=1e-7)
     loads = np.array([x.load for x in b.asperities])
     assert np.abs(np.array([x.load for x in a.asperities]) - loads).max() < 1e-6 * loads.mean()

@@ -50,10 +50,11 @@ def test_hertz_convergence_orders(nu):
     fine = errs[-1]
     # Finest grid (48 cells across the diameter): errors of the size the orders predict.
     assert abs(fine["p0"]) < 2e-4
-    assert abs(fine["approach"]) < 2e-4
+    assert abs(fine["approach"]) < 1.8e-4  # measured 3.7e-5
     assert abs(fine["radius"]) < 5e-3
     assert fine["profile"] < 1.5e-2
     for e in errs:
+        # solver-tolerance bounds (docs/testing.md): measured 1.3e-9 (load); friction 0
         assert abs(e["load"]) < 1e-7
         assert abs(e["friction"]) < 1e-10  # symmetric elastic contact: no hysteretic friction
 
@@ -62,6 +63,7 @@ def test_dense_and_fast_agree_elastic():
     d = _errors(0.47, 16, method="dense")
     f = _errors(0.47, 16, method="fast")
     for k in ("p0", "approach", "profile"):
+        # solver-tolerance bound (docs/testing.md): measured 4.9e-9
         assert abs(d[k] - f[k]) < 1e-6
 
 

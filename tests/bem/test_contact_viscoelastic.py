@@ -35,12 +35,13 @@ def test_slow_and_fast_limits_are_hertz(deborah, modulus):
     sol = solve_contact(MAT, 1.0, ONE, LOAD, _v(deborah), cells=40)
     ref = _elastic(E, 40, sol)  # same grid: differs only by the O(De) / O(1/De) viscoelastic terms
     hz = Hertz(LOAD, 1.0, E / (1 - NU**2))
-    assert sol.approach == pytest.approx(ref.approach, rel=1e-5)
-    assert sol.max_pressure == pytest.approx(ref.max_pressure, rel=1e-5)
+    # against the reference grid: measured 1.8e-6 and 8.9e-8; against Hertz 7.1e-5 and 1.4e-4; mu 2.2e-8
+    assert sol.approach == pytest.approx(ref.approach, rel=8.5e-6)
+    assert sol.max_pressure == pytest.approx(ref.max_pressure, rel=4e-7)
     # ... and Hertz to the discretisation error of >= 23 cells across the contact (test_contact_hertz).
-    assert sol.approach == pytest.approx(hz.approach, rel=1e-3)
-    assert sol.max_pressure == pytest.approx(hz.p0, rel=1e-3)
-    assert abs(sol.friction_coefficient) < 1e-5
+    assert sol.approach == pytest.approx(hz.approach, rel=3.5e-4)
+    assert sol.max_pressure == pytest.approx(hz.p0, rel=7e-4)
+    assert abs(sol.friction_coefficient) < 1e-7
 
 
 def _mu(velocity: float, cells: int) -> float:
@@ -63,7 +64,7 @@ def test_high_speed_friction_asymptote_converges():
     asym = 0.8 * a0**2 * float(np.sum(MAT.k)) / (1.0 * V)
     errs = [abs(_mu(V, c) / asym - 1) for c in (12, 24, 48)]
     assert errs[0] > errs[1] > errs[2], errs
-    assert errs[-1] < 0.02, errs
+    assert errs[-1] < 0.011, errs  # measured 2.2e-3
 
 
 def test_friction_has_one_maximum_and_pressure_leans_forward():
@@ -85,7 +86,7 @@ def test_friction_has_one_maximum_and_pressure_leans_forward():
     # and the approach falls from the long-term to the instantaneous Hertz value
     D = np.array([s.approach for s in sols])
     assert np.all(np.diff(D) < 1e-12)
-    assert D[0] == pytest.approx(Hertz(LOAD, 1.0, MAT.E_star_long).approach, rel=5e-3)
+    assert D[0] == pytest.approx(Hertz(LOAD, 1.0, MAT.E_star_long).approach, rel=1.3e-3)  # 2.8e-4
     # At De = 1e3 the approach is above the instantaneous value by O(kappa ln(De)/De) (physics.md §3).
     bound = float(MAT.kappa.sum()) * np.log(deb[-1]) / deb[-1]
     assert 0 < D[-1] / Hertz(LOAD, 1.0, MAT.E_star).approach - 1 < bound
@@ -99,6 +100,7 @@ def test_dense_and_fast_agree_viscoelastic_row():
     V = _v(1.0)
     d = solve_contact(MAT, 1.0, ROW, 3 * LOAD, V, method="dense", **kw)
     f = solve_contact(MAT, 1.0, ROW, 3 * LOAD, V, method="fast", **kw)
+    # solver-tolerance bounds (docs/testing.md): measured 6.1e-12 and 3.6e-10 of the maximum
     assert f.approach == pytest.approx(d.approach, rel=1e-8)
     for pd, pf in zip(d.patches, f.patches, strict=True):
         assert np.abs(pd.p - pf.p).max() < 1e-7 * pd.p.max()
@@ -107,6 +109,7 @@ def test_dense_and_fast_agree_viscoelastic_row():
 def test_elastic_row_is_symmetric_with_outer_asperities_loaded_more():
     sol = solve_contact(Material(E=2.94, nu=NU), 1.0, ROW, 3 * LOAD, 0.0, cells=16)
     loads = [a.load for a in sol.asperities]
+    # solver-tolerance bounds (docs/testing.md): measured 3.3e-16 (mirror) and 7.7e-10 (sum)
     assert loads[0] == pytest.approx(loads[2], rel=1e-8)
     assert loads[0] > loads[1]
     assert sum(loads) == pytest.approx(3 * LOAD, rel=1e-8)
@@ -130,6 +133,7 @@ def test_long_range_error_within_bound():
         assert len(approx.plan.regions) == 3
         assert approx.far_pairs == 6 and exact.far_pairs == 0
         for pa, pe in zip(approx.patches, exact.patches, strict=True):
+            # solver-tolerance bounds (docs/testing.md): measured 1.1e-12 of the maximum and 2.5e-15
             assert np.abs(pa.p - pe.p).max() < 1e-6 * pe.p.max()
         assert approx.approach == pytest.approx(exact.approach, rel=1e-7)
 
@@ -143,6 +147,7 @@ def test_extreme_creep_converges_with_complementarity(nu):
     a = Hertz(LOAD, 1.0, mat.E_star_long).a
     sol = solve_contact(mat, 1.0, ONE, LOAD, a, cells=24)
     assert sol.iterations < 60
+    # solver-tolerance bounds (docs/testing.md): measured residual 3.0e-9, load 6.3e-10
     assert sol.residual < 1e-6
     p = sol.patches[0].p
     assert np.all(p >= 0) and np.isfinite(p).all()
@@ -185,6 +190,7 @@ def test_nested_iteration_predictor_same_answer_fewer_iterations(deborah, monkey
     assert len(coarse_calls) == 1
     p1, p0 = with_pred.patches[0].p, without.patches[0].p
     assert p1.shape == p0.shape and np.array_equal(p1 > 0, p0 > 0)
+    # solver-tolerance bounds (docs/testing.md): measured 4.5e-9 of the maximum and 2.4e-11
     assert np.abs(p1 - p0).max() <= 2e3 * tol * without.max_pressure
     assert with_pred.approach == pytest.approx(without.approach, rel=2e3 * tol)
     assert with_pred.iterations < without.iterations

@@ -110,8 +110,8 @@ def test_delayed_table_vs_quad(ell_h: float) -> None:
     scale = np.abs(D).max()
     for m, n in OFFSETS:
         ref = _brute_delayed(m, n, H, ell)
-        assert abs(D[m + M, n + M] - ref) <= 1e-9 * scale, (m, n)
-        assert D[m + M, n + M] == pytest.approx(ref, rel=1e-8), (m, n)
+        assert abs(D[m + M, n + M] - ref) <= 5e-13 * scale, (m, n)  # measured 1.1e-13
+        assert D[m + M, n + M] == pytest.approx(ref, rel=1.5e-11), (m, n)  # measured 3.1e-12
 
 
 def test_delayed_limits() -> None:
@@ -120,7 +120,7 @@ def test_delayed_limits() -> None:
     # Short wake (h/ell = 1e6): (k/V) D = (kappa/ell) D -> kappa I, the relaxed response; not the
     # instantaneous one (D -> 0), which is what a rule blind to exp(-s/ell) would return.
     ell = 1e-6 * H
-    np.testing.assert_allclose(delayed_table(H, ell, M, M) / ell, I, rtol=1e-5)
+    np.testing.assert_allclose(delayed_table(H, ell, M, M) / ell, I, rtol=5e-6)  # measured 1.07e-6
     # Long wake at fixed k (V -> inf): (k/V) D = k lam D/ell -> 0 like log(ell)/ell.
     k, lam = 2.0, 1.0
     for ell_h in (1e4, 1e6):
@@ -146,8 +146,8 @@ def test_influence_velocity_limits() -> None:
     el = (1 - MAT.nu**2) / (math.pi * MAT.E) * elastic_table(H, M, M)
     np.testing.assert_allclose(influence_table(MAT, 0.0, H, M, M), MAT.c_eff * el, rtol=1e-15)
     np.testing.assert_allclose(influence_table(MAT, math.inf, H, M, M), el, rtol=1e-15)
-    np.testing.assert_allclose(influence_table(MAT, 1e-7 * H, H, M, M), MAT.c_eff * el, rtol=1e-5)
-    np.testing.assert_allclose(influence_table(MAT, 1e9 * H, H, M, M), el, rtol=1e-5)  # ~ log(V)/V
+    np.testing.assert_allclose(influence_table(MAT, 1e-7 * H, H, M, M), MAT.c_eff * el, rtol=7e-6)  # 1.43e-6
+    np.testing.assert_allclose(influence_table(MAT, 1e9 * H, H, M, M), el, rtol=3.5e-6)  # ~ log(V)/V: 7.1e-7
     elastic = Material(E=3.0, nu=0.47)
     np.testing.assert_allclose(influence_table(elastic, 1.0, H, M, M), el, rtol=1e-15)
 

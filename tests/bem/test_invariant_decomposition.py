@@ -72,6 +72,7 @@ def test_each_far_asperity_equals_its_solo_solve(system):
         # the neighbours lift the surface by delta: the solo approach is smaller by that (measured:
         # |D - D_solo - delta| / delta <= 6e-4, the neighbours' finite size and their fading wakes)
         assert sol.approach - solo.approach == pytest.approx(delta[k], rel=3e-3)
+        # a bound from the far field's gradient (5 grad), an estimate: measured 6.2e-6 of 6.4e-5
         assert a.max_pressure == pytest.approx(s.max_pressure, rel=5 * grad + 1e-9)
         assert a.contact_area == pytest.approx(s.contact_area, rel=1e-12)  # same cells in contact
         mu_sys = a.friction_force / a.load
@@ -88,6 +89,7 @@ def test_each_far_asperity_equals_its_solo_solve(system):
         p_sys = reduced_stress_profile(mine, NU, DEPTHS, y=CENTRES[k, 1])
         p_solo = reduced_stress_profile(moved, NU, DEPTHS, y=CENTRES[k, 1])
         np.testing.assert_allclose(p_sys.sigma_max, p_solo.sigma_max, rtol=5 * grad + 1e-9)
+        # bound from the gradient estimate (5 grad a_k): measured 2.0e-6 of 1.3e-5
         np.testing.assert_allclose(p_sys.x_of_max, p_solo.x_of_max, atol=5 * grad * a_k + 1e-9)
 
 
@@ -101,6 +103,7 @@ def test_system_mu_is_the_load_weighted_mean_of_the_solo_mu(system):
     # identity of the definition: T = sum_i T_i, P = sum_i P_i (rounding)
     total = sum(a.friction_force for a in sol.asperities)
     assert sol.friction_coefficient == pytest.approx(total / LOAD, rel=1e-13)
+    # bound from the gradient estimate: measured 9.5e-8 of 6.4e-5
     assert sol.friction_coefficient == pytest.approx(float(loads @ mus) / LOAD, rel=5 * grad + 1e-9)
     # unequal radii: mu_i differs between the spheres (mu ~ V lambda^2 k / (c R) at low De, not one number)
     assert np.ptp(mus) > 0.1 * mus.mean()

@@ -22,6 +22,7 @@ def _solve(mat: Material, V: float = 0.0, cells: float = 24):
     sol = solve_contact(mat, 1.0, CENTRE, LOAD, V, cells=cells)
     assert sol.converged
     assert sol.load == pytest.approx(LOAD, rel=1e-9)
+    # solver-tolerance bound (docs/testing.md): measured 1.0e-8
     assert sum(a.load for a in sol.asperities) == pytest.approx(LOAD, rel=1e-7)
     return sol
 
@@ -43,8 +44,10 @@ def test_thick_layer_is_the_half_space_shifted(terms: tuple, V: float) -> None:
         np.testing.assert_allclose(p_l.p, p_h.p, rtol=0, atol=20.0 / t**2 * p_h.p.max())
         shift = Material(E=E, nu=NU, terms=terms).c_eff * (1 - NU**2) * c0 * LOAD / (math.pi * E * t)
         rel.append((lay.approach - half.approach) / shift - 1.0)
-    assert abs(rel[-1]) < 1e-4
-    assert rel[0] / rel[1] == pytest.approx(4.0, rel=0.1) and rel[1] / rel[2] == pytest.approx(4.0, rel=0.1)
+    # second order: finest 8.0e-6, ratios within 1.8e-2 of 4 (measured)
+    assert abs(rel[-1]) < 3.9e-5
+    assert rel[0] / rel[1] == pytest.approx(4.0, rel=0.085)
+    assert rel[1] / rel[2] == pytest.approx(4.0, rel=0.085)
 
 
 @pytest.mark.parametrize("base", ["bonded", "frictionless"])
@@ -98,13 +101,13 @@ def test_far_pairs_on_a_layer(t: float) -> None:
     loads = np.array([a.load for a in fast.asperities])
     np.testing.assert_allclose(loads, [a.load for a in exact.asperities], rtol=1e-9)
     if t < 1.0:
-        np.testing.assert_allclose(loads, LOAD, rtol=1e-3)
+        np.testing.assert_allclose(loads, LOAD, rtol=3e-6)  # measured 6.5e-7
 
 
 def test_winkler_modulus_limits() -> None:
     uniaxial = E * (1 - NU) / ((1 + NU) * (1 - 2 * NU))
-    assert winkler_modulus(E, NU, 0.1, "bonded") == pytest.approx(uniaxial / 0.1)
-    assert winkler_modulus(E, NU, 0.1, "frictionless") == pytest.approx(E / ((1 - NU**2) * 0.1))
+    assert winkler_modulus(E, NU, 0.1, "bonded") == pytest.approx(uniaxial / 0.1, rel=1e-12)
+    assert winkler_modulus(E, NU, 0.1, "frictionless") == pytest.approx(E / ((1 - NU**2) * 0.1), rel=1e-12)
     with pytest.raises(ValueError, match="nu = 0.5"):
         winkler_modulus(E, 0.5, 0.1, "bonded")
 

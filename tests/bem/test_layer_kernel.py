@@ -160,8 +160,9 @@ def test_thick_layer_equals_half_space_to_the_correction() -> None:
         diff = layer_influence_table(ELASTIC, 0.0, h, R, R, t) - half
         assert np.abs(diff).max() <= 1.01 * _pref(ELASTIC) * h * h * abs(c0) / t
         errs.append(np.abs(diff * t / (_pref(ELASTIC) * h * h) - c0).max())
-    assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.05)
-    assert errs[1] / errs[2] == pytest.approx(4.0, rel=0.05)
+    # second order: the ratios within 5.7e-4 and 1.4e-4 of 4 (measured)
+    assert errs[0] / errs[1] == pytest.approx(4.0, rel=2.8e-3)
+    assert errs[1] / errs[2] == pytest.approx(4.0, rel=7e-4)
 
 
 @pytest.mark.parametrize("base", ["bonded", "frictionless"])
@@ -179,7 +180,8 @@ def test_velocity_limits_are_the_elastic_layer(base: str) -> None:
     slow = [np.abs(table(V) - long).max() for V in (1e-4, 1e-5, 1e-6)]
     fast = [np.abs(table(V) - inst).max() for V in (1e3, 1e4, 1e5)]
     for e in (slow, fast):
-        assert e[0] / e[1] == pytest.approx(10.0, rel=0.05) and e[1] / e[2] == pytest.approx(10.0, rel=0.05)
+        # the ratios within 6.4e-3 of 10 (measured, every case)
+        assert e[0] / e[1] == pytest.approx(10.0, rel=0.03) and e[1] / e[2] == pytest.approx(10.0, rel=0.03)
 
 
 def _fft_correction(mat: Material, V: float, h: float, t: float, base: str, N: int, r: int,
@@ -215,8 +217,9 @@ def test_table_against_zero_padded_fft(base: str, mat: Material, V: float) -> No
         B = _fft_correction(mat, V, h, t, base, N, 2, R)
         errs.append(np.abs(A - (B - B[R, R])).max() / np.abs(A).max())
     assert errs[-1] < 1e-4
-    assert errs[0] / errs[1] == pytest.approx(8.0, rel=0.1)
-    assert errs[1] / errs[2] == pytest.approx(8.0, rel=0.1)
+    # third order: the ratios within 1.2e-2 and 2.9e-3 of 8 (measured, every case)
+    assert errs[0] / errs[1] == pytest.approx(8.0, rel=0.05)
+    assert errs[1] / errs[2] == pytest.approx(8.0, rel=0.014)
 
 
 def test_periodic_compliance() -> None:

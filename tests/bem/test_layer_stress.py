@@ -59,7 +59,7 @@ def test_navier_and_hooke_by_finite_differences(base: str, nu: float) -> None:
                    f["sxixi"] - (lam * div + 2 * G * 1j * f["Euxi"]), f["sperp"] - lam * div]
             errs.append(max(np.abs(r).max() for r in res))
         assert errs[1] < 1e-4
-        assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.05)  # second order: a truncation, not a bug
+        assert errs[0] / errs[1] == pytest.approx(4.0, rel=6e-5)  # second order (measured 1.3e-5)
 
 
 def test_grid_surface_traction_periodic() -> None:

@@ -58,6 +58,7 @@ def test_far_field_within_bound_with_wake_pairs_coupled_exactly(deborah):
     err = max(float(np.abs(a - b).max()) for a, b in zip(op.apply(p), exact.apply(p), strict=True))
     far = float(np.abs(_far_part(op, exact, p)).max())
     assert far > 0.0
+    # the far-field approximation's accuracy target (BOUND), a specification: measured 5.8e-7 x it
     assert err <= BOUND * far, (err / far, BOUND)
 
 
@@ -70,6 +71,7 @@ def test_far_pair_beyond_the_wake_reach():
     assert len(op.far_pairs) == 2
     p = [np.ones((r.nx, r.ny)) for r in plan.regions]
     err = max(float(np.abs(a - b).max()) for a, b in zip(op.apply(p), exact.apply(p), strict=True))
+    # the far-field approximation's accuracy target (BOUND): measured 2.8e-8 x it
     assert err <= BOUND * float(np.abs(_far_part(op, exact, p)).max())
 
 
@@ -81,6 +83,7 @@ def test_contact_with_long_range_equals_exact_coupling(deborah):
     exact = solve_contact(MAT, cases.RADIUS, WAKE_AND_FAR, 3 * cases.LOAD, V, long_range=False, **kw)
     assert approx.far_pairs == 4 and exact.far_pairs == 0
     err = max(float(np.abs(a.p - e.p).max()) for a, e in zip(approx.patches, exact.patches, strict=True))
+    # the far-field approximation's accuracy target (BOUND): measured 6.3e-8 x it
     assert err <= BOUND * exact.max_pressure, err / exact.max_pressure
     assert abs(approx.approach / exact.approach - 1) <= BOUND
 
@@ -140,6 +143,7 @@ def test_grid_far_field_against_the_exact_field(deborah, wake):
         assert len(op.near_pairs) > n  # wake pairs exist
     err, far = _grid_errors(plan, op, exact)
     assert far > 1e-3 * float(np.abs(exact.apply([np.ones((r.nx, r.ny)) for r in plan.regions])[0]).max())
+    # the far-field approximation's accuracy target (FAR_TOL): measured at most 4.4e-3 x it
     assert err <= FAR_TOL * far, (err / far, FAR_TOL)
 
 
@@ -215,6 +219,7 @@ def test_grid_error_falls_at_the_interpolation_order():
     for q in (6, 8):
         e8, e12 = _pair_errors(q, 8.0), _pair_errors(q, 12.0)
         assert e8 / e12 >= 1.5 ** (q - 1), (q, e8, e12)
+    # the far-field approximation's accuracy target (FAR_TOL): measured 0.11 x it (0.014 x in the wake case)
     assert _pair_errors(GRID_ORDER, NEAR_RADIUS) <= FAR_TOL
     assert _pair_errors(8, 12.0) < _pair_errors(6, 12.0)
 

@@ -104,8 +104,8 @@ def test_one_term_per_decade_misses_the_loss_modulus():
 
 def test_grid_covers_the_window_plus_one_decade():
     g = tau_grid(1e-2, 1e3, 2)
-    assert g[0] == pytest.approx(1e3) and g[-1] == pytest.approx(1e-4) and len(g) == 15
-    assert np.allclose(np.diff(np.log10(g)), -0.5)
+    assert g[0] == pytest.approx(1e3, rel=1e-12) and g[-1] == pytest.approx(1e-4, rel=1e-12) and len(g) == 15
+    assert np.allclose(np.diff(np.log10(g)), -0.5, rtol=1e-12, atol=0)
 
 
 @pytest.mark.parametrize("deborah", [0.1, 1.0, 10.0])

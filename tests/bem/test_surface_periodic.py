@@ -79,6 +79,7 @@ def test_active_set_gmres_matches_a_dense_viscoelastic_solve():
     A = _dense_matrix(VISCO, 0.3, d, (n, n))
     p, D = _dense_active_set(A, (h.max() - h).ravel(), load, d * d)
     np.testing.assert_allclose(s.pressure.ravel(), p, rtol=0, atol=1e-8 * p.max())
+    # solver-tolerance bound (docs/testing.md): measured 4.2e-14
     assert s.approach == pytest.approx(D, rel=1e-8)
     assert s.friction_coefficient > 0
 
@@ -110,6 +111,7 @@ def test_translation_and_y_mirror(mat, velocity):
     moved = solve_map_contact(mat, np.roll(h, (5, -3), axis=(0, 1)), d, pressure=0.01, velocity=velocity,
                               tol=1e-11)
     atol = 1e-8 * base.max_pressure
+    # solver-tolerance bounds (docs/testing.md): 1.4e-15 and 5.0e-12 of the maximum, 7.9e-15 (mu)
     np.testing.assert_allclose(moved.pressure, np.roll(base.pressure, (5, -3), axis=(0, 1)), atol=atol)
     assert moved.friction_coefficient == pytest.approx(base.friction_coefficient, rel=1e-7, abs=1e-12)
     mirror = solve_map_contact(mat, h[:, ::-1], d, pressure=0.01, velocity=velocity, tol=1e-11)
@@ -123,6 +125,7 @@ def test_elastic_similarity():
     a = solve_map_contact(ELASTIC, h, d, pressure=0.01, tol=1e-11)
     b = solve_map_contact(Material(E=s_ * ELASTIC.E, nu=ELASTIC.nu), h, d, pressure=0.01 * s_, tol=1e-11)
     assert np.array_equal(a.pressure > 0, b.pressure > 0)
+    # solver-tolerance bounds (docs/testing.md): measured 6.1e-16 of the maximum and 3.3e-16
     np.testing.assert_allclose(b.pressure / s_, a.pressure, atol=1e-8 * a.max_pressure)
     assert b.approach == pytest.approx(a.approach, rel=1e-8)
 

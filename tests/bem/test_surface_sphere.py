@@ -38,6 +38,7 @@ def test_free_sphere_map_reproduces_the_sphere_solver(velocity, c):
     sol, s = _compare(mat, velocity, 16, tol)
     asp = sol.asperities[0]
     assert s.load == pytest.approx(LOAD, rel=1e-12)
+    # solver-tolerance bounds (docs/testing.md): measured 9.1e-11, 5.9e-9 and 5.0e-12 (mu)
     assert s.approach == pytest.approx(sol.approach, rel=100 * tol)
     assert s.max_pressure == pytest.approx(asp.max_pressure, rel=100 * tol)
     mu = sol.friction_coefficient

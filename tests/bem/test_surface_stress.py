@@ -85,7 +85,7 @@ def test_free_sphere_map_matches_bem_stress():
     depths = np.array([0.3, 0.5, 1.0, 2.0]) * a  # deep enough for the maximum to sit on the axis x = 0
     ref = reduced_stress_profile(sol.patches, NU, depths, y=0.0)
     mine = reduced_stress_lines(s.pressure, h, NU, depths, periodic=False, track=m)
-    np.testing.assert_allclose(mine.sigma_max, ref.sigma_max, rtol=1e-7)
+    np.testing.assert_allclose(mine.sigma_max, ref.sigma_max, rtol=1e-10)  # two summations: 2.4e-11
     np.testing.assert_allclose(mine.x_of_max - m * h, ref.x_of_max, atol=1e-12)
 
 

@@ -66,7 +66,7 @@ def test_periodic_wrap_finds_a_cap_across_the_edge_and_free_edges_are_excluded()
     per_e = find_summits(h_edge, 1.0 / n, periodic=True)
     free_e = find_summits(h_edge, 1.0 / n, periodic=False)
     assert per_e.count == 3 and free_e.count == 2
-    assert per.density == pytest.approx(3.0)
+    assert per.density == pytest.approx(3.0, rel=1e-12)
 
 
 def test_bad_input():

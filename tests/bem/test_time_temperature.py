@@ -52,7 +52,8 @@ def test_every_time_constant_is_multiplied_by_a_T(form):
     assert derived(ref)["a_T"] == 1.0
     d = derived(hot)
     assert d["a_T"] == pytest.approx(0.1, rel=1e-14)
-    assert d["temperature"] == {"T": T, "T_ref": 20.0, "law": "wlf", "log10_a_T": pytest.approx(-1.0)}
+    assert d["temperature"] == {"T": T, "T_ref": 20.0, "law": "wlf",
+                                "log10_a_T": pytest.approx(-1.0, rel=1e-12)}
     m0, m1 = ref.material.build(), hot.material.build()
     assert np.allclose(m1.lam, 0.1 * m0.lam, rtol=1e-12) and np.allclose(m1.kappa, m0.kappa, rtol=1e-12)
     assert m1.E == pytest.approx(m0.E, rel=1e-15) and m1.E_long == pytest.approx(m0.E_long, rel=1e-12)
@@ -73,6 +74,7 @@ def test_raising_T_equals_lowering_V(tmp_path):
     c_hot, c_slow = s_hot["contact"], s_slow["contact"]
     assert c_hot["friction_coefficient"] > 0.01  # a real viscoelastic case (De ~ 1)
     for key in ("friction_coefficient", "approach", "max_pressure", "contact_area"):
+        # solver-tolerance bounds (docs/testing.md): measured 7.8e-16 and 2.9e-14 of the maximum
         assert c_hot[key] == pytest.approx(c_slow[key], rel=1e-7), key
     p_hot = np.load(tmp_path / "hot" / "pressure.npz")["p_0"]
     p_slow = np.load(tmp_path / "slow" / "pressure.npz")["p_0"]
