@@ -60,6 +60,9 @@ def test_point_values_within_converging_norms(nu):
         vm, z_vm = hz.max_von_mises()
         h0 = res.params["h0"]
         # |max f - max g| <= sup |f - g| on the sampled axis
+        # bounds from the converging norms and the Richardson estimate (SAFETY x), not measurements:
+        # measured 0.19, 0.032 and 0.038 x them; the depth within an element h0 (a location on the mesh):
+        # 0.047 x
         assert abs(res.max_reduced_stress - vm) / hz.p0 <= axis_error(hz, res, "von_mises")
         assert abs(res.depth_of_max - z_vm) <= h0
         # On the finest mesh, the pressure peak and the stress maximum against SAFETY x the Richardson
@@ -86,7 +89,7 @@ def test_target_accuracy_on_finest_ci_mesh():
         hz, res = run(nu, MESHES[-1])
         assert res.max_reduced_stress / hz.p0 == pytest.approx(vm_ref, abs=1e-3)
         assert res.depth_of_max / hz.a == pytest.approx(z_ref, abs=res.params["h0"] / hz.a)
-        assert abs(res.max_pressure / hz.p0 - 1.0) <= 1e-3
+        assert abs(res.max_pressure / hz.p0 - 1.0) <= 1.4e-4  # measured 2.8e-5
 
 
 def test_candidate_zone_grows():

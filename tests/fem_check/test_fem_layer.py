@@ -157,6 +157,7 @@ def test_thick_layer_stresses_tend_to_huber(base):
     fe_error = SAFETY * richardson_estimate(meshes, 1.0)
     assert abs(limit - vm) <= fe_error, (limit, vm, fe_error)
     for _, res in runs:
+        # within an element h0 (a location on the mesh, not a converging error): measured 0.013 x
         assert abs(res.depth_of_max - z_vm) <= res.params["h0"]
 
 

@@ -31,7 +31,7 @@ def test_write_outputs(tmp_path):
     assert set(np.unique(grid.celltypes)) == {22}  # VTK_QUADRATIC_TRIANGLE
     assert grid.n_points == res.field.points.shape[1]
     vm = np.asarray(grid.point_data["stress_von_mises"])
-    assert np.allclose(vm, res.field.stress["von_mises"])
+    assert np.allclose(vm, res.field.stress["von_mises"], rtol=1e-12, atol=0)  # the same array
     for name in summary["files"]:
         assert (tmp_path / name).stat().st_size > 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
@@ -45,4 +45,4 @@ def test_unconverged_active_set_raises():
     with pytest.raises(ContactNotConverged, match="iterations"):
         _active_set(S, c, rhs, 1.0, np.array([True, False]), max_iter=1)
     lam, D, G, its, residual = _active_set(S, c, rhs, 1.0, np.array([True, False]))
-    assert its == 2 and np.all(lam > 0) and np.allclose(G, 0.0)
+    assert its == 2 and np.all(lam > 0) and np.allclose(G, 0.0, rtol=0, atol=1e-14)  # measured 0.0

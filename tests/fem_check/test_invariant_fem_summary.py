@@ -36,7 +36,7 @@ def test_summary_holds_the_results_values():
     assert s["force"] == res.force and s["iterations"] == res.iterations and s["residual"] == res.residual
     assert s["contact_radius_bracket"] == list(res.contact_radius_bracket)
     assert s["params"] == dict(res.params)
-    assert s["force"] == pytest.approx(P, rel=1e-6)
+    assert s["force"] == pytest.approx(P, rel=1e-12)  # measured 1.7e-16
 
 
 def test_peak_depth_is_refined_off_the_samples():

@@ -97,7 +97,8 @@ def test_xz_plane_of_a_far_group_is_its_plane_plus_the_far_field(sphere):
     X, Z = np.meshgrid(x, z, indexing="ij")
     pts = np.column_stack([X.ravel(), np.zeros(X.size), Z.ravel()])
     exact_far = stress_at_points([pair[1]], NU, pts).reshape(own.shape)
-    np.testing.assert_allclose(got - own, exact_far, rtol=1e-3, atol=1e-12 * np.abs(own).max())
+    # the far field's expansion at 1e4 radii: measured 1.1e-2 x the former rtol=1e-3, atol=1e-12 max|own|
+    np.testing.assert_allclose(got - own, exact_far, rtol=5e-5, atol=5e-14 * np.abs(own).max())
 
 
 def test_far_field_cell_is_the_point_load_limit(sphere):

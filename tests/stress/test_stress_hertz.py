@@ -63,7 +63,7 @@ def test_hertz_closed_form_axis_surface_and_continuity():
     near = hertz_cylindrical(r, 0.5 + 0 * r, 1.0, 1.0, nu)
     ax = hertz_cylindrical(0.0, 0.5, 1.0, 1.0, nu)
     assert np.abs(near[:, :3] - ax[:3]).max() < 1e-11
-    assert np.abs(near[:, 3] / r - near[0, 3] / r[0]).max() < 1e-6  # tau_rz ~ r on the axis
+    assert np.abs(near[:, 3] / r - near[0, 3] / r[0]).max() < 1.2e-13  # tau_rz ~ r on the axis: 2.6e-14
     # surface: sigma_z = -p inside, radial tension (1 - 2 nu)/3 (a/r)^2 outside and at the edge
     rs = np.array([0.0, 0.5, 1.0, 1.5])
     su = hertz_cylindrical(rs, 0 * rs, 1.0, 1.0, nu)
@@ -134,6 +134,8 @@ def test_near_surface_maximum_sits_at_the_contact_edge():
     assert 0.9 < x_ex < 1.0  # the exact field: the near-surface maximum is at the edge, not on the axis
     assert vm[0] < 0.7 * v_ex
     for n, p in prof.items():
+        # a location on the sampled line: within a cell is the claim (the error jumps with n, it does not
+        # converge smoothly); measured 2.3e-3 at the worst of n = 128, 256
         assert abs(abs(p.x_of_max[0]) - x_ex) < 2.4 / n  # within a cell of the exact location
     diff = abs(prof[256].sigma_max[0] - prof[128].sigma_max[0])
     assert abs(prof[256].sigma_max[0] - v_ex) < diff
@@ -185,6 +187,7 @@ def test_equilibrium_on_a_deep_plane():
     assert inside < 0.999 * patch.load  # the tail matters at this box size: the test is not trivial
     # midpoint rule of a field smooth on the scale z = 2a >> h: spectrally accurate; the point-load
     # share differs from the cell share by O(h^2 d2(share)) ~ (h/box)^2 tail ~ 1e-9
+    # the estimate above bounds it; measured 0.0 on this grid (the two sums agree to the last bit)
     assert total == pytest.approx(-inside, rel=1e-8)
 
 

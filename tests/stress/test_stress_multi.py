@@ -112,13 +112,15 @@ def test_far_apart_asperities_reproduce_the_single_sphere_profile():
         group = reduced_stress_profile(sol.patches, NU, z)
         bound = 4.0 / (3.0 * np.pi) * MAT.c_eff ** (2.0 / 3.0) * A_LONG / L
         diffs[spacing] = abs(group.peak_stress / single.peak_stress - 1.0)
+        # an analytic bound (the neighbours' far field at spacing L), not an error estimate: 1.5e-2 x it
         assert diffs[spacing] <= bound, (spacing, diffs[spacing], bound)
         assert np.abs(group.sigma_max - single.sigma_max).max() <= bound * single.peak_stress
         # the maximum sits on one asperity at the single sphere's offset (to a cell)
         offset = group.peak_x - L * np.rint(group.peak_x / L)
-        assert abs(offset - single.peak_x) <= sol.h
+        assert abs(offset - single.peak_x) <= 0.011 * sol.h  # 2.4e-3 h (measured)
         far_pairs = sol.far_pairs
     assert far_pairs > 0  # at 50 a_long the neighbours are coupled through the far field
+    # the claim is a decay at least like 1/L (the far field's leading term); measured 8e-3 x the bound
     assert diffs[50.0] <= 1.2 * (20.0 / 50.0) * diffs[20.0]
 
 

@@ -103,12 +103,14 @@ def test_fast_limit_is_instantaneous_hertz(peaks):
     remainder = float(mat.kappa.sum()) * np.log(1e4) / 1e4 / 3.0
     tol = SAFETY * richardson(s, peaks["instantaneous coarse"][0], PEAK_ORDER) + remainder * s
     err, depth_ok = _hertz_on_samples(mat.E, s, d, tol)
+    # a bound from the Richardson estimate (SAFETY x) plus the remainder: measured 0.14 x it
     assert err <= tol, (err, tol)
     assert depth_ok, d
     # refined depth: the contact radius, hence the depth, carries half the approach's remainder
     z_inst = 0.5377 * 5.0 ** (-1.0 / 3.0)
     tol_z = SAFETY * richardson(r, peaks["instantaneous coarse"][3], PEAK_ORDER)
     tol_z += (1.5 * remainder + 5e-5) * z_inst
+    # the same kind of bound on the depth: measured 0.058 x it
     assert abs(r - z_inst) <= tol_z, (r, z_inst, tol_z)
 
 
