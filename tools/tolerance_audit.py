@@ -35,6 +35,7 @@ import math
 import re
 import sys
 import threading
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,7 +50,10 @@ TESTS = str(ROOT / "tests")
 #: rtol at or below this is the rounding class (an identity), above it a method tolerance.
 ROUNDING_RTOL = 1e-9
 FIELDS = ["site", "kind", "class", "calls", "rtol", "atol", "max_abs_err", "max_rel_err", "ratio",
-          "failed", "source"]
+          "failed", "status", "source"]
+#: Words of a comment that gives the measured error (on the statement, the lines above it, or the
+#: ``#:`` comment of a module constant the statement uses).
+_MEASURED = re.compile(r"#.*\bmeasured\b")
 
 
 @dataclass
@@ -67,14 +71,17 @@ class Site:
     failed: int = 0
     source: str = ""
     cls: str = ""
+    scale: float = 0.0
 
     def row(self) -> dict[str, str]:
         """The CSV row."""
-        cls = self.cls or ("rounding" if self.rtol <= ROUNDING_RTOL else "method")
+        rounding = self.rtol <= ROUNDING_RTOL and self.atol <= ROUNDING_RTOL * (self.scale or 1.0)
+        cls = self.cls or ("rounding" if rounding else "method")
         return {"site": self.site, "kind": self.kind, "class": cls, "calls": str(self.calls),
                 "rtol": f"{self.rtol:.3g}", "atol": f"{self.atol:.3g}",
                 "max_abs_err": f"{self.max_abs:.3g}", "max_rel_err": f"{self.max_rel:.3g}",
-                "ratio": f"{self.ratio:.3g}", "failed": str(self.failed), "source": self.source}
+                "ratio": f"{self.ratio:.3g}", "failed": str(self.failed), "status": "",
+                "source": self.source}
 
 
 @dataclass
@@ -116,6 +123,7 @@ class Audit:
             s.max_abs = max(s.max_abs, float(err.max()))
             s.max_rel = max(s.max_rel, float(rel.max()))
             s.ratio = min(s.ratio, float(ratio.min()))
+            s.scale = max(s.scale, float(np.abs(d).max()))
         s.failed += 0 if passed else 1
 
     def write(self, path: Path) -> None:
@@ -281,7 +289,9 @@ def _explained(expl: str) -> tuple[float, str, float] | None:
     """(A, op, B) of an explanation whose first line compares two numbers, else None."""
     line = _WRAP.sub(r"\1", expl.splitlines()[0].strip()) if expl else ""
     try:
-        t = ast.parse(line, mode="eval").body
+        with warnings.catch_warnings():  # an explanation may hold a repr with stray escapes
+            warnings.simplefilter("ignore")
+            t = ast.parse(line, mode="eval").body
     except SyntaxError:
         return None
     if not isinstance(t, ast.Compare) or len(t.ops) != 1:
@@ -372,6 +382,35 @@ def scan(paths: list[Path]) -> list[tuple[str, str]]:
     return out
 
 
+def _commented(site: str, cache: dict[str, list[str]]) -> bool:
+    """Whether the comparison at ``site`` carries a comment giving the measured error."""
+    name, _, line = site.rpartition(":")
+    if name not in cache:
+        path = ROOT / name
+        cache[name] = path.read_text().splitlines() if path.is_file() else []
+    lines, k = cache[name], int(line) - 1
+    if any(_MEASURED.search(t) for t in lines[max(k - 4, 0): k + 2]):
+        return True
+    for const in set(re.findall(r"\b[A-Z][A-Z_]{2,}\b", lines[k] if k < len(lines) else "")):
+        for i, t in enumerate(lines):
+            if t.startswith(f"{const} = "):
+                j = i - 1
+                while j >= 0 and lines[j].startswith("#:"):
+                    if _MEASURED.search(lines[j]):
+                        return True
+                    j -= 1
+    return False
+
+
+def status(row: dict[str, str], cache: dict[str, list[str]]) -> str:
+    """rounding, lower bound, within 5x, commented (wider, with the measured error) or over 5x."""
+    if row["class"] in ("rounding", "lower bound"):
+        return row["class"]
+    if float(row["ratio"]) <= 5.0:
+        return "within 5x"
+    return "commented" if _commented(row["site"], cache) else "over 5x"
+
+
 def main(argv: list[str] | None = None) -> int:
     """``merge`` CSVs into one table (optionally markdown) or ``scan`` for bare tolerance asserts."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -396,13 +435,21 @@ def main(argv: list[str] | None = None) -> int:
     for p in a.csv:
         with open(p) as f:
             rows.extend(csv.DictReader(f))
+    cache: dict[str, list[str]] = {}
+    for r in rows:
+        r["status"] = status(r, cache)
     write_rows(a.out, rows)
     if a.md:
         with open(a.md, "w") as f:
             f.write("| " + " | ".join(FIELDS) + " |\n|" + " --- |" * len(FIELDS) + "\n")
             for r in sorted(rows, key=lambda r: (-float(r["ratio"]), r["site"])):
                 f.write("| " + " | ".join(r[k].replace("|", "\\|") for k in FIELDS) + " |\n")
-    print(f"{len(rows)} sites; {sum(float(r['ratio']) > 5 for r in rows)} with tolerance > 5x error")
+    counts = {k: sum(r["status"] == k for r in rows)
+              for k in ("rounding", "lower bound", "within 5x", "commented", "over 5x")}
+    print(f"{len(rows)} sites: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    for r in rows:
+        if r["status"] == "over 5x":
+            print(f"  over 5x: {r['site']} ({r['kind']}, ratio {r['ratio']})")
     return 0
 
 

@@ -76,7 +76,7 @@ def test_arrays(in_memory):
 def test_wear_curve_and_xz():
     res = ew.run("single", want=["wear", "stress_xz"], set={**QUICK, "wear.path": 2.0}, progress=False)
     assert res.wear_curve.dtype.names == ("path", "wear")
-    assert res.wear_curve["path"][-1] == pytest.approx(2.0)
+    assert res.wear_curve["path"][-1] == pytest.approx(2.0, rel=1e-12)
     xz = res.stress_xz
     assert xz["stress"].shape == (len(xz["x"]), len(xz["z"]), 6)
     assert res.summary["stress_xz"]["max_reduced_stress"] >= float(xz["von_mises"].max())

@@ -64,7 +64,7 @@ def test_hz_and_rad_per_s_give_the_same_material(tmp_path):
     good_curve(tmp_path / "rad.csv", "rad/s")
     a = load_scene({"material": {"dma": str(tmp_path / "hz.csv")}}).material.build()
     b = load_scene({"material": {"dma": str(tmp_path / "rad.csv")}}).material.build()
-    assert np.allclose(a.lam, b.lam, rtol=1e-9) and np.allclose(a.k, b.k, rtol=1e-6)
+    assert np.allclose(a.lam, b.lam, rtol=1e-9) and np.allclose(a.k, b.k, rtol=1e-9)  # measured 0.0
 
 
 def test_header_variants_comments_and_descending_order(tmp_path):
@@ -75,7 +75,7 @@ def test_header_variants_comments_and_descending_order(tmp_path):
     path.write_text(f"# master curve at 20 C\n\nE_STORAGE, Frequency (rad/s), extra, e_loss\n{rows}\n")
     curve = read_master_curve(path)
     assert curve.frequency_unit == "rad/s" and curve.modulus_unit is None
-    assert np.all(np.diff(curve.omega) > 0) and np.allclose(curve.omega, FREQ_HZ)
+    assert np.all(np.diff(curve.omega) > 0) and np.allclose(curve.omega, FREQ_HZ, rtol=1e-12, atol=0)
     path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())  # spreadsheet export with a UTF-8 BOM
     assert np.array_equal(read_master_curve(path).storage, curve.storage)
 
@@ -151,8 +151,9 @@ def test_example_dma_scene(monkeypatch, tmp_path):
     assert d["dma_fit"]["storage_max_rel_error"] < 1e-5 and d["dma_fit"]["loss_max_rel_error"] < 1e-5
     big = sorted((t["tau"], t["E"]) for t in d["relaxation"]["terms"] if t["E"] > 1e-3)
     a_T = d["a_T"]
-    assert np.allclose([tau / a_T for tau, _ in big], [1e-3, 1e-2, 1e-1, 1.0], rtol=1e-4)
-    assert np.allclose([e for _, e in big], [6.0, 5.0, 4.0, 3.0], rtol=1e-4)
+    # the fit recovers the synthetic series: times exactly (measured 0.0), moduli to 2.2e-6
+    assert np.allclose([tau / a_T for tau, _ in big], [1e-3, 1e-2, 1e-1, 1.0], rtol=1e-12)
+    assert np.allclose([e for _, e in big], [6.0, 5.0, 4.0, 3.0], rtol=1e-5)
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -187,11 +187,13 @@ def test_dma_frequency_unit_is_honoured(tmp_path):
     hz, rad = fits["Hz"].relaxation, fits["rad/s"].relaxation
     bound = sum(r.fit.storage_max_rel_error + r.fit.loss_max_rel_error for r in fits.values())
     w = 2 * np.pi * f
+    # the bound is the two fits' own errors (an estimate): measured 0.17 x it
     assert np.max(np.abs(rad.complex_modulus(w / (2 * np.pi)) / hz.complex_modulus(w) - 1.0)) < bound
 
     def mean_log_tau(s):
         return float(np.sum(s.E * np.log(s.tau)) / np.sum(s.E))
 
+    # half the tau grid's log spacing (a location on the grid): measured 0.020 x it
     assert abs(mean_log_tau(rad) - mean_log_tau(hz) - math.log(2 * np.pi)) < math.log(10) / (2 * per)
     for r in fits.values():
         assert r.check.max_rel_diff < 1e-13
@@ -679,5 +681,5 @@ def test_far_apart_spheres_run_like_one(tmp_path):
     one = ew.run("single", want=["contact", "stress_profile"], progress=False,
                  set={"mesh.cells": 12, "sliding.load": 0.04})
     a, b = two.profile["sigma_p"], one.profile["sigma_p"]
-    assert np.max(np.abs(a - b)) < 1e-5 * b.max()
+    assert np.max(np.abs(a - b)) < 1.1e-6 * b.max()  # measured 2.3e-7
     assert two.stress_xz["x"].max() - two.stress_xz["x"].min() < 100.0  # the plane of one group

@@ -123,8 +123,8 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
         np.testing.assert_allclose(np.diff(x), h, rtol=1e-9)
         np.testing.assert_allclose(np.diff(y), h, rtol=1e-9)
         # cell centres on the lattice anchored at the origin (the solver's common lattice)
-        np.testing.assert_allclose(x / h, np.rint(x / h), atol=1e-9)
-        np.testing.assert_allclose(y / h, np.rint(y / h), atol=1e-9)
+        np.testing.assert_allclose(x / h, np.rint(x / h), atol=1e-9, rtol=0)
+        np.testing.assert_allclose(y / h, np.rint(y / h), atol=1e-9, rtol=0)
         xx, yy = np.meshgrid(x, y, indexing="ij")
         X.append(xx.ravel()), Y.append(yy.ravel()), P.append(p.ravel())
         Mem.append(np.full(p.size, q))
@@ -135,7 +135,7 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     owner = np.argmin(f - heights[None, :], axis=1)
     c = s["contact"]
     assert c["cell_size"] == h
-    assert P.sum() * h * h == pytest.approx(LOAD, rel=10 * SOLVER_TOL)
+    assert P.sum() * h * h == pytest.approx(LOAD, rel=10 * SOLVER_TOL)  # measured 7.2e-10
     mu = 0.0
     for i, a in enumerate(c["asperities"]):
         mine = owner == i
@@ -217,13 +217,13 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     assert zz[kk - 1] <= sx["depth_of_max"] <= zz[kk + 1]
     assert sx["track"] == track and sx["shape"] == [len(x), len(zz)]
     assert sx["x_range"] == [x[0], x[-1]] and sx["depth_range"] == [zz[0], zz[-1]]
-    np.testing.assert_allclose(x / h, np.rint(x / h), atol=1e-9)  # on lattice cell centres
+    np.testing.assert_allclose(x / h, np.rint(x / h), atol=1e-9, rtol=0)  # on lattice cell centres
     # the plane's arrays sit where their coordinates say: direct summation at sampled points
     sel = [(i, kk), (0, len(zz) // 2), (len(x) // 3, 5), (len(x) - 1, len(zz) - 1)]
     pts = np.array([[x[a], track, zz[b]] for a, b in sel])
     direct = stress_at_points(patches, NU, pts)
     for (a, b), ds in zip(sel, direct, strict=True):
-        np.testing.assert_allclose(stress[a, b], ds, rtol=1e-8, atol=1e-9 * vm.max())
+        np.testing.assert_allclose(stress[a, b], ds, rtol=1e-12, atol=1e-12 * vm.max())
     at_max = _von_mises(stress_at_points(patches, NU, [[sx["x_of_max"], track, sx["depth_of_max"]]]))[0]
     assert at_max == pytest.approx(sx["max_reduced_stress"], rel=1e-9)
 
@@ -272,8 +272,8 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     for q in range(n_regions):
         ix = np.rint((npz[f"x_{q}"] - px[0]) / h).astype(int)
         iy = np.rint((npz[f"y_{q}"] - py[0]) / h).astype(int)
-        np.testing.assert_allclose(px[ix], npz[f"x_{q}"], atol=1e-9 * h)
-        np.testing.assert_allclose(py[iy], npz[f"y_{q}"], atol=1e-9 * h)
+        np.testing.assert_allclose(px[ix], npz[f"x_{q}"], atol=1e-9 * h, rtol=0)
+        np.testing.assert_allclose(py[iy], npz[f"y_{q}"], atol=1e-9 * h, rtol=0)
         np.testing.assert_array_equal(img[np.ix_(ix, iy)], npz[f"p_{q}"])
     assert img.sum() == pytest.approx(P.sum(), rel=ROUND)
     for k in ("depth", "sigma_tilde", "x_of_max", "sigma_p"):
@@ -288,8 +288,8 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     order = np.lexsort((pts[:, 0], -pts[:, 2]))  # by depth, then x
     pts = pts[order]
     gx, gz = np.meshgrid(x, zz, indexing="xy")
-    np.testing.assert_allclose(pts[:, 0], gx.ravel(), atol=1e-9 * h)
-    np.testing.assert_allclose(-pts[:, 2], gz.ravel(), atol=1e-9 * zz[-1])
+    np.testing.assert_allclose(pts[:, 0], gx.ravel(), atol=1e-9 * h, rtol=0)
+    np.testing.assert_allclose(-pts[:, 2], gz.ravel(), atol=1e-9 * zz[-1], rtol=0)
     np.testing.assert_allclose(pts[:, 1], track, atol=1e-12)  # the plane lies on the track
     for k, name in enumerate(("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_yz", "sigma_zx")):
         np.testing.assert_allclose(np.asarray(vx.point_data[name])[order], stress[:, :, k].T.ravel(),

@@ -20,6 +20,8 @@ import pytest
 import elastowear as ew
 
 ELL, S, TAU = 2.5, 7.0, 0.3
+#: The contact solve converges to 1e-8 (pipeline tol) relative to the load: a scaled scene may stop at
+#: another iterate within it (measured: at most 1.4e-10).
 REL = 1e-8
 WANT = ["contact", "stress_profile", "stress_xz", "wear"]
 ROW = {

@@ -26,7 +26,7 @@ import elastowear as ew
 WANT = ["contact", "stress_profile", "stress_xz", "wear"]
 #: The contact solve converges the complementarity residual to 1e-8 (pipeline tol) relative to the load:
 #: transformed scenes may stop at another iterate within it (measured: 1e-15 for rows and merged contacts,
-#: 1e-10 for the field of five asperities).
+#: 1.6e-9 x the maximum pressure for the field of five asperities).
 REL = 1e-8
 #: Coordinates move by exact multiples of h: differences are rounding of sums of O(1) lengths.
 COORD = 1e-9
@@ -118,9 +118,9 @@ def _same_numbers(base: ew.Result, other: ew.Result, perm: list[int], dx: float 
     pb, po = base.profile, other.profile
     np.testing.assert_allclose(po["depth"], pb["depth"], rtol=REL)
     np.testing.assert_allclose(po["sigma_p"], pb["sigma_p"], rtol=REL, atol=REL * pb["sigma_p"].max())
-    np.testing.assert_allclose(po["x_of_max"], pb["x_of_max"] + dx, atol=COORD)
+    np.testing.assert_allclose(po["x_of_max"], pb["x_of_max"] + dx, atol=COORD, rtol=0)
     xb, xo = base.stress_xz, other.stress_xz
-    np.testing.assert_allclose(xo["x"], xb["x"] + dx, atol=COORD)
+    np.testing.assert_allclose(xo["x"], xb["x"] + dx, atol=COORD, rtol=0)
     np.testing.assert_allclose(xo["z"], xb["z"], rtol=REL)
     parity = np.array([1.0, 1.0, 1.0, sy, sy, 1.0])  # xx yy zz xy yz zx: xy, yz odd in y
     scale = REL * np.abs(xb["stress"]).max()

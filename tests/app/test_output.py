@@ -257,7 +257,7 @@ def test_file_in_the_way(tmp_path):
 def test_assemble_pressure_places_patches_on_the_lattice():
     patches, _ = hertz_patches()
     x0, y0, h, P = assemble_pressure(patches)
-    assert P.sum() * h**2 == pytest.approx(sum(p.load for p in patches))
+    assert P.sum() * h**2 == pytest.approx(sum(p.load for p in patches), rel=1e-12)
     for p in patches:
         i, j = round((p.x0 - x0) / h), round((p.y0 - y0) / h)
         np.testing.assert_array_equal(P[i : i + p.p.shape[0], j : j + p.p.shape[1]], p.p)
@@ -268,13 +268,13 @@ def test_write_pressure(tmp_path):
     assert write_pressure(tmp_path, patches, centres) == ["pressure.npz", "pressure.csv"]
     data = np.load(tmp_path / "pressure.npz")
     np.testing.assert_array_equal(data["p_1"], patches[1].p)
-    np.testing.assert_allclose(data["x_0"], patches[0].x)
-    np.testing.assert_allclose(data["centres"], centres)
+    np.testing.assert_allclose(data["x_0"], patches[0].x, rtol=1e-12)
+    np.testing.assert_allclose(data["centres"], centres, rtol=1e-12)
     rows = np.genfromtxt(tmp_path / "pressure.csv", delimiter=",", names=True)
     line = rows[rows["asperity"] == 0]
     np.testing.assert_allclose(line["y"], 0.0, atol=1e-12)
     j = int(np.argmin(np.abs(patches[0].y)))
-    np.testing.assert_allclose(line["p"], patches[0].p[:, j])
+    np.testing.assert_allclose(line["p"], patches[0].p[:, j], rtol=1e-12)
 
 
 def test_pressure_vti_round_trip(tmp_path):
@@ -283,9 +283,9 @@ def test_pressure_vti_round_trip(tmp_path):
     img = pv.read(tmp_path / "pressure.vti")
     x0, y0, h, P = assemble_pressure(patches)
     assert img.n_cells == P.size
-    np.testing.assert_allclose(img.cell_data["pressure"].reshape(P.shape, order="F"), P)
+    np.testing.assert_allclose(img.cell_data["pressure"].reshape(P.shape, order="F"), P, rtol=1e-12)
     centres = img.cell_centers().points.reshape(P.shape + (3,), order="F")
-    np.testing.assert_allclose(centres[3, 5, :2], [x0 + 3 * h, y0 + 5 * h])
+    np.testing.assert_allclose(centres[3, 5, :2], [x0 + 3 * h, y0 + 5 * h], rtol=1e-12)
     region = img.cell_data["region"].reshape(P.shape, order="F")
     assert set(np.unique(region)) == {-1, 0, 1}
 
@@ -302,11 +302,11 @@ def test_stress_xz_vti_round_trip(tmp_path):
     for i, k in [(0, 0), (8, 4), (3, 2)]:
         # find the point (x_i, 0, -z_k) and compare all arrays there
         n = int(np.argmin(np.linalg.norm(pts - [x[i], 0.0, -z[k]], axis=1)))
-        np.testing.assert_allclose(pts[n], [x[i], 0.0, -z[k]], atol=1e-12)
+        np.testing.assert_allclose(pts[n], [x[i], 0.0, -z[k]], atol=1e-12, rtol=0)
         for c, name in enumerate(vtk.STRESS_COMPONENTS):
-            assert img.point_data[name][n] == pytest.approx(stress[i, k, c])
-        assert img.point_data["von_mises"][n] == pytest.approx(vm[i, k])
-        assert img.point_data["depth"][n] == pytest.approx(z[k])
+            assert img.point_data[name][n] == pytest.approx(stress[i, k, c], rel=1e-12)
+        assert img.point_data["von_mises"][n] == pytest.approx(vm[i, k], rel=1e-12)
+        assert img.point_data["depth"][n] == pytest.approx(z[k], rel=1e-12)
     with pytest.raises(NumericalError, match="stress_xz"):
         stress[0, 0, 0] = np.nan
         vtk.stress_xz_image(x, z, stress, vm)
@@ -336,4 +336,4 @@ def test_pressure_vti_coarsens_huge_boxes(tmp_path, monkeypatch):
     k = int(img.field_data["coarsening"][0])
     assert k > 1 and img.n_cells <= 200
     h = patches[0].h * k
-    assert img.cell_data["pressure"].sum() * h**2 == pytest.approx(sum(p.load for p in patches))
+    assert img.cell_data["pressure"].sum() * h**2 == pytest.approx(sum(p.load for p in patches), rel=1e-12)

@@ -127,7 +127,7 @@ def test_only_wanted_stages_run(tmp_path, fake_contact, monkeypatch):
     assert CONTACT_KEYS <= set(s["contact"]) and s["stress"] is None and s["stress_xz"] is None
     assert set(s["timing"]) == {"contact", "vtk", "plots", "total"}
     img = pv.read(tmp_path / "out" / "pressure.vti")
-    assert img.cell_data["pressure"].max() == pytest.approx(s["contact"]["max_pressure"])
+    assert img.cell_data["pressure"].max() == pytest.approx(s["contact"]["max_pressure"], rel=1e-12)
 
 
 def test_non_finite_result_is_a_numerical_failure(tmp_path, fake_contact, capsys):
@@ -208,13 +208,14 @@ def test_end_to_end_single_sphere(tmp_path):
     assert s["stress"]["max_reduced_stress"] == pytest.approx(q24, rel=1e-12)
     assert s["stress"]["depth_of_max"] == pytest.approx(peaks[24].depth, rel=1e-12)
     tol = SAFETY * richardson(q24, q12, 1.5)
+    # bounds from the Richardson estimate (SAFETY x): measured 0.065 x (stress) and 0.12 x (depth)
     assert abs(q24 - exact) <= tol, (q24 / exact - 1, tol / exact)
     # the depth, by the same rule at its own order (measured 1.5 between 12 and 24 cells)
     z12, z24 = peaks[12].depth, peaks[24].depth
     assert abs(z24 - z_exact) <= SAFETY * richardson(z24, z12, 1.5), (z24 / z_exact - 1)
     assert prof["sigma_p"].max() <= s["stress"]["max_reduced_stress"]
     curve = np.genfromtxt(out / "wear_curve.csv", delimiter=",", names=True)
-    assert curve.dtype.names == ("path", "wear") and curve["path"][-1] == pytest.approx(10.0)
+    assert curve.dtype.names == ("path", "wear") and curve["path"][-1] == pytest.approx(10.0, rel=1e-12)
     img = pv.read(out / "stress_xz.vti")
     assert {"sigma_xx", "sigma_zz", "von_mises", "depth"} <= set(img.point_data)
     assert np.isfinite(img.point_data["von_mises"]).all()
@@ -231,7 +232,7 @@ def test_xz_plane_without_profile(tmp_path):
     assert sorted(os.listdir(out)) == ["asperity_loads.csv", "pressure.csv", "pressure.npz", "pressure.vti",
                                        "stress_xz.vti", "summary.json"]
     img = pv.read(out / "stress_xz.vti")
-    assert img.bounds[4] == pytest.approx(-0.5)
+    assert img.bounds[4] == pytest.approx(-0.5, rel=1e-12)
     # the summary's maximum is refined between the plane's depths: at or above the plane's largest value, by
     # a second-order amount in the depth spacing (measured 5e-5)
     vm_max = float(img.point_data["von_mises"].max())

@@ -43,7 +43,7 @@ def test_defaults_filled_in():
     assert (w.g, w.m, w.cycle_time, w.window, w.initial_damage, w.path) == (1.0, 0.3, 1.0, "auto", 0.0, 10.0)
     assert (w.threshold, w.resolution, w.window_used()) == (0.0, 40, 2.0)
     assert s.output.want == ["contact", "stress_profile", "stress_xz", "wear", "vtk", "plots"]
-    np.testing.assert_allclose(s.asperities.centres(), [[-1, 0], [0, 0], [1, 0]])
+    np.testing.assert_allclose(s.asperities.centres(), [[-1, 0], [0, 0], [1, 0]], rtol=1e-12)
 
 
 # -- one test per kind of invalid input: the message names key, value and what is allowed -------------------
@@ -239,19 +239,19 @@ def test_material_shorthand_and_long_term_modulus():
     s = load_scene(FIG2)
     m = s.material.build()
     assert isinstance(m, Material)
-    assert m.c_eff == pytest.approx(5.0) and m.E_long == pytest.approx(2.94)
-    assert m.G_long == pytest.approx(1.0)
-    np.testing.assert_allclose(m.k, [4.0 / (3 * lam) for lam in (0.001, 0.005, 0.0002)])
+    assert m.c_eff == pytest.approx(5.0, rel=1e-12) and m.E_long == pytest.approx(2.94, rel=1e-12)
+    assert m.G_long == pytest.approx(1.0, rel=1e-12)
+    np.testing.assert_allclose(m.k, [4.0 / (3 * lam) for lam in (0.001, 0.005, 0.0002)], rtol=1e-12)
     explicit = load_scene({"material": {"E": 5 * 2.94, "nu": 0.47, "creep": [
         {"k": 4.0 / (3 * lam), "lambda": lam} for lam in (0.001, 0.005, 0.0002)]}}).material.build()
-    assert explicit.E == pytest.approx(m.E) and np.allclose(explicit.k, m.k)
+    assert explicit.E == pytest.approx(m.E, rel=1e-12) and np.allclose(explicit.k, m.k, rtol=1e-12, atol=0)
 
 
 def test_derived_single_sphere_matches_physics_notes():
     s = load_scene({"material": {"nu": 0.47, "E_long": 2.94}, "asperities": {"count": 1},
                     "sliding": {"load": 0.12, "velocity": 1.0}})
     d = derived(s)
-    assert d["P_prime"] == pytest.approx(0.12) and d["V_prime"] == pytest.approx(1.0)
+    assert d["P_prime"] == pytest.approx(0.12, rel=1e-12) and d["V_prime"] == pytest.approx(1.0, rel=1e-12)
     assert d["hertz_long"]["a"] == pytest.approx(0.2878, abs=1e-4)
     assert d["hertz_long"]["p0"] == pytest.approx(0.6915, abs=1e-4)
     assert d["hertz_long"]["approach"] == pytest.approx(0.0829, abs=1e-4)
@@ -260,12 +260,12 @@ def test_derived_single_sphere_matches_physics_notes():
 
 def test_derived_fig2():
     d = derived(load_scene(FIG2))
-    assert d["c_eff"] == pytest.approx(5.0) and d["E"] == pytest.approx(14.7)
-    assert d["G_long"] == pytest.approx(1.0) and d["P_prime"] == pytest.approx(0.12)
+    assert d["c_eff"] == pytest.approx(5.0, rel=1e-12) and d["E"] == pytest.approx(14.7, rel=1e-12)
+    assert d["G_long"] == pytest.approx(1.0, rel=1e-12) and d["P_prime"] == pytest.approx(0.12, rel=1e-12)
     a = d["hertz_long"]["a"]
-    assert a == pytest.approx(0.2878 / 3 ** (1 / 3), rel=1e-3)  # load per asperity = P/3
-    np.testing.assert_allclose(d["deborah"], [1.25 * lam / a for lam in (0.001, 0.005, 0.0002)])
-    assert d["hertz_instantaneous"]["a"] == pytest.approx(a / 5 ** (1 / 3))
+    assert a == pytest.approx(0.2878 / 3 ** (1 / 3), rel=5e-4)  # P/3; 0.2878: 4 digits
+    np.testing.assert_allclose(d["deborah"], [1.25 * lam / a for lam in (0.001, 0.005, 0.0002)], rtol=1e-12)
+    assert d["hertz_instantaneous"]["a"] == pytest.approx(a / 5 ** (1 / 3), rel=1e-12)
     assert d["n_asperities"] == 3 and d["spacing_ratio"] == 1.0
 
 
@@ -288,7 +288,7 @@ def test_all_presets_validate():
         assert isinstance(s, Scene) and s.title
     de = derived(presets.load("fig3_v1.25_de"))["deborah"]
     lit = derived(presets.load("fig3_v1.25"))["deborah"]
-    np.testing.assert_allclose(de, 300 * np.asarray(lit))
+    np.testing.assert_allclose(de, 300 * np.asarray(lit), rtol=1e-12)
     assert max(derived(presets.load("fig6_v10_c5"))["deborah"]) <= 0.26  # physics.md §4: literal De <= 0.25
     assert derived(presets.load("single_viscoelastic"))["deborah"][0] == pytest.approx(1.0, abs=0.01)
     assert presets.load("single").material.build().is_elastic

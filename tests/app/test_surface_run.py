@@ -60,6 +60,7 @@ def _recompute(out: Path, s: dict) -> None:
     assert np.allclose(np.diff(x), d, rtol=1e-12) and np.allclose(np.diff(y), d, rtol=1e-12)
     c = s["contact"]
     P = p.sum() * d * d
+    # solver-tolerance bound (docs/testing.md): measured 1.2e-9
     assert P == pytest.approx(c["load"], rel=1e-6)
     assert p.max() == pytest.approx(c["max_pressure"], rel=1e-12)
     assert np.mean(p > 0) == pytest.approx(c["area_fraction"], rel=1e-12)
@@ -72,6 +73,7 @@ def _recompute(out: Path, s: dict) -> None:
     # mu = T / P, T = -sum p dh/dx d^2 (physics.md §8), central differences
     dhdx = (np.roll(h, -1, 0) - np.roll(h, 1, 0)) / (2 * d) if periodic else np.gradient(h, d, axis=0,
                                                                                         edge_order=2)
+    # solver-tolerance bound (docs/testing.md): measured 1.2e-9
     assert -(p * dhdx).sum() * d * d / P == pytest.approx(c["friction_coefficient"], rel=1e-6, abs=1e-12)
     prof = np.genfromtxt(out / "stress_profile.csv", delimiter=",", names=True)
     k = int(np.argmax(prof["sigma_p"]))
@@ -96,7 +98,7 @@ def test_a_synthetic_periodic_surface_in_every_stage(tmp_path):
     ew.run(scene, out=out, progress=False)
     s = json.loads((out / "summary.json").read_text())
     assert s["contact"]["periodic"] is True and s["wear"]["cycle_rule"] == "rainflow"
-    assert s["wear"]["load_history_length"] == pytest.approx(1.0)
+    assert s["wear"]["load_history_length"] == pytest.approx(1.0, rel=1e-12)
     _recompute(out, s)
     # the resolved scene reruns to the same numbers
     again = ew.run(s["scene"], progress=False).summary
@@ -123,6 +125,7 @@ def test_translation_by_whole_pixels_rolls_a_periodic_solution(tmp_path):
     assert np.allclose(np.roll(a.pressure, (3, 5), axis=(0, 1)), b.pressure, rtol=0,
                        atol=1e-7 * a.pressure.max())
     for key in ("approach", "max_pressure", "area_fraction", "patches", "friction_coefficient"):
+        # solver-tolerance bound (docs/testing.md): measured 7.4e-16
         assert b.summary["contact"][key] == pytest.approx(a.summary["contact"][key], rel=1e-6, abs=1e-12)
 
 
@@ -173,7 +176,7 @@ def test_surface_keys_are_checked_against_the_scene():
     with pytest.raises(SceneError, match="mesh.refine"):
         load_scene({"mesh": {"refine": 2}})
     sc = load_scene({"surface": synth, "sliding": {"pressure": 0.01}})
-    assert sc.sliding.load == pytest.approx(0.01)  # the map's area is 1
+    assert sc.sliding.load == pytest.approx(0.01, rel=1e-12)  # the map's area is 1
     assert sc.is_map and sc.to_dict()["sliding"].get("pressure") == 0.01
 
 

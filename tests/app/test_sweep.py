@@ -342,7 +342,7 @@ def test_table_columns_and_family_plots(tmp_path):
     for r in rows:
         summary = json.loads((out / "cases" / r["id"] / "summary.json").read_text())
         assert float(r["incubation_path"]) == summary["wear"]["incubation_path"]
-        assert float(r["load_share_0"]) == pytest.approx(1.0)
+        assert float(r["load_share_0"]) == pytest.approx(1.0, rel=1e-12)
     assert len({r["friction_coefficient"] for r in rows}) == 4  # every case is its own physics
     for name in ("stress_profile_by_velocity", "stress_profile_by_c", "wear_curve_by_velocity",
                  "wear_curve_by_c"):

@@ -86,7 +86,7 @@ def test_a_local_worker_holds_no_more_tasks_than_threads():
         while not all(f.done() for f in pending):
             most = max(most, *(len(keys) for keys in runner.client.processing().values()))
             time.sleep(0.005)
-        assert sum(f.result() for f in pending) == pytest.approx(1.2)
+        assert sum(f.result() for f in pending) == pytest.approx(1.2, rel=1e-12)
     assert most == 2
 
 

@@ -85,6 +85,7 @@ def test_own_text_reader_agrees_with_surface_topography():
     # SurfaceTopography averages both difference components over the (nx-1)(ny-1) pixels where both exist,
     # this reader each over its own differences: the same statistic up to one edge row, O(1/n)
     n = min(ours.pixels)
+    # 2/n is that estimate, not a measurement: measured 2.1e-4 at n = 256
     assert topo.rms_slope(ours.heights, ours.pixel_size) == pytest.approx(theirs.rms_gradient(), rel=2 / n)
 
 
@@ -186,7 +187,7 @@ def test_detrend_is_the_least_squares_fit_over_valid_pixels():
     v = ~mask
     design = np.column_stack([np.ones(v.sum()), x[v], y[v], x[v] ** 2, x[v] * y[v], y[v] ** 2])
     coef = np.linalg.lstsq(design, h[v], rcond=None)[0]
-    np.testing.assert_allclose(res[v], h[v] - design @ coef, atol=1e-12)
+    np.testing.assert_allclose(res[v], h[v] - design @ coef, atol=1e-12, rtol=0)
 
 
 # ---------------------------------------------------------------------------------------------- missing
@@ -216,7 +217,7 @@ def test_harmonic_fill_at_an_edge_has_zero_normal_derivative():
     h = 0.5 * y - 1.0  # depends on y only: zero x derivative at the x edges
     mask = np.zeros(h.shape, dtype=bool)
     mask[:4, 3:8] = True  # touches the edge x = 0
-    np.testing.assert_allclose(topo.harmonic_fill(np.where(mask, np.nan, h), mask), h, atol=1e-13)
+    np.testing.assert_allclose(topo.harmonic_fill(np.where(mask, np.nan, h), mask), h, atol=1e-13, rtol=0)
 
 
 def test_periodic_fill_wraps_round():
@@ -287,7 +288,7 @@ def test_rotation_through_load_surface_turns_the_sliding_direction_to_x(tmp_path
     s = topo.load_surface({"file": "ramp.npy", "pixel_size": 1.0, "detrend": "none", "sliding_angle": 90.0},
                           tmp_path)
     assert s.pixels == (10, 16)
-    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.01, atol=1e-13)  # the file's y is the sliding x
+    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.01, atol=1e-13, rtol=0)  # y is the sliding x
     np.testing.assert_allclose(np.diff(s.heights, axis=1), 0.0, atol=1e-13)
 
 
@@ -297,8 +298,8 @@ def test_rectangular_pixels_are_resampled_to_square_ones(tmp_path):
                                                            "# Value units: mm"])
     s = topo.load_surface({"file": "r.txt", "length_unit": "mm", "detrend": "none"}, tmp_path)
     assert s.pixel_size == pytest.approx(0.25, rel=1e-14) and s.pixels == (24, 20)
-    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.02 * 0.25, atol=1e-13)
-    np.testing.assert_allclose(np.diff(s.heights, axis=1), -0.01 * 0.25, atol=1e-13)
+    np.testing.assert_allclose(np.diff(s.heights, axis=0), 0.02 * 0.25, atol=1e-13, rtol=0)
+    np.testing.assert_allclose(np.diff(s.heights, axis=1), -0.01 * 0.25, atol=1e-13, rtol=0)
     _refused(r"surface.periodic = true: the map's pixels are 0.5 x 0.25",
              {"file": "r.txt", "length_unit": "mm", "periodic": True}, tmp_path)
 
@@ -352,11 +353,11 @@ def test_coarsen_keeps_the_mean_and_refine_reproduces_a_plane():
     x, y = np.meshgrid(np.arange(10.0), np.arange(8.0), indexing="ij")
     fine = topo.refine(1.0 + 0.3 * x - 0.2 * y, 4)
     xf, yf = np.meshgrid((np.arange(40) + 0.5) / 4 - 0.5, (np.arange(32) + 0.5) / 4 - 0.5, indexing="ij")
-    np.testing.assert_allclose(fine, 1.0 + 0.3 * xf - 0.2 * yf, atol=1e-13)
+    np.testing.assert_allclose(fine, 1.0 + 0.3 * xf - 0.2 * yf, atol=1e-13, rtol=0)
     periodic = topo.refine(h, 2, periodic=True)
     assert periodic.mean() == pytest.approx(h.mean(), abs=1e-14)
     np.testing.assert_allclose(topo.coarsen(topo.refine(h, 2, periodic=True), 2, periodic=True)[0].mean(),
-                               h.mean(), atol=1e-14)
+                               h.mean(), atol=1e-14, rtol=0)
 
 
 def test_mesh_refine_and_coarsen_through_load_surface(tmp_path):
@@ -588,7 +589,7 @@ def test_synthetic_rms_is_the_spec():
         fine = np.fft.ifft2(big).real * (m * m) / (n * n)
         estimates.append(topo.rms_slope(fine, (1.0 / m, 1.0 / m), periodic=True))
     errors = np.abs(np.array(estimates) - 0.05)
-    assert errors[-1] < 0.02 * 0.05
+    assert errors[-1] < 2e-5  # measured 4.3e-6
     orders = np.log2(errors[:-1] / errors[1:])
     assert np.all(np.abs(orders - 2.0) < 0.15), (estimates, orders)
 
@@ -614,7 +615,7 @@ def test_synthetic_seed_reproduces_and_the_field_is_periodic():
 
 def test_synthetic_through_load_surface_and_its_refusals(tmp_path):
     s = topo.load_surface({"synthetic": SYNTH}, tmp_path)
-    assert s.periodic and s.pixels == (256, 256) and s.pixel_size == pytest.approx(1 / 256)
+    assert s.periodic and s.pixels == (256, 256) and s.pixel_size == pytest.approx(1 / 256, rel=1e-12)
     assert s.report["rms_slope_spectral"] == pytest.approx(0.05, rel=1e-12)
     assert s.report["synthetic"]["hurst"] == 0.8
     syn = "surface.synthetic"
