@@ -256,8 +256,9 @@ def _wrap_approx_eq(orig: Callable[[Any, Any], bool]) -> Callable[[Any, Any], bo
                 except Exception:  # noqa: BLE001 - an odd comparison is left to pytest
                     acts = []
                 if acts:
+                    # pytest's default abs (1e-12) under an explicit rel is not the test's choice
                     rel = 1e-6 if self.rel is None and self.abs is None else (self.rel or 0.0)
-                    atol = 1e-12 if self.abs is None else self.abs
+                    atol = (1e-12 if self.rel is None else 0.0) if self.abs is None else self.abs
                     AUDIT.record(_where(f), "approx", rel, atol, acts, exps, tol=tols, passed=bool(out))
         return out
 
@@ -382,15 +383,29 @@ def scan(paths: list[Path]) -> list[tuple[str, str]]:
     return out
 
 
-def _commented(site: str, cache: dict[str, list[str]]) -> bool:
-    """Whether the comparison at ``site`` carries a comment giving the measured error."""
-    name, _, line = site.rpartition(":")
+_ROUNDING_NOTE = re.compile(r"#.*\brounding\b")
+
+
+def _lines(name: str, cache: dict[str, list[str]]) -> list[str]:
     if name not in cache:
         path = ROOT / name
         cache[name] = path.read_text().splitlines() if path.is_file() else []
-    lines, k = cache[name], int(line) - 1
-    if any(_MEASURED.search(t) for t in lines[max(k - 4, 0): k + 2]):
+    return cache[name]
+
+
+def _near(site: str, cache: dict[str, list[str]], pattern: re.Pattern[str]) -> bool:
+    """Whether ``pattern`` occurs on the statement at ``site`` or the four lines above it."""
+    name, _, line = site.rpartition(":")
+    k = int(line) - 1
+    return any(pattern.search(t) for t in _lines(name, cache)[max(k - 4, 0): k + 2])
+
+
+def _commented(site: str, cache: dict[str, list[str]]) -> bool:
+    """Whether the comparison at ``site`` carries a comment giving the measured error."""
+    if _near(site, cache, _MEASURED):
         return True
+    name, _, line = site.rpartition(":")
+    lines, k = _lines(name, cache), int(line) - 1
     for const in set(re.findall(r"\b[A-Z][A-Z_]{2,}\b", lines[k] if k < len(lines) else "")):
         for i, t in enumerate(lines):
             if t.startswith(f"{const} = "):
@@ -406,6 +421,8 @@ def status(row: dict[str, str], cache: dict[str, list[str]]) -> str:
     """rounding, lower bound, within 5x, commented (wider, with the measured error) or over 5x."""
     if row["class"] in ("rounding", "lower bound"):
         return row["class"]
+    if row["class"] == "method" and _near(row["site"], cache, _ROUNDING_NOTE):
+        return "rounding"  # a bound named a rounding bound in the comment above it
     if float(row["ratio"]) <= 5.0:
         return "within 5x"
     return "commented" if _commented(row["site"], cache) else "over 5x"

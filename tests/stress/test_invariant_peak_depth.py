@@ -45,7 +45,8 @@ def test_hertz_depth_within_the_bem_error_on_the_default_grid():
     peak = refine_profile_peak(sol.patches, nu, depths, prof.sigma_max)
     assert abs(peak.depth / z_exact - 1) <= 2.5e-4
     assert abs(prof.peak_depth / z_exact - 1) > 2e-3  # the samples alone cannot resolve it
-    assert peak.stress >= prof.peak_stress and peak.stress / hz.p0 == pytest.approx(0.6200, abs=1e-4)
+    # physics.md §5's 4-digit table value: measured 1.2e-5
+    assert peak.stress >= prof.peak_stress and peak.stress / hz.p0 == pytest.approx(0.6200, abs=5.5e-5)
     assert abs(peak.x) <= 1e-12  # on the axis: the symmetric grid's line maximum
     # another sampling of the same pressure: the same depth
     coarse = default_depths(a, points=57)

@@ -118,7 +118,8 @@ def test_bem_max_von_mises_and_depth(nu, vm, depth):
         prof = reduced_stress_profile(hertz_patch(1.0, 1.0, n), nu, depths)
         vals.append(prof.peak_stress)
         assert abs(prof.peak_x) < 1e-12  # on the axis (symmetric grid: the refinement finds x = 0)
-        assert prof.peak_depth == pytest.approx(depth, abs=5e-5 + 0.5e-3)  # table rounding + half spacing
+        # table rounding + half the spacing (a location on the samples); measured 0.0
+        assert prof.peak_depth == pytest.approx(depth, abs=5e-5 + 0.5e-3)
     rich = (4 * vals[1] - vals[0]) / 3
     assert abs(vals[1] - vm) < 5e-5 + abs(vals[1] - vals[0])  # order >= 1 bound on the error at n = 128
     # the value at the sampled depth is below the true maximum by <= (curvature ~ 1) * (0.5e-3)^2
@@ -162,7 +163,7 @@ def test_surface_edge_tension_converges_to_hertz():
     # the maximum sits at the cell centre nearest the edge: O(h)
     assert order(2.4 / np.array(grids), errs) > 0.9
     rich = 2 * st[-1].value - st[-2].value
-    assert abs(rich - exact) < errs[-1]
+    assert abs(rich - exact) < errs[-1]  # a claim, not a tolerance: measured 0.039 x
 
 
 def test_equilibrium_on_a_deep_plane():

@@ -112,7 +112,7 @@ def test_far_apart_asperities_reproduce_the_single_sphere_profile():
         group = reduced_stress_profile(sol.patches, NU, z)
         bound = 4.0 / (3.0 * np.pi) * MAT.c_eff ** (2.0 / 3.0) * A_LONG / L
         diffs[spacing] = abs(group.peak_stress / single.peak_stress - 1.0)
-        # an analytic bound (the neighbours' far field at spacing L), not an error estimate: 1.5e-2 x it
+        # an analytic bound (the neighbours' far field at spacing L), not an estimate: measured 1.5e-2 x it
         assert diffs[spacing] <= bound, (spacing, diffs[spacing], bound)
         assert np.abs(group.sigma_max - single.sigma_max).max() <= bound * single.peak_stress
         # the maximum sits on one asperity at the single sphere's offset (to a cell)
