@@ -60,9 +60,8 @@ def test_point_values_within_converging_norms(nu):
         vm, z_vm = hz.max_von_mises()
         h0 = res.params["h0"]
         # |max f - max g| <= sup |f - g| on the sampled axis
-        # bounds from the converging norms and the Richardson estimate (SAFETY x), not measurements:
-        # measured 0.19, 0.032 and 0.038 x them; the depth within an element h0 (a location on the mesh):
-        # 0.047 x
+        # a bound from the converging norms, not a measurement: measured 0.19 x it; the depth within an
+        # element h0 (a location on the mesh): measured 0.047 x
         assert abs(res.max_reduced_stress - vm) / hz.p0 <= axis_error(hz, res, "von_mises")
         assert abs(res.depth_of_max - z_vm) <= h0
         # On the finest mesh, the pressure peak and the stress maximum against SAFETY x the Richardson
@@ -72,6 +71,7 @@ def test_point_values_within_converging_norms(nu):
         # wide because of the contact edge; the new one is 1.4e-3 (nu = 0.47) and 8.8e-4 (nu = 0.3).
         if n == MESHES[-1]:
             all_meshes = [run(nu, m)[1] for m in MESHES]
+            # SAFETY x the estimate, not a measurement: measured 0.032 x (pressure) and 0.038 x (stress)
             est_p = richardson_estimate([r.max_pressure for r in all_meshes], FEM_ORDER) / hz.p0
             assert abs(res.max_pressure / hz.p0 - 1.0) <= SAFETY * est_p, (n, est_p)
             est_vm = richardson_estimate([r.max_reduced_stress for r in all_meshes], FEM_ORDER) / hz.p0
@@ -87,6 +87,7 @@ def test_target_accuracy_on_finest_ci_mesh():
     """physics.md §5: 0.5452 p0 at 0.5377 a (nu = 0.47), 0.6200 p0 at 0.4809 a (nu = 0.3); <= 1e-3 p0."""
     for nu, vm_ref, z_ref in ((0.47, 0.5452, 0.5377), (0.3, 0.6200, 0.4809)):
         hz, res = run(nu, MESHES[-1])
+        # physics.md §5's target (1e-3 p0), a specification: measured 5.2e-5
         assert res.max_reduced_stress / hz.p0 == pytest.approx(vm_ref, abs=1e-3)
         assert res.depth_of_max / hz.a == pytest.approx(z_ref, abs=res.params["h0"] / hz.a)
         assert abs(res.max_pressure / hz.p0 - 1.0) <= 1.4e-4  # measured 2.8e-5
