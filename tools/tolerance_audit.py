@@ -75,7 +75,9 @@ class Site:
 
     def row(self) -> dict[str, str]:
         """The CSV row."""
-        rounding = self.rtol <= ROUNDING_RTOL and self.atol <= ROUNDING_RTOL * (self.scale or 1.0)
+        # against zero (scale 0) only atol acts
+        rounding = (self.rtol <= ROUNDING_RTOL or self.scale == 0.0) \
+            and self.atol <= ROUNDING_RTOL * (self.scale or 1.0)
         cls = self.cls or ("rounding" if rounding else "method")
         return {"site": self.site, "kind": self.kind, "class": cls, "calls": str(self.calls),
                 "rtol": f"{self.rtol:.3g}", "atol": f"{self.atol:.3g}",

@@ -80,6 +80,7 @@ def test_right_preconditioning_meets_the_true_tolerance_and_an_exact_inverse_tak
     x, info, its = gmres(lambda v: A @ v, M, b, 1e-10, [(50, 10)], 500, right=True)
     assert info == 0 and np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
     x_left, _, _ = gmres(lambda v: A @ v, M, b, 1e-10, [(50, 10)], 500)
+    # solver-tolerance bound (docs/testing.md): measured 1.1e-4 x it
     np.testing.assert_allclose(x, x_left, rtol=0, atol=1e-8 * np.abs(x_left).max())
     Ainv = np.linalg.inv(A)
     x1, info1, its1 = gmres(lambda v: A @ v, lambda r: Ainv @ r, b, 1e-10, [(50, 10)], 500, right=True)

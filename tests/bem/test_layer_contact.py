@@ -41,7 +41,8 @@ def test_thick_layer_is_the_half_space_shifted(terms: tuple, V: float) -> None:
         assert lay.h == half.h
         p_h, p_l = half.patches[0], lay.patches[0]
         assert p_l.p.shape == p_h.p.shape
-        np.testing.assert_allclose(p_l.p, p_h.p, rtol=0, atol=20.0 / t**2 * p_h.p.max())
+        # O(1/t^2): measured 6.1e-3 / t^2 x the maximum at the worst t
+        np.testing.assert_allclose(p_l.p, p_h.p, rtol=0, atol=0.03 / t**2 * p_h.p.max())
         shift = Material(E=E, nu=NU, terms=terms).c_eff * (1 - NU**2) * c0 * LOAD / (math.pi * E * t)
         rel.append((lay.approach - half.approach) / shift - 1.0)
     # second order: finest 8.0e-6, ratios within 1.8e-2 of 4 (measured)

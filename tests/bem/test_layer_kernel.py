@@ -245,7 +245,8 @@ def test_periodic_compliance() -> None:
     spec = np.fft.fft2(np.fft.ifftshift(A)).real
     Me = layer_periodic_compliance(ELASTIC, 0.0, h, n, n, t).real
     for j in (1, 2, 4):
-        assert spec[j, 0] / Me[j, 0] - 1.0 == pytest.approx(0.0, abs=0.2 * (kx[j] * h) ** 2)
+        # measured 0.035 (k h)^2 at the worst j
+        assert spec[j, 0] / Me[j, 0] - 1.0 == pytest.approx(0.0, abs=0.17 * (kx[j] * h) ** 2)
 
 
 @pytest.mark.parametrize(

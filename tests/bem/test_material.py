@@ -34,7 +34,7 @@ def test_complex_compliance_limits_and_sign():
     w = np.logspace(-3, 3, 601)
     j = m.complex_compliance(w)
     assert np.all(j.imag < 0)
-    assert w[np.argmin(j.imag)] == pytest.approx(1.0, rel=0.012)  # half the grid spacing
+    assert w[np.argmin(j.imag)] == pytest.approx(1.0, rel=0.012)  # half the spacing; measured 0.0
 
 
 def test_sliding_factor_matches_compliance():

@@ -114,7 +114,8 @@ def test_equal_times_merge_and_zero_terms():
                                    RelaxationTerm(4.0, 1.0)))
     whole = RelaxationSeries(1.0, (RelaxationTerm(3.0, 0.1), RelaxationTerm(4.0, 1.0)))
     a, b = relaxation_to_creep(split, 0.3), relaxation_to_creep(whole, 0.3)
-    assert len(a.terms) == 2 and np.allclose(a.lam, b.lam, rtol=1e-14) and np.allclose(a.k, b.k, rtol=1e-14)
+    assert len(a.terms) == 2 and np.allclose(a.lam, b.lam, rtol=1e-14, atol=0)
+    assert np.allclose(a.k, b.k, rtol=1e-14, atol=0)
     elastic = relaxation_to_creep(RelaxationSeries(3.0, ()), 0.3)
     assert elastic.is_elastic and elastic.E == 3.0
     assert creep_to_relaxation(Material(E=2.0, nu=0.3, terms=(CreepTerm(0.0, 1.0),))).terms == ()

@@ -100,6 +100,7 @@ def test_grid_refined_limit_of_a_smooth_map():
         order = np.log2(abs(e1 / e2))
         assert 1.6 < order < 2.6, (key, v, order)
         limit = v[2] - e2 / (2**order - 1)
+        # a convergence check (the error at least halves), not a tolerance: measured 0.078 x the previous
         assert abs(v[3] - limit) < 0.5 * abs(v[2] - limit), (key, v, limit)
 
 
@@ -111,7 +112,7 @@ def test_translation_and_y_mirror(mat, velocity):
     moved = solve_map_contact(mat, np.roll(h, (5, -3), axis=(0, 1)), d, pressure=0.01, velocity=velocity,
                               tol=1e-11)
     atol = 1e-8 * base.max_pressure
-    # solver-tolerance bounds (docs/testing.md): 1.4e-15 and 5.0e-12 of the maximum, 7.9e-15 (mu)
+    # solver-tolerance bounds (docs/testing.md): measured 1.4e-15 and 5.0e-12 of the maximum, 7.9e-15 (mu)
     np.testing.assert_allclose(moved.pressure, np.roll(base.pressure, (5, -3), axis=(0, 1)), atol=atol)
     assert moved.friction_coefficient == pytest.approx(base.friction_coefficient, rel=1e-7, abs=1e-12)
     mirror = solve_map_contact(mat, h[:, ::-1], d, pressure=0.01, velocity=velocity, tol=1e-11)

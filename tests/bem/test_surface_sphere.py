@@ -54,6 +54,7 @@ def test_free_sphere_map_reproduces_the_sphere_solver(velocity, c):
     mine = np.zeros_like(s.pressure)
     mine[max(i0, 0): i0 + nx, max(j0, 0): j0 + ny] = patch.p[max(-i0, 0):, max(-j0, 0):][
         : mine.shape[0] - max(i0, 0), : mine.shape[1] - max(j0, 0)]
+    # solver-tolerance bound (docs/testing.md): measured 0.067 x it
     np.testing.assert_allclose(s.pressure, mine, rtol=0, atol=100 * tol * asp.max_pressure)
 
 

@@ -86,7 +86,7 @@ def test_free_sphere_map_matches_bem_stress():
     ref = reduced_stress_profile(sol.patches, NU, depths, y=0.0)
     mine = reduced_stress_lines(s.pressure, h, NU, depths, periodic=False, track=m)
     np.testing.assert_allclose(mine.sigma_max, ref.sigma_max, rtol=1e-10)  # two summations: 2.4e-11
-    np.testing.assert_allclose(mine.x_of_max - m * h, ref.x_of_max, atol=1e-12)
+    np.testing.assert_allclose(mine.x_of_max - m * h, ref.x_of_max, atol=1e-12, rtol=0)
 
 
 def test_bad_input():

@@ -55,7 +55,8 @@ def test_every_time_constant_is_multiplied_by_a_T(form):
     assert d["temperature"] == {"T": T, "T_ref": 20.0, "law": "wlf",
                                 "log10_a_T": pytest.approx(-1.0, rel=1e-12)}
     m0, m1 = ref.material.build(), hot.material.build()
-    assert np.allclose(m1.lam, 0.1 * m0.lam, rtol=1e-12) and np.allclose(m1.kappa, m0.kappa, rtol=1e-12)
+    assert np.allclose(m1.lam, 0.1 * m0.lam, rtol=1e-12, atol=0)
+    assert np.allclose(m1.kappa, m0.kappa, rtol=1e-12, atol=0)
     assert m1.E == pytest.approx(m0.E, rel=1e-15) and m1.E_long == pytest.approx(m0.E_long, rel=1e-12)
 
 
