@@ -25,7 +25,7 @@ NOISE = 1e-6 * max(PLATEAU)
 def test_a_plateau_within_the_noise_does_not_break_a_falling_trend():
     ok, against = resolved_trend(PLATEAU, -1, NOISE)
     # a difference of two values near 0.04: rounding eps x 0.04 / 5.8e-9 ~ 1e-9 (measured 1.0e-9)
-    assert ok and against == pytest.approx(5.8e-9, rel=5e-9)
+    assert ok and against == pytest.approx(5.8e-9, rel=5e-9, abs=0)
     assert not np.all(np.diff(PLATEAU) < 0)  # the strict rule this replaces fails on it
 
 
