@@ -100,7 +100,7 @@ def test_a_curve_no_series_can_follow_is_refused(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
     # the bound is a key: raised above the misfit, the same curve is accepted and reports that misfit
     rel, fit = _fitted_with(bad, dma_max_misfit=10.0)
-    assert fit["misfit"]["max_rel_error"] == pytest.approx(shown, rel=1e-2)  # printed to 3 digits
+    assert fit["misfit"]["max_rel_error"] == pytest.approx(shown, rel=1e-2)  # 3 digits; measured 4.9e-4
     assert fit["misfit"]["bound"] == 10.0
 
 

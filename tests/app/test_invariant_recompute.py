@@ -290,7 +290,7 @@ def test_every_summary_figure_recomputed_from_the_files(tmp_path, case):
     gx, gz = np.meshgrid(x, zz, indexing="xy")
     np.testing.assert_allclose(pts[:, 0], gx.ravel(), atol=1e-9 * h, rtol=0)
     np.testing.assert_allclose(-pts[:, 2], gz.ravel(), atol=1e-9 * zz[-1], rtol=0)
-    np.testing.assert_allclose(pts[:, 1], track, atol=1e-12)  # the plane lies on the track
+    np.testing.assert_allclose(pts[:, 1], track, atol=1e-12, rtol=0)  # the plane lies on the track
     for k, name in enumerate(("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_yz", "sigma_zx")):
         np.testing.assert_allclose(np.asarray(vx.point_data[name])[order], stress[:, :, k].T.ravel(),
                                    rtol=1e-12, atol=1e-15)

@@ -252,6 +252,7 @@ def test_derived_single_sphere_matches_physics_notes():
                     "sliding": {"load": 0.12, "velocity": 1.0}})
     d = derived(s)
     assert d["P_prime"] == pytest.approx(0.12, rel=1e-12) and d["V_prime"] == pytest.approx(1.0, rel=1e-12)
+    # 4-digit values: their rounding reaches 5e-5 (measured 7.7e-6)
     assert d["hertz_long"]["a"] == pytest.approx(0.2878, abs=1e-4)
     assert d["hertz_long"]["p0"] == pytest.approx(0.6915, abs=1e-4)
     assert d["hertz_long"]["approach"] == pytest.approx(0.0829, abs=1e-4)

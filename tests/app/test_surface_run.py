@@ -57,7 +57,7 @@ def _recompute(out: Path, s: dict) -> None:
     with np.load(out / "pressure.npz") as z:
         p, gap, h, labels, x, y = (z[k] for k in ("pressure", "gap", "heights", "labels", "x", "y"))
     d = float(x[1] - x[0])
-    assert np.allclose(np.diff(x), d, rtol=1e-12) and np.allclose(np.diff(y), d, rtol=1e-12)
+    assert np.allclose(np.diff(x), d, rtol=1e-12, atol=0) and np.allclose(np.diff(y), d, rtol=1e-12, atol=0)
     c = s["contact"]
     P = p.sum() * d * d
     # solver-tolerance bound (docs/testing.md): measured 1.2e-9
@@ -122,6 +122,7 @@ def test_translation_by_whole_pixels_rolls_a_periodic_solution(tmp_path):
     a, b = runs
     assert np.array_equal(a.pressure_x, np.arange(32) / 32)
     assert np.array_equal(a.pressure_y, np.arange(32) / 32)
+    # solver-tolerance bound (docs/testing.md): measured 1.0e-8 x it
     assert np.allclose(np.roll(a.pressure, (3, 5), axis=(0, 1)), b.pressure, rtol=0,
                        atol=1e-7 * a.pressure.max())
     for key in ("approach", "max_pressure", "area_fraction", "patches", "friction_coefficient"):

@@ -563,7 +563,7 @@ def test_synthetic_spectrum_slope_is_minus_two_one_plus_h():
     for s in range(4):
         p = np.abs(np.fft.fft2(topo.synthesise(topo.synthetic_spec({**wide, "seed": s})))) ** 2
         ratios.append(np.mean(p[low] / shape[low]) / np.mean(p[band] / shape[band]))
-    assert abs(np.mean(ratios) - 1.0) < 0.2, ratios
+    assert abs(np.mean(ratios) - 1.0) < 0.2, ratios  # statistical: measured 0.021
 
 
 def test_synthetic_rms_is_the_spec():
