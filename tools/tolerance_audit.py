@@ -404,8 +404,11 @@ def _near(site: str, cache: dict[str, list[str]], pattern: re.Pattern[str]) -> b
 
 def _commented(site: str, cache: dict[str, list[str]]) -> bool:
     """Whether the comparison at ``site`` carries a comment giving the measured error."""
-    if _near(site, cache, _MEASURED):
-        return True
+    return _near(site, cache, _MEASURED) or _constant_note(site, cache, _MEASURED)
+
+
+def _constant_note(site: str, cache: dict[str, list[str]], pattern: re.Pattern[str]) -> bool:
+    """Whether a module constant the statement at ``site`` uses has a ``#:`` comment matching ``pattern``."""
     name, _, line = site.rpartition(":")
     lines, k = _lines(name, cache), int(line) - 1
     for const in set(re.findall(r"\b[A-Z][A-Z_]{2,}\b", lines[k] if k < len(lines) else "")):
@@ -413,7 +416,7 @@ def _commented(site: str, cache: dict[str, list[str]]) -> bool:
             if t.startswith(f"{const} = "):
                 j = i - 1
                 while j >= 0 and lines[j].startswith("#:"):
-                    if _MEASURED.search(lines[j]):
+                    if pattern.search(lines[j]):
                         return True
                     j -= 1
     return False
@@ -423,8 +426,9 @@ def status(row: dict[str, str], cache: dict[str, list[str]]) -> str:
     """rounding, lower bound, within 5x, commented (wider, with the measured error) or over 5x."""
     if row["class"] in ("rounding", "lower bound"):
         return row["class"]
-    if row["class"] == "method" and _near(row["site"], cache, _ROUNDING_NOTE):
-        return "rounding"  # a bound named a rounding bound in the comment above it
+    if row["class"] == "method" and (_near(row["site"], cache, _ROUNDING_NOTE)
+                                     or _constant_note(row["site"], cache, _ROUNDING_NOTE)):
+        return "rounding"  # a bound named a rounding bound in the comment above it or on its constant
     if float(row["ratio"]) <= 5.0:
         return "within 5x"
     return "commented" if _commented(row["site"], cache) else "over 5x"
