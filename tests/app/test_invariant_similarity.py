@@ -21,6 +21,8 @@ import pytest
 import elastowear as ew
 
 ELL, S, TAU = 2.5, 7.0, 0.3
+#: The contact solve converges to 1e-8 (pipeline tol) relative to the load: a scaled scene may stop at
+#: another iterate within it (measured: at most 1.4e-10).
 REL = 1e-8
 #: The layer's scaled run takes other iterations than the unscaled one (39 against 47 operator products
 #: at the solver level), so the two agree to the solver's accuracy, not to rounding: measured 1.2e-7 of

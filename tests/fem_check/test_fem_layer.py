@@ -157,6 +157,7 @@ def test_thick_layer_stresses_tend_to_huber(base):
     fe_error = SAFETY * richardson_estimate(meshes, 1.0)
     assert abs(limit - vm) <= fe_error, (limit, vm, fe_error)
     for _, res in runs:
+        # within an element h0 (a location on the mesh, not a converging error): measured 0.013 x
         assert abs(res.depth_of_max - z_vm) <= res.params["h0"]
 
 
@@ -217,7 +218,7 @@ def test_thin_layer_limit(model, nu):
     for ref, res in fine:
         inside = res.r_nodes <= 0.8 * ref.a
         dev.append(np.max(np.abs(res.pressure[inside] - ref.pressure(res.r_nodes[inside]))) / ref.p0)
-    assert dev[-1] < dev[0], dev
+    assert dev[-1] < dev[0], dev  # a trend, not a tolerance: measured dev[-1] = 0.063 x dev[0]
 
 
 # --- truncation, convergence, boundary conditions -----------------------------------------------------------
