@@ -44,6 +44,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import coverage_map  # noqa: E402  (the driver's own module next to it; run as a script)
+
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 PACKAGES_ROOTS = ("bem", "wear", "elastowear", "fem_check", "validation")
@@ -69,6 +72,7 @@ class Outcome:
     tests: list[str]
     diff: str
     detail: str = ""
+    selection: str = "imports"  # coverage | fallback (coverage's tests and the importing files) | imports
 
 
 def _mutmut_mutations(path: Path, code: str) -> tuple[Any, list[Any]]:
@@ -198,22 +202,31 @@ def make_sandbox() -> Path:
     return box
 
 
-def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float) -> Outcome:
+def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float, nodeids: list[str] | None = None,
+               selection: str = "imports") -> Outcome:
+    """Run the mutant against the test files ``tests``, only their tests ``nodeids`` when given."""
     if not tests:
-        return Outcome(m.id, "no tests", 0.0, [], m.diff)
+        return Outcome(m.id, "no tests", 0.0, [], m.diff, selection=selection)
     target = box / m.path
     original = target.read_bytes()
     stat = os.stat(target)
     target.write_text(m.code, encoding="utf-8")
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(box / ".numba-cache"), "PYTHONDONTWRITEBYTECODE": "1"}
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(box / ".numba-cache"), "PYTHONDONTWRITEBYTECODE": "1",
+           "PYTHONPATH": os.pathsep.join(filter(None, [str(HERE), os.environ.get("PYTHONPATH")]))}
+    env.pop("MUTATION_SELECT", None)
+    if nodeids is not None:
+        sel = box / ".mutation-select"
+        sel.write_text("\n".join(nodeids) + "\n", encoding="utf-8")
+        env["MUTATION_SELECT"] = str(sel)
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:randomly", "-p", "no:cacheprovider",
-           "--no-header", *tests]
+           "-p", "mutation_plugin", "--no-header", *tests]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=box, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             start_new_session=True)
     try:
         out, _ = proc.communicate(timeout=timeout)
-        status = "survived" if proc.returncode == 0 else "killed"
+        # exit 5: every selected test deselected (cannot happen with a non-empty selection; not a kill)
+        status = "survived" if proc.returncode in (0, 5) else "killed"
         lines = out.decode(errors="replace").strip().splitlines() if out else []
         # the killing test (pytest -ra summary) and the final count line
         detail = [ln for ln in lines if ln.startswith(("FAILED ", "ERROR "))][:1] + lines[-1:]
@@ -224,7 +237,8 @@ def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float) -> Outcom
     finally:
         target.write_bytes(original)
         os.utime(target, ns=(stat.st_atime_ns, stat.st_mtime_ns))
-    return Outcome(m.id, status, time.perf_counter() - t0, tests, m.diff, " ".join(detail))
+    ran = nodeids if nodeids is not None else tests
+    return Outcome(m.id, status, time.perf_counter() - t0, ran, m.diff, " ".join(detail), selection)
 
 
 def baseline(box: Path, tests: list[str], timeout: float) -> None:
@@ -258,7 +272,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, help="seconds per mutant (default: the config's)")
     ap.add_argument("--only", action="append", default=[], help="run only these mutant ids")
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
-    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of each package")
+    ap.add_argument("--select", choices=("coverage", "imports"), default="coverage",
+                    help="tests per mutant: those executing its line (default) or the files importing it")
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="--select imports: skip the unmutated run of each package")
     ap.add_argument("--out", default="mutation-results.json",
                     help="results (JSON), rewritten after each mutant")
     args = ap.parse_args(argv)
@@ -284,15 +301,34 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             assert box is not None
             paths = {m.path for m in mutants}
-            selected = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in paths}
+            importing = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in paths}
             limit = float(spec.get("timeout", timeout))
-            if not args.no_baseline:
-                baseline(box, sorted({t for ts in selected.values() for t in ts}), limit)
+            cmap = None
+            if args.select == "coverage":
+                t0 = time.perf_counter()
+                cmap = coverage_map.load_or_build(ROOT, box, pkg, spec, PACKAGES_ROOTS, 20 * limit)
+                print(f"{pkg}: coverage map ({time.perf_counter() - t0:.0f} s); failing on the unmutated copy"
+                      f" (never selected): {sorted(cmap.failed)}", flush=True)
+            elif not args.no_baseline:
+                baseline(box, sorted({t for ts in importing.values() for t in ts}), limit)
             outcomes: list[Outcome] = []
             for j, m in enumerate(mutants):
-                o = run_mutant(m, selected[m.path], box, limit)
+                if cmap is None:
+                    o = run_mutant(m, importing[m.path], box, limit)
+                else:
+                    original = (ROOT / m.path).read_text(encoding="utf-8")
+                    ids, how = coverage_map.select(cmap, m.path, original, m.code)
+                    files = list(dict.fromkeys(n.split("::")[0] for n in ids))
+                    if how == "fallback":
+                        # coverage cannot see the line: the files of the tests it does see first, then
+                        # every test file importing the module, whole
+                        files = list(dict.fromkeys(files + importing[m.path]))
+                        o = run_mutant(m, files, box, limit, None, how)
+                    else:
+                        o = run_mutant(m, files, box, limit, ids, how)
                 outcomes.append(o)
-                print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s  {m.id}", flush=True)
+                print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s {o.selection:8s} "
+                      f"{len(o.tests):4d} tests  {m.id}", flush=True)
                 results["packages"][pkg] = {"score": score(outcomes, equivalent),
                                             "outcomes": [asdict(x) for x in outcomes]}
                 Path(args.out).write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
