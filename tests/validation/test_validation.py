@@ -30,9 +30,9 @@ from validation.stress_test import (
 PROPERTY = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def test_validate_quick_passes_and_reports_every_tolerance(tmp_path):
-    out = tmp_path / "report"
-    assert cli(["validate", "--quick", "--out", str(out)]) == 0
+def test_validate_quick_passes_and_reports_every_tolerance(quick_report, tmp_path):
+    out, status = quick_report
+    assert status == 0
     doc = json.loads((out / "report.json").read_text())
     assert doc["passed"] is True
     keys = {f["key"] for f in doc["figures"]}
