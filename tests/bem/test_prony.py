@@ -18,6 +18,7 @@ from bem.material.prony import (
     RelaxationTerm,
     compliance_check,
     creep_to_relaxation,
+    debye,
     relaxation_to_creep,
 )
 from bem.material.viscoelastic import CreepTerm, Material
@@ -167,3 +168,20 @@ def test_property_random_series(pairs):
     err = np.abs(back.E / series.E[order] - 1.0)
     assert np.all(err * np.minimum(d, 1.0) < 1e-13), (err, d)
     assert np.all(np.abs(back.tau / series.tau[order] - 1.0) < 1e-12)
+
+
+def test_debye_factors_over_the_whole_double_range():
+    """``debye(x)`` = (1/(1 + x^2), x^2/(1 + x^2), x/(1 + x^2)), finite from 0 to the largest double:
+    the first two sum to 1 and the third squared is their product (identities, to 4 eps), against the
+    direct forms where they do not overflow (x <= 1e150)."""
+    x = np.concatenate([[0.0], np.logspace(-300, 300, 61), [np.finfo(float).max]])
+    lo, hi, peak = debye(x)
+    assert np.all(np.isfinite(lo) & np.isfinite(hi) & np.isfinite(peak))
+    assert np.all((lo >= 0) & (lo <= 1) & (hi >= 0) & (hi <= 1) & (peak >= 0) & (peak <= 0.5))
+    assert np.allclose(lo + hi, 1.0, rtol=0, atol=4 * np.finfo(float).eps)
+    assert np.allclose(peak**2, lo * hi, rtol=4 * np.finfo(float).eps, atol=1e-300)
+    direct = x <= 1e150
+    xd = x[direct]
+    assert np.allclose(lo[direct], 1.0 / (1.0 + xd * xd), rtol=4 * np.finfo(float).eps, atol=0)
+    assert np.allclose(peak[direct], xd / (1.0 + xd * xd), rtol=4 * np.finfo(float).eps, atol=0)
+    assert lo[0] == pytest.approx(1.0, abs=1e-15) and hi[-1] == pytest.approx(1.0, abs=1e-15)

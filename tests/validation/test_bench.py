@@ -143,3 +143,21 @@ def test_stress_fem_and_wear_tables(quick):
     for r in we:
         assert list(r) == WEAR and r["events"] > 0
         assert abs(r["late rate / window integral - 1"]) < 0.025
+
+
+def test_hertz_grid_is_the_side_6a_problem():
+    """``hertz_grid(n)``: the outermost cell centres at +-3a (the side 6a of the contact table's heading),
+    n cells of 6a/n between them (to rounding: 1e-12 a)."""
+    from bem.material.viscoelastic import Material
+    from bem.reference.hertz import Hertz
+    from bem.solver.contact import solve_contact
+    from validation import cases
+    from validation.measure import hertz_grid
+
+    el = Material(E=2.0 * (1.0 + bench.NU), nu=bench.NU)
+    hz = Hertz(bench.LOAD, 1.0, el.E_star)
+    for n in (16, 32):
+        patch = solve_contact(el, 1.0, cases.ONE, bench.LOAD, 0.0, **hertz_grid(n, hz)).patches[0]
+        for x in (patch.x, patch.y):
+            assert x.size == n + 1
+            assert abs(x[0] + 3 * hz.a) < 1e-12 * hz.a and abs(x[-1] - 3 * hz.a) < 1e-12 * hz.a
