@@ -11,15 +11,20 @@ libcst tree of each file); each is applied by replacing its node in the module, 
 source (no trampolines: numba-compiled kernels mutate like any other code). A mutant's id is
 ``package:path:index`` (index in mutmut's list for that file), stable for unchanged source.
 
-Which tests run: those of the package's test directories that import the mutated module, directly or
-through modules of the repository that import it (the reverse import graph, from the source's import
-statements), direct importers first, with ``pytest -x``: the first failure kills the mutant. Outcomes:
-``killed`` (a test failed or errored, or the mutant breaks the import), ``timeout`` (over the limit:
-undecided, left out of the score), ``survived`` (the selected tests pass), ``no tests`` (no test file
-reaches the module: a survivor). The score is killed / (total - equivalent - timeout), equivalence judged
-by hand in ``equivalent.toml`` (``[equivalent]`` id = reason).
+Which tests run (``--select coverage``, the default): those that execute the statement the mutant changes,
+from a map line -> tests made by running the package's tests once under coverage with one context per test
+(:mod:`coverage_map`, cached in ``.mutation-cache/``), in collection order, with ``pytest -x``: the first
+failure kills the mutant. Lines coverage cannot see -- the bodies of numba-compiled functions and lines run
+only while modules are imported -- add every test file of the package that imports the module, directly or
+through modules of the repository that import it (the reverse import graph); ``--select imports`` uses only
+those files for every mutant. Outcomes: ``killed`` (a test failed or errored, or the mutant breaks the
+import), ``timeout`` (over the limit: undecided, left out of the score), ``survived`` (the selected tests
+pass), ``no tests`` (no test executes the line: a survivor). The score is
+killed / (total - equivalent - timeout), equivalence judged by hand in ``equivalent.toml``
+(``[equivalent]`` id = reason). ``tools/mutation/summary.py`` turns results files into the table of
+docs/testing.md.
 
-Not collected by pytest and not run in CI: a sample of 80 mutants per package takes hours on two cores.
+Not collected by pytest and not run in CI: the recorded sample takes about an hour on two shared cores.
 """
 
 from __future__ import annotations
@@ -118,6 +123,21 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
                                             f"a/{path}", f"b/{path}", n=1))
         out.append(Mutant(f"{package}:{path}:{i}", package, path, mutated, diff))
     return out
+
+
+def mutant_by_id(ident: str) -> Mutant:
+    """The mutant ``package:path:index`` of the current source (whatever sample it was drawn in)."""
+    from mutmut.mutation.file_mutation import deep_replace
+
+    package, path, index = ident.split(":")
+    code = (ROOT / path).read_text(encoding="utf-8")
+    module, mutations = _mutmut_mutations(Path(path), code)
+    mut = mutations[int(index)]
+    new_module: Any = deep_replace(module, mut.original_node, mut.mutated_node)  # a cst.Module
+    mutated: str = new_module.code
+    diff = "".join(difflib.unified_diff(code.splitlines(True), mutated.splitlines(True),
+                                        f"a/{path}", f"b/{path}", n=1))
+    return Mutant(ident, package, path, mutated, diff)
 
 
 # -- which tests reach a module ---------------------------------------------------------------------------
@@ -267,10 +287,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(HERE / "config.toml"))
     ap.add_argument("--package", action="append", default=[], help="only these packages (repeatable)")
-    ap.add_argument("--sample", type=int, help="mutants per package (default: the config's)")
+    ap.add_argument("--sample", type=int, help="mutants per package (default: the config's, per package)")
     ap.add_argument("--seed", type=int, help="sampling seed (default: the config's)")
     ap.add_argument("--timeout", type=float, help="seconds per mutant (default: the config's)")
-    ap.add_argument("--only", action="append", default=[], help="run only these mutant ids")
+    ap.add_argument("--only", action="append", default=[],
+                    help="run only these mutant ids (drawn in any sample; their packages only)")
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
     ap.add_argument("--select", choices=("coverage", "imports"), default="coverage",
                     help="tests per mutant: those executing its line (default) or the files importing it")
@@ -292,9 +313,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for pkg in packages:
             spec = cfg["packages"][pkg]
-            mutants = sample_mutants(pkg, spec, n, seed)
             if args.only:
-                mutants = [m for m in mutants if m.id in args.only]
+                mutants = [mutant_by_id(i) for i in args.only if i.split(":")[0] == pkg]
+                if not mutants:
+                    continue
+            else:
+                size = n if args.sample is not None else int(spec.get("sample", n))
+                mutants = sample_mutants(pkg, spec, size, seed)
             if args.list:
                 for m in mutants:
                     print(f"== {m.id}\n{m.diff}")
