@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import json
 import math
+import re
+
+import pytest
 
 import validation.report as report
 
@@ -380,3 +383,28 @@ def test_tolerances_and_tabulated_errors_are_those_of_converged_methods(quick_re
             for k, v in row.items():
                 if ("err" in k or k.endswith((" diff", "- 1")) or "imbalance" in k) and v is not None:
                     assert math.isfinite(v) and abs(v) < 0.2, (f["key"], k, v)
+
+
+def test_merged_contacts_text_quotes_its_table_and_checks(quick_report):
+    """The merged-contacts item's text quotes the numbers of its table and checks: the open strip widths,
+    the successive-difference orders of the approach and the maximum pressure, and the fitted orders (to
+    the digits printed)."""
+    _, doc = _doc(quick_report)
+    (f,) = [f for f in doc["figures"] if f["key"] == "merged_elastic"]
+    text, table = f["text"], f["table"]
+    strips = re.search(r"open strip widths (.*?)\. Successive", text)
+    assert strips is not None
+    assert [float(v) for v in strips.group(1).split(", ")] == pytest.approx(
+        [r["open strip"] for r in table], rel=5e-4)
+    succ = re.search(r"Successive-difference orders: approach: (.*?); max_pressure: (.*?)\. Fitted", text)
+    assert succ is not None
+    for group, col in ((1, "order D"), (2, "order p_max")):
+        quoted = [float(v) for v in succ.group(group).split(", ")]
+        tabled = [r[col] for r in table if isinstance(r[col], float)]  # NaN (no coarser pair) is "nan"
+        assert quoted == pytest.approx(tabled, abs=0.005)
+    fitted = re.search(r"\(k = 16\.\.\d+\): approach ([\d.-]+), max_pressure ([\d.-]+)\. Theory", text)
+    assert fitted is not None
+    orders = {c["name"].split(": ")[1].split(" (")[0]: c["value"]
+              for c in f["checks"] if c["unit"] == "order"}
+    assert float(fitted.group(1)) == pytest.approx(orders["order of approach"], abs=0.005)
+    assert float(fitted.group(2)) == pytest.approx(orders["order of max pressure"], abs=0.005)
