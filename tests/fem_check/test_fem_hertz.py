@@ -118,3 +118,19 @@ def test_bad_input_is_rejected():
         solve_indentation(E, 0.3, R, -1.0)
     with pytest.raises(ValueError, match="exact_sphere"):
         solve_indentation(E, 0.3, R, 10.0, cells_per_radius=4, exact_sphere=True)
+
+
+def test_axis_stresses_are_the_full_tensor_on_the_axis():
+    """``axis_stresses``: all four components and the von Mises stress on r = 0. On the axis the shear
+    rz vanishes and rr = tt (axisymmetry), zz = -p0 at the surface, and von Mises is the tensor's
+    (recomputed from the components; to rounding, 1e-14 p0)."""
+    hz = HertzReference(1.0, 0.3, 1.0, 0.05)
+    z = np.linspace(0.0, 3.0 * hz.a, 31)
+    s = hz.axis_stresses(z)
+    assert set(s) == {"rr", "tt", "zz", "rz", "von_mises"}
+    tol = 1e-14 * hz.p0
+    assert np.abs(s["rz"]).max() < tol and np.abs(s["rr"] - s["tt"]).max() < tol
+    assert abs(s["zz"][0] + hz.p0) < tol
+    vm = np.sqrt(0.5 * ((s["rr"] - s["tt"]) ** 2 + (s["tt"] - s["zz"]) ** 2 + (s["zz"] - s["rr"]) ** 2)
+                 + 3.0 * s["rz"] ** 2)
+    assert np.abs(vm - s["von_mises"]).max() < tol

@@ -390,3 +390,18 @@ def test_frictionless_base_depends_on_nu_only_through_the_plane_strain_modulus()
         ]
     fe_error = np.maximum(*(np.abs(v[1] - v[0]) for v in out.values()))
     assert np.all(np.abs(out[0.3][1] - out[0.4999][1]) <= fe_error), (out, fe_error)
+
+
+def test_layer_mesh_names_the_bad_argument():
+    """Each refused argument of ``layer_mesh`` is named with its value; the outer radius must clear the
+    uniform zone, 2 x uniform_radii contact radii (2.5 a by default)."""
+    from fem_check.layer_mesh import layer_mesh
+
+    with pytest.raises(ValueError, match=r"cells_across must be an integer >= 1, got 0"):
+        layer_mesh(0.1, 1.0, 8, cells_across=0)
+    with pytest.raises(ValueError, match=r"cells_per_radius must be an integer >= 1, got 2.5"):
+        layer_mesh(0.1, 1.0, 2.5)
+    with pytest.raises(ValueError, match=r"thickness must be positive and finite, got -1"):
+        layer_mesh(0.1, -1.0, 8)
+    with pytest.raises(ValueError, match=r"must exceed 2\.5 a, got extent 2\.0"):
+        layer_mesh(1.0, 1.0, 8, extent=2.0)
