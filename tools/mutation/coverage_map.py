@@ -165,7 +165,8 @@ def load_or_build(root: Path, box: Path, package: str, spec: dict, packages: tup
     """The package's map from the cache when its sources are unchanged; the test files that changed (or
     all of them, when a source changed) measured again."""
     cache = root / ".mutation-cache" / f"{package}.json"
-    src_digest, test_digests = fingerprints(root, packages, spec["tests"])
+    # digests of the sandbox (the tracked files as copied), not of the worktree, which may change meanwhile
+    src_digest, test_digests = fingerprints(box, packages, spec["tests"])
     old = json.loads(cache.read_text()) if cache.exists() else None
     if old and old["source"] == src_digest:
         cmap = CoverageMap.from_json(old["map"])
