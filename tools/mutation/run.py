@@ -111,7 +111,9 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
         parsed[str(src)] = (text, tree, found)
         pool += [(str(src), i) for i in range(len(found))]
     rng = random.Random(f"{seed}:{package}")
-    chosen = sorted(rng.sample(range(len(pool)), min(n, len(pool))))
+    # in the order drawn: the first k of a sample of n are the sample of k (random.sample draws one by one
+    # for these pool sizes), so a run stopped after k mutants is the seeded sample of k
+    chosen = rng.sample(range(len(pool)), min(n, len(pool)))
     out = []
     for k in chosen:
         path, i = pool[k]
@@ -299,6 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="--select imports: skip the unmutated run of each package")
     ap.add_argument("--out", default="mutation-results.json",
                     help="results (JSON), rewritten after each mutant")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the outcomes already in --out and run only the other mutants")
     args = ap.parse_args(argv)
     cfg = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
     seed = cfg["seed"] if args.seed is None else args.seed
@@ -309,6 +313,10 @@ def main(argv: list[str] | None = None) -> int:
     equivalent = {k: v for k, v in equivalent.get("equivalent", {}).items()}
     packages = args.package or list(cfg["packages"])
     results: dict[str, dict] = {"seed": seed, "sample": n, "timeout": timeout, "packages": {}}
+    done: dict[str, dict] = {}
+    if args.resume and Path(args.out).exists():
+        results["packages"] = json.loads(Path(args.out).read_text(encoding="utf-8"))["packages"]
+        done = {o["id"]: o for v in results["packages"].values() for o in v["outcomes"]}
     box = None if args.list else make_sandbox()
     try:
         for pkg in packages:
@@ -338,6 +346,9 @@ def main(argv: list[str] | None = None) -> int:
                 baseline(box, sorted({t for ts in importing.values() for t in ts}), limit)
             outcomes: list[Outcome] = []
             for j, m in enumerate(mutants):
+                if m.id in done:
+                    outcomes.append(Outcome(**done[m.id]))
+                    continue
                 if cmap is None:
                     o = run_mutant(m, importing[m.path], box, limit)
                 else:
