@@ -408,3 +408,17 @@ def test_merged_contacts_text_quotes_its_table_and_checks(quick_report):
               for c in f["checks"] if c["unit"] == "order"}
     assert float(fitted.group(1)) == pytest.approx(orders["order of approach"], abs=0.005)
     assert float(fitted.group(2)) == pytest.approx(orders["order of max pressure"], abs=0.005)
+
+
+def test_load_sharing_checks_quote_the_tabled_loads(quick_report):
+    """The load-sharing properties state the loads they judge: the elastic and the viscoelastic row's
+    loads of the table (to the 5 decimals printed)."""
+    _, doc = _doc(quick_report)
+    (f,) = [f for f in doc["figures"] if f["key"] == "multi_loads"]
+    basis = {c["name"]: c["basis"] for c in f["checks"]}
+    for name, col in (("elastic row: outer asperities carry more than the middle one", "elastic load"),
+                      ("viscoelastic row (De = 1): the leading asperity carries the most", "viscoelastic load")):
+        quoted = re.match(r"loads (.*?); ", basis[name])
+        assert quoted is not None, basis[name]
+        assert [float(v) for v in quoted.group(1).split(", ")] == pytest.approx(
+            [r[col] for r in f["table"]], abs=5e-6)
