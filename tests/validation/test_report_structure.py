@@ -416,8 +416,10 @@ def test_load_sharing_checks_quote_the_tabled_loads(quick_report):
     _, doc = _doc(quick_report)
     (f,) = [f for f in doc["figures"] if f["key"] == "multi_loads"]
     basis = {c["name"]: c["basis"] for c in f["checks"]}
-    for name, col in (("elastic row: outer asperities carry more than the middle one", "elastic load"),
-                      ("viscoelastic row (De = 1): the leading asperity carries the most", "viscoelastic load")):
+    for name, col in (
+        ("elastic row: outer asperities carry more than the middle one", "elastic load"),
+        ("viscoelastic row (De = 1): the leading asperity carries the most", "viscoelastic load"),
+    ):
         quoted = re.match(r"loads (.*?); ", basis[name])
         assert quoted is not None, basis[name]
         assert [float(v) for v in quoted.group(1).split(", ")] == pytest.approx(
