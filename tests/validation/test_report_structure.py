@@ -424,3 +424,13 @@ def test_load_sharing_checks_quote_the_tabled_loads(quick_report):
         assert quoted is not None, basis[name]
         assert [float(v) for v in quoted.group(1).split(", ")] == pytest.approx(
             [r[col] for r in f["table"]], abs=5e-6)
+
+
+def test_validate_and_bench_help_name_their_command(capsys):
+    """``--help`` of the two commands names them as the user types them (exit status 0)."""
+    import validation.bench as bench
+
+    assert report.main(["--help"]) == 0
+    assert capsys.readouterr().out.startswith("usage: elastowear validate ")
+    assert bench.main(["--help"]) == 0
+    assert capsys.readouterr().out.startswith("usage: elastowear bench ")
