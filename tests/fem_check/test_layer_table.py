@@ -60,3 +60,42 @@ def test_main_prints_the_rows_as_json(capsys):
     # two meshes: a relative change, no observed order
     assert all(set(e) == {"relative_change"} for e in row["convergence"].values())
     assert "nu=0.3 frictionless t/a=5.0:" in captured.err
+
+
+def test_layer_solve_reports_each_stage_time():
+    """``FemResult.timing`` of a layer solve: seconds of each stage, positive and within the call's own
+    time (written to fem_summary.json)."""
+    from fem_check import solve_indentation
+
+    P = lt.hertz_load(0.3)
+    t0 = time.perf_counter()
+    res = solve_indentation(1.0, 0.3, 1.0, P, 4, thickness=0.5, base="bonded")
+    elapsed = time.perf_counter() - t0
+    assert {"mesh", "assemble", "factorise"} <= set(res.timing)
+    assert all(isinstance(v, float) and 0 < v <= elapsed for v in res.timing.values())
+
+
+def test_thick_layer_expansion_is_similar_under_scaling():
+    """Lengths x 2 and the load x 4 (stresses unchanged, linear elasticity): the expansion's contact
+    radius and approach double and its p0 is the same (to rounding, 1e-12 relative)."""
+    from fem_check.layer_reference import thick_layer_contact
+
+    for base in ("bonded", "frictionless"):
+        one = thick_layer_contact(1.0, 0.3, 1.0, 0.01, 0.5, base)
+        two = thick_layer_contact(1.0, 0.3, 2.0, 0.04, 1.0, base)
+        assert two.a == pytest.approx(2 * one.a, rel=1e-12)
+        assert two.approach == pytest.approx(2 * one.approach, rel=1e-12)
+        assert two.p0 == pytest.approx(one.p0, rel=1e-12)
+
+
+def test_every_public_name_of_fem_check_exists():
+    """Each module's ``__all__`` names only what it defines (``from fem_check.X import *`` works)."""
+    import importlib
+    import pkgutil
+
+    import fem_check
+
+    for info in pkgutil.iter_modules(fem_check.__path__):
+        mod = importlib.import_module(f"fem_check.{info.name}")
+        for name in getattr(mod, "__all__", ()):
+            assert hasattr(mod, name), (info.name, name)
