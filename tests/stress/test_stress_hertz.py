@@ -224,3 +224,18 @@ def test_principal_and_von_mises_consistent():
     vm_p = np.sqrt(0.5 * ((p[:, 0] - p[:, 1]) ** 2 + (p[:, 1] - p[:, 2]) ** 2 + (p[:, 2] - p[:, 0]) ** 2))
     assert np.abs(vm_p - von_mises(s)).max() < 64 * EPS * np.abs(s).max()
     assert np.abs(p.sum(axis=1) - s[:, :3].sum(axis=1)).max() < 64 * EPS * np.abs(s).max()
+
+
+def test_hertz_patch_point_values_at_the_cell_centres():
+    """``hertz_patch(average=False)``: p0 sqrt(1 - r^2/a^2) at each cell centre (recomputed from the
+    grid; to rounding, 1e-14 p0), on the same grid as the cell averages, none outside the contact."""
+    a, p0, n = 0.5, 2.0, 24
+    pt = hertz_patch(a, p0, n, average=False)
+    av = hertz_patch(a, p0, n)
+    assert pt.p.shape == av.p.shape == (n, n)
+    assert abs(pt.x0 - av.x0) < 1e-15 and abs(pt.h - av.h) < 1e-15 and abs(pt.h - 2.4 * a / n) < 1e-15
+    x = pt.x0 + pt.h * np.arange(n)
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    exact = p0 * np.sqrt(np.maximum(1.0 - (X**2 + Y**2) / a**2, 0.0))
+    assert np.abs(pt.p - exact).max() < 1e-14 * p0
+    assert np.all(pt.p[np.hypot(X, Y) >= a] <= 0.0) and pt.p.max() <= p0
