@@ -303,8 +303,10 @@ def test_rectangular_pixels_are_resampled_to_square_ones(tmp_path):
              {"file": "r.txt", "length_unit": "mm", "periodic": True}, tmp_path)
 
 
-def test_inscribed_rectangle_is_inside_and_maximal():
-    w, h = 3.0, 2.0
+@pytest.mark.parametrize("w, h", [(3.0, 2.0), (2.0, 3.0), (10.0, 1.0), (1.0, 10.0)])
+def test_inscribed_rectangle_is_inside_and_maximal(w, h):
+    # wide and tall maps, and thin ones (short side <= 2 sin cos x long side: the corners touch the long
+    # sides only)
     for deg in (10.0, 30.0, 45.0, 60.0, 80.0):
         a = math.radians(deg)
         wr, hr = topo.inscribed_rectangle(w, h, a)
