@@ -26,6 +26,8 @@ ORDER = ("bem", "wear", "elastowear", "fem_check", "validation")
 def _outcomes(files: list[str]) -> dict[str, dict[str, dict]]:
     out: dict[str, dict[str, dict]] = {}
     for f in files:
+        if not Path(f).exists():
+            continue
         for pkg, v in json.loads(Path(f).read_text(encoding="utf-8"))["packages"].items():
             for o in v["outcomes"]:
                 out.setdefault(pkg, {})[o["id"]] = o
@@ -70,9 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     fresh = new_tests(args.since) if args.since else set()
     eq = tomllib.loads((HERE / "equivalent.toml").read_text(encoding="utf-8")).get("equivalent", {})
     runs, reruns = _outcomes(args.runs), _outcomes(args.rerun)
-    rows = ["| package | tests selected by coverage | mutants run | killed | timeout | survived | of them "
-            "equivalent | killed by a test written for it | open | score of the sampled suite | score "
-            "with those tests |", "|" + " --- |" * 11]
+    rows = ["| package | selection: coverage / fallback / no tests | mutants run | killed | timeout | "
+            "survived | of them equivalent | killed by a test written for it | open | score of the sampled "
+            "suite | score with those tests |", "|" + " --- |" * 11]
     killed_new, opened, equivalent = [], [], []
     for pkg in [p for p in ORDER if p in runs]:
         oc = list(runs[pkg].values())
@@ -85,9 +87,10 @@ def main(argv: list[str] | None = None) -> int:
         new = [o for o in surv if o["id"] not in eq and (o in by_new or reruns.get(pkg, {}).get(
             o["id"], {}).get("status") == "killed")]
         still = [o for o in surv if o not in e and o not in new]
-        cov = sum(o.get("selection") == "coverage" for o in oc)
+        sel = "{} / {} / {}".format(*(sum(o.get("selection") == w for o in oc)
+                                      for w in ("coverage", "fallback", "none")))
         decided = n - t - len(e)
-        rows.append(f"| {pkg} | {cov} of {n} | {n} | {k} | {t} | {len(surv)} | {len(e)} | {len(new)} | "
+        rows.append(f"| {pkg} | {sel} | {n} | {k} | {t} | {len(surv)} | {len(e)} | {len(new)} | "
                     f"{len(still)} | {k}/{decided} = {k / decided:.2f} | {k + len(new)}/{decided} = "
                     f"{(k + len(new)) / decided:.2f} |")
         killed_new += [f"* `{o['id']}`" for o in new]
