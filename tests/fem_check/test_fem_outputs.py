@@ -46,3 +46,13 @@ def test_unconverged_active_set_raises():
         _active_set(S, c, rhs, 1.0, np.array([True, False]), max_iter=1)
     lam, D, G, its, residual = _active_set(S, c, rhs, 1.0, np.array([True, False]))
     assert its == 2 and np.all(lam > 0) and np.allclose(G, 0.0)
+
+
+def test_unconverged_error_carries_its_residual_and_iterations():
+    """``ContactNotConverged`` keeps the last residual and the iteration count it reports."""
+    S = np.array([[2.0, 1.0], [1.0, 2.0]])
+    with pytest.raises(ContactNotConverged) as err:
+        _active_set(S, np.array([1.0, 1.0]), np.zeros(2), 1.0, np.array([True, False]), max_iter=1)
+    assert err.value.iterations == 1
+    assert isinstance(err.value.residual, float) and err.value.residual > 0
+    assert f"(residual {err.value.residual:.3e} after 1 iterations)" in str(err.value)
