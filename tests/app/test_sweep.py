@@ -120,7 +120,8 @@ def test_toml_literal_round_trips(value):
     ({"base": TINY, "vary": {"wear.m": 3.0}}, ["vary.wear.m", "a list of values or a range"]),
     ({"base": TINY, "vary": {"wear.m": {"start": 0.0, "stop": 1.0, "num": 3, "log": True}}},
      ["vary.wear.m", "log range"]),
-    ({"base": TINY, "vary": {"wear.m": {"start": 0.1, "stop": 1.0}}}, ["vary.wear.m", "num"]),
+    ({"base": TINY, "vary": {"wear.m": {"start": 0.1, "stop": 1.0}}},
+     ["vary.wear.m", "num", "{start, stop, num[, log = true]}"]),
     ({"base": TINY, "set": {"wear.m": 1.0}, "vary": {"wear.m": [1.0, 2.0]}}, ["wear.m", "both"]),
 ])
 def test_bad_sweep_files_are_rejected(sweep, names):
