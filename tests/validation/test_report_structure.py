@@ -364,7 +364,7 @@ def test_checks_names_units_kinds_and_bases(quick_report):
         assert got == CHECKS[f["key"]], f["key"]
         for c in f["checks"]:
             # a basis says where the tolerance comes from; a property's reads "what was checked; rule"
-            assert len(c["basis"]) > 10
+            assert len(c["basis"]) > 10 and "None" not in c["basis"]
             assert c["unit"] != "property" or "; " in c["basis"]
 
 
