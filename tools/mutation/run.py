@@ -11,15 +11,20 @@ libcst tree of each file); each is applied by replacing its node in the module, 
 source (no trampolines: numba-compiled kernels mutate like any other code). A mutant's id is
 ``package:path:index`` (index in mutmut's list for that file), stable for unchanged source.
 
-Which tests run: those of the package's test directories that import the mutated module, directly or
-through modules of the repository that import it (the reverse import graph, from the source's import
-statements), direct importers first, with ``pytest -x``: the first failure kills the mutant. Outcomes:
-``killed`` (a test failed or errored, or the mutant breaks the import), ``timeout`` (over the limit:
-undecided, left out of the score), ``survived`` (the selected tests pass), ``no tests`` (no test file
-reaches the module: a survivor). The score is killed / (total - equivalent - timeout), equivalence judged
-by hand in ``equivalent.toml`` (``[equivalent]`` id = reason).
+Which tests run (``--select coverage``, the default): those that execute the statement the mutant changes,
+from a map line -> tests made by running the package's tests once under coverage with one context per test
+(:mod:`coverage_map`, cached in ``.mutation-cache/``), in collection order, with ``pytest -x``: the first
+failure kills the mutant. Lines coverage cannot see -- the bodies of numba-compiled functions and lines run
+only while modules are imported -- add every test file of the package that imports the module, directly or
+through modules of the repository that import it (the reverse import graph); ``--select imports`` uses only
+those files for every mutant. Outcomes: ``killed`` (a test failed or errored, or the mutant breaks the
+import), ``timeout`` (over the limit: undecided, left out of the score), ``survived`` (the selected tests
+pass), ``no tests`` (no test executes the line: a survivor). The score is
+killed / (total - equivalent - timeout), equivalence judged by hand in ``equivalent.toml``
+(``[equivalent]`` id = reason). ``tools/mutation/summary.py`` turns results files into the table of
+docs/testing.md.
 
-Not collected by pytest and not run in CI: a sample of 80 mutants per package takes hours on two cores.
+Not collected by pytest and not run in CI: the recorded sample takes about an hour on two shared cores.
 """
 
 from __future__ import annotations
@@ -43,6 +48,9 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import coverage_map  # noqa: E402  (the driver's own module next to it; run as a script)
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -69,6 +77,7 @@ class Outcome:
     tests: list[str]
     diff: str
     detail: str = ""
+    selection: str = "imports"  # coverage | fallback (coverage's tests and the importing files) | imports
 
 
 def _mutmut_mutations(path: Path, code: str) -> tuple[Any, list[Any]]:
@@ -102,7 +111,9 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
         parsed[str(src)] = (text, tree, found)
         pool += [(str(src), i) for i in range(len(found))]
     rng = random.Random(f"{seed}:{package}")
-    chosen = sorted(rng.sample(range(len(pool)), min(n, len(pool))))
+    # in the order drawn: the first k of a sample of n are the sample of k (random.sample draws one by one
+    # for these pool sizes), so a run stopped after k mutants is the seeded sample of k
+    chosen = rng.sample(range(len(pool)), min(n, len(pool)))
     out = []
     for k in chosen:
         path, i = pool[k]
@@ -114,6 +125,21 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
                                             f"a/{path}", f"b/{path}", n=1))
         out.append(Mutant(f"{package}:{path}:{i}", package, path, mutated, diff))
     return out
+
+
+def mutant_by_id(ident: str) -> Mutant:
+    """The mutant ``package:path:index`` of the current source (whatever sample it was drawn in)."""
+    from mutmut.mutation.file_mutation import deep_replace
+
+    package, path, index = ident.split(":")
+    code = (ROOT / path).read_text(encoding="utf-8")
+    module, mutations = _mutmut_mutations(Path(path), code)
+    mut = mutations[int(index)]
+    new_module: Any = deep_replace(module, mut.original_node, mut.mutated_node)  # a cst.Module
+    mutated: str = new_module.code
+    diff = "".join(difflib.unified_diff(code.splitlines(True), mutated.splitlines(True),
+                                        f"a/{path}", f"b/{path}", n=1))
+    return Mutant(ident, package, path, mutated, diff)
 
 
 # -- which tests reach a module ---------------------------------------------------------------------------
@@ -198,22 +224,31 @@ def make_sandbox() -> Path:
     return box
 
 
-def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float) -> Outcome:
+def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float, nodeids: list[str] | None = None,
+               selection: str = "imports") -> Outcome:
+    """Run the mutant against the test files ``tests``, only their tests ``nodeids`` when given."""
     if not tests:
-        return Outcome(m.id, "no tests", 0.0, [], m.diff)
+        return Outcome(m.id, "no tests", 0.0, [], m.diff, selection=selection)
     target = box / m.path
     original = target.read_bytes()
     stat = os.stat(target)
     target.write_text(m.code, encoding="utf-8")
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(box / ".numba-cache"), "PYTHONDONTWRITEBYTECODE": "1"}
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(box / ".numba-cache"), "PYTHONDONTWRITEBYTECODE": "1",
+           "PYTHONPATH": os.pathsep.join(filter(None, [str(HERE), os.environ.get("PYTHONPATH")]))}
+    env.pop("MUTATION_SELECT", None)
+    if nodeids is not None:
+        sel = box / ".mutation-select"
+        sel.write_text("\n".join(nodeids) + "\n", encoding="utf-8")
+        env["MUTATION_SELECT"] = str(sel)
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:randomly", "-p", "no:cacheprovider",
-           "--no-header", *tests]
+           "-p", "mutation_plugin", "--no-header", *tests]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=box, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             start_new_session=True)
     try:
         out, _ = proc.communicate(timeout=timeout)
-        status = "survived" if proc.returncode == 0 else "killed"
+        # exit 5: every selected test deselected (cannot happen with a non-empty selection; not a kill)
+        status = "survived" if proc.returncode in (0, 5) else "killed"
         lines = out.decode(errors="replace").strip().splitlines() if out else []
         # the killing test (pytest -ra summary) and the final count line
         detail = [ln for ln in lines if ln.startswith(("FAILED ", "ERROR "))][:1] + lines[-1:]
@@ -224,7 +259,8 @@ def run_mutant(m: Mutant, tests: list[str], box: Path, timeout: float) -> Outcom
     finally:
         target.write_bytes(original)
         os.utime(target, ns=(stat.st_atime_ns, stat.st_mtime_ns))
-    return Outcome(m.id, status, time.perf_counter() - t0, tests, m.diff, " ".join(detail))
+    ran = nodeids if nodeids is not None else tests
+    return Outcome(m.id, status, time.perf_counter() - t0, ran, m.diff, " ".join(detail), selection)
 
 
 def baseline(box: Path, tests: list[str], timeout: float) -> None:
@@ -253,14 +289,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(HERE / "config.toml"))
     ap.add_argument("--package", action="append", default=[], help="only these packages (repeatable)")
-    ap.add_argument("--sample", type=int, help="mutants per package (default: the config's)")
+    ap.add_argument("--sample", type=int, help="mutants per package (default: the config's, per package)")
     ap.add_argument("--seed", type=int, help="sampling seed (default: the config's)")
     ap.add_argument("--timeout", type=float, help="seconds per mutant (default: the config's)")
-    ap.add_argument("--only", action="append", default=[], help="run only these mutant ids")
+    ap.add_argument("--only", action="append", default=[],
+                    help="run only these mutant ids (drawn in any sample; their packages only)")
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
-    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of each package")
+    ap.add_argument("--select", choices=("coverage", "imports"), default="coverage",
+                    help="tests per mutant: those executing its line (default) or the files importing it")
+    ap.add_argument("--no-baseline", action="store_true",
+                    help="--select imports: skip the unmutated run of each package")
     ap.add_argument("--out", default="mutation-results.json",
                     help="results (JSON), rewritten after each mutant")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the outcomes already in --out and run only the other mutants")
     args = ap.parse_args(argv)
     cfg = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
     seed = cfg["seed"] if args.seed is None else args.seed
@@ -271,28 +313,58 @@ def main(argv: list[str] | None = None) -> int:
     equivalent = {k: v for k, v in equivalent.get("equivalent", {}).items()}
     packages = args.package or list(cfg["packages"])
     results: dict[str, dict] = {"seed": seed, "sample": n, "timeout": timeout, "packages": {}}
+    done: dict[str, dict] = {}
+    if args.resume and Path(args.out).exists():
+        results["packages"] = json.loads(Path(args.out).read_text(encoding="utf-8"))["packages"]
+        done = {o["id"]: o for v in results["packages"].values() for o in v["outcomes"]}
     box = None if args.list else make_sandbox()
     try:
         for pkg in packages:
             spec = cfg["packages"][pkg]
-            mutants = sample_mutants(pkg, spec, n, seed)
             if args.only:
-                mutants = [m for m in mutants if m.id in args.only]
+                mutants = [mutant_by_id(i) for i in args.only if i.split(":")[0] == pkg]
+                if not mutants:
+                    continue
+            else:
+                size = n if args.sample is not None else int(spec.get("sample", n))
+                mutants = sample_mutants(pkg, spec, size, seed)
             if args.list:
                 for m in mutants:
                     print(f"== {m.id}\n{m.diff}")
                 continue
             assert box is not None
             paths = {m.path for m in mutants}
-            selected = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in paths}
+            importing = {p: tests_for(_module_name(Path(p)), spec["tests"]) for p in paths}
             limit = float(spec.get("timeout", timeout))
-            if not args.no_baseline:
-                baseline(box, sorted({t for ts in selected.values() for t in ts}), limit)
+            cmap = None
+            if args.select == "coverage":
+                t0 = time.perf_counter()
+                cmap = coverage_map.load_or_build(ROOT, box, pkg, spec, PACKAGES_ROOTS, 20 * limit)
+                print(f"{pkg}: coverage map ({time.perf_counter() - t0:.0f} s); failing on the unmutated copy"
+                      f" (never selected): {sorted(cmap.failed)}", flush=True)
+            elif not args.no_baseline:
+                baseline(box, sorted({t for ts in importing.values() for t in ts}), limit)
             outcomes: list[Outcome] = []
             for j, m in enumerate(mutants):
-                o = run_mutant(m, selected[m.path], box, limit)
+                if m.id in done:
+                    outcomes.append(Outcome(**done[m.id]))
+                    continue
+                if cmap is None:
+                    o = run_mutant(m, importing[m.path], box, limit)
+                else:
+                    original = (ROOT / m.path).read_text(encoding="utf-8")
+                    ids, how = coverage_map.select(cmap, m.path, original, m.code)
+                    files = list(dict.fromkeys(n.split("::")[0] for n in ids))
+                    if how == "fallback":
+                        # coverage cannot see the line: the files of the tests it does see first, then
+                        # every test file importing the module, whole
+                        files = list(dict.fromkeys(files + importing[m.path]))
+                        o = run_mutant(m, files, box, limit, None, how)
+                    else:
+                        o = run_mutant(m, files, box, limit, ids, how)
                 outcomes.append(o)
-                print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s  {m.id}", flush=True)
+                print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s {o.selection:8s} "
+                      f"{len(o.tests):4d} tests  {m.id}", flush=True)
                 results["packages"][pkg] = {"score": score(outcomes, equivalent),
                                             "outcomes": [asdict(x) for x in outcomes]}
                 Path(args.out).write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
