@@ -144,7 +144,8 @@ FIGURES = {
         [
             't/a', 'nu', 'base', 'max_pressure BEM', 'max_pressure FEM', 'max_pressure diff',
             'max_pressure est', 'contact_radius BEM', 'contact_radius FEM', 'contact_radius diff',
-            'contact_radius est', 'approach BEM', 'approach FEM', 'approach diff', 'approach est',
+            'contact_radius est', 'contact_radius BEM coarse', 'contact_radius FEM coarse',
+            'approach BEM', 'approach FEM', 'approach diff', 'approach est',
             'max_reduced_stress BEM', 'max_reduced_stress FEM', 'max_reduced_stress diff',
             'max_reduced_stress est', 'depth_of_max BEM', 'depth_of_max FEM', 'depth_of_max diff',
             'depth_of_max est',
