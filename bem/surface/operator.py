@@ -42,7 +42,9 @@ Free (isolated) map
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numba as nb
 import numpy as np
@@ -55,6 +57,12 @@ from bem.operator.influence import influence_table
 
 #: Alias rings of the periodic symbol (Richardson from ALIASES // 2 and ALIASES rings).
 ALIASES = 32
+#: Chebyshev points per axis of the interpolated alias sum (:func:`_interpolated_alias_sum`).
+SYMBOL_NODES = 32
+#: Periodic symbols kept (:func:`periodic_symbol`; a 4096² one is 134 MB).
+_SYMBOL_KEYS = 4
+_SYMBOLS: dict[tuple, np.ndarray] = {}
+_SYMBOL_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
 
 
 def _check_common(pixel: float, shape: tuple[int, int], velocity: float) -> tuple[int, int]:
@@ -139,15 +147,124 @@ def _alias_sum(a: np.ndarray, b: np.ndarray, fac: np.ndarray, rings: int) -> np.
     return out
 
 
+@nb.njit(cache=True, nogil=True)
+def _alias_parts(a: np.ndarray, b: np.ndarray, rings: int) -> np.ndarray:
+    """The material-free factors ``D_m(a_i, b_j)`` of :func:`_alias_sum`, ``sum_m F_m D_m`` = the sum less
+    its ``(m, n) = (0, 0)`` term:
+    ``D_m = sx_m sum_n (16 w_m w_n - w'_m w'_n) sy_n / (15 sqrt(A_m^2 + B_n^2))``
+    (``w`` the ``N``-ring weights, ``w'`` the ``N/2``-ring ones, 0 beyond). Shape ``(2 rings + 1, a, b)``;
+    ``(a, b)`` must avoid ``(0, 0)`` and the lines ``a = 0``, ``b = 0`` (the interpolation nodes do)."""
+    half = rings // 2
+    nm = 2 * rings + 1
+    out = np.zeros((nm, a.size, b.size))
+    for i in range(a.size):
+        for j in range(b.size):
+            for m in range(-rings, rings + 1):
+                am = abs(m)
+                A = a[i] + math.pi * m
+                sx = math.sin(A) / A
+                wm = 0.5 if am == rings else 1.0
+                wmc = 0.0 if am > half else (0.5 if am == half else 1.0)
+                acc = 0.0
+                for n in range(-rings, rings + 1):
+                    if m == 0 and n == 0:
+                        continue
+                    an = abs(n)
+                    B = b[j] + math.pi * n
+                    wn = 0.5 if an == rings else 1.0
+                    wnc = 0.0 if an > half else (0.5 if an == half else 1.0)
+                    acc += (16.0 * wm * wn - wmc * wnc) * (math.sin(B) / B) / math.sqrt(A * A + B * B)
+                out[m + rings, i, j] = sx * acc / 15.0
+    return out
+
+
+def _chebyshev_matrix(x: np.ndarray, nodes: int, lo: float, hi: float) -> np.ndarray:
+    """``L`` with ``L @ f(t)`` = the degree ``nodes - 1`` Chebyshev interpolant of ``f`` at ``x``, from its
+    values at the first-kind Chebyshev points ``t`` of ``[lo, hi]`` (:func:`_chebyshev_points`)."""
+    k = np.arange(nodes)
+    theta = (2 * k + 1) * np.pi / (2 * nodes)
+    u = np.clip((2.0 * x - (lo + hi)) / (hi - lo), -1.0, 1.0)
+    vt = np.cos(np.arccos(u)[:, None] * k[None, :])  # T_k(x)
+    coef = (2.0 / nodes) * np.cos(np.outer(k, theta))  # c = coef @ f(t), T_k(t_l) = cos(k theta_l)
+    coef[0] *= 0.5
+    return vt @ coef
+
+
+def _chebyshev_points(nodes: int, lo: float, hi: float) -> np.ndarray:
+    theta = (2 * np.arange(nodes) + 1) * np.pi / (2 * nodes)
+    return 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.cos(theta)
+
+
+@lru_cache(maxsize=4)
+def _node_parts(rings: int) -> np.ndarray:
+    """:func:`_alias_parts` at the :data:`SYMBOL_NODES`² Chebyshev points of ``[0, pi/2]²`` (read-only)."""
+    t = _chebyshev_points(SYMBOL_NODES, 0.0, 0.5 * np.pi)
+    parts = _alias_parts(t, t, rings)
+    parts.flags.writeable = False
+    return parts
+
+
+def _interpolated_alias_sum(a: np.ndarray, b: np.ndarray, fac: np.ndarray, rings: int) -> np.ndarray:
+    """:func:`_alias_sum` for ``|a|, |b| <= pi/2``: its singular ``(0, 0)`` term exactly, the rest
+    ``sum_m F_m D_m`` with each material-free ``D_m`` (:func:`_alias_parts`, analytic on the square)
+    interpolated from :data:`SYMBOL_NODES`² Chebyshev points of ``[0, pi/2]²``; ``D_m(-a, b) = D_-m(a, b)``
+    and ``D_m(a, -b) = D_m(a, b)`` cover the negative half. Entry (0, 0) at ``a = b = 0`` is 0. Agrees with
+    the direct sum to 1e-14 relative (tests/bem/test_surface_operator.py)."""
+    a = np.asarray(a, dtype=float)
+    b = np.abs(np.asarray(b, dtype=float))
+    fac = np.where((a < 0.0)[:, None], fac[:, ::-1], fac)
+    a = np.abs(a)
+    lo, hi = 0.0, 0.5 * np.pi
+    if a.max(initial=0.0) > hi or b.max(initial=0.0) > hi:
+        raise ValueError("_interpolated_alias_sum: |a| and |b| must not exceed pi/2 (the Nyquist frequency)")
+    parts = _node_parts(int(rings))
+    la = _chebyshev_matrix(a, SYMBOL_NODES, lo, hi)
+    lb = _chebyshev_matrix(b, SYMBOL_NODES, lo, hi)
+    rows = parts @ lb.T  # (alias m, node, b)
+    if np.all(fac == fac[:, :1]):  # F independent of the alias (elastic, relaxed): one interpolant
+        smooth = fac[:, :1] * (la @ rows.sum(axis=0))
+    else:
+        smooth = np.zeros((a.size, b.size), dtype=complex)
+        for m in range(fac.shape[1]):
+            smooth += fac[:, m : m + 1] * (la @ rows[m])
+    q = np.hypot(a[:, None], b[None, :])
+    zero = q == 0.0
+    t00 = np.sinc(a / np.pi)[:, None] * np.sinc(b / np.pi)[None, :] / np.where(zero, 1.0, q)
+    out = smooth + fac[:, rings : rings + 1] * t00
+    out[zero] = 0.0
+    return out
+
+
 def periodic_symbol(
     material: Material, velocity: float, pixel: float, shape: tuple[int, int], rings: int = ALIASES
 ) -> np.ndarray:
     """The symbol ``S(k)`` (length^3/force) of the periodic pixel operator on the ``rfft2`` layout
     ``(nx, ny // 2 + 1)`` (``x`` full, ``y`` half spectrum): ``w = irfft2(S * rfft2(p))``. Module docstring:
-    the collocated pixel form with all aliases; ``S[0, 0] = 0`` (zero-mean displacement)."""
+    the collocated pixel form with all aliases; ``S[0, 0] = 0`` (zero-mean displacement). Cached by
+    ``(E, nu, creep terms, velocity, pixel, shape, rings)``, the parameters that determine it; the result is
+    read-only."""
     nx, ny = _check_common(pixel, shape, velocity)
     if int(rings) != rings or rings < 2 or rings % 2:
         raise ValueError(f"rings = {rings!r}: must be an even integer >= 2")
+    terms = tuple((float(t.k), float(t.lam)) for t in material.terms)
+    key = (float(material.E), float(material.nu), terms, float(velocity), float(pixel), nx, ny, int(rings))
+    with _SYMBOL_LOCK:
+        hit = _SYMBOLS.get(key)
+    if hit is not None:
+        return hit
+    S = _build_symbol(material, velocity, float(pixel), nx, ny, int(rings))
+    S.flags.writeable = False
+    with _SYMBOL_LOCK:
+        if len(_SYMBOLS) >= _SYMBOL_KEYS:
+            del _SYMBOLS[next(iter(_SYMBOLS))]
+        _SYMBOLS[key] = S
+    return S
+
+
+def _build_symbol(
+    material: Material, velocity: float, pixel: float, nx: int, ny: int, rings: int
+) -> np.ndarray:
+    """:func:`periodic_symbol` without the cache."""
     kx = 2.0 * np.pi * sfft.fftfreq(nx, d=pixel)
     ky = 2.0 * np.pi * sfft.rfftfreq(ny, d=pixel)
     rows = np.arange(nx // 2 + 1)  # kx >= 0; kx < 0 by S(-kx, ky) = conj S(kx, ky)
@@ -155,7 +272,7 @@ def periodic_symbol(
     b = 0.5 * pixel * ky
     m = np.arange(-rings, rings + 1)
     fac = sliding_factors(material, velocity, (2.0 / pixel) * (a[:, None] + np.pi * m[None, :]))
-    half = _alias_sum(a, b, np.ascontiguousarray(fac), int(rings))
+    half = _interpolated_alias_sum(a, b, np.ascontiguousarray(fac), int(rings))
     S = np.empty((nx, ny // 2 + 1), dtype=complex)
     S[rows] = half
     neg = np.arange(nx // 2 + 1, nx)
@@ -191,16 +308,19 @@ class SurfaceOperator:
     products: int = 0
     _fft_shape: tuple[int, int] = field(default=(0, 0), repr=False)
     _hat: np.ndarray | None = field(default=None, repr=False)
+    _mult: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.periodic:
             assert self.symbol is not None
             self._fft_shape = self.shape
             self._hat = self.symbol
+            # a symmetric operator's symbol is real (F real): multiply without the imaginary part
+            self._mult = np.ascontiguousarray(self.symbol.real) if self.symmetric else self.symbol
         else:
             assert self.table is not None
             self._fft_shape = fft_shape(*self.shape)
-            self._hat = kernel_hat(self.table, *self.shape)
+            self._hat = self._mult = kernel_hat(self.table, *self.shape)
 
     def _convolve(self, p: np.ndarray, hat: np.ndarray) -> np.ndarray:
         p = np.asarray(p, dtype=float)
@@ -210,6 +330,40 @@ class SurfaceOperator:
         s = self._fft_shape
         out = sfft.irfft2(sfft.rfft2(p, s=s, workers=w) * hat, s=s, workers=w)
         return out[: self.shape[0], : self.shape[1]]
+
+    def workspace(self) -> tuple[np.ndarray, ...]:
+        """Buffers of :meth:`apply_into`: the spectrum (complex); on a free map also the zero-padded input and
+        the transform grid (real)."""
+        fx, fy = self._fft_shape
+        spec = np.empty((fx, fy // 2 + 1), dtype=complex)
+        if self.periodic:
+            return (spec,)
+        return spec, np.zeros((fx, fy)), np.empty((fx, fy))
+
+    def apply_into(self, p: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...]) -> np.ndarray:
+        """:meth:`apply` into ``out`` (``shape``, float64, C-contiguous; length) with the buffers ``work`` of
+        :meth:`workspace`: no allocation per product (numpy's transforms with ``out=``); ``p``
+        (force/length^2) is left unchanged. A symmetric periodic operator multiplies by its real symbol."""
+        self.products += 1
+        if p.shape != self.shape or out.shape != self.shape:
+            raise ValueError(
+                f"pressure {p.shape} and output {out.shape} must have the operator's {self.shape}"
+            )
+        s = self._fft_shape
+        spec = work[0]
+        assert self._mult is not None
+        if self.periodic:
+            np.fft.rfftn(p, axes=(0, 1), out=spec)
+            np.multiply(spec, self._mult, out=spec)
+            np.fft.irfftn(spec, s=s, axes=(0, 1), out=out)
+            return out
+        padded, full = work[1], work[2]
+        padded[: self.shape[0], : self.shape[1]] = p  # the rest stays 0
+        np.fft.rfftn(padded, axes=(0, 1), out=spec)
+        np.multiply(spec, self._mult, out=spec)
+        np.fft.irfftn(spec, s=s, axes=(0, 1), out=full)
+        out[...] = full[: self.shape[0], : self.shape[1]]
+        return out
 
     def apply(self, p: np.ndarray) -> np.ndarray:
         """Displacement (length) at the pixel centres of the pressure ``p`` (force/length^2, ``shape``)."""

@@ -43,6 +43,7 @@ from scipy.sparse.csgraph import connected_components
 from bem.material.viscoelastic import Material
 from bem.solver.gmres import gmres
 from bem.solver.solution import ContactError
+from bem.surface.cg import polonsky_keer
 from bem.surface.operator import SurfaceOperator, surface_operator
 
 #: Most Polonsky-Keer iterations (each costs two operator products).
@@ -190,36 +191,13 @@ def complementarity_residual(p: np.ndarray, g: np.ndarray, w: np.ndarray, load: 
 def _polonsky_keer(
     op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int, p0: np.ndarray | None = None
 ) -> tuple[np.ndarray, float, np.ndarray, int, float]:
-    """Polonsky & Keer's CG, stopped when the complementarity residual of the iterate is below ``tol``.
-    Returns ``(p, D, w, iterations, residual)``; raises :class:`MapContactError` after ``max_iter``."""
-    d2 = op.pixel**2
-    p = np.full(op.shape, load / (d2 * f.size)) if p0 is None else np.clip(p0, 0.0, None)
-    p *= load / (d2 * p.sum())
-    t = np.zeros_like(p)
-    g_old, delta = 1.0, 0.0
-    resid = np.inf
-    for it in range(1, max_iter + 1):
-        w = op.apply(p)
-        g = w + f
-        act = p > 0
-        gbar = float(g[act].mean())
-        g -= gbar
-        resid = complementarity_residual(p, g, w, load, op.pixel)
-        if resid <= tol:
-            return p, gbar, w, it, resid
-        G = float(np.dot(g[act], g[act]))
-        t = np.where(act, g + delta * (G / g_old) * t, 0.0)
-        g_old = G
-        r = op.apply(t)
-        r -= float(r[act].mean())
-        den = float(np.dot(r[act], t[act]))
-        tau = float(np.dot(g[act], t[act])) / den if den != 0.0 else 0.0
-        p = np.clip(p - tau * t, 0.0, None)
-        overlap = (p == 0) & (g < 0)
-        delta = 0.0 if overlap.any() else 1.0
-        p[overlap] -= tau * g[overlap]
-        p *= load / (d2 * p.sum())
-    raise MapContactError("Polonsky-Keer iteration did not converge", resid, max_iter)
+    """Polonsky & Keer's CG (:func:`bem.surface.cg.polonsky_keer`), stopped when the complementarity
+    residual of the iterate is below ``tol``. Returns ``(p, D, w, iterations, residual)``; raises
+    :class:`MapContactError` after ``max_iter``."""
+    p, D, w, its, resid = polonsky_keer(op, f, load, tol, max_iter, p0)
+    if not resid <= tol:
+        raise MapContactError("Polonsky-Keer iteration did not converge", resid, max_iter)
+    return p, D, w, its, resid
 
 
 # --------------------------------------------------------------------------------------------------------
