@@ -5,8 +5,8 @@ One iteration is two operator products (:meth:`bem.surface.operator.SurfaceOpera
 buffers allocated once) and five passes over the grid, each a compiled loop that fuses what would be
 several numpy expressions with their temporaries: the gap and its mean over the contact set, the
 complementarity residual (:func:`bem.surface.solver.complementarity_residual`, the same quantity), the
-conjugate direction, the step length, the projected update. The load normalisation of the pressure is
-folded into the next gap pass (the product is linear: ``A (s p) = s A p``).
+conjugate direction, the step length, the projected update. The load normalisation of the pressure is a
+factor carried to the next product and update (the product is linear: ``A (s p) = s A p``), not a pass.
 
 Units: pressure force/length^2, gaps and displacements length, ``load`` force, ``pixel`` length.
 """
@@ -22,35 +22,37 @@ from bem.surface.operator import SurfaceOperator
 
 
 @nb.njit(cache=True, nogil=True)
-def _gap_pass(w: np.ndarray, f: np.ndarray, p: np.ndarray, scale: float, g: np.ndarray) -> tuple:
-    """Scale ``p`` and ``w`` by ``scale`` in place, ``g = w + f``. Returns the sum of ``g`` and the count
-    over the contact set ``p > 0``, ``min w``, ``max w``, ``sum p`` and ``max(-p, 0)``."""
+def _gap_pass(
+    w: np.ndarray, f: np.ndarray, p: np.ndarray, scale: float, g: np.ndarray, act: np.ndarray
+) -> tuple:
+    """``g = scale w + f`` and the contact set ``act = p > 0`` of the pressure ``scale p``. Returns the sum of
+    ``g`` over the set, its size, ``min w``, ``max w``, ``sum p`` and ``min p`` (of the unscaled ``w``,
+    ``p``)."""
     gsum = 0.0
     nact = 0
     wmin = np.inf
     wmax = -np.inf
     psum = 0.0
-    ten = 0.0
+    pmin = np.inf
     for i in range(p.size):
-        pi = p[i] * scale
-        p[i] = pi
-        wi = w[i] * scale
-        w[i] = wi
-        gi = wi + f[i]
+        wi = w[i]
+        gi = scale * wi + f[i]
         g[i] = gi
         wmin = min(wmin, wi)
         wmax = max(wmax, wi)
+        pi = p[i]
         psum += pi
-        if pi > 0.0:
+        pmin = min(pmin, pi)
+        on = pi > 0.0
+        act[i] = on
+        if on:
             gsum += gi
             nact += 1
-        elif -pi > ten:
-            ten = -pi
-    return gsum, nact, wmin, wmax, psum, ten
+    return gsum, nact, wmin, wmax, psum, pmin
 
 
 @nb.njit(cache=True, nogil=True)
-def _shift_pass(g: np.ndarray, p: np.ndarray, gbar: float) -> tuple:
+def _shift_pass(g: np.ndarray, act: np.ndarray, gbar: float) -> tuple:
     """``g -= gbar`` in place. Returns ``max |g|`` on the contact set, the largest penetration ``max(-g, 0)``
     off it, ``sum g^2`` on it, ``min g`` and ``max g``."""
     gap_on = 0.0
@@ -63,52 +65,53 @@ def _shift_pass(g: np.ndarray, p: np.ndarray, gbar: float) -> tuple:
         g[i] = gi
         gmin = min(gmin, gi)
         gmax = max(gmax, gi)
-        if p[i] > 0.0:
+        if act[i]:
             gap_on = max(gap_on, abs(gi))
             G += gi * gi
-        elif -gi > pen:
-            pen = -gi
+        else:
+            pen = max(pen, -gi)
     return gap_on, pen, G, gmin, gmax
 
 
 @nb.njit(cache=True, nogil=True)
-def _direction_pass(g: np.ndarray, p: np.ndarray, t: np.ndarray, beta: float) -> None:
+def _direction_pass(g: np.ndarray, act: np.ndarray, t: np.ndarray, beta: float) -> None:
     """``t = g + beta t`` on the contact set, 0 off it (in place)."""
     for i in range(t.size):
-        t[i] = g[i] + beta * t[i] if p[i] > 0.0 else 0.0
+        t[i] = g[i] + beta * t[i] if act[i] else 0.0
 
 
 @nb.njit(cache=True, nogil=True)
-def _step_length(r: np.ndarray, t: np.ndarray, g: np.ndarray, p: np.ndarray) -> float:
-    """``tau = (g . t) / ((r - mean r) . t)`` over the contact set (0 when the denominator vanishes)."""
+def _step_length(r: np.ndarray, t: np.ndarray, g: np.ndarray, act: np.ndarray) -> float:
+    """``tau = (g . t) / ((r - mean r) . t)`` over the contact set (0 when the denominator vanishes), in one
+    pass: ``(r - mean r) . t = r . t - mean r sum t``."""
     rsum = 0.0
+    tsum = 0.0
+    rt = 0.0
+    gt = 0.0
     nact = 0
     for i in range(r.size):
-        if p[i] > 0.0:
-            rsum += r[i]
+        if act[i]:
+            ri = r[i]
+            ti = t[i]
+            rsum += ri
+            tsum += ti
+            rt += ri * ti
+            gt += g[i] * ti
             nact += 1
-    rbar = rsum / max(nact, 1)
-    den = 0.0
-    num = 0.0
-    for i in range(r.size):
-        if p[i] > 0.0:
-            den += (r[i] - rbar) * t[i]
-            num += g[i] * t[i]
-    return num / den if den != 0.0 else 0.0
+    den = rt - rsum / max(nact, 1) * tsum
+    return gt / den if den != 0.0 else 0.0
 
 
 @nb.njit(cache=True, nogil=True)
-def _update_pass(p: np.ndarray, t: np.ndarray, g: np.ndarray, tau: float) -> tuple:
-    """``p = max(p - tau t, 0)``, then ``p -= tau g`` where the new ``p`` is 0 and ``g < 0`` (the
+def _update_pass(p: np.ndarray, t: np.ndarray, g: np.ndarray, scale: float, tau: float) -> tuple:
+    """``p = max(scale p - tau t, 0)``, then ``p -= tau g`` where the new ``p`` is 0 and ``g < 0`` (the
     overlapping pixels). Returns the number of overlapping pixels and ``sum p``."""
     overlap = 0
     psum = 0.0
     for i in range(p.size):
-        pi = p[i] - tau * t[i]
-        if pi < 0.0:
-            pi = 0.0
+        pi = max(scale * p[i] - tau * t[i], 0.0)
         if pi == 0.0 and g[i] < 0.0:
-            pi -= tau * g[i]
+            pi = -tau * g[i]
             overlap += 1
         p[i] = pi
         psum += pi
@@ -137,28 +140,32 @@ def polonsky_keer(
     g = np.empty(shape)
     t = np.zeros(shape)
     r = np.empty(shape)
+    act = np.empty(shape, dtype=np.bool_)
     work = op.workspace()
-    pv, wv, gv, tv, rv = (a.reshape(-1) for a in (p, w, g, t, r))
+    pv, wv, gv, tv, rv, av = (a.reshape(-1) for a in (p, w, g, t, r, act))
     g_old, delta, scale = 1.0, 0.0, 1.0
     resid = np.inf
     for it in range(1, max_iter + 1):
-        op.apply_into(p, w, work)  # A of the unscaled p: scaled with p below
-        gsum, nact, wmin, wmax, psum, ten = _gap_pass(wv, fr, pv, scale, gv)
+        # p holds the pressure over scale (its load normalisation is pending): A (scale p) = scale A p
+        op.apply_into(p, w, work)
+        gsum, nact, wmin, wmax, psum, pmin = _gap_pass(wv, fr, pv, scale, gv, av)
         gbar = gsum / nact if nact else 0.0
-        gap_on, pen, G, gmin, gmax = _shift_pass(gv, pv, gbar)
+        gap_on, pen, G, gmin, gmax = _shift_pass(gv, av, gbar)
         # complementarity_residual of (p, g, w): gap on / penetration off the set over the displacement
         # range (the gap's range when w is uniform), tension over the mean contact pressure, force balance
-        wr = wmax - wmin
+        wr = scale * (wmax - wmin)
         span = wr if wr > 0.0 else max(gmax - gmin, float(np.finfo(float).tiny))
-        pmean = load / (d2 * max(1, nact))
-        resid = max(gap_on / span, pen / span, ten / pmean, abs(d2 * psum - load) / load)
+        ten = max(-scale * pmin, 0.0) / (load / (d2 * max(1, nact)))
+        resid = max(gap_on / span, pen / span, ten, abs(d2 * scale * psum - load) / load)
         if resid <= tol:
+            p *= scale
+            w *= scale
             return p, gbar, w, it, resid
-        _direction_pass(gv, pv, tv, delta * (G / g_old))
+        _direction_pass(gv, av, tv, delta * (G / g_old))
         g_old = G
         op.apply_into(t, r, work)
-        tau = _step_length(rv, tv, gv, pv)
-        overlap, psum = _update_pass(pv, tv, gv, tau)
+        tau = _step_length(rv, tv, gv, av)
+        overlap, psum = _update_pass(pv, tv, gv, scale, tau)
         delta = 0.0 if overlap else 1.0
         scale = load / (d2 * psum)
-    return p, math.nan, w, max_iter, resid
+    return p * scale, math.nan, w * scale, max_iter, resid
