@@ -1,6 +1,7 @@
 """Height-map contact, subsurface stress and their peers on one self-affine periodic map.
 
-    python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--out bench_surface.json]
+    python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--elastic-only]
+                                       [--out bench_surface.json]
 
 The map: Fourier synthesis of a periodic self-affine surface (Hurst exponent 0.8, power spectrum
 ``C(q) ~ q^(-2 - 2H)`` from the longest wavelength L/4 (flat below) to the shortest 4 pixels, random phases,
@@ -13,10 +14,15 @@ seed 1), rms slope 0.1, cell side 1, nominal pressure 0.01 E*. Rows:
   1 pixel to L/8, :func:`bem.surface.stress.reduced_stress_lines`;
 * when importable, ContactMechanics (``PeriodicFFTElasticHalfSpace`` + its constrained conjugate gradients;
   continuous multiplier, not the pixel-integrated one, so the contact differs by the discretisation) and
-  tamaas (``PolonskyKeerRey``), on the same map, load and tolerance (their own stopping tests).
+  tamaas (``PolonskyKeerRey``), on the same map, load and tolerance (their own stopping tests); for each,
+  ``our_residual`` is this solver's stopping quantity (the complementarity residual) evaluated on the peer's
+  pressure and displacement under its own operator, so the tolerances can be compared.
 
-Times are wall-clock seconds of one call (numba compiled before); the table goes to stdout (markdown) and,
-with ``--out``, to a JSON file.
+``--elastic-only`` runs the elastic solve alone (the large-map case). Times are wall-clock seconds of one
+call (numba compiled before); ours is compared to the fastest peer as set-up (the operator) plus solve.
+``peak_rss_mb`` is the process's peak resident memory after our rows (``resource.getrusage``). The load
+average is printed before and after. The table goes to stdout (markdown) and, with ``--out``, to a JSON
+file.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import resource  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
@@ -60,21 +67,48 @@ def self_affine(n: int, hurst: float, rms_slope: float, seed: int) -> np.ndarray
     return h * rms_slope / np.sqrt(np.mean(sx**2 + sy**2))
 
 
+CPU: dict[str, float] = {}
+
+
 def _timed(fn, *args, **kw):
-    t = time.perf_counter()
+    """``(fn(...), wall seconds)``; the process CPU seconds of the call (all threads) go to ``CPU[name]``."""
+    t, c = time.perf_counter(), time.process_time()
     out = fn(*args, **kw)
     dt = time.perf_counter() - t
-    print(f"  {getattr(fn, '__name__', fn)}: {dt:.2f} s", file=sys.stderr, flush=True)
+    name = getattr(fn, "__name__", str(fn))
+    CPU[name] = time.process_time() - c
+    print(f"  {name}: {dt:.2f} s wall, {CPU[name]:.2f} s CPU", file=sys.stderr, flush=True)
     return out, dt
 
 
-def run_ours(h, d, mat, vmat, velocity, tol, depths):
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process so far (MB; Linux reports kB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def our_residual(p, u, h):
+    """The complementarity residual (bem.surface.complementarity_residual's gap and penetration terms) of a
+    peer's pressure ``p`` and displacement ``u`` on the heights ``h``: gap ``u - h`` less its mean on the
+    contact set, over the displacement range."""
+    p, u = np.asarray(p, float), np.asarray(u, float)
+    g = u - h
+    act = p > 0
+    g = g - g[act].mean()
+    span = float(np.ptp(u))
+    return max(float(np.abs(g[act]).max()), float(np.clip(-g[~act], 0, None).max(initial=0.0))) / span
+
+
+def run_ours(h, d, mat, vmat, velocity, tol, depths, elastic_only=False):
     rows = []
     op, t_op = _timed(surface_operator, mat, 0.0, d, h.shape, True)
+    cpu_op = CPU["surface_operator"]
     sol, t = _timed(solve_map_contact, mat, h, d, pressure=0.01 * mat.E_star, tol=tol, operator=op)
-    rows.append({"case": "elastic (pk)", "seconds": t, "setup_s": t_op, "iterations": sol.iterations,
+    rows.append({"case": "elastic (pk)", "seconds": t, "setup_s": t_op, "cpu_s": CPU["solve_map_contact"],
+                 "setup_cpu_s": cpu_op, "iterations": sol.iterations,
                  "products": sol.products, "area_fraction": sol.area_fraction, "patches": sol.patches,
-                 "mu": sol.friction_coefficient, "residual": sol.residual})
+                 "mu": sol.friction_coefficient, "residual": sol.residual, "peak_rss_mb": peak_rss_mb()})
+    if elastic_only:
+        return rows, sol
     vop, t_vop = _timed(surface_operator, vmat, velocity, d, h.shape, True)
     try:
         vs, t = _timed(solve_map_contact, vmat, h, d, pressure=0.01 * mat.E_star, velocity=velocity,
@@ -108,9 +142,10 @@ def run_contactmechanics(h, d, mat, tol, load):
     system = make_system(substrate=sub, surface=topo)
     res, t = _timed(system.minimize_proxy, external_force=load, pentol=tol * float(np.ptp(h)), maxiter=100000)
     forces = system.force
-    return {"case": "ContactMechanics (CCG, continuous multiplier)", "seconds": t, "iterations": int(res.nit),
+    return {"case": "ContactMechanics (CCG, continuous multiplier)", "seconds": t,
+            "cpu_s": CPU["minimize_proxy"], "iterations": int(res.nit),
             "area_fraction": float(np.mean(forces > 0)), "success": bool(res.success),
-            "pentol": tol * float(np.ptp(h))}
+            "pentol": tol * float(np.ptp(h)), "our_residual": our_residual(forces, system.disp, h)}
 
 
 def run_tamaas(h, d, mat, tol, pressure):
@@ -123,8 +158,9 @@ def run_tamaas(h, d, mat, tol, pressure):
     model.E, model.nu = mat.E, mat.nu
     solver = tm.PolonskyKeerRey(model, h, tol)
     _, t = _timed(solver.solve, pressure)
-    return {"case": "tamaas (PolonskyKeerRey)", "seconds": t,
-            "area_fraction": float(np.mean(model.traction > 0))}
+    return {"case": "tamaas (PolonskyKeerRey)", "seconds": t, "cpu_s": CPU["solve"],
+            "area_fraction": float(np.mean(model.traction > 0)),
+            "our_residual": our_residual(model.traction, model.displacement, h)}
 
 
 def main() -> None:
@@ -132,8 +168,10 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1024)
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--depths", type=int, default=64)
+    ap.add_argument("--elastic-only", action="store_true", help="the elastic solve alone (no peers)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
+    load_before = os.getloadavg()
     n = args.n
     d = 1.0 / n
     h = self_affine(n, HURST, 0.1, 1)
@@ -145,12 +183,14 @@ def main() -> None:
     small = self_affine(32, HURST, 0.1, 1)
     solve_map_contact(vmat, small, 1 / 32, pressure=0.01 * mat.E_star, velocity=1.0, tol=1e-6)
     reduced_stress_lines(np.ones((8, 8)), 0.1, NU, np.array([0.1]), True)
-    rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths)
-    load = sol.load
-    rows.append(run_contactmechanics(h, d, mat, args.tol, load))
-    rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
+    rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
+    if not args.elastic_only:
+        rows.append(run_contactmechanics(h, d, mat, args.tol, sol.load))
+        rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
+    load_after = os.getloadavg()
     print(f"map {n} x {n}, H = {HURST}, rms slope 0.1, p_nominal = 0.01 E*, tol {args.tol:g}, "
-          f"{os.cpu_count()} cores\n")
+          f"{os.cpu_count()} cores, load average before {load_before[0]:.2f}, after {load_after[0]:.2f} "
+          f"(1 min), {load_after[1]:.2f} (5 min)\n")
     print("| case | seconds | iterations | area fraction | notes |")
     print("|---|---|---|---|---|")
     for r in rows:
@@ -159,9 +199,16 @@ def main() -> None:
         sec = f"{r['seconds']:.2f}" if "seconds" in r else "-"
         af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
         print(f"| {r['case']} | {sec} | {r.get('iterations', '-')} | {af} | {notes} |")
+    ours = rows[0]["seconds"] + rows[0]["setup_s"]
+    peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(("viscoelastic", "stress"))]
+    if peers:
+        fast = min(peers, key=lambda r: r["seconds"])
+        print(f"\nfastest peer: {fast['case']}, {fast['seconds']:.2f} s; ours (set-up + solve) {ours:.2f} s: "
+              f"{fast['seconds'] / ours:.2f}x faster")
     if args.out:
         with open(args.out, "w") as fh:
-            json.dump({"n": n, "tol": args.tol, "hurst": HURST, "rows": rows}, fh, indent=2)
+            json.dump({"n": n, "tol": args.tol, "hurst": HURST, "load_average": [load_before, load_after],
+                       "rows": rows}, fh, indent=2)
 
 
 if __name__ == "__main__":
