@@ -27,6 +27,14 @@ Periodic map (one period cell of ``nx x ny`` pixels)
     16) and 1.6e-7 with creep terms, whose imaginary part converges more slowly, measured against a direct
     sum over 400 rings (tests/bem/test_surface_operator.py); far below the ``O((k d)^2)`` discretisation.
 
+    Evaluation: with ``a = k_x d/2``, ``b = k_y d/2`` in ``[-pi/2, pi/2]`` the sum is
+    ``F_0 T_00 + sum_m F_m D_m(a, b)``: the singular ``(0, 0)`` term ``T_00`` (the ``1/|k|`` one) exactly,
+    and per alias column ``m`` a factor ``D_m`` that holds no material and is analytic on the square (its
+    nearest singularities lie ``pi/2`` outside). Each ``D_m`` is interpolated from ``SYMBOL_NODES``² = 32²
+    Chebyshev points (equal to the direct sum to 1e-14 relative, tests/bem/test_surface_fast_paths.py), so a
+    symbol costs ``O(nx ny)`` instead of ``O(nx ny ALIASES^2)``: about 0.4 s for 1024², 2.5 s for 4096²
+    (``PYTHONPATH=. python benchmarks/bench_surface.py``, ``setup_s``).
+
     The ``k = 0`` mode is set to zero: the displacement has zero mean over the cell, the mean pressure (the
     load) is carried by the approach, as in every FFT contact code; ``approach`` and ``mean_gap`` follow
     that convention. On the ``k_x = 0`` line the response is the relaxed one (``F = c_eff``): for a
