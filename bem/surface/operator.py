@@ -32,8 +32,8 @@ Periodic map (one period cell of ``nx x ny`` pixels)
     and per alias column ``m`` a factor ``D_m`` that holds no material and is analytic on the square (its
     nearest singularities lie ``pi/2`` outside). Each ``D_m`` is interpolated from ``SYMBOL_NODES``² = 32²
     Chebyshev points (equal to the direct sum to 1e-14 relative, tests/bem/test_surface_fast_paths.py), so a
-    symbol costs ``O(nx ny)`` instead of ``O(nx ny ALIASES^2)``: about 0.4 s for 1024², 2.5 s for 4096²
-    (``PYTHONPATH=. python benchmarks/bench_surface.py``, ``setup_s``).
+    symbol costs ``O(nx ny)`` instead of ``O(nx ny ALIASES^2)``: 0.05 s for 1024², 1 s for 4096²
+    (``PYTHONPATH=. python benchmarks/bench_surface.py --n 4096 --elastic-only``, ``setup_s``).
 
     The ``k = 0`` mode is set to zero: the displacement has zero mean over the cell, the mean pressure (the
     load) is carried by the approach, as in every FFT contact code; ``approach`` and ``mean_gap`` follow
