@@ -36,8 +36,6 @@ from __future__ import annotations
 
 import functools
 import math
-import threading
-from collections.abc import Callable
 
 import numpy as np
 import scipy.signal
@@ -55,6 +53,7 @@ from bem.layer.cells import (
 from bem.layer.compliance import check_base
 from bem.layer.radial import _check_thickness, _Radial, _radial_for
 from bem.material.viscoelastic import Material
+from bem.operator.extent_cache import ExtentCache
 from bem.operator.influence import cell_integral, delayed_at, delayed_table, elastic_table
 
 
@@ -124,34 +123,11 @@ def _delayed_layer1(ell: float, tau: float, rad: _Radial, mx: int, my: int) -> n
     return out
 
 
-_CACHE: dict[tuple, dict[tuple[int, int], np.ndarray]] = {}
-_CACHE_KEYS = 16
-_CACHE_LOCK = threading.Lock()
+_CACHE = ExtentCache(keys=16)
 #: The dimensionless (h = 1) elastic and delayed tables by what determines them, ``(t/h, nu, base)`` and the
 #: wake ``V lambda/h``: shared by the tables of other moduli, creep strengths and speeds of the same wake,
 #: and by a viscoelastic table's elastic part and its preconditioner's instantaneous table.
-_UNIT: dict[tuple, dict[tuple[int, int], np.ndarray]] = {}
-_UNIT_KEYS = 8
-
-
-def _unit_table(key: tuple, mx: int, my: int, build: Callable[[int, int], np.ndarray]) -> np.ndarray:
-    """The cached dimensionless table ``key`` of extent ``(mx, my)`` (a slice of a cached larger one), else
-    ``build(mx, my)``, cached read-only."""
-    with _CACHE_LOCK:
-        tables = _UNIT.get(key)
-        if tables is None:
-            if len(_UNIT) >= _UNIT_KEYS:
-                del _UNIT[next(iter(_UNIT))]
-            tables = _UNIT[key] = {}
-        known = list(tables.items())
-    for (bx, by), big in known:
-        if bx >= mx and by >= my:
-            return big[bx - mx : bx + mx + 1, by - my : by + my + 1]
-    arr = build(mx, my)
-    arr.flags.writeable = False
-    with _CACHE_LOCK:
-        tables[(mx, my)] = arr
-    return arr
+_UNIT = ExtentCache(keys=8)
 
 
 def _check_common(
@@ -174,7 +150,7 @@ def _layer_table(
     tau = float(thickness / h)
     pref = (1.0 - material.nu**2) / (np.pi * material.E)
     kind = (tau, 0.0 if base == "frictionless" else float(material.nu), base)
-    el = h * _unit_table(("elastic", *kind), mx, my, lambda a, b: _elastic_layer1(tau, rad, a, b))
+    el = h * _UNIT.get(("elastic", *kind), mx, my, lambda: _elastic_layer1(tau, rad, mx, my))
     if material.is_elastic or np.isinf(velocity):
         return pref * el
     if velocity == 0.0:
@@ -183,8 +159,8 @@ def _layer_table(
     for k, lam in zip(material.k, material.lam, strict=True):
         if k > 0.0:
             ell = float(velocity * lam / h)
-            build = functools.partial(_delayed_layer1, ell, tau, rad)
-            unit = _unit_table(("delayed", ell, *kind), mx, my, build)
+            build = functools.partial(_delayed_layer1, ell, tau, rad, mx, my)
+            unit = _UNIT.get(("delayed", ell, *kind), mx, my, build)
             arr = arr + (k / velocity) * h * h * unit
     return pref * arr
 
@@ -224,26 +200,7 @@ def layer_influence_table(
     rad = _radial_for(material.nu, base)
     terms = tuple(zip(material.k.tolist(), material.lam.tolist(), strict=True))
     key = (float(h), float(material.E), float(material.nu), terms, float(velocity), float(thickness), base)
-    with _CACHE_LOCK:
-        tables = _CACHE.get(key)
-        if tables is None:
-            if len(_CACHE) >= _CACHE_KEYS:
-                del _CACHE[next(iter(_CACHE))]
-            tables = _CACHE[key] = {}
-        hit = tables.get((mx, my))
-        known = list(tables.items())
-    if hit is not None:
-        return hit
-    for (bx, by), big in known:
-        if bx >= mx and by >= my:
-            arr = big[bx - mx : bx + mx + 1, by - my : by + my + 1]
-            break
-    else:
-        arr = _layer_table(material, velocity, h, mx, my, thickness, rad, base)
-        arr.flags.writeable = False
-    with _CACHE_LOCK:
-        tables[(mx, my)] = arr
-    return arr
+    return _CACHE.get(key, mx, my, lambda: _layer_table(material, velocity, h, mx, my, thickness, rad, base))
 
 
 def _delayed_layer_points(x: np.ndarray, y: np.ndarray, ell: float, tau: float, rad: _Radial) -> np.ndarray:
@@ -330,6 +287,5 @@ def layer_influence_table_strided(
 
 def clear_cache() -> None:
     """Drop all cached layer tables (the dimensionless ones too)."""
-    with _CACHE_LOCK:
-        _CACHE.clear()
-        _UNIT.clear()
+    _CACHE.clear()
+    _UNIT.clear()

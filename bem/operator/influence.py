@@ -27,7 +27,6 @@ Internally everything is computed for ``h = 1`` and scaled (``I ~ h``, ``D ~ h^2
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Callable
 from functools import lru_cache
 
@@ -38,6 +37,7 @@ import numpy.typing as npt
 from bem._runtime.parallel import run_blocks
 from bem.conventions import EXP_TAIL
 from bem.material.viscoelastic import Material
+from bem.operator.extent_cache import ExtentCache
 
 #: Beyond ``rho > _FAR h`` the cell integral uses its multipole expansion to order ``(h/rho)^6``
 #: (Love's corner differences lose about ``(rho/h)^2`` ulps; the truncation error is ~1e-14 at 20 h).
@@ -381,9 +381,7 @@ def _elastic_rows_strided(lo: int, hi: int, sx: int, sy: int, out: np.ndarray) -
 # --------------------------------------------------------------------------------------------------
 # Material-level influence coefficients
 # --------------------------------------------------------------------------------------------------
-_CACHE: dict[tuple, dict[tuple[int, int], np.ndarray]] = {}
-_CACHE_KEYS = 16
-_CACHE_LOCK = threading.Lock()  # cases may run in threads (elastowear sweep)
+_CACHE = ExtentCache(keys=16)
 
 
 def _material_key(material: Material, velocity: float, h: float) -> tuple:
@@ -447,33 +445,16 @@ def influence_table(material: Material, velocity: float, h: float, mx: int, my: 
 
         return layer_influence_table(material, velocity, h, mx, my, material.thickness, material.base)
     mx, my = int(mx), int(my)
-    key = _material_key(material, velocity, h)
-    with _CACHE_LOCK:
-        tables = _CACHE.get(key)
-        if tables is None:
-            if len(_CACHE) >= _CACHE_KEYS:
-                del _CACHE[next(iter(_CACHE))]
-            tables = _CACHE[key] = {}
-        hit = tables.get((mx, my))
-        known = list(tables.items())
-    if hit is not None:
-        return hit
-    for (bx, by), big in known:
-        if bx >= mx and by >= my:
-            arr = big[bx - mx : bx + mx + 1, by - my : by + my + 1]
-            break
-    else:
-        arr = _combine(
+    return _CACHE.get(
+        _material_key(material, velocity, h), mx, my,
+        lambda: _combine(
             material,
             velocity,
             h,
             lambda: elastic_table(h, mx, my),
             lambda ell: delayed_table(h, ell, mx, my),
-        )
-        arr.flags.writeable = False
-    with _CACHE_LOCK:
-        tables[(mx, my)] = arr
-    return arr
+        ),
+    )
 
 
 def influence_table_strided(material: Material, velocity: float, h: float, sx: int, sy: int, mx: int,
@@ -546,5 +527,4 @@ def delayed_at(h: float, ell: float, X: np.ndarray, Y: np.ndarray) -> np.ndarray
 
 def clear_cache() -> None:
     """Drop all cached influence tables (for timing and memory control)."""
-    with _CACHE_LOCK:
-        _CACHE.clear()
+    _CACHE.clear()

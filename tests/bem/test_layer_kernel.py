@@ -118,7 +118,7 @@ def test_dimensionless_tables_are_shared_by_what_determines_them() -> None:
     kernel.clear_cache()
     ta = layer_influence_table(a, V, h, 10, 6, t)
     tb = layer_influence_table(b, V, 2.0 * h, 10, 6, 2.0 * t)
-    assert sum(key[0] == "delayed" for key in kernel._UNIT) == 1
+    assert sum(key[0] == "delayed" for key in kernel._UNIT.keys()) == 1
     kernel.clear_cache()
     fresh = layer_influence_table(b, V, 2.0 * h, 10, 6, 2.0 * t)
     np.testing.assert_allclose(tb, fresh, rtol=1e-13, atol=1e-16 * float(np.abs(fresh).max()))
