@@ -14,7 +14,7 @@ import numpy as np
 from elastowear.errors import SceneError
 from elastowear.output.files import NumericalError, check_finite
 from elastowear.scene import Scene
-from elastowear.scene.model import LAYER_MIN_CELLS, contact_plan
+from elastowear.scene.model import LAYER_MIN_CELLS
 
 #: Depths added (geometric) below the scene's profile when it ends above the base.
 BASE_POINTS = 40
@@ -34,11 +34,12 @@ def smallest_thickness(scene: Scene, h: float) -> float:
     return max(scene.wear.thinning_min * t, LAYER_MIN_CELLS * h)
 
 
-def layer_solver(scene: Scene, h: float, track: float, E_long: float) -> Any:
+def layer_solver(scene: Scene, h: float, a_ref: float, track: float, E_long: float) -> Any:
     """``solve(t_r) -> (depth, sigma_tilde)``: the contact of the scene on a layer of remaining thickness
     ``t_r`` (length) and its profile ``sigma_p / E_long`` (dimensionless) along ``track`` (length) from the
     surface to the base, at ``stress.points`` depths graded like the scene's profile. ``h``: the cell of
-    the scene's lattice (the thinner layers are solved on the same mesh, which must give the same cell)."""
+    the scene's lattice, ``a_ref`` (length) the expected contact radius its plan sized ``h`` from (the thinner
+    layers are solved on the same lattice)."""
     from bem.layer.profile import layer_reduced_profile
     from bem.plan.regions import lattice_origin, plan_regions
     from bem.solver.contact import ContactError, solve_contact
@@ -46,7 +47,6 @@ def layer_solver(scene: Scene, h: float, track: float, E_long: float) -> Any:
 
     mat, asp, sl = scene.material.build(), scene.asperities, scene.sliding
     centres = asp.centres()
-    a_ref = contact_plan(scene).a_ref
 
     def solve(t_r: float) -> tuple[np.ndarray, np.ndarray]:
         layer = dataclasses.replace(mat, thickness=float(t_r))
@@ -91,7 +91,7 @@ def profile_family(scene: Scene, sol: Any, contact: Mapping[str, Any], profile: 
     if t is None:
         raise ValueError("profile_family: the scene is a half-space (no material.thickness)")
     track = track_of(scene, contact)
-    solve = layer_solver(scene, float(sol.h), track, E_long)
+    solve = layer_solver(scene, float(sol.h), float(sol.plan.a_ref), track, E_long)
     depth, sigma = np.asarray(profile["depth"], float), np.asarray(profile["sigma_tilde"], float)
     if depth[-1] < t * (1.0 - 1e-12):  # the scene's profile, continued to the base on the same contact
         from bem.layer.profile import layer_reduced_profile
