@@ -177,7 +177,8 @@ def solve_contact(
     at ``velocity`` (length/time; 0 = fully relaxed).
 
     ``cells``: cells across the mean expected contact diameter (sets ``h``;
-    :func:`bem.plan.regions.plan_regions`);
+    :func:`bem.plan.regions.plan_regions`; the lattice is anchored at the mean of the centres,
+    :func:`bem.plan.regions.lattice_origin`, so a moved scene is the same discrete problem);
     ``half_width``: initial half-width of each touching asperity's square candidate region (length; default
     from the expected contact), grown automatically when the contact reaches a side and merged with
     regions it reaches; ``tol``: relative tolerance of the linear solves and of the final complementarity
@@ -195,6 +196,7 @@ def solve_contact(
     if not (0 < tol < 1e-2):
         raise ValueError(f"tol = {tol!r}: must be in (0, 1e-2)")
     origin = lattice_origin(centres)
+    # centres that are not a finite (n, 2) array give origin 0 and reach the plan's own check unchanged
     local = np.asarray(centres, dtype=float) - origin if origin.any() else centres
     return _solve_in_frame(material, radius, local, load, velocity, cells=cells, method=method, tol=tol,
                            half_width=half_width, long_range=long_range, progress=progress, heights=heights,
