@@ -1,12 +1,29 @@
 """Polonsky & Keer's constrained conjugate gradients (Wear 231 (1999) 206) on a height map's grid: the
-load-controlled frictionless contact of a symmetric operator (:mod:`bem.surface.solver`).
+load-controlled frictionless contact of a symmetric operator (:mod:`bem.surface.solver`), plain or
+preconditioned.
 
-One iteration is two operator products (:meth:`bem.surface.operator.SurfaceOperator.apply_into`, into
+One plain iteration is two operator products (:meth:`bem.surface.operator.SurfaceOperator.apply_into`, into
 buffers allocated once) and five passes over the grid, each a compiled loop that fuses what would be
 several numpy expressions with their temporaries: the gap and its mean over the contact set, the
 complementarity residual (:func:`bem.surface.solver.complementarity_residual`, the same quantity), the
 conjugate direction, the step length, the projected update. The load normalisation of the pressure is a
 factor carried to the next product and update (the product is linear: ``A (s p) = s A p``), not a pass.
+
+Preconditioned (the FFT preconditioner of Vollebregt, J. Comput. Phys. 257 (2014) 333, in Polonsky &
+Keer's iteration): the conjugate directions are built from ``z = P_S M P_S g`` instead of the gap ``g``,
+``P_S`` the restriction to the contact set ``S`` and ``M`` the operator's circulant inverse
+(:meth:`~bem.surface.operator.SurfaceOperator.inverse_into`, the ``|q|``-type multiplier ``1/S(k)``, one
+more product per iteration), less its mean over ``S``: the direction keeps the load (``sum_S t = 0``) and
+``g . z = g_S . M g_S >= 0`` (``M`` is positive on zero-mean fields), so ``beta = (g . z) / (g . z)_old``
+is Fletcher-Reeves for the preconditioned system. ``M`` inverts the operator exactly on full contact and
+approximately away from the set's edges, so the directions resolve all wavelengths at once; the plain
+iteration's count grows with the resolution (150, 389, 1794 at 512², 1024², 4096² on
+benchmarks/bench_surface.py's map), the preconditioned one's much less (docs/performance.md). A pixel that
+penetrates off the set joins it with ``-tau (t . t)/(t . A t) g``: the plain iteration's ``-tau g`` in
+pressure units (there ``t ~ g``, here ``t ~ M g`` is a pressure and ``tau`` dimensionless); a joining
+pixel's own compliance instead, ``-g / A_ii``, overshoots when neighbours join together (measured: the
+iteration stalls at 77 % contact on a 512² map of 20 %). The conjugacy restarts only when more than
+:data:`RESTART_FRACTION` of the set joins at once.
 
 Units: pressure force/length^2, gaps and displacements length, ``load`` force, ``pixel`` length.
 """
@@ -19,6 +36,13 @@ import numba as nb
 import numpy as np
 
 from bem.surface.operator import SurfaceOperator
+
+#: Preconditioned iteration: the conjugacy restarts when more than this fraction of the contact set joins
+#: it in one step (the plain iteration restarts on any join, Polonsky & Keer's rule). Restarting on every
+#: join reduces the preconditioned iteration to steepest descent while a few edge pixels keep joining:
+#: measured on benchmarks/bench_surface.py's map, tol 1e-6, 49 / 99 iterations at 512² / 1024² against 28 /
+#: 41 with 0.01, 29 / 39 with 0.03 and 30 / 38 never restarting.
+RESTART_FRACTION = 0.01
 
 
 @nb.njit(cache=True, nogil=True)
@@ -52,9 +76,11 @@ def _gap_pass(
 
 
 @nb.njit(cache=True, nogil=True)
-def _shift_pass(g: np.ndarray, act: np.ndarray, gbar: float) -> tuple:
-    """``g -= gbar`` in place. Returns ``max |g|`` on the contact set, the largest penetration ``max(-g, 0)``
+def _shift_pass(g: np.ndarray, act: np.ndarray, gbar: float, m: np.ndarray) -> tuple:
+    """``g -= gbar`` in place and, when ``m`` is not empty, ``m = g`` on the contact set, 0 off it (the
+    preconditioner's input). Returns ``max |g|`` on the contact set, the largest penetration ``max(-g, 0)``
     off it, ``sum g^2`` on it, ``min g`` and ``max g``."""
+    mask = m.size > 0
     gap_on = 0.0
     pen = 0.0
     G = 0.0
@@ -70,24 +96,45 @@ def _shift_pass(g: np.ndarray, act: np.ndarray, gbar: float) -> tuple:
             G += gi * gi
         else:
             pen = max(pen, -gi)
+        if mask:
+            m[i] = gi if act[i] else 0.0
     return gap_on, pen, G, gmin, gmax
 
 
 @nb.njit(cache=True, nogil=True)
-def _direction_pass(g: np.ndarray, act: np.ndarray, t: np.ndarray, beta: float) -> None:
-    """``t = g + beta t`` on the contact set, 0 off it (in place)."""
-    for i in range(t.size):
-        t[i] = g[i] + beta * t[i] if act[i] else 0.0
+def _preconditioned_sums(z: np.ndarray, g: np.ndarray, act: np.ndarray) -> tuple:
+    """Over the contact set: the mean of ``z`` and ``g . (z - mean z)``."""
+    zsum = 0.0
+    gz = 0.0
+    gsum = 0.0
+    nact = 0
+    for i in range(z.size):
+        if act[i]:
+            zsum += z[i]
+            gz += g[i] * z[i]
+            gsum += g[i]
+            nact += 1
+    zbar = zsum / max(nact, 1)
+    return zbar, gz - zbar * gsum
 
 
 @nb.njit(cache=True, nogil=True)
-def _step_length(r: np.ndarray, t: np.ndarray, g: np.ndarray, act: np.ndarray) -> float:
+def _direction_pass(g: np.ndarray, act: np.ndarray, t: np.ndarray, beta: float, shift: float) -> None:
+    """``t = g - shift + beta t`` on the contact set, 0 off it (in place)."""
+    for i in range(t.size):
+        t[i] = g[i] - shift + beta * t[i] if act[i] else 0.0
+
+
+@nb.njit(cache=True, nogil=True)
+def _step_length(r: np.ndarray, t: np.ndarray, g: np.ndarray, act: np.ndarray) -> tuple:
     """``tau = (g . t) / ((r - mean r) . t)`` over the contact set (0 when the denominator vanishes), in one
-    pass: ``(r - mean r) . t = r . t - mean r sum t``."""
+    pass: ``(r - mean r) . t = r . t - mean r sum t``. Returns ``tau`` and ``(t . t) / ((r - mean r) . t)``,
+    the step that moves a pressure ``t`` by the gap ``A t`` it produces (0 with ``tau``)."""
     rsum = 0.0
     tsum = 0.0
     rt = 0.0
     gt = 0.0
+    tt = 0.0
     nact = 0
     for i in range(r.size):
         if act[i]:
@@ -97,21 +144,26 @@ def _step_length(r: np.ndarray, t: np.ndarray, g: np.ndarray, act: np.ndarray) -
             tsum += ti
             rt += ri * ti
             gt += g[i] * ti
+            tt += ti * ti
             nact += 1
     den = rt - rsum / max(nact, 1) * tsum
-    return gt / den if den != 0.0 else 0.0
+    if den == 0.0:
+        return 0.0, 0.0
+    return gt / den, tt / den
 
 
 @nb.njit(cache=True, nogil=True)
-def _update_pass(p: np.ndarray, t: np.ndarray, g: np.ndarray, scale: float, tau: float) -> tuple:
-    """``p = max(scale p - tau t, 0)``, then ``p -= tau g`` where the new ``p`` is 0 and ``g < 0`` (the
+def _update_pass(
+    p: np.ndarray, t: np.ndarray, g: np.ndarray, scale: float, tau: float, join: float
+) -> tuple:
+    """``p = max(scale p - tau t, 0)``, then ``p = -join g`` where the new ``p`` is 0 and ``g < 0`` (the
     overlapping pixels). Returns the number of overlapping pixels and ``sum p``."""
     overlap = 0
     psum = 0.0
     for i in range(p.size):
         pi = max(scale * p[i] - tau * t[i], 0.0)
         if pi == 0.0 and g[i] < 0.0:
-            pi = -tau * g[i]
+            pi = -join * g[i]
             overlap += 1
         p[i] = pi
         psum += pi
@@ -125,10 +177,12 @@ def polonsky_keer(
     tol: float,
     max_iter: int,
     p0: np.ndarray | None = None,
+    precondition: bool = False,
 ) -> tuple[np.ndarray, float, np.ndarray, int, float]:
     """Polonsky & Keer's CG on the gap ``g = f - D + A p`` (``f``: rigid surface, length), stopped when the
     complementarity residual of the iterate is at most ``tol`` (dimensionless). Start: ``p0`` clipped at 0,
-    else the uniform pressure; both scaled to the ``load`` (force). Returns ``(p, D, w, iterations,
+    else the uniform pressure; both scaled to the ``load`` (force). ``precondition``: the conjugate
+    directions from the preconditioned gap (module docstring). Returns ``(p, D, w, iterations,
     residual)`` with ``p`` (force/length^2), ``D`` (length) and ``w = A p`` (length); after ``max_iter``
     iterations without convergence ``D`` is NaN and ``residual`` the last one (the caller raises)."""
     d2 = op.pixel**2
@@ -141,8 +195,10 @@ def polonsky_keer(
     t = np.zeros(shape)
     r = np.empty(shape)
     act = np.empty(shape, dtype=np.bool_)
+    # the preconditioner's input (the gap on the set) and output; its transforms reuse r as the output
+    m = np.empty(shape) if precondition else np.empty((0, 0))
     work = op.workspace()
-    pv, wv, gv, tv, rv, av = (a.reshape(-1) for a in (p, w, g, t, r, act))
+    pv, wv, gv, tv, rv, av, mv = (a.reshape(-1) for a in (p, w, g, t, r, act, m))
     g_old, delta, scale = 1.0, 0.0, 1.0
     resid = np.inf
     for it in range(1, max_iter + 1):
@@ -150,7 +206,7 @@ def polonsky_keer(
         op.apply_into(p, w, work)
         gsum, nact, wmin, wmax, psum, pmin = _gap_pass(wv, fr, pv, scale, gv, av)
         gbar = gsum / nact if nact else 0.0
-        gap_on, pen, G, gmin, gmax = _shift_pass(gv, av, gbar)
+        gap_on, pen, G, gmin, gmax = _shift_pass(gv, av, gbar, mv)
         # complementarity_residual of (p, g, w): gap on / penetration off the set over the displacement
         # range (the gap's range when w is uniform), tension over the mean contact pressure, force balance
         wr = scale * (wmax - wmin)
@@ -161,11 +217,16 @@ def polonsky_keer(
             p *= scale
             w *= scale
             return p, gbar, w, it, resid
-        _direction_pass(gv, av, tv, delta * (G / g_old))
+        if precondition:
+            op.inverse_into(m, r, work)
+            zbar, G = _preconditioned_sums(rv, gv, av)
+            _direction_pass(rv, av, tv, delta * (G / g_old), zbar)
+        else:
+            _direction_pass(gv, av, tv, delta * (G / g_old), 0.0)
         g_old = G
         op.apply_into(t, r, work)
-        tau = _step_length(rv, tv, gv, av)
-        overlap, psum = _update_pass(pv, tv, gv, scale, tau)
-        delta = 0.0 if overlap else 1.0
+        tau, stiff = _step_length(rv, tv, gv, av)
+        overlap, psum = _update_pass(pv, tv, gv, scale, tau, tau * stiff if precondition else tau)
+        delta = 0.0 if overlap > (RESTART_FRACTION * nact if precondition else 0) else 1.0
         scale = load / (d2 * psum)
     return p * scale, math.nan, w * scale, max_iter, resid

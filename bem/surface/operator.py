@@ -317,6 +317,7 @@ class SurfaceOperator:
     _fft_shape: tuple[int, int] = field(default=(0, 0), repr=False)
     _hat: np.ndarray | None = field(default=None, repr=False)
     _mult: np.ndarray | None = field(default=None, repr=False)
+    _inv_mult: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.periodic:
@@ -353,22 +354,39 @@ class SurfaceOperator:
         :meth:`workspace`: no allocation per product (numpy's transforms with ``out=``); ``p``
         (force/length^2) is left unchanged. A symmetric periodic operator multiplies by its real symbol."""
         self.products += 1
+        assert self._mult is not None
+        return self._multiply_into(p, out, work, self._mult)
+
+    def inverse_into(self, r: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...]) -> np.ndarray:
+        """:meth:`circulant_inverse` of the displacement ``r`` (length) into ``out`` (force/length^2) with the
+        buffers of :meth:`workspace`, like :meth:`apply_into`; not counted in :attr:`products`. The inverse
+        multiplier is built on first use and kept (real for a symmetric periodic operator)."""
+        if self._inv_mult is None:
+            assert self._mult is not None
+            inv = np.zeros_like(self._mult)
+            nz = self._mult != 0
+            inv[nz] = 1.0 / self._mult[nz]
+            self._inv_mult = inv
+        return self._multiply_into(r, out, work, self._inv_mult)
+
+    def _multiply_into(
+        self, p: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...], mult: np.ndarray
+    ) -> np.ndarray:
         if p.shape != self.shape or out.shape != self.shape:
             raise ValueError(
                 f"pressure {p.shape} and output {out.shape} must have the operator's {self.shape}"
             )
         s = self._fft_shape
         spec = work[0]
-        assert self._mult is not None
         if self.periodic:
             np.fft.rfftn(p, axes=(0, 1), out=spec)
-            np.multiply(spec, self._mult, out=spec)
+            np.multiply(spec, mult, out=spec)
             np.fft.irfftn(spec, s=s, axes=(0, 1), out=out)
             return out
         padded, full = work[1], work[2]
         padded[: self.shape[0], : self.shape[1]] = p  # the rest stays 0
         np.fft.rfftn(padded, axes=(0, 1), out=spec)
-        np.multiply(spec, self._mult, out=spec)
+        np.multiply(spec, mult, out=spec)
         np.fft.irfftn(spec, s=s, axes=(0, 1), out=full)
         out[...] = full[: self.shape[0], : self.shape[1]]
         return out

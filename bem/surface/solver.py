@@ -10,7 +10,8 @@ displacement (:mod:`bem.surface.operator`) and ``D`` the approach. Conditions: `
 Methods
 
 * ``"pk"`` (symmetric operators: elastic material, ``velocity`` 0 or inf): Polonsky & Keer's constrained
-  conjugate gradients on the load-controlled problem (Polonsky, Keer, Wear 231 (1999) 206).
+  conjugate gradients on the load-controlled problem (Polonsky, Keer, Wear 231 (1999) 206), preconditioned
+  by the operator's circulant inverse on the contact set (:mod:`bem.surface.cg`).
 * ``"active-set"`` (the non-symmetric steady-sliding operator): the active-set iteration of the sphere
   solver (:mod:`bem.solver.active_set`: pixels in tension leave the contact set, penetrating pixels join
   it, at most ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered
@@ -46,7 +47,7 @@ from bem.solver.solution import ContactError
 from bem.surface.cg import polonsky_keer
 from bem.surface.operator import SurfaceOperator, surface_operator
 
-#: Most Polonsky-Keer iterations (each costs two operator products).
+#: Most Polonsky-Keer iterations (each costs two operator products and one circulant inverse).
 MAX_PK_ITERATIONS = 5000
 #: Active-set iterations of the non-symmetric solve.
 MAX_ACTIVE_SET_ITERATIONS = 200
@@ -191,10 +192,10 @@ def complementarity_residual(p: np.ndarray, g: np.ndarray, w: np.ndarray, load: 
 def _polonsky_keer(
     op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int, p0: np.ndarray | None = None
 ) -> tuple[np.ndarray, float, np.ndarray, int, float]:
-    """Polonsky & Keer's CG (:func:`bem.surface.cg.polonsky_keer`), stopped when the complementarity
-    residual of the iterate is below ``tol``. Returns ``(p, D, w, iterations, residual)``; raises
-    :class:`MapContactError` after ``max_iter``."""
-    p, D, w, its, resid = polonsky_keer(op, f, load, tol, max_iter, p0)
+    """Preconditioned Polonsky & Keer CG (:func:`bem.surface.cg.polonsky_keer`), stopped when the
+    complementarity residual of the iterate is below ``tol``. Returns ``(p, D, w, iterations, residual)``;
+    raises :class:`MapContactError` after ``max_iter``."""
+    p, D, w, its, resid = polonsky_keer(op, f, load, tol, max_iter, p0, precondition=True)
     if not resid <= tol:
         raise MapContactError("Polonsky-Keer iteration did not converge", resid, max_iter)
     return p, D, w, its, resid
@@ -392,7 +393,7 @@ def solve_map_contact(
             # full contact under the uniform pressure: the first step is the full-contact solution, which
             # the circulant preconditioner inverts exactly (measured on benchmarks/bench_surface.py's map at
             # 256^2, c = 5, tol 1e-6: 12 active-set steps, 200 GMRES iterations, 236 products, against 6,
-            # 105 and 372 with the 125 Polonsky-Keer iterations of the symmetric part's contact)
+            # 105 and 372 with the 125 plain Polonsky-Keer iterations of the symmetric part's contact)
             p0 = np.full(h.shape, total / (pixel**2 * h.size))
             d0 = float(f.mean())
         else:

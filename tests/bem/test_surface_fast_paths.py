@@ -1,13 +1,14 @@
 """The height-map solver's fast paths against their plain forms: the interpolated alias sum against the direct
 sum on whole grids (Nyquist rows included), the cached symbol against a fresh build, the allocation-free
-product against :meth:`SurfaceOperator.apply`, and the fused Polonsky-Keer loop against the iteration
-written out in numpy."""
+product against :meth:`SurfaceOperator.apply`, and the fused Polonsky-Keer loop, plain and
+preconditioned, against the iteration written out in numpy."""
 
 import numpy as np
 import pytest
 
 from bem.material.viscoelastic import Material
 from bem.surface import complementarity_residual, solve_map_contact, surface_operator
+from bem.surface.cg import RESTART_FRACTION, polonsky_keer
 from bem.surface.operator import (
     ALIASES,
     _alias_sum,
@@ -71,8 +72,9 @@ def test_apply_into_equals_apply(periodic, mat, velocity):
         np.testing.assert_allclose(out, ref, rtol=0, atol=1e-14 * np.abs(ref).max())
 
 
-def _numpy_pk(op, f, load, tol, max_iter=5000):
-    """Polonsky & Keer's iteration in plain numpy (the same steps as bem.surface.cg, unfused)."""
+def _numpy_pk(op, f, load, tol, precondition, max_iter=5000):
+    """Polonsky & Keer's iteration in plain numpy (the same steps as bem.surface.cg, unfused), plain or
+    preconditioned by the circulant inverse on the contact set."""
     d2 = op.pixel**2
     p = np.full(op.shape, load / (d2 * f.size))
     t = np.zeros_like(p)
@@ -85,30 +87,42 @@ def _numpy_pk(op, f, load, tol, max_iter=5000):
         g -= gbar
         if complementarity_residual(p, g, w, load, op.pixel) <= tol:
             return p, gbar, it
-        G = float(np.dot(g[act], g[act]))
-        t = np.where(act, g + delta * (G / g_old) * t, 0.0)
+        if precondition:
+            z = op.circulant_inverse(np.where(act, g, 0.0))
+            z = np.where(act, z - float(z[act].mean()), 0.0)
+        else:
+            z = np.where(act, g, 0.0)
+        G = float(np.dot(g[act], z[act]))
+        t = np.where(act, z + delta * (G / g_old) * t, 0.0)
         g_old = G
         r = op.apply(t)
         r -= float(r[act].mean())
         den = float(np.dot(r[act], t[act]))
         tau = float(np.dot(g[act], t[act])) / den if den != 0.0 else 0.0
+        join = tau * float(np.dot(t[act], t[act])) / den if precondition and den != 0.0 else tau
         p = np.clip(p - tau * t, 0.0, None)
         overlap = (p == 0) & (g < 0)
-        delta = 0.0 if overlap.any() else 1.0
-        p[overlap] -= tau * g[overlap]
+        delta = 0.0 if overlap.sum() > (RESTART_FRACTION * act.sum() if precondition else 0) else 1.0
+        p[overlap] = -join * g[overlap]
         p *= load / (d2 * p.sum())
     raise AssertionError("numpy Polonsky-Keer did not converge")
 
 
 @pytest.mark.parametrize("periodic", [True, False])
-def test_fused_polonsky_keer_equals_the_numpy_iteration(periodic):
+@pytest.mark.parametrize("precondition", [False, True])
+def test_fused_polonsky_keer_equals_the_numpy_iteration(periodic, precondition):
     n, d, load, tol = 48, 1.0 / 48, 0.02, 1e-9
     h = _rough(n, 5)
+    f = h.max() - h
     op = surface_operator(ELASTIC, 0.0, d, (n, n), periodic)
-    p_ref, D_ref, its_ref = _numpy_pk(op, h.max() - h, load, tol)
-    s = solve_map_contact(ELASTIC, h, d, load=load, tol=tol, periodic=periodic)
+    p_ref, D_ref, its_ref = _numpy_pk(op, f, load, tol, precondition)
+    p, D, _w, its, resid = polonsky_keer(op, f, load, tol, 5000, precondition=precondition)
     # the same iteration up to the summation order: the same steps and the same solution to well below tol
-    assert abs(s.iterations - its_ref) <= 2
-    np.testing.assert_allclose(s.pressure, p_ref, rtol=0, atol=1e-8 * p_ref.max())
-    assert s.approach == pytest.approx(D_ref, rel=1e-8)
-    assert s.residual <= tol
+    assert abs(its - its_ref) <= 2
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-8 * p_ref.max())
+    assert D == pytest.approx(D_ref, rel=1e-8)
+    assert resid <= tol
+    if precondition:  # the solver's method
+        s = solve_map_contact(ELASTIC, h, d, load=load, tol=tol, periodic=periodic)
+        assert s.iterations == its
+        np.testing.assert_array_equal(s.pressure, p)
