@@ -445,21 +445,27 @@ class SurfaceOperator:
 
 
 def surface_operator(
-    material: Material, velocity: float, pixel: float, shape: tuple[int, int], periodic: bool
+    material: Material,
+    velocity: float,
+    pixel: float,
+    shape: tuple[int, int],
+    periodic: bool,
+    cache: bool = True,
 ) -> SurfaceOperator:
     """The compliance operator of a height map's grid: ``shape = (nx, ny)`` pixels of side ``pixel``
     (length), sliding at ``velocity`` (length/time) in ``+x`` (array axis 0); periodic cell or free map
-    (module docstring)."""
+    (module docstring). ``cache=False`` builds a periodic symbol without entering it in the symbol cache
+    (an operator used once, such as a coarse level of :mod:`bem.surface.solver`, then does not push out a
+    map's own)."""
     nx, ny = _check_common(pixel, shape, velocity)
     symmetric = bool(material.is_elastic or velocity == 0.0 or np.isinf(velocity))
     if periodic:
-        return SurfaceOperator(
-            (nx, ny),
-            float(pixel),
-            True,
-            symmetric,
-            symbol=periodic_symbol(material, velocity, pixel, (nx, ny)),
-        )
+        if cache:
+            symbol = periodic_symbol(material, velocity, pixel, (nx, ny))
+        else:
+            symbol = _build_symbol(material, velocity, float(pixel), nx, ny, ALIASES)
+            symbol.flags.writeable = False
+        return SurfaceOperator((nx, ny), float(pixel), True, symmetric, symbol=symbol)
     return SurfaceOperator(
         (nx, ny),
         float(pixel),

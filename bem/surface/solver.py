@@ -11,7 +11,9 @@ Methods
 
 * ``"pk"`` (symmetric operators: elastic material, ``velocity`` 0 or inf): Polonsky & Keer's constrained
   conjugate gradients on the load-controlled problem (Polonsky, Keer, Wear 231 (1999) 206), preconditioned
-  by the operator's circulant inverse on the contact set (:mod:`bem.surface.cg`).
+  by the operator's circulant inverse on the contact set (:mod:`bem.surface.cg`); a large map of even sides
+  starts from the solution of its 2 x 2-coarsened map, recursively (nested iteration,
+  :data:`NESTED_MIN`).
 * ``"active-set"`` (the non-symmetric steady-sliding operator): the active-set iteration of the sphere
   solver (:mod:`bem.solver.active_set`: pixels in tension leave the contact set, penetrating pixels join
   it, at most ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered
@@ -64,6 +66,12 @@ LOOSE_RTOL = 1e-2
 FLOOR_RTOL = 1e-2
 #: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
 START_TOL = 1e-2
+#: Nested Polonsky-Keer: a map of even sides whose smaller side is at least NESTED_MIN pixels starts from
+#: the pressure of its 2 x 2-coarsened map (recursively, while the coarse map keeps that size), solved to
+#: NESTED_TOL (a start: the fine iteration corrects it). Measured on benchmarks/bench_surface.py's map, tol
+#: 1e-6: finest-level iterations 41 -> 30 at 1024², 58 -> 38 at 2048² (coarse tolerance 1e-4: 29 and 38).
+NESTED_MIN = 256
+NESTED_TOL = 1e-3
 
 
 class MapContactError(ContactError):
@@ -79,8 +87,9 @@ class MapContactSolution:
     ``mean_gap`` (length, mean of the gap over the map), ``patches`` (connected contact spots,
     4-connectivity), ``labels`` (spot index per pixel, 0 outside contact), ``friction_coefficient``
     ``mu = T/P`` and ``friction_force`` ``T`` (force), ``iterations`` (outer: CG or active-set),
-    ``linear_iterations`` (GMRES), ``start_iterations`` (CG of the symmetric-part start),
-    ``products`` (operator applications, the start's included), ``residual``
+    ``linear_iterations`` (GMRES), ``start_iterations`` (CG of the start: the coarser maps' of a nested
+    elastic solve, the symmetric part's of a free viscoelastic one), ``products`` (operator applications
+    on every grid, the start's included; circulant inverses not counted), ``residual``
     (:func:`complementarity_residual`), ``method``, ``pixel`` (length), ``periodic``, ``tol``."""
 
     pressure: np.ndarray
@@ -199,6 +208,34 @@ def _polonsky_keer(
     if not resid <= tol:
         raise MapContactError("Polonsky-Keer iteration did not converge", resid, max_iter)
     return p, D, w, its, resid
+
+
+def _coarse_start(
+    material: Material,
+    velocity: float,
+    h: np.ndarray,
+    pixel: float,
+    periodic: bool,
+    load: float,
+    tol: float,
+    max_iter: int,
+) -> tuple[np.ndarray | None, int, int]:
+    """The start of the Polonsky-Keer solve of the map ``h`` (length; pixel length, load force) by nested
+    iteration: the contact of its 2 x 2 block-mean map (pixel ``2 pixel``) to :data:`NESTED_TOL` (or the
+    looser ``tol``), itself
+    started the same way, its pressure repeated onto the 2 x 2 pixels of each block (the load is kept:
+    four pixels of a quarter of the area). Returns ``(p0, iterations, products)`` of all coarse levels,
+    ``(None, 0, 0)`` when ``h`` is too small or has an odd side. A coarse level that does not converge
+    within ``max_iter`` still gives its last iterate (a start only)."""
+    nx, ny = h.shape
+    if nx % 2 or ny % 2 or min(nx, ny) < NESTED_MIN:
+        return None, 0, 0
+    hc = h.reshape(nx // 2, 2, ny // 2, 2).mean(axis=(1, 3))
+    pc0, its, products = _coarse_start(material, velocity, hc, 2.0 * pixel, periodic, load, tol, max_iter)
+    op = surface_operator(material, velocity, 2.0 * pixel, hc.shape, periodic, cache=False)
+    fc = float(hc.max()) - hc
+    pc, _D, _w, its_c, _r = polonsky_keer(op, fc, load, max(tol, NESTED_TOL), max_iter, pc0, True)
+    return np.repeat(np.repeat(pc, 2, axis=0), 2, axis=1), its + its_c, products + op.products
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -386,7 +423,11 @@ def solve_map_contact(
     sym_products = 0
     lin = its0 = 0
     if op.symmetric:
-        p, D, w, its, resid = _polonsky_keer(op, f, total, tol, max_iter or MAX_PK_ITERATIONS)
+        cap = max_iter or MAX_PK_ITERATIONS
+        p0, its0, sym_products = _coarse_start(
+            material, velocity, h, float(pixel), bool(periodic), total, tol, cap
+        )
+        p, D, w, its, resid = _polonsky_keer(op, f, total, tol, cap, p0)
         method = "pk"
     else:
         if op.periodic:
