@@ -65,9 +65,10 @@ def test_reported_residual_is_the_solution_s_and_below_tol(periodic):
     s = solve_map_contact(ELASTIC, h, d, load=LOAD, tol=TOL, periodic=periodic)
     assert s.method == "pk" and s.residual <= TOL
     g = (h.max() - h) - s.approach + s.displacement
-    np.testing.assert_allclose(s.displacement, surface_operator(ELASTIC, 0.0, d, h.shape, periodic).apply(s.pressure),
-                               rtol=0, atol=1e-12 * np.ptp(s.displacement))
-    assert complementarity_residual(s.pressure, g, s.displacement, LOAD, d) == pytest.approx(s.residual, rel=1e-6)
+    w = surface_operator(ELASTIC, 0.0, d, h.shape, periodic).apply(s.pressure)
+    np.testing.assert_allclose(s.displacement, w, rtol=0, atol=1e-12 * np.ptp(w))
+    resid = complementarity_residual(s.pressure, g, s.displacement, LOAD, d)
+    assert resid == pytest.approx(s.residual, rel=1e-6)
     assert s.load == pytest.approx(d**2 * s.pressure.sum(), rel=1e-12)
 
 
