@@ -298,6 +298,39 @@ def continuous_multiplier(material: Material, velocity: float, kx: np.ndarray, k
     return 2.0 * (1.0 - material.nu**2) / (material.E * k) * sliding_factors(material, velocity, kx)
 
 
+def _rows_forward(lo: int, hi: int, x: np.ndarray, spec: np.ndarray) -> None:
+    np.fft.rfft(x[lo:hi], axis=1, out=spec[lo:hi])
+
+
+def _columns_multiply(lo: int, hi: int, spec: np.ndarray, mult: np.ndarray) -> None:
+    block = spec[:, lo:hi]
+    np.fft.fft(block, axis=0, out=block)
+    np.multiply(block, mult[:, lo:hi], out=block)
+    np.fft.ifft(block, axis=0, out=block)
+
+
+def _rows_inverse(lo: int, hi: int, spec: np.ndarray, out: np.ndarray) -> None:
+    np.fft.irfft(spec[lo:hi], n=out.shape[1], axis=1, out=out[lo:hi])
+
+
+def _spectral_product(x: np.ndarray, out: np.ndarray, spec: np.ndarray, mult: np.ndarray) -> None:
+    """``out = irfft2(mult * rfft2(x))`` with the spectrum in ``spec`` (``(nx, ny // 2 + 1)``, complex).
+    From :data:`bem._runtime.parallel.FFT_PARALLEL_MIN` elements on, the two-dimensional transform is split
+    into its one-dimensional passes (real transforms along rows, complex ones along columns, the multiplier
+    applied between), each on blocks of rows or columns run on the kernel threads (numpy's transforms
+    release the GIL): numpy's transforms write into ``out=`` but run on one thread, scipy's run on several
+    but allocate every result. The same one-dimensional transforms in the same order as
+    :func:`numpy.fft.rfftn` and :func:`numpy.fft.irfftn`: the same result to the last bit."""
+    if parallel.fft_workers(x.size) == 1:
+        np.fft.rfftn(x, axes=(0, 1), out=spec)
+        np.multiply(spec, mult, out=spec)
+        np.fft.irfftn(spec, s=x.shape, axes=(0, 1), out=out)
+        return
+    parallel.run_blocks(_rows_forward, x.shape[0], x, spec)
+    parallel.run_blocks(_columns_multiply, spec.shape[1], spec, mult)
+    parallel.run_blocks(_rows_inverse, x.shape[0], spec, out)
+
+
 @dataclass
 class SurfaceOperator:
     """Compliance ``w = A p`` (length per force/length^2) on a ``shape`` pixel grid, ``pixel`` (length).
@@ -376,18 +409,13 @@ class SurfaceOperator:
             raise ValueError(
                 f"pressure {p.shape} and output {out.shape} must have the operator's {self.shape}"
             )
-        s = self._fft_shape
         spec = work[0]
         if self.periodic:
-            np.fft.rfftn(p, axes=(0, 1), out=spec)
-            np.multiply(spec, mult, out=spec)
-            np.fft.irfftn(spec, s=s, axes=(0, 1), out=out)
+            _spectral_product(p, out, spec, mult)
             return out
         padded, full = work[1], work[2]
         padded[: self.shape[0], : self.shape[1]] = p  # the rest stays 0
-        np.fft.rfftn(padded, axes=(0, 1), out=spec)
-        np.multiply(spec, mult, out=spec)
-        np.fft.irfftn(spec, s=s, axes=(0, 1), out=full)
+        _spectral_product(padded, full, spec, mult)
         out[...] = full[: self.shape[0], : self.shape[1]]
         return out
 

@@ -1,11 +1,13 @@
 """The preconditioned and nested Polonsky-Keer solve of a height map against the plain iteration: the same
 contact up to what the stopping tolerance leaves open, a converged residual, MapContactError when the cap
 is too small, far fewer iterations than the plain iteration (a broken preconditioner would not), and the
-allocation-free circulant inverse against :meth:`SurfaceOperator.circulant_inverse`."""
+allocation-free circulant inverse against :meth:`SurfaceOperator.circulant_inverse`, the product split
+over threads against the serial one."""
 
 import numpy as np
 import pytest
 
+from bem._runtime import parallel
 from bem.material.viscoelastic import Material
 from bem.surface import MapContactError, complementarity_residual, solve_map_contact, surface_operator
 from bem.surface.cg import polonsky_keer
@@ -112,3 +114,21 @@ def test_inverse_into_equals_circulant_inverse(periodic):
     if periodic:
         back = op.inverse_into(op.apply(r), out, work)
         np.testing.assert_allclose(back, r - r.mean(), rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("shape", [(21, 10), (16, 48)])
+def test_threaded_product_equals_the_serial_one(monkeypatch, periodic, shape):
+    op = surface_operator(ELASTIC, 0.0, 0.05, shape, periodic)
+    p = np.random.default_rng(5).random(shape)
+    work = op.workspace()
+    serial, threaded = np.empty(shape), np.empty(shape)
+    old = parallel.set_threads(1)
+    try:
+        op.apply_into(p, serial, work)
+        parallel.set_threads(3)  # more blocks than some of the passes have rows or columns to split
+        monkeypatch.setattr(parallel, "FFT_PARALLEL_MIN", 1)
+        op.apply_into(p, threaded, work)
+    finally:
+        parallel.set_threads(old)
+    np.testing.assert_array_equal(threaded, serial)  # the same one-dimensional transforms in the same order
