@@ -1,13 +1,14 @@
 """Height-map contact, subsurface stress and their peers on one self-affine periodic map.
 
     python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--elastic-only]
-                                       [--out bench_surface.json]
+                                       [--per-iteration K] [--out bench_surface.json]
 
 The map: Fourier synthesis of a periodic self-affine surface (Hurst exponent 0.8, power spectrum
 ``C(q) ~ q^(-2 - 2H)`` from the longest wavelength L/4 (flat below) to the shortest 4 pixels, random phases,
 seed 1), rms slope 0.1, cell side 1, nominal pressure 0.01 E*. Rows:
 
-* the elastic solve (Polonsky-Keer, :func:`bem.surface.solve_map_contact`) to ``--tol``;
+* the elastic solve (preconditioned, nested Polonsky-Keer, :func:`bem.surface.solve_map_contact`) to
+  ``--tol``: ``iterations`` on the map itself, ``coarse_iterations`` on its coarsened maps together;
 * the viscoelastic steady-sliding solve (c = 5, one retardation time, De = V lambda / (shortest wavelength)
   = 1) to ``--tol``;
 * the reduced-stress lines (every line's maximum over x and the worst line) at ``--depths`` depths from
@@ -18,7 +19,10 @@ seed 1), rms slope 0.1, cell side 1, nominal pressure 0.01 E*. Rows:
   ``our_residual`` is this solver's stopping quantity (the complementarity residual) evaluated on the peer's
   pressure and displacement under its own operator, so the tolerances can be compared.
 
-``--elastic-only`` runs the elastic solve alone (the large-map case). Times are wall-clock seconds of one
+``--elastic-only`` runs the elastic solve alone (the large-map case). ``--per-iteration K`` instead times K
+iterations of the plain and the preconditioned Polonsky-Keer loop (:func:`bem.surface.cg.polonsky_keer`
+from the uniform pressure, unconverged) on one thread and on all (:mod:`bem._runtime.parallel`): seconds
+per iteration, wall and process CPU. Times are wall-clock seconds of one
 call (numba compiled before); ours is compared to the fastest peer as set-up (the operator) plus solve.
 ``peak_rss_mb`` is the process's peak resident memory after our rows (``resource.getrusage``). The load
 average is printed before and after. The table goes to stdout (markdown) and, with ``--out``, to a JSON
@@ -42,8 +46,10 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from bem._runtime import parallel  # noqa: E402
 from bem.material.viscoelastic import Material  # noqa: E402
 from bem.surface import MapContactError, solve_map_contact, surface_operator  # noqa: E402
+from bem.surface.cg import polonsky_keer  # noqa: E402
 from bem.surface.stress import reduced_stress_lines  # noqa: E402
 
 NU = 0.47
@@ -105,7 +111,8 @@ def run_ours(h, d, mat, vmat, velocity, tol, depths, elastic_only=False):
     sol, t = _timed(solve_map_contact, mat, h, d, pressure=0.01 * mat.E_star, tol=tol, operator=op)
     rows.append({"case": "elastic (pk)", "seconds": t, "setup_s": t_op, "cpu_s": CPU["solve_map_contact"],
                  "setup_cpu_s": cpu_op, "iterations": sol.iterations,
-                 "products": sol.products, "area_fraction": sol.area_fraction, "patches": sol.patches,
+                 "coarse_iterations": sol.start_iterations, "products": sol.products,
+                 "area_fraction": sol.area_fraction, "patches": sol.patches,
                  "mu": sol.friction_coefficient, "residual": sol.residual, "peak_rss_mb": peak_rss_mb()})
     if elastic_only:
         return rows, sol
@@ -163,12 +170,36 @@ def run_tamaas(h, d, mat, tol, pressure):
             "our_residual": our_residual(model.traction, model.displacement, h)}
 
 
+def per_iteration(h, d, mat, k):
+    """Seconds per iteration (wall, CPU) of ``k`` plain and ``k`` preconditioned iterations, on one thread
+    and on :data:`bem._runtime.parallel.THREADS`."""
+    op = surface_operator(mat, 0.0, d, h.shape, True)
+    f = h.max() - h
+    rows = []
+    threads = parallel.THREADS
+    for n_threads in sorted({1, threads}):
+        old = parallel.set_threads(n_threads)
+        try:
+            for pre in (False, True):
+                t, c = time.perf_counter(), time.process_time()
+                polonsky_keer(op, f, 0.01 * mat.E_star, 1e-300, k, precondition=pre)
+                name = f"{'preconditioned' if pre else 'plain'} iteration, {n_threads} thread(s)"
+                wall, cpu = (time.perf_counter() - t) / k, (time.process_time() - c) / k
+                rows.append({"case": name, "seconds": wall, "cpu_s": cpu, "iterations": k})
+                print(f"  {name}: {wall:.3f} s wall, {cpu:.3f} s CPU", file=sys.stderr, flush=True)
+        finally:
+            parallel.set_threads(old)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1024)
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--depths", type=int, default=64)
     ap.add_argument("--elastic-only", action="store_true", help="the elastic solve alone (no peers)")
+    ap.add_argument("--per-iteration", type=int, default=0, metavar="K",
+                    help="time K iterations of the plain and the preconditioned loop instead")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     load_before = os.getloadavg()
@@ -183,8 +214,11 @@ def main() -> None:
     small = self_affine(32, HURST, 0.1, 1)
     solve_map_contact(vmat, small, 1 / 32, pressure=0.01 * mat.E_star, velocity=1.0, tol=1e-6)
     reduced_stress_lines(np.ones((8, 8)), 0.1, NU, np.array([0.1]), True)
-    rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
-    if not args.elastic_only:
+    if args.per_iteration:
+        rows = per_iteration(h, d, mat, args.per_iteration)
+    else:
+        rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
+    if not args.elastic_only and not args.per_iteration:
         rows.append(run_contactmechanics(h, d, mat, args.tol, sol.load))
         rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
     load_after = os.getloadavg()
@@ -196,12 +230,12 @@ def main() -> None:
     for r in rows:
         notes = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()
                           if k not in ("case", "seconds", "iterations", "area_fraction"))
-        sec = f"{r['seconds']:.2f}" if "seconds" in r else "-"
+        sec = f"{r['seconds']:.3g}" if "seconds" in r else "-"
         af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
         print(f"| {r['case']} | {sec} | {r.get('iterations', '-')} | {af} | {notes} |")
-    ours = rows[0]["seconds"] + rows[0]["setup_s"]
+    ours = rows[0]["seconds"] + rows[0].get("setup_s", 0.0)
     peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(("viscoelastic", "stress"))]
-    if peers:
+    if peers and not args.per_iteration:
         fast = min(peers, key=lambda r: r["seconds"])
         print(f"\nfastest peer: {fast['case']}, {fast['seconds']:.2f} s; ours (set-up + solve) {ours:.2f} s: "
               f"{fast['seconds'] / ours:.2f}x faster")
