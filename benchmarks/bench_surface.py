@@ -22,7 +22,9 @@ seed 1), rms slope 0.1, cell side 1, nominal pressure 0.01 E*. Rows:
 ``--elastic-only`` runs the elastic solve alone (the large-map case). ``--per-iteration K`` instead times K
 iterations of the plain and the preconditioned Polonsky-Keer loop (:func:`bem.surface.cg.polonsky_keer`
 from the uniform pressure, unconverged) on one thread and on all (:mod:`bem._runtime.parallel`): seconds
-per iteration, wall and process CPU. Times are wall-clock seconds of one
+per iteration, wall and process CPU. ``--compare-plain`` adds the plain Polonsky-Keer iteration on the same
+operator and tolerance and the difference of the two contacts (largest pressure difference over the largest
+pressure, contact pixels that differ). Times are wall-clock seconds of one
 call (numba compiled before); ours is compared to the fastest peer as set-up (the operator) plus solve.
 ``peak_rss_mb`` is the process's peak resident memory after our rows (``resource.getrusage``). The load
 average is printed before and after. The table goes to stdout (markdown) and, with ``--out``, to a JSON
@@ -192,6 +194,20 @@ def per_iteration(h, d, mat, k):
     return rows
 
 
+def compare_plain(h, d, mat, tol, sol):
+    """The plain Polonsky-Keer iteration (:func:`bem.surface.cg.polonsky_keer`, not preconditioned, not
+    nested) on the same operator and tolerance, and its difference from the solver's contact ``sol``."""
+    op = surface_operator(mat, 0.0, d, h.shape, True)
+    t, c = time.perf_counter(), time.process_time()
+    p, D, w, its, resid = polonsky_keer(op, h.max() - h, sol.load, tol, 100000)
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    return {"case": "elastic, plain Polonsky-Keer", "seconds": wall, "cpu_s": cpu, "iterations": its,
+            "area_fraction": float(np.mean(p > 0)), "residual": resid,
+            "max_dp_over_max_p": float(np.abs(sol.pressure - p).max() / p.max()),
+            "contact_pixels_differing": int(np.count_nonzero((sol.pressure > 0) != (p > 0))),
+            "approach_difference_over_ptp_w": float((sol.approach - D) / np.ptp(w))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1024)
@@ -200,6 +216,7 @@ def main() -> None:
     ap.add_argument("--elastic-only", action="store_true", help="the elastic solve alone (no peers)")
     ap.add_argument("--per-iteration", type=int, default=0, metavar="K",
                     help="time K iterations of the plain and the preconditioned loop instead")
+    ap.add_argument("--compare-plain", action="store_true", help="also the plain iteration, compared")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     load_before = os.getloadavg()
@@ -218,6 +235,8 @@ def main() -> None:
         rows = per_iteration(h, d, mat, args.per_iteration)
     else:
         rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
+    if args.compare_plain and not args.per_iteration:
+        rows.append(compare_plain(h, d, mat, args.tol, sol))
     if not args.elastic_only and not args.per_iteration:
         rows.append(run_contactmechanics(h, d, mat, args.tol, sol.load))
         rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
@@ -234,7 +253,7 @@ def main() -> None:
         af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
         print(f"| {r['case']} | {sec} | {r.get('iterations', '-')} | {af} | {notes} |")
     ours = rows[0]["seconds"] + rows[0].get("setup_s", 0.0)
-    peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(("viscoelastic", "stress"))]
+    peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(("viscoelastic", "stress", "elastic"))]
     if peers and not args.per_iteration:
         fast = min(peers, key=lambda r: r["seconds"])
         print(f"\nfastest peer: {fast['case']}, {fast['seconds']:.2f} s; ours (set-up + solve) {ours:.2f} s: "
