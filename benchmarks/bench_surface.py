@@ -253,7 +253,8 @@ def main() -> None:
         af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
         print(f"| {r['case']} | {sec} | {r.get('iterations', '-')} | {af} | {notes} |")
     ours = rows[0]["seconds"] + rows[0].get("setup_s", 0.0)
-    peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(("viscoelastic", "stress", "elastic"))]
+    ours_only = ("viscoelastic", "stress", "elastic")
+    peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(ours_only)]
     if peers and not args.per_iteration:
         fast = min(peers, key=lambda r: r["seconds"])
         print(f"\nfastest peer: {fast['case']}, {fast['seconds']:.2f} s; ours (set-up + solve) {ours:.2f} s: "
