@@ -222,11 +222,10 @@ def _coarse_start(
 ) -> tuple[np.ndarray | None, int, int]:
     """The start of the Polonsky-Keer solve of the map ``h`` (length; pixel length, load force) by nested
     iteration: the contact of its 2 x 2 block-mean map (pixel ``2 pixel``) to :data:`NESTED_TOL` (or the
-    looser ``tol``), itself
-    started the same way, its pressure repeated onto the 2 x 2 pixels of each block (the load is kept:
-    four pixels of a quarter of the area). Returns ``(p0, iterations, products)`` of all coarse levels,
-    ``(None, 0, 0)`` when ``h`` is too small or has an odd side. A coarse level that does not converge
-    within ``max_iter`` still gives its last iterate (a start only)."""
+    looser ``tol``), itself started the same way, its pressure repeated onto the 2 x 2 pixels of each block
+    (the load is kept: four pixels of a quarter of the area). Returns ``(p0, iterations, products)`` of all
+    coarse levels, ``(None, 0, 0)`` when ``h`` is too small or has an odd side. A coarse level that does not
+    converge within ``max_iter`` still gives its last iterate (a start only)."""
     nx, ny = h.shape
     if nx % 2 or ny % 2 or min(nx, ny) < NESTED_MIN:
         return None, 0, 0
