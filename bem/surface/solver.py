@@ -69,7 +69,9 @@ START_TOL = 1e-2
 #: Nested Polonsky-Keer: a map of even sides whose smaller side is at least NESTED_MIN pixels starts from
 #: the pressure of its 2 x 2-coarsened map (recursively, while the coarse map keeps that size), solved to
 #: NESTED_TOL (a start: the fine iteration corrects it). Measured on benchmarks/bench_surface.py's map, tol
-#: 1e-6: finest-level iterations 41 -> 30 at 1024², 58 -> 38 at 2048² (coarse tolerance 1e-4: 29 and 38).
+#: 1e-6: finest-level iterations 41 -> 30 at 1024², 58 -> 38 at 2048² (coarse tolerance 1e-4: 29 and 38);
+#: solve CPU time 2.09 -> 1.77 s at 1024², 14.8 -> 11.2 s at 2048², the same with and without at 256² and
+#: 512² (0.07 s, 0.37 s), so nesting starts at 256.
 NESTED_MIN = 256
 NESTED_TOL = 1e-3
 
