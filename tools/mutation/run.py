@@ -72,7 +72,7 @@ class Mutant:
 @dataclass
 class Outcome:
     id: str
-    status: str  # killed | timeout | survived | no tests
+    status: str  # killed | timeout | survived | no tests | stale (a replayed edit no longer applies)
     seconds: float
     tests: list[str]
     diff: str
@@ -92,21 +92,21 @@ def _mutmut_mutations(path: Path, code: str) -> tuple[Any, list[Any]]:
     return module, list(mutations)
 
 
-def _sources(source: str, skip: Iterable[str]) -> list[Path]:
-    files = sorted((ROOT / source).rglob("*.py"))
-    rel = [f.relative_to(ROOT) for f in files if "__pycache__" not in f.parts]
+def _sources(source: str, skip: Iterable[str], root: Path = ROOT) -> list[Path]:
+    files = sorted((root / source).rglob("*.py"))
+    rel = [f.relative_to(root) for f in files if "__pycache__" not in f.parts]
     return [p for p in rel if not any(fnmatch.fnmatch(str(p), pat) for pat in skip)]
 
 
-def sample_mutants(package: str, spec: dict, n: int, seed: int) -> list[Mutant]:
+def sample_mutants(package: str, spec: dict, n: int, seed: int, root: Path = ROOT) -> list[Mutant]:
     """A seeded sample of ``n`` mutants of ``package`` (all of them if it has fewer), drawn uniformly over
-    the mutants of all its files; only the drawn ones are rendered to source."""
+    the mutants of all its files in the checkout ``root``; only the drawn ones are rendered to source."""
     from mutmut.mutation.file_mutation import deep_replace
 
     pool: list[tuple[str, int]] = []
     parsed: dict[str, tuple[str, Any, list[Any]]] = {}
-    for src in _sources(spec["source"], spec.get("skip", [])):
-        text = (ROOT / src).read_text(encoding="utf-8")
+    for src in _sources(spec["source"], spec.get("skip", []), root):
+        text = (root / src).read_text(encoding="utf-8")
         tree, found = _mutmut_mutations(src, text)
         parsed[str(src)] = (text, tree, found)
         pool += [(str(src), i) for i in range(len(found))]
@@ -140,6 +140,57 @@ def mutant_by_id(ident: str) -> Mutant:
     diff = "".join(difflib.unified_diff(code.splitlines(True), mutated.splitlines(True),
                                         f"a/{path}", f"b/{path}", n=1))
     return Mutant(ident, package, path, mutated, diff)
+
+
+def _hunks(diff: str) -> list[tuple[int, list[str], list[str]]]:
+    """``(first old line, old lines, new lines)`` of each hunk of a unified diff (lines without their ends)."""
+    hunks: list[tuple[int, list[str], list[str]]] = []
+    for line in diff.splitlines():
+        if line.startswith(("---", "+++")):
+            continue
+        if line.startswith("@@"):
+            hunks.append((int(line.split()[1].lstrip("-").split(",")[0]), [], []))
+        elif hunks and line[:1] in (" ", "-", "+"):
+            _, old, new = hunks[-1]
+            if line[0] != "+":
+                old.append(line[1:])
+            if line[0] != "-":
+                new.append(line[1:])
+    return hunks
+
+
+def replayed(m: Mutant, root: Path = ROOT) -> Mutant | None:
+    """The mutant ``m`` (drawn from another version of the source) as the same edit of the file in ``root``:
+    each hunk of its diff, context and changed lines, found in the current file (the occurrence nearest to
+    the recorded line when several match) and replaced; ``None`` when a hunk's lines are no longer there.
+    The id stays the recorded one, the diff is the current file's."""
+    code = (root / m.path).read_text(encoding="utf-8")
+    lines = code.splitlines()
+    shift = 0
+    for start, old, new in _hunks(m.diff):
+        hits = [i for i in range(len(lines) - len(old) + 1) if lines[i:i + len(old)] == old]
+        if not hits:
+            return None
+        at = min(hits, key=lambda i: abs(i - (start - 1 + shift)))
+        lines[at:at + len(old)] = new
+        shift += len(new) - len(old)
+    mutated = "\n".join(lines) + ("\n" if code.endswith("\n") else "")
+    diff = "".join(difflib.unified_diff(code.splitlines(True), mutated.splitlines(True),
+                                        f"a/{m.path}", f"b/{m.path}", n=1))
+    return Mutant(m.id, m.package, m.path, mutated, diff)
+
+
+def recorded_mutants(files: Iterable[str], package: str, statuses: set[str] | None) -> list[Mutant]:
+    """The mutants of ``package`` in results files of this driver (their ids and diffs as recorded), those
+    whose outcome is in ``statuses`` (all when ``None``), in the order recorded."""
+    out: dict[str, Mutant] = {}
+    for f in files:
+        runs = json.loads(Path(f).read_text(encoding="utf-8"))["packages"]
+        for o in runs.get(package, {}).get("outcomes", []):
+            if statuses is None or o["status"] in statuses:
+                path = o["id"].split(":")[1]
+                out[o["id"]] = Mutant(o["id"], package, path, "", o["diff"])
+    return list(out.values())
 
 
 # -- which tests reach a module ---------------------------------------------------------------------------
@@ -276,6 +327,7 @@ def score(outcomes: list[Outcome], equivalent: dict[str, str]) -> dict[str, floa
     """Counts per outcome and the score killed / (total - equivalent - timeout): a mutant still running at
     the limit is undecided (on a loaded machine a slow survivor and an endless loop look alike), so it is
     reported, not counted either way."""
+    outcomes = [o for o in outcomes if o.status != "stale"]
     total = len(outcomes)
     killed = sum(o.status == "killed" for o in outcomes)
     timeout = sum(o.status == "timeout" for o in outcomes)
@@ -294,6 +346,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--timeout", type=float, help="seconds per mutant (default: the config's)")
     ap.add_argument("--only", action="append", default=[],
                     help="run only these mutant ids (drawn in any sample; their packages only)")
+    ap.add_argument("--drawn-from", metavar="DIR",
+                    help="draw the sample from the sources of this checkout of another version (git worktree "
+                         "add DIR REV) and run each drawn mutant as the same edit of the current source")
+    ap.add_argument("--replay", action="append", default=[], metavar="RESULTS",
+                    help="run the mutants recorded in these results files (their ids and diffs) as the same "
+                         "edits of the current source")
+    ap.add_argument("--replay-status", default=None,
+                    help="--replay: only the mutants recorded with these outcomes (comma-separated, "
+                         "e.g. 'survived,no tests')")
     ap.add_argument("--list", action="store_true", help="print the sampled mutants and stop")
     ap.add_argument("--select", choices=("coverage", "imports"), default="coverage",
                     help="tests per mutant: those executing its line (default) or the files importing it")
@@ -321,13 +382,22 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for pkg in packages:
             spec = cfg["packages"][pkg]
+            stale: list[Mutant] = []
             if args.only:
                 mutants = [mutant_by_id(i) for i in args.only if i.split(":")[0] == pkg]
-                if not mutants:
-                    continue
+            elif args.replay:
+                wanted = set(args.replay_status.split(",")) if args.replay_status else None
+                mutants = recorded_mutants(args.replay, pkg, wanted)
             else:
                 size = n if args.sample is not None else int(spec.get("sample", n))
-                mutants = sample_mutants(pkg, spec, size, seed)
+                drawn_root = Path(args.drawn_from).resolve() if args.drawn_from else ROOT
+                mutants = sample_mutants(pkg, spec, size, seed, drawn_root)
+            if args.replay or args.drawn_from:
+                edits = [(m, replayed(m)) for m in mutants]
+                stale = [m for m, r in edits if r is None]
+                mutants = [r for _, r in edits if r is not None]
+            if not mutants and not stale:
+                continue
             if args.list:
                 for m in mutants:
                     print(f"== {m.id}\n{m.diff}")
@@ -344,7 +414,10 @@ def main(argv: list[str] | None = None) -> int:
                       f" (never selected): {sorted(cmap.failed)}", flush=True)
             elif not args.no_baseline:
                 baseline(box, sorted({t for ts in importing.values() for t in ts}), limit)
-            outcomes: list[Outcome] = []
+            outcomes: list[Outcome] = [Outcome(m.id, "stale", 0.0, [], m.diff,
+                                               "its lines are not in the current source") for m in stale]
+            for m in stale:
+                print(f"[{pkg}] stale: {m.id} (its lines are not in the current source)", flush=True)
             for j, m in enumerate(mutants):
                 if m.id in done:
                     outcomes.append(Outcome(**done[m.id]))
