@@ -143,7 +143,7 @@ def mutant_by_id(ident: str) -> Mutant:
 
 
 def _hunks(diff: str) -> list[tuple[int, list[str], list[str]]]:
-    """``(first old line, old lines, new lines)`` of each hunk of a unified diff (lines without their ends)."""
+    """``(first old line, old lines, new lines)`` of each hunk of a unified diff (lines without ends)."""
     hunks: list[tuple[int, list[str], list[str]]] = []
     for line in diff.splitlines():
         if line.startswith(("---", "+++")):
@@ -345,7 +345,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, help="sampling seed (default: the config's)")
     ap.add_argument("--timeout", type=float, help="seconds per mutant (default: the config's)")
     ap.add_argument("--only", action="append", default=[],
-                    help="run only these mutant ids (drawn in any sample; their packages only)")
+                    help="run only these mutant ids (drawn in any sample, or of the --replay files; their "
+                         "packages only)")
     ap.add_argument("--drawn-from", metavar="DIR",
                     help="draw the sample from the sources of this checkout of another version (git worktree "
                          "add DIR REV) and run each drawn mutant as the same edit of the current source")
@@ -383,11 +384,12 @@ def main(argv: list[str] | None = None) -> int:
         for pkg in packages:
             spec = cfg["packages"][pkg]
             stale: list[Mutant] = []
-            if args.only:
-                mutants = [mutant_by_id(i) for i in args.only if i.split(":")[0] == pkg]
-            elif args.replay:
+            if args.replay:
                 wanted = set(args.replay_status.split(",")) if args.replay_status else None
-                mutants = recorded_mutants(args.replay, pkg, wanted)
+                mutants = [m for m in recorded_mutants(args.replay, pkg, wanted)
+                           if not args.only or m.id in args.only]
+            elif args.only:
+                mutants = [mutant_by_id(i) for i in args.only if i.split(":")[0] == pkg]
             else:
                 size = n if args.sample is not None else int(spec.get("sample", n))
                 drawn_root = Path(args.drawn_from).resolve() if args.drawn_from else ROOT
