@@ -53,3 +53,38 @@ def test_solved_edge_radius_converges_to_hertz_and_the_thick_limit(thickness):
     e24, e48, e96 = (_radius(c, thickness) / exact - 1.0 for c in (24, 48, 96))
     assert abs(e48) < 1.5e-3 + own
     assert np.log2(abs(e24 - e48) / abs(e48 - e96)) > 1.2
+
+
+def test_the_layers_item_marks_each_base_as_its_plot_titles_say(monkeypatch, tmp_path):
+    """The item's table and plot for both bases, from stand-in figures of the two methods (the logic of
+    the item, not the solvers): one row per case, the BEM point drawn with the marker the titles name for
+    its base ("o bonded, s frictionless"), the FEM point with "x", and the errors recomputed."""
+    import validation.layers as layers
+    from validation import cases
+
+    def figures(offset: float):
+        def fn(t_over_a, nu, base, cells):
+            return {q: (1.0 + k) * (1.0 + offset / cells) for k, q in enumerate(layers.QUANTITIES)}
+        return fn
+
+    drawn = []
+    monkeypatch.setattr(layers, "QUICK_CASES", [(1.0, 0.3, "bonded"), (2.0, 0.47, "frictionless")])
+    monkeypatch.setattr(layers, "bem_case", figures(0.1))
+    monkeypatch.setattr(layers, "fem_case", figures(-0.1))
+    monkeypatch.setattr(layers, "save", lambda fig, out, name: drawn.append(fig) or name)
+    (fig,) = layers.section(cases.Mode(True), tmp_path)
+    assert [(r["t/a"], r["base"]) for r in fig.table] == [(1.0, "bonded"), (2.0, "frictionless")]
+    for row in fig.table:
+        scale = layers.grid_scale(row["t/a"])
+        b = 1.0 + 0.1 / round(layers.BEM_CELLS[-1] * scale)
+        f = 1.0 - 0.1 / round(layers.FEM_CELLS[-1] * scale)
+        assert row["approach BEM"] == pytest.approx(3.0 * b, rel=1e-15)
+        assert row["approach diff"] == pytest.approx(abs(b - f) / f, rel=1e-12)
+    (plot,) = drawn
+    for ax in plot.axes:
+        if not ax.lines:
+            continue
+        assert "o bonded, s frictionless" in ax.get_title()
+        markers = [ln.get_marker() for ln in ax.lines]
+        assert markers == ["o", "x", "s", "x"]
+        assert [ln.get_xdata()[0] for ln in ax.lines] == [1.0, 1.0, 2.0, 2.0]

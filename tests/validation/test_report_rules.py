@@ -9,6 +9,7 @@ from validation.checks import (
     SAFETY,
     Check,
     Figure,
+    holds,
     resolved_trend,
     richardson,
     richardson_estimate,
@@ -72,3 +73,37 @@ def test_one_failed_check_fails_its_figure():
     assert not Figure("f", "t", "s", checks=[good] * 20 + [bad]).passed
     assert not nan.passed and not lower.passed
     assert Figure("f", "t", "s", checks=[good, bad]).to_json()["passed"] is False
+
+
+def test_a_property_check_records_one_when_it_holds_and_zero_when_it_does_not():
+    # the report's JSON gives a yes/no property the value 1 or 0, error 0 or 1 and tolerance 0
+    yes, no = holds("p", True, "it holds", "exact"), holds("q", False, "it does not", "exact")
+    assert yes.to_json() | {"basis": None} == {"name": "p", "value": 1.0, "reference": None, "error": 0.0,
+                                               "tolerance": 0.0, "basis": None, "unit": "property",
+                                               "kind": "max", "passed": True}
+    assert (no.value, no.error, no.passed) == (0.0, 1.0, False)
+    assert yes.basis == "it holds; exact"
+
+
+def test_the_merged_contacts_tables_solve_each_material_on_each_level(monkeypatch, capsys):
+    """``python -m validation.merged``: the elastic pair along x and the viscoelastic pair side by side,
+    each on every level of the refinement (``--quick``), and the elastic pair alone at ``--s S``."""
+    import validation.merged as merged
+
+    calls = []
+
+    def pair(k, viscoelastic=False, s=merged.HALF_SPACING):
+        calls.append((k, viscoelastic, s))
+        return (k, viscoelastic), None
+
+    monkeypatch.setattr(merged, "pair", pair)
+    monkeypatch.setattr(merged, "_text", lambda lv, label, s: f"{label}: {lv}")
+    monkeypatch.setattr(merged, "rows", lambda lv: [{"k": k, "viscoelastic": v} for k, v in lv])
+    assert merged.main(["--quick"]) == 0
+    s0 = merged.HALF_SPACING
+    assert calls == [(k, v, s0) for v in (False, True) for k in merged.QUICK_LEVELS]
+    out = capsys.readouterr().out
+    assert out.index("elastic, along x") < out.index("viscoelastic, side by side")
+    calls.clear()
+    assert merged.main(["--s", "0.3"]) == 0
+    assert calls == [(k, False, 0.3) for k in merged.LEVELS]
