@@ -1,13 +1,19 @@
-"""The table of docs/testing.md's mutation score from results files of tools/mutation/run.py.
+"""The table of docs/testing.md's mutation score, from results files of tools/mutation/run.py or from the
+committed record of them.
 
-    python tools/mutation/summary.py RUN.json [RUN2.json ...] --rerun RERUN.json [...]
+    python tools/mutation/summary.py RUN.json [RUN2.json ...] --rerun RERUN.json [...] --since REV \
+        [--record tools/mutation/record.json]
+    python tools/mutation/summary.py --from-record tools/mutation/record.json
 
-``RUN`` files hold the sampled runs (one or more packages each); ``--rerun`` files hold ``--only`` runs of
-survivors after tests were written for them: a survivor killed there counts as "killed by a test written
-for it". ``--since REV``: the test functions added after the commit REV are the tests written for
-survivors; a mutant of a run that one of them killed (the first failure) counts the same, not as killed by
-the sampled suite. Equivalent mutants come from equivalent.toml. Prints the Markdown table and the
-survivors.
+``RUN`` files hold the sampled runs (one or more packages each); ``--rerun`` files hold re-runs of
+survivors after tests were written for them (``--replay`` or ``--only`` runs; the last file naming a
+mutant wins): a survivor killed there counts as "killed by a test written for it", one whose edit no
+longer applies to the current source as "stale". ``--since REV``: the test functions added after the
+commit REV are the tests written for survivors; a mutant of a run that one of them killed (the first
+failure) counts the same, not as killed by the sampled suite. Equivalent mutants come from
+equivalent.toml. ``--record`` writes the merged outcomes (each mutant's status, its first failure, its diff
+unless the sampled suite killed it, and its re-run) as one JSON file that ``--from-record`` reads back
+without the results files or the history. Prints the Markdown table and the lists of survivors.
 """
 
 from __future__ import annotations
@@ -18,16 +24,16 @@ import re
 import subprocess
 import tomllib
 from pathlib import Path
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 ORDER = ("bem", "wear", "elastowear", "fem_check", "validation")
+SURVIVED = ("survived", "no tests")
 
 
 def _outcomes(files: list[str]) -> dict[str, dict[str, dict]]:
     out: dict[str, dict[str, dict]] = {}
     for f in files:
-        if not Path(f).exists():
-            continue
         for pkg, v in json.loads(Path(f).read_text(encoding="utf-8"))["packages"].items():
             for o in v["outcomes"]:
                 out.setdefault(pkg, {})[o["id"]] = o
@@ -63,44 +69,80 @@ def _first_line(diff: str) -> str:
     return f"`{(minus or [''])[0][:90]}` -> `{(plus or ['(removed)'])[0][:90]}`"
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("runs", nargs="+")
-    ap.add_argument("--rerun", nargs="*", default=[])
-    ap.add_argument("--since", help="the commit before the tests written for survivors")
-    args = ap.parse_args(argv)
-    fresh = new_tests(args.since) if args.since else set()
-    eq = tomllib.loads((HERE / "equivalent.toml").read_text(encoding="utf-8")).get("equivalent", {})
-    runs, reruns = _outcomes(args.runs), _outcomes(args.rerun)
-    rows = ["| package | selection: coverage / fallback / no tests | mutants run | killed | timeout | "
-            "survived | of them equivalent | killed by a test written for it | open | score of the sampled "
-            "suite | score with those tests |", "|" + " --- |" * 11]
-    killed_new, opened, equivalent = [], [], []
-    for pkg in [p for p in ORDER if p in runs]:
-        oc = list(runs[pkg].values())
-        n = len(oc)
-        by_new = [o for o in oc if o["status"] == "killed" and _killed_by(o, fresh)]
-        k = sum(o["status"] == "killed" for o in oc) - len(by_new)
+def merge(runs: list[str], reruns: list[str], since: str | None) -> dict[str, list[dict[str, Any]]]:
+    """Per package, in the order sampled: each mutant's id, status, selection, first failure, whether that
+    failure is a test written for survivors (``new_test``), its diff (unless the sampled suite killed it)
+    and its re-run (``rerun``: status and first failure), if any."""
+    fresh = new_tests(since) if since else set()
+    sampled, again = _outcomes(runs), _outcomes(reruns)
+    record: dict[str, list[dict[str, Any]]] = {}
+    for pkg in [p for p in ORDER if p in sampled]:
+        rows = []
+        for o in sampled[pkg].values():
+            row = {k: o[k] for k in ("id", "status", "selection")} | {"detail": o.get("detail", "")}
+            row["new_test"] = o["status"] == "killed" and _killed_by(o, fresh)
+            if o["status"] != "killed" or row["new_test"]:
+                row["diff"] = o["diff"]
+            r = again.get(pkg, {}).get(o["id"])
+            if r is not None and "diff" in row:
+                row["rerun"] = {"status": r["status"], "detail": r.get("detail", "")}
+            rows.append(row)
+        record[pkg] = rows
+    return record
+
+
+def table(record: dict[str, list[dict[str, Any]]], eq: dict[str, str]) -> tuple[list[str], dict[str, list]]:
+    """The Markdown rows and the lists (killed by new tests, equivalent, stale, open) of a record."""
+    rows = ["| package | selection: coverage / fallback / no tests | mutants | killed by the sampled suite | "
+            "timeout | survived | of them equivalent | killed by a test written for it | stale | open | "
+            "score of the sampled suite | score with those tests |", "|" + " --- |" * 12]
+    lists: dict[str, list] = {"new": [], "equivalent": [], "stale": [], "open": []}
+    for pkg in [p for p in ORDER if p in record]:
+        oc = record[pkg]
         t = sum(o["status"] == "timeout" for o in oc)
-        surv = [o for o in oc if o["status"] in ("survived", "no tests")] + by_new
+        surv = [o for o in oc if o["status"] in SURVIVED or o["new_test"]]
+        k = sum(o["status"] == "killed" for o in oc) - sum(o["new_test"] for o in oc)
         e = [o for o in surv if o["id"] in eq]
-        new = [o for o in surv if o["id"] not in eq and (o in by_new or reruns.get(pkg, {}).get(
-            o["id"], {}).get("status") == "killed")]
-        still = [o for o in surv if o not in e and o not in new]
+        rest = [o for o in surv if o["id"] not in eq]
+        new = [o for o in rest if o["new_test"] or o.get("rerun", {}).get("status") == "killed"]
+        stale = [o for o in rest if o not in new and o.get("rerun", {}).get("status") == "stale"]
+        still = [o for o in rest if o not in new and o not in stale]
         sel = "{} / {} / {}".format(*(sum(o.get("selection") == w for o in oc)
                                       for w in ("coverage", "fallback", "none")))
-        decided = n - t - len(e)
-        rows.append(f"| {pkg} | {sel} | {n} | {k} | {t} | {len(surv)} | {len(e)} | {len(new)} | "
-                    f"{len(still)} | {k}/{decided} = {k / decided:.2f} | {k + len(new)}/{decided} = "
-                    f"{(k + len(new)) / decided:.2f} |")
-        killed_new += [f"* `{o['id']}`" for o in new]
-        equivalent += [f"* `{o['id']}`: {eq[o['id']]}" for o in e]
-        opened += [f"* `{o['id']}` ({o['status']}): {_first_line(o['diff'])}" for o in still]
-        opened += [f"* `{o['id']}` (timeout, undecided)" for o in oc if o["status"] == "timeout"]
+        decided = len(oc) - t - len(e) - len(stale)
+        rows.append(f"| {pkg} | {sel} | {len(oc)} | {k} | {t} | {len(surv)} | {len(e)} | {len(new)} | "
+                    f"{len(stale)} | {len(still)} | {k}/{decided} = {k / decided:.2f} | "
+                    f"{k + len(new)}/{decided} = {(k + len(new)) / decided:.2f} |")
+        lists["new"] += [f"`{pkg}:{o['id'].split(':', 1)[1]}`" for o in new]
+        lists["equivalent"] += [f"`{o['id']}`" for o in e]
+        lists["stale"] += [f"* `{o['id']}`: {_first_line(o['diff'])}" for o in stale]
+        lists["open"] += [f"* `{o['id']}` ({o.get('rerun', o)['status']}): {_first_line(o['diff'])}"
+                          for o in still]
+        lists["open"] += [f"* `{o['id']}` (timeout, undecided)" for o in oc if o["status"] == "timeout"]
+    return rows, lists
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="*")
+    ap.add_argument("--rerun", nargs="*", default=[])
+    ap.add_argument("--since", help="the commit before the tests written for survivors")
+    ap.add_argument("--record", help="write the merged outcomes to this JSON file")
+    ap.add_argument("--from-record", help="read the merged outcomes from this JSON file")
+    args = ap.parse_args(argv)
+    if args.from_record:
+        record = json.loads(Path(args.from_record).read_text(encoding="utf-8"))["packages"]
+    else:
+        record = merge(args.runs, args.rerun, args.since)
+    if args.record:
+        Path(args.record).write_text(json.dumps({"packages": record}, indent=0) + "\n", encoding="utf-8")
+    eq = tomllib.loads((HERE / "equivalent.toml").read_text(encoding="utf-8")).get("equivalent", {})
+    rows, lists = table(record, eq)
     print("\n".join(rows))
-    print("\nKilled by a test written for it (re-run with --only ID):\n" + "\n".join(killed_new))
-    print("\nEquivalent (tools/mutation/equivalent.toml):\n" + "\n".join(equivalent))
-    print("\nOpen:\n" + "\n".join(opened))
+    print("\nKilled by a test written for it: " + ", ".join(lists["new"]) + ".")
+    print("\nEquivalent (tools/mutation/equivalent.toml): " + ", ".join(lists["equivalent"]) + ".")
+    print("\nStale (the survivor's lines are no longer in the source):\n" + "\n".join(lists["stale"]))
+    print("\nOpen:\n" + "\n".join(lists["open"]))
     return 0
 
 
