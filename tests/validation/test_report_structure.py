@@ -435,3 +435,22 @@ def test_validate_and_bench_help_name_their_command(capsys):
     assert capsys.readouterr().out.startswith("usage: elastowear validate ")
     assert bench.main(["--help"]) == 0
     assert capsys.readouterr().out.startswith("usage: elastowear bench ")
+
+
+def test_summit_counts_are_those_of_the_summit_scene_of_each_surface(quick_report):
+    """The summits item's note counts the summits of the scene it solved: recomputed here by building the
+    summit model of the same surface (its own scene, the load of the row)."""
+    from elastowear.scene import load_scene
+    from validation import summits
+
+    _, doc = _doc(quick_report)
+    (item,) = [f for f in doc["figures"] if f["key"] == "summits_vs_full"]
+    label, table, coarsen, _ = summits._surfaces()[0]
+    rows = [r for r in item["table"] if r["surface"] == label]
+    assert rows
+    for row in rows:
+        scene = load_scene({"material": summits.MATERIAL, "surface": {**table, "model": "summits"},
+                            "mesh": {"coarsen": coarsen, "cells": summits.SUMMIT_CELLS},
+                            "sliding": {"pressure": row["pressure"]}, "output": {"want": ["contact"]}})
+        assert row["note"] == f"{scene.asperities.n} summits"
+        assert scene.asperities.n > 1
