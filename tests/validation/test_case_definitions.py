@@ -87,3 +87,28 @@ def test_dwell_and_quarter_rates_on_a_linear_wear_curve():
     assert _dwell(curve, path, 0.1, 0.25) == pytest.approx((0.1 + 0.25) / k, abs=2 * path / 40000)
     assert _dwell(curve, path, -1.0, 0.25) == 0.0
     assert _quarter_rates(curve, path) == pytest.approx([k] * 4, rel=1e-12)
+
+
+def test_summit_figures_convert_paths_to_sliding_distance_with_the_mean_summit_radius():
+    """validation.summits._figures: x = S' r / (g dt), r the mean summit radius (1 length unit for a map,
+    which has no summits); the wear per distance is the rate per S' divided by the same factor."""
+    from validation.summits import _figures
+
+    def summary(radii, contact):
+        derived = {"summits": {"radii": radii}} if radii else {}
+        return {"contact": contact, "stress": {"max_reduced_stress_over_E_long": 0.2, "depth_of_max": 0.5},
+                "wear": {"incubation_path": 3.0, "steady_rate": 0.6},
+                "scene": {"wear": {"g": 2.0, "cycle_time": 0.25}}, "derived": derived}
+
+    spheres = {"asperities": [{"contact_area": 1.5}, {"contact_area": 2.5}], "friction_coefficient": 0.1}
+    got = _figures(summary([2.0, 4.0], spheres), area=16.0)
+    per = 3.0 / (2.0 * 0.25)  # mean radius 3
+    assert got == pytest.approx({"area_fraction": 0.25, "friction_coefficient": 0.1, "max_sigma": 0.2,
+                                 "depth_of_max": 0.5, "incubation_distance": 3.0 * per,
+                                 "wear_per_distance": 0.6 / per}, rel=1e-15)
+    full_map = {"area_fraction": 0.3, "friction_coefficient": 0.2}
+    got = _figures(summary(None, full_map), area=16.0)
+    assert (got["area_fraction"], got["incubation_distance"]) == (0.3, pytest.approx(3.0 / 0.5, rel=1e-15))
+    no_failure = summary(None, full_map)
+    no_failure["wear"] = {"incubation_path": None, "steady_rate": None}
+    assert all(math.isnan(_figures(no_failure, 16.0)[k]) for k in ("incubation_distance", "wear_per_distance"))
