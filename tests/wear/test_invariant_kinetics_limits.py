@@ -6,6 +6,9 @@
   just above is refused. The budget is lowered here so that both runs are small.
 * ``rate_between`` is the secant between the first and the last failure in the range, also when the first
   two failures share a path (several nodes failing together).
+* Without a finite window-integral rate the plan forecasts no wear, so the budget counts the examined zone
+  only; the planning parameters default to the kinetics' (no threshold).
+* A run advanced one failure at a time gives the failures of the compiled front loop.
 """
 
 from __future__ import annotations
@@ -124,3 +127,49 @@ def test_thresholded_tail_integral_against_adaptive_quadrature(m, window):
     tail, _ = quad(lambda z: (s0 / z**2 - th) ** m, 1.0, end, epsabs=0.0, epsrel=1e-12, limit=200)
     expected = (s0 - th) ** m + tail
     assert prof.integral_of_power(m, window, th) == pytest.approx(expected, rel=1e-10)
+
+
+def test_one_failure_at_a_time_repeats_the_compiled_front_loop():
+    """The kinetics' front step in Python (a run advanced one failure at a time) and the compiled loop
+    that a full run uses after the first failure are the same arithmetic: the same failures, nodes and
+    kinds, the paths equal to rounding (the compiled loop adds the damage node by node)."""
+    from wear.profile import DepthProfile
+
+    params = WearParameters(m=1.0, window=1.5, path=150.0, resolution=20)
+    full = run_kinetics(DEPTH, SIGMA, params)
+    step = kinetics._Run(DepthProfile(DEPTH, SIGMA), params)
+    while True:
+        before = len(step.ev_path)
+        step.advance(1)
+        if len(step.ev_path) == before:
+            break
+    assert len(full.failure_path) > 50 and len(step.ev_path) == len(full.failure_path)
+    np.testing.assert_allclose(step.ev_path, full.failure_path, rtol=1e-12, atol=0.0)
+    np.testing.assert_array_equal(np.asarray(step.ev_node) * step.dz, full.failure_depth)
+    n_dela = sum(e["kind"] == "delamination" for e in full.events)
+    assert n_dela >= 2 and sum(int(k) == 1 for k in step.ev_kind) == n_dela
+
+
+def test_a_divergent_rate_estimate_does_not_count_towards_the_node_budget(monkeypatch):
+    """W = inf with m = 0.3: the window integral diverges, so no wear can be forecast and the plan counts
+    only the examined zone; a short run then fits a budget of exactly that many nodes (a forecast of any
+    finite wear would add 1.25 wear / dz nodes, 167 here, and refuse it before any work)."""
+    params = WearParameters(m=0.3, window=np.inf, path=1.2 / SIGMA.max() ** 0.3, resolution=200)
+    plan = kinetics.planned_nodes(DEPTH, SIGMA, params)
+    assert plan.estimate == np.inf and plan.expected == 0.0
+    monkeypatch.setattr(kinetics, "MAX_NODES", int(plan.nodes))
+    r = run_kinetics(DEPTH, SIGMA, params)  # 0.2 past the incubation: no node beyond the first allocation
+    assert r.path[-1] == params.path and len(r.failure_path) > 100
+
+
+def test_plan_parameters_default_to_the_threshold_free_law():
+    """Planning without importing the kinetics: PlanParameters without a threshold plan the same grid as
+    the kinetics' own parameters, whose default is the paper's law (no threshold)."""
+    from wear.node_plan import PlanParameters
+
+    fields = {"g": 2.0, "m": 0.6, "cycle_time": 0.5, "window": 2.5, "initial_damage": 0.1, "path": 30.0,
+              "spacing_ratio": 1.3, "resolution": 14}
+    assert kinetics.planned_nodes(DEPTH, SIGMA, PlanParameters(**fields)) == \
+        kinetics.planned_nodes(DEPTH, SIGMA, WearParameters(**fields))
+    assert kinetics.planned_nodes(DEPTH, SIGMA, PlanParameters(**fields)) == \
+        kinetics.planned_nodes(DEPTH, SIGMA, WearParameters(**fields, threshold=0.0))

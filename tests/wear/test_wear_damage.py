@@ -139,3 +139,30 @@ def test_bad_window_rate_arguments_are_rejected(kwargs, match):
     z = np.linspace(0.0, 3.0, 31)
     with pytest.raises(ValueError, match=match):
         window_rate(z, hertz_axis_profile(z), **args)
+
+
+@pytest.mark.parametrize("m", [0.3, 2.0, 3.0])
+@pytest.mark.parametrize("spread", [3e-7, 9e-7])
+def test_integral_of_a_nearly_constant_segment_is_exact_to_rounding(m, spread):
+    """A segment whose ends differ by less than 1e-6 relative is integrated by the series of the mean of
+    s^m in the relative spread (the closed form cancels there): against 8-point Gauss-Legendre of the
+    linear segment to the power m, exact to rounding for an integrand this smooth. The series' first
+    correction m (m - 1) spread^2 / 24 is 1e-14 .. 2e-12 relative here, its remainder O(spread^4)."""
+    lo = 0.2
+    hi = lo * (1.0 + spread)
+    p = DepthProfile(np.array([0.0, 1.0]), np.array([lo, hi]))
+    x, w = np.polynomial.legendre.leggauss(8)
+    exact = 0.5 * np.sum(w * (lo + (hi - lo) * 0.5 * (x + 1.0)) ** m)
+    assert p.integral_of_power(m, 1.0) == pytest.approx(exact, rel=1e-14, abs=0.0)
+
+
+def test_a_profile_of_unsigned_integers_is_read_as_numbers():
+    """Samples given as unsigned integers (e.g. read from an image) are the same profile as their float
+    values: it rises to its maximum at depth 1 and falls strictly below, so that is where the examined zone
+    of the kinetics ends, whatever the dtype (integer differences must not wrap around)."""
+    depth = np.linspace(0.0, 3.0, 7)
+    counts = np.array([1, 3, 5, 4, 3, 2, 1], dtype=np.uint8)
+    p = DepthProfile(depth, counts)
+    assert p.monotone_depth == 1.0
+    assert p.sigma.dtype == np.float64
+    np.testing.assert_array_equal(p.sigma, [1.0, 3.0, 5.0, 4.0, 3.0, 2.0, 1.0])

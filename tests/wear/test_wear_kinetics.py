@@ -149,6 +149,15 @@ def test_curve_events_and_summary_are_consistent():
     json.dumps(summary, allow_nan=False)
 
 
+def test_a_result_built_without_a_note_summarises_it_as_null():
+    """``note`` is a sentence only when there is no wear; a result built from its figures alone has none,
+    and its summary says so with a JSON null (not an empty sentence)."""
+    r = WearResult(path=np.array([0.0, 2.0]), wear=np.array([0.0, 0.3]), events=[], incubation_path=1.0,
+                   first_layer_thickness=0.0, steady_rate=0.3, steady_rate_estimate=0.3, window=1.0)
+    assert r.note is None
+    assert json.loads(json.dumps(r.to_summary(), allow_nan=False))["note"] is None
+
+
 def test_no_failure_before_the_end_of_the_path():
     s = hertz_axis_profile(DEPTH, amp=0.12)
     r = run_kinetics(DEPTH, s, WearParameters(path=0.5))

@@ -15,7 +15,7 @@ from test_wear_kinetics import DEPTH
 from elastowear import catalog as presets
 from elastowear.pipeline import run_scene
 from wear.damage import damage_per_path, damage_rate, window_rate, window_sensitivity
-from wear.kinetics import WearParameters, resolution_check, run_kinetics
+from wear.kinetics import KineticsTooLarge, WearParameters, resolution_check, run_kinetics
 from wear.profile import DepthProfile
 
 SIGMA = hertz_axis_profile(DEPTH, amp=0.12)  # subsurface maximum 0.0744 at 0.48, 1/z^2 tail
@@ -219,11 +219,32 @@ def test_resolution_check_flags_a_grid_scale_train_of_delaminations():
     """Threshold 0.5 max, m = 0.3: at 10 cells per half-decay depth the later layers are 2 cells thick and
     their number nearly doubles at 20 (85 -> 152): flagged; at 80 -> 160 the train is resolved (197, 198)."""
     p = WearParameters(m=0.3, window=math.inf, threshold=0.5 * S_MAX, path=40.0, resolution=10)
-    coarse = resolution_check(DEPTH, SIGMA, p)
+    r = run_kinetics(DEPTH, SIGMA, p)
+    coarse = resolution_check(DEPTH, SIGMA, p, r)
     assert coarse["events_agree"] is True and "train of delaminations is not resolved" in coarse["note"]
     assert coarse["delaminations"][1] > 1.5 * coarse["delaminations"][0]
+    # the note quotes the coarse run's later layers (the ones that are too thin), in length and in cells
+    later = np.mean([e["thickness"] for e in r.events[1:] if e["kind"] == "delamination"])
+    assert f"(mean later layer {later:.3g} = {later / r.grid_spacing:.1f} cells)" in coarse["note"]
     fine = resolution_check(DEPTH, SIGMA, WearParameters(m=0.3, window=math.inf, threshold=0.5 * S_MAX,
                                                          path=40.0, resolution=80))
     assert fine["note"] is None and abs(fine["delaminations"][1] - fine["delaminations"][0]) <= 2
     t1, t2 = fine["later_layer_thickness"]
     assert t2 == pytest.approx(t1, rel=0.02)
+
+
+def test_resolution_check_says_why_the_doubled_run_was_not_made():
+    """A doubled run that cannot be made (here: over the node budget) leaves the figures undefined and
+    the note quotes the reason."""
+    p = WearParameters(m=1.0, window=1.5, path=20.0, resolution=12)
+    coarse = run_kinetics(DEPTH, SIGMA, p)
+    reason = "wear kinetics would need about 5e+06 material nodes"
+
+    def runner(params: WearParameters):
+        assert params.resolution == 24
+        raise KineticsTooLarge(reason, None)
+
+    check = resolution_check(DEPTH, SIGMA, p, coarse, runner=runner)
+    assert check == {"resolution": 12, "doubled": 24, "differences": None, "delaminations": None,
+                     "later_layer_thickness": None, "events_agree": None,
+                     "note": f"doubled-resolution check not run: {reason}"}
