@@ -2,8 +2,9 @@
 
 Guards against: an API run that differs from ``elastowear run`` (different defaults, overrides lost), an
 in-memory run that writes files, a summary that is not exactly what summary.json holds, arrays that do
-not match the files, bad input raising something else than the CLI's error, and imports that break the
-one-way dependencies elastowear -> wear -> bem (fem_check independent).
+not match the files, bad input raising something else than the CLI's error, imports that break the
+one-way dependencies elastowear -> wear -> bem (fem_check independent), and a package's ``__all__`` naming
+what it does not define.
 """
 
 from __future__ import annotations
@@ -141,3 +142,18 @@ def test_far_apart_pressure_image_is_refused_not_built():
     with pytest.raises(MemoryError, match="res.contact.patches"):
         _ = res.pressure
     assert len(res.contact.patches) == 2
+
+
+def test_a_star_import_of_each_package_gives_every_name_it_exports():
+    """``from elastowear.X import *`` binds exactly the names of ``X.__all__`` (a name there that the
+    package does not define makes the star import fail)."""
+    import elastowear.scene
+    import elastowear.topography
+
+    for mod in (ew, elastowear.scene, elastowear.topography):
+        ns: dict = {}
+        exec(f"from {mod.__name__} import *", ns)  # noqa: S102  (the statement under test)
+        ns.pop("__builtins__")
+        assert set(ns) == set(mod.__all__), mod.__name__
+        for name in mod.__all__:
+            assert ns[name] is getattr(mod, name)

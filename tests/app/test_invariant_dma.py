@@ -8,7 +8,9 @@
   split).
 * Above ``material.dma_max_misfit`` (default 0.05) the scene is refused, exit status 2, naming the file,
   the misfit and the key: a curve a relaxation series cannot follow (E' falling with frequency) would
-  otherwise run as a different material.
+  otherwise run as a different material. A misfit equal to the bound is accepted.
+* A series too stiff for a creep form (E(0)/E_inf above 1e12) is refused naming where it came from: the
+  DMA file, or "(the series)" for ``material.relaxation``.
 """
 
 from __future__ import annotations
@@ -135,3 +137,37 @@ def test_a_missing_column_names_the_header_the_file_needs(tmp_path):
     with pytest.raises(SceneError) as info:
         load_scene({"material": {"dma": str(path)}})
     assert ("required: 'frequency [Hz]' or 'frequency [rad/s]', 'E_storage', 'E_loss'") in str(info.value)
+
+
+def test_a_misfit_equal_to_the_bound_is_accepted_and_one_just_above_it_refused(tmp_path):
+    """The bound is inclusive: the same curve (the fit is deterministic, so its misfit repeats exactly)
+    passes with ``dma_max_misfit`` set to its misfit and is refused with the next smaller float."""
+    f, s, lo = _curve()
+    rng = np.random.default_rng(5)
+    path = _write(tmp_path / "m.csv", f, s * (1 + 0.01 * rng.standard_normal(len(f))), lo)
+    _, fit = _fitted_with(path, dma_max_misfit=1.0)
+    worst = fit["misfit"]["max_rel_error"]
+    _, again = _fitted_with(path, dma_max_misfit=worst)
+    assert again["misfit"]["max_rel_error"] == worst and again["misfit"]["bound"] == worst
+    below = float(np.nextafter(worst, 0.0))
+    with pytest.raises(SceneError, match=r"m\.csv'?: the fitted Prony series misses the data by .* above "
+                                         rf"material\.dma_max_misfit = {below:g}"):
+        _fitted_with(path, dma_max_misfit=below)
+
+
+#: E_inf = 1 and 14 terms E = 10^k at tau = 10^-k: E(0)/E_inf = 1.1e13, beyond the creep form's 1e12
+STIFF = RelaxationSeries(1.0, tuple(RelaxationTerm(10.0**k, 10.0**-k) for k in range(14)))
+
+
+def test_a_series_without_a_stable_creep_form_is_refused_naming_its_source(tmp_path):
+    f = np.logspace(-4, 16, 81)  # the whole transition, plateau to plateau
+    e = STIFF.complex_modulus(2 * np.pi * f)
+    path = _write(tmp_path / "stiff.csv", f, e.real, e.imag)
+    with pytest.raises(SceneError) as info:
+        _fitted_with(path, dma_max_misfit=1.0)
+    assert str(info.value).startswith(f"material.dma = {path}: no stable creep form: E(0)/E_inf = ")
+    assert "allowed: E(0)/E_inf <= 1e+12" in str(info.value)
+    inline = {"E_inf": 1.0, "terms": [{"E": t.E, "tau": t.tau} for t in STIFF.terms]}
+    with pytest.raises(SceneError) as info:
+        derived(load_scene({"material": {"relaxation": inline}}))
+    assert str(info.value).startswith("material.relaxation = (the series): no stable creep form: ")

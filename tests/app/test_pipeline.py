@@ -242,3 +242,30 @@ def test_xz_plane_without_profile(tmp_path):
     n = int(np.argmin(np.linalg.norm(img.points - [0.0, 0.0, 0.0], axis=1)))
     assert np.linalg.norm(img.points[n]) < 1e-12
     assert img.point_data["sigma_zz"][n] == pytest.approx(-s["contact"]["max_pressure"], rel=1e-12)
+
+
+def test_a_layers_plane_and_profile_end_at_its_base_and_peak_at_their_largest_sample(tmp_path):
+    """A layer (coating_t2) asked for stresses far below its thickness: the profile and the XZ plane stop
+    at the base (the layer's solution holds only above it), and their maxima are their largest samples,
+    at that sample's depth and x (a layer's Fourier solution is evaluated on the lattice only)."""
+    out = tmp_path / "layer"
+    s = run_scene(presets.load("coating_t2", ["mesh.cells=12", "stress.depth=20.0", "stress.points=60",
+                                              'output.want=["stress_profile", "stress_xz", "vtk"]']),
+                  out, progress=False)
+    t = s["scene"]["material"]["thickness"]
+    assert t < 20.0
+    xz, st = s["stress_xz"], s["stress"]
+    assert xz["depth_range"] == [0.0, pytest.approx(t, rel=1e-12)]
+    img = pv.read(out / "stress_xz.vti")
+    assert img.bounds[4] == pytest.approx(-t, rel=1e-12)
+    vm = np.asarray(img.point_data["von_mises"])
+    k = int(np.argmax(vm))
+    assert xz["max_reduced_stress"] == pytest.approx(float(vm[k]), rel=1e-12)
+    assert xz["depth_of_max"] == pytest.approx(-float(img.points[k][2]), rel=1e-12)
+    assert xz["x_of_max"] == pytest.approx(float(img.points[k][0]), rel=1e-12)
+    prof = np.genfromtxt(out / "stress_profile.csv", delimiter=",", names=True)
+    assert prof["depth"][-1] == pytest.approx(t, rel=1e-12)
+    j = int(np.argmax(prof["sigma_p"]))
+    assert 0.0 < j < len(prof) - 1  # a subsurface maximum inside the layer
+    assert st["max_reduced_stress"] == pytest.approx(prof["sigma_p"][j], rel=1e-12)
+    assert st["depth_of_max"] == pytest.approx(prof["depth"][j], rel=1e-12)

@@ -222,6 +222,41 @@ def test_interrupted_dask_sweep_resumes_without_recomputing(tmp_path, capsys):
     assert [c["id"] for c in manifest["cases"]] == [rows[0]["id"], rows[1]["id"]]
 
 
+def test_a_task_run_again_skips_the_cases_its_first_try_finished(tmp_path, monkeypatch):
+    """A task retried after its first try finished some of its cases (a worker lost mid-task): the worker
+    runs only the cases without a summary.json and leaves the finished ones' files as they are."""
+    cases = tmp_path / "cases"
+    (cases / "done").mkdir(parents=True)
+    (cases / "done" / "summary.json").write_text('{"kept": true}')
+    ran: list[str] = []
+
+    def record(scene, out_dir, **kw):
+        ran.append(out_dir.name)
+
+    monkeypatch.setattr(sweep_mod, "run_scene", record)
+    records = sweep_mod.run_cases([("done", TINY), ("todo", TINY)], str(cases))
+    assert [(r["id"], r["status"]) for r in records] == [("done", "skipped"), ("todo", "computed")]
+    assert records[0]["seconds"] == 0.0 and records[0]["error"] is None
+    assert ran == ["todo"]
+    assert (cases / "done" / "summary.json").read_text() == '{"kept": true}'
+
+
+def test_only_a_client_that_stopped_running_means_a_lost_scheduler():
+    """A failed task's exception is a lost scheduler only if the client no longer runs (or the future was
+    cancelled for that reason); a client that reports no status is taken as running: the task failed."""
+    from types import SimpleNamespace
+
+    from distributed.client import FutureCancelledError
+
+    failed = ValueError("the case raised")
+    assert not sweep_cluster.lost(SimpleNamespace(), failed)
+    assert not sweep_cluster.lost(SimpleNamespace(status="running"), failed)
+    assert not sweep_cluster.lost(SimpleNamespace(status="newly-created"), failed)
+    assert sweep_cluster.lost(SimpleNamespace(status="closed"), failed)
+    gone = FutureCancelledError("k", reason="scheduler-connection-lost")
+    assert sweep_cluster.lost(SimpleNamespace(status="running"), gone)
+
+
 def test_ctrl_c_mid_sweep_then_resume(tmp_path, monkeypatch, capsys):
     """Interrupted (KeyboardInterrupt) after the first case: exit 130, the first case kept; the restart
     runs only the other one and gives the table of an uninterrupted sweep."""
