@@ -111,4 +111,5 @@ def test_summit_figures_convert_paths_to_sliding_distance_with_the_mean_summit_r
     assert (got["area_fraction"], got["incubation_distance"]) == (0.3, pytest.approx(3.0 / 0.5, rel=1e-15))
     no_failure = summary(None, full_map)
     no_failure["wear"] = {"incubation_path": None, "steady_rate": None}
-    assert all(math.isnan(_figures(no_failure, 16.0)[k]) for k in ("incubation_distance", "wear_per_distance"))
+    got = _figures(no_failure, 16.0)
+    assert math.isnan(got["incubation_distance"]) and math.isnan(got["wear_per_distance"])

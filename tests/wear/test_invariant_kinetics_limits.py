@@ -110,6 +110,9 @@ def test_an_all_zero_profile_is_refused_by_name():
         DepthProfile(DEPTH, np.zeros_like(DEPTH))
 
 
+# the panel loop must end: a loop that does not is a failure of this test, not a hung suite (the integral
+# takes milliseconds; the limit leaves room for a loaded machine and the first compilation)
+@pytest.mark.timeout(120, method="thread")
 @pytest.mark.parametrize("window", [3.0, np.inf])
 @pytest.mark.parametrize("m", [0.3, 2.0])
 def test_thresholded_tail_integral_against_adaptive_quadrature(m, window):
