@@ -337,6 +337,14 @@ def score(outcomes: list[Outcome], equivalent: dict[str, str]) -> dict[str, floa
             "equivalent": eq, "score": killed / decided if decided > 0 else float("nan")}
 
 
+def _save(results: dict, pkg: str, outcomes: list[Outcome], equivalent: dict[str, str], out: str) -> None:
+    """Rewrite the results file with ``pkg``'s outcomes so far (after each mutant: a stopped run keeps
+    what it ran)."""
+    results["packages"][pkg] = {"score": score(outcomes, equivalent),
+                                "outcomes": [asdict(x) for x in outcomes]}
+    Path(out).write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(HERE / "config.toml"))
@@ -440,9 +448,8 @@ def main(argv: list[str] | None = None) -> int:
                 outcomes.append(o)
                 print(f"[{pkg} {j + 1}/{len(mutants)}] {o.status:8s} {o.seconds:6.1f} s {o.selection:8s} "
                       f"{len(o.tests):4d} tests  {m.id}", flush=True)
-                results["packages"][pkg] = {"score": score(outcomes, equivalent),
-                                            "outcomes": [asdict(x) for x in outcomes]}
-                Path(args.out).write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+                _save(results, pkg, outcomes, equivalent, args.out)
+            _save(results, pkg, outcomes, equivalent, args.out)  # and those --resume kept after the last run
             s = results["packages"].get(pkg, {}).get("score")
             print(f"{pkg}: {s}", flush=True)
     finally:
