@@ -113,3 +113,50 @@ def test_summit_figures_convert_paths_to_sliding_distance_with_the_mean_summit_r
     no_failure["wear"] = {"incubation_path": None, "steady_rate": None}
     got = _figures(no_failure, 16.0)
     assert math.isnan(got["incubation_distance"]) and math.isnan(got["wear_per_distance"])
+
+
+def _item(monkeypatch, run, figs):
+    import validation.wearcheck as wearcheck
+
+    monkeypatch.setattr(wearcheck, "save", lambda fig, out, name: figs.append(fig) or name)
+    return {c.name: c for fig in run(cases.Mode(True), None) for c in fig.checks}
+
+
+@pytest.mark.parametrize("rise", [0.0, 0.05])
+def test_the_window_slope_check_fails_a_slope_that_does_not_fall(monkeypatch, rise):
+    """The wear-kinetics item's tail check, on the real window rates (it passes) and on the same rates with
+    their log slopes made to rise by a small step at every window (a model without the 1/z^2 tail's
+    approach from above: it must fail)."""
+    import validation.wearcheck as wearcheck
+
+    real = wearcheck.window_sensitivity
+
+    def rising(*args, **kwargs):
+        rows = real(*args, **kwargs)
+        k = 0
+        for row in rows:
+            if row["log_slope"] is not None and rise:
+                row["log_slope"] = 0.5 + rise * k
+                k += 1
+        return rows
+
+    monkeypatch.setattr(wearcheck, "window_sensitivity", rising)
+    checks = _item(monkeypatch, wearcheck.kinetics, [])
+    assert checks["m = 0.3: d ln rate / d ln W falls toward 1 - 2m = 0.4 from above"].passed is (rise == 0.0)
+
+
+def test_the_wear_laws_plot_puts_each_panel_where_its_title_says(monkeypatch):
+    """The wear-laws figure: the three laws' curves, the windowed plateaus, the rate by quarter (its points
+    the quarter rates of each law's run) and the window sensitivity, one panel each."""
+    import validation.wearcheck as wearcheck
+
+    figs: list = []
+    _item(monkeypatch, wearcheck.laws, figs)
+    fig = figs[0]
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[0].startswith("three laws") and titles[1].startswith("windowed law")
+    assert titles[2] == "rate by quarter" and titles[3].startswith("W-sensitivity")
+    quarters = fig.axes[2].lines
+    assert [ln.get_label() for ln in quarters] == ["paper (W = inf)", "windowed W = 2", "threshold (W = inf)"]
+    assert all(len(ln.get_xdata()) == 4 for ln in quarters)
+    assert [ln.get_label() for ln in fig.axes[3].lines][:2] == ["no threshold", "threshold 0.5 max"]
