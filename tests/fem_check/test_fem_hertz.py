@@ -138,3 +138,34 @@ def test_axis_stresses_are_the_full_tensor_on_the_axis():
     vm = np.sqrt(0.5 * ((s["rr"] - s["tt"]) ** 2 + (s["tt"] - s["zz"]) ** 2 + (s["zz"] - s["rr"]) ** 2)
                  + 3.0 * s["rz"] ** 2)
     assert np.abs(vm - s["von_mises"]).max() < tol
+
+
+def test_profiles_cover_the_edge_and_five_radii_of_depth():
+    """The multiplier profile is reported on the uniform-zone vertices (spacing h0 from the axis) up to four
+    cells past the first open vertex, positive up to the last contact vertex and zero beyond it; the axis
+    profile of the half-space runs from the surface to 5 a_Hertz (a = (3PR/4E*)^(1/3), here well inside
+    half the truncation, 10 a)."""
+    nu, n = 0.47, 6
+    res = solve_indentation(E, nu, R, P, cells_per_radius=n)
+    a = (3.0 * P * R * (1.0 - nu**2) / (4.0 * E)) ** (1.0 / 3.0)
+    h0 = res.params["h0"]
+    lo, hi = res.contact_radius_bracket
+    assert res.params["candidate_nodes"] > len(res.r_nodes)  # the profile is cut, not the candidate zone
+    assert np.allclose(res.r_nodes / h0, np.arange(len(res.r_nodes)), rtol=0, atol=1e-9)
+    assert res.r_nodes[-1] == pytest.approx(hi + 4.0 * h0, rel=1e-12)
+    assert np.all(res.pressure[res.r_nodes <= lo] > 0.0) and np.all(res.pressure[res.r_nodes >= hi] == 0.0)
+    assert res.axis_depth[0] == 0.0 and res.axis_depth[-1] == pytest.approx(5.0 * a, rel=1e-12)
+
+
+def test_gap_opening_radius_is_the_root_of_the_three_halves_power_gap():
+    """For a gap opening exactly as k (r - a)^(3/2) the line through g^(2/3) at the first two nodes past
+    the bracket is exact: the estimate is a to rounding. A gap that does not open between those nodes
+    falls back to the bracket's midpoint."""
+    from fem_check.solver import _gap_opening_radius
+
+    a, h = 0.37, 0.05  # P2 surface nodes at h, vertices at 2h; bracket = (last contact, first open vertex)
+    r = np.arange(0.0, 1.0 + h / 2, h)
+    gap = 0.8 * np.clip(r - a, 0.0, None) ** 1.5
+    assert _gap_opening_radius(r, gap, (0.3, 0.4)) == pytest.approx(a, rel=1e-12)
+    flat = np.where(r < 0.4, 0.0, 1e-3)
+    assert _gap_opening_radius(r, flat, (0.3, 0.4)) == pytest.approx(0.35, rel=1e-12)

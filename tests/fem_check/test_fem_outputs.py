@@ -56,3 +56,50 @@ def test_unconverged_error_carries_its_residual_and_iterations():
     assert err.value.iterations == 1
     assert isinstance(err.value.residual, float) and err.value.residual > 0
     assert f"(residual {err.value.residual:.3e} after 1 iterations)" in str(err.value)
+
+
+
+def test_plots_are_scaled_by_the_hertz_radius_and_labelled(tmp_path, monkeypatch):
+    """The pressure plot shows Hertz's closed form (labelled "Hertz") and the FE multiplier against r / a,
+    in units of p0; the von Mises map's triangulation is (r / a, depth / a), depth downward, so the mesh
+    spans [0, domain_radii] on both axes; the summary file is indented JSON, one key per line."""
+    import matplotlib.pyplot as plt
+    from matplotlib.tri import Triangulation
+
+    import fem_check.output as output
+
+    close, figures, grids = plt.close, [], []
+    monkeypatch.setattr(plt, "close", figures.append)
+
+    def recording_triangulation(x, y, triangles):
+        grids.append((np.asarray(x), np.asarray(y), np.asarray(triangles)))
+        return Triangulation(x, y, triangles)
+
+    monkeypatch.setattr(output, "Triangulation", recording_triangulation)
+    E, nu, R, P, n = 1.0, 0.47, 1.0, 0.05, 4
+    res = solve_indentation(E, nu, R, P, cells_per_radius=n)
+    try:
+        write_outputs(res, tmp_path)
+    finally:
+        monkeypatch.undo()
+        for fig in figures:
+            close(fig)
+    pressure_ax = figures[0].axes[0]
+    assert [t.get_text() for t in pressure_ax.get_legend().get_texts()] == ["Hertz", "FE multiplier"]
+    assert (pressure_ax.get_xlabel(), pressure_ax.get_ylabel()) == ("r / a_Hertz", "p / p0_Hertz")
+    hertz, fe = pressure_ax.get_lines()[:2]
+    x, y = (np.asarray(v) for v in hertz.get_data())
+    assert x[0] == 0.0 and x[-1] == pytest.approx(1.5) and y[0] == pytest.approx(1.0, rel=1e-12)
+    assert np.all(y[x > 1.0] == 0.0)
+    # the default mesh puts vertices h0 = a / n apart, so the FE points sit at k / n
+    assert np.allclose(fe.get_xdata(), np.arange(len(res.r_nodes)) / n, rtol=0, atol=1e-9)
+    ((gx, gy, tri),) = grids
+    assert gx.min() == 0.0 and gx.max() == pytest.approx(20.0, rel=1e-9)  # domain_radii = 20
+    assert gy.min() == 0.0 and gy.max() == pytest.approx(20.0, rel=1e-9)
+    corners = np.stack([gx[tri], gy[tri]])
+    assert len(tri) > 0 and corners.max() <= 3.0 + 1e-9  # only the window (0..3 a)^2 is drawn
+    text = (tmp_path / "fem_summary.json").read_text()
+    lines = text.splitlines()
+    assert lines[0] == "{" and lines[-1] == "}"
+    assert '\n  "max_pressure": ' in text and '\n  "dofs": ' in text
+    assert len(lines) > len(json.loads(text))
