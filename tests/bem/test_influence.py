@@ -4,6 +4,7 @@ caching."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -197,3 +198,19 @@ def test_influence_cache() -> None:
     assert influence_table(MAT, 1.4, H, 7, 9) is not small
     with pytest.raises(ValueError):
         influence_table(MAT, -1.0, H, 7, 9)
+
+
+@pytest.mark.parametrize("h", [0.0, -0.5, float("nan"), float("inf")])
+def test_cell_size_must_be_positive_and_finite(h: float) -> None:
+    """A zero, negative or non-finite cell side is refused by every table builder, the message naming
+    the value and the allowed range (a zero side would otherwise give an all-zero table or 0/0)."""
+    msg = rf"h = {re.escape(repr(h))}: must be finite and > 0"
+    for build in (
+        lambda: cell_integral(1.0, 0.0, h),
+        lambda: elastic_table(h, 2, 2),
+        lambda: influence_table(MAT, 1.3, h, 2, 2),
+        lambda: influence_at(MAT, 1.3, h, [1.0], [0.0]),
+        lambda: delayed_table(h, 1.0, 2, 2),
+    ):
+        with pytest.raises(ValueError, match=msg):
+            build()

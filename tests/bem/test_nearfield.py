@@ -68,3 +68,30 @@ def test_unlisted_pairs_are_not_coupled():
     i, j = np.meshgrid(np.arange(BOXES[0, 2]), np.arange(BOXES[0, 3]), indexing="ij")
     assert np.abs(near.apply(buf)[blocks.locate(np.zeros(i.size, dtype=int), i.ravel(), j.ravel())]).max() \
         < 1e-13
+
+
+def _smallest_5_smooth_at_least(n: int) -> int:
+    m = n
+    while True:
+        k = m
+        for p in (2, 3, 5):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+        m += 1
+
+
+def test_block_padding_is_the_next_5_smooth_length():
+    """Each block side is half the smallest 5-smooth length (a fast real FFT) of at least twice the
+    quantile box side: boxes 11 cells wide get 12-cell blocks (2 x 12 = 24), not 11 (22 = 2 x 11 has the
+    slower factor 11); the quantile is over all boxes, per direction."""
+    for side in range(1, 41):
+        boxes = np.full((5, 2), [side, 7])
+        bx, by = block_shape(boxes)
+        assert bx == _smallest_5_smooth_at_least(2 * max(2, side)) // 2, side
+        assert by == _smallest_5_smooth_at_least(14) // 2
+    assert block_shape(np.array([[11, 11]] * 3)) == (12, 12)
+    # 90 % quantile of the sides 1..10 per direction: 9.1 -> 10 cells, padded 20 -> blocks of 10
+    sides = np.stack([np.arange(1, 11), np.arange(1, 11)[::-1]], axis=1)
+    assert block_shape(sides) == (10, 10)

@@ -172,3 +172,24 @@ def test_bad_input_names_the_argument(kwargs, word):
         solve_map_contact(ELASTIC, np.zeros((4, 4)), 0.1, **kwargs)
     with pytest.raises(ValueError, match="heights"):
         solve_map_contact(ELASTIC, np.full((4, 4), np.nan), 0.1, load=1.0)
+
+
+def test_unsettled_active_set_stops_at_its_default_limit(monkeypatch):
+    """A non-symmetric solve whose contact set never settles (each step's pressure made tensile at one
+    contact pixel, so the set always changes) stops after exactly the default 200 active-set steps and
+    says so, with the iteration count in the error and its message."""
+    import bem.surface.solver as surface_solver
+
+    solve_set, calls = surface_solver._solve_set, []
+
+    def never_settles(op, f, mask, *args):
+        p, D, its = solve_set(op, f, mask, *args)
+        p.ravel()[np.flatnonzero(mask.ravel())[len(calls) % int(mask.sum())]] = -1.0
+        calls.append(its)
+        return p, D, its
+
+    monkeypatch.setattr(surface_solver, "_solve_set", never_settles)
+    with pytest.raises(MapContactError, match="did not settle") as err:
+        solve_map_contact(VISCO, _rough(16, 3), 1 / 16, pressure=0.01, velocity=0.3)
+    assert err.value.iterations == 200 and len(calls) == 200
+    assert "after 200 iterations" in str(err.value)

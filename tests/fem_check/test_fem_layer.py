@@ -406,3 +406,28 @@ def test_layer_mesh_names_the_bad_argument():
         layer_mesh(0.1, -1.0, 8)
     with pytest.raises(ValueError, match=r"must exceed 2\.5 a, got extent 2\.0"):
         layer_mesh(1.0, 1.0, 8, extent=2.0)
+
+
+def test_saddle_factors_use_the_symmetric_fill_reducing_ordering(monkeypatch):
+    """The P2/P1 layer matrix (nu = 0.5, t = a, 16 elements per radius, 8 across) is factorised without
+    the pivoted fallback, solves to rounding, and the symmetric minimum-degree ordering keeps its factors
+    well below the fill of the column ordering: measured 0.70 x here, 0.60 x at 24 elements per radius
+    (the gap grows with the mesh, which is what makes the ~70k-unknown layer fast); asserted 0.85 x."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    import fem_check.layer_model as layer_model
+    from fem_check.layer_mesh import layer_mesh
+
+    def no_fallback(*args, **kwargs):
+        raise AssertionError("the pivoted factorisation was used")
+
+    lm = layer_mesh(0.3, 0.3, 16, 8, 8.0)
+    disc = layer_model.discretise_layer(lm, 1.0, 0.5, True, "bonded", 2)
+    A = sp.csc_matrix(disc.K[disc.free][:, disc.free])
+    monkeypatch.setattr(layer_model, "factorise", no_fallback)
+    lu = layer_model.factorise_saddle(A)
+    b = np.cos(np.arange(A.shape[0]))
+    assert np.linalg.norm(A @ lu.solve(b) - b) <= 1e-10 * np.linalg.norm(b)
+    column = splu(A, permc_spec="COLAMD", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    assert lu.nnz < 0.85 * column.nnz, (lu.nnz, column.nnz)

@@ -44,3 +44,24 @@ def test_max_reduced_stress(n, bound):
     """Value of the peak: measured 5.2e-3 and 1.3e-3 relative; bounds ~3x that (order-2 recovery)."""
     vm, _ = huber_peak()
     assert abs(run(n).max_reduced_stress / vm - 1.0) <= bound
+
+
+@pytest.mark.parametrize("curvature, window, fitted", [(64.0, 8, False), (50.0, 9, True)])
+def test_peak_fit_needs_more_than_twice_its_degree_samples(monkeypatch, curvature, window, fitted):
+    """The quartic is fitted only through more than 2 x 4 samples within 90 % of the largest: on the
+    parabola 1 - c (z - 0.503)^2 sampled every 0.01, a window of 8 samples keeps the largest sample
+    (z = 0.50, on the grid), one of 9 gives the fitted vertex 0.503 (a quartic reproduces a parabola to
+    rounding)."""
+    import fem_check.post as post
+
+    def parabola(field, r, z):
+        return {"von_mises": 1.0 - curvature * (np.asarray(z) - 0.503) ** 2}
+
+    monkeypatch.setattr(post, "sample", parabola)
+    prof = post.axis_profile(None, depth=1.0, spacing=0.01)
+    vm = prof.components["von_mises"]
+    assert np.count_nonzero(vm >= 0.9 * vm.max()) == window
+    if fitted:
+        assert prof.max_depth == pytest.approx(0.503, rel=1e-9) and prof.max_value == pytest.approx(1.0)
+    else:
+        assert prof.max_depth == pytest.approx(0.50, rel=1e-12) and prof.max_value == vm.max()
