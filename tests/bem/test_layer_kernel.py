@@ -93,6 +93,20 @@ def test_point_evaluation_equals_the_table(base: str, V: float, t: float) -> Non
     np.testing.assert_allclose(B, A[m + 80, n + 30], rtol=0, atol=1e-14 * np.abs(A).max())
 
 
+def test_point_evaluation_of_a_layer_thinner_than_the_cell() -> None:
+    """t = h/4 with a long wake (V lambda = 6 h and 24 h): the wake path crosses many cells on which the
+    correction varies on the scale t (analytic in a strip of half-width 2t only), so its panels must be
+    at most 2t long; the point evaluation then equals the table (lattice recursion) to rounding, as at
+    t >= h (panels several t long leave ~1e-9 of the table's largest entry)."""
+    h, V, t = 0.5, 3.0, 0.125
+    A = layer_influence_table(VISCO, V, h, 80, 30, t, "frictionless")
+    rng = np.random.default_rng(1)
+    m, n = rng.integers(-80, 81, 20), rng.integers(-30, 31, 20)
+    m[:4], n[:4] = [0, -1, -80, 5], [0, 0, 0, 30]
+    B = layer_influence_at(VISCO, V, h, m * h, n * h, t, "frictionless")
+    np.testing.assert_allclose(B, A[m + 80, n + 30], rtol=0, atol=1e-14 * np.abs(A).max())
+
+
 def test_elastic_c1_and_cache() -> None:
     """c = 1 (no creep) is elastic at every speed; tables are cached, read-only, and a smaller extent is the
     centre of a cached larger one."""

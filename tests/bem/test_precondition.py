@@ -154,3 +154,40 @@ def test_exact_blocks_only_for_viscoelastic_fields_with_a_resolved_wake_within_m
     assert len(part.fft_cells) == sizes.sum() - sizes[:3].sum()
     r = np.random.default_rng(6).standard_normal(part.n)
     assert np.isfinite(part(r)).all()
+
+
+def test_exact_blocks_share_factors_by_shape_and_solve_each_block():
+    """A box's block depends only on its cells' relative positions: boxes of the same shape have the same
+    factors, and the next active set reuses the factors of every box whose shape it saw (moved or not, the
+    one-cell box of a contact's first cell too) and factors a box of a new shape anew. Each box's solve
+    satisfies its block of the influence table, A_bb x = r, to rounding; the one-cell box is 1 / A(0, 0)."""
+    from types import SimpleNamespace
+
+    from bem.material.viscoelastic import Material
+    from bem.operator.influence import influence_table
+    from bem.solver.precondition import ExactBlocks
+
+    op = SimpleNamespace(material=Material.from_c(2.94, 0.47, 5.0, [0.15]), velocity=1.0, h=0.05)
+    I = np.array([0, 10, 10, 11, 20, 20, 21, 30, 30, 31])
+    J = np.array([0, 0, 1, 0, 5, 6, 5, 0, 1, 1])
+    cells = [np.array([0]), np.array([1, 2, 3]), np.array([4, 5, 6]), np.array([7, 8, 9])]
+    blocks = ExactBlocks(op, cells, I, J)
+    assert np.array_equal(blocks.lu[1][0], blocks.lu[2][0])  # the same L of three cells, translated
+    assert len(blocks.factors) == 3
+    # the next active set: the one-cell box and the first L moved, the second L changed shape
+    J2 = J.copy()
+    J2[0] += 3
+    I2 = I.copy()
+    I2[1:4] += 4
+    J2[6] = 7
+    again = ExactBlocks(op, cells, I2, J2, previous=blocks)
+    assert again.lu[0] is blocks.lu[0] and any(again.lu[1] is f for f in blocks.lu[1:3])
+    assert again.lu[3] is blocks.lu[3] and all(again.lu[2] is not f for f in blocks.factors.values())
+    table = influence_table(op.material, op.velocity, op.h, 2, 2)
+    r = np.random.default_rng(6).standard_normal(len(I))
+    out = np.zeros_like(r)
+    again.solve(r, out)
+    for c in cells:
+        A = table[2 + I2[c][:, None] - I2[c][None, :], 2 + J2[c][:, None] - J2[c][None, :]]
+        assert np.abs(A @ out[c] - r[c]).max() <= 1e-12 * np.abs(r[c]).max()
+    assert out[0] == pytest.approx(r[0] / table[2, 2], rel=1e-14)
