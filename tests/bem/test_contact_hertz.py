@@ -112,3 +112,25 @@ def test_region_grows_when_contact_reaches_edge():
     r = sol.plan.regions[0]
     assert r.nx * sol.h > 2.0 * hz.a
     assert abs(sol.asperities[0].max_pressure / hz.p0 - 1.0) < 3e-3
+
+
+def test_elastic_solve_skips_the_coarse_predictor_below_ten_times_its_threshold(monkeypatch):
+    """An elastic fast solve starts from the Hertz guess, which is good for a symmetric operator: the
+    coarse predictor runs only from PREDICTOR_SYMMETRIC_FACTOR x PREDICTOR_MIN_CELLS candidate cells, so
+    a sphere at 80 cells across (above the viscoelastic threshold, below the elastic one) is solved once,
+    on its own grid, and still matches Hertz (its p0 to the O(h^2) discretisation error, 1e-3 here)."""
+    import bem.solver.contact as bc
+
+    inner, calls = bc._solve_in_frame, []
+
+    def spy(*args, **kwargs):
+        calls.append(kwargs.get("cells"))
+        return inner(*args, **kwargs)
+
+    monkeypatch.setattr(bc, "_solve_in_frame", spy)
+    mat = Material(E=2.94, nu=0.47)
+    sol = solve_contact(mat, 1.0, np.array([[0.0, 0.0]]), 0.04, 0.0, cells=80)
+    assert bc.PREDICTOR_MIN_CELLS <= sol.plan.cells < bc.PREDICTOR_SYMMETRIC_FACTOR * bc.PREDICTOR_MIN_CELLS
+    assert calls == [80]
+    hz = Hertz(0.04, 1.0, mat.E_star)
+    assert sol.asperities[0].max_pressure == pytest.approx(hz.p0, rel=1e-3)

@@ -96,3 +96,22 @@ def test_bad_input():
         reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([1.0]), True, track=7)
     with pytest.raises(ValueError, match="nu"):
         stress_plane(np.ones((4, 4)), 0.1, 0.7, 1.0, True)
+
+
+def test_alias_rings_are_the_fewest_whose_next_ring_is_damped():
+    """The periodic stress sums the alias rings R = 1, 2, ... until the first omitted ring R + 1, whose
+    nearest alias is at |q| = 2 pi (R + 1/2)/d, is damped by exp(-|q| z) below exp(-23) = 1e-10, and no
+    more (the cost is O(R^2 N) per depth); shallower than 23 d/(2 pi 16.5) = 0.22 d the 16-ring cap
+    applies, and at the surface (no damping) the cap."""
+    from bem.surface.stress import ALIAS_DECAY, MAX_RINGS, alias_rings
+
+    d = 0.3
+    assert alias_rings(0.0, d) == MAX_RINGS
+    for z in d * np.array([0.05, 0.2, 0.25, 0.3, 0.5, 1.0, 1.7, 3.0, 4.0, 10.0]):
+        R = alias_rings(z, d)
+        if R == MAX_RINGS:
+            assert 2.0 * np.pi * (MAX_RINGS - 0.5) / d * z < ALIAS_DECAY
+            continue
+        assert 2.0 * np.pi * (R + 0.5) / d * z >= ALIAS_DECAY, z
+        assert R == 0 or 2.0 * np.pi * (R - 0.5) / d * z < ALIAS_DECAY, z
+    assert [alias_rings(z * d, d) for z in (0.25, 1.0, 10.0)] == [15, 4, 0]
