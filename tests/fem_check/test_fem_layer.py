@@ -408,6 +408,22 @@ def test_layer_mesh_names_the_bad_argument():
         layer_mesh(1.0, 1.0, 8, extent=2.0)
 
 
+def test_layer_mesh_covers_exactly_the_layer():
+    """The mesh is the rectangle [0, R_out] x [-t, 0] (surface at y = 0, base at y = -t), R_out = the
+    returned size >= extent max(a, t): its vertices span exactly that box and its cells tile its area."""
+    from fem_check.layer_mesh import layer_mesh
+
+    a, t, extent = 1.0, 0.5, 3.0
+    lm = layer_mesh(a, t, 2, cells_across=2, extent=extent)
+    p = lm.mesh.p
+    assert (p[0].min(), p[1].min(), p[1].max()) == (0.0, -t, 0.0)
+    assert p[0].max() == pytest.approx(lm.size, rel=1e-12) and lm.size >= extent * max(a, t)
+    corners = p[:, lm.mesh.t]
+    area = 0.5 * np.abs((corners[0, 1] - corners[0, 0]) * (corners[1, 2] - corners[1, 0])
+                        - (corners[0, 2] - corners[0, 0]) * (corners[1, 1] - corners[1, 0]))
+    assert area.sum() == pytest.approx(lm.size * t, rel=1e-12)
+
+
 def test_saddle_factors_use_the_symmetric_fill_reducing_ordering(monkeypatch):
     """The P2/P1 layer matrix (nu = 0.5, t = a, 16 elements per radius, 8 across) is factorised without
     the pivoted fallback, solves to rounding, and the symmetric minimum-degree ordering keeps its factors
