@@ -43,7 +43,7 @@ def test_the_documented_mutation_table_and_survivors_are_the_records():
     doc = (ROOT / "docs" / "testing.md").read_text(encoding="utf-8")
     printed = printed_summary()
     table = [ln for ln in printed.splitlines() if ln.startswith("| ")]
-    assert len(table) == 1 + 5, "a header row and one row per package"
+    assert len(table) == 2 + 5, "the header, its rule and one row per package"
     for row in table:
         assert row in doc, row
     ids = set(re.findall(r"`((?:bem|wear|elastowear|fem_check|validation):[^`]+)`", printed))

@@ -404,8 +404,9 @@ def main(argv: list[str] | None = None) -> int:
                 mutants = sample_mutants(pkg, spec, size, seed, drawn_root)
             if args.replay or args.drawn_from:
                 edits = [(m, replayed(m)) for m in mutants]
-                stale = [m for m, r in edits if r is None]
-                mutants = [r for _, r in edits if r is not None]
+                stale = [m for m, r in edits if r is None and m.id not in done]
+                # a mutant kept by --resume keeps its outcome whether or not its edit still applies
+                mutants = [r if r is not None else m for m, r in edits if r is not None or m.id in done]
             if not mutants and not stale:
                 continue
             if args.list:

@@ -99,8 +99,11 @@ def table(record: dict[str, list[dict[str, Any]]], eq: dict[str, str]) -> tuple[
     lists: dict[str, list] = {"new": [], "equivalent": [], "stale": [], "open": []}
     for pkg in [p for p in ORDER if p in record]:
         oc = record[pkg]
-        t = sum(o["status"] == "timeout" for o in oc)
-        surv = [o for o in oc if o["status"] in SURVIVED or o["new_test"]]
+        rerun_killed = [o for o in oc if o.get("rerun", {}).get("status") == "killed"]
+        # a timeout is undecided unless its re-run decides it
+        t = sum(o["status"] == "timeout" and o not in rerun_killed for o in oc)
+        surv = [o for o in oc if o["status"] in SURVIVED or o["new_test"]
+                or (o["status"] == "timeout" and o in rerun_killed)]
         k = sum(o["status"] == "killed" for o in oc) - sum(o["new_test"] for o in oc)
         e = [o for o in surv if o["id"] in eq]
         rest = [o for o in surv if o["id"] not in eq]
@@ -118,7 +121,8 @@ def table(record: dict[str, list[dict[str, Any]]], eq: dict[str, str]) -> tuple[
         lists["stale"] += [f"* `{o['id']}`: {_first_line(o['diff'])}" for o in stale]
         lists["open"] += [f"* `{o['id']}` ({o.get('rerun', o)['status']}): {_first_line(o['diff'])}"
                           for o in still]
-        lists["open"] += [f"* `{o['id']}` (timeout, undecided)" for o in oc if o["status"] == "timeout"]
+        lists["open"] += [f"* `{o['id']}` (timeout, undecided)" for o in oc
+                          if o["status"] == "timeout" and o not in rerun_killed]
     return rows, lists
 
 
