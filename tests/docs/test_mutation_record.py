@@ -13,17 +13,7 @@ import re
 import tomllib
 from pathlib import Path
 
-
-def repository_root() -> Path:
-    """The checkout root: the nearest parent holding pyproject.toml (robust to where this file lives)."""
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / "pyproject.toml").is_file():
-            return parent
-    raise RuntimeError(f"no pyproject.toml above {here}")
-
-
-ROOT = repository_root()
+ROOT = Path(__file__).resolve().parents[2]  # tests/docs/ -> the checkout
 TOOLS = ROOT / "tools" / "mutation"
 RECORD = TOOLS / "record.json"
 
