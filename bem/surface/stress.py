@@ -24,7 +24,9 @@ for every ``k`` (``|k + G| >= 2 pi (R + 1/2)/d`` on ring ``R + 1``), and per ``k
 ``|k + G| z <= ALIAS_DECAY`` are summed; at most ``MAX_RINGS`` rings (shallower than
 ``ALIAS_DECAY/(2 pi (MAX_RINGS + 1/2))`` pixels, 0.22 d, truncated there, with half weights on the last
 ring; at ``z = 0`` that leaves 1.6e-5 of max p in ``s_zz = -p``, measured). Cost per depth
-``O(rings^2 N)`` (numba) plus six inverse FFTs.
+``O(rings^2 N / 2)`` (numba; ``kx`` and ``-kx`` share one alias sum) plus, for the reduced stress, the inverse
+FFTs of the five fields ``(xx - yy, yy - zz, xy, yz, zx)`` that fix it, the pass along ``x`` only on the
+``ky`` columns not cut off by the decay.
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ from bem.stress import stress_on_plane, stress_on_xz_plane, von_mises
 ALIAS_DECAY = 23.0
 #: ... or at most this many rings.
 MAX_RINGS = 16
+#: Lines per depth (the largest maxima over the depths so far) whose reduced stress is kept while the planes
+#: are formed; the worst line's depths not among them are evaluated afterwards (:func:`stress_line`).
+CANDIDATES = 32
 
 
 def _check(pressure: np.ndarray, pixel: float, nu: float) -> np.ndarray:
@@ -72,79 +77,216 @@ def alias_rings(z: float, pixel: float) -> int:
     return int(min(MAX_RINGS, max(0, np.ceil(ALIAS_DECAY * pixel / (2.0 * np.pi * z) - 0.5))))
 
 
-@nb.njit(cache=True, parallel=True)
-def _alias_kernels(
-    kx: np.ndarray,
-    ky: np.ndarray,
-    z: float,
-    nu: float,
-    pixel: float,
-    rings: int,
-    decay: float,
-    out: np.ndarray,
-) -> None:
-    """``out[c, i, j]``: the stress component ``c`` at depth ``z`` per unit pressure mode ``(kx_i, ky_j)``,
-    summed over the aliases ``|m|, |n| <= rings`` with ``|q| z <= decay`` (half weights on the last ring)."""
-    g = 2.0 * math.pi / pixel
+@nb.njit(cache=True)
+def _mode(
+    qx0: float, ky: float, z: float, nu: float, g: float, rings: int, decay: float,
+    sxt: np.ndarray, syt: np.ndarray,
+) -> tuple[float, float, float, float, float, float]:
+    """The six stress coefficients at depth ``z`` of the unit pressure mode ``(qx0, ky)``, summed over the
+    aliases ``|m|, |n| <= rings`` with ``|q| z <= decay``; ``sxt``/``syt`` the weighted sincs of the alias
+    columns/rows (half weights on the last ring). ``(xx, yy, zz, xy)`` real; ``yz``, ``zx`` are ``i`` times
+    the returned values."""
     lateral = -nu / (1.0 - nu) if nu < 1.0 else 0.0
-    for i in nb.prange(kx.size):
-        for j in range(ky.size):
-            a0 = a1 = a2 = a3 = 0.0 + 0.0j
-            a4 = a5 = 0.0 + 0.0j
-            for m in range(-rings, rings + 1):
-                qx = kx[i] + g * m
-                tx = 0.5 * qx * pixel
-                sx = 1.0 if tx == 0.0 else math.sin(tx) / tx
-                if sx == 0.0:
-                    continue
-                wm = 0.5 if rings > 0 and abs(m) == rings else 1.0
-                for n in range(-rings, rings + 1):
-                    qy = ky[j] + g * n
-                    Q = math.sqrt(qx * qx + qy * qy)
-                    if Q * z > decay:
-                        continue
-                    ty = 0.5 * qy * pixel
-                    sy = 1.0 if ty == 0.0 else math.sin(ty) / ty
-                    w = wm * (0.5 if rings > 0 and abs(n) == rings else 1.0) * sx * sy
-                    if w == 0.0:
-                        continue
-                    if Q == 0.0:  # the mean: laterally periodic half-space (no mean in-plane strain)
-                        a0 += w * lateral
-                        a1 += w * lateral
-                        a2 += -w
-                        continue
-                    cx = qx / Q
-                    cy = qy / Q
-                    e = math.exp(-Q * z)
-                    sxp = -w * (1.0 - Q * z) * e
-                    syp = -2.0 * nu * w * e
-                    tau = 1j * w * Q * z * e
-                    a0 += sxp * cx * cx + syp * cy * cy
-                    a1 += sxp * cy * cy + syp * cx * cx
-                    a2 += -w * (1.0 + Q * z) * e
-                    a3 += (sxp - syp) * cx * cy
-                    a4 += tau * cy
-                    a5 += tau * cx
-            out[0, i, j] = a0
-            out[1, i, j] = a1
-            out[2, i, j] = a2
-            out[3, i, j] = a3
-            out[4, i, j] = a4
-            out[5, i, j] = a5
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for m in range(-rings, rings + 1):
+        qx = qx0 + g * m
+        wx = sxt[m + rings]
+        if wx == 0.0 or abs(qx) * z > decay:
+            continue
+        lo, hi = -rings, rings
+        if z > 0.0:  # the aliases n with |qy| z <= decay, one wider each side (the test below decides)
+            r = math.sqrt(max(0.0, (decay / z) ** 2 - qx * qx))
+            lo = max(lo, int(math.floor((-r - ky) / g)) - 1)
+            hi = min(hi, int(math.ceil((r - ky) / g)) + 1)
+        for n in range(lo, hi + 1):
+            qy = ky + g * n
+            Q = math.sqrt(qx * qx + qy * qy)
+            if Q * z > decay:
+                continue
+            w = wx * syt[n + rings]
+            if w == 0.0:
+                continue
+            if Q == 0.0:  # the mean: laterally periodic half-space (no mean in-plane strain)
+                a0 += w * lateral
+                a1 += w * lateral
+                a2 += -w
+                continue
+            cx = qx / Q
+            cy = qy / Q
+            e = math.exp(-Q * z)
+            sxp = -w * (1.0 - Q * z) * e
+            syp = -2.0 * nu * w * e
+            tau = w * Q * z * e
+            a0 += sxp * cx * cx + syp * cy * cy
+            a1 += sxp * cy * cy + syp * cx * cx
+            a2 += -w * (1.0 + Q * z) * e
+            a3 += (sxp - syp) * cx * cy
+            a4 += tau * cy
+            a5 += tau * cx
+    return a0, a1, a2, a3, a4, a5
+
+
+def _sinc_table(k: np.ndarray, pixel: float, rings: int) -> np.ndarray:
+    """``(k.size, 2 rings + 1)``: ``sinc(q d/2)`` of the aliases ``q = k + 2 pi m/d``, ``|m| <= rings``, with
+    half weights on the last ring (``k`` in 1/length)."""
+    m = np.arange(-rings, rings + 1)
+    t = 0.5 * (k[:, None] + (2.0 * np.pi / pixel) * m[None, :]) * pixel
+    safe = np.where(t == 0.0, 1.0, t)
+    s = np.where(t == 0.0, 1.0, np.sin(safe) / safe)
+    if rings > 0:
+        s[:, [0, -1]] *= 0.5
+    return s
+
+
+@nb.njit(cache=True)
+def _put(
+    out: np.ndarray, r: int, j: int, s: float, a0: float, a1: float, a2: float, a3: float, a4: float,
+    a5: float, p: complex, deviatoric: bool,
+) -> None:
+    """Store the spectra of mode ``(r, j)``: coefficients ``a`` (:func:`_mode`; ``s = -1`` for the
+    mirrored row) times the pressure mode ``p``."""
+    if deviatoric:
+        out[0, r, j] = (a0 - a1) * p
+        out[1, r, j] = (a1 - a2) * p
+        out[2, r, j] = s * a3 * p
+        out[3, r, j] = 1j * a4 * p
+        out[4, r, j] = s * 1j * a5 * p
+    else:
+        out[0, r, j] = a0 * p
+        out[1, r, j] = a1 * p
+        out[2, r, j] = a2 * p
+        out[3, r, j] = s * a3 * p
+        out[4, r, j] = 1j * a4 * p
+        out[5, r, j] = s * 1j * a5 * p
+
+
+@nb.njit(cache=True, parallel=True)
+def _spectra_kernel(
+    kx: np.ndarray, ky: np.ndarray, z: float, nu: float, g: float, rings: int, decay: float,
+    sxt: np.ndarray, syt: np.ndarray, ph: np.ndarray, deviatoric: bool, square: int, out: np.ndarray,
+) -> None:
+    """``out[c, i, j]`` (``j < out.shape[2]``): the stress spectra of the pressure spectrum ``ph`` at depth
+    ``z``, the six components, or with ``deviatoric`` the five ``(xx - yy, yy - zz, xy, yz, zx)``. Rows
+    ``i`` and ``nx - i`` (``kx`` and ``-kx``) share one alias sum (``m -> -m``: ``xy``, ``zx`` change
+    sign); with ``square = h > 0`` (a square grid, ``kx_i = ky_i`` for ``i < h``) so do ``(i, j)`` and
+    ``(j, i)`` for ``i < j < h`` (``xx <-> yy``, ``yz <-> zx``)."""
+    nx = kx.size
+    rows = nx // 2 + 1
+    for t in nb.prange(rows):
+        i = t // 2 if t % 2 == 0 else rows - 1 - t // 2  # rows of long and short work interleaved
+        mirror = nx - i if 0 < i < nx - i else -1
+        for j in range(out.shape[2]):
+            if j < i < square:
+                continue  # written with row j
+            a0, a1, a2, a3, a4, a5 = _mode(kx[i], ky[j], z, nu, g, rings, decay, sxt[i], syt[j])
+            _put(out, i, j, 1.0, a0, a1, a2, a3, a4, a5, ph[i, j], deviatoric)
+            if mirror >= 0:
+                _put(out, mirror, j, -1.0, a0, a1, a2, a3, a4, a5, ph[mirror, j], deviatoric)
+            if i < j < square:
+                _put(out, j, i, 1.0, a1, a0, a2, a3, a5, a4, ph[j, i], deviatoric)
+                _put(out, nx - j, i, -1.0, a1, a0, a2, a3, a5, a4, ph[nx - j, i], deviatoric)
+
+
+@nb.njit(cache=True, parallel=True)
+def _line_kernel(
+    kx: np.ndarray, ky: np.ndarray, z: float, nu: float, g: float, rings: int, decay: float,
+    sxt: np.ndarray, syt: np.ndarray, ph: np.ndarray, phase: np.ndarray, columns: int, out: np.ndarray,
+) -> None:
+    """``out[c, i] = sum_j phase[j] S_c(kx_i, ky_j)`` over the first ``columns`` (the others vanish): the
+    six stress spectra at depth ``z`` (as :func:`_spectra_kernel`) contracted along ``ky`` with ``phase``
+    (one line ``y``), never stored."""
+    nx = kx.size
+    for i in nb.prange(nx // 2 + 1):
+        mirror = nx - i if 0 < i < nx - i else -1
+        b = np.zeros((2, 6), dtype=np.complex128)
+        for j in range(columns):
+            a0, a1, a2, a3, a4, a5 = _mode(kx[i], ky[j], z, nu, g, rings, decay, sxt[i], syt[j])
+            p = ph[i, j] * phase[j]
+            b[0, 0] += a0 * p
+            b[0, 1] += a1 * p
+            b[0, 2] += a2 * p
+            b[0, 3] += a3 * p
+            b[0, 4] += 1j * a4 * p
+            b[0, 5] += 1j * a5 * p
+            if mirror >= 0:
+                p = ph[mirror, j] * phase[j]
+                b[1, 0] += a0 * p
+                b[1, 1] += a1 * p
+                b[1, 2] += a2 * p
+                b[1, 3] -= a3 * p
+                b[1, 4] += 1j * a4 * p
+                b[1, 5] -= 1j * a5 * p
+        for c in range(6):
+            out[c, i] = b[0, c]
+            if mirror >= 0:
+                out[c, mirror] = b[1, c]
+
+
+@nb.njit(cache=True, parallel=True)
+def _von_mises_deviatoric(f: np.ndarray, out: np.ndarray) -> None:
+    """``out (nx, ny)``: the von Mises stress of the fields ``f (5, nx, ny)`` = ``(xx - yy, yy - zz, xy, yz,
+    zx)`` (:func:`bem.stress.von_mises`; same unit)."""
+    for i in nb.prange(f.shape[1]):
+        for j in range(f.shape[2]):
+            d1 = f[0, i, j]
+            d2 = f[1, i, j]
+            d3 = d1 + d2
+            shear = f[2, i, j] ** 2 + f[3, i, j] ** 2 + f[4, i, j] ** 2
+            out[i, j] = math.sqrt(0.5 * (d1 * d1 + d2 * d2 + d3 * d3) + 3.0 * shear)
+
+
+@dataclass(frozen=True)
+class _Depth:
+    """The alias sum's set-up at one depth ``z`` (length): wave numbers (1/length), rings, sinc tables and
+    the number of ``ky`` columns that can be non-zero (``|ky| z <= ALIAS_DECAY`` without aliases)."""
+
+    kx: np.ndarray
+    ky: np.ndarray
+    z: float
+    g: float
+    rings: int
+    sxt: np.ndarray
+    syt: np.ndarray
+    columns: int
+
+    @classmethod
+    def at(cls, shape: tuple[int, int], pixel: float, z: float) -> _Depth:
+        nx, ny = shape
+        kx = 2.0 * np.pi * sfft.fftfreq(nx, d=pixel)
+        ky = 2.0 * np.pi * sfft.rfftfreq(ny, d=pixel)
+        rings = alias_rings(z, pixel)
+        columns = ky.size if rings > 0 else max(1, int(np.count_nonzero(ky * z <= ALIAS_DECAY)))
+        return cls(kx, ky, float(z), 2.0 * np.pi / pixel, rings, _sinc_table(kx, pixel, rings),
+                   _sinc_table(ky, pixel, rings), columns)
 
 
 def _periodic_spectra(
-    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float
+    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float, deviatoric: bool = False
 ) -> np.ndarray:
     """The six stress spectra ``(6, nx, ny // 2 + 1)`` at depth ``z`` of the pressure spectrum ``ph``
-    (``rfft2`` of the pixel pressures), aliases folded."""
-    nx, ny = shape
-    kx = 2.0 * np.pi * sfft.fftfreq(nx, d=pixel)
-    ky = 2.0 * np.pi * sfft.rfftfreq(ny, d=pixel)
-    out = np.empty((6,) + ph.shape, dtype=complex)
-    _alias_kernels(kx, ky, float(z), float(nu), float(pixel), alias_rings(z, pixel), ALIAS_DECAY, out)
-    out *= ph[None]
+    (``rfft2`` of the pixel pressures), aliases folded; with ``deviatoric`` the five
+    ``(xx - yy, yy - zz, xy, yz, zx)`` on the columns that can be non-zero only (:class:`_Depth`)."""
+    dz = _Depth.at(shape, pixel, z)
+    ncol = dz.columns if deviatoric else dz.ky.size
+    out = np.empty((5 if deviatoric else 6, shape[0], ncol), dtype=complex)
+    square = (shape[0] + 1) // 2 if shape[0] == shape[1] and ncol == dz.ky.size else 0
+    _spectra_kernel(dz.kx, dz.ky, dz.z, float(nu), dz.g, dz.rings, ALIAS_DECAY, dz.sxt, dz.syt, ph,
+                    deviatoric, square, out)
     return out
+
+
+def _deviatoric_fields(
+    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float
+) -> np.ndarray:
+    """The five fields ``(5, nx, ny)`` ``(xx - yy, yy - zz, xy, yz, zx)`` at depth ``z`` below every pixel
+    centre (unit of the pressure): the inverse along ``x`` on the non-zero ``ky`` columns only, then along
+    ``y`` (the two passes of ``irfft2``)."""
+    nx, ny = shape
+    spec = _periodic_spectra(ph, shape, pixel, nu, z, deviatoric=True)
+    cols = sfft.ifft(spec, axis=1, workers=parallel.fft_workers(spec.size), overwrite_x=True)
+    if cols.shape[2] < ny // 2 + 1:
+        cols = np.concatenate([cols, np.zeros((5, nx, ny // 2 + 1 - cols.shape[2]), dtype=complex)], axis=2)
+    return sfft.irfft(cols, n=ny, axis=2, workers=parallel.fft_workers(5 * nx * ny))
 
 
 def stress_plane(pressure: np.ndarray, pixel: float, nu: float, z: float, periodic: bool) -> np.ndarray:
@@ -161,19 +303,24 @@ def stress_plane(pressure: np.ndarray, pixel: float, nu: float, z: float, period
     return np.ascontiguousarray(np.moveaxis(s, 0, -1))
 
 
-def _line_from_spectra(spec: np.ndarray, shape: tuple[int, int], j: int) -> np.ndarray:
-    """Values ``(6, nx)`` on the row ``y = j d`` of the fields whose ``rfft2`` spectra are ``spec``."""
+def _line_components(
+    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float, j: int
+) -> np.ndarray:
+    """Values ``(6, nx)`` at depth ``z`` on the row ``y = j d`` of the six stress fields of the pressure
+    spectrum ``ph``: the ``ky`` sum first (one point ``y``), then one inverse transform along ``x``."""
     nx, ny = shape
-    ky = np.arange(spec.shape[2])
-    wgt = np.full(ky.size, 2.0)
+    dz = _Depth.at(shape, pixel, z)
+    wgt = np.full(dz.ky.size, 2.0)
     wgt[0] = 1.0
     if ny % 2 == 0:
         wgt[-1] = 1.0
-    # irfft along y at one point is Re-weighted only after the x transform; sum the halves explicitly:
-    # f(x, y_j) = (1/ny) sum_l w_l Re[ IFFT_x(spec[:, :, l]) e^{2 pi i l j / ny} ]
-    phase = np.exp(2j * np.pi * ky * j / ny) * wgt / ny
-    cols = sfft.ifft(spec, axis=1)  # (6, nx, nl)
-    return np.real(np.einsum("cxl,l->cx", cols, phase))
+    # f(x, y_j) = Re IFFT_x[ (1/ny) sum_l w_l S(., l) e^{2 pi i l j / ny} ] (the Hermitian half of ky)
+    phase = np.exp(2j * np.pi * np.arange(dz.ky.size) * j / ny) * wgt / ny
+    b = np.empty((6, nx), dtype=complex)
+    _line_kernel(
+        dz.kx, dz.ky, dz.z, float(nu), dz.g, dz.rings, ALIAS_DECAY, dz.sxt, dz.syt, ph, phase, dz.columns, b
+    )
+    return np.real(sfft.ifft(b, axis=1))
 
 
 @dataclass(frozen=True)
@@ -218,7 +365,8 @@ def reduced_stress_lines(
     ``pressure`` ((nx, ny), force/length^2; pixel side ``pixel``, length) at ``depths`` (length): the
     maximum over ``x`` on every line ``y`` per depth, and the whole line ``sigma_p(x, z)`` on ``track``
     (a row index ``j``, ``y = j d``; default: the worst line). One stress plane per depth, never the 3-D
-    field."""
+    field; the default track's line is kept from the planes at the depths where it is among the
+    :data:`CANDIDATES` lines of largest maximum so far, and evaluated by :func:`stress_line` at the others."""
     p = _check(pressure, pixel, nu)
     z = _check_depths(depths)
     nx, ny = p.shape
@@ -227,22 +375,33 @@ def reduced_stress_lines(
     workers = parallel.fft_workers(p.size)
     ph = sfft.rfft2(p, workers=workers) if periodic else None
     line_max = np.empty((z.size, ny))
-    keep = np.empty((nx, z.size)) if track is not None else None
     row = -1 if track is None else int(track)
+    keep = np.empty((nx, z.size))
+    nc = min(CANDIDATES, ny)
+    cand = np.empty((z.size, nc), dtype=np.intp)
+    cand_rows = np.empty((z.size, nc, nx))
+    running = np.full(ny, -np.inf)
     for k, zk in enumerate(z):
         if periodic:
             assert ph is not None
-            spec = _periodic_spectra(ph, p.shape, pixel, nu, float(zk))
-            s = np.moveaxis(sfft.irfft2(spec, s=p.shape, axes=(1, 2), workers=workers), 0, -1)
+            vm = np.empty(p.shape)
+            _von_mises_deviatoric(_deviatoric_fields(ph, p.shape, pixel, nu, float(zk)), vm)
         else:
-            s = stress_on_plane(PressurePatch(0.0, 0.0, float(pixel), p), float(nu), float(zk))[2]
-        vm = von_mises(s)
+            vm = von_mises(stress_on_plane(PressurePatch(0.0, 0.0, float(pixel), p), float(nu), float(zk))[2])
         line_max[k] = vm.max(axis=0)
-        if keep is not None:
+        if track is not None:
             keep[:, k] = vm[:, row]
+        else:
+            running = np.maximum(running, line_max[k])
+            cand[k] = np.argpartition(running, ny - nc)[ny - nc:]
+            cand_rows[k] = vm[:, cand[k]].T
     if track is None:
         track = int(np.argmax(line_max.max(axis=0)))
-        keep = stress_line(p, pixel, nu, z, track, periodic, _spectrum=ph)
+        hit = cand == track
+        found = hit.any(axis=1)
+        keep[:, found] = cand_rows[hit].T
+        if not found.all():
+            keep[:, ~found] = stress_line(p, pixel, nu, z[~found], track, periodic, _spectrum=ph)
     assert keep is not None
     imax = np.argmax(keep, axis=0)
     return MapStressProfile(
@@ -303,7 +462,5 @@ def stress_line_components(
     ph = sfft.rfft2(p) if _spectrum is None else _spectrum
     out = np.empty((nx, z.size, 6))
     for k, zk in enumerate(z):
-        out[:, k, :] = _line_from_spectra(
-            _periodic_spectra(ph, p.shape, pixel, nu, float(zk)), p.shape, int(track)
-        ).T
+        out[:, k, :] = _line_components(ph, p.shape, pixel, nu, float(zk), int(track)).T
     return out

@@ -115,3 +115,60 @@ def test_alias_rings_are_the_fewest_whose_next_ring_is_damped():
         assert 2.0 * np.pi * (R + 0.5) / d * z >= ALIAS_DECAY, z
         assert R == 0 or 2.0 * np.pi * (R - 0.5) / d * z < ALIAS_DECAY, z
     assert [alias_rings(z * d, d) for z in (0.25, 1.0, 10.0)] == [15, 4, 0]
+
+
+def _reference_planes(p, d, nu, z):
+    """The periodic stress (nx, ny, 6) at depth z written out directly (module docstring of
+    bem.surface.stress): every mode, every alias |m|, |n| <= R with |q| z <= 23 (half weights on ring R), all
+    six components, numpy irfft2; the fast path's rings, decay cut and deviatoric fields must reproduce it."""
+    from bem.surface.stress import ALIAS_DECAY, alias_rings
+
+    nx, ny = p.shape
+    kx = 2.0 * np.pi * np.fft.fftfreq(nx, d)[:, None]
+    ky = 2.0 * np.pi * np.fft.rfftfreq(ny, d)[None, :]
+    R, g = alias_rings(z, d), 2.0 * np.pi / d
+    acc = np.zeros((6,) + np.broadcast_shapes(kx.shape, ky.shape), dtype=complex)
+    for m in range(-R, R + 1):
+        for n in range(-R, R + 1):
+            qx, qy = kx + g * m, ky + g * n
+            Q = np.hypot(qx, qy)
+            w = np.sinc(qx * d / (2 * np.pi)) * np.sinc(qy * d / (2 * np.pi))
+            w = w * (0.5 if R and abs(m) == R else 1.0) * (0.5 if R and abs(n) == R else 1.0)
+            w = np.where(Q * z <= ALIAS_DECAY, w, 0.0)
+            Qs = np.where(Q == 0.0, 1.0, Q)
+            cx, cy, e = qx / Qs, qy / Qs, np.exp(-Q * z)
+            sxp, syp, tau = -w * (1 - Q * z) * e, -2 * nu * w * e, 1j * w * Q * z * e
+            mode = [sxp * cx**2 + syp * cy**2, sxp * cy**2 + syp * cx**2, -w * (1 + Q * z) * e,
+                    (sxp - syp) * cx * cy, tau * cy, tau * cx]
+            mean = [-w * nu / (1 - nu), -w * nu / (1 - nu), -w, 0 * w, 0 * w, 0 * w]
+            for c in range(6):
+                acc[c] += np.where(Q == 0.0, mean[c], mode[c])
+    s = np.fft.irfft2(acc * np.fft.rfft2(p)[None], s=p.shape, axes=(1, 2))
+    return np.moveaxis(s, 0, -1)
+
+
+@pytest.mark.parametrize("shape", [(16, 16), (13, 10)])
+def test_fast_periodic_path_equals_the_direct_alias_sum(shape, monkeypatch):
+    """The periodic planes and lines (mirrored kx rows, the sinc tables, the n range from the decay, the
+    pruned ky columns, five deviatoric fields, the worst line kept from the planes or re-evaluated) equal
+    the direct alias sum to 1e-12 of the largest stress: the two differ only in the order of the sums."""
+    import bem.surface.stress as st
+
+    rng = np.random.default_rng(3)
+    p = np.clip(rng.normal(0.0, 1.0, shape), 0.0, None)
+    d, nu = 0.1, 0.3
+    z = d * np.array([0.0, 0.3, 1.0, 2.5, 6.0, 20.0])
+    ref = np.stack([von_mises(_reference_planes(p, d, nu, zk)) for zk in z])  # (nz, nx, ny)
+    scale = ref.max()
+    worst = int(np.argmax(ref.max(axis=1).max(axis=0)))
+    for zk, r in zip(z, ref, strict=True):
+        assert np.abs(von_mises(stress_plane(p, d, nu, zk, True)) - r).max() <= 1e-12 * scale
+    for candidates in (st.CANDIDATES, 1):  # 1: most depths of the worst line re-evaluated by stress_line
+        monkeypatch.setattr(st, "CANDIDATES", candidates)
+        prof = reduced_stress_lines(p, d, nu, z, True)
+        assert prof.track == worst
+        assert np.abs(prof.line_max - ref.max(axis=1)).max() <= 1e-12 * scale
+        assert np.abs(prof.line - ref[:, :, worst].T).max() <= 1e-12 * scale
+    given = reduced_stress_lines(p, d, nu, z, True, track=2)
+    assert np.abs(given.line - ref[:, :, 2].T).max() <= 1e-12 * scale
+    assert np.abs(stress_line(p, d, nu, z, 2, True) - ref[:, :, 2].T).max() <= 1e-12 * scale
