@@ -132,7 +132,8 @@ def run_ours(h, d, mat, vmat, velocity, tol, depths, elastic_only=False):
                      "area_fraction": vs.area_fraction, "patches": vs.patches,
                      "mu": vs.friction_coefficient, "residual": vs.residual})
     prof, t = _timed(reduced_stress_lines, sol.pressure, d, NU, depths, True)
-    rows.append({"case": f"stress lines, {depths.size} depths", "seconds": t, "worst_line": prof.worst_line,
+    rows.append({"case": f"stress lines, {depths.size} depths", "seconds": t,
+                 "cpu_s": CPU["reduced_stress_lines"], "worst_line": prof.worst_line,
                  "peak_stress": prof.peak_stress, "peak_depth": prof.peak_depth})
     return rows, sol
 
