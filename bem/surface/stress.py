@@ -284,9 +284,8 @@ def _deviatoric_fields(
     nx, ny = shape
     spec = _periodic_spectra(ph, shape, pixel, nu, z, deviatoric=True)
     cols = sfft.ifft(spec, axis=1, workers=parallel.fft_workers(spec.size), overwrite_x=True)
-    if cols.shape[2] < ny // 2 + 1:
-        cols = np.concatenate([cols, np.zeros((5, nx, ny // 2 + 1 - cols.shape[2]), dtype=complex)], axis=2)
-    return sfft.irfft(cols, n=ny, axis=2, workers=parallel.fft_workers(5 * nx * ny))
+    # irfft pads the columns cut off with zeros
+    return sfft.irfft(cols, n=ny, axis=2, workers=parallel.fft_workers(5 * nx * ny), overwrite_x=True)
 
 
 def stress_plane(pressure: np.ndarray, pixel: float, nu: float, z: float, periodic: bool) -> np.ndarray:
