@@ -20,9 +20,11 @@ Methods
   system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
   (:func:`bem.solver.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``,
   so that set and pressure converge together; the preconditioner is the operator's circulant inverse
-  restricted to the set with the border's Schur complement. A periodic map starts from full contact
-  (uniform pressure), a free map from the Polonsky-Keer contact of the operator's symmetric part
-  ``(A + A^T)/2``.
+  restricted to the set with the border's Schur complement. A periodic map of even sides of at least
+  :data:`NESTED_MIN` pixels starts from the solution of its 2 x 2-coarsened map, recursively, like the
+  elastic one, the coarsest from full contact (uniform pressure); a free map from the Polonsky-Keer
+  contact of the operator's symmetric part ``(A + A^T)/2`` (nested, it took 12 fine steps and 830
+  products against 11 and 266 on tests/bem/test_surface_nested_active_set.py's 256² map).
 
 Both end on the complementarity residual (:func:`complementarity_residual`) and raise
 :class:`MapContactError` (a :class:`bem.solver.solution.ContactError`, with the residual and the
@@ -61,8 +63,10 @@ MIN_JOIN = 16
 GMRES_PHASES = ((60, 20), (200, 10))
 GMRES_MAX_ITERATIONS = 3000
 #: Each active-set step's GMRES reduces the residual of its start by LOOSE_RTOL (inexact Newton: the set
-#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side's rms.
-LOOSE_RTOL = 1e-2
+#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side's rms. Measured
+#: on benchmarks/bench_surface.py's viscoelastic map at 512², tol 1e-6, nested: 1e-2 / 1e-1 / 3e-1 take 7 / 9
+#: / 14 fine active-set steps and 155 / 111 / 93 GMRES iterations (all levels: 406 / 319 / 299 products).
+LOOSE_RTOL = 1e-1
 FLOOR_RTOL = 1e-2
 #: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
 START_TOL = 1e-2
@@ -71,7 +75,9 @@ START_TOL = 1e-2
 #: NESTED_TOL (a start: the fine iteration corrects it). Measured on benchmarks/bench_surface.py's map, tol
 #: 1e-6: finest-level iterations 41 -> 30 at 1024², 58 -> 38 at 2048² (coarse tolerance 1e-4: 29 and 38);
 #: solve CPU time 2.09 -> 1.77 s at 1024², 14.8 -> 11.2 s at 2048², the same with and without at 256² and
-#: 512² (0.07 s, 0.37 s), so nesting starts at 256.
+#: 512² (0.07 s, 0.37 s), so nesting starts at 256. The viscoelastic active set nests the same way: at 512²
+#: (c = 5, velocity 1) its fine-level steps fall from 13 to 7 with LOOSE_RTOL 1e-2, GMRES iterations from
+#: 267 to 155.
 NESTED_MIN = 256
 NESTED_TOL = 1e-3
 
@@ -88,9 +94,10 @@ class MapContactSolution:
     zero-mean displacement convention), ``load`` ``P`` (force), ``area_fraction`` (contact pixels / all),
     ``mean_gap`` (length, mean of the gap over the map), ``patches`` (connected contact spots,
     4-connectivity), ``labels`` (spot index per pixel, 0 outside contact), ``friction_coefficient``
-    ``mu = T/P`` and ``friction_force`` ``T`` (force), ``iterations`` (outer: CG or active-set),
-    ``linear_iterations`` (GMRES), ``start_iterations`` (CG of the start: the coarser maps' of a nested
-    elastic solve, the symmetric part's of a free viscoelastic one), ``products`` (operator applications
+    ``mu = T/P`` and ``friction_force`` ``T`` (force), ``iterations`` (outer: CG or active-set, on the
+    map itself), ``linear_iterations`` (GMRES, on the map itself), ``start_iterations`` (of the start: the
+    coarser maps' CG or active-set steps of a nested solve, the symmetric part's CG of a free viscoelastic
+    one), ``products`` (operator applications
     on every grid, the start's included; circulant inverses not counted), ``residual``
     (:func:`complementarity_residual`), ``method``, ``pixel`` (length), ``periodic``, ``tol``."""
 
@@ -221,22 +228,57 @@ def _coarse_start(
     load: float,
     tol: float,
     max_iter: int,
-) -> tuple[np.ndarray | None, int, int]:
-    """The start of the Polonsky-Keer solve of the map ``h`` (length; pixel length, load force) by nested
-    iteration: the contact of its 2 x 2 block-mean map (pixel ``2 pixel``) to :data:`NESTED_TOL` (or the
-    looser ``tol``), itself started the same way, its pressure repeated onto the 2 x 2 pixels of each block
-    (the load is kept: four pixels of a quarter of the area). Returns ``(p0, iterations, products)`` of all
-    coarse levels, ``(None, 0, 0)`` when ``h`` is too small or has an odd side. A coarse level that does not
-    converge within ``max_iter`` still gives its last iterate (a start only)."""
+) -> tuple[np.ndarray | None, float, int, int]:
+    """The start of the solve of the map ``h`` (length; pixel length, load force) by nested iteration: the
+    contact of its 2 x 2 block-mean map (pixel ``2 pixel``) to :data:`NESTED_TOL` (or the looser ``tol``),
+    itself started the same way, by the fine solve's method (Polonsky-Keer on a symmetric operator, the
+    active set on the non-symmetric one), its pressure repeated onto the 2 x 2 pixels of each block (the
+    load is kept: four pixels of a quarter of the area). The approach (length) moves with the highest
+    point: the rigid surface ``max h - h`` of the fine map lies ``max h - max h_coarse`` below the coarse
+    one's, so the same gap needs ``D = D_coarse + max h - max h_coarse``. Returns ``(p0, D0, iterations,
+    products)`` of all coarse levels, ``(None, 0, 0, 0)`` when ``h`` is too small or has an odd side. A
+    coarse Polonsky-Keer level that does not converge within ``max_iter`` still gives its last iterate (a
+    start only); a coarse active set that does not settle gives no start (``None``: the fine map starts
+    as an unnested one)."""
     nx, ny = h.shape
     if nx % 2 or ny % 2 or min(nx, ny) < NESTED_MIN:
-        return None, 0, 0
+        return None, 0.0, 0, 0
     hc = h.reshape(nx // 2, 2, ny // 2, 2).mean(axis=(1, 3))
-    pc0, its, products = _coarse_start(material, velocity, hc, 2.0 * pixel, periodic, load, tol, max_iter)
+    pc0, dc0, its, products = _coarse_start(
+        material, velocity, hc, 2.0 * pixel, periodic, load, tol, max_iter
+    )
     op = surface_operator(material, velocity, 2.0 * pixel, hc.shape, periodic, cache=False)
     fc = float(hc.max()) - hc
-    pc, _D, _w, its_c, _r = polonsky_keer(op, fc, load, max(tol, NESTED_TOL), max_iter, pc0, True)
-    return np.repeat(np.repeat(pc, 2, axis=0), 2, axis=1), its + its_c, products + op.products
+    ctol = max(tol, NESTED_TOL)
+    if op.symmetric:
+        pc, Dc, _w, its_c, _r = polonsky_keer(op, fc, load, ctol, max_iter, pc0, True)
+    else:
+        if pc0 is None:
+            pc0, dc0, its_s, sym_products = _active_start(op, fc, load, tol)
+            its, products = its + its_s, products + sym_products
+        try:
+            pc, Dc, _w, its_c, _lin, _r = _active_set(op, fc, load, ctol, max_iter, pc0, dc0)
+        except MapContactError:
+            return None, 0.0, its, products + op.products
+    d0 = float(Dc) + float(h.max()) - float(hc.max())
+    return np.repeat(np.repeat(pc, 2, axis=0), 2, axis=1), d0, its + its_c, products + op.products
+
+
+def _active_start(
+    op: SurfaceOperator, f: np.ndarray, load: float, tol: float
+) -> tuple[np.ndarray, float, int, int]:
+    """The unnested start ``(p0, D0, iterations, products)`` of the active set on the rigid surface ``f``
+    (length; load force). A periodic map starts from full contact under the uniform pressure: the first
+    step is the full-contact solution, which the circulant preconditioner inverts exactly (measured on
+    benchmarks/bench_surface.py's map at 256^2, c = 5, tol 1e-6: 12 active-set steps, 200 GMRES
+    iterations, 236 products, against 6, 105 and 372 with the 125 plain Polonsky-Keer iterations of the
+    symmetric part's contact). A free map starts from the Polonsky-Keer contact of the symmetric part
+    (its iterations and products returned)."""
+    if op.periodic:
+        return np.full(op.shape, load / (op.pixel**2 * f.size)), float(f.mean()), 0, 0
+    sym = op.symmetric_part()
+    p0, d0, _w, its0, _r = _polonsky_keer(sym, f, load, max(tol, START_TOL), MAX_PK_ITERATIONS)
+    return p0, d0, its0, sym.products
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -251,10 +293,12 @@ def _solve_set(
     load: float,
     rtol: float,
     floor: float,
-) -> tuple[np.ndarray, float, int]:
-    """``(p, D, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
+) -> tuple[np.ndarray, float, np.ndarray, int]:
+    """``(p, D, w, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
     its residual reduced by ``rtol``, at most to ``floor`` times the rms of the right-hand side per unknown
-    (the complementarity residual bounds each pixel's gap, GMRES the 2-norm over all of them)."""
+    (the complementarity residual bounds each pixel's gap, GMRES the 2-norm over all of them); ``w = A p``
+    (length) on the whole grid, from the products that form the start's residual and GMRES's true residual
+    of its last cycle (linearity: ``A (p0 + dp) = A p0 + A dp``), so the step needs no product of its own."""
     idx = np.flatnonzero(mask.ravel())
     n = idx.size
     alpha = op.self_compliance  # D = alpha d: the border column in displacement units
@@ -266,8 +310,18 @@ def _solve_set(
         full.ravel()[idx] = v
         return full
 
+    def bordered(wz: np.ndarray, z: np.ndarray) -> np.ndarray:
+        return np.concatenate([wz.ravel()[idx] - alpha * z[n], [row * z[:n].sum()]])
+
     def matvec(z: np.ndarray) -> np.ndarray:
-        return np.concatenate([op.apply(scatter(z[:n])).ravel()[idx] - alpha * z[n], [row * z[:n].sum()]])
+        return bordered(op.apply(scatter(z[:n])), z)
+
+    last: list[np.ndarray] = []  # the correction GMRES multiplied last and its product on the whole grid
+
+    def check(z: np.ndarray) -> np.ndarray:
+        wz = op.apply(scatter(z[:n]))
+        last[:] = [z.copy(), wz]
+        return bordered(wz, z)
 
     def inverse(r: np.ndarray) -> np.ndarray:
         return op.circulant_inverse(scatter(r)).ravel()[idx]
@@ -287,20 +341,21 @@ def _solve_set(
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
     # An inexact step: GMRES on the correction, A dz = r0, reduces the residual of the start by rtol (so
     # every step makes progress, also from a start already close in |b|), never below floor rms(b).
-    r0 = rhs - matvec(z0)
+    w0 = op.apply(scatter(z0[:n]))
+    r0 = rhs - bordered(w0, z0)
     r0n, bn = float(np.linalg.norm(r0)), float(np.linalg.norm(rhs))
     target = max(rtol * r0n, floor * bn / np.sqrt(n + 1.0))
-    if r0n <= target:
-        its = 0
-        z = z0
-    else:
-        dz, _info, its = gmres(
-            matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS, right=True
-        )
-        z = z0 + dz
     p = np.zeros(op.shape)
+    if r0n <= target:
+        p.ravel()[idx] = z0[:n]
+        return p, float(alpha * z0[n]), w0, 0
+    dz, _info, its = gmres(
+        matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS, check=check, right=True
+    )
+    z = z0 + dz
     p.ravel()[idx] = z[:n]
-    return p, float(alpha * z[n]), its
+    w = w0 + last[1] if last and np.array_equal(last[0], dz) else op.apply(p)
+    return p, float(alpha * z[n]), w, its
 
 
 def _active_set(
@@ -317,9 +372,8 @@ def _active_set(
     resid = np.inf
     floor = FLOOR_RTOL * tol
     for it in range(1, max_iter + 1):
-        p, D, li = _solve_set(op, f, mask, p, D, load, rtol, floor)
+        p, D, w, li = _solve_set(op, f, mask, p, D, load, rtol, floor)
         lin += li
-        w = op.apply(p)
         g = f - D + w
         neg = mask & (p < 0)
         pen = ~mask & (g < 0)
@@ -421,30 +475,22 @@ def solve_map_contact(
         )
     f = float(h.max()) - h
     before = op.products
-    sym_products = 0
-    lin = its0 = 0
-    if op.symmetric:
-        cap = max_iter or MAX_PK_ITERATIONS
-        p0, its0, sym_products = _coarse_start(
+    lin = 0
+    cap = max_iter or (MAX_PK_ITERATIONS if op.symmetric else MAX_ACTIVE_SET_ITERATIONS)
+    p0: np.ndarray | None = None
+    d0, its0, start_products = 0.0, 0, 0
+    if op.symmetric or op.periodic:
+        p0, d0, its0, start_products = _coarse_start(
             material, velocity, h, float(pixel), bool(periodic), total, tol, cap
         )
+    if op.symmetric:
         p, D, w, its, resid = _polonsky_keer(op, f, total, tol, cap, p0)
         method = "pk"
     else:
-        if op.periodic:
-            # full contact under the uniform pressure: the first step is the full-contact solution, which
-            # the circulant preconditioner inverts exactly (measured on benchmarks/bench_surface.py's map at
-            # 256^2, c = 5, tol 1e-6: 12 active-set steps, 200 GMRES iterations, 236 products, against 6,
-            # 105 and 372 with the 125 plain Polonsky-Keer iterations of the symmetric part's contact)
-            p0 = np.full(h.shape, total / (pixel**2 * h.size))
-            d0 = float(f.mean())
-        else:
-            sym = op.symmetric_part()
-            p0, d0, _w, its0, _r = _polonsky_keer(sym, f, total, max(tol, START_TOL), MAX_PK_ITERATIONS)
-            sym_products = sym.products
-        p, D, w, its, lin, resid = _active_set(
-            op, f, total, tol, max_iter or MAX_ACTIVE_SET_ITERATIONS, p0, d0
-        )
+        if p0 is None:
+            p0, d0, its_s, sym_products = _active_start(op, f, total, tol)
+            its0, start_products = its0 + its_s, start_products + sym_products
+        p, D, w, its, lin, resid = _active_set(op, f, total, tol, cap, p0, d0)
         method = "active-set"
     g = f - D + w
     contact = p > 0
@@ -465,7 +511,7 @@ def solve_map_contact(
         iterations=its,
         linear_iterations=lin,
         start_iterations=its0,
-        products=op.products - before + sym_products,
+        products=op.products - before + start_products,
         residual=float(resid),
         method=method,
         pixel=float(pixel),

@@ -183,10 +183,10 @@ def test_unsettled_active_set_stops_at_its_default_limit(monkeypatch):
     solve_set, calls = surface_solver._solve_set, []
 
     def never_settles(op, f, mask, *args):
-        p, D, its = solve_set(op, f, mask, *args)
+        p, D, w, its = solve_set(op, f, mask, *args)
         p.ravel()[np.flatnonzero(mask.ravel())[len(calls) % int(mask.sum())]] = -1.0
         calls.append(its)
-        return p, D, its
+        return p, D, w, its
 
     monkeypatch.setattr(surface_solver, "_solve_set", never_settles)
     with pytest.raises(MapContactError, match="did not settle") as err:
