@@ -1,7 +1,7 @@
 """Height-map contact, subsurface stress and their peers on one self-affine periodic map.
 
     python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--elastic-only]
-                                       [--per-iteration K] [--out bench_surface.json]
+                                       [--per-iteration K] [--compare-unnested] [--out bench_surface.json]
 
 The map: Fourier synthesis of a periodic self-affine surface (Hurst exponent 0.8, power spectrum
 ``C(q) ~ q^(-2 - 2H)`` from the longest wavelength L/4 (flat below) to the shortest 4 pixels, random phases,
@@ -24,7 +24,8 @@ iterations of the plain and the preconditioned Polonsky-Keer loop (:func:`bem.su
 from the uniform pressure, unconverged) on one thread and on all (:mod:`bem._runtime.parallel`): seconds
 per iteration, wall and process CPU. ``--compare-plain`` adds the plain Polonsky-Keer iteration on the same
 operator and tolerance and the difference of the two contacts (largest pressure difference over the largest
-pressure, contact pixels that differ). Times are wall-clock seconds of one
+pressure, contact pixels that differ); ``--compare-unnested`` the viscoelastic solve with and without its
+nested start, their difference the same way (alone, no peers). Times are wall-clock seconds of one
 call (numba compiled before); ours is compared to the fastest peer as set-up (the operator) plus solve.
 ``peak_rss_mb`` is the process's peak resident memory after our rows (``resource.getrusage``). The load
 average is printed before and after. The table goes to stdout (markdown) and, with ``--out``, to a JSON
@@ -51,6 +52,7 @@ import numpy as np  # noqa: E402
 from bem._runtime import parallel  # noqa: E402
 from bem.material.viscoelastic import Material  # noqa: E402
 from bem.surface import MapContactError, solve_map_contact, surface_operator  # noqa: E402
+from bem.surface import solver as surface_solver  # noqa: E402
 from bem.surface.cg import polonsky_keer  # noqa: E402
 from bem.surface.stress import reduced_stress_lines  # noqa: E402
 
@@ -127,8 +129,9 @@ def run_ours(h, d, mat, vmat, velocity, tol, depths, elastic_only=False):
         vs = None
     if vs is not None:
         rows.append({"case": "viscoelastic (active set + GMRES)", "seconds": t, "setup_s": t_vop,
-                     "iterations": vs.iterations, "products": vs.products, "gmres": vs.linear_iterations,
-                     "start_pk_iterations": vs.start_iterations,
+                     "cpu_s": CPU["solve_map_contact"], "iterations": vs.iterations,
+                     "products": vs.products, "gmres": vs.linear_iterations,
+                     "coarse_iterations": vs.start_iterations,
                      "area_fraction": vs.area_fraction, "patches": vs.patches,
                      "mu": vs.friction_coefficient, "residual": vs.residual})
     prof, t = _timed(reduced_stress_lines, sol.pressure, d, NU, depths, True)
@@ -208,6 +211,29 @@ def compare_plain(h, d, mat, tol, sol):
             "approach_difference_over_ptp_w": float((sol.approach - D) / np.ptp(w))}
 
 
+def compare_unnested(h, d, vmat, velocity, tol, pressure):
+    """The viscoelastic solve nested (the solver's default) and unnested (``NESTED_MIN`` above the map):
+    fine active-set steps, GMRES iterations, process CPU seconds and the difference of the two contacts."""
+    out = {}
+    for name, nested_min in (("nested", surface_solver.NESTED_MIN), ("unnested", 2 * max(h.shape))):
+        default, surface_solver.NESTED_MIN = surface_solver.NESTED_MIN, nested_min
+        c = time.process_time()
+        try:
+            out[name] = solve_map_contact(vmat, h, d, pressure=pressure, velocity=velocity, tol=tol)
+        finally:
+            surface_solver.NESTED_MIN = default
+        out[name + "_cpu"] = time.process_time() - c
+    a, b = out["nested"], out["unnested"]
+    return {"case": "viscoelastic, nested against unnested", "cpu_s": out["nested_cpu"],
+            "unnested_cpu_s": out["unnested_cpu"], "iterations": a.iterations,
+            "unnested_iterations": b.iterations, "gmres": a.linear_iterations,
+            "unnested_gmres": b.linear_iterations, "area_fraction": a.area_fraction,
+            "unnested_area_fraction": b.area_fraction,
+            "max_dp_over_max_p": float(np.abs(a.pressure - b.pressure).max() / b.pressure.max()),
+            "contact_pixels_differing": int(np.count_nonzero((a.pressure > 0) != (b.pressure > 0))),
+            "approach_difference_over_ptp_w": float((a.approach - b.approach) / np.ptp(b.displacement))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1024)
@@ -217,6 +243,8 @@ def main() -> None:
     ap.add_argument("--per-iteration", type=int, default=0, metavar="K",
                     help="time K iterations of the plain and the preconditioned loop instead")
     ap.add_argument("--compare-plain", action="store_true", help="also the plain iteration, compared")
+    ap.add_argument("--compare-unnested", action="store_true",
+                    help="the viscoelastic solve with and without its nested start, compared (alone)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     load_before = os.getloadavg()
@@ -231,13 +259,15 @@ def main() -> None:
     small = self_affine(32, HURST, 0.1, 1)
     solve_map_contact(vmat, small, 1 / 32, pressure=0.01 * mat.E_star, velocity=1.0, tol=1e-6)
     reduced_stress_lines(np.ones((8, 8)), 0.1, NU, np.array([0.1]), True)
-    if args.per_iteration:
+    if args.compare_unnested:
+        rows = [compare_unnested(h, d, vmat, 1.0, args.tol, 0.01 * mat.E_star)]
+    elif args.per_iteration:
         rows = per_iteration(h, d, mat, args.per_iteration)
     else:
         rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
-    if args.compare_plain and not args.per_iteration:
+    if args.compare_plain and not args.per_iteration and not args.compare_unnested:
         rows.append(compare_plain(h, d, mat, args.tol, sol))
-    if not args.elastic_only and not args.per_iteration:
+    if not (args.elastic_only or args.per_iteration or args.compare_unnested):
         rows.append(run_contactmechanics(h, d, mat, args.tol, sol.load))
         rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
     load_after = os.getloadavg()
@@ -252,10 +282,10 @@ def main() -> None:
         sec = f"{r['seconds']:.3g}" if "seconds" in r else "-"
         af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
         print(f"| {r['case']} | {sec} | {r.get('iterations', '-')} | {af} | {notes} |")
-    ours = rows[0]["seconds"] + rows[0].get("setup_s", 0.0)
     ours_only = ("viscoelastic", "stress", "elastic")
     peers = [r for r in rows[1:] if "seconds" in r and not r["case"].startswith(ours_only)]
     if peers and not args.per_iteration:
+        ours = rows[0]["seconds"] + rows[0].get("setup_s", 0.0)
         fast = min(peers, key=lambda r: r["seconds"])
         print(f"\nfastest peer: {fast['case']}, {fast['seconds']:.2f} s; ours (set-up + solve) {ours:.2f} s: "
               f"{fast['seconds'] / ours:.2f}x faster")
