@@ -13,16 +13,6 @@ N, PRESSURE, TOL, VELOCITY = 256, 0.01, 1e-6, 1.0
 VISCO = Material.from_c(1.0, 0.3, 5.0, [4.0 / N])
 
 
-def _rough(n: int, seed: int, hurst: float = 0.8, rms: float = 0.01) -> np.ndarray:
-    """Self-affine periodic map by Fourier synthesis: |h(q)| ~ q^(-1-H) between q = 1 and n/4 (per cell)."""
-    rng = np.random.default_rng(seed)
-    q = np.fft.fftfreq(n) * n
-    Q = np.hypot(q[:, None], q[None, :])
-    amp = np.where((Q >= 1) & (Q <= n / 4), np.maximum(Q, 1) ** (-1 - hurst), 0.0)
-    h = np.fft.ifft2(amp * np.exp(2j * np.pi * rng.random((n, n)))).real
-    return rms * h / h.std()
-
-
 def _pressure_spread(op, p) -> float:
     """How far the stopping test lets a pressure move, over max p: a gap error of at most ``tol ptp(w)`` per
     pixel (the residual's gap terms) changes the pressure by at most ``||m||_1`` times that, ``m`` the
@@ -35,10 +25,10 @@ def _pressure_spread(op, p) -> float:
     return float(np.abs(kernel).sum() * np.ptp(op.apply(p)) / p.max())
 
 
-def test_nested_viscoelastic_solve_is_the_unnested_solution_in_fewer_fine_steps(monkeypatch):
+def test_nested_viscoelastic_solve_is_the_unnested_solution_in_fewer_fine_steps(monkeypatch, rough_map):
     assert surface_solver.NESTED_MIN <= N  # the solver nests on this map
     d, periodic = 1.0 / N, True  # a free viscoelastic map is not nested (bem.surface.solver)
-    h = _rough(N, 7)
+    h = rough_map(N, 7)
     nested = solve_map_contact(VISCO, h, d, pressure=PRESSURE, velocity=VELOCITY, tol=TOL, periodic=periodic)
     monkeypatch.setattr(surface_solver, "NESTED_MIN", 2 * N)
     plain = solve_map_contact(VISCO, h, d, pressure=PRESSURE, velocity=VELOCITY, tol=TOL, periodic=periodic)

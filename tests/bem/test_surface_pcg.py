@@ -17,16 +17,6 @@ ELASTIC = Material(E=2.0, nu=0.3)
 N, LOAD, TOL = 256, 0.02, 1e-6
 
 
-def _rough(n: int, seed: int, hurst: float = 0.8, rms: float = 0.01) -> np.ndarray:
-    """Self-affine periodic map by Fourier synthesis: |h(q)| ~ q^(-1-H) between q = 1 and n/4 (per cell)."""
-    rng = np.random.default_rng(seed)
-    q = np.fft.fftfreq(n) * n
-    Q = np.hypot(q[:, None], q[None, :])
-    amp = np.where((Q >= 1) & (Q <= n / 4), np.maximum(Q, 1) ** (-1 - hurst), 0.0)
-    h = np.fft.ifft2(amp * np.exp(2j * np.pi * rng.random((n, n)))).real
-    return rms * h / h.std()
-
-
 def _pressure_spread(op, p) -> float:
     """How far the stopping test lets a pressure move, over max p: a gap error of at most
     ``tol ptp(w)`` per pixel (the residual's gap terms) changes the pressure by at most ``||m||_1`` times
@@ -41,10 +31,10 @@ def _pressure_spread(op, p) -> float:
 
 
 @pytest.mark.parametrize("periodic", [True, False])
-def test_preconditioned_nested_solve_is_the_plain_solution(periodic):
+def test_preconditioned_nested_solve_is_the_plain_solution(periodic, rough_map):
     assert N >= NESTED_MIN  # the solver nests on this map: its coarse levels are part of what is checked
     d = 1.0 / N
-    h = _rough(N, 7)
+    h = rough_map(N, 7)
     op = surface_operator(ELASTIC, 0.0, d, h.shape, periodic)
     plain, D_plain, _w, its_plain, resid_plain = polonsky_keer(op, h.max() - h, LOAD, TOL, 5000)
     s = solve_map_contact(ELASTIC, h, d, load=LOAD, tol=TOL, periodic=periodic)
@@ -61,9 +51,9 @@ def test_preconditioned_nested_solve_is_the_plain_solution(periodic):
 
 
 @pytest.mark.parametrize("periodic", [True, False])
-def test_reported_residual_is_the_solution_s_and_below_tol(periodic):
+def test_reported_residual_is_the_solution_s_and_below_tol(periodic, rough_map):
     d = 1.0 / N
-    h = _rough(N, 11)
+    h = rough_map(N, 11)
     s = solve_map_contact(ELASTIC, h, d, load=LOAD, tol=TOL, periodic=periodic)
     assert s.method == "pk" and s.residual <= TOL
     g = (h.max() - h) - s.approach + s.displacement
@@ -74,8 +64,8 @@ def test_reported_residual_is_the_solution_s_and_below_tol(periodic):
     assert s.load == pytest.approx(d**2 * s.pressure.sum(), rel=1e-12)
 
 
-def test_unconverged_solve_raises_with_its_cap():
-    h = _rough(N, 7)
+def test_unconverged_solve_raises_with_its_cap(rough_map):
+    h = rough_map(N, 7)
     with pytest.raises(MapContactError) as err:
         solve_map_contact(ELASTIC, h, 1.0 / N, load=LOAD, tol=TOL, max_iter=3)
     assert err.value.iterations == 3
@@ -83,12 +73,12 @@ def test_unconverged_solve_raises_with_its_cap():
 
 
 @pytest.mark.parametrize("periodic", [True, False])
-def test_preconditioner_cuts_the_iterations(periodic):
+def test_preconditioner_cuts_the_iterations(periodic, rough_map):
     # measured on this map: plain 65 / 72 iterations (periodic / free), preconditioned 25 / 24, nested 15 / 17
     # on the finest map; the preconditioner's exact inverse on full contact makes the first step close most
     # of the gap, a wrong or missing one falls back to about the plain count
     d = 1.0 / N
-    h = _rough(N, 7)
+    h = rough_map(N, 7)
     f = h.max() - h
     op = surface_operator(ELASTIC, 0.0, d, h.shape, periodic)
     its_plain = polonsky_keer(op, f, LOAD, TOL, 5000)[3]

@@ -12,16 +12,6 @@ ELASTIC = Material(E=2.0, nu=0.3)
 VISCO = Material.from_c(1.0, 0.47, 5.0, [0.05])
 
 
-def _rough(n: int, seed: int, hurst: float = 0.8, rms: float = 0.01) -> np.ndarray:
-    """Self-affine periodic map by Fourier synthesis: |h(q)| ~ q^(-1-H) between q = 1 and n/4 (per cell)."""
-    rng = np.random.default_rng(seed)
-    q = np.fft.fftfreq(n) * n
-    Q = np.hypot(q[:, None], q[None, :])
-    amp = np.where((Q >= 1) & (Q <= n / 4), np.maximum(Q, 1) ** (-1 - hurst), 0.0)
-    h = np.fft.ifft2(amp * np.exp(2j * np.pi * rng.random((n, n)))).real
-    return rms * h / h.std()
-
-
 def _dense_matrix(mat, velocity, d, shape):
     """The periodic operator as a dense matrix: column j = the response to a unit pixel pressure j,
     assembled from the symbol with numpy's complex FFT (not the operator's rfft path)."""
@@ -59,9 +49,9 @@ def _dense_active_set(A, f, load, d2):
     raise AssertionError("dense active set did not settle")
 
 
-def test_pk_matches_a_dense_active_set_solve():
+def test_pk_matches_a_dense_active_set_solve(rough_map):
     n, d = 16, 1.0 / 16
-    h = _rough(n, 2)
+    h = rough_map(n, 2)
     load = 0.02
     s = solve_map_contact(ELASTIC, h, d, load=load, tol=1e-12)
     A = _dense_matrix(ELASTIC, 0.0, d, (n, n))
@@ -71,9 +61,9 @@ def test_pk_matches_a_dense_active_set_solve():
     assert s.approach == pytest.approx(D, rel=1e-9)
 
 
-def test_active_set_gmres_matches_a_dense_viscoelastic_solve():
+def test_active_set_gmres_matches_a_dense_viscoelastic_solve(rough_map):
     n, d = 16, 1.0 / 16
-    h = _rough(n, 4)
+    h = rough_map(n, 4)
     load = 0.004
     s = solve_map_contact(VISCO, h, d, load=load, velocity=0.3, tol=1e-11)
     A = _dense_matrix(VISCO, 0.3, d, (n, n))
@@ -105,9 +95,9 @@ def test_grid_refined_limit_of_a_smooth_map():
 
 
 @pytest.mark.parametrize("mat,velocity", [(ELASTIC, 0.0), (VISCO, 0.3)])
-def test_translation_and_y_mirror(mat, velocity):
+def test_translation_and_y_mirror(mat, velocity, rough_map):
     n, d = 32, 1.0 / 32
-    h = _rough(n, 7)
+    h = rough_map(n, 7)
     base = solve_map_contact(mat, h, d, pressure=0.01, velocity=velocity, tol=1e-11)
     moved = solve_map_contact(mat, np.roll(h, (5, -3), axis=(0, 1)), d, pressure=0.01, velocity=velocity,
                               tol=1e-11)
@@ -120,9 +110,9 @@ def test_translation_and_y_mirror(mat, velocity):
     assert mirror.patches == base.patches
 
 
-def test_elastic_similarity():
+def test_elastic_similarity(rough_map):
     n, d, s_ = 32, 1.0 / 32, 3.7
-    h = _rough(n, 9)
+    h = rough_map(n, 9)
     a = solve_map_contact(ELASTIC, h, d, pressure=0.01, tol=1e-11)
     b = solve_map_contact(Material(E=s_ * ELASTIC.E, nu=ELASTIC.nu), h, d, pressure=0.01 * s_, tol=1e-11)
     assert np.array_equal(a.pressure > 0, b.pressure > 0)
@@ -131,9 +121,9 @@ def test_elastic_similarity():
     assert b.approach == pytest.approx(a.approach, rel=1e-8)
 
 
-def test_mu_zero_for_an_x_symmetric_map_and_nonzero_otherwise():
+def test_mu_zero_for_an_x_symmetric_map_and_nonzero_otherwise(rough_map):
     n, d = 32, 1.0 / 32
-    h = _rough(n, 11)
+    h = rough_map(n, 11)
     sym = 0.5 * (h + np.roll(h[::-1], 1, axis=0))  # h(-x) = h(x) about pixel 0
     s = solve_map_contact(ELASTIC, sym, d, pressure=0.01, tol=1e-11)
     assert abs(s.friction_coefficient) < 1e-12
@@ -151,8 +141,8 @@ def test_patches_join_across_the_periodic_edges():
     assert s.patches == 2  # the corner peak is one spot across the edges, the centre peak another
 
 
-def test_non_convergence_raises_with_the_residual():
-    h = _rough(32, 3)
+def test_non_convergence_raises_with_the_residual(rough_map):
+    h = rough_map(32, 3)
     with pytest.raises(MapContactError, match="residual"):
         solve_map_contact(ELASTIC, h, 1 / 32, pressure=0.01, tol=1e-12, max_iter=3)
     with pytest.raises(MapContactError, match="residual"):
@@ -174,7 +164,7 @@ def test_bad_input_names_the_argument(kwargs, word):
         solve_map_contact(ELASTIC, np.full((4, 4), np.nan), 0.1, load=1.0)
 
 
-def test_unsettled_active_set_stops_at_its_default_limit(monkeypatch):
+def test_unsettled_active_set_stops_at_its_default_limit(monkeypatch, rough_map):
     """A non-symmetric solve whose contact set never settles (each step's pressure made tensile at one
     contact pixel, so the set always changes) stops after exactly the default 200 active-set steps and
     says so, with the iteration count in the error and its message."""
@@ -190,6 +180,6 @@ def test_unsettled_active_set_stops_at_its_default_limit(monkeypatch):
 
     monkeypatch.setattr(surface_solver, "_solve_set", never_settles)
     with pytest.raises(MapContactError, match="did not settle") as err:
-        solve_map_contact(VISCO, _rough(16, 3), 1 / 16, pressure=0.01, velocity=0.3)
+        solve_map_contact(VISCO, rough_map(16, 3), 1 / 16, pressure=0.01, velocity=0.3)
     assert err.value.iterations == 200 and len(calls) == 200
     assert "after 200 iterations" in str(err.value)
