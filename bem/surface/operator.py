@@ -313,6 +313,15 @@ def _rows_inverse(lo: int, hi: int, spec: np.ndarray, out: np.ndarray) -> None:
     np.fft.irfft(spec[lo:hi], n=out.shape[1], axis=1, out=out[lo:hi])
 
 
+def _reciprocal(mult: np.ndarray) -> np.ndarray:
+    """``1 / mult`` where ``mult`` is not 0, 0 where it is (the inverse of a multiplier that drops the mean
+    or a mode it cannot invert)."""
+    inv = np.zeros_like(mult)
+    nz = mult != 0
+    inv[nz] = 1.0 / mult[nz]
+    return inv
+
+
 def _spectral_product(x: np.ndarray, out: np.ndarray, spec: np.ndarray, mult: np.ndarray) -> None:
     """``out = irfft2(mult * rfft2(x))`` with the spectrum in ``spec`` (``(nx, ny // 2 + 1)``, complex).
     From :data:`bem._runtime.parallel.FFT_PARALLEL_MIN` elements on, the two-dimensional transform is split
@@ -351,6 +360,7 @@ class SurfaceOperator:
     _hat: np.ndarray | None = field(default=None, repr=False)
     _mult: np.ndarray | None = field(default=None, repr=False)
     _inv_mult: np.ndarray | None = field(default=None, repr=False)
+    _inv_hat: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.periodic:
@@ -396,10 +406,7 @@ class SurfaceOperator:
         multiplier is built on first use and kept (real for a symmetric periodic operator)."""
         if self._inv_mult is None:
             assert self._mult is not None
-            inv = np.zeros_like(self._mult)
-            nz = self._mult != 0
-            inv[nz] = 1.0 / self._mult[nz]
-            self._inv_mult = inv
+            self._inv_mult = _reciprocal(self._mult)
         return self._multiply_into(r, out, work, self._inv_mult)
 
     def _multiply_into(
@@ -452,12 +459,10 @@ class SurfaceOperator:
     def circulant_inverse(self, r: np.ndarray) -> np.ndarray:
         """Approximate ``A^-1 r`` by the inverse symbol (exact on a periodic map up to the mean, which it
         drops; the circulant embedding's inverse on a free map): a preconditioner (force/length^2)."""
-        assert self._hat is not None
-        hat = self._hat
-        inv = np.zeros_like(hat)
-        nz = hat != 0
-        inv[nz] = 1.0 / hat[nz]
-        return self._convolve(r, inv)
+        if self._inv_hat is None:  # built once: GMRES applies the preconditioner at every iteration
+            assert self._hat is not None
+            self._inv_hat = _reciprocal(self._hat)
+        return self._convolve(r, self._inv_hat)
 
     @property
     def self_compliance(self) -> float:
