@@ -236,8 +236,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: The ending signals this process received (an exception they cause inside a C extension, e.g. a module's
+#: initialisation interrupted, reaches the command line as another error: it is reported as the signal).
+_RECEIVED: list[int] = []
+
+
 def _on_signal(signum: int, frame: object) -> None:
+    _RECEIVED.append(signum)
     raise Terminated(signum)
+
+
+def _on_interrupt(signum: int, frame: object) -> None:
+    _RECEIVED.append(signum)
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -246,9 +257,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in argv or os.environ.get("ELASTOWEAR_DEBUG", "") not in ("", "0")
     argv = [a for a in argv if a != "--debug"]
     previous: dict[int, object] = {}
+    _RECEIVED.clear()
     try:
         for sig in ENDING_SIGNALS:
             previous[sig] = signal.signal(sig, _on_signal)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # Python's Ctrl-C, not ignored
+            previous[signal.SIGINT] = signal.signal(signal.SIGINT, _on_interrupt)
     except ValueError:  # not the main thread: leave signals alone
         pass
     try:
@@ -340,6 +354,9 @@ def _main(argv: list[str], debug: bool) -> int:
         return 2
     except Exception as exc:  # the last resort: one line, never a bare traceback
         trace()
+        if _RECEIVED:  # the error a signal caused where it landed: the signal ended the run
+            _err(f"terminated by {signal.Signals(_RECEIVED[0]).name} (no output directory was completed)")
+            return 128 + _RECEIVED[0]
         text = " ".join(str(exc).split())
         _err(f"internal error: {type(exc).__name__}: {text} (rerun with --debug for the traceback)")
         return 1

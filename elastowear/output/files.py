@@ -19,9 +19,11 @@ import json
 import math
 import os
 import shutil
+import signal
 import socket
 import sys
 import tempfile
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -381,6 +383,26 @@ def remove_stale(parent: str | Path, name: str = "*", log: Any = None) -> list[P
     return removed
 
 
+#: Signals that end a run (the command line turns each into an exception that unwinds it).
+ENDING_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT")
+                       if hasattr(signal, name))
+
+
+def _block(signals: Sequence[int]) -> set[int] | None:
+    """Block ``signals`` in this thread (delivery waits); the previous mask, ``None`` where signal masks
+    do not exist (not POSIX) or outside the main thread (whose handlers the signals run)."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        return None
+    return set(signal.pthread_sigmask(signal.SIG_BLOCK, signals))
+
+
+def _unblock(previous: set[int] | None) -> None:
+    """Restore the mask :func:`_block` returned: a blocked signal that came meanwhile is delivered now (its
+    handler runs, and may raise, in this call)."""
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class RunDirectory:
     """Context manager for an all-or-nothing output directory.
 
@@ -401,22 +423,32 @@ class RunDirectory:
         self.committed = False
 
     def __enter__(self) -> RunDirectory:
+        # A signal landing between mkdtemp's mkdir and the cleanup below would leave the directory behind:
+        # the ending signals wait (blocked) until the directory is made, and one that came meanwhile is
+        # delivered by the unblocking, inside the cleanup.
+        blocked = _block(ENDING_SIGNALS)
         try:
-            self.target.parent.mkdir(parents=True, exist_ok=True)
-            remove_stale(self.target.parent, self.target.name)
-            self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", dir=self.target.parent))
-        except OSError as exc:
-            raise OutputError(f"--out {self.shown!r}: cannot create it ({_os_reason(exc)})") from None
-        try:
-            os.chmod(self.path, 0o777 & ~_umask())
-            mark = {"writer": "elastowear", "pid": os.getpid(), "host": socket.gethostname(),
-                    "started": _process_start(os.getpid())}
-            (self.path / PARTIAL_MARKER).write_text(json.dumps(mark), encoding="utf-8")
-        except BaseException as exc:  # also a signal that lands before the caller's ``with`` body
-            shutil.rmtree(self.path, ignore_errors=True)
-            if isinstance(exc, OSError):
-                raise OutputError(f"--out {self.shown!r}: cannot write ({_os_reason(exc)})") from None
-            raise
+            try:
+                self.target.parent.mkdir(parents=True, exist_ok=True)
+                remove_stale(self.target.parent, self.target.name)
+                self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-",
+                                                  dir=self.target.parent))
+            except OSError as exc:
+                raise OutputError(f"--out {self.shown!r}: cannot create it ({_os_reason(exc)})") from None
+            try:
+                _unblock(blocked)
+                blocked = None
+                os.chmod(self.path, 0o777 & ~_umask())
+                mark = {"writer": "elastowear", "pid": os.getpid(), "host": socket.gethostname(),
+                        "started": _process_start(os.getpid())}
+                (self.path / PARTIAL_MARKER).write_text(json.dumps(mark), encoding="utf-8")
+            except BaseException as exc:  # also a signal that lands before the caller's ``with`` body
+                shutil.rmtree(self.path, ignore_errors=True)
+                if isinstance(exc, OSError):
+                    raise OutputError(f"--out {self.shown!r}: cannot write ({_os_reason(exc)})") from None
+                raise
+        finally:
+            _unblock(blocked)
         return self
 
     def commit(self) -> Path:
