@@ -133,8 +133,8 @@ FAULTS = (
         "rundir_in_place",
         "run directory: results written straight into --out (no hidden partial directory)",
         "elastowear/output/files.py",
-        (('self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", '
-          'dir=self.target.parent))',
+        (('self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-",\n'
+          '                                                  dir=self.target.parent))',
           "self.target.mkdir(exist_ok=True); self.path = self.target"),
          ('        """Move the finished directory into place (replacing an old one only if ``force``)."""\n',
           '        """Move the finished directory into place (replacing an old one only if ``force``)."""\n'
