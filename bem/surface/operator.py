@@ -62,6 +62,7 @@ from bem._runtime import parallel
 from bem.material.viscoelastic import Material
 from bem.operator.boxfft import fft_shape, kernel_hat
 from bem.operator.influence import influence_table
+from bem.surface.wake import WakeFilter, wake_filter
 
 #: Alias rings of the periodic symbol (Richardson from ALIASES // 2 and ALIASES rings).
 ALIASES = 32
@@ -347,7 +348,8 @@ class SurfaceOperator:
     ``periodic``: diagonal in Fourier space with symbol :attr:`symbol` (rfft2 layout); otherwise a
     zero-padded convolution with :attr:`table` (:func:`bem.operator.influence.influence_table` layout, extent
     ``shape - 1``). ``symmetric``: the operator equals its transpose (elastic, relaxed, a symmetric part).
-    ``products`` counts applications of :meth:`apply` and :meth:`apply_transpose`."""
+    ``products`` counts applications of :meth:`apply`, :meth:`apply_single` and :meth:`apply_transpose`;
+    ``wake``: the creep wake of a sliding viscoelastic operator (:mod:`bem.surface.wake`; None without)."""
 
     shape: tuple[int, int]
     pixel: float
@@ -356,11 +358,13 @@ class SurfaceOperator:
     symbol: np.ndarray | None = None
     table: np.ndarray | None = None
     products: int = 0
+    wake: WakeFilter | None = None
     _fft_shape: tuple[int, int] = field(default=(0, 0), repr=False)
     _hat: np.ndarray | None = field(default=None, repr=False)
     _mult: np.ndarray | None = field(default=None, repr=False)
     _inv_mult: np.ndarray | None = field(default=None, repr=False)
     _inv_hat: np.ndarray | None = field(default=None, repr=False)
+    _multipliers: dict[str, np.ndarray] = field(default_factory=dict, repr=False)  # derived, built on use
 
     def __post_init__(self) -> None:
         if self.periodic:
@@ -382,6 +386,67 @@ class SurfaceOperator:
         s = self._fft_shape
         out = sfft.irfft2(sfft.rfft2(p, s=s, workers=w) * hat, s=s, workers=w)
         return out[: self.shape[0], : self.shape[1]]
+
+    def _single_multiplier(self, name: str) -> np.ndarray:
+        """The multiplier (``"apply"``) or its reciprocal (``"inverse"``) in single precision (float32 when
+        real, complex64), built on first use and kept."""
+        if name not in self._multipliers:
+            assert self._mult is not None
+            mult = self._mult if name == "apply" else _reciprocal(self._mult)
+            self._multipliers[name] = mult.astype(np.float32 if mult.dtype.kind == "f" else np.complex64)
+        return self._multipliers[name]
+
+    def _convolve_single(self, p: np.ndarray, mult: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float)
+        if p.shape != self.shape:
+            raise ValueError(f"pressure shape {p.shape} differs from the operator's {self.shape}")
+        single = np.empty(p.shape, dtype=np.float32)
+        # the mean has no response on a periodic cell (the symbol is 0 at k = 0): removed in double
+        # precision, so that single precision keeps the rest of a nearly uniform field (a set close to the
+        # full cell)
+        np.subtract(p, p.mean() if self.periodic else 0.0, out=single, casting="unsafe")
+        p = single
+        w = parallel.fft_workers(p.size)
+        s = self._fft_shape
+        spec = sfft.rfft2(p, s=s, workers=w)
+        spec *= mult
+        return sfft.irfft2(spec, s=s, workers=w, overwrite_x=True)[: self.shape[0], : self.shape[1]]
+
+    def apply_single(self, p: np.ndarray) -> np.ndarray:
+        """:meth:`apply` in single precision (float32 result; transforms and multiplier in float32 and
+        complex64, relative error about 1e-7 of the result's norm): for the inner iterations of a solve for a
+        correction whose residual is formed in double precision by :meth:`apply` (mixed-precision iterative
+        refinement). Counted in :attr:`products`."""
+        self.products += 1
+        return self._convolve_single(p, self._single_multiplier("apply"))
+
+    def restricted_inverse(self, r: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Approximate ``(P A P^T)^-1`` (``P`` the restriction to ``mask``) of the displacement ``r`` (length,
+        0 outside ``mask``): a preconditioner (force/length^2; restrict the result to ``mask``). With a
+        :attr:`wake` (:mod:`bem.surface.wake`) the operator is split ``A = S_d F_d`` and the wake inverted
+        exactly on the set, ``P S_d^-1 P^T (P F_d P^T)^-1 r``; without, the circulant inverse
+        ``P A^-1 P^T r``."""
+        if self.wake is None:
+            return self.circulant_inverse(r)
+        q = self.wake.restricted_inverse(np.asarray(r, dtype=float), mask)
+        return self._convolve(q, self._wake_inverse(np.complex128))
+
+    def restricted_inverse_single(self, r: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """:meth:`restricted_inverse` in single precision, like :meth:`apply_single` (float32)."""
+        if self.wake is None:
+            return self._convolve_single(r, self._single_multiplier("inverse"))
+        q = self.wake.restricted_inverse(np.asarray(r, dtype=float), mask)
+        return self._convolve_single(q, self._wake_inverse(np.complex64))
+
+    def _wake_inverse(self, dtype: type) -> np.ndarray:
+        """``F_d / A``: the inverse of the operator's elastic-like factor ``S_d = A / F_d`` (kept per
+        dtype)."""
+        key = f"inverse/wake/{np.dtype(dtype).name}"
+        if key not in self._multipliers:
+            assert self._mult is not None and self.wake is not None
+            wake = self.wake.symbol(self._fft_shape[0], self.pixel)[:, None]
+            self._multipliers[key] = (_reciprocal(self._mult) * wake).astype(dtype)
+        return self._multipliers[key]
 
     def workspace(self) -> tuple[np.ndarray, ...]:
         """Buffers of :meth:`apply_into`: the spectrum (complex); on a free map also the zero-padded input and
@@ -498,11 +563,15 @@ def surface_operator(
         else:
             symbol = _build_symbol(material, velocity, float(pixel), nx, ny, ALIASES)
             symbol.flags.writeable = False
-        return SurfaceOperator((nx, ny), float(pixel), True, symmetric, symbol=symbol)
+        return SurfaceOperator(
+            (nx, ny), float(pixel), True, symmetric, symbol=symbol,
+            wake=wake_filter(material, velocity, float(pixel), True),
+        )
     return SurfaceOperator(
         (nx, ny),
         float(pixel),
         False,
         symmetric,
         table=influence_table(material, velocity, pixel, nx - 1, ny - 1),
+        wake=wake_filter(material, velocity, float(pixel), False),
     )

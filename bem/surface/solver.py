@@ -19,8 +19,13 @@ Methods
   it, at most ``JOIN_FRACTION`` of the set at a time, the most penetrating first) with each set's bordered
   system ``[A_SS, -1; 1^T, 0] [p; D] = [-f_S; P/d^2]`` solved by right-preconditioned GMRES
   (:func:`bem.solver.gmres.gmres`) inexactly, each step reducing its start's residual by ``LOOSE_RTOL``,
-  so that set and pressure converge together; the preconditioner is the operator's circulant inverse
-  restricted to the set with the border's Schur complement. A periodic map of even sides of at least
+  so that set and pressure converge together. GMRES solves for the step's correction in single precision
+  (products and preconditioner; the residual of each step is formed in double precision, so the steps are
+  a mixed-precision iterative refinement and the result is that of double-precision inner solves: 3e-15 of
+  max p apart in tests/bem/test_surface_wake.py). The preconditioner splits off the creep wake, inverted
+  exactly on the set (:mod:`bem.surface.wake`), and applies the circulant inverse of the rest
+  (:meth:`bem.surface.operator.SurfaceOperator.restricted_inverse`), with the border's Schur complement
+  (on the full periodic cell the exact inverse). A periodic map of even sides of at least
   :data:`NESTED_MIN` pixels starts from the solution of its 2 x 2-coarsened map, recursively, like the
   elastic one, the coarsest from full contact (uniform pressure); a free map from the Polonsky-Keer
   contact of the operator's symmetric part ``(A + A^T)/2`` (nested, it took 12 fine steps and 830
@@ -63,11 +68,17 @@ MIN_JOIN = 16
 GMRES_PHASES = ((60, 20), (200, 10))
 GMRES_MAX_ITERATIONS = 3000
 #: Each active-set step's GMRES reduces the residual of its start by LOOSE_RTOL (inexact Newton: the set
-#: and the pressure converge together), never below FLOOR_RTOL * tol of the right-hand side's rms. Measured
-#: on benchmarks/bench_surface.py's viscoelastic map at 512², tol 1e-6, nested: 1e-2 / 1e-1 / 3e-1 take 7 / 9
-#: / 14 fine active-set steps and 155 / 111 / 93 GMRES iterations (all levels: 406 / 319 / 299 products).
+#: and the pressure converge together), never below the residual that guarantees the tolerance
+#: (:func:`_solve_set`: GAP_FLOOR * tol of the smaller of its two scales). Measured on
+#: benchmarks/bench_surface.py's viscoelastic solve at 1024² (tol 1e-6, nested): 5e-2 / 1e-1 / 2e-1 take 8 / 8
+#: / 15 active-set steps on the map and 118 / 102 / 107 GMRES iterations (all levels: 329 / 295 / 311
+#: products).
 LOOSE_RTOL = 1e-1
-FLOOR_RTOL = 1e-2
+GAP_FLOOR = 0.5
+#: A settled set whose residual misses the tolerance at the floor tightens the floor by FLOOR_STEP, at most
+#: down to FLOOR_MIN * GAP_FLOOR (then the solve has failed).
+FLOOR_STEP = 0.1
+FLOOR_MIN = 1e-4
 #: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
 START_TOL = 1e-2
 #: Nested Polonsky-Keer: a map of even sides whose smaller side is at least NESTED_MIN pixels starts from
@@ -257,7 +268,7 @@ def _coarse_start(
             pc0, dc0, its_s, sym_products = _active_start(op, fc, load, tol)
             its, products = its + its_s, products + sym_products
         try:
-            pc, Dc, _w, its_c, _lin, _r = _active_set(op, fc, load, ctol, max_iter, pc0, dc0)
+            pc, Dc, _w, its_c, _lin, _r = _active_set(op, fc, load, ctol, max_iter, pc0, dc0, start=True)
         except MapContactError:
             return None, 0.0, its, products + op.products
     d0 = float(Dc) + float(h.max()) - float(hc.max())
@@ -295,8 +306,12 @@ def _solve_set(
     floor: float,
 ) -> tuple[np.ndarray, float, np.ndarray, int]:
     """``(p, D, w, GMRES iterations)`` of the bordered system on the contact set ``mask`` from ``(p0, d0)``,
-    its residual reduced by ``rtol``, at most to ``floor`` times the rms of the right-hand side per unknown
-    (the complementarity residual bounds each pixel's gap, GMRES the 2-norm over all of them); ``w = A p``
+    its residual reduced by ``rtol``, at most to ``floor`` times the smaller of the start's displacement
+    range ``ptp(w0)`` and the displacement ``alpha P/(n d^2)`` of a pixel under the mean contact pressure
+    (``alpha`` the self-compliance, ``n`` the set's pixels): a residual 2-norm of ``floor tol_scale`` bounds
+    every pixel's gap by ``floor ptp(w0)`` and the force imbalance by ``floor P`` (the load row's residual
+    is ``alpha/n (sum p - P/d^2)``), so ``floor = tol/2`` meets the complementarity tolerance ``tol``
+    (:func:`complementarity_residual`) with the pixel set settled; ``w = A p``
     (length) on the whole grid, from the products that form the start's residual and GMRES's true residual
     of its last cycle (linearity: ``A (p0 + dp) = A p0 + A dp``), so the step needs no product of its own."""
     idx = np.flatnonzero(mask.ravel())
@@ -306,15 +321,19 @@ def _solve_set(
     full = np.zeros(op.shape)
 
     def scatter(v: np.ndarray) -> np.ndarray:
-        full.ravel()[:] = 0.0
-        full.ravel()[idx] = v
+        full.ravel()[idx] = v  # 0 outside the set, which is fixed in a solve
         return full
 
     def bordered(wz: np.ndarray, z: np.ndarray) -> np.ndarray:
-        return np.concatenate([wz.ravel()[idx] - alpha * z[n], [row * z[:n].sum()]])
+        # (a single-precision wz is gathered in double: the border term is added in double)
+        return np.concatenate([wz.ravel()[idx].astype(float, copy=False) - alpha * z[n], [row * z[:n].sum()]])
 
+    # GMRES solves for the correction dz of the start, whose true residual (check) is formed in double
+    # precision: its products and preconditioner run in single precision, whose relative error (about 1e-7)
+    # is far below the reduction each solve asks of the correction (mixed-precision iterative refinement:
+    # one refinement per active-set step).
     def matvec(z: np.ndarray) -> np.ndarray:
-        return bordered(op.apply(scatter(z[:n])), z)
+        return bordered(op.apply_single(scatter(z[:n])), z)
 
     last: list[np.ndarray] = []  # the correction GMRES multiplied last and its product on the whole grid
 
@@ -324,27 +343,31 @@ def _solve_set(
         return bordered(wz, z)
 
     def inverse(r: np.ndarray) -> np.ndarray:
-        return op.circulant_inverse(scatter(r)).ravel()[idx]
+        return op.restricted_inverse_single(scatter(r), mask).ravel()[idx].astype(float)
 
     m1 = inverse(np.ones(n))
-    s1 = float(m1.sum())
-    if not (abs(s1) > 1e-12 * n / alpha):  # the full-cell set: the inverse drops the mean
-        m1 = np.full(n, 1.0 / alpha)
-        s1 = n / alpha
+    if op.periodic and n == f.size:
+        # the full cell: A 1 = 0, so the mean of the residual on the set fixes the approach and the load row
+        # the mean pressure; the inverse (which drops the mean) acts on the rest: the exact inverse
+        def precond(r: np.ndarray) -> np.ndarray:
+            return np.concatenate([inverse(r[:n]) + r[n] / (row * n), [-float(r[:n].mean()) / alpha]])
 
-    def precond(r: np.ndarray) -> np.ndarray:
-        q = inverse(r[:n])
-        d = (r[n] / row - q.sum()) / (alpha * s1)
-        return np.concatenate([q + alpha * d * m1, [d]])
+    else:
+        s1 = float(m1.sum())  # the Schur complement of the border
+
+        def precond(r: np.ndarray) -> np.ndarray:
+            q = inverse(r[:n])
+            d = (r[n] / row - q.sum()) / (alpha * s1)
+            return np.concatenate([q + alpha * d * m1, [d]])
 
     rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
     # An inexact step: GMRES on the correction, A dz = r0, reduces the residual of the start by rtol (so
-    # every step makes progress, also from a start already close in |b|), never below floor rms(b).
+    # every step makes progress, also from a start already close), never below what the tolerance needs.
     w0 = op.apply(scatter(z0[:n]))
     r0 = rhs - bordered(w0, z0)
-    r0n, bn = float(np.linalg.norm(r0)), float(np.linalg.norm(rhs))
-    target = max(rtol * r0n, floor * bn / np.sqrt(n + 1.0))
+    r0n = float(np.linalg.norm(r0))
+    target = max(rtol * r0n, floor * min(float(np.ptp(w0)), alpha * load / (n * op.pixel**2)))
     p = np.zeros(op.shape)
     if r0n <= target:
         p.ravel()[idx] = z0[:n]
@@ -359,10 +382,19 @@ def _solve_set(
 
 
 def _active_set(
-    op: SurfaceOperator, f: np.ndarray, load: float, tol: float, max_iter: int, p0: np.ndarray, d0: float
+    op: SurfaceOperator,
+    f: np.ndarray,
+    load: float,
+    tol: float,
+    max_iter: int,
+    p0: np.ndarray,
+    d0: float,
+    start: bool = False,
 ) -> tuple[np.ndarray, float, np.ndarray, int, int, float]:
     """Active-set iteration (module docstring). Returns ``(p, D, w, iterations, GMRES iterations,
-    residual)``; raises :class:`MapContactError` when it does not settle within ``max_iter``."""
+    residual)``; raises :class:`MapContactError` when it does not settle within ``max_iter``. It ends when
+    the complementarity residual is below ``tol`` with no pixel in tension; ``start`` (a coarse level of a
+    nested solve) also with some, their pressure then set to 0 (``w`` is not updated: a start only)."""
     mask = p0 > 0
     p, D = p0, d0
     rtol = LOOSE_RTOL
@@ -370,19 +402,23 @@ def _active_set(
     seen: set[bytes] = set()
     lin = 0
     resid = np.inf
-    floor = FLOOR_RTOL * tol
+    floor = GAP_FLOOR * tol
     for it in range(1, max_iter + 1):
         p, D, w, li = _solve_set(op, f, mask, p, D, load, rtol, floor)
         lin += li
         g = f - D + w
         neg = mask & (p < 0)
         pen = ~mask & (g < 0)
-        if not neg.any() and not pen.any():
+        if start or not neg.any():
+            # done when the residual (tension and penetration of pixels outside the set included) is met
             resid = complementarity_residual(p, g, w, load, op.pixel)
             if resid <= tol:
-                return p, D, w, it, lin, resid
-            if li == 0:  # at the floor already: GMRES cannot reduce the residual further
-                raise MapContactError("the settled contact set does not meet the tolerance", resid, it)
+                return np.clip(p, 0.0, None), D, w, it, lin, resid
+        if not neg.any() and not pen.any():  # settled: the next solve reduces the residual further
+            if li == 0:  # at the floor already: tighten it
+                floor *= FLOOR_STEP
+                if floor < FLOOR_MIN * GAP_FLOOR * tol:
+                    raise MapContactError("the settled contact set does not meet the tolerance", resid, it)
             continue
         key = np.packbits(mask).tobytes()
         cycling = key in seen

@@ -139,6 +139,11 @@ def test_patches_join_across_the_periodic_edges():
     h = 0.01 * np.cos(2 * np.pi * x)[:, None] * np.cos(2 * np.pi * x)[None, :]  # peaks at 4 corners, centre
     s = solve_map_contact(ELASTIC, h, d, pressure=0.002, tol=1e-10)
     assert s.patches == 2  # the corner peak is one spot across the edges, the centre peak another
+    # every contact pixel is labelled, 1..patches, and the corner spot's four pieces carry one label
+    assert np.array_equal(s.labels > 0, s.pressure > 0)
+    assert sorted(np.unique(s.labels[s.labels > 0])) == [1, 2]
+    corners = {s.labels[0, 0], s.labels[0, -1], s.labels[-1, 0], s.labels[-1, -1]}
+    assert len(corners) == 1 and corners != {0} and s.labels[n // 2, n // 2] not in corners
 
 
 def test_non_convergence_raises_with_the_residual(rough_map):
@@ -162,6 +167,15 @@ def test_bad_input_names_the_argument(kwargs, word):
         solve_map_contact(ELASTIC, np.zeros((4, 4)), 0.1, **kwargs)
     with pytest.raises(ValueError, match="heights"):
         solve_map_contact(ELASTIC, np.full((4, 4), np.nan), 0.1, load=1.0)
+
+
+def test_the_smallest_map_is_two_by_two():
+    h = np.array([[0.0, 0.01], [0.005, 0.002]])
+    s = solve_map_contact(ELASTIC, h, 0.1, pressure=0.001, tol=1e-8)
+    assert s.residual <= 1e-8 and s.pressure.shape == (2, 2)
+    for shape in [(1, 4), (4, 1), (2,), (2, 2, 2)]:
+        with pytest.raises(ValueError, match="at least 2 x 2"):
+            solve_map_contact(ELASTIC, np.zeros(shape), 0.1, load=1.0)
 
 
 def test_unsettled_active_set_stops_at_its_default_limit(monkeypatch, rough_map):
