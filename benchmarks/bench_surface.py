@@ -1,6 +1,6 @@
 """Height-map contact, subsurface stress and their peers on one self-affine periodic map.
 
-    python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--elastic-only]
+    python benchmarks/bench_surface.py [--n 1024] [--tol 1e-6] [--depths 64] [--elastic-only] [--repeat K]
                                        [--per-iteration K] [--compare-unnested] [--out bench_surface.json]
 
 The map: Fourier synthesis of a periodic self-affine surface (Hurst exponent 0.8, power spectrum
@@ -14,12 +14,17 @@ seed 1), rms slope 0.1, cell side 1, nominal pressure 0.01 E*. Rows:
 * the reduced-stress lines (every line's maximum over x and the worst line) at ``--depths`` depths from
   1 pixel to L/8, :func:`bem.surface.stress.reduced_stress_lines`;
 * when importable, ContactMechanics (``PeriodicFFTElasticHalfSpace`` + its constrained conjugate gradients;
-  continuous multiplier, not the pixel-integrated one, so the contact differs by the discretisation) and
-  tamaas (``PolonskyKeerRey``), on the same map, load and tolerance (their own stopping tests); for each,
-  ``our_residual`` is this solver's stopping quantity (the complementarity residual) evaluated on the peer's
-  pressure and displacement under its own operator, so the tolerances can be compared.
+  continuous multiplier, not the pixel-integrated one, so the contact differs by the discretisation),
+  tamaas (``PolonskyKeerRey``) and aspher (``solve_nested(backend="periodic")``: nested, preconditioned
+  CG, also the continuous multiplier), on the same map, load and tolerance (their own stopping tests); for
+  each, ``our_residual`` is this solver's stopping quantity (the complementarity residual) evaluated on the
+  peer's pressure and displacement under its own operator, so the tolerances can be compared.
 
-``--elastic-only`` runs the elastic solve alone (the large-map case). ``--per-iteration K`` instead times K
+``--elastic-only`` runs the elastic solve alone (the large-map case). ``--repeat K`` runs our rows K times
+in turn (elastic, viscoelastic, stress; the peers once): each row then reports the median of its K times as
+``seconds``, all of them (``seconds_all``) and, for the viscoelastic and stress rows, the ratio to the
+elastic time of the same round (``ratio_to_elastic``, and its median ``median_ratio``), which a noisy
+machine changes less than the times themselves. ``--per-iteration K`` instead times K
 iterations of the plain and the preconditioned Polonsky-Keer loop (:func:`bem.surface.cg.polonsky_keer`
 from the uniform pressure, unconverged) on one thread and on all (:mod:`bem._runtime.parallel`): seconds
 per iteration, wall and process CPU. ``--compare-plain`` adds the plain Polonsky-Keer iteration on the same
@@ -176,6 +181,30 @@ def run_tamaas(h, d, mat, tol, pressure):
             "our_residual": our_residual(model.traction, model.displacement, h)}
 
 
+def run_aspher(h, d, mat, tol, pressure, precision="double"):
+    """aspher's periodic nested solve (``solve_nested(backend="periodic")``: its preconditioned CG,
+    warm-started from coarser grids; the continuous multiplier ``2/(E* |q|)``) at its own stopping test to
+    ``tol``; ``precision`` its ``precision`` (``"float_then_double"``: the contact found in single
+    precision, then polished in double)."""
+    try:
+        import aspher
+    except ImportError as exc:
+        return {"case": "aspher", "status": f"not importable ({exc})"}
+    n = h.shape[0]
+    if h.shape[1] != n or n < 64 or n & (n - 1):
+        return {"case": "aspher", "status": f"needs a square map of 64 x 2^k pixels, not {h.shape}"}
+    res, t = _timed(aspher.solve_nested, grid_size=n, gap=np.ascontiguousarray(-h).ravel(),
+                    p_nominal=pressure, domain_size=n * d, E_star=mat.E_star, backend="periodic", tol=tol,
+                    precision=precision)
+    p = np.asarray(res.pressure).reshape(h.shape)
+    u = np.asarray(res.displacement).reshape(h.shape)
+    return {"case": f"aspher (nested PCG, periodic, {precision.replace('_', ' ')})", "seconds": t,
+            "cpu_s": CPU["solve_nested"],
+            "iterations": int(res.iterations), "area_fraction": float(np.mean(p > 0)),
+            "success": res.status, "mean_pressure": float(res.mean_pressure),
+            "our_residual": our_residual(p, u, h)}
+
+
 def per_iteration(h, d, mat, k):
     """Seconds per iteration (wall, CPU) of ``k`` plain and ``k`` preconditioned iterations, on one thread
     and on :data:`bem._runtime.parallel.THREADS`."""
@@ -196,6 +225,25 @@ def per_iteration(h, d, mat, k):
         finally:
             parallel.set_threads(old)
     return rows
+
+
+def merge_rounds(rounds):
+    """Our rows of several rounds (lists of row dicts, the same cases in the same order) as one list: the
+    last round's row with ``seconds`` the median over the rounds, ``seconds_all`` every round's, and for the
+    rows after the elastic one ``ratio_to_elastic`` (per round) and ``median_ratio``."""
+    merged = []
+    elastic = [r[0]["seconds"] for r in rounds]
+    for k, row in enumerate(rounds[-1]):
+        if "seconds" not in row:
+            merged.append(row)
+            continue
+        times = [r[k]["seconds"] for r in rounds]
+        out = dict(row, seconds=float(np.median(times)), seconds_all=times)
+        if k > 0:
+            ratios = [t / e for t, e in zip(times, elastic, strict=True)]
+            out.update(ratio_to_elastic=ratios, median_ratio=float(np.median(ratios)))
+        merged.append(out)
+    return merged
 
 
 def compare_plain(h, d, mat, tol, sol):
@@ -235,12 +283,21 @@ def compare_unnested(h, d, vmat, velocity, tol, pressure):
             "approach_difference_over_ptp_w": float((a.approach - b.approach) / np.ptp(b.displacement))}
 
 
+def _fmt(v) -> str:
+    """A table cell: floats to 4 digits, lists of them joined by ' / '."""
+    if isinstance(v, list):
+        return " / ".join(_fmt(x) for x in v)
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1024)
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--depths", type=int, default=64)
     ap.add_argument("--elastic-only", action="store_true", help="the elastic solve alone (no peers)")
+    ap.add_argument("--repeat", type=int, default=1, metavar="K",
+                    help="run our rows K times in turn: medians and per-round ratios to the elastic time")
     ap.add_argument("--per-iteration", type=int, default=0, metavar="K",
                     help="time K iterations of the plain and the preconditioned loop instead")
     ap.add_argument("--compare-plain", action="store_true", help="also the plain iteration, compared")
@@ -260,17 +317,25 @@ def main() -> None:
     small = self_affine(32, HURST, 0.1, 1)
     solve_map_contact(vmat, small, 1 / 32, pressure=0.01 * mat.E_star, velocity=1.0, tol=1e-6)
     reduced_stress_lines(np.ones((8, 8)), 0.1, NU, np.array([0.1]), True)
+    if args.repeat < 1:
+        ap.error(f"--repeat {args.repeat}: must be >= 1")
     if args.compare_unnested:
         rows = [compare_unnested(h, d, vmat, 1.0, args.tol, 0.01 * mat.E_star)]
     elif args.per_iteration:
         rows = per_iteration(h, d, mat, args.per_iteration)
     else:
-        rows, sol = run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
+        rounds = [run_ours(h, d, mat, vmat, 1.0, args.tol, depths, args.elastic_only)
+                  for _ in range(args.repeat)]
+        rows, sol = rounds[-1][0], rounds[-1][1]
+        if args.repeat > 1:
+            rows = merge_rounds([r for r, _ in rounds])
     if args.compare_plain and not args.per_iteration and not args.compare_unnested:
         rows.append(compare_plain(h, d, mat, args.tol, sol))
     if not (args.elastic_only or args.per_iteration or args.compare_unnested):
         rows.append(run_contactmechanics(h, d, mat, args.tol, sol.load))
         rows.append(run_tamaas(h, d, mat, args.tol, 0.01 * mat.E_star))
+        rows.append(run_aspher(h, d, mat, args.tol, 0.01 * mat.E_star))
+        rows.append(run_aspher(h, d, mat, args.tol, 0.01 * mat.E_star, "float_then_double"))
     load_after = os.getloadavg()
     print(f"map {n} x {n}, H = {HURST}, rms slope 0.1, p_nominal = 0.01 E*, tol {args.tol:g}, "
           f"{os.cpu_count()} cores, load average before {load_before[0]:.2f}, after {load_after[0]:.2f} "
@@ -278,7 +343,7 @@ def main() -> None:
     print("| case | seconds | iterations | area fraction | notes |")
     print("|---|---|---|---|---|")
     for r in rows:
-        notes = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in r.items()
+        notes = ", ".join(f"{k} {_fmt(v)}" for k, v in r.items()
                           if k not in ("case", "seconds", "iterations", "area_fraction"))
         sec = f"{r['seconds']:.3g}" if "seconds" in r else "-"
         af = f"{r['area_fraction']:.5f}" if "area_fraction" in r else "-"
