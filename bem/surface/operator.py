@@ -378,39 +378,41 @@ class SurfaceOperator:
             self._fft_shape = fft_shape(*self.shape)
             self._hat = self._mult = kernel_hat(self.table, *self.shape)
 
-    def _convolve(self, p: np.ndarray, hat: np.ndarray) -> np.ndarray:
+    def _convolve(self, p: np.ndarray, hat: np.ndarray, single: bool = False) -> np.ndarray:
+        """``p`` convolved by the multiplier ``hat`` (zero-padded on a free map); ``single``: in single
+        precision (``hat`` float32 or complex64, the result float32)."""
         p = np.asarray(p, dtype=float)
         if p.shape != self.shape:
             raise ValueError(f"pressure shape {p.shape} differs from the operator's {self.shape}")
+        if single:
+            # the mean has no response on a periodic cell (the symbol is 0 at k = 0): removed in double
+            # precision, so that single precision keeps the rest of a nearly uniform field (a set close to
+            # the full cell)
+            cast = np.empty(p.shape, dtype=np.float32)
+            np.subtract(p, p.mean() if self.periodic else 0.0, out=cast, casting="unsafe")
+            p = cast
         w = parallel.fft_workers(p.size)
         s = self._fft_shape
-        out = sfft.irfft2(sfft.rfft2(p, s=s, workers=w) * hat, s=s, workers=w)
-        return out[: self.shape[0], : self.shape[1]]
+        spec = sfft.rfft2(p, s=s, workers=w)
+        spec *= hat
+        return sfft.irfft2(spec, s=s, workers=w, overwrite_x=True)[: self.shape[0], : self.shape[1]]
+
+    def _inverse_multiplier(self) -> np.ndarray:
+        """``1 / mult`` (0 where ``mult`` is), built on first use and kept (real for a symmetric periodic
+        operator)."""
+        if self._inv_mult is None:
+            assert self._mult is not None
+            self._inv_mult = _reciprocal(self._mult)
+        return self._inv_mult
 
     def _single_multiplier(self, name: str) -> np.ndarray:
         """The multiplier (``"apply"``) or its reciprocal (``"inverse"``) in single precision (float32 when
         real, complex64), built on first use and kept."""
         if name not in self._multipliers:
             assert self._mult is not None
-            mult = self._mult if name == "apply" else _reciprocal(self._mult)
+            mult = self._mult if name == "apply" else self._inverse_multiplier()
             self._multipliers[name] = mult.astype(np.float32 if mult.dtype.kind == "f" else np.complex64)
         return self._multipliers[name]
-
-    def _convolve_single(self, p: np.ndarray, mult: np.ndarray) -> np.ndarray:
-        p = np.asarray(p, dtype=float)
-        if p.shape != self.shape:
-            raise ValueError(f"pressure shape {p.shape} differs from the operator's {self.shape}")
-        single = np.empty(p.shape, dtype=np.float32)
-        # the mean has no response on a periodic cell (the symbol is 0 at k = 0): removed in double
-        # precision, so that single precision keeps the rest of a nearly uniform field (a set close to the
-        # full cell)
-        np.subtract(p, p.mean() if self.periodic else 0.0, out=single, casting="unsafe")
-        p = single
-        w = parallel.fft_workers(p.size)
-        s = self._fft_shape
-        spec = sfft.rfft2(p, s=s, workers=w)
-        spec *= mult
-        return sfft.irfft2(spec, s=s, workers=w, overwrite_x=True)[: self.shape[0], : self.shape[1]]
 
     def apply_single(self, p: np.ndarray) -> np.ndarray:
         """:meth:`apply` in single precision (float32 result; transforms and multiplier in float32 and
@@ -418,7 +420,7 @@ class SurfaceOperator:
         correction whose residual is formed in double precision by :meth:`apply` (mixed-precision iterative
         refinement). Counted in :attr:`products`."""
         self.products += 1
-        return self._convolve_single(p, self._single_multiplier("apply"))
+        return self._convolve(p, self._single_multiplier("apply"), single=True)
 
     def restricted_inverse(self, r: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Approximate ``(P A P^T)^-1`` (``P`` the restriction to ``mask``) of the displacement ``r`` (length,
@@ -434,18 +436,18 @@ class SurfaceOperator:
     def restricted_inverse_single(self, r: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """:meth:`restricted_inverse` in single precision, like :meth:`apply_single` (float32)."""
         if self.wake is None:
-            return self._convolve_single(r, self._single_multiplier("inverse"))
+            return self._convolve(r, self._single_multiplier("inverse"), single=True)
         q = self.wake.restricted_inverse(np.asarray(r, dtype=float), mask)
-        return self._convolve_single(q, self._wake_inverse(np.complex64))
+        return self._convolve(q, self._wake_inverse(np.complex64), single=True)
 
     def _wake_inverse(self, dtype: type) -> np.ndarray:
         """``F_d / A``: the inverse of the operator's elastic-like factor ``S_d = A / F_d`` (kept per
         dtype)."""
         key = f"inverse/wake/{np.dtype(dtype).name}"
         if key not in self._multipliers:
-            assert self._mult is not None and self.wake is not None
+            assert self.wake is not None
             wake = self.wake.symbol(self._fft_shape[0], self.pixel)[:, None]
-            self._multipliers[key] = (_reciprocal(self._mult) * wake).astype(dtype)
+            self._multipliers[key] = (self._inverse_multiplier() * wake).astype(dtype)
         return self._multipliers[key]
 
     def workspace(self) -> tuple[np.ndarray, ...]:
@@ -469,10 +471,7 @@ class SurfaceOperator:
         """:meth:`circulant_inverse` of the displacement ``r`` (length) into ``out`` (force/length^2) with the
         buffers of :meth:`workspace`, like :meth:`apply_into`; not counted in :attr:`products`. The inverse
         multiplier is built on first use and kept (real for a symmetric periodic operator)."""
-        if self._inv_mult is None:
-            assert self._mult is not None
-            self._inv_mult = _reciprocal(self._mult)
-        return self._multiply_into(r, out, work, self._inv_mult)
+        return self._multiply_into(r, out, work, self._inverse_multiplier())
 
     def _multiply_into(
         self, p: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...], mult: np.ndarray

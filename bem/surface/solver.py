@@ -345,7 +345,6 @@ def _solve_set(
     def inverse(r: np.ndarray) -> np.ndarray:
         return op.restricted_inverse_single(scatter(r), mask).ravel()[idx].astype(float)
 
-    m1 = inverse(np.ones(n))
     if op.periodic and n == f.size:
         # the full cell: A 1 = 0, so the mean of the residual on the set fixes the approach and the load row
         # the mean pressure; the inverse (which drops the mean) acts on the rest: the exact inverse
@@ -353,6 +352,7 @@ def _solve_set(
             return np.concatenate([inverse(r[:n]) + r[n] / (row * n), [-float(r[:n].mean()) / alpha]])
 
     else:
+        m1 = inverse(np.ones(n))
         s1 = float(m1.sum())  # the Schur complement of the border
 
         def precond(r: np.ndarray) -> np.ndarray:
