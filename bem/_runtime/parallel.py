@@ -22,6 +22,10 @@ FFT_WORKERS: int = THREADS
 #: call (about 0.5 ms) and splits a stack of small boxes no faster than one thread does (measured:
 #: docs/performance.md, design decisions).
 FFT_PARALLEL_MIN = 2**21
+#: One two-dimensional transform of a height map (not a stack of boxes) runs on :data:`FFT_WORKERS` threads
+#: from this many elements on (measured at 1024^2: a single-precision product 1.6x faster on two workers,
+#: a double-precision one split into its passes 1.3-1.5x; at 512^2 the split is 1.4x slower).
+MAP_FFT_PARALLEL_MIN = 2**18
 #: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
 BLOCKS_PER_THREAD = 4
 #: Kernel calls of fewer element operations than this (the caller's ``cost``) run inline: handing blocks to
@@ -72,6 +76,12 @@ def fft_workers(size: int) -> int:
     """``workers=`` for a scipy.fft transform of ``size`` elements: :data:`FFT_WORKERS` from
     :data:`FFT_PARALLEL_MIN` on, else 1."""
     return FFT_WORKERS if size >= FFT_PARALLEL_MIN else 1
+
+
+def map_fft_workers(size: int) -> int:
+    """``workers=`` for one two-dimensional transform of a map of ``size`` elements: :data:`FFT_WORKERS`
+    from :data:`MAP_FFT_PARALLEL_MIN` on, else 1."""
+    return FFT_WORKERS if size >= MAP_FFT_PARALLEL_MIN else 1
 
 
 def run_blocks(kernel: Callable[..., None], n: int, *args: object, cost: int | None = None) -> None:

@@ -62,6 +62,7 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
     ptol_factor = 1.0
     ptol = (bnrm if right else float(np.linalg.norm(psolve(b)))) * min(1.0, rtol)
     its = cycles = 0
+    scratch = np.empty(n)  # the products of the updates: one buffer, no temporary per update
     for restart, count in phases:
         restart = min(restart, n)
         for _ in range(count):
@@ -76,19 +77,21 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
             breakdown = False
             presid = beta
             for col in range(restart):
-                w = matvec(psolve(v[col])) if right else psolve(matvec(v[col]))
+                # orthogonalised and scaled in place (the basis keeps it): temporaries of the vectors' size
+                # cost their allocation and page faults at every step
+                w = np.ascontiguousarray(matvec(psolve(v[col])) if right else psolve(matvec(v[col])), dtype=float)
                 h0 = float(np.linalg.norm(w))
                 for k in range(col + 1):
                     h[col, k] = float(np.dot(v[k], w))
-                    w -= h[col, k] * v[k]
+                    w -= np.multiply(v[k], h[col, k], out=scratch)
                 h1 = float(np.linalg.norm(w))
                 h[col, col + 1] = h1
                 if h1 <= eps * h0:
                     h[col, col + 1] = 0.0
                     breakdown = True
-                    v.append(w)
                 else:
-                    v.append(w / h1)
+                    w /= h1
+                v.append(w)
                 for k in range(col):
                     c, sn = givens[k]
                     n0, n1 = h[col, k], h[col, k + 1]
@@ -110,7 +113,7 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
                     y[:k] -= y[k] * h[k, :k]
             u = np.zeros(n)
             for k in range(col + 1):  # no stacked copy of the basis
-                u += y[k] * v[k]
+                u += np.multiply(v[k], y[k], out=scratch)
             x += psolve(u) if right else u
             r = b - (check if check is not None and presid <= ptol else matvec)(x)
             rnorm = float(np.linalg.norm(r))

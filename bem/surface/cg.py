@@ -198,7 +198,8 @@ def polonsky_keer(
     # the preconditioner's input (the gap on the set) and output; its transforms reuse r as the output
     m = np.empty(shape) if precondition else np.empty((0, 0))
     work = op.workspace()
-    pv, wv, gv, tv, rv, av, mv = (a.reshape(-1) for a in (p, w, g, t, r, act, m))
+    pv, wv, gv, tv, av, mv = (a.reshape(-1) for a in (p, w, g, t, act, m))
+    rv = r.reshape(-1)
     g_old, delta, scale = 1.0, 0.0, 1.0
     resid = np.inf
     for it in range(1, max_iter + 1):
@@ -218,13 +219,16 @@ def polonsky_keer(
             w *= scale
             return p, gbar, w, it, resid
         if precondition:
-            op.inverse_into(m, r, work)
-            zbar, G = _preconditioned_sums(rv, gv, av)
-            _direction_pass(rv, av, tv, delta * (G / g_old), zbar)
+            zv = op.inverse_single(m).reshape(-1)
+            zbar, G = _preconditioned_sums(zv, gv, av)
+            _direction_pass(zv, av, tv, delta * (G / g_old), zbar)
         else:
             _direction_pass(gv, av, tv, delta * (G / g_old), 0.0)
         g_old = G
-        op.apply_into(t, r, work)
+        if precondition:
+            rv = op.apply_single(t).reshape(-1)
+        else:
+            op.apply_into(t, r, work)
         tau, stiff = _step_length(rv, tv, gv, av)
         overlap, psum = _update_pass(pv, tv, gv, scale, tau, tau * stiff if precondition else tau)
         delta = 0.0 if overlap > (RESTART_FRACTION * nact if precondition else 0) else 1.0

@@ -59,6 +59,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from bem._runtime import parallel
+from bem._runtime.fft import spectral_multiply
 from bem.material.viscoelastic import Material
 from bem.operator.boxfft import fft_shape, kernel_hat
 from bem.operator.influence import influence_table
@@ -299,21 +300,6 @@ def continuous_multiplier(material: Material, velocity: float, kx: np.ndarray, k
     return 2.0 * (1.0 - material.nu**2) / (material.E * k) * sliding_factors(material, velocity, kx)
 
 
-def _rows_forward(lo: int, hi: int, x: np.ndarray, spec: np.ndarray) -> None:
-    np.fft.rfft(x[lo:hi], axis=1, out=spec[lo:hi])
-
-
-def _columns_multiply(lo: int, hi: int, spec: np.ndarray, mult: np.ndarray) -> None:
-    block = spec[:, lo:hi]
-    np.fft.fft(block, axis=0, out=block)
-    np.multiply(block, mult[:, lo:hi], out=block)
-    np.fft.ifft(block, axis=0, out=block)
-
-
-def _rows_inverse(lo: int, hi: int, spec: np.ndarray, out: np.ndarray) -> None:
-    np.fft.irfft(spec[lo:hi], n=out.shape[1], axis=1, out=out[lo:hi])
-
-
 def _reciprocal(mult: np.ndarray) -> np.ndarray:
     """``1 / mult`` where ``mult`` is not 0, 0 where it is (the inverse of a multiplier that drops the mean
     or a mode it cannot invert)."""
@@ -321,24 +307,6 @@ def _reciprocal(mult: np.ndarray) -> np.ndarray:
     nz = mult != 0
     inv[nz] = 1.0 / mult[nz]
     return inv
-
-
-def _spectral_product(x: np.ndarray, out: np.ndarray, spec: np.ndarray, mult: np.ndarray) -> None:
-    """``out = irfft2(mult * rfft2(x))`` with the spectrum in ``spec`` (``(nx, ny // 2 + 1)``, complex).
-    From :data:`bem._runtime.parallel.FFT_PARALLEL_MIN` elements on, the two-dimensional transform is split
-    into its one-dimensional passes (real transforms along rows, complex ones along columns, the multiplier
-    applied between), each on blocks of rows or columns run on the kernel threads (numpy's transforms
-    release the GIL): numpy's transforms write into ``out=`` but run on one thread, scipy's run on several
-    but allocate every result. The same one-dimensional transforms in the same order as
-    :func:`numpy.fft.rfftn` and :func:`numpy.fft.irfftn`: the same result to the last bit."""
-    if parallel.fft_workers(x.size) == 1:
-        np.fft.rfftn(x, axes=(0, 1), out=spec)
-        np.multiply(spec, mult, out=spec)
-        np.fft.irfftn(spec, s=x.shape, axes=(0, 1), out=out)
-        return
-    parallel.run_blocks(_rows_forward, x.shape[0], x, spec)
-    parallel.run_blocks(_columns_multiply, spec.shape[1], spec, mult)
-    parallel.run_blocks(_rows_inverse, x.shape[0], spec, out)
 
 
 @dataclass
@@ -378,6 +346,32 @@ class SurfaceOperator:
             self._fft_shape = fft_shape(*self.shape)
             self._hat = self._mult = kernel_hat(self.table, *self.shape)
 
+    @property
+    def fft_shape(self) -> tuple[int, int]:
+        """The transform grid: ``shape`` on a periodic map, the zero-padded grid on a free one."""
+        return self._fft_shape
+
+    def transform(
+        self, x: np.ndarray, hat: np.ndarray, spec: np.ndarray | None = None, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``irfft2(hat * rfft2(x))`` on the transform grid (:attr:`fft_shape`; ``x`` of the map's shape is
+        zero-padded to it) in ``x``'s precision (float32 with a float32 or complex64 ``hat``), into the
+        buffers ``spec`` (complex, ``(fx, fy // 2 + 1)``) and ``out`` (real, :attr:`fft_shape`) when given
+        (:func:`bem._runtime.fft.spectral_multiply`); the whole transform grid is returned (the map is its
+        leading ``shape`` block). Not counted in :attr:`products`."""
+        fx, fy = self._fft_shape
+        if x.shape != (fx, fy):
+            padded = np.zeros((fx, fy), dtype=x.dtype)
+            padded[: x.shape[0], : x.shape[1]] = x
+            x = padded
+        x = np.ascontiguousarray(x)
+        if spec is None:
+            spec = np.empty((fx, fy // 2 + 1), dtype=np.complex64 if x.dtype == np.float32 else complex)
+        if out is None:
+            out = np.empty((fx, fy), dtype=x.dtype)
+        spectral_multiply(x, hat, spec, out, parallel.map_fft_workers(x.size))
+        return out
+
     def _convolve(self, p: np.ndarray, hat: np.ndarray, single: bool = False) -> np.ndarray:
         """``p`` convolved by the multiplier ``hat`` (zero-padded on a free map); ``single``: in single
         precision (``hat`` float32 or complex64, the result float32)."""
@@ -391,11 +385,7 @@ class SurfaceOperator:
             cast = np.empty(p.shape, dtype=np.float32)
             np.subtract(p, p.mean() if self.periodic else 0.0, out=cast, casting="unsafe")
             p = cast
-        w = parallel.fft_workers(p.size)
-        s = self._fft_shape
-        spec = sfft.rfft2(p, s=s, workers=w)
-        spec *= hat
-        return sfft.irfft2(spec, s=s, workers=w, overwrite_x=True)[: self.shape[0], : self.shape[1]]
+        return self.transform(p, hat)[: self.shape[0], : self.shape[1]]
 
     def _inverse_multiplier(self) -> np.ndarray:
         """``1 / mult`` (0 where ``mult`` is), built on first use and kept (real for a symmetric periodic
@@ -405,14 +395,26 @@ class SurfaceOperator:
             self._inv_mult = _reciprocal(self._mult)
         return self._inv_mult
 
-    def _single_multiplier(self, name: str) -> np.ndarray:
-        """The multiplier (``"apply"``) or its reciprocal (``"inverse"``) in single precision (float32 when
-        real, complex64), built on first use and kept."""
-        if name not in self._multipliers:
+    def multiplier(self, name: str, single: bool = False) -> np.ndarray:
+        """A multiplier of :meth:`transform` on the transform grid, in single precision (float32 when real,
+        else complex64) or double, built on first use and kept: ``"apply"`` the operator's (length^3/force),
+        ``"inverse"`` its reciprocal (the circulant inverse), ``"wake-inverse"`` ``F_d / A``, the inverse of
+        the elastic-like factor ``S_d = A / F_d`` left by the creep wake (:mod:`bem.surface.wake`)."""
+        key = f"{name}/{'single' if single else 'double'}"
+        if key not in self._multipliers:
             assert self._mult is not None
-            mult = self._mult if name == "apply" else self._inverse_multiplier()
-            self._multipliers[name] = mult.astype(np.float32 if mult.dtype.kind == "f" else np.complex64)
-        return self._multipliers[name]
+            if name == "apply":
+                mult = self._mult
+            elif name == "inverse":
+                mult = self._inverse_multiplier()
+            elif name == "wake-inverse" and self.wake is not None:
+                mult = self._inverse_multiplier() * self.wake.symbol(self._fft_shape[0], self.pixel)[:, None]
+            else:
+                raise ValueError(f"multiplier {name!r}: one of 'apply', 'inverse', 'wake-inverse' (with a wake)")
+            if single:
+                mult = mult.astype(np.float32 if mult.dtype.kind == "f" else np.complex64)
+            self._multipliers[key] = mult
+        return self._multipliers[key]
 
     def apply_single(self, p: np.ndarray) -> np.ndarray:
         """:meth:`apply` in single precision (float32 result; transforms and multiplier in float32 and
@@ -420,35 +422,12 @@ class SurfaceOperator:
         correction whose residual is formed in double precision by :meth:`apply` (mixed-precision iterative
         refinement). Counted in :attr:`products`."""
         self.products += 1
-        return self._convolve(p, self._single_multiplier("apply"), single=True)
+        return self._convolve(p, self.multiplier("apply", single=True), single=True)
 
-    def restricted_inverse(self, r: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """Approximate ``(P A P^T)^-1`` (``P`` the restriction to ``mask``) of the displacement ``r`` (length,
-        0 outside ``mask``): a preconditioner (force/length^2; restrict the result to ``mask``). With a
-        :attr:`wake` (:mod:`bem.surface.wake`) the operator is split ``A = S_d F_d`` and the wake inverted
-        exactly on the set, ``P S_d^-1 P^T (P F_d P^T)^-1 r``; without, the circulant inverse
-        ``P A^-1 P^T r``."""
-        if self.wake is None:
-            return self.circulant_inverse(r)
-        q = self.wake.restricted_inverse(np.asarray(r, dtype=float), mask)
-        return self._convolve(q, self._wake_inverse(np.complex128))
-
-    def restricted_inverse_single(self, r: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """:meth:`restricted_inverse` in single precision, like :meth:`apply_single` (float32)."""
-        if self.wake is None:
-            return self._convolve(r, self._single_multiplier("inverse"), single=True)
-        q = self.wake.restricted_inverse(np.asarray(r, dtype=float), mask)
-        return self._convolve(q, self._wake_inverse(np.complex64), single=True)
-
-    def _wake_inverse(self, dtype: type) -> np.ndarray:
-        """``F_d / A``: the inverse of the operator's elastic-like factor ``S_d = A / F_d`` (kept per
-        dtype)."""
-        key = f"inverse/wake/{np.dtype(dtype).name}"
-        if key not in self._multipliers:
-            assert self.wake is not None
-            wake = self.wake.symbol(self._fft_shape[0], self.pixel)[:, None]
-            self._multipliers[key] = (self._inverse_multiplier() * wake).astype(dtype)
-        return self._multipliers[key]
+    def inverse_single(self, r: np.ndarray) -> np.ndarray:
+        """:meth:`circulant_inverse` in single precision, like :meth:`apply_single` (float32; not counted in
+        :attr:`products`)."""
+        return self._convolve(r, self.multiplier("inverse", single=True), single=True)
 
     def workspace(self) -> tuple[np.ndarray, ...]:
         """Buffers of :meth:`apply_into`: the spectrum (complex); on a free map also the zero-padded input and
@@ -461,7 +440,7 @@ class SurfaceOperator:
 
     def apply_into(self, p: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...]) -> np.ndarray:
         """:meth:`apply` into ``out`` (``shape``, float64, C-contiguous; length) with the buffers ``work`` of
-        :meth:`workspace`: no allocation per product (numpy's transforms with ``out=``); ``p``
+        :meth:`workspace`: no allocation per product (:func:`bem._runtime.fft.spectral_multiply`); ``p``
         (force/length^2) is left unchanged. A symmetric periodic operator multiplies by its real symbol."""
         self.products += 1
         assert self._mult is not None
@@ -482,11 +461,11 @@ class SurfaceOperator:
             )
         spec = work[0]
         if self.periodic:
-            _spectral_product(p, out, spec, mult)
+            self.transform(p, mult, spec, out)
             return out
         padded, full = work[1], work[2]
         padded[: self.shape[0], : self.shape[1]] = p  # the rest stays 0
-        _spectral_product(padded, full, spec, mult)
+        self.transform(padded, mult, spec, full)
         out[...] = full[: self.shape[0], : self.shape[1]]
         return out
 

@@ -24,7 +24,7 @@ Methods
   a mixed-precision iterative refinement and the result is that of double-precision inner solves: 3e-15 of
   max p apart in tests/bem/test_surface_wake.py). The preconditioner splits off the creep wake, inverted
   exactly on the set (:mod:`bem.surface.wake`), and applies the circulant inverse of the rest
-  (:meth:`bem.surface.operator.SurfaceOperator.restricted_inverse`), with the border's Schur complement
+  (:class:`bem.surface.restricted.RestrictedOperator`), with the border's Schur complement
   (on the full periodic cell the exact inverse). A periodic map of even sides of at least
   :data:`NESTED_MIN` pixels starts from the solution of its 2 x 2-coarsened map, recursively, like the
   elastic one, the coarsest from full contact (uniform pressure); a free map from the Polonsky-Keer
@@ -55,6 +55,7 @@ from bem.solver.gmres import gmres
 from bem.solver.solution import ContactError
 from bem.surface.cg import polonsky_keer
 from bem.surface.operator import SurfaceOperator, surface_operator
+from bem.surface.restricted import RestrictedOperator
 
 #: Most Polonsky-Keer iterations (each costs two operator products and one circulant inverse).
 MAX_PK_ITERATIONS = 5000
@@ -79,6 +80,9 @@ GAP_FLOOR = 0.5
 #: down to FLOOR_MIN * GAP_FLOOR (then the solve has failed).
 FLOOR_STEP = 0.1
 FLOOR_MIN = 1e-4
+#: GMRES of the active set runs its products and preconditioner in single precision (module docstring);
+#: False: in double precision (the reference the single-precision solve is tested against).
+INNER_SINGLE = True
 #: Tolerance of the symmetric-part start of the non-symmetric solve (a start: its set is corrected).
 START_TOL = 1e-2
 #: Nested Polonsky-Keer: a map of even sides whose smaller side is at least NESTED_MIN pixels starts from
@@ -313,58 +317,65 @@ def _solve_set(
     is ``alpha/n (sum p - P/d^2)``), so ``floor = tol/2`` meets the complementarity tolerance ``tol``
     (:func:`complementarity_residual`) with the pixel set settled; ``w = A p``
     (length) on the whole grid, from the products that form the start's residual and GMRES's true residual
-    of its last cycle (linearity: ``A (p0 + dp) = A p0 + A dp``), so the step needs no product of its own."""
-    idx = np.flatnonzero(mask.ravel())
+    of its last cycle (linearity: ``A (p0 + dp) = A p0 + A dp``), so the step needs no product of its own;
+    with single-precision inner solves (:data:`INNER_SINGLE`) ``A dp`` carries their relative error of
+    about 1e-7 (:func:`_active_set` forms the accepted solution's ``w`` anew)."""
+    restricted = RestrictedOperator(op, mask, single=INNER_SINGLE)
+    idx = restricted.index
     n = idx.size
     alpha = op.self_compliance  # D = alpha d: the border column in displacement units
     row = alpha / n  # the load row row * sum(p): a displacement too
-    full = np.zeros(op.shape)
-
-    def scatter(v: np.ndarray) -> np.ndarray:
-        full.ravel()[idx] = v  # 0 outside the set, which is fixed in a solve
-        return full
 
     def bordered(wz: np.ndarray, z: np.ndarray) -> np.ndarray:
         # (a single-precision wz is gathered in double: the border term is added in double)
         return np.concatenate([wz.ravel()[idx].astype(float, copy=False) - alpha * z[n], [row * z[:n].sum()]])
 
-    # GMRES solves for the correction dz of the start, whose true residual (check) is formed in double
-    # precision: its products and preconditioner run in single precision, whose relative error (about 1e-7)
-    # is far below the reduction each solve asks of the correction (mixed-precision iterative refinement:
-    # one refinement per active-set step).
+    # GMRES solves for the correction dz of the start, whose residual r0 is formed in double precision: its
+    # products, preconditioner and true-residual check run in single precision, whose relative error (about
+    # 1e-7 of the correction's) is far below the reduction each solve asks of the correction
+    # (mixed-precision iterative refinement: one refinement per active-set step).
     def matvec(z: np.ndarray) -> np.ndarray:
-        return bordered(op.apply_single(scatter(z[:n])), z)
+        out = np.empty(n + 1)
+        restricted.apply(z[:n], alpha * z[n], out[:n])
+        out[n] = row * z[:n].sum()
+        return out
 
     last: list[np.ndarray] = []  # the correction GMRES multiplied last and its product on the whole grid
 
     def check(z: np.ndarray) -> np.ndarray:
-        wz = op.apply(scatter(z[:n]))
+        wz = (op.apply_single if INNER_SINGLE else op.apply)(restricted.scatter(z[:n]))
         last[:] = [z.copy(), wz]
         return bordered(wz, z)
 
-    def inverse(r: np.ndarray) -> np.ndarray:
-        return op.restricted_inverse_single(scatter(r), mask).ravel()[idx].astype(float)
+    inverse = restricted.inverse
 
     if op.periodic and n == f.size:
         # the full cell: A 1 = 0, so the mean of the residual on the set fixes the approach and the load row
         # the mean pressure; the inverse (which drops the mean) acts on the rest: the exact inverse
         def precond(r: np.ndarray) -> np.ndarray:
-            return np.concatenate([inverse(r[:n]) + r[n] / (row * n), [-float(r[:n].mean()) / alpha]])
+            out = np.empty(n + 1)
+            inverse(r[:n], out[:n])
+            out[:n] += r[n] / (row * n)
+            out[n] = -float(r[:n].mean()) / alpha
+            return out
 
     else:
         m1 = inverse(np.ones(n))
         s1 = float(m1.sum())  # the Schur complement of the border
 
         def precond(r: np.ndarray) -> np.ndarray:
-            q = inverse(r[:n])
+            out = np.empty(n + 1)
+            q = inverse(r[:n], out[:n])
             d = (r[n] / row - q.sum()) / (alpha * s1)
-            return np.concatenate([q + alpha * d * m1, [d]])
+            q += (alpha * d) * m1
+            out[n] = d
+            return out
 
     rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
     # An inexact step: GMRES on the correction, A dz = r0, reduces the residual of the start by rtol (so
     # every step makes progress, also from a start already close), never below what the tolerance needs.
-    w0 = op.apply(scatter(z0[:n]))
+    w0 = op.apply(restricted.scatter(z0[:n]))
     r0 = rhs - bordered(w0, z0)
     r0n = float(np.linalg.norm(r0))
     target = max(rtol * r0n, floor * min(float(np.ptp(w0)), alpha * load / (n * op.pixel**2)))
@@ -412,6 +423,11 @@ def _active_set(
         if start or not neg.any():
             # done when the residual (tension and penetration of pixels outside the set included) is met
             resid = complementarity_residual(p, g, w, load, op.pixel)
+            if resid <= tol and not start and INNER_SINGLE:
+                # the solution's own displacement and residual, in double precision
+                w = op.apply(p)
+                g = f - D + w
+                resid = complementarity_residual(p, g, w, load, op.pixel)
             if resid <= tol:
                 return np.clip(p, 0.0, None), D, w, it, lin, resid
         if not neg.any() and not pen.any():  # settled: the next solve reduces the residual further

@@ -261,31 +261,58 @@ class _Depth:
 
 
 def _periodic_spectra(
-    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float, deviatoric: bool = False
+    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float, deviatoric: bool = False,
+    buffer: np.ndarray | None = None,
 ) -> np.ndarray:
     """The six stress spectra ``(6, nx, ny // 2 + 1)`` at depth ``z`` of the pressure spectrum ``ph``
     (``rfft2`` of the pixel pressures), aliases folded; with ``deviatoric`` the five
-    ``(xx - yy, yy - zz, xy, yz, zx)`` on the columns that can be non-zero only (:class:`_Depth`)."""
+    ``(xx - yy, yy - zz, xy, yz, zx)`` on the columns that can be non-zero only (:class:`_Depth`).
+    ``buffer``: written into its leading block (a view of it is returned) instead of a new array."""
     dz = _Depth.at(shape, pixel, z)
     ncol = dz.columns if deviatoric else dz.ky.size
-    out = np.empty((5 if deviatoric else 6, shape[0], ncol), dtype=complex)
+    size = (5 if deviatoric else 6, shape[0], ncol)
+    out = np.empty(size, dtype=complex) if buffer is None else buffer[: size[0], :, :ncol]
     square = (shape[0] + 1) // 2 if shape[0] == shape[1] and ncol == dz.ky.size else 0
     _spectra_kernel(dz.kx, dz.ky, dz.z, float(nu), dz.g, dz.rings, ALIAS_DECAY, dz.sxt, dz.syt, ph,
                     deviatoric, square, out)
     return out
 
 
+def _columns_inverse(lo: int, hi: int, spec: np.ndarray) -> None:
+    block = spec[:, :, lo:hi]
+    np.fft.ifft(block, axis=1, out=block)
+
+
+def _rows_real_inverse(lo: int, hi: int, spec: np.ndarray, out: np.ndarray) -> None:
+    np.fft.irfft(spec[lo:hi], n=out.shape[1], axis=1, out=out[lo:hi])
+
+
+class _PlaneWork:
+    """The buffers of :func:`_deviatoric_fields`, reused over the depths: the five spectra (complex) and
+    fields (real) of a plane; new arrays of that size per depth cost their page faults every time."""
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        nx, ny = shape
+        self.spectra = np.empty((5, nx, ny // 2 + 1), dtype=complex)
+        self.fields = np.empty((5, nx, ny))
+
+
 def _deviatoric_fields(
-    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float
+    ph: np.ndarray, shape: tuple[int, int], pixel: float, nu: float, z: float, work: _PlaneWork
 ) -> np.ndarray:
     """The five fields ``(5, nx, ny)`` ``(xx - yy, yy - zz, xy, yz, zx)`` at depth ``z`` below every pixel
-    centre (unit of the pressure): the inverse along ``x`` on the non-zero ``ky`` columns only, then along
-    ``y`` (the two passes of ``irfft2``)."""
+    centre (unit of the pressure), in ``work.fields``: the inverse along ``x`` on the non-zero ``ky``
+    columns only, then along ``y`` (the two passes of ``irfft2``, each on blocks of columns or rows run on
+    the kernel threads)."""
     nx, ny = shape
-    spec = _periodic_spectra(ph, shape, pixel, nu, z, deviatoric=True)
-    cols = sfft.ifft(spec, axis=1, workers=parallel.fft_workers(spec.size), overwrite_x=True)
-    # irfft pads the columns cut off with zeros
-    return sfft.irfft(cols, n=ny, axis=2, workers=parallel.fft_workers(5 * nx * ny), overwrite_x=True)
+    spec = _periodic_spectra(ph, shape, pixel, nu, z, deviatoric=True, buffer=work.spectra)
+    ncol = spec.shape[2]
+    cost = 5 * nx * ncol * max(1, int(np.log2(nx)))
+    parallel.run_blocks(_columns_inverse, ncol, spec, cost=cost)
+    # the rows of all five fields at once; irfft pads the columns cut off with zeros
+    rows = spec.reshape(5 * nx, ncol)
+    parallel.run_blocks(_rows_real_inverse, 5 * nx, rows, work.fields.reshape(5 * nx, ny), cost=cost)
+    return work.fields
 
 
 def stress_plane(pressure: np.ndarray, pixel: float, nu: float, z: float, periodic: bool) -> np.ndarray:
@@ -380,11 +407,12 @@ def reduced_stress_lines(
     cand = np.empty((z.size, nc), dtype=np.intp)
     cand_rows = np.empty((z.size, nc, nx))
     running = np.full(ny, -np.inf)
+    work = _PlaneWork(p.shape) if periodic else None
+    vm = np.empty(p.shape)
     for k, zk in enumerate(z):
         if periodic:
-            assert ph is not None
-            vm = np.empty(p.shape)
-            _von_mises_deviatoric(_deviatoric_fields(ph, p.shape, pixel, nu, float(zk)), vm)
+            assert ph is not None and work is not None
+            _von_mises_deviatoric(_deviatoric_fields(ph, p.shape, pixel, nu, float(zk), work), vm)
         else:
             vm = von_mises(stress_on_plane(PressurePatch(0.0, 0.0, float(pixel), p), float(nu), float(zk))[2])
         line_max[k] = vm.max(axis=0)

@@ -57,10 +57,12 @@ class WakeFilter:
         memory = self.weights[:, None] * z[None, :] / (1.0 - self.decay[:, None] * z[None, :])
         return self.own + memory.sum(axis=0)
 
-    def restricted_inverse(self, t: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    def restricted_inverse(self, t: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """``p`` (same dtype and shape as ``t``, 0 outside ``mask``) with ``F_d p = t`` on ``mask`` (axis 0 =
-        ``x``): the exact inverse of ``P F_d P^T`` (to ``exp(-WRAP_DECAYS/2)`` on a periodic line)."""
-        out = np.zeros_like(t)
+        ``x``): the exact inverse of ``P F_d P^T`` (to ``exp(-WRAP_DECAYS/2)`` on a periodic line). ``out``:
+        written instead of a new array; it may be ``t`` itself (each row is read before it is written)."""
+        if out is None:
+            out = np.empty_like(t)
         if self.periodic:
             longest = float(np.max(-1.0 / np.log(self.decay)))  # decay length in pixels
             lead = int(np.ceil(WRAP_DECAYS * longest))
@@ -77,7 +79,7 @@ def _restricted_inverse(
 ) -> None:
     """Rows from the last to the first (the memory comes from larger ``x``), all columns at once; first
     ``lead`` rows ending at row 0 from zero memory, cyclically (the memory that wraps around), then every
-    row. Branch free over the columns (the mask as a factor), so that the row loop vectorises."""
+    row, each read before it is written (``out`` may be ``t``). Branch free over the columns (the mask as a factor), so that the row loop vectorises."""
     nx, ny = t.shape
     nk = decay.size
     memory = np.zeros((nk, ny))

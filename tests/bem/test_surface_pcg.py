@@ -117,8 +117,8 @@ def test_threaded_product_equals_the_serial_one(monkeypatch, periodic, shape):
     try:
         op.apply_into(p, serial, work)
         parallel.set_threads(3)  # more blocks than some of the passes have rows or columns to split
-        monkeypatch.setattr(parallel, "FFT_PARALLEL_MIN", 1)
+        monkeypatch.setattr(parallel, "MAP_FFT_PARALLEL_MIN", 1)
         op.apply_into(p, threaded, work)
     finally:
         parallel.set_threads(old)
-    np.testing.assert_array_equal(threaded, serial)  # the same one-dimensional transforms in the same order
+    np.testing.assert_array_equal(threaded, serial)  # the same one-dimensional transforms, split over lines

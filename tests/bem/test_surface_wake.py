@@ -102,8 +102,7 @@ def test_wake_split_preconditioner_takes_fewer_gmres_iterations(rough_map, perio
 
 def _double_precision(monkeypatch):
     """The inner GMRES of the active set in double precision: the single-precision products replaced."""
-    monkeypatch.setattr(SurfaceOperator, "apply_single", SurfaceOperator.apply)
-    monkeypatch.setattr(SurfaceOperator, "restricted_inverse_single", SurfaceOperator.restricted_inverse)
+    monkeypatch.setattr(surface_solver, "INNER_SINGLE", False)
 
 
 @pytest.mark.parametrize("pressure", [0.01, 0.12])  # partial contact; all but 8 of 4096 pixels
