@@ -23,12 +23,60 @@ costs:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
+import numba as nb
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
 _LARTG = get_lapack_funcs("lartg", dtype=np.float64)
+
+
+@nb.njit(cache=True, nogil=True, fastmath=True)
+def _orthogonalise(basis: np.ndarray, col: int, h: np.ndarray) -> tuple[float, float]:
+    """Modified Gram-Schmidt of the new vector ``basis[col + 1]`` against ``basis[0..col]``, in place:
+    ``h[k]`` = its projection on row ``k``, each projection's dot product formed in the pass that removes the
+    previous one (one pass per basis vector, where numpy takes three). Returns the norms before and after."""
+    w = basis[col + 1]
+    n = w.size
+    before = 0.0
+    d = 0.0
+    v = basis[0]
+    for i in range(n):
+        before += w[i] * w[i]
+        d += v[i] * w[i]
+    after = 0.0
+    for k in range(col + 1):
+        h[k] = d
+        hk = d
+        v = basis[k]
+        d = 0.0
+        if k < col:
+            nxt = basis[k + 1]
+            for i in range(n):
+                wi = w[i] - hk * v[i]
+                w[i] = wi
+                d += nxt[i] * wi
+        else:
+            for i in range(n):
+                wi = w[i] - hk * v[i]
+                w[i] = wi
+                after += wi * wi
+    return math.sqrt(before), math.sqrt(after)
+
+
+@nb.njit(cache=True, nogil=True, fastmath=True)
+def _combine(basis: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``sum_k y[k] basis[k]`` over the rows ``k < y.size``, in one pass."""
+    n = basis.shape[1]
+    u = np.zeros(n)
+    for k in range(y.size):
+        yk = y[k]
+        v = basis[k]
+        for i in range(n):
+            u[i] += yk * v[i]
+    return u
 
 
 def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarray], np.ndarray],
@@ -62,14 +110,14 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
     ptol_factor = 1.0
     ptol = (bnrm if right else float(np.linalg.norm(psolve(b)))) * min(1.0, rtol)
     its = cycles = 0
-    scratch = np.empty(n)  # the products of the updates: one buffer, no temporary per update
     for restart, count in phases:
         restart = min(restart, n)
+        basis = np.empty((restart + 1, n))  # the Krylov basis, one row per vector (rows filled in order)
         for _ in range(count):
             cycles += 1
-            v = [r.copy() if right else psolve(r)]
-            beta = float(np.linalg.norm(v[0]))
-            v[0] = v[0] / beta
+            v0 = r if right else psolve(r)
+            beta = float(np.linalg.norm(v0))
+            np.divide(v0, beta, out=basis[0])
             h = np.zeros((restart, restart + 1))
             givens = np.zeros((restart, 2))
             s = np.zeros(restart + 1)
@@ -77,21 +125,15 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
             breakdown = False
             presid = beta
             for col in range(restart):
-                # orthogonalised and scaled in place (the basis keeps it): temporaries of the vectors' size
-                # cost their allocation and page faults at every step
-                w = np.ascontiguousarray(matvec(psolve(v[col])) if right else psolve(matvec(v[col])), dtype=float)
-                h0 = float(np.linalg.norm(w))
-                for k in range(col + 1):
-                    h[col, k] = float(np.dot(v[k], w))
-                    w -= np.multiply(v[k], h[col, k], out=scratch)
-                h1 = float(np.linalg.norm(w))
+                w = basis[col + 1]
+                w[...] = matvec(psolve(basis[col])) if right else psolve(matvec(basis[col]))
+                h0, h1 = _orthogonalise(basis, col, h[col])
                 h[col, col + 1] = h1
                 if h1 <= eps * h0:
                     h[col, col + 1] = 0.0
                     breakdown = True
                 else:
                     w /= h1
-                v.append(w)
                 for k in range(col):
                     c, sn = givens[k]
                     n0, n1 = h[col, k], h[col, k + 1]
@@ -111,9 +153,7 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
                 if y[k] != 0.0:
                     y[k] /= h[k, k]
                     y[:k] -= y[k] * h[k, :k]
-            u = np.zeros(n)
-            for k in range(col + 1):  # no stacked copy of the basis
-                u += np.multiply(v[k], y[k], out=scratch)
+            u = _combine(basis, y)
             x += psolve(u) if right else u
             r = b - (check if check is not None and presid <= ptol else matvec)(x)
             rnorm = float(np.linalg.norm(r))
