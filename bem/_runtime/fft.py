@@ -1,5 +1,6 @@
-"""The product of a real two-dimensional field with a Fourier multiplier, ``out = irfft2(mult * rfft2(x))``,
-into buffers the caller keeps: pocketfft, the transform library of :mod:`scipy.fft`, through its binding's
+"""Real two-dimensional transforms into buffers the caller keeps: the product of a field with a Fourier
+multiplier, ``out = irfft2(mult * rfft2(x))`` (:func:`spectral_multiply`), and the inverse of a stack of
+spectra (:func:`inverse_into`), by pocketfft, the transform library of :mod:`scipy.fft`, through its binding's
 ``out=`` (``scipy.fft._pocketfft.pypocketfft``), which the public :mod:`scipy.fft` functions do not expose.
 
 Why buffers: every public ``scipy.fft`` call returns a new array, and a solve that multiplies a 1024² map a
@@ -22,7 +23,7 @@ try:  # the binding of scipy's pocketfft; its absence is handled (module docstri
 except ImportError:  # pragma: no cover - depends on the scipy build
     _pocketfft = None
 
-#: Whether :func:`spectral_multiply` writes through pocketfft's ``out=`` (decided on first use).
+#: Whether the transforms write through pocketfft's ``out=`` (decided on first use).
 BUFFERED: bool | None = None
 
 
@@ -61,12 +62,30 @@ def _binding_works() -> bool:
     return True
 
 
+def _use_binding() -> bool:
+    global BUFFERED
+    if BUFFERED is None:
+        BUFFERED = _binding_works()
+    return BUFFERED
+
+
+def inverse_into(spec: np.ndarray, out: np.ndarray, columns: int, workers: int = 1) -> None:
+    """``out = irfft2(spec)`` over the last two axes (``irfft2``'s normalisation) of a stack of spectra
+    ``spec`` (``(..., nx, ny // 2 + 1)``, complex, overwritten) whose columns from ``columns`` on are 0 (the
+    pass along ``x`` skips them); ``out`` ``(..., nx, ny)`` real of the same precision, C-contiguous."""
+    ny = out.shape[-1]
+    ax = spec.ndim - 2
+    if _use_binding():
+        head = spec[..., :columns]
+        _pocketfft.c2c(head, axes=(ax,), forward=False, inorm=2, out=head, nthreads=workers)
+        _pocketfft.c2r(spec, axes=(ax + 1,), lastsize=ny, forward=False, inorm=2, out=out, nthreads=workers)
+    else:
+        out[...] = sfft.irfft2(spec, s=out.shape[-2:], axes=(ax, ax + 1), workers=workers)
+
+
 def spectral_multiply(x: np.ndarray, mult: np.ndarray, spec: np.ndarray, out: np.ndarray, workers: int = 1) -> None:
     """``out = irfft2(mult * rfft2(x))`` (any units: the multiplier's times ``x``'s) on ``workers`` threads.
     ``x`` and ``out`` real, C-contiguous, of one shape ``(nx, ny)`` and precision (float32 or float64);
     ``spec`` complex of that precision, ``(nx, ny // 2 + 1)``, overwritten; ``mult`` broadcast to
     ``spec``'s shape. ``x`` is left unchanged."""
-    global BUFFERED
-    if BUFFERED is None:
-        BUFFERED = _binding_works()
-    (_buffered if BUFFERED else _public)(x, mult, spec, out, workers)
+    (_buffered if _use_binding() else _public)(x, mult, spec, out, workers)

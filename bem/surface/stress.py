@@ -39,6 +39,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from bem._runtime import parallel
+from bem._runtime.fft import inverse_into
 from bem.grid import PressurePatch
 from bem.stress import stress_on_plane, stress_on_xz_plane, von_mises
 
@@ -278,23 +279,17 @@ def _periodic_spectra(
     return out
 
 
-def _columns_inverse(lo: int, hi: int, spec: np.ndarray) -> None:
-    block = spec[:, :, lo:hi]
-    np.fft.ifft(block, axis=1, out=block)
-
-
-def _rows_real_inverse(lo: int, hi: int, spec: np.ndarray, out: np.ndarray) -> None:
-    np.fft.irfft(spec[lo:hi], n=out.shape[1], axis=1, out=out[lo:hi])
-
-
 class _PlaneWork:
     """The buffers of :func:`_deviatoric_fields`, reused over the depths: the five spectra (complex) and
-    fields (real) of a plane; new arrays of that size per depth cost their page faults every time."""
+    fields (real) of a plane; new arrays of that size per depth cost their page faults every time. The
+    spectra's columns from ``dirty`` on are 0 (the inverse transform needs the columns a depth cuts off
+    zero)."""
 
     def __init__(self, shape: tuple[int, int]) -> None:
         nx, ny = shape
-        self.spectra = np.empty((5, nx, ny // 2 + 1), dtype=complex)
+        self.spectra = np.zeros((5, nx, ny // 2 + 1), dtype=complex)
         self.fields = np.empty((5, nx, ny))
+        self.dirty = 0
 
 
 def _deviatoric_fields(
@@ -302,16 +297,13 @@ def _deviatoric_fields(
 ) -> np.ndarray:
     """The five fields ``(5, nx, ny)`` ``(xx - yy, yy - zz, xy, yz, zx)`` at depth ``z`` below every pixel
     centre (unit of the pressure), in ``work.fields``: the inverse along ``x`` on the non-zero ``ky``
-    columns only, then along ``y`` (the two passes of ``irfft2``, each on blocks of columns or rows run on
-    the kernel threads)."""
-    nx, ny = shape
+    columns only, then along ``y`` (:func:`bem._runtime.fft.inverse_into`)."""
     spec = _periodic_spectra(ph, shape, pixel, nu, z, deviatoric=True, buffer=work.spectra)
     ncol = spec.shape[2]
-    cost = 5 * nx * ncol * max(1, int(np.log2(nx)))
-    parallel.run_blocks(_columns_inverse, ncol, spec, cost=cost)
-    # the rows of all five fields at once; irfft pads the columns cut off with zeros
-    rows = spec.reshape(5 * nx, ncol)
-    parallel.run_blocks(_rows_real_inverse, 5 * nx, rows, work.fields.reshape(5 * nx, ny), cost=cost)
+    if work.dirty > ncol:  # columns a shallower depth wrote and this one cuts off
+        work.spectra[:, :, ncol : work.dirty] = 0.0
+    work.dirty = ncol
+    inverse_into(work.spectra, work.fields, ncol, parallel.map_fft_workers(shape[0] * shape[1]))
     return work.fields
 
 

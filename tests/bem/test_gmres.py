@@ -86,3 +86,29 @@ def test_right_preconditioning_meets_the_true_tolerance_and_an_exact_inverse_tak
     x1, info1, its1 = gmres(lambda v: A @ v, lambda r: Ainv @ r, b, 1e-10, [(50, 10)], 500, right=True)
     assert (info1, its1) == (0, 1)
     np.testing.assert_allclose(A @ x1, b, rtol=0, atol=1e-10 * np.abs(b).max())
+
+
+def test_fused_gram_schmidt_is_modified_gram_schmidt():
+    from bem.solver.gmres import _orthogonalise
+
+    rng = np.random.default_rng(7)
+    n, col = 300, 4
+    basis = np.empty((col + 2, n))
+    q, _ = np.linalg.qr(rng.standard_normal((n, col + 1)))
+    basis[: col + 1] = q.T
+    w = rng.standard_normal(n)
+    basis[col + 1] = w
+    h = np.zeros(col + 2)
+    before, after = _orthogonalise(basis, col, h)
+    # the numpy iteration: project out one row after the other
+    ref = w.copy()
+    href = []
+    for k in range(col + 1):
+        href.append(float(q[:, k] @ ref))
+        ref -= href[-1] * q[:, k]
+    np.testing.assert_allclose(h[: col + 1], href, rtol=1e-12, atol=1e-12)
+    assert h[col + 1] == 0.0  # rows beyond the new vector's projections are not touched
+    np.testing.assert_allclose(basis[col + 1], ref, rtol=0, atol=1e-12)
+    assert before == pytest.approx(np.linalg.norm(w), rel=1e-13)
+    assert after == pytest.approx(np.linalg.norm(ref), rel=1e-12)
+    assert np.abs(basis[: col + 1] @ basis[col + 1]).max() < 1e-12
