@@ -34,36 +34,39 @@ _LARTG = get_lapack_funcs("lartg", dtype=np.float64)
 
 
 @nb.njit(cache=True, nogil=True, fastmath=True)
+def _norm_dot(w: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+    """``(w . w, v . w)`` in one pass."""
+    ww = 0.0
+    vw = 0.0
+    for i in range(w.size):
+        ww += w[i] * w[i]
+        vw += v[i] * w[i]
+    return ww, vw
+
+
+@nb.njit(cache=True, nogil=True, fastmath=True)
+def _remove_then_dot(w: np.ndarray, v: np.ndarray, h: float, u: np.ndarray) -> float:
+    """``w -= h v`` in place, returning ``u . w`` of the result (``u`` may be ``w``: its squared norm)."""
+    d = 0.0
+    for i in range(w.size):
+        wi = w[i] - h * v[i]
+        w[i] = wi
+        d += u[i] * wi
+    return d
+
+
 def _orthogonalise(basis: np.ndarray, col: int, h: np.ndarray) -> tuple[float, float]:
     """Modified Gram-Schmidt of the new vector ``basis[col + 1]`` against ``basis[0..col]``, in place:
     ``h[k]`` = its projection on row ``k``, each projection's dot product formed in the pass that removes the
-    previous one (one pass per basis vector, where numpy takes three). Returns the norms before and after."""
+    previous one (one compiled pass per basis vector, where numpy takes three; the rows are passed one by
+    one, as contiguous vectors, so that the passes vectorise). Returns the norms before and after."""
     w = basis[col + 1]
-    n = w.size
-    before = 0.0
-    d = 0.0
-    v = basis[0]
-    for i in range(n):
-        before += w[i] * w[i]
-        d += v[i] * w[i]
-    after = 0.0
+    before, d = _norm_dot(w, basis[0])
     for k in range(col + 1):
         h[k] = d
-        hk = d
-        v = basis[k]
-        d = 0.0
-        if k < col:
-            nxt = basis[k + 1]
-            for i in range(n):
-                wi = w[i] - hk * v[i]
-                w[i] = wi
-                d += nxt[i] * wi
-        else:
-            for i in range(n):
-                wi = w[i] - hk * v[i]
-                w[i] = wi
-                after += wi * wi
-    return math.sqrt(before), math.sqrt(after)
+        d = _remove_then_dot(w, basis[k], d, basis[k + 1])
+    # the last pass's dot product was with w itself: its squared norm
+    return math.sqrt(before), math.sqrt(max(d, 0.0))
 
 
 @nb.njit(cache=True, nogil=True, fastmath=True)
@@ -82,8 +85,8 @@ def _combine(basis: np.ndarray, y: np.ndarray) -> np.ndarray:
 def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarray], np.ndarray],
           b: np.ndarray, rtol: float, phases: Sequence[tuple[int, int]], maxiter: int,
           x0: np.ndarray | None = None, r0: np.ndarray | None = None,
-          check: Callable[[np.ndarray], np.ndarray] | None = None, right: bool = False
-          ) -> tuple[np.ndarray, int, int]:
+          check: Callable[[np.ndarray], np.ndarray] | None = None, right: bool = False,
+          basis_dtype: type = np.float64) -> tuple[np.ndarray, int, int]:
     """Solve ``A x = b`` (``matvec`` = ``A``, ``psolve`` = the preconditioner ``M ~ A^-1``) to
     ``|b - A x| <= rtol |b|``, left-preconditioned (scipy's iteration) or, ``right``, right-preconditioned.
 
@@ -91,7 +94,11 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
     restart), at most ``maxiter`` iterations in all; ``x0`` the start (default 0) and ``r0`` its residual
     ``b - A x0`` if known (else one product forms it); ``check``: ``A x`` computed another way for the
     true residual of a cycle that met its preconditioned target (the caller's own product, whose result it
-    keeps; default ``matvec``). Returns ``(x, info, iterations)``: ``info`` 0
+    keeps; default ``matvec``). ``matvec`` and ``psolve`` may return a buffer they reuse: each result is
+    copied or consumed before the next call. ``basis_dtype``: the Krylov basis's storage (``np.float32``
+    halves the memory traffic of the orthogonalisation, the inner solves' cost besides the products, for a
+    solve whose true residual is checked in double precision; the projections and the iterate stay
+    float64). Returns ``(x, info, iterations)``: ``info`` 0
     when converged, else the number of cycles run (the true residual then did not meet the tolerance).
     """
     n = len(b)
@@ -112,7 +119,7 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
     its = cycles = 0
     for restart, count in phases:
         restart = min(restart, n)
-        basis = np.empty((restart + 1, n))  # the Krylov basis, one row per vector (rows filled in order)
+        basis = np.empty((restart + 1, n), dtype=basis_dtype)  # one row per vector, filled in order
         for _ in range(count):
             cycles += 1
             v0 = r if right else psolve(r)

@@ -334,11 +334,14 @@ def _solve_set(
     # products, preconditioner and true-residual check run in single precision, whose relative error (about
     # 1e-7 of the correction's) is far below the reduction each solve asks of the correction
     # (mixed-precision iterative refinement: one refinement per active-set step).
+    # GMRES copies each product into its basis and consumes each preconditioned vector at once
+    # (bem.solver.gmres): both are returned in buffers kept for the set, not allocated per iteration
+    mv_out, pc_out = np.empty(n + 1), np.empty(n + 1)
+
     def matvec(z: np.ndarray) -> np.ndarray:
-        out = np.empty(n + 1)
-        restricted.apply(z[:n], alpha * z[n], out[:n])
-        out[n] = row * z[:n].sum()
-        return out
+        restricted.apply(z[:n], alpha * z[n], mv_out[:n])
+        mv_out[n] = row * z[:n].sum()
+        return mv_out
 
     last: list[np.ndarray] = []  # the correction GMRES multiplied last and its product on the whole grid
 
@@ -353,23 +356,21 @@ def _solve_set(
         # the full cell: A 1 = 0, so the mean of the residual on the set fixes the approach and the load row
         # the mean pressure; the inverse (which drops the mean) acts on the rest: the exact inverse
         def precond(r: np.ndarray) -> np.ndarray:
-            out = np.empty(n + 1)
-            inverse(r[:n], out[:n])
-            out[:n] += r[n] / (row * n)
-            out[n] = -float(r[:n].mean()) / alpha
-            return out
+            inverse(r[:n], pc_out[:n])
+            pc_out[:n] += r[n] / (row * n)
+            pc_out[n] = -float(r[:n].mean()) / alpha
+            return pc_out
 
     else:
         m1 = inverse(np.ones(n))
         s1 = float(m1.sum())  # the Schur complement of the border
 
         def precond(r: np.ndarray) -> np.ndarray:
-            out = np.empty(n + 1)
-            q = inverse(r[:n], out[:n])
+            q = inverse(r[:n], pc_out[:n])
             d = (r[n] / row - q.sum()) / (alpha * s1)
             q += (alpha * d) * m1
-            out[n] = d
-            return out
+            pc_out[n] = d
+            return pc_out
 
     rhs = np.concatenate([-f.ravel()[idx], [row * load / op.pixel**2]])
     z0 = np.concatenate([p0.ravel()[idx], [d0 / alpha]])
@@ -384,7 +385,8 @@ def _solve_set(
         p.ravel()[idx] = z0[:n]
         return p, float(alpha * z0[n]), w0, 0
     dz, _info, its = gmres(
-        matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS, check=check, right=True
+        matvec, precond, r0, target / r0n, GMRES_PHASES, GMRES_MAX_ITERATIONS, check=check, right=True,
+        basis_dtype=np.float32 if INNER_SINGLE else np.float64,
     )
     z = z0 + dz
     p.ravel()[idx] = z[:n]

@@ -58,3 +58,16 @@ def test_a_binding_that_gives_another_result_is_not_used(monkeypatch):
 
     monkeypatch.setattr(fft, "_pocketfft", Wrong)
     assert not fft._binding_works()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("columns", [1, 3, 9])
+def test_inverse_of_a_stack_with_cut_columns_is_irfft2(dtype, columns):
+    rng = np.random.default_rng(5)
+    ctype = np.complex64 if dtype == np.float32 else np.complex128
+    spec = (rng.standard_normal((3, 12, 9)) + 1j * rng.standard_normal((3, 12, 9))).astype(ctype)
+    spec[..., columns:] = 0.0
+    ref = sfft.irfft2(spec, s=(12, 16), axes=(1, 2))
+    out = np.empty((3, 12, 16), dtype=dtype)
+    fft.inverse_into(spec.copy(), out, columns, workers=2)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=20 * np.finfo(dtype).eps * np.abs(ref).max())

@@ -172,3 +172,17 @@ def test_fast_periodic_path_equals_the_direct_alias_sum(shape, monkeypatch):
     given = reduced_stress_lines(p, d, nu, z, True, track=2)
     assert np.abs(given.line - ref[:, :, 2].T).max() <= 1e-12 * scale
     assert np.abs(stress_line(p, d, nu, z, 2, True) - ref[:, :, 2].T).max() <= 1e-12 * scale
+
+
+def test_depths_in_any_order_give_each_plane_s_stress():
+    # deep depths cut the high ky columns (their spectra are 0) and shallow ones use them all: in an order
+    # that cuts, widens and cuts again, the kept spectra must not carry a shallower depth's columns
+    n, d = 32, 1.0 / 32
+    p = np.zeros((n, n))
+    p[4:9, 3:6] = 1.0
+    p[18:20, 22:27] = 2.0
+    z = np.array([12.0, 2.0, 8.0, 0.5, 16.0, 1.0]) * d
+    prof = reduced_stress_lines(p, d, NU, z, True)
+    planes = np.stack([von_mises(stress_plane(p, d, NU, zk, True)) for zk in z], axis=-1)
+    np.testing.assert_allclose(prof.line_max, planes.max(axis=0).T, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(prof.line, planes[:, prof.track], rtol=1e-9, atol=1e-12)
