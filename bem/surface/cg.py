@@ -25,6 +25,13 @@ pixel's own compliance instead, ``-g / A_ii``, overshoots when neighbours join t
 iteration stalls at 77 % contact on a 512² map of 20 %). The conjugacy restarts only when more than
 :data:`RESTART_FRACTION` of the set joins at once.
 
+Precision: preconditioned, the circulant inverse and the search product ``A t`` run in single precision
+(float32 and complex64 transforms: ``inverse_into`` and ``apply_into`` with float32 outputs), the gap's
+product ``A p`` in double. The two only shape the direction and its step, while the gap, and with it the
+residual, the stopping test and the result, is formed anew in double precision each iteration (measured on
+benchmarks/bench_surface.py's 1024² map, tol 1e-6: the same 30 + 37 iterations as in double precision,
+residual 8.4333e-7 against 8.4347e-7).
+
 Units: pressure force/length^2, gaps and displacements length, ``load`` force, ``pixel`` length.
 """
 
@@ -193,13 +200,15 @@ def polonsky_keer(
     w = np.empty(shape)
     g = np.empty(shape)
     t = np.zeros(shape)
-    r = np.empty(shape)
     act = np.empty(shape, dtype=np.bool_)
-    # the preconditioner's input (the gap on the set) and output; its transforms reuse r as the output
+    # r = A t, and the preconditioner's input m (the gap on the set) and output z: preconditioned, r and z in
+    # single precision (module docstring)
+    r = np.empty(shape, dtype=np.float32 if precondition else float)
     m = np.empty(shape) if precondition else np.empty((0, 0))
+    z = np.empty(shape if precondition else (0, 0), dtype=np.float32)
     work = op.workspace()
-    pv, wv, gv, tv, av, mv = (a.reshape(-1) for a in (p, w, g, t, act, m))
-    rv = r.reshape(-1)
+    work_single = op.workspace(single=True) if precondition else ()
+    pv, wv, gv, tv, rv, av, mv = (a.reshape(-1) for a in (p, w, g, t, r, act, m))
     g_old, delta, scale = 1.0, 0.0, 1.0
     resid = np.inf
     for it in range(1, max_iter + 1):
@@ -219,16 +228,14 @@ def polonsky_keer(
             w *= scale
             return p, gbar, w, it, resid
         if precondition:
-            zv = op.inverse_single(m).reshape(-1)
+            zv = op.inverse_into(m, z, work_single).reshape(-1)
             zbar, G = _preconditioned_sums(zv, gv, av)
             _direction_pass(zv, av, tv, delta * (G / g_old), zbar)
+            op.apply_into(t, r, work_single)
         else:
             _direction_pass(gv, av, tv, delta * (G / g_old), 0.0)
-        g_old = G
-        if precondition:
-            rv = op.apply_single(t).reshape(-1)
-        else:
             op.apply_into(t, r, work)
+        g_old = G
         tau, stiff = _step_length(rv, tv, gv, av)
         overlap, psum = _update_pass(pv, tv, gv, scale, tau, tau * stiff if precondition else tau)
         delta = 0.0 if overlap > (RESTART_FRACTION * nact if precondition else 0) else 1.0

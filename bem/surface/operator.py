@@ -424,33 +424,37 @@ class SurfaceOperator:
         self.products += 1
         return self._convolve(p, self.multiplier("apply", single=True), single=True)
 
-    def inverse_single(self, r: np.ndarray) -> np.ndarray:
-        """:meth:`circulant_inverse` in single precision, like :meth:`apply_single` (float32; not counted in
-        :attr:`products`)."""
-        return self._convolve(r, self.multiplier("inverse", single=True), single=True)
-
-    def workspace(self) -> tuple[np.ndarray, ...]:
-        """Buffers of :meth:`apply_into`: the spectrum (complex); on a free map also the zero-padded input and
-        the transform grid (real)."""
+    def workspace(self, single: bool = False) -> tuple[np.ndarray, ...]:
+        """Buffers of :meth:`apply_into` and :meth:`inverse_into`: the spectrum (complex); on a free map also
+        the zero-padded input and the transform grid (real); ``single``: for float32 outputs, float32 and
+        complex64 buffers, the input grid also on a periodic map (the cast pressure)."""
         fx, fy = self._fft_shape
-        spec = np.empty((fx, fy // 2 + 1), dtype=complex)
-        if self.periodic:
+        spec = np.empty((fx, fy // 2 + 1), dtype=np.complex64 if single else complex)
+        if self.periodic and not single:
             return (spec,)
-        return spec, np.zeros((fx, fy)), np.empty((fx, fy))
+        real = np.float32 if single else np.float64
+        return spec, np.zeros((fx, fy), dtype=real), np.empty((fx, fy), dtype=real)
 
     def apply_into(self, p: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...]) -> np.ndarray:
-        """:meth:`apply` into ``out`` (``shape``, float64, C-contiguous; length) with the buffers ``work`` of
+        """:meth:`apply` into ``out`` (``shape``, C-contiguous; length) with the buffers ``work`` of
         :meth:`workspace`: no allocation per product (:func:`bem._runtime.fft.spectral_multiply`); ``p``
-        (force/length^2) is left unchanged. A symmetric periodic operator multiplies by its real symbol."""
+        (force/length^2) is left unchanged. A float32 ``out`` (with ``workspace(single=True)``) gives the
+        product in single precision, as :meth:`apply_single`. A symmetric periodic operator multiplies by its
+        real symbol."""
         self.products += 1
         assert self._mult is not None
-        return self._multiply_into(p, out, work, self._mult)
+        single = out.dtype == np.float32
+        return self._multiply_into(p, out, work, self.multiplier("apply", True) if single else self._mult)
 
     def inverse_into(self, r: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...]) -> np.ndarray:
         """:meth:`circulant_inverse` of the displacement ``r`` (length) into ``out`` (force/length^2) with the
-        buffers of :meth:`workspace`, like :meth:`apply_into`; not counted in :attr:`products`. The inverse
-        multiplier is built on first use and kept (real for a symmetric periodic operator)."""
-        return self._multiply_into(r, out, work, self._inverse_multiplier())
+        buffers of :meth:`workspace`, like :meth:`apply_into` (a float32 ``out``: single precision); not
+        counted in :attr:`products`. The inverse multiplier is built on first use and kept (real for a
+        symmetric periodic operator)."""
+        single = out.dtype == np.float32
+        return self._multiply_into(
+            r, out, work, self.multiplier("inverse", True) if single else self._inverse_multiplier()
+        )
 
     def _multiply_into(
         self, p: np.ndarray, out: np.ndarray, work: tuple[np.ndarray, ...], mult: np.ndarray
@@ -459,14 +463,22 @@ class SurfaceOperator:
             raise ValueError(
                 f"pressure {p.shape} and output {out.shape} must have the operator's {self.shape}"
             )
+        nx, ny = self.shape
         spec = work[0]
-        if self.periodic:
+        if out.dtype == np.float32:
+            grid, full = work[1], work[2]
+            # the mean cast off in double precision, as _convolve does (the padding stays 0)
+            np.subtract(p, p.mean() if self.periodic else 0.0, out=grid[:nx, :ny], casting="unsafe")
+            self.transform(grid, mult, spec, out if self.periodic else full)
+        elif self.periodic:
             self.transform(p, mult, spec, out)
             return out
-        padded, full = work[1], work[2]
-        padded[: self.shape[0], : self.shape[1]] = p  # the rest stays 0
-        self.transform(padded, mult, spec, full)
-        out[...] = full[: self.shape[0], : self.shape[1]]
+        else:
+            padded, full = work[1], work[2]
+            padded[:nx, :ny] = p  # the rest stays 0
+            self.transform(padded, mult, spec, full)
+        if not self.periodic:
+            out[...] = full[:nx, :ny]
         return out
 
     def apply(self, p: np.ndarray) -> np.ndarray:

@@ -122,3 +122,19 @@ def test_threaded_product_equals_the_serial_one(monkeypatch, periodic, shape):
     finally:
         parallel.set_threads(old)
     np.testing.assert_array_equal(threaded, serial)  # the same one-dimensional transforms, split over lines
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_single_precision_products_into_buffers(periodic):
+    # float32 outputs with the single-precision workspace: the products to single precision, twice in a
+    # row from the same buffers; on a periodic map a field with a large mean keeps its remainder (the mean
+    # is cast off in double precision)
+    op = surface_operator(ELASTIC, 0.0, 0.05, (20, 14), periodic)
+    r = 3.0 + 1e-3 * np.random.default_rng(6).random((20, 14))
+    work = op.workspace(single=True)
+    out = np.empty((20, 14), dtype=np.float32)
+    for ref, into in ((op.apply(r), op.apply_into), (op.circulant_inverse(r), op.inverse_into)):
+        for _ in range(2):
+            got = into(r, out, work)
+            assert got is out and got.dtype == np.float32
+            np.testing.assert_allclose(got, ref, rtol=0, atol=2e-6 * np.abs(ref).max())
