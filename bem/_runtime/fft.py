@@ -83,7 +83,9 @@ def inverse_into(spec: np.ndarray, out: np.ndarray, columns: int, workers: int =
         out[...] = sfft.irfft2(spec, s=out.shape[-2:], axes=(ax, ax + 1), workers=workers)
 
 
-def spectral_multiply(x: np.ndarray, mult: np.ndarray, spec: np.ndarray, out: np.ndarray, workers: int = 1) -> None:
+def spectral_multiply(
+    x: np.ndarray, mult: np.ndarray, spec: np.ndarray, out: np.ndarray, workers: int = 1
+) -> None:
     """``out = irfft2(mult * rfft2(x))`` (any units: the multiplier's times ``x``'s) on ``workers`` threads.
     ``x`` and ``out`` real, C-contiguous, of one shape ``(nx, ny)`` and precision (float32 or float64);
     ``spec`` complex of that precision, ``(nx, ny // 2 + 1)``, overwritten; ``mult`` broadcast to

@@ -119,7 +119,7 @@ def gmres(matvec: Callable[[np.ndarray], np.ndarray], psolve: Callable[[np.ndarr
     its = cycles = 0
     for restart, count in phases:
         restart = min(restart, n)
-        basis = np.empty((restart + 1, n), dtype=basis_dtype)  # one row per vector, filled in order
+        basis: np.ndarray = np.empty((restart + 1, n), dtype=basis_dtype)  # one row per vector, in order
         for _ in range(count):
             cycles += 1
             v0 = r if right else psolve(r)

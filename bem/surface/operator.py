@@ -410,7 +410,9 @@ class SurfaceOperator:
             elif name == "wake-inverse" and self.wake is not None:
                 mult = self._inverse_multiplier() * self.wake.symbol(self._fft_shape[0], self.pixel)[:, None]
             else:
-                raise ValueError(f"multiplier {name!r}: one of 'apply', 'inverse', 'wake-inverse' (with a wake)")
+                raise ValueError(
+                    f"multiplier {name!r}: one of 'apply', 'inverse', 'wake-inverse' (with a wake)"
+                )
             if single:
                 mult = mult.astype(np.float32 if mult.dtype.kind == "f" else np.complex64)
             self._multipliers[key] = mult

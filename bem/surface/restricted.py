@@ -12,8 +12,11 @@ response (the symbol is 0 at ``k = 0``), and a set close to the full cell then k
 single precision.
 
 The preconditioner with a creep wake (:mod:`bem.surface.wake`): ``M = P S_d^-1 P^T (P F_d P^T)^-1``, the
-wake inverted exactly on the set (in double precision) and the circulant inverse of the elastic-like rest
-``S_d = A / F_d``; without one, the circulant inverse ``P A^-1 P^T``.
+wake inverted exactly on the set (its recursion in double precision, reading the set's vector and writing
+the transform's input) and the circulant inverse of the elastic-like rest ``S_d = A / F_d``; without one,
+the circulant inverse ``P A^-1 P^T``. Its input is cast without the mean shift of the product: the
+preconditioner only has to be a fixed operator close to the inverse, and the solve's steps and GMRES
+iterations are those of double precision with or without it (tests/bem/test_surface_wake.py).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numba as nb
 import numpy as np
 
 from bem.surface.operator import SurfaceOperator
+from bem.surface.wake import row_offsets
 
 
 @nb.njit(cache=True, nogil=True)
@@ -38,15 +42,6 @@ def _gather(field: np.ndarray, index: np.ndarray, shift: float, out: np.ndarray)
     """``out = field[index] - shift`` (in ``out``'s dtype)."""
     for k in range(index.size):
         out[k] = field[index[k]] - shift
-
-
-@nb.njit(cache=True, nogil=True)
-def _cast_shift(field: np.ndarray, shift: float, out: np.ndarray) -> None:
-    """``out = field - shift`` (2-D, ``out`` may be a strided block of a larger grid and of another
-    dtype)."""
-    for i in range(field.shape[0]):
-        for j in range(field.shape[1]):
-            out[i, j] = field[i, j] - shift
 
 
 class RestrictedOperator:
@@ -70,7 +65,7 @@ class RestrictedOperator:
         self._apply = op.multiplier("apply", single)
         self._inverse = op.multiplier("wake-inverse" if op.wake is not None else "inverse", single)
         self._cell = float(op.shape[0] * op.shape[1]) if op.periodic else 0.0
-        self._wake_grid = np.empty(op.shape) if op.wake is not None else None
+        self._rows = row_offsets(self.mask)
 
     @property
     def size(self) -> int:
@@ -100,14 +95,10 @@ class RestrictedOperator:
         """``M r`` (float64, into ``out`` if given): the preconditioner (module docstring); not counted in
         ``op.products``."""
         if self.op.wake is None:
-            _scatter(r, self._grid_index, self._mean(r), self._grid.reshape(-1))
-        else:
-            assert self._wake_grid is not None
-            t = self._wake_grid
-            _scatter(r, self.index, 0.0, t.reshape(-1))
-            q = self.op.wake.restricted_inverse(t, self.mask, out=t)
+            _scatter(r, self._grid_index, 0.0, self._grid.reshape(-1))
+        else:  # the wake's solve reads the set's vector and writes the transform's input
             nx, ny = self.op.shape
-            _cast_shift(q, float(q.mean()) if self._cell else 0.0, self._grid[:nx, :ny])
+            self.op.wake.solve_on_set(r, self.mask, self._rows, self._grid[:nx, :ny])
         w = self.op.transform(self._grid, self._inverse, self._spec, self._out)
         out = np.empty(self.size) if out is None else out
         _gather(w.reshape(-1), self._grid_index, 0.0, out)

@@ -57,53 +57,81 @@ class WakeFilter:
         memory = self.weights[:, None] * z[None, :] / (1.0 - self.decay[:, None] * z[None, :])
         return self.own + memory.sum(axis=0)
 
-    def restricted_inverse(self, t: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def restricted_inverse(
+        self, t: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """``p`` (same dtype and shape as ``t``, 0 outside ``mask``) with ``F_d p = t`` on ``mask`` (axis 0 =
         ``x``): the exact inverse of ``P F_d P^T`` (to ``exp(-WRAP_DECAYS/2)`` on a periodic line). ``out``:
-        written instead of a new array; it may be ``t`` itself (each row is read before it is written)."""
-        if out is None:
-            out = np.empty_like(t)
+        written instead of a new array (it may be ``t``)."""
+        mask = np.ascontiguousarray(mask, dtype=np.bool_)
+        values = np.ascontiguousarray(t[mask], dtype=float)
+        return self.solve_on_set(values, mask, row_offsets(mask), np.empty_like(t) if out is None else out)
+
+    def solve_on_set(
+        self, values: np.ndarray, mask: np.ndarray, rows: np.ndarray, out: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`restricted_inverse` of the field that is ``values`` (the set's pixels in C order) on
+        ``mask`` and 0 elsewhere, ``rows`` its :func:`row_offsets`, into ``out`` (a real 2-D array of
+        ``mask``'s shape, any precision, possibly a block of a larger grid): the set's vectors go in as
+        they are, without a grid of their own."""
+        if values.size == 0:  # an empty set: nothing to solve (and no value to read)
+            out[...] = 0.0
+            return out
         if self.periodic:
             longest = float(np.max(-1.0 / np.log(self.decay)))  # decay length in pixels
             lead = int(np.ceil(WRAP_DECAYS * longest))
         else:
             lead = 0
-        _restricted_inverse(t, mask, self.own, self.weights, self.decay, lead, out)
+        _restricted_inverse(values, rows, mask, self.own, self.weights, self.decay, lead, out)
         return out
+
+
+def row_offsets(mask: np.ndarray) -> np.ndarray:
+    """Index of each row's first pixel of ``mask`` among its pixels in C order (``(nx,)``, int64)."""
+    counts = np.count_nonzero(mask, axis=1)
+    return np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
 
 
 @nb.njit(cache=True, nogil=True, fastmath=True)
 def _restricted_inverse(
-    t: np.ndarray, mask: np.ndarray, own: float, weights: np.ndarray, decay: np.ndarray, lead: int,
-    out: np.ndarray,
+    values: np.ndarray, rows: np.ndarray, mask: np.ndarray, own: float, weights: np.ndarray,
+    decay: np.ndarray, lead: int, out: np.ndarray,
 ) -> None:
     """Rows from the last to the first (the memory comes from larger ``x``), all columns at once; first
     ``lead`` rows ending at row 0 from zero memory, cyclically (the memory that wraps around), then every
-    row, each read before it is written (``out`` may be ``t``). Branch free over the columns (the mask as a factor), so that the row loop vectorises."""
-    nx, ny = t.shape
+    row. The right-hand side of row ``i`` is read from ``values`` at ``rows[i]`` on (the set's pixels in C
+    order); after it, branch free over the columns (the mask as a factor), so that the row loops
+    vectorise."""
+    nx, ny = mask.shape
     nk = decay.size
     memory = np.zeros((nk, ny))
     p = np.empty(ny)
     inv_own = 1.0 / own
+    last = max(values.size - 1, 0)
     for sweep in range(2):
-        rows = lead if sweep == 0 else nx
-        for step in range(rows):
-            i = (rows - 1 - step) % nx
+        count = lead if sweep == 0 else nx
+        for step in range(count):
+            i = (count - 1 - step) % nx
+            k = rows[i]
             for c in range(ny):
-                p[c] = t[i, c]
-            for k in range(nk):
-                wk = weights[k]
+                # branch free (a contact set's edges make a branch unpredictable): a pixel off the set reads
+                # its successor's value (or the last one's) and multiplies it by 0
+                on = mask[i, c]
+                p[c] = values[min(k, last)] * on
+                k += on
+            for j in range(nk):
+                wj = weights[j]
                 for c in range(ny):
-                    p[c] -= wk * memory[k, c]
+                    p[c] -= wj * memory[j, c]
             for c in range(ny):
                 p[c] *= inv_own * mask[i, c]
             if sweep == 1:
                 for c in range(ny):
                     out[i, c] = p[c]
-            for k in range(nk):
-                ak = decay[k]
+            for j in range(nk):
+                aj = decay[j]
                 for c in range(ny):
-                    memory[k, c] = p[c] + ak * memory[k, c]
+                    memory[j, c] = p[c] + aj * memory[j, c]
 
 
 def wake_filter(material: Material, velocity: float, pixel: float, periodic: bool) -> WakeFilter | None:

@@ -9,7 +9,7 @@ from bem.material.viscoelastic import Material
 from bem.surface import sliding_factors, solve_map_contact, surface_operator
 from bem.surface import solver as surface_solver
 from bem.surface.operator import SurfaceOperator
-from bem.surface.wake import wake_filter
+from bem.surface.wake import row_offsets, wake_filter
 
 TWO_TERMS = Material.from_c(1.0, 0.3, 5.0, [0.02, 0.15])
 
@@ -47,6 +47,21 @@ def test_restricted_inverse_solves_the_restricted_filter(periodic):
         expect = np.linalg.solve(F[np.ix_(on, on)], t[on, col])
         # exact on a free line; on a periodic one to the wrap's exp(-WRAP_DECAYS/2)
         assert np.allclose(p[on, col], expect, rtol=0, atol=1e-6 * np.abs(expect).max())
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_restricted_inverse_of_an_empty_or_full_set(periodic):
+    wake = wake_filter(TWO_TERMS, 1.0, 0.01, periodic)
+    t = np.random.default_rng(8).standard_normal((40, 3))
+    out = np.full_like(t, np.nan)
+    assert np.all(wake.restricted_inverse(t, np.zeros(t.shape, dtype=bool), out=out) == 0.0)
+    full = np.ones(t.shape, dtype=bool)
+    p = wake.restricted_inverse(t, full)
+    F = _dense_filter(wake, 40)
+    np.testing.assert_allclose(F @ p, t, rtol=0, atol=1e-6 * np.abs(t).max())
+    # the set's vector read directly gives the same
+    q = wake.solve_on_set(np.ascontiguousarray(t[full]), full, row_offsets(full), np.empty_like(t))
+    np.testing.assert_array_equal(q, p)
 
 
 def test_filter_symbol_is_the_dense_filter_and_the_sliding_factor_to_second_order():
