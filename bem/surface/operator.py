@@ -331,7 +331,6 @@ class SurfaceOperator:
     _hat: np.ndarray | None = field(default=None, repr=False)
     _mult: np.ndarray | None = field(default=None, repr=False)
     _inv_mult: np.ndarray | None = field(default=None, repr=False)
-    _inv_hat: np.ndarray | None = field(default=None, repr=False)
     _multipliers: dict[str, np.ndarray] = field(default_factory=dict, repr=False)  # derived, built on use
 
     def __post_init__(self) -> None:
@@ -516,10 +515,7 @@ class SurfaceOperator:
     def circulant_inverse(self, r: np.ndarray) -> np.ndarray:
         """Approximate ``A^-1 r`` by the inverse symbol (exact on a periodic map up to the mean, which it
         drops; the circulant embedding's inverse on a free map): a preconditioner (force/length^2)."""
-        if self._inv_hat is None:  # built once: GMRES applies the preconditioner at every iteration
-            assert self._hat is not None
-            self._inv_hat = _reciprocal(self._hat)
-        return self._convolve(r, self._inv_hat)
+        return self._convolve(r, self._inverse_multiplier())
 
     @property
     def self_compliance(self) -> float:
