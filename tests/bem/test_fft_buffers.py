@@ -71,3 +71,20 @@ def test_inverse_of_a_stack_with_cut_columns_is_irfft2(dtype, columns):
     out = np.empty((3, 12, 16), dtype=dtype)
     fft.inverse_into(spec.copy(), out, columns, workers=2)
     np.testing.assert_allclose(out, ref, rtol=0, atol=20 * np.finfo(dtype).eps * np.abs(ref).max())
+
+
+@pytest.mark.skipif(fft._pocketfft is None, reason="this scipy has no pocketfft binding")
+def test_the_binding_of_this_scipy_passes_its_check_and_is_used(monkeypatch):
+    # the check accepts the binding (a wrong pass or axis in the buffered product would make it fall back),
+    # and then the public functions, which allocate, are never called
+    assert fft._binding_works()
+
+    def public(*args):
+        raise AssertionError("the public functions ran although the binding works")
+
+    monkeypatch.setattr(fft, "_public", public)
+    monkeypatch.setattr(fft, "BUFFERED", None)
+    x, mult, spec, out = _case((12, 10), np.float32, seed=2)
+    fft.spectral_multiply(x, mult, spec, out)
+    assert fft.BUFFERED is True
+    np.testing.assert_allclose(out, sfft.irfft2(sfft.rfft2(x) * mult, s=x.shape), rtol=0, atol=1e-5)

@@ -56,6 +56,24 @@ def test_a_given_start_residual_saves_its_product_and_changes_nothing():
     assert np.array_equal(x1, x2)
 
 
+def test_a_start_that_already_meets_the_tolerance_takes_no_iteration():
+    A, M, b = _system(seed=5)
+    x0 = np.linalg.solve(A, b)
+    counted = _Counted(A)
+    x, info, its = gmres(counted, M, b, 1e-8, [(30, 10)], maxiter=300, x0=x0, r0=b - A @ x0)
+    assert (info, its, counted.calls) == (0, 0, 0)
+    assert np.array_equal(x, x0)
+
+
+@pytest.mark.parametrize("basis_dtype", [np.float64, np.float32])
+def test_a_float32_basis_meets_a_loose_tolerance_in_about_the_same_iterations(basis_dtype):
+    A, M, b = _system(seed=6)
+    x, info, its = gmres(lambda v: A @ v, M, b, 1e-5, [(30, 10)], maxiter=300, basis_dtype=basis_dtype)
+    _, _, its64 = gmres(lambda v: A @ v, M, b, 1e-5, [(30, 10)], maxiter=300)
+    assert info == 0 and abs(its - its64) <= 1
+    assert np.linalg.norm(b - A @ x) <= 1e-5 * np.linalg.norm(b)  # the true residual, in double precision
+
+
 def test_the_final_true_residual_comes_from_check():
     """The product that verifies a converged cycle is the caller's ``check`` (its own product of the
     iterate, kept for other use), and the iterations use ``matvec`` only."""
@@ -112,3 +130,14 @@ def test_fused_gram_schmidt_is_modified_gram_schmidt():
     assert before == pytest.approx(np.linalg.norm(w), rel=1e-13)
     assert after == pytest.approx(np.linalg.norm(ref), rel=1e-12)
     assert np.abs(basis[: col + 1] @ basis[col + 1]).max() < 1e-12
+
+
+@pytest.mark.parametrize("right", [False, True])
+def test_a_breakdown_in_an_exact_krylov_space_returns_the_exact_solution(right):
+    # A = I: the first Arnoldi vector spans the Krylov space, the next one vanishes (a lucky breakdown),
+    # and the one step solves the system exactly
+    b = np.random.default_rng(9).standard_normal(50)
+    same = np.array  # A = M = I, each product a new array
+    x, info, its = gmres(same, same, b, 1e-12, [(30, 3)], maxiter=100, right=right)
+    assert info == 0 and its == 1
+    np.testing.assert_allclose(x, b, rtol=0, atol=1e-14 * np.abs(b).max())
