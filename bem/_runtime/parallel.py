@@ -23,8 +23,8 @@ FFT_WORKERS: int = THREADS
 #: docs/performance.md, design decisions).
 FFT_PARALLEL_MIN = 2**21
 #: One two-dimensional transform of a height map (not a stack of boxes) runs on :data:`FFT_WORKERS` threads
-#: from this many elements on (measured at 1024^2: a single-precision product 1.6x faster on two workers,
-#: a double-precision one split into its passes 1.3-1.5x; at 512^2 the split is 1.4x slower).
+#: from this many elements on (benchmarks/bench_surface_parts.py, transforms: at 1024^2 a product 1.6-1.7x
+#: faster on two threads in either precision; at 512^2 double precision 1.7x faster, single the same).
 MAP_FFT_PARALLEL_MIN = 2**18
 #: Blocks per thread in :func:`run_blocks` (load balance between blocks of unequal cost).
 BLOCKS_PER_THREAD = 4
