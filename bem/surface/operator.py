@@ -371,19 +371,11 @@ class SurfaceOperator:
         spectral_multiply(x, hat, spec, out, parallel.map_fft_workers(x.size))
         return out
 
-    def _convolve(self, p: np.ndarray, hat: np.ndarray, single: bool = False) -> np.ndarray:
-        """``p`` convolved by the multiplier ``hat`` (zero-padded on a free map); ``single``: in single
-        precision (``hat`` float32 or complex64, the result float32)."""
+    def _convolve(self, p: np.ndarray, hat: np.ndarray) -> np.ndarray:
+        """``p`` convolved by the multiplier ``hat`` (zero-padded on a free map)."""
         p = np.asarray(p, dtype=float)
         if p.shape != self.shape:
             raise ValueError(f"pressure shape {p.shape} differs from the operator's {self.shape}")
-        if single:
-            # the mean has no response on a periodic cell (the symbol is 0 at k = 0): removed in double
-            # precision, so that single precision keeps the rest of a nearly uniform field (a set close to
-            # the full cell)
-            cast = np.empty(p.shape, dtype=np.float32)
-            np.subtract(p, p.mean() if self.periodic else 0.0, out=cast, casting="unsafe")
-            p = cast
         return self.transform(p, hat)[: self.shape[0], : self.shape[1]]
 
     def _inverse_multiplier(self) -> np.ndarray:
@@ -422,8 +414,8 @@ class SurfaceOperator:
         complex64, relative error about 1e-7 of the result's norm): for the inner iterations of a solve for a
         correction whose residual is formed in double precision by :meth:`apply` (mixed-precision iterative
         refinement). Counted in :attr:`products`."""
-        self.products += 1
-        return self._convolve(p, self.multiplier("apply", single=True), single=True)
+        p = np.asarray(p, dtype=float)
+        return self.apply_into(p, np.empty(p.shape, dtype=np.float32), self.workspace(single=True))
 
     def workspace(self, single: bool = False) -> tuple[np.ndarray, ...]:
         """Buffers of :meth:`apply_into` and :meth:`inverse_into`: the spectrum (complex); on a free map also
@@ -468,7 +460,9 @@ class SurfaceOperator:
         spec = work[0]
         if out.dtype == np.float32:
             grid, full = work[1], work[2]
-            # the mean cast off in double precision, as _convolve does (the padding stays 0)
+            # the mean has no response on a periodic cell (the symbol is 0 at k = 0): cast off in double
+            # precision, so that single precision keeps the rest of a nearly uniform field (a set close to the
+            # full cell); the padding stays 0
             np.subtract(p, p.mean() if self.periodic else 0.0, out=grid[:nx, :ny], casting="unsafe")
             self.transform(grid, mult, spec, out if self.periodic else full)
         elif self.periodic:
