@@ -4,9 +4,10 @@ spectra (:func:`inverse_into`), by pocketfft, the transform library of :mod:`sci
 ``out=`` (``scipy.fft._pocketfft.pypocketfft``), which the public :mod:`scipy.fft` functions do not expose.
 
 Why buffers: every public ``scipy.fft`` call returns a new array, and a solve that multiplies a 1024² map a
-few hundred times makes the allocator hand back fresh pages each time (measured on
-benchmarks/bench_surface.py's viscoelastic solve: 124 000 page faults, 15-20 % of its time, none with the
-buffers); ``numpy.fft`` takes ``out=`` but runs single precision two to three times slower than pocketfft.
+few hundred times makes the allocator hand back fresh pages each time (benchmarks/bench_surface_parts.py,
+``page faults``: the viscoelastic solve 31 000 page faults and 3.98 s with the public functions, 17 700 and
+3.10 s with the buffers); ``numpy.fft`` takes ``out=`` but runs single precision about twice as slow as
+pocketfft (``transforms``).
 The binding is the library's own (the same transforms, bit for bit, as ``scipy.fft.rfft2``/``irfft2``),
 but not public: it is checked against the public functions on first use, and if it is missing or differs
 the public functions are used instead (:data:`BUFFERED` says which), with the same results and the
@@ -28,7 +29,7 @@ BUFFERED: bool | None = None
 
 
 def _buffered(x: np.ndarray, mult: np.ndarray, spec: np.ndarray, out: np.ndarray, workers: int) -> None:
-    nx, ny = x.shape
+    ny = x.shape[1]
     _pocketfft.r2c(x, axes=(0, 1), forward=True, inorm=0, out=spec, nthreads=workers)
     np.multiply(spec, mult, out=spec)
     # the inverse in two passes, in place along x, then the real one along y into out; 1/(nx ny) as

@@ -70,15 +70,18 @@ def _orthogonalise(basis: np.ndarray, col: int, h: np.ndarray) -> tuple[float, f
 
 
 @nb.njit(cache=True, nogil=True, fastmath=True)
+def _add_scaled(u: np.ndarray, v: np.ndarray, a: float) -> None:
+    """``u += a v`` in place, without a temporary."""
+    for i in range(u.size):
+        u[i] += a * v[i]
+
+
 def _combine(basis: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``sum_k y[k] basis[k]`` over the rows ``k < y.size``, in one pass."""
-    n = basis.shape[1]
-    u = np.zeros(n)
+    """``sum_k y[k] basis[k]`` over the rows ``k < y.size`` (float64), one compiled pass per row, the rows
+    passed as contiguous vectors as in :func:`_orthogonalise`."""
+    u = np.zeros(basis.shape[1])
     for k in range(y.size):
-        yk = y[k]
-        v = basis[k]
-        for i in range(n):
-            u[i] += yk * v[i]
+        _add_scaled(u, basis[k], float(y[k]))
     return u
 
 
