@@ -355,6 +355,12 @@ def _alive(pid: int, started: str | None) -> bool:
     return started is None or now is None or now == started
 
 
+def _partial_names(parent: Path, name: str) -> set[str]:
+    """Names of the partial directories of the target ``name`` in ``parent`` (any run's)."""
+    prefix = f".{name}.partial-"
+    return {entry for entry in os.listdir(parent) if entry.startswith(prefix)}
+
+
 def remove_stale(parent: str | Path, name: str = "*", log: Any = None) -> list[Path]:
     """Remove the ``.NAME.partial-*`` directories in ``parent`` that a killed run of elastowear left.
 
@@ -426,15 +432,26 @@ class RunDirectory:
         # A signal landing between mkdtemp's mkdir and the cleanup below would leave the directory behind:
         # the ending signals wait (blocked) until the directory is made, and one that came meanwhile is
         # delivered by the unblocking, inside the cleanup.
+        # Blocking covers the main thread only: with other threads in the process (kernel pools, the FFT
+        # library's workers) the kernel hands the signal to one of them, and Python raises it in the main
+        # thread at once, possibly inside mkdtemp after its mkdir; the partial directories that appeared
+        # meanwhile are then removed by name.
         blocked = _block(ENDING_SIGNALS)
+        before: set[str] | None = None
         try:
             try:
                 self.target.parent.mkdir(parents=True, exist_ok=True)
                 remove_stale(self.target.parent, self.target.name)
+                before = _partial_names(self.target.parent, self.target.name)
                 self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-",
                                                   dir=self.target.parent))
-            except OSError as exc:
-                raise OutputError(f"--out {self.shown!r}: cannot create it ({_os_reason(exc)})") from None
+            except BaseException as exc:
+                if before is not None:
+                    for name in _partial_names(self.target.parent, self.target.name) - before:
+                        shutil.rmtree(self.target.parent / name, ignore_errors=True)
+                if isinstance(exc, OSError):
+                    raise OutputError(f"--out {self.shown!r}: cannot create it ({_os_reason(exc)})") from None
+                raise
             try:
                 _unblock(blocked)
                 blocked = None

@@ -53,3 +53,20 @@ def test_an_error_that_a_signal_caused_is_reported_as_the_signal(capsys, monkeyp
     monkeypatch.setattr(cli, "_dispatch", lambda name, argv: (_ for _ in ()).throw(ImportError("no")))
     assert cli.main(["summits"]) == 1  # without a signal the same error is an internal one
     assert "internal error: ImportError: no" in capsys.readouterr().err
+
+
+def test_a_signal_raised_inside_mkdtemp_after_its_mkdir_leaves_nothing(tmp_path, monkeypatch):
+    # with other threads in the process the blocked signal is taken by one of them and raised in the main
+    # thread at once, possibly between mkdtemp's mkdir and its return: the path never reaches the caller
+    real = tempfile.mkdtemp
+    (tmp_path / ".out.partial-other").mkdir()  # another run's partial directory stays
+
+    def mkdtemp(*args, **kwargs):
+        real(*args, **kwargs)
+        raise cli.Terminated(signal.SIGTERM)
+
+    monkeypatch.setattr(files.tempfile, "mkdtemp", mkdtemp)
+    with pytest.raises(cli.Terminated):
+        with files.RunDirectory(tmp_path / "out"):
+            pytest.fail("the signal ends the run before its body")
+    assert os.listdir(tmp_path) == [".out.partial-other"]
