@@ -1,7 +1,7 @@
 """Where the time of a 1024² height-map solve goes: the measurements behind the design of the solvers in
 :mod:`bem.surface` (docs/performance.md, "Height maps").
 
-    python benchmarks/bench_surface_parts.py [--n 1024] [--repeat 20] [--out FILE.json]
+    python benchmarks/bench_surface_parts.py [--n 1024] [--repeat 20] [--only TABLE ...] [--out FILE.json]
 
 On benchmarks/bench_surface.py's map and materials (c = 5, De = 1 for the viscoelastic one), from the
 repository root:
@@ -18,9 +18,15 @@ repository root:
 * ``gmres on a fixed set``: GMRES iterations of one bordered solve on the viscoelastic contact set for
   reductions 1e-1, 1e-2, 1e-4, with the viscoelastic operator and with the elastic one;
 * ``elastic through the active set``: the elastic map's contact solved by the viscoelastic solver's
-  method (active set + GMRES, nested the same way) against the Polonsky-Keer iteration it uses.
+  method (active set + GMRES, nested the same way) against the Polonsky-Keer iteration it uses;
+* ``stress``: the aliases' sum of one depth (:mod:`bem.surface.alias`) at every mode and interpolated from
+  its Chebyshev grid, at depths 0 to 2.5 pixels; the five-field inverse transform of one plane in double and
+  single precision; :func:`bem.surface.stress.reduced_stress_lines` at bench_surface.py's 64 depths with
+  double- and single-precision planes, their difference and that between the stresses of the elastic
+  pressures at tolerances 1e-6 and 1e-9 (both relative to the peak).
 
-Prints markdown tables; ``--out`` also writes the rows as JSON.
+Prints markdown tables (``--only``: those named, e.g. ``--only stress``); ``--out`` also writes the rows as
+JSON.
 """
 
 from __future__ import annotations
@@ -47,8 +53,9 @@ from bench_surface import HURST, NU, self_affine  # noqa: E402
 from bem._runtime import fft, parallel  # noqa: E402
 from bem.material.viscoelastic import Material  # noqa: E402
 from bem.solver.gmres import _orthogonalise  # noqa: E402
-from bem.surface import solve_map_contact, surface_operator  # noqa: E402
+from bem.surface import alias, solve_map_contact, surface_operator  # noqa: E402
 from bem.surface import solver as surface_solver  # noqa: E402
+from bem.surface import stress as surface_stress  # noqa: E402
 from bem.surface.restricted import RestrictedOperator  # noqa: E402
 
 
@@ -185,10 +192,57 @@ def elastic_through_the_active_set(h: np.ndarray, d: float, mat: Material, press
     ]
 
 
+def stress_parts(h: np.ndarray, d: float, mat: Material, pressure: float, repeat: int) -> list[dict]:
+    n = h.shape[0]
+    rows = []
+    for zd in (0.0, 0.3, 1.0, 2.5):
+        rings = alias.alias_rings(zd * d, d)
+        for name, modes in (("at every mode", 10**12), ("interpolated", 0)):
+            def coefficients(m: int = modes, z: float = zd * d, r: int = rings) -> object:
+                saved, alias.DIRECT_MODES = alias.DIRECT_MODES, m
+                try:
+                    return alias.alias_coefficients((n, n), d, NU, z, r)
+                finally:
+                    alias.DIRECT_MODES = saved
+            rows.append({"table": "stress", "case": f"aliases' sum at z = {zd} d ({rings} rings), {name}",
+                         "ms": best_ms(coefficients, min(repeat, 3) if modes else repeat)})
+    rng = np.random.default_rng(2)
+    workers = parallel.map_fft_workers(n * n)
+    for ctype, rtype in ((np.complex128, np.float64), (np.complex64, np.float32)):
+        spectra = (rng.standard_normal((5, n, n // 2 + 1)) + 0j).astype(ctype)
+        fields = np.empty((5, n, n), dtype=rtype)
+        rows.append({"table": "stress", "case": f"five fields' inverse transform, {np.dtype(rtype).name}",
+                     "ms": best_ms(lambda s=spectra, f=fields: fft.inverse_into(s.copy(), f, s.shape[2],
+                                                                                 workers), repeat)})
+    depths = np.geomspace(d, 1.0 / 8, 64)
+    coarse = solve_map_contact(mat, h, d, pressure=pressure, tol=1e-6)
+    fine = solve_map_contact(mat, h, d, pressure=pressure, tol=1e-9)
+    profiles = {}
+    for single in (False, True):
+        surface_stress.PLANES_SINGLE = single
+        profiles[single] = surface_stress.reduced_stress_lines(coarse.pressure, d, NU, depths, True)
+        ms = best_ms(lambda: surface_stress.reduced_stress_lines(coarse.pressure, d, NU, depths, True),
+                     min(repeat, 3))
+        precision = "single" if single else "double"
+        rows.append({"table": "stress", "case": f"64 depths, {precision}-precision planes", "ms": ms})
+    surface_stress.PLANES_SINGLE = False
+    reference = surface_stress.reduced_stress_lines(fine.pressure, d, NU, depths, True)
+    surface_stress.PLANES_SINGLE = True
+    peak = profiles[False].line_max.max()
+    rows.append({"table": "stress", "case": "single against double planes, max difference / peak",
+                 "line_max": float(np.abs(profiles[True].line_max - profiles[False].line_max).max() / peak),
+                 "line": float(np.abs(profiles[True].line - profiles[False].line).max() / peak)})
+    rows.append({"table": "stress", "case": "pressures at tol 1e-6 and 1e-9 (double), max difference / peak",
+                 "line_max": float(np.abs(reference.line_max - profiles[False].line_max).max() / peak),
+                 "line": float(np.abs(reference.line - profiles[False].line).max() / peak)})
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1024)
     ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--only", action="append", metavar="TABLE", help="this table only (repeatable)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     n = args.n
@@ -197,10 +251,18 @@ def main() -> None:
     mat = Material(E=1.0, nu=NU)
     vmat = Material.from_c(1.0, NU, 5.0, [4 * d])
     pressure = 0.01 * mat.E_star
-    rows = transforms(n, args.repeat) + iteration_parts(n, args.repeat)
-    rows += page_faults(h, d, vmat, pressure)
-    rows += gmres_on_a_fixed_set(h, d, mat, vmat, pressure)
-    rows += elastic_through_the_active_set(h, d, mat, pressure)
+    tables: dict[str, Callable[[], list[dict]]] = {
+        "transforms": lambda: transforms(n, args.repeat),
+        "iteration parts": lambda: iteration_parts(n, args.repeat),
+        "page faults": lambda: page_faults(h, d, vmat, pressure),
+        "gmres on a fixed set": lambda: gmres_on_a_fixed_set(h, d, mat, vmat, pressure),
+        "elastic through the active set": lambda: elastic_through_the_active_set(h, d, mat, pressure),
+        "stress": lambda: stress_parts(h, d, mat, pressure, args.repeat),
+    }
+    unknown = sorted(set(args.only or ()) - set(tables))
+    if unknown:
+        ap.error(f"--only {unknown[0]!r}: allowed: {', '.join(map(repr, tables))}")
+    rows = [r for name, make in tables.items() if not args.only or name in args.only for r in make()]
     print(f"map {n} x {n}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}, "
           f"buffered transforms: {fft.BUFFERED}")
     table = None

@@ -18,15 +18,12 @@ Periodic map: each Fourier mode ``p^ exp(i q.x)`` of the surface pressure, in th
 rotated back to ``(x, y)``. The mean pressure ``p_mean`` carries the state of a laterally periodic half-space,
 ``s_zz = -p_mean``, ``s_xx = s_yy = -nu/(1 - nu) p_mean`` (no mean in-plane strain). The pixel pressure's
 transform carries ``sinc(q_x d/2) sinc(q_y d/2)`` and sampling at pixel centres folds the aliases
-``q = k + 2 pi (m, n)/d`` onto ``k`` (as :mod:`bem.surface.operator`); alias ``|G|`` is damped by
-``exp(-|k + G| z)``, so rings are added until the first omitted one is below ``exp(-ALIAS_DECAY)`` = 1e-10
-for every ``k`` (``|k + G| >= 2 pi (R + 1/2)/d`` on ring ``R + 1``), and per ``k`` only aliases with
-``|k + G| z <= ALIAS_DECAY`` are summed; at most ``MAX_RINGS`` rings (shallower than
-``ALIAS_DECAY/(2 pi (MAX_RINGS + 1/2))`` pixels, 0.22 d, truncated there, with half weights on the last
-ring; at ``z = 0`` that leaves 1.6e-5 of max p in ``s_zz = -p``, measured). Cost per depth
-``O(rings^2 N / 2)`` (numba; ``kx`` and ``-kx`` share one alias sum) plus, for the reduced stress, the inverse
-FFTs of the five fields ``(xx - yy, yy - zz, xy, yz, zx)`` that fix it, the pass along ``x`` only on the
-``ky`` columns not cut off by the decay.
+``q = k + 2 pi (m, n)/d`` onto ``k`` (as :mod:`bem.surface.operator`): the mode ``k`` itself is summed here,
+dropped where ``|k| z > ALIAS_DECAY`` (``exp(-23)`` = 1e-10; this cuts the ``ky`` columns at depth), and the
+aliases' sum, smooth in ``k``, comes from :mod:`bem.surface.alias` (rings while they matter, interpolated
+from a Chebyshev grid of the quarter zone). Cost per depth ``O(N / 2)`` (numba; ``kx`` and ``-kx`` share one
+evaluation) plus, for the reduced stress, the inverse FFTs of the five fields ``(xx - yy, yy - zz, xy, yz,
+zx)`` that fix it, the pass along ``x`` only on the ``ky`` columns not cut off by the decay.
 """
 
 from __future__ import annotations
@@ -42,14 +39,16 @@ from bem._runtime import parallel
 from bem._runtime.fft import inverse_into
 from bem.grid import PressurePatch
 from bem.stress import stress_on_plane, stress_on_xz_plane, von_mises
+from bem.surface.alias import ALIAS_DECAY, alias_coefficients, alias_rings, sinc_table
 
-#: Aliases are summed until the first omitted ring is damped by exp(-ALIAS_DECAY) ...
-ALIAS_DECAY = 23.0
-#: ... or at most this many rings.
-MAX_RINGS = 16
 #: Lines per depth (the largest maxima over the depths so far) whose reduced stress is kept while the planes
 #: are formed; the worst line's depths not among them are evaluated afterwards (:func:`stress_line`).
 CANDIDATES = 32
+#: Whether the planes of :func:`reduced_stress_lines` are transformed in single precision: the spectra's
+#: coefficients are formed in double, the spectra, the transforms and the fields are float32 (1.8e-7 of the
+#: peak on the 1024^2 benchmark map, against 1.7e-6 between its pressures at tolerances 1e-6 and 1e-9), and
+#: the reduced stress is formed in double again. Lines re-evaluated by :func:`stress_line` stay double.
+PLANES_SINGLE = True
 
 
 def _check(pressure: np.ndarray, pixel: float, nu: float) -> np.ndarray:
@@ -70,73 +69,41 @@ def _check_depths(depths: np.ndarray | float) -> np.ndarray:
     return z
 
 
-def alias_rings(z: float, pixel: float) -> int:
-    """Alias rings summed at depth ``z`` (module docstring)."""
-    if z <= 0.0:
-        return MAX_RINGS
-    # ring R + 1 comes closest to the origin at |q| = 2 pi (R + 1/2)/d (k up to the Nyquist pi/d)
-    return int(min(MAX_RINGS, max(0, np.ceil(ALIAS_DECAY * pixel / (2.0 * np.pi * z) - 0.5))))
-
-
 @nb.njit(cache=True)
-def _mode(
-    qx0: float, ky: float, z: float, nu: float, g: float, rings: int, decay: float,
-    sxt: np.ndarray, syt: np.ndarray,
+def _coefficients(
+    qx: float, ky: float, z: float, nu: float, w: float, decay: float, aliases: np.ndarray, i: int, j: int
 ) -> tuple[float, float, float, float, float, float]:
-    """The six stress coefficients at depth ``z`` of the unit pressure mode ``(qx0, ky)``, summed over the
-    aliases ``|m|, |n| <= rings`` with ``|q| z <= decay``; ``sxt``/``syt`` the weighted sincs of the alias
-    columns/rows (half weights on the last ring). ``(xx, yy, zz, xy)`` real; ``yz``, ``zx`` are ``i`` times
-    the returned values."""
-    lateral = -nu / (1.0 - nu) if nu < 1.0 else 0.0
+    """The six stress coefficients at depth ``z`` of the unit pressure mode ``(qx >= 0, ky)`` of pixel weight
+    ``w`` (its sincs), dropped when ``|q| z > decay``, plus the aliases' sum ``aliases[:, i, j]`` when
+    ``aliases`` has rows (:func:`bem.surface.alias.alias_coefficients`). ``(xx, yy, zz, xy)`` real; ``yz``,
+    ``zx`` are ``i`` times the returned values."""
     a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-    for m in range(-rings, rings + 1):
-        qx = qx0 + g * m
-        wx = sxt[m + rings]
-        if wx == 0.0 or abs(qx) * z > decay:
-            continue
-        lo, hi = -rings, rings
-        if z > 0.0:  # the aliases n with |qy| z <= decay, one wider each side (the test below decides)
-            r = math.sqrt(max(0.0, (decay / z) ** 2 - qx * qx))
-            lo = max(lo, int(math.floor((-r - ky) / g)) - 1)
-            hi = min(hi, int(math.ceil((r - ky) / g)) + 1)
-        for n in range(lo, hi + 1):
-            qy = ky + g * n
-            Q = math.sqrt(qx * qx + qy * qy)
-            if Q * z > decay:
-                continue
-            w = wx * syt[n + rings]
-            if w == 0.0:
-                continue
-            if Q == 0.0:  # the mean: laterally periodic half-space (no mean in-plane strain)
-                a0 += w * lateral
-                a1 += w * lateral
-                a2 += -w
-                continue
-            cx = qx / Q
-            cy = qy / Q
-            e = math.exp(-Q * z)
-            sxp = -w * (1.0 - Q * z) * e
-            syp = -2.0 * nu * w * e
-            tau = w * Q * z * e
-            a0 += sxp * cx * cx + syp * cy * cy
-            a1 += sxp * cy * cy + syp * cx * cx
-            a2 += -w * (1.0 + Q * z) * e
-            a3 += (sxp - syp) * cx * cy
-            a4 += tau * cy
-            a5 += tau * cx
+    Q = math.sqrt(qx * qx + ky * ky)
+    if Q == 0.0:  # the mean: laterally periodic half-space (no mean in-plane strain)
+        lateral = -nu / (1.0 - nu) if nu < 1.0 else 0.0
+        a0 = a1 = w * lateral
+        a2 = -w
+    elif Q * z <= decay:
+        cx = qx / Q
+        cy = ky / Q
+        e = math.exp(-Q * z)
+        sxp = -w * (1.0 - Q * z) * e
+        syp = -2.0 * nu * w * e
+        tau = w * Q * z * e
+        a0 = sxp * cx * cx + syp * cy * cy
+        a1 = sxp * cy * cy + syp * cx * cx
+        a2 = -w * (1.0 + Q * z) * e
+        a3 = (sxp - syp) * cx * cy
+        a4 = tau * cy
+        a5 = tau * cx
+    if aliases.shape[1] > 0:
+        a0 += aliases[0, i, j]
+        a1 += aliases[1, i, j]
+        a2 += aliases[2, i, j]
+        a3 += aliases[3, i, j]
+        a4 += aliases[4, i, j]
+        a5 += aliases[5, i, j]
     return a0, a1, a2, a3, a4, a5
-
-
-def _sinc_table(k: np.ndarray, pixel: float, rings: int) -> np.ndarray:
-    """``(k.size, 2 rings + 1)``: ``sinc(q d/2)`` of the aliases ``q = k + 2 pi m/d``, ``|m| <= rings``, with
-    half weights on the last ring (``k`` in 1/length)."""
-    m = np.arange(-rings, rings + 1)
-    t = 0.5 * (k[:, None] + (2.0 * np.pi / pixel) * m[None, :]) * pixel
-    safe = np.where(t == 0.0, 1.0, t)
-    s = np.where(t == 0.0, 1.0, np.sin(safe) / safe)
-    if rings > 0:
-        s[:, [0, -1]] *= 0.5
-    return s
 
 
 @nb.njit(cache=True)
@@ -144,8 +111,8 @@ def _put(
     out: np.ndarray, r: int, j: int, s: float, a0: float, a1: float, a2: float, a3: float, a4: float,
     a5: float, p: complex, deviatoric: bool,
 ) -> None:
-    """Store the spectra of mode ``(r, j)``: coefficients ``a`` (:func:`_mode`; ``s = -1`` for the
-    mirrored row) times the pressure mode ``p``."""
+    """Store the spectra of mode ``(r, j)``: coefficients ``a`` (:func:`_coefficients` at ``|kx|``; ``s = -1``
+    for ``kx < 0``) times the pressure mode ``p``."""
     if deviatoric:
         out[0, r, j] = (a0 - a1) * p
         out[1, r, j] = (a1 - a2) * p
@@ -163,35 +130,31 @@ def _put(
 
 @nb.njit(cache=True, parallel=True)
 def _spectra_kernel(
-    kx: np.ndarray, ky: np.ndarray, z: float, nu: float, g: float, rings: int, decay: float,
-    sxt: np.ndarray, syt: np.ndarray, ph: np.ndarray, deviatoric: bool, square: int, out: np.ndarray,
+    kx: np.ndarray, ky: np.ndarray, z: float, nu: float, wx: np.ndarray, wy: np.ndarray, decay: float,
+    aliases: np.ndarray, ph: np.ndarray, deviatoric: bool, out: np.ndarray,
 ) -> None:
     """``out[c, i, j]`` (``j < out.shape[2]``): the stress spectra of the pressure spectrum ``ph`` at depth
-    ``z``, the six components, or with ``deviatoric`` the five ``(xx - yy, yy - zz, xy, yz, zx)``. Rows
-    ``i`` and ``nx - i`` (``kx`` and ``-kx``) share one alias sum (``m -> -m``: ``xy``, ``zx`` change
-    sign); with ``square = h > 0`` (a square grid, ``kx_i = ky_i`` for ``i < h``) so do ``(i, j)`` and
-    ``(j, i)`` for ``i < j < h`` (``xx <-> yy``, ``yz <-> zx``)."""
+    ``z``, the six components, or with ``deviatoric`` the five ``(xx - yy, yy - zz, xy, yz, zx)``; ``wx``,
+    ``wy`` the pixel's sincs. Rows ``i`` and ``nx - i`` (``kx`` and ``-kx``) share one evaluation at
+    ``|kx|`` (``xy``, ``zx`` change sign)."""
     nx = kx.size
     rows = nx // 2 + 1
     for t in nb.prange(rows):
         i = t // 2 if t % 2 == 0 else rows - 1 - t // 2  # rows of long and short work interleaved
         mirror = nx - i if 0 < i < nx - i else -1
+        s = 1.0 if kx[i] >= 0.0 else -1.0  # the Nyquist row of an even nx is kx = -pi/d
+        qx = abs(kx[i])
         for j in range(out.shape[2]):
-            if j < i < square:
-                continue  # written with row j
-            a0, a1, a2, a3, a4, a5 = _mode(kx[i], ky[j], z, nu, g, rings, decay, sxt[i], syt[j])
-            _put(out, i, j, 1.0, a0, a1, a2, a3, a4, a5, ph[i, j], deviatoric)
+            a0, a1, a2, a3, a4, a5 = _coefficients(qx, ky[j], z, nu, wx[i] * wy[j], decay, aliases, i, j)
+            _put(out, i, j, s, a0, a1, a2, a3, a4, a5, ph[i, j], deviatoric)
             if mirror >= 0:
                 _put(out, mirror, j, -1.0, a0, a1, a2, a3, a4, a5, ph[mirror, j], deviatoric)
-            if i < j < square:
-                _put(out, j, i, 1.0, a1, a0, a2, a3, a5, a4, ph[j, i], deviatoric)
-                _put(out, nx - j, i, -1.0, a1, a0, a2, a3, a5, a4, ph[nx - j, i], deviatoric)
 
 
 @nb.njit(cache=True, parallel=True)
 def _line_kernel(
-    kx: np.ndarray, ky: np.ndarray, z: float, nu: float, g: float, rings: int, decay: float,
-    sxt: np.ndarray, syt: np.ndarray, ph: np.ndarray, phase: np.ndarray, columns: int, out: np.ndarray,
+    kx: np.ndarray, ky: np.ndarray, z: float, nu: float, wx: np.ndarray, wy: np.ndarray, decay: float,
+    aliases: np.ndarray, ph: np.ndarray, phase: np.ndarray, columns: int, out: np.ndarray,
 ) -> None:
     """``out[c, i] = sum_j phase[j] S_c(kx_i, ky_j)`` over the first ``columns`` (the others vanish): the
     six stress spectra at depth ``z`` (as :func:`_spectra_kernel`) contracted along ``ky`` with ``phase``
@@ -199,16 +162,18 @@ def _line_kernel(
     nx = kx.size
     for i in nb.prange(nx // 2 + 1):
         mirror = nx - i if 0 < i < nx - i else -1
+        s = 1.0 if kx[i] >= 0.0 else -1.0
+        qx = abs(kx[i])
         b = np.zeros((2, 6), dtype=np.complex128)
         for j in range(columns):
-            a0, a1, a2, a3, a4, a5 = _mode(kx[i], ky[j], z, nu, g, rings, decay, sxt[i], syt[j])
+            a0, a1, a2, a3, a4, a5 = _coefficients(qx, ky[j], z, nu, wx[i] * wy[j], decay, aliases, i, j)
             p = ph[i, j] * phase[j]
             b[0, 0] += a0 * p
             b[0, 1] += a1 * p
             b[0, 2] += a2 * p
-            b[0, 3] += a3 * p
+            b[0, 3] += s * a3 * p
             b[0, 4] += 1j * a4 * p
-            b[0, 5] += 1j * a5 * p
+            b[0, 5] += s * 1j * a5 * p
             if mirror >= 0:
                 p = ph[mirror, j] * phase[j]
                 b[1, 0] += a0 * p
@@ -229,36 +194,41 @@ def _von_mises_deviatoric(f: np.ndarray, out: np.ndarray) -> None:
     zx)`` (:func:`bem.stress.von_mises`; same unit)."""
     for i in nb.prange(f.shape[1]):
         for j in range(f.shape[2]):
-            d1 = f[0, i, j]
-            d2 = f[1, i, j]
+            d1 = float(f[0, i, j])
+            d2 = float(f[1, i, j])
             d3 = d1 + d2
-            shear = f[2, i, j] ** 2 + f[3, i, j] ** 2 + f[4, i, j] ** 2
+            shear = float(f[2, i, j]) ** 2 + float(f[3, i, j]) ** 2 + float(f[4, i, j]) ** 2
             out[i, j] = math.sqrt(0.5 * (d1 * d1 + d2 * d2 + d3 * d3) + 3.0 * shear)
 
 
 @dataclass(frozen=True)
 class _Depth:
-    """The alias sum's set-up at one depth ``z`` (length): wave numbers (1/length), rings, sinc tables and
+    """The spectra's set-up at one depth ``z`` (length): wave numbers (1/length), the pixel's sincs, the
+    aliases' sum (:func:`bem.surface.alias.alias_coefficients`; no rows at depths without alias rings) and
     the number of ``ky`` columns that can be non-zero (``|ky| z <= ALIAS_DECAY`` without aliases)."""
 
     kx: np.ndarray
     ky: np.ndarray
     z: float
-    g: float
-    rings: int
-    sxt: np.ndarray
-    syt: np.ndarray
+    wx: np.ndarray
+    wy: np.ndarray
+    aliases: np.ndarray
     columns: int
 
     @classmethod
-    def at(cls, shape: tuple[int, int], pixel: float, z: float) -> _Depth:
+    def at(cls, shape: tuple[int, int], pixel: float, nu: float, z: float) -> _Depth:
         nx, ny = shape
         kx = 2.0 * np.pi * sfft.fftfreq(nx, d=pixel)
         ky = 2.0 * np.pi * sfft.rfftfreq(ny, d=pixel)
         rings = alias_rings(z, pixel)
-        columns = ky.size if rings > 0 else max(1, int(np.count_nonzero(ky * z <= ALIAS_DECAY)))
-        return cls(kx, ky, float(z), 2.0 * np.pi / pixel, rings, _sinc_table(kx, pixel, rings),
-                   _sinc_table(ky, pixel, rings), columns)
+        if rings > 0:
+            aliases = alias_coefficients(shape, pixel, nu, z, rings)
+            columns = ky.size
+        else:
+            aliases = np.zeros((6, 0, 0))
+            columns = max(1, int(np.count_nonzero(ky * z <= ALIAS_DECAY)))
+        return cls(kx, ky, float(z), sinc_table(kx, pixel, 0)[:, 0], sinc_table(ky, pixel, 0)[:, 0], aliases,
+                   columns)
 
 
 def _periodic_spectra(
@@ -269,26 +239,24 @@ def _periodic_spectra(
     (``rfft2`` of the pixel pressures), aliases folded; with ``deviatoric`` the five
     ``(xx - yy, yy - zz, xy, yz, zx)`` on the columns that can be non-zero only (:class:`_Depth`).
     ``buffer``: written into its leading block (a view of it is returned) instead of a new array."""
-    dz = _Depth.at(shape, pixel, z)
+    dz = _Depth.at(shape, pixel, nu, z)
     ncol = dz.columns if deviatoric else dz.ky.size
     size = (5 if deviatoric else 6, shape[0], ncol)
     out = np.empty(size, dtype=complex) if buffer is None else buffer[: size[0], :, :ncol]
-    square = (shape[0] + 1) // 2 if shape[0] == shape[1] and ncol == dz.ky.size else 0
-    _spectra_kernel(dz.kx, dz.ky, dz.z, float(nu), dz.g, dz.rings, ALIAS_DECAY, dz.sxt, dz.syt, ph,
-                    deviatoric, square, out)
+    _spectra_kernel(dz.kx, dz.ky, dz.z, float(nu), dz.wx, dz.wy, ALIAS_DECAY, dz.aliases, ph, deviatoric, out)
     return out
 
 
 class _PlaneWork:
     """The buffers of :func:`_deviatoric_fields`, reused over the depths: the five spectra (complex) and
-    fields (real) of a plane; new arrays of that size per depth cost their page faults every time. The
-    spectra's columns from ``dirty`` on are 0 (the inverse transform needs the columns a depth cuts off
-    zero)."""
+    fields (real) of a plane, in single precision with ``single``; new arrays of that size per depth cost
+    their page faults every time. The spectra's columns from ``dirty`` on are 0 (the inverse transform needs
+    the columns a depth cuts off zero)."""
 
-    def __init__(self, shape: tuple[int, int]) -> None:
+    def __init__(self, shape: tuple[int, int], single: bool) -> None:
         nx, ny = shape
-        self.spectra = np.zeros((5, nx, ny // 2 + 1), dtype=complex)
-        self.fields = np.empty((5, nx, ny))
+        self.spectra = np.zeros((5, nx, ny // 2 + 1), dtype=np.complex64 if single else np.complex128)
+        self.fields = np.empty((5, nx, ny), dtype=np.float32 if single else np.float64)
         self.dirty = 0
 
 
@@ -327,7 +295,7 @@ def _line_components(
     """Values ``(6, nx)`` at depth ``z`` on the row ``y = j d`` of the six stress fields of the pressure
     spectrum ``ph``: the ``ky`` sum first (one point ``y``), then one inverse transform along ``x``."""
     nx, ny = shape
-    dz = _Depth.at(shape, pixel, z)
+    dz = _Depth.at(shape, pixel, nu, z)
     wgt = np.full(dz.ky.size, 2.0)
     wgt[0] = 1.0
     if ny % 2 == 0:
@@ -336,7 +304,7 @@ def _line_components(
     phase = np.exp(2j * np.pi * np.arange(dz.ky.size) * j / ny) * wgt / ny
     b = np.empty((6, nx), dtype=complex)
     _line_kernel(
-        dz.kx, dz.ky, dz.z, float(nu), dz.g, dz.rings, ALIAS_DECAY, dz.sxt, dz.syt, ph, phase, dz.columns, b
+        dz.kx, dz.ky, dz.z, float(nu), dz.wx, dz.wy, ALIAS_DECAY, dz.aliases, ph, phase, dz.columns, b
     )
     return np.real(sfft.ifft(b, axis=1))
 
@@ -384,7 +352,8 @@ def reduced_stress_lines(
     maximum over ``x`` on every line ``y`` per depth, and the whole line ``sigma_p(x, z)`` on ``track``
     (a row index ``j``, ``y = j d``; default: the worst line). One stress plane per depth, never the 3-D
     field; the default track's line is kept from the planes at the depths where it is among the
-    :data:`CANDIDATES` lines of largest maximum so far, and evaluated by :func:`stress_line` at the others."""
+    :data:`CANDIDATES` lines of largest maximum so far, and evaluated by :func:`stress_line` at the others. A
+    periodic map's planes are transformed in single precision (:data:`PLANES_SINGLE`)."""
     p = _check(pressure, pixel, nu)
     z = _check_depths(depths)
     nx, ny = p.shape
@@ -399,7 +368,7 @@ def reduced_stress_lines(
     cand = np.empty((z.size, nc), dtype=np.intp)
     cand_rows = np.empty((z.size, nc, nx))
     running = np.full(ny, -np.inf)
-    work = _PlaneWork(p.shape) if periodic else None
+    work = _PlaneWork(p.shape, PLANES_SINGLE) if periodic else None
     vm = np.empty(p.shape)
     for k, zk in enumerate(z):
         if periodic:

@@ -15,6 +15,17 @@ from bem.surface.stress import reduced_stress_lines, stress_line, stress_plane
 NU = 0.3
 
 
+@pytest.fixture(params=[False, True], ids=["double", "single"])
+def planes_tol(request, monkeypatch):
+    """The planes of reduced_stress_lines in double and in single precision (PLANES_SINGLE); the tolerance of
+    their values relative to the largest stress: the order of the sums, or single precision's rounding of the
+    spectra and the two transform passes (16 eps32 = 1.9e-6; measured at most 1.8e-7 on a 1024^2 map)."""
+    import bem.surface.stress as st
+
+    monkeypatch.setattr(st, "PLANES_SINGLE", request.param)
+    return 16 * float(np.finfo(np.float32).eps) if request.param else 1e-12
+
+
 def _compact_pattern(n: int) -> np.ndarray:
     """A 4 x 4 random block with zero net force in an n x n cell: its images' field decays fast."""
     blk = np.random.default_rng(0).random((4, 4))
@@ -58,7 +69,7 @@ def test_traction_at_the_surface():
 
 
 @pytest.mark.parametrize("periodic", [True, False])
-def test_line_evaluation_and_worst_line(periodic):
+def test_line_evaluation_and_worst_line(periodic, planes_tol):
     n, d = 32, 1.0 / 32
     p = np.zeros((n, n))
     p[10:13, 5:8] = 1.0
@@ -67,10 +78,11 @@ def test_line_evaluation_and_worst_line(periodic):
     prof = reduced_stress_lines(p, d, NU, z, periodic)
     assert prof.worst_line in (20, 21) and prof.track == prof.worst_line
     planes = np.stack([von_mises(stress_plane(p, d, NU, zk, periodic)) for zk in z], axis=-1)
-    np.testing.assert_allclose(prof.line, planes[:, prof.track], rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(prof.line_max, planes.max(axis=0).T, rtol=1e-12)
+    tol = (planes_tol if periodic else 1e-12) * planes.max()  # the free map has no single-precision planes
+    np.testing.assert_allclose(prof.line, planes[:, prof.track], rtol=0, atol=tol)
+    np.testing.assert_allclose(prof.line_max, planes.max(axis=0).T, rtol=0, atol=tol)
     given = reduced_stress_lines(p, d, NU, z, periodic, track=6)
-    np.testing.assert_allclose(given.line, stress_line(p, d, NU, z, 6, periodic), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(given.line, stress_line(p, d, NU, z, 6, periodic), rtol=0, atol=tol)
 
 
 def test_free_sphere_map_matches_bem_stress():
@@ -100,10 +112,10 @@ def test_bad_input():
 
 def test_alias_rings_are_the_fewest_whose_next_ring_is_damped():
     """The periodic stress sums the alias rings R = 1, 2, ... until the first omitted ring R + 1, whose
-    nearest alias is at |q| = 2 pi (R + 1/2)/d, is damped by exp(-|q| z) below exp(-23) = 1e-10, and no
-    more (the cost is O(R^2 N) per depth); shallower than 23 d/(2 pi 16.5) = 0.22 d the 16-ring cap
+    nearest alias is at |q| = 2 pi (R + 1/2)/d, is damped by exp(-|q| z) below exp(-23) = 1e-10, and no more
+    (the cost is O(R^2) terms per point of the sum); shallower than 23 d/(2 pi 16.5) = 0.22 d the 16-ring cap
     applies, and at the surface (no damping) the cap."""
-    from bem.surface.stress import ALIAS_DECAY, MAX_RINGS, alias_rings
+    from bem.surface.alias import ALIAS_DECAY, MAX_RINGS, alias_rings
 
     d = 0.3
     assert alias_rings(0.0, d) == MAX_RINGS
@@ -117,48 +129,21 @@ def test_alias_rings_are_the_fewest_whose_next_ring_is_damped():
     assert [alias_rings(z * d, d) for z in (0.25, 1.0, 10.0)] == [15, 4, 0]
 
 
-def _reference_planes(p, d, nu, z):
-    """The periodic stress (nx, ny, 6) at depth z written out directly (module docstring of
-    bem.surface.stress): every mode, every alias |m|, |n| <= R with |q| z <= 23 (half weights on ring R), all
-    six components, numpy irfft2; the fast path's rings, decay cut and deviatoric fields must reproduce it."""
-    from bem.surface.stress import ALIAS_DECAY, alias_rings
-
-    nx, ny = p.shape
-    kx = 2.0 * np.pi * np.fft.fftfreq(nx, d)[:, None]
-    ky = 2.0 * np.pi * np.fft.rfftfreq(ny, d)[None, :]
-    R, g = alias_rings(z, d), 2.0 * np.pi / d
-    acc = np.zeros((6,) + np.broadcast_shapes(kx.shape, ky.shape), dtype=complex)
-    for m in range(-R, R + 1):
-        for n in range(-R, R + 1):
-            qx, qy = kx + g * m, ky + g * n
-            Q = np.hypot(qx, qy)
-            w = np.sinc(qx * d / (2 * np.pi)) * np.sinc(qy * d / (2 * np.pi))
-            w = w * (0.5 if R and abs(m) == R else 1.0) * (0.5 if R and abs(n) == R else 1.0)
-            w = np.where(Q * z <= ALIAS_DECAY, w, 0.0)
-            Qs = np.where(Q == 0.0, 1.0, Q)
-            cx, cy, e = qx / Qs, qy / Qs, np.exp(-Q * z)
-            sxp, syp, tau = -w * (1 - Q * z) * e, -2 * nu * w * e, 1j * w * Q * z * e
-            mode = [sxp * cx**2 + syp * cy**2, sxp * cy**2 + syp * cx**2, -w * (1 + Q * z) * e,
-                    (sxp - syp) * cx * cy, tau * cy, tau * cx]
-            mean = [-w * nu / (1 - nu), -w * nu / (1 - nu), -w, 0 * w, 0 * w, 0 * w]
-            for c in range(6):
-                acc[c] += np.where(Q == 0.0, mean[c], mode[c])
-    s = np.fft.irfft2(acc * np.fft.rfft2(p)[None], s=p.shape, axes=(1, 2))
-    return np.moveaxis(s, 0, -1)
-
-
 @pytest.mark.parametrize("shape", [(16, 16), (13, 10)])
-def test_fast_periodic_path_equals_the_direct_alias_sum(shape, monkeypatch):
-    """The periodic planes and lines (mirrored kx rows, the sinc tables, the n range from the decay, the
-    pruned ky columns, five deviatoric fields, the worst line kept from the planes or re-evaluated) equal
-    the direct alias sum to 1e-12 of the largest stress: the two differ only in the order of the sums."""
+def test_fast_periodic_path_equals_the_direct_alias_sum(
+    shape, monkeypatch, direct_periodic_stress, planes_tol
+):
+    """The periodic planes and lines (mirrored kx rows, the sinc tables, the aliases' sum, the pruned ky
+    columns, five deviatoric fields, the worst line kept from the planes or re-evaluated) equal the direct
+    alias sum to 1e-12 of the largest stress, the two differing only in the order of the sums (the planes
+    of reduced_stress_lines to their precision's tolerance)."""
     import bem.surface.stress as st
 
     rng = np.random.default_rng(3)
     p = np.clip(rng.normal(0.0, 1.0, shape), 0.0, None)
     d, nu = 0.1, 0.3
     z = d * np.array([0.0, 0.3, 1.0, 2.5, 6.0, 20.0])
-    ref = np.stack([von_mises(_reference_planes(p, d, nu, zk)) for zk in z])  # (nz, nx, ny)
+    ref = np.stack([von_mises(direct_periodic_stress(p, d, nu, zk)) for zk in z])  # (nz, nx, ny)
     scale = ref.max()
     worst = int(np.argmax(ref.max(axis=1).max(axis=0)))
     for zk, r in zip(z, ref, strict=True):
@@ -167,14 +152,14 @@ def test_fast_periodic_path_equals_the_direct_alias_sum(shape, monkeypatch):
         monkeypatch.setattr(st, "CANDIDATES", candidates)
         prof = reduced_stress_lines(p, d, nu, z, True)
         assert prof.track == worst
-        assert np.abs(prof.line_max - ref.max(axis=1)).max() <= 1e-12 * scale
-        assert np.abs(prof.line - ref[:, :, worst].T).max() <= 1e-12 * scale
+        assert np.abs(prof.line_max - ref.max(axis=1)).max() <= planes_tol * scale
+        assert np.abs(prof.line - ref[:, :, worst].T).max() <= planes_tol * scale
     given = reduced_stress_lines(p, d, nu, z, True, track=2)
-    assert np.abs(given.line - ref[:, :, 2].T).max() <= 1e-12 * scale
+    assert np.abs(given.line - ref[:, :, 2].T).max() <= planes_tol * scale
     assert np.abs(stress_line(p, d, nu, z, 2, True) - ref[:, :, 2].T).max() <= 1e-12 * scale
 
 
-def test_depths_in_any_order_give_each_plane_s_stress():
+def test_depths_in_any_order_give_each_plane_s_stress(planes_tol):
     # deep depths cut the high ky columns (their spectra are 0) and shallow ones use them all: in an order
     # that cuts, widens and cuts again, the kept spectra must not carry a shallower depth's columns
     n, d = 32, 1.0 / 32
@@ -184,5 +169,5 @@ def test_depths_in_any_order_give_each_plane_s_stress():
     z = np.array([12.0, 2.0, 8.0, 0.5, 16.0, 1.0]) * d
     prof = reduced_stress_lines(p, d, NU, z, True)
     planes = np.stack([von_mises(stress_plane(p, d, NU, zk, True)) for zk in z], axis=-1)
-    np.testing.assert_allclose(prof.line_max, planes.max(axis=0).T, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(prof.line, planes[:, prof.track], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(prof.line_max, planes.max(axis=0).T, rtol=0, atol=planes_tol * planes.max())
+    np.testing.assert_allclose(prof.line, planes[:, prof.track], rtol=0, atol=planes_tol * planes.max())
