@@ -20,10 +20,11 @@ repository root:
 * ``elastic through the active set``: the elastic map's contact solved by the viscoelastic solver's
   method (active set + GMRES, nested the same way) against the Polonsky-Keer iteration it uses;
 * ``stress``: the aliases' sum of one depth (:mod:`bem.surface.alias`) at every mode and interpolated from
-  its Chebyshev grid, at depths 0 to 2.5 pixels; the five-field inverse transform of one plane in double and
-  single precision; :func:`bem.surface.stress.reduced_stress_lines` at bench_surface.py's 64 depths with
-  double- and single-precision planes, their difference and that between the stresses of the elastic
-  pressures at tolerances 1e-6 and 1e-9 (both relative to the peak).
+  its Chebyshev grid, at depths 0 to 2.5 pixels, and their largest difference (unit pressure mode); the
+  five-field inverse transform of one plane in double and single precision;
+  :func:`bem.surface.stress.reduced_stress_lines` at bench_surface.py's 64 depths with double- and
+  single-precision planes, their difference and that between the stresses of the elastic pressures at
+  tolerances 1e-6 and 1e-9 (both relative to the peak).
 
 Prints markdown tables (``--only``: those named, e.g. ``--only stress``); ``--out`` also writes the rows as
 JSON.
@@ -197,15 +198,18 @@ def stress_parts(h: np.ndarray, d: float, mat: Material, pressure: float, repeat
     rows = []
     for zd in (0.0, 0.3, 1.0, 2.5):
         rings = alias.alias_rings(zd * d, d)
+        sums = []
         for name, modes in (("at every mode", 10**12), ("interpolated", 0)):
-            def coefficients(m: int = modes, z: float = zd * d, r: int = rings) -> object:
+            def coefficients(m: int = modes, z: float = zd * d, r: int = rings) -> np.ndarray:
                 saved, alias.DIRECT_MODES = alias.DIRECT_MODES, m
                 try:
                     return alias.alias_coefficients((n, n), d, NU, z, r)
                 finally:
                     alias.DIRECT_MODES = saved
+            sums.append(coefficients())
             rows.append({"table": "stress", "case": f"aliases' sum at z = {zd} d ({rings} rings), {name}",
                          "ms": best_ms(coefficients, min(repeat, 3) if modes else repeat)})
+        rows[-1]["max_difference"] = float(np.abs(sums[1] - sums[0]).max())  # in units of the unit mode
     rng = np.random.default_rng(2)
     workers = parallel.map_fft_workers(n * n)
     for ctype, rtype in ((np.complex128, np.float64), (np.complex64, np.float32)):

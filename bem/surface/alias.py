@@ -35,6 +35,9 @@ CHEBYSHEV_NODES = 24
 #: Maps with at most this many modes in the quarter zone sum the aliases at every mode instead.
 DIRECT_MODES = 4 * CHEBYSHEV_NODES**2
 
+#: The six stress coefficients of a mode, ``(xx, yy, zz, xy, yz, zx)``.
+Six = tuple[float, float, float, float, float, float]
+
 
 def alias_rings(z: float, pixel: float) -> int:
     """Alias rings summed at depth ``z`` (length) on pixels of side ``pixel`` (module docstring)."""
@@ -57,9 +60,25 @@ def sinc_table(k: np.ndarray, pixel: float, rings: int) -> np.ndarray:
 
 
 @nb.njit(cache=True)
+def mode_stress(qx: float, qy: float, z: float, nu: float, w: float) -> Six:
+    """The six stress coefficients ``(xx, yy, zz, xy, yz, zx)`` at depth ``z`` of the pressure mode
+    ``w exp(i q.x)``, ``q = (qx, qy) != 0`` (:mod:`bem.surface.stress`'s plane-strain solution rotated to
+    ``(x, y)``); ``yz``, ``zx`` are ``i`` times the values (the unit of ``w``)."""
+    Q = math.sqrt(qx * qx + qy * qy)
+    cx = qx / Q
+    cy = qy / Q
+    e = math.exp(-Q * z)
+    sxp = -w * (1.0 - Q * z) * e
+    syp = -2.0 * nu * w * e
+    tau = w * Q * z * e
+    return (sxp * cx * cx + syp * cy * cy, sxp * cy * cy + syp * cx * cx, -w * (1.0 + Q * z) * e,
+            (sxp - syp) * cx * cy, tau * cy, tau * cx)
+
+
+@nb.njit(cache=True)
 def _alias_sum(
     qx0: float, ky: float, z: float, nu: float, g: float, rings: int, sxt: np.ndarray, syt: np.ndarray
-) -> tuple[float, float, float, float, float, float]:
+) -> Six:
     """The six coefficients ``(xx, yy, zz, xy, yz, zx)`` of the unit mode ``(qx0, ky)`` at depth ``z``
     summed over the aliases ``0 < max(|m|, |n|) <= rings`` (``yz``, ``zx``: ``i`` times the values);
     ``sxt``/``syt`` the weighted sincs of the alias columns/rows (:func:`sinc_table`)."""
@@ -70,21 +89,13 @@ def _alias_sum(
         for n in range(-rings, rings + 1):
             if m == 0 and n == 0:
                 continue
-            qy = ky + g * n
-            Q = math.sqrt(qx * qx + qy * qy)
-            w = wx * syt[n + rings]
-            cx = qx / Q
-            cy = qy / Q
-            e = math.exp(-Q * z)
-            sxp = -w * (1.0 - Q * z) * e
-            syp = -2.0 * nu * w * e
-            tau = w * Q * z * e
-            a0 += sxp * cx * cx + syp * cy * cy
-            a1 += sxp * cy * cy + syp * cx * cx
-            a2 += -w * (1.0 + Q * z) * e
-            a3 += (sxp - syp) * cx * cy
-            a4 += tau * cy
-            a5 += tau * cx
+            b0, b1, b2, b3, b4, b5 = mode_stress(qx, ky + g * n, z, nu, wx * syt[n + rings])
+            a0 += b0
+            a1 += b1
+            a2 += b2
+            a3 += b3
+            a4 += b4
+            a5 += b5
     return a0, a1, a2, a3, a4, a5
 
 

@@ -39,7 +39,7 @@ from bem._runtime import parallel
 from bem._runtime.fft import inverse_into
 from bem.grid import PressurePatch
 from bem.stress import stress_on_plane, stress_on_xz_plane, von_mises
-from bem.surface.alias import ALIAS_DECAY, alias_coefficients, alias_rings, sinc_table
+from bem.surface.alias import ALIAS_DECAY, Six, alias_coefficients, alias_rings, mode_stress, sinc_table
 
 #: Lines per depth (the largest maxima over the depths so far) whose reduced stress is kept while the planes
 #: are formed; the worst line's depths not among them are evaluated afterwards (:func:`stress_line`).
@@ -72,7 +72,7 @@ def _check_depths(depths: np.ndarray | float) -> np.ndarray:
 @nb.njit(cache=True)
 def _coefficients(
     qx: float, ky: float, z: float, nu: float, w: float, decay: float, aliases: np.ndarray, i: int, j: int
-) -> tuple[float, float, float, float, float, float]:
+) -> Six:
     """The six stress coefficients at depth ``z`` of the unit pressure mode ``(qx >= 0, ky)`` of pixel weight
     ``w`` (its sincs), dropped when ``|q| z > decay``, plus the aliases' sum ``aliases[:, i, j]`` when
     ``aliases`` has rows (:func:`bem.surface.alias.alias_coefficients`). ``(xx, yy, zz, xy)`` real; ``yz``,
@@ -84,18 +84,7 @@ def _coefficients(
         a0 = a1 = w * lateral
         a2 = -w
     elif Q * z <= decay:
-        cx = qx / Q
-        cy = ky / Q
-        e = math.exp(-Q * z)
-        sxp = -w * (1.0 - Q * z) * e
-        syp = -2.0 * nu * w * e
-        tau = w * Q * z * e
-        a0 = sxp * cx * cx + syp * cy * cy
-        a1 = sxp * cy * cy + syp * cx * cx
-        a2 = -w * (1.0 + Q * z) * e
-        a3 = (sxp - syp) * cx * cy
-        a4 = tau * cy
-        a5 = tau * cx
+        a0, a1, a2, a3, a4, a5 = mode_stress(qx, ky, z, nu, w)
     if aliases.shape[1] > 0:
         a0 += aliases[0, i, j]
         a1 += aliases[1, i, j]
