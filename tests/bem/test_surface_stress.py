@@ -51,11 +51,13 @@ def test_periodic_equals_the_free_field_of_the_tiled_pressure(zd):
     assert errs[1] < 1e-5, errs
 
 
-def test_mean_pressure_is_the_laterally_periodic_state():
-    s = stress_plane(np.full((8, 6), 2.0), 0.1, NU, 0.37, periodic=True)
+@pytest.mark.parametrize("nu", [0.0, NU, 0.5])
+def test_mean_pressure_is_the_laterally_periodic_state(nu):
+    # no mean in-plane strain: s_xx = s_yy = -nu/(1 - nu) p, from none at nu = 0 to hydrostatic at 0.5
+    s = stress_plane(np.full((8, 6), 2.0), 0.1, nu, 0.37, periodic=True)
     np.testing.assert_allclose(s[..., 2], -2.0, rtol=1e-14)
-    np.testing.assert_allclose(s[..., 0], -NU / (1 - NU) * 2.0, rtol=1e-14)
-    np.testing.assert_allclose(s[..., 1], -NU / (1 - NU) * 2.0, rtol=1e-14)
+    np.testing.assert_allclose(s[..., 0], -nu / (1 - nu) * 2.0, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(s[..., 1], -nu / (1 - nu) * 2.0, rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(s[..., 3:], 0.0, atol=1e-15)
 
 
@@ -106,8 +108,9 @@ def test_bad_input():
         reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([-1.0]), True)
     with pytest.raises(ValueError, match="track"):
         reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([1.0]), True, track=7)
-    with pytest.raises(ValueError, match="nu"):
-        stress_plane(np.ones((4, 4)), 0.1, 0.7, 1.0, True)
+    for nu in (0.7, 0.5001, -1e-9, float("nan")):
+        with pytest.raises(ValueError, match="nu"):
+            stress_plane(np.ones((4, 4)), 0.1, nu, 1.0, True)
 
 
 def test_alias_rings_are_the_fewest_whose_next_ring_is_damped():
@@ -139,7 +142,7 @@ def test_fast_periodic_path_equals_the_direct_alias_sum(
     of reduced_stress_lines to their precision's tolerance)."""
     import bem.surface.stress as st
 
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(7)
     p = np.clip(rng.normal(0.0, 1.0, shape), 0.0, None)
     d, nu = 0.1, 0.3
     z = d * np.array([0.0, 0.3, 1.0, 2.5, 6.0, 20.0])
@@ -148,12 +151,22 @@ def test_fast_periodic_path_equals_the_direct_alias_sum(
     worst = int(np.argmax(ref.max(axis=1).max(axis=0)))
     for zk, r in zip(z, ref, strict=True):
         assert np.abs(von_mises(stress_plane(p, d, nu, zk, True)) - r).max() <= 1e-12 * scale
-    for candidates in (st.CANDIDATES, 1):  # 1: most depths of the worst line re-evaluated by stress_line
+    evaluated = []
+
+    def counted(*args, **kwargs):
+        evaluated.append(len(args[3]))
+        return stress_line(*args, **kwargs)
+
+    monkeypatch.setattr(st, "stress_line", counted)
+    # 1 candidate, the deepest depth first: the deep planes' largest lines are not the worst line, whose
+    # values there come from stress_line
+    for candidates, order in ((st.CANDIDATES, slice(None)), (1, slice(None, None, -1))):
         monkeypatch.setattr(st, "CANDIDATES", candidates)
-        prof = reduced_stress_lines(p, d, nu, z, True)
+        prof = reduced_stress_lines(p, d, nu, z[order], True)
         assert prof.track == worst
-        assert np.abs(prof.line_max - ref.max(axis=1)).max() <= planes_tol * scale
-        assert np.abs(prof.line - ref[:, :, worst].T).max() <= planes_tol * scale
+        assert np.abs(prof.line_max - ref[order].max(axis=1)).max() <= planes_tol * scale
+        assert np.abs(prof.line - ref[order][:, :, worst].T).max() <= planes_tol * scale
+        assert (sum(evaluated) > 0) == (candidates == 1), evaluated
     given = reduced_stress_lines(p, d, nu, z, True, track=2)
     assert np.abs(given.line - ref[:, :, 2].T).max() <= planes_tol * scale
     assert np.abs(stress_line(p, d, nu, z, 2, True) - ref[:, :, 2].T).max() <= 1e-12 * scale
