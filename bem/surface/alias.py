@@ -13,9 +13,12 @@ The sum over ``G != 0`` is analytic in ``k`` on the quarter zone ``0 <= kx, ky <
 singular only at ``k = -G``, at least ``pi/d`` beyond the zone, and the sincs are entire), so on a map of
 more than :data:`DIRECT_MODES` modes it is evaluated at :data:`CHEBYSHEV_NODES` x :data:`CHEBYSHEV_NODES`
 Chebyshev points of the quarter zone and interpolated (barycentric formula): 24 points leave at most
-5e-15 of the unit mode at every depth, independent of the grid (measured against the direct sum at every
-mode of 256^2 and 1024^2 maps; 16 points 3.9e-12 at ``z = 0``). The cost per depth is ``O(R^2)`` alias
-terms at 576 points and one small matrix product per component, instead of ``O(R^2)`` terms at every mode.
+5.2e-15 of the unit mode at depths 0 to 2.5 d, independent of the grid (``benchmarks/bench_surface_parts.py
+--only stress``, against the sum at every mode of a 1024^2 map; deeper, the whole sum is damped as
+``exp(-pi z/d)``, its nearest alias at ``pi/d``; the convergence with the number of points:
+tests/bem/test_surface_alias.py).
+The cost per depth is ``O(R^2)`` alias terms at 576 points and one small matrix product per component,
+instead of ``O(R^2)`` terms at every mode.
 ``kx < 0`` follows from ``m -> -m`` (``xy`` and ``zx`` change sign).
 """
 

@@ -104,8 +104,10 @@ def test_free_sphere_map_matches_bem_stress():
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match="depths"):
-        reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([-1.0]), True)
+    allowed = r"depths: must be a 1-D array of finite depths >= 0 \(length\)"
+    for bad in (np.array([-1.0]), np.array([0.1, np.nan]), np.zeros((2, 2))):
+        with pytest.raises(ValueError, match=allowed):
+            reduced_stress_lines(np.ones((4, 4)), 0.1, NU, bad, True)
     with pytest.raises(ValueError, match="track"):
         reduced_stress_lines(np.ones((4, 4)), 0.1, NU, np.array([1.0]), True, track=7)
     for nu in (0.7, 0.5001, -1e-9, float("nan")):

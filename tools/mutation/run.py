@@ -92,10 +92,14 @@ def _mutmut_mutations(path: Path, code: str) -> tuple[Any, list[Any]]:
     return module, list(mutations)
 
 
-def _sources(source: str, skip: Iterable[str], root: Path = ROOT) -> list[Path]:
+def _sources(source: str, skip: Iterable[str], root: Path = ROOT, only: Iterable[str] = ()) -> list[Path]:
+    """The package's files to mutate: not matching a ``skip`` glob and, if ``only`` globs are given, matching
+    one of them."""
     files = sorted((root / source).rglob("*.py"))
     rel = [f.relative_to(root) for f in files if "__pycache__" not in f.parts]
-    return [p for p in rel if not any(fnmatch.fnmatch(str(p), pat) for pat in skip)]
+    only = list(only)
+    return [p for p in rel if not any(fnmatch.fnmatch(str(p), pat) for pat in skip)
+            and (not only or any(fnmatch.fnmatch(str(p), pat) for pat in only))]
 
 
 def sample_mutants(package: str, spec: dict, n: int, seed: int, root: Path = ROOT) -> list[Mutant]:
@@ -105,7 +109,7 @@ def sample_mutants(package: str, spec: dict, n: int, seed: int, root: Path = ROO
 
     pool: list[tuple[str, int]] = []
     parsed: dict[str, tuple[str, Any, list[Any]]] = {}
-    for src in _sources(spec["source"], spec.get("skip", []), root):
+    for src in _sources(spec["source"], spec.get("skip", []), root, spec.get("only", ())):
         text = (root / src).read_text(encoding="utf-8")
         tree, found = _mutmut_mutations(src, text)
         parsed[str(src)] = (text, tree, found)
