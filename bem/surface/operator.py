@@ -459,21 +459,19 @@ class SurfaceOperator:
         nx, ny = self.shape
         spec = work[0]
         if out.dtype == np.float32:
-            grid, full = work[1], work[2]
+            x = work[1]
             # the mean has no response on a periodic cell (the symbol is 0 at k = 0): cast off in double
             # precision, so that single precision keeps the rest of a nearly uniform field (a set close to the
             # full cell); the padding stays 0
-            np.subtract(p, p.mean() if self.periodic else 0.0, out=grid[:nx, :ny], casting="unsafe")
-            self.transform(grid, mult, spec, out if self.periodic else full)
+            np.subtract(p, p.mean() if self.periodic else 0.0, out=x[:nx, :ny], casting="unsafe")
         elif self.periodic:
-            self.transform(p, mult, spec, out)
-            return out
+            x = p
         else:
-            padded, full = work[1], work[2]
-            padded[:nx, :ny] = p  # the rest stays 0
-            self.transform(padded, mult, spec, full)
-        if not self.periodic:
-            out[...] = full[:nx, :ny]
+            x = work[1]
+            x[:nx, :ny] = p  # the rest stays 0
+        if self.periodic:
+            return self.transform(x, mult, spec, out)
+        out[...] = self.transform(x, mult, spec, work[2])[:nx, :ny]
         return out
 
     def apply(self, p: np.ndarray) -> np.ndarray:

@@ -45,9 +45,10 @@ from bem.surface.alias import ALIAS_DECAY, Six, alias_coefficients, alias_rings,
 #: are formed; the worst line's depths not among them are evaluated afterwards (:func:`stress_line`).
 CANDIDATES = 32
 #: Whether the planes of :func:`reduced_stress_lines` are transformed in single precision: the spectra's
-#: coefficients are formed in double, the spectra, the transforms and the fields are float32 (1.8e-7 of the
-#: peak on the 1024^2 benchmark map, against 1.7e-6 between its pressures at tolerances 1e-6 and 1e-9), and
-#: the reduced stress is formed in double again. Lines re-evaluated by :func:`stress_line` stay double.
+#: coefficients are formed in double, the spectra, the transforms and the fields are float32, and the reduced
+#: stress is formed in double again: 1.9e-7 of the peak on the 1024^2 benchmark map, against 1.9e-6 between
+#: the stresses of its pressures at tolerances 1e-6 and 1e-9 (benchmarks/bench_surface_parts.py --only
+#: stress). Lines re-evaluated by :func:`stress_line` stay double.
 PLANES_SINGLE = True
 
 

@@ -57,15 +57,12 @@ class WakeFilter:
         memory = self.weights[:, None] * z[None, :] / (1.0 - self.decay[:, None] * z[None, :])
         return self.own + memory.sum(axis=0)
 
-    def restricted_inverse(
-        self, t: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None
-    ) -> np.ndarray:
+    def restricted_inverse(self, t: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """``p`` (same dtype and shape as ``t``, 0 outside ``mask``) with ``F_d p = t`` on ``mask`` (axis 0 =
-        ``x``): the exact inverse of ``P F_d P^T`` (to ``exp(-WRAP_DECAYS/2)`` on a periodic line). ``out``:
-        written instead of a new array (it may be ``t``)."""
+        ``x``): the exact inverse of ``P F_d P^T`` (to ``exp(-WRAP_DECAYS/2)`` on a periodic line)."""
         mask = np.ascontiguousarray(mask, dtype=np.bool_)
         values = np.ascontiguousarray(t[mask], dtype=float)
-        return self.solve_on_set(values, mask, row_offsets(mask), np.empty_like(t) if out is None else out)
+        return self.solve_on_set(values, mask, row_offsets(mask), np.empty_like(t))
 
     def solve_on_set(
         self, values: np.ndarray, mask: np.ndarray, rows: np.ndarray, out: np.ndarray

@@ -19,7 +19,7 @@ NU = 0.3
 def planes_tol(request, monkeypatch):
     """The planes of reduced_stress_lines in double and in single precision (PLANES_SINGLE); the tolerance of
     their values relative to the largest stress: the order of the sums, or single precision's rounding of the
-    spectra and the two transform passes (16 eps32 = 1.9e-6; measured at most 1.8e-7 on a 1024^2 map)."""
+    spectra and the two transform passes (16 eps32 = 1.9e-6; measured 1.9e-7 on a 1024^2 map)."""
     import bem.surface.stress as st
 
     monkeypatch.setattr(st, "PLANES_SINGLE", request.param)
